@@ -1,0 +1,18 @@
+"""spring_opt: which elastic actuator topology to build for a cyclic task, and which spring.
+
+The three-line path::
+
+    import spring_opt as so
+    task = so.Trajectory.sinusoid(offset_rad=0.52, amplitude_rad=0.26, freq_rad_s=6.0)
+    so.evaluate(so.Design.from_values("sea", k_s=4.0), task).metrics["energy_elec_J"]
+"""
+
+from .errors import SpringOptError
+from .model import Evaluation, evaluate, time_series
+from .natural import natural_frequencies
+from .problem import Problem, load_problem
+from .topology import TOPOLOGIES, Design
+from .trajectory import Trajectory
+
+__all__ = ["Design", "Evaluation", "Problem", "SpringOptError", "TOPOLOGIES", "Trajectory",
+           "evaluate", "load_problem", "natural_frequencies", "time_series"]

@@ -1,0 +1,72 @@
+"""Inverse dynamics of the elastic actuators at one instant, on CasADi symbols.
+
+One structure covers all four topologies (Fig. 1 of the paper, and SPEA beyond it):
+
+    frame ──k_p, θ_nl── link (J_l2, T_c,l2, ν_l2, pendulum) ──k_s── gearbox shaft (J_l1, T_c,l1, ν_l1) ── gearbox ── motor
+
+with the design entering as (k_p, m_p = k_p·θ_nl, c_s = 1/k_s):
+  PEA: c_s = 0 (rigid series link, the gearbox shaft turns with the link), SEA: k_p = m_p = 0,
+  SPEA: all three, rigid: all zero. In these variables the gearbox torque of the PEA is affine in
+  (k_p, m_p) and the SEA motor angle is affine in c_s, and k_s → ∞ is the finite point c_s = 0.
+
+With c_s = 0 the equations below are exactly MODEL.md's PEA: T_g = J_l θ̈ + T_c sign θ̇ + ν θ̇ + Mgl sin θ
++ k_p (θ − θ_nl), with J_l = J_l1 + J_l2, T_c = T_c,l1 + T_c,l2, ν = ν_l1 + ν_l2 (eqs. 1-2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .problem import Problem
+from .trajectory import N_DERIVATIVES
+
+
+@dataclass(frozen=True)
+class GearboxOutput:
+    """What the gearbox output shaft must do at one instant (symbols)."""
+
+    speed: object          # q̇ [rad/s]
+    acceleration: object   # q̈ [rad/s²]
+    jerk: object           # q⃛ [rad/s³], jump-free
+    torque: object         # T_g [N·m]
+    torque_rate: object    # dT_g/dt [N·m/s], jump-free (Coulomb steps excluded)
+    series_spring_torque: object    # T_s [N·m]
+    parallel_spring_torque: object  # k_p (θ − θ_nl) [N·m]
+
+
+def time_derivative(expr, derivatives):
+    """d/dt of an expression of (θ, θ̇, …): Σ_k ∂expr/∂θ⁽ᵏ⁾ · θ⁽ᵏ⁺¹⁾ (chain rule, CasADi forward mode)."""
+    return ca.jtimes(expr, derivatives[:N_DERIVATIVES - 1], derivatives[1:])
+
+
+def gearbox_output(problem: Problem, derivatives, k_p, m_p, c_s, ops) -> GearboxOutput:
+    """Inverse dynamics from the link motion θ⁽ᵏ⁾ (a 6-vector symbol) to the gearbox output shaft.
+
+    k_p [N·m/rad], m_p = k_p θ_nl [N·m], c_s = 1/k_s [rad/(N·m)]; ``ops`` chooses exact or smooth
+    discontinuities (nonsmooth.py).
+    """
+    p = problem
+    theta, theta_d, theta_dd = derivatives[0], derivatives[1], derivatives[2]
+
+    parallel_spring = k_p * theta - m_p                                        # k_p (θ − θ_nl)
+    # Link load carried by the series spring, eq. (9) first line (eq. 2 for the PEA), Coulomb term apart:
+    link_load = (p.J_l2_kg_m2 * theta_dd + p.nu_l2_Nms_rad * theta_d
+                 + p.Mgl_Nm * ca.sin(theta) + parallel_spring)
+    series_spring = link_load + p.T_c_l2_Nm * ops.sign_speed(theta_d)
+
+    # Gearbox output angle q = θ + T_s / k_s, eq. (8), differentiated with the Coulomb steps neglected
+    # (as the paper does: their derivatives are Dirac pulses).
+    load_rate = time_derivative(link_load, derivatives)
+    load_rate2 = time_derivative(load_rate, derivatives)
+    load_rate3 = time_derivative(load_rate2, derivatives)
+    q_d = theta_d + c_s * load_rate
+    q_dd = theta_dd + c_s * load_rate2
+    q_ddd = derivatives[3] + c_s * load_rate3
+
+    # Gearbox output torque: spring torque plus the gearbox shaft's inertia and friction (MODEL.md, SEA).
+    torque = (series_spring + p.J_l1_kg_m2 * q_dd
+              + p.T_c_l1_Nm * ops.sign_speed(q_d) + p.nu_l1_Nms_rad * q_d)
+    torque_rate = load_rate + p.J_l1_kg_m2 * q_ddd + p.nu_l1_Nms_rad * q_dd
+    return GearboxOutput(q_d, q_dd, q_ddd, torque, torque_rate, series_spring, parallel_spring)

@@ -1,0 +1,208 @@
+"""The ``spring-opt`` command: a thin click layer over the Python API.
+
+Degrees at this edge, SI inside. Every bad input ends as one line on stderr and a non-zero exit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from .errors import SpringOptError
+from .model import evaluate as evaluate_design
+from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
+                      k_s_for_resonance, natural_frequencies)
+from .problem import load_problem
+from .topology import TOPOLOGIES, Design
+from .trajectory import Trajectory
+
+EXIT_BAD_INPUT = 2
+
+
+class _OneLineErrors(click.Group):
+    """Turns usage errors and SpringOptError into ``error: ...`` on one line, exit code 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click.exceptions.Abort:
+            click.echo("error: interrupted", err=True)
+            sys.exit(130)
+        except click.ClickException as exc:
+            click.echo(f"error: {exc.format_message()}", err=True)
+            sys.exit(exc.exit_code)
+        except SpringOptError as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+        if isinstance(rv, int) and standalone_mode:  # click returns the exit code of --help etc.
+            sys.exit(rv)
+        return rv
+
+
+@click.group(cls=_OneLineErrors)
+@click.version_option(package_name="spring_opt")
+def cli():
+    """Choose between parallel (PEA) and series (SEA) elastic actuation and size the spring."""
+
+
+def main():
+    cli(prog_name="spring-opt")
+
+
+# --- shared options ----------------------------------------------------------------------------------
+
+def _task_options(f):
+    f = click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
+                     help="Amplitude θ_a [deg].")(f)
+    f = click.option("--freq", "freq_rad_s", type=float, required=True,
+                     help="Frequency ω [rad/s] (not Hz).")(f)
+    f = click.option("--offset", "offset_deg", type=float, required=True,
+                     help="Offset θ_o of the sinusoid [deg].")(f)
+    return f
+
+
+def _problem_option(f):
+    return click.option("--problem", "problem_file", default=None, metavar="FILE",
+                        help="Problem TOML file (default: the built-in beckerle2017).")(f)
+
+
+def _json_option(f):
+    return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
+
+
+def _radians(value_deg):
+    return None if value_deg is None else math.radians(value_deg)
+
+
+def _print_json(obj) -> None:
+    click.echo(json.dumps(obj, allow_nan=False))
+
+
+def _format(value, digits=4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _print_table(rows: list[tuple[str, object, str]]) -> None:
+    """Aligned 'name  value  unit' lines."""
+    width = max(len(r[0]) for r in rows)
+    values = [_format(r[1]) for r in rows]
+    vwidth = max(len(v) for v in values)
+    for (name, _, unit), value in zip(rows, values):
+        click.echo(f"{name:<{width}}  {value:>{vwidth}}  {unit}".rstrip())
+
+
+# --- evaluate ----------------------------------------------------------------------------------------
+
+@cli.command()
+@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
+@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
+@click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
+@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@_task_options
+@_problem_option
+@_json_option
+def evaluate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude_deg, problem_file, as_json):
+    """Energy, power, current and voltage per period of one design on a sinusoidal task."""
+    problem = load_problem(problem_file)
+    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
+    result = evaluate_design(design, task, problem)
+    if as_json:
+        _print_json(result.to_dict())
+        return
+    click.echo(f"{topology.upper()} on {problem.name}: offset {offset_deg:g} deg, amplitude "
+               f"{amplitude_deg:g} deg, {freq_rad_s:g} rad/s")
+    _print_table(_metric_rows(result.metrics))
+
+
+_METRIC_LABELS = {
+    "energy_elec_J": ("electrical energy (net, regen.)", "J"),
+    "energy_elec_noregen_J": ("electrical energy (no regen.)", "J"),
+    "energy_mech_J": ("mechanical energy", "J"),
+    "peak_mech_power_W": ("peak mechanical power", "W"),
+    "current_rms_A": ("current RMS", "A"),
+    "current_peak_A": ("current peak", "A"),
+    "voltage_peak_V": ("voltage peak", "V"),
+    "motor_speed_peak_rad_s": ("motor speed peak", "rad/s"),
+    "gearbox_torque_peak_Nm": ("gearbox torque peak", "N·m"),
+    "series_spring_torque_peak_Nm": ("series spring torque peak", "N·m"),
+    "series_spring_deflection_peak_rad": ("series spring deflection peak", "deg"),
+    "parallel_spring_torque_peak_Nm": ("parallel spring torque peak", "N·m"),
+    "parallel_spring_deflection_peak_rad": ("parallel spring deflection peak", "deg"),
+}
+
+
+def _metric_rows(metrics: dict) -> list:
+    rows = []
+    for key, value in metrics.items():
+        label, unit = _METRIC_LABELS[key]
+        if unit == "deg" and value is not None:
+            value = math.degrees(value)
+        rows.append((label, value, unit))
+    return rows
+
+
+# --- natural -----------------------------------------------------------------------------------------
+
+@cli.command()
+@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
+@click.option("--theta-nl", "theta_nl_deg", type=float,
+              help="No-load angle θ_nl [deg], shown beside the eq. (7) angle for the offset.")
+@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@click.option("--offset", "offset_deg", type=float, required=True, help="Operating offset θ_o [deg].")
+@click.option("--freq", "freq_rad_s", type=float, default=None,
+              help="Also give the stiffnesses that put each resonance at this frequency [rad/s].")
+@_problem_option
+@_json_option
+def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_json):
+    """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
+    problem = load_problem(problem_file)
+    offset = _radians(offset_deg)
+    if not math.isfinite(offset):
+        raise SpringOptError("offset must be finite")
+    if theta_nl_deg is not None and not math.isfinite(theta_nl_deg):
+        raise SpringOptError("theta_nl must be finite")
+    if freq_rad_s is not None and not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
+        raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
+    nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
+    out = {"problem": problem.name, "offset_deg": offset_deg, "natural": nat.to_dict()}
+    if theta_nl_deg is not None:
+        out["theta_nl_deg"] = theta_nl_deg
+    if freq_rad_s is not None:
+        out["tuning"] = {
+            "freq_rad_s": freq_rad_s,
+            "k_p_system_resonance": k_p_for_system_resonance(problem, freq_rad_s, offset),
+            "k_p_link_resonance": k_p_for_link_resonance(problem, freq_rad_s, offset),
+            "k_s_antiresonance": k_s_for_antiresonance(problem, freq_rad_s, offset),
+            "k_s_resonance": k_s_for_resonance(problem, freq_rad_s, offset),
+        }
+    if as_json:
+        _print_json(out)
+        return
+    n = nat.to_dict()
+    click.echo(f"Natural dynamics on {problem.name} at offset {offset_deg:g} deg")
+    rows = [("k_p", k_p, "N·m/rad"), ("k_s", k_s, "N·m/rad"),
+            ("theta_nl, eq. (7)", n["theta_nl_eq7_deg"], "deg")]
+    if theta_nl_deg is not None:
+        rows.append(("theta_nl given", theta_nl_deg, "deg"))
+    rows += [("omega_rs,PEA, eq. (5)", n["pea_system_resonance_rad_s"], "rad/s"),
+             ("omega_rl,PEA, eq. (6)", n["pea_link_resonance_rad_s"], "rad/s"),
+             ("omega_a,SEA, eq. (12)", n["sea_antiresonance_rad_s"], "rad/s"),
+             ("omega_r1,SEA (two-inertia)", n["sea_resonance_1_rad_s"], "rad/s"),
+             ("omega_r2,SEA (two-inertia)", n["sea_resonance_2_rad_s"], "rad/s"),
+             ("omega_r1,SEA (eq. 11 as printed)", n["sea_resonance_1_printed_rad_s"], "rad/s"),
+             ("omega_r2,SEA (eq. 11 as printed)", n["sea_resonance_2_printed_rad_s"], "rad/s")]
+    if freq_rad_s is not None:
+        t = out["tuning"]
+        rows += [(f"k_p for omega_rs = {freq_rad_s:g}", t["k_p_system_resonance"], "N·m/rad"),
+                 (f"k_p for omega_rl = {freq_rad_s:g}", t["k_p_link_resonance"], "N·m/rad"),
+                 (f"k_s for omega_a = {freq_rad_s:g}", t["k_s_antiresonance"], "N·m/rad"),
+                 (f"k_s for a resonance at {freq_rad_s:g}", t["k_s_resonance"], "N·m/rad")]
+    _print_table([r for r in rows if r[1] is not None or r[0].startswith("k_")])

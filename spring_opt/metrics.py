@@ -1,0 +1,49 @@
+"""Per-period metrics (MODEL.md) from the sampled instantaneous quantities.
+
+Integrals use the rectangle rule on the uniform periodic grid: spectrally accurate for smooth
+integrands, first order where the exact integrand jumps (Coulomb friction, the gearbox switch);
+docs/model.md shows the convergence.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+#: Instantaneous quantities sampled over the period, in this row order.
+SERIES_NAMES = (
+    "elec_power_W", "mech_power_W", "current_A", "voltage_V", "motor_speed_rad_s",
+    "gearbox_torque_Nm", "series_spring_torque_Nm", "parallel_spring_torque_Nm",
+)
+
+#: Period metrics, in this order.
+METRIC_NAMES = (
+    "energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
+    "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s",
+    "gearbox_torque_peak_Nm", "series_spring_torque_peak_Nm", "parallel_spring_torque_peak_Nm",
+)
+
+
+def period_metrics(rows: dict, period_s, ops) -> dict:
+    """Metrics of one period from 1×N rows named as SERIES_NAMES; ``ops`` smooths max(P, 0)."""
+    n = rows["elec_power_W"].numel()
+    dt = period_s / n
+
+    def integral(row):
+        return dt * ca.sum2(row)
+
+    def peak(row):
+        return ca.mmax(ca.fabs(row))
+
+    return {
+        "energy_elec_J": integral(rows["elec_power_W"]),
+        "energy_elec_noregen_J": integral(ops.positive_part(rows["elec_power_W"])),
+        "energy_mech_J": integral(ops.positive_part(rows["mech_power_W"])),
+        "peak_mech_power_W": peak(rows["mech_power_W"]),
+        "current_rms_A": ca.sqrt(ca.sum2(rows["current_A"] ** 2) / n),
+        "current_peak_A": peak(rows["current_A"]),
+        "voltage_peak_V": peak(rows["voltage_V"]),
+        "motor_speed_peak_rad_s": peak(rows["motor_speed_rad_s"]),
+        "gearbox_torque_peak_Nm": peak(rows["gearbox_torque_Nm"]),
+        "series_spring_torque_peak_Nm": peak(rows["series_spring_torque_Nm"]),
+        "parallel_spring_torque_peak_Nm": peak(rows["parallel_spring_torque_Nm"]),
+    }

@@ -1,0 +1,132 @@
+"""The actuator model assembled and locked into CasADi Functions, and ``evaluate``.
+
+Build once per (problem, number of harmonics, number of samples); the trajectory coefficients and the
+design variables are inputs, so one Function serves every task and every spring. The exact and the
+smooth Function come from the same expressions (actuators.py, drive.py, metrics.py) with different
+``ops`` (nonsmooth.py).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .actuators import gearbox_output
+from .drive import drive
+from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
+from .nonsmooth import EXACT, Smooth
+from .problem import Problem, load_problem
+from .topology import Design
+from .trajectory import N_DERIVATIVES, Trajectory, sample, symbolic_parameters
+
+#: Samples per period. Exact metrics converge to ~1e-4 relative at this N (docs/model.md).
+DEFAULT_SAMPLES = 256
+
+
+def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
+    """The SERIES_NAMES quantities at one instant, stacked (variables = (k_p, m_p, c_s))."""
+    k_p, m_p, c_s = variables[0], variables[1], variables[2]
+    out = gearbox_output(problem, derivatives, k_p, m_p, c_s, ops)
+    motor = drive(problem, out, ops)
+    return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
+                      out.torque, out.series_spring_torque, out.parallel_spring_torque)
+
+
+@dataclass(frozen=True)
+class SymbolicPeriod:
+    """Symbols and expressions of one period: for building NLPs on top (design.py)."""
+
+    trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
+    variables: ca.SX    # (k_p, m_p, c_s)
+    widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
+    series: dict        # SERIES_NAMES -> 1×N expressions
+    metrics: dict       # METRIC_NAMES -> scalar expressions
+
+
+def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool) -> SymbolicPeriod:
+    """The whole-period model as SX expressions of (trajectory, variables, widths)."""
+    traj = symbolic_parameters(harmonics)
+    variables = ca.SX.sym("variables", 3)
+    widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+
+    point_derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
+    point_variables = ca.SX.sym("point_variables", 3)
+    point_widths = ca.SX.sym("point_widths", widths.numel())
+    point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
+    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths],
+                          [instant_quantities(problem, point_derivatives, point_variables, point_ops)])
+
+    samples = ca.vertcat(*sample(traj, harmonics, n_samples))            # 6 × N
+    rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
+                                         ca.repmat(widths, 1, n_samples))
+    series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
+    period_s = 2 * math.pi / traj[0]
+    metrics = period_metrics(series, period_s, ops)
+    return SymbolicPeriod(traj, variables, widths, series, metrics)
+
+
+@functools.lru_cache(maxsize=64)
+def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
+    """(metrics Function, series Function) with inputs (trajectory, variables[, widths])."""
+    sym = symbolic_period(problem, harmonics, n_samples, smooth)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else [])
+    names = ["trajectory", "variables"] + (["widths"] if smooth else [])
+    metrics = ca.Function("metrics", inputs, [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES])],
+                          names, ["metrics"])
+    series = ca.Function("series", inputs, [ca.vertcat(*[sym.series[s] for s in SERIES_NAMES])],
+                         names, ["series"])
+    return metrics, series
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Exact metrics of one design on one task."""
+
+    design: Design
+    task: Trajectory
+    problem: Problem
+    metrics: dict = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {"topology": self.design.topology, "design": self.design.to_dict(),
+                "task": self.task.to_dict(), "problem": self.problem.name, "metrics": self.metrics}
+
+
+def metrics_dict(design: Design, values) -> dict:
+    """Named metrics from a metrics vector, without the springs a topology does not have, plus the
+    parallel spring's peak deflection (peak torque / k_p) where it has one."""
+    metrics = {name: float(v) for name, v in zip(METRIC_NAMES, np.asarray(values).ravel())}
+    if design.topology in ("sea", "spea"):
+        metrics["series_spring_deflection_peak_rad"] = metrics["series_spring_torque_peak_Nm"] / design.k_s
+    else:
+        del metrics["series_spring_torque_peak_Nm"]
+    if design.topology in ("pea", "spea"):
+        metrics["parallel_spring_deflection_peak_rad"] = (
+            metrics["parallel_spring_torque_peak_Nm"] / design.k_p if design.k_p > 0 else None)
+    else:
+        del metrics["parallel_spring_torque_peak_Nm"]
+    return metrics
+
+
+def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int = DEFAULT_SAMPLES) -> Evaluation:
+    """Exact per-period metrics (MODEL.md names) of ``design`` tracking ``task`` perfectly."""
+    problem = load_problem(problem)
+    metrics_fn, _ = period_functions(problem, task.harmonics, n_samples, False)
+    values = metrics_fn(task.parameters(), design.model_variables())
+    return Evaluation(design, task, problem, metrics_dict(design, values))
+
+
+def time_series(design: Design, task: Trajectory, problem=None, n_samples: int = DEFAULT_SAMPLES) -> dict:
+    """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
+    problem = load_problem(problem)
+    _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
+    rows = np.asarray(series_fn(task.parameters(), design.model_variables()))
+    from .trajectory import phases
+    out = {"time_s": phases(n_samples) / task.freq_rad_s}
+    out.update({name: rows[i] for i, name in enumerate(SERIES_NAMES)})
+    return out

@@ -1,0 +1,168 @@
+"""Actuator, gearbox, motor and load data: load a TOML problem file into a frozen dataclass.
+
+Every quantity is SI and carries its unit in its name. The schema below is the single list of keys a
+problem file may (and must) have; validation names the file and the offending key in one line.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+
+from .errors import SpringOptError
+
+DEFAULT_PROBLEM = "beckerle2017"
+
+# (section, key in file) -> (field name, rule). Rules: "pos" > 0, "nonneg" >= 0, "eff" in (0, 1].
+_SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
+    ("load", "mass_kg"): ("mass_kg", "pos"),
+    ("load", "com_distance_m"): ("com_distance_m", "nonneg"),
+    ("load", "gravity_m_s2"): ("gravity_m_s2", "nonneg"),
+    ("shafts", "gearbox_shaft_inertia_kg_m2"): ("J_l1_kg_m2", "pos"),
+    ("shafts", "output_shaft_inertia_kg_m2"): ("J_l2_kg_m2", "pos"),
+    ("shafts", "gearbox_shaft_coulomb_Nm"): ("T_c_l1_Nm", "nonneg"),
+    ("shafts", "output_shaft_coulomb_Nm"): ("T_c_l2_Nm", "nonneg"),
+    ("shafts", "gearbox_shaft_viscous_Nms_rad"): ("nu_l1_Nms_rad", "nonneg"),
+    ("shafts", "output_shaft_viscous_Nms_rad"): ("nu_l2_Nms_rad", "nonneg"),
+    ("gearbox", "ratio"): ("gear_ratio", "pos"),
+    ("gearbox", "inertia_kg_m2"): ("J_tr_kg_m2", "pos"),
+    ("gearbox", "efficiency"): ("eta_tr", "eff"),
+    ("motor", "rotor_inertia_kg_m2"): ("J_m_kg_m2", "pos"),
+    ("motor", "torque_constant_Nm_A"): ("k_t_Nm_A", "pos"),
+    ("motor", "resistance_ohm"): ("R_ohm", "pos"),
+    ("motor", "inductance_H"): ("L_H", "nonneg"),
+    ("motor", "no_load_current_A"): ("I_nl_A", "nonneg"),
+    ("motor", "no_load_speed_rpm"): ("omega_nl_rpm", "pos"),
+    ("supply", "voltage_V"): ("U_supply_V", "pos"),
+}
+_TOP_LEVEL = {"name", "description"}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Pendulum load, shafts, gearbox and DC motor of one actuator (SI units, names carry them)."""
+
+    name: str
+    description: str
+    mass_kg: float
+    com_distance_m: float
+    gravity_m_s2: float
+    J_l1_kg_m2: float  # gearbox (output) shaft inertia, turns at gearbox output speed
+    J_l2_kg_m2: float  # output shaft + link inertia, turns with the link
+    T_c_l1_Nm: float
+    T_c_l2_Nm: float
+    nu_l1_Nms_rad: float
+    nu_l2_Nms_rad: float
+    gear_ratio: float  # n, motor speed / gearbox output speed
+    J_tr_kg_m2: float
+    eta_tr: float
+    J_m_kg_m2: float
+    k_t_Nm_A: float
+    R_ohm: float
+    L_H: float
+    I_nl_A: float
+    omega_nl_rpm: float
+    U_supply_V: float
+
+    @property
+    def Mgl_Nm(self) -> float:
+        """Gravity torque amplitude M·g·l [N·m]."""
+        return self.mass_kg * self.gravity_m_s2 * self.com_distance_m
+
+    @property
+    def J_mt_kg_m2(self) -> float:
+        """Motor plus gearbox inertia J_mt = J_m + J_tr, on the motor side [kg·m²], eq. (1)."""
+        return self.J_m_kg_m2 + self.J_tr_kg_m2
+
+    @property
+    def J_l_kg_m2(self) -> float:
+        """PEA load inertia J_l = J_l1 + J_l2 [kg·m²] (both shafts turn with the link)."""
+        return self.J_l1_kg_m2 + self.J_l2_kg_m2
+
+    @property
+    def nu_m_Nms_rad(self) -> float:
+        """Motor viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14)."""
+        return self.k_t_Nm_A * self.I_nl_A / (self.omega_nl_rpm * 2.0 * math.pi / 60.0)
+
+    def replace(self, **changes) -> "Problem":
+        """A copy with some values changed (same checks as a file)."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
+        for (section, key), (field_name, rule) in _SCHEMA.items():
+            _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+        return Problem(**data)
+
+
+def _check_value(value, rule: str, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpringOptError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SpringOptError(f"{where}: must be finite, got {value}")
+    if rule == "pos" and value <= 0:
+        raise SpringOptError(f"{where}: must be positive, got {value}")
+    if rule == "nonneg" and value < 0:
+        raise SpringOptError(f"{where}: must not be negative, got {value}")
+    if rule == "eff" and not 0 < value <= 1:
+        raise SpringOptError(f"{where}: efficiency must lie in (0, 1], got {value}")
+    return value
+
+
+def problem_from_dict(data: dict, source: str) -> Problem:
+    """Validate a parsed problem file (``source`` names it in messages) and build a Problem."""
+    sections = {s for s, _ in _SCHEMA}
+    for key in data:
+        if key not in sections and key not in _TOP_LEVEL:
+            raise SpringOptError(f"{source}: unknown key '{key}'")
+    values: dict[str, float] = {}
+    for section in sorted(sections):
+        table = data.get(section)
+        if table is None:
+            raise SpringOptError(f"{source}: missing section [{section}]")
+        if not isinstance(table, dict):
+            raise SpringOptError(f"{source}: '{section}' must be a table [{section}]")
+        known = {k for s, k in _SCHEMA if s == section}
+        for key in table:
+            if key not in known:
+                raise SpringOptError(f"{source}: unknown key '{section}.{key}'")
+        for key in sorted(known):
+            if key not in table:
+                raise SpringOptError(f"{source}: missing key '{section}.{key}'")
+            field_name, rule = _SCHEMA[(section, key)]
+            values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
+    name = data.get("name", Path(source).stem)
+    description = data.get("description", "")
+    for key, text in (("name", name), ("description", description)):
+        if not isinstance(text, str):
+            raise SpringOptError(f"{source}: '{key}' must be a string")
+    return Problem(name=name, description=description, **values)
+
+
+def load_problem(problem: str | Path | Problem | None = None) -> Problem:
+    """The problem named, read from a file path, or the built-in default (``None``).
+
+    ``problem`` may be a Problem (returned as is), a path to a TOML file, or the name of a problem
+    shipped with the package (``"beckerle2017"``).
+    """
+    if isinstance(problem, Problem):
+        return problem
+    if problem is None:
+        problem = DEFAULT_PROBLEM
+    path = Path(problem)
+    if path.suffix != ".toml" and not path.exists():
+        shipped = resources.files("spring_opt.problems") / f"{problem}.toml"
+        if not shipped.is_file():
+            raise SpringOptError(f"no problem file or built-in problem named '{problem}'")
+        text, source = shipped.read_text(encoding="utf-8"), f"{problem}.toml"
+    else:
+        try:
+            text, source = path.read_text(encoding="utf-8"), str(path)
+        except OSError as exc:
+            raise SpringOptError(f"{path}: cannot read problem file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpringOptError(f"{source}: not valid TOML ({exc})") from None
+    return problem_from_dict(data, source)
