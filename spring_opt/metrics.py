@@ -1,8 +1,8 @@
 """Per-period metrics (MODEL.md) from the sampled instantaneous quantities.
 
-Integrals use the rectangle rule on the uniform periodic grid: spectrally accurate for smooth
-integrands, first order where the exact integrand jumps (Coulomb friction, the gearbox switch);
-docs/model.md shows the convergence.
+Integrals use the rectangle rule on the uniform periodic grid, spectrally accurate for smooth
+integrands; the exact model corrects it where the integrand jumps (at the zeros of θ̇ and q̇, see
+``Exact.integrate``), which makes the jumps' error second order. docs/model.md shows the convergence.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import casadi as ca
 SERIES_NAMES = (
     "elec_power_W", "mech_power_W", "current_A", "voltage_V", "motor_speed_rad_s",
     "gearbox_torque_Nm", "series_spring_torque_Nm", "parallel_spring_torque_Nm",
+    "link_speed_rad_s", "gearbox_speed_rad_s",
 )
 
 #: Period metrics, in this order.
@@ -28,8 +29,10 @@ def period_metrics(rows: dict, period_s, ops) -> dict:
     n = rows["elec_power_W"].numel()
     dt = period_s / n
 
+    switching = (rows["link_speed_rad_s"], rows["gearbox_speed_rad_s"])
+
     def integral(row):
-        return dt * ca.sum2(row)
+        return ops.integrate(row, dt, switching)
 
     def peak(row):
         return ca.mmax(ca.fabs(row))
@@ -39,7 +42,7 @@ def period_metrics(rows: dict, period_s, ops) -> dict:
         "energy_elec_noregen_J": integral(ops.positive_part(rows["elec_power_W"])),
         "energy_mech_J": integral(ops.positive_part(rows["mech_power_W"])),
         "peak_mech_power_W": peak(rows["mech_power_W"]),
-        "current_rms_A": ca.sqrt(ca.sum2(rows["current_A"] ** 2) / n),
+        "current_rms_A": ca.sqrt(integral(rows["current_A"] ** 2) / period_s),
         "current_peak_A": peak(rows["current_A"]),
         "voltage_peak_V": peak(rows["voltage_V"]),
         "motor_speed_peak_rad_s": peak(rows["motor_speed_rad_s"]),

@@ -33,7 +33,8 @@ def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
     out = gearbox_output(problem, derivatives, k_p, m_p, c_s, ops)
     motor = drive(problem, out, ops)
     return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
-                      out.torque, out.series_spring_torque, out.parallel_spring_torque)
+                      out.torque, out.series_spring_torque, out.parallel_spring_torque,
+                      derivatives[1], out.speed)
 
 
 @dataclass(frozen=True)
