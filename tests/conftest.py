@@ -1,0 +1,24 @@
+"""Shared fixtures: the built-in default problem and a loss-free variant of it."""
+
+import pytest
+
+import spring_opt as so
+
+
+@pytest.fixture(scope="session")
+def problem() -> so.Problem:
+    """The built-in default, beckerle2017 (Table I of the paper plus the maxon DCX 35 L)."""
+    return so.load_problem()
+
+
+@pytest.fixture(scope="session")
+def frictionless(problem) -> so.Problem:
+    """The default with every friction term zero (Coulomb, viscous, motor no-load current)."""
+    return problem.replace(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0, nu_l1_Nms_rad=0.0, nu_l2_Nms_rad=0.0,
+                           I_nl_A=0.0)
+
+
+@pytest.fixture(scope="session")
+def lossless(frictionless) -> so.Problem:
+    """Frictionless and with an ideal gearbox (η_tr = 1, so C = 1): the paper's linear analysis."""
+    return frictionless.replace(eta_tr=1.0)
