@@ -1,0 +1,355 @@
+"""The actuator model: limits between topologies, the energy balance over a period, the smooth model's
+convergence to the exact one, and the metrics' convergence with the number of samples."""
+
+import math
+
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt import natural
+from spring_opt.metrics import SERIES_NAMES
+from spring_opt.model import period_functions
+from spring_opt.trajectory import sample_numeric
+
+deg = math.radians
+
+
+def pea(k_p, theta_nl_deg):
+    return so.Design.from_values("pea", k_p=k_p, theta_nl_rad=deg(theta_nl_deg))
+
+
+def sea(k_s):
+    return so.Design.from_values("sea", k_s=k_s)
+
+
+def spea(k_s, k_p, theta_nl_deg):
+    return so.Design.from_values("spea", k_s=k_s, k_p=k_p, theta_nl_rad=deg(theta_nl_deg))
+
+
+def rigid():
+    return so.Design.from_values("rigid")
+
+
+def task(offset_deg, freq, amplitude_deg=15.0):
+    return so.Trajectory.sinusoid(deg(offset_deg), deg(amplitude_deg), freq)
+
+
+# Designs and tasks used below: the paper's tuned PEA and SEA, detuned ones, an SPEA and the rigid drive.
+CASES = {
+    "pea-tuned-10deg-7": (pea(6.0, 17.3), task(10, 7)),
+    "pea-detuned-30deg-4": (pea(4.5, 10.0), task(30, 4)),
+    "sea-antires-0deg-7": (sea(4.0), task(0, 7)),
+    "sea-30deg-5": (sea(4.0), task(30, 5)),
+    "sea-stiff-10deg-12": (sea(25.0), task(10, 12, 20)),
+    "spea-30deg-5": (spea(4.0, 3.0, 28.6), task(30, 5)),
+    "rigid-20deg-9": (rigid(), task(20, 9, 10)),
+}
+case_params = pytest.mark.parametrize(("design", "trajectory"), list(CASES.values()), ids=list(CASES))
+task_params = pytest.mark.parametrize("trajectory", [t for _, t in CASES.values()],
+                                      ids=[name.split("-", 1)[1] for name in CASES])
+
+
+# --- the model's equations written out independently ------------------------------------------------
+
+def link_load_and_rate(problem, design, d):
+    """Series-spring torque without its Coulomb step, eq. (9) first line (+ the SPEA's parallel spring),
+    and its time derivative, from the trajectory samples d = (θ, θ̇, θ̈, θ⃛, …)."""
+    k_p, m_p, _ = design.model_variables()
+    load = (problem.J_l2_kg_m2 * d[2] + problem.nu_l2_Nms_rad * d[1]
+            + problem.Mgl_Nm * np.sin(d[0]) + k_p * d[0] - m_p)
+    rate = (problem.J_l2_kg_m2 * d[3] + problem.nu_l2_Nms_rad * d[2]
+            + (problem.Mgl_Nm * np.cos(d[0]) + k_p) * d[1])
+    return load, rate
+
+
+@case_params
+def test_rows_match_equations_written_out(problem, design, trajectory):
+    """Gearbox torque (eqs. 1-2, 8-9 as MODEL.md reads them) and current (eqs. 3, 13) against numpy."""
+    n_samples = 128
+    rows = so.time_series(design, trajectory, problem, n_samples)
+    d = sample_numeric(trajectory, n_samples)
+    c_s = design.model_variables()[2]
+    load, rate = link_load_and_rate(problem, design, d)
+    rate2 = (problem.J_l2_kg_m2 * d[4] + problem.nu_l2_Nms_rad * d[3]
+             + (problem.Mgl_Nm * np.cos(d[0]) + design.k_p) * d[2] - problem.Mgl_Nm * np.sin(d[0]) * d[1]**2)
+    q_d, q_dd = d[1] + c_s * rate, d[2] + c_s * rate2
+    spring = load + problem.T_c_l2_Nm * np.sign(d[1])
+    torque = spring + problem.J_l1_kg_m2 * q_dd + problem.T_c_l1_Nm * np.sign(q_d) + problem.nu_l1_Nms_rad * q_d
+    n = problem.gear_ratio
+    c = np.where(torque * q_d > 0, 1 / problem.eta_tr, problem.eta_tr)
+    motor_torque = problem.J_mt_kg_m2 * n * q_dd + c * torque / n
+    current = (motor_torque + problem.nu_m_Nms_rad * n * q_d) / problem.k_t_Nm_A
+    scale = np.abs(torque).max()
+    assert np.abs(rows["gearbox_torque_Nm"] - torque).max() < 1e-12 * scale  # same formula, round-off
+    assert np.abs(rows["current_A"] - current).max() < 1e-12 * np.abs(current).max()  # round-off
+    assert np.abs(rows["motor_speed_rad_s"] - n * q_d).max() < 1e-12 * n * np.abs(q_d).max()  # round-off
+    assert np.abs(rows["series_spring_torque_Nm"] - spring).max() < 1e-12 * scale  # round-off
+
+
+# --- static torque and limits between topologies -----------------------------------------------------
+
+@pytest.mark.parametrize("offset_deg", [-20.0, 0.0, 10.0, 30.0, 60.0])
+@pytest.mark.parametrize("k_p", [2.0, 6.0, 20.0])
+def test_static_gearbox_torque_zero_at_eq7_angle(frictionless, k_p, offset_deg):
+    """Holding θ_o (amplitude → 0, slow) with θ_nl from eq. (7) needs no gearbox torque."""
+    amplitude, freq = 1e-9, 0.1
+    offset = deg(offset_deg)
+    theta_nl = natural.no_load_angle(frictionless, k_p, offset)
+    design = so.Design.from_values("pea", k_p=k_p, theta_nl_rad=theta_nl)
+    holding = so.time_series(design, so.Trajectory.sinusoid(offset, amplitude, freq), frictionless, 64)
+    # What is left is the linear response to the 1e-9 rad motion, (k_p + Mgl cos θ_o + J_l ω²) θ_a
+    # ≤ 3e-8 N·m, plus round-off of the ~1 N·m spring and gravity torques that cancel.
+    assert np.abs(holding["gearbox_torque_Nm"]).max() < 1e-7
+    # Contrast: a no-load angle 1° off eq. (7) needs k_p·1° of holding torque.
+    off = so.Design.from_values("pea", k_p=k_p, theta_nl_rad=theta_nl + deg(1))
+    off_torque = so.time_series(off, so.Trajectory.sinusoid(offset, amplitude, freq), frictionless, 64)
+    # rel: the same ≤ 3e-8 N·m response against k_p·1° ≥ 0.035 N·m.
+    assert np.abs(off_torque["gearbox_torque_Nm"]) == pytest.approx(k_p * deg(1), rel=1e-5)
+
+
+def common_metrics(a: dict, b: dict) -> list[str]:
+    return [k for k in a if k in b and a[k] is not None and b[k] is not None]
+
+
+@task_params
+def test_pea_without_spring_is_rigid(problem, trajectory):
+    without = so.evaluate(so.Design.from_values("pea", k_p=0.0, theta_nl_rad=0.3), trajectory, problem).metrics
+    reference = so.evaluate(rigid(), trajectory, problem).metrics
+    for key in common_metrics(without, reference):
+        assert without[key] == pytest.approx(reference[key], rel=1e-14, abs=1e-15), key  # same expressions
+
+
+@task_params
+def test_spea_without_parallel_spring_is_sea(problem, trajectory):
+    without = so.evaluate(spea(4.0, 0.0, 25.0), trajectory, problem).metrics
+    reference = so.evaluate(sea(4.0), trajectory, problem).metrics
+    for key in common_metrics(without, reference):
+        assert without[key] == pytest.approx(reference[key], rel=1e-14, abs=1e-15), key  # same expressions
+
+
+@pytest.mark.parametrize("trajectory", [task(0, 7), task(30, 5), task(10, 12)], ids=["0deg-7", "30deg-5", "10deg-12"])
+def test_sea_approaches_rigid_as_1_over_ks(problem, trajectory):
+    """The model is smooth in c_s = 1/k_s and c_s = 0 is the rigid drive: the difference is ~ c_s."""
+    reference = so.evaluate(rigid(), trajectory, problem).metrics
+    keys = list(so.metrics.METRIC_NAMES[:7])  # the seven of MODEL.md
+    stiffnesses = [1e3, 1e4, 1e5, 1e6]
+    differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem).metrics[k] - reference[k])
+                             for k in keys] for k_s in stiffnesses])
+    ratios = differences[:-1] / differences[1:]
+    # First order: each tenfold k_s divides the difference by 10 (1 + O(c_s)); measured 9.99-10.0
+    # from 1e3 on (at 1e2 the O(c_s²) term still shows: 9.3-11).
+    assert np.all((ratios > 9.5) & (ratios < 10.5)), ratios
+    limit = so.evaluate(sea(1e12), trajectory, problem).metrics
+    for key in keys:
+        assert limit[key] == pytest.approx(reference[key], rel=1e-9), key  # c_s = 1e-12: first order ~1e-11
+
+
+@case_params
+def test_metric_consistency(problem, design, trajectory):
+    m = so.evaluate(design, trajectory, problem).metrics
+    assert m["energy_elec_noregen_J"] >= m["energy_elec_J"]
+    assert m["energy_mech_J"] >= 0 and m["peak_mech_power_W"] >= 0
+    assert m["current_rms_A"] <= m["current_peak_A"]
+    assert m["energy_mech_J"] <= m["peak_mech_power_W"] * trajectory.period_s
+    if "series_spring_deflection_peak_rad" in m:
+        assert m["series_spring_deflection_peak_rad"] == pytest.approx(
+            m["series_spring_torque_peak_Nm"] / design.k_s, rel=1e-15)  # one division
+    if m.get("parallel_spring_deflection_peak_rad") is not None:
+        assert m["parallel_spring_deflection_peak_rad"] == pytest.approx(
+            m["parallel_spring_torque_peak_Nm"] / design.k_p, rel=1e-15)  # one division
+
+
+# --- energy balance ----------------------------------------------------------------------------------
+
+def energy_terms(problem, design, trajectory, n_samples):
+    """Net electrical energy and every loss, from the time-series rows and the trajectory samples.
+
+    ∫ U I = ∫ R I² + L∫ I İ + ∫ k_t θ̇_m I, and k_t θ̇_m I = θ̇_m T_m + ν_m θ̇_m²,
+    θ̇_m T_m = J_mt n² q̇ q̈ + P_mech + (C − 1) P_mech, and P_mech = T_g q̇ splits into friction at q̇
+    and θ̇ plus time derivatives of kinetic, gravity and spring energy, which integrate to zero — except
+    c_s T_c,l2 sign(θ̇) d(link load)/dt: the spring torque has the Coulomb step, its deflection
+    (q − θ = c_s · load) does not (the paper's neglected Coulomb derivatives).
+    """
+    rows = so.time_series(design, trajectory, problem, n_samples)
+    d = sample_numeric(trajectory, n_samples)
+    dt = trajectory.period_s / n_samples
+    c_s = design.model_variables()[2]
+    _, rate = link_load_and_rate(problem, design, d)
+    link_speed, shaft_speed = d[1], d[1] + c_s * rate
+    current, mech_power = rows["current_A"], rows["mech_power_W"]
+    c = np.where(mech_power > 0, 1 / problem.eta_tr, problem.eta_tr)                       # eq. (3)
+    inductive_voltage = rows["voltage_V"] - problem.R_ohm * current - problem.k_t_Nm_A * rows["motor_speed_rad_s"]
+
+    def integral(values):
+        return float(np.sum(values) * dt)
+
+    return {
+        "elec": integral(rows["elec_power_W"]),
+        "copper": integral(problem.R_ohm * current**2),
+        "motor_viscous": integral(problem.nu_m_Nms_rad * (problem.gear_ratio * shaft_speed) ** 2),
+        "shaft_friction": integral(problem.T_c_l1_Nm * np.abs(shaft_speed) + problem.nu_l1_Nms_rad * shaft_speed**2),
+        "link_friction": integral(problem.T_c_l2_Nm * np.abs(link_speed) + problem.nu_l2_Nms_rad * link_speed**2),
+        "gearbox": integral((c - 1) * mech_power),
+        "coulomb_deflection": integral(c_s * problem.T_c_l2_Nm * np.sign(link_speed) * rate),
+        "inductance": integral(inductive_voltage * current),
+    }
+
+
+@pytest.mark.parametrize("n_samples", [64, 256])
+@case_params
+def test_energy_balance_closes(problem, design, trajectory, n_samples):
+    """Net electrical energy = copper + motor viscous + friction + gearbox loss (+ the two model terms)."""
+    t = energy_terms(problem, design, trajectory, n_samples)
+    losses = t["copper"] + t["motor_viscous"] + t["shaft_friction"] + t["link_friction"] + t["gearbox"]
+    residual = t["elec"] - losses - t["coulomb_deflection"] - t["inductance"]
+    # Pointwise identities; what is integrated is d/dt of smooth periodic energies, which the rectangle
+    # rule sums to round-off (measured ≤ 7e-16 J) at any N.
+    assert abs(residual) < 1e-12 * t["elec"]
+    assert t["copper"] > 0 and t["gearbox"] > 0 and t["link_friction"] > 0
+
+
+def jump_energy(problem, design, trajectory, n_samples):
+    """Σ L Δ(I²)/2 over the current's jumps, found independently of the model's rows: at the zeros of
+    θ̇ and q̇ (Coulomb steps, the gearbox switch), located by linear interpolation, with I extrapolated
+    linearly to the jump from each side."""
+    rows = so.time_series(design, trajectory, problem, n_samples)
+    d = sample_numeric(trajectory, n_samples)
+    _, rate = link_load_and_rate(problem, design, d)
+    current = rows["current_A"]
+    total, magnitude, done = 0.0, 0.0, set()
+    for s in (d[1], d[1] + design.model_variables()[2] * rate):
+        for i in np.flatnonzero(np.sign(s) != np.sign(np.roll(s, -1))):
+            if i in done:  # θ̇ and q̇ cross in the same interval (always in a PEA): one jump
+                continue
+            done.add(i)
+            before, at, after, later = (current[(i + k) % n_samples] for k in (-1, 0, 1, 2))
+            alpha = s[i] / (s[i] - s[(i + 1) % n_samples])
+            left = at + alpha * (at - before)
+            right = after - (1 - alpha) * (later - after)
+            total += (right**2 - left**2) / 2
+            magnitude += abs(right**2 - left**2) / 2
+    return problem.L_H * total, problem.L_H * magnitude
+
+
+@case_params
+def test_inductance_term_is_the_dropped_jump_energy(problem, design, trajectory):
+    """L∫I İ over the smooth stretches = −Σ L Δ(I²)/2 over the jumps (I²/2 is periodic); tiny."""
+    n_samples = 1024
+    t = energy_terms(problem, design, trajectory, n_samples)
+    jumps, jumps_magnitude = jump_energy(problem, design, trajectory, n_samples)
+    # Jumps located and extrapolated to O(dt²); the jumps of one period partly cancel (SPEA: to 2 %), so
+    # compare with their summed magnitude: measured ≤ 1.3e-3 of it at N = 1024.
+    assert abs(t["inductance"] + jumps) < 5e-3 * jumps_magnitude
+    # Measured |L∫I İ| / E ≤ 6.1e-4 (stiff SEA, 20°, 12 rad/s), typically 1e-5..1e-4.
+    assert abs(t["inductance"]) < 1e-3 * t["elec"]
+
+
+@case_params
+def test_coulomb_deflection_term_closed_form(problem, design, trajectory):
+    """For θ = θ_a sin ωt + θ_o: c_s T_c,l2 ∫ sign(θ̇) dLoad = 2 c_s T_c,l2 (Load(top) − Load(bottom)),
+    at the turning points θ_o ± θ_a where θ̇ = 0 and θ̈ = ∓θ_a ω²."""
+    t = energy_terms(problem, design, trajectory, 256)
+    k_p, m_p, c_s = design.model_variables()
+    a, o, w = trajectory.amplitude_rad, trajectory.offset_rad, trajectory.freq_rad_s
+
+    def load(theta, theta_dd):
+        return problem.J_l2_kg_m2 * theta_dd + problem.Mgl_Nm * math.sin(theta) + k_p * theta - m_p
+
+    expected = 2 * c_s * problem.T_c_l2_Nm * (load(o + a, -a * w**2) - load(o - a, a * w**2))
+    # The jumps of sign(θ̇) fall on cell boundaries of the midpoint grid, so the rectangle rule of the
+    # jumping integrand is second order: measured ≤ 2e-5 relative at N = 256.
+    assert t["coulomb_deflection"] == pytest.approx(expected, rel=1e-4, abs=1e-15)
+
+
+def test_coulomb_deflection_term_size(problem):
+    """How much the neglected Coulomb derivatives matter (docs/model.md): for the paper's SEA at its
+    antiresonance (k_s = 4, 0°, 7 rad/s) the model's net energy is 0.115 J lower than its losses,
+    about 58 % of the net energy; with T_c,l2 = 0 the term vanishes."""
+    design, trajectory = CASES["sea-antires-0deg-7"]
+    t = energy_terms(problem, design, trajectory, 256)
+    assert t["coulomb_deflection"] == pytest.approx(-0.1147, abs=5e-4)  # pinned to the 4 digits quoted
+    assert t["coulomb_deflection"] / t["elec"] == pytest.approx(-0.58, abs=0.01)  # pinned to 2 digits
+    no_step = energy_terms(problem.replace(T_c_l2_Nm=0.0), design, trajectory, 256)
+    assert no_step["coulomb_deflection"] == 0.0
+
+
+# --- smooth model -> exact model ---------------------------------------------------------------------
+
+SMOOTH_SAMPLES = 256
+WIDTHS = [1e-1, 1e-2, 1e-3, 1e-4]
+
+
+def rectangle_metrics(rows: dict, period_s: float) -> np.ndarray:
+    """The integral metrics of the exact rows by the plain rectangle rule (the smooth model's rule)."""
+    dt = period_s / rows["elec_power_W"].size
+    return np.array([
+        rows["elec_power_W"].sum() * dt,
+        np.maximum(rows["elec_power_W"], 0).sum() * dt,
+        np.maximum(rows["mech_power_W"], 0).sum() * dt,
+        math.sqrt(np.mean(rows["current_A"] ** 2)),
+    ])
+
+
+@case_params
+def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory):
+    metrics_fn, series_fn = period_functions(problem, trajectory.harmonics, SMOOTH_SAMPLES, True)
+    params, variables = trajectory.parameters(), design.model_variables()
+    exact = rectangle_metrics(so.time_series(design, trajectory, problem, SMOOTH_SAMPLES), trajectory.period_s)
+    names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
+    index = [so.metrics.METRIC_NAMES.index(name) for name in names]
+    errors = []
+    for width in WIDTHS:
+        smooth = np.asarray(metrics_fn(params, variables, [width, width])).ravel()[index]
+        errors.append(np.abs(smooth - exact) / np.abs(exact))
+    errors = np.array(errors)
+    # Non-increasing as the width shrinks from 1e-2 on (1e-15: equal at round-off once tanh has
+    # saturated); from 1e-1 to 1e-2 the smoothing errors of opposite sign can cancel (stiff SEA) ...
+    assert np.all(errors[2:] <= errors[1:-1] + 1e-15), errors
+    # ... from 2e-4..2e-1 at width 0.1 down to ≤ 1.3e-6 measured at 1e-4 (the sample nearest a zero of
+    # q̇ sits ~1e-4 rad/s from it in the SEA cases, so tanh has not quite saturated there).
+    assert np.all(errors[-1] < 1e-5), errors[-1]
+    assert np.all(errors[0] > 100 * errors[-1]), errors
+    # The sampled rows themselves: equal to round-off once the widths are far below every sample.
+    rows_smooth = np.asarray(series_fn(params, variables, [1e-8, 1e-8]))
+    rows_exact = np.vstack([so.time_series(design, trajectory, problem, SMOOTH_SAMPLES)[name]
+                            for name in SERIES_NAMES])
+    scale = np.maximum(np.abs(rows_exact).max(axis=1, keepdims=True), 1e-300)
+    assert np.all(np.abs(rows_smooth - rows_exact) <= 1e-12 * scale)  # tanh(x) = ±1 in double for |x| > 19
+
+
+# --- convergence with the number of samples ----------------------------------------------------------
+
+REFERENCE_SAMPLES = 16384
+SAMPLE_COUNTS = [64, 128, 256, 512, 1024, 2048, 4096]
+CONVERGENCE_CASES = ["pea-tuned-10deg-7", "sea-antires-0deg-7", "sea-30deg-5"]
+# Relative error bound of energy_elec_J at the default N = 256 (model.DEFAULT_SAMPLES): measured 1.4e-5
+# (PEA) and 8.5e-5, 9.0e-5 (SEA) against N = 16384; the bounds leave a factor ~2-3 for other tasks.
+BOUND_AT_256 = {"pea-tuned-10deg-7": 5e-5, "sea-antires-0deg-7": 2e-4, "sea-30deg-5": 2e-4}
+
+
+@pytest.fixture(scope="module")
+def convergence(problem):
+    """Relative errors of energy_elec_J against N = 16384, per case and N."""
+    out = {}
+    for name in CONVERGENCE_CASES:
+        design, trajectory = CASES[name]
+        reference = so.evaluate(design, trajectory, problem, REFERENCE_SAMPLES).metrics["energy_elec_J"]
+        values = [so.evaluate(design, trajectory, problem, n).metrics["energy_elec_J"] for n in SAMPLE_COUNTS]
+        out[name] = np.abs(np.array(values) / reference - 1)
+    return out
+
+
+def observed_order(errors) -> float:
+    """Least-squares slope of −log(error) against log(N)."""
+    return -np.polyfit(np.log(SAMPLE_COUNTS), np.log(errors), 1)[0]
+
+
+@pytest.mark.parametrize("name", CONVERGENCE_CASES)
+def test_metrics_converge_with_samples(convergence, name):
+    model = convergence[name]
+    # Second order: kinks (max(), the gearbox switch at T_g = 0) and the jump-corrected quadrature of
+    # Exact.integrate; measured 1.98 (PEA), 1.99 and 1.92 (SEA). 1.5 leaves room for the scatter that
+    # the position of the jumps relative to the grid causes.
+    assert observed_order(model) > 1.5, model
+    assert model[SAMPLE_COUNTS.index(256)] < BOUND_AT_256[name], model
