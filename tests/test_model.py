@@ -204,7 +204,7 @@ def test_energy_balance_closes(problem, design, trajectory, n_samples):
     losses = t["copper"] + t["motor_viscous"] + t["shaft_friction"] + t["link_friction"] + t["gearbox"]
     residual = t["elec"] - losses - t["coulomb_deflection"] - t["inductance"]
     # Pointwise identities; what is integrated is d/dt of smooth periodic energies, which the rectangle
-    # rule sums to round-off (measured ≤ 7e-16 J) at any N.
+    # rule sums to round-off (measured ≤ 1.4e-15 J) at any N.
     assert abs(residual) < 1e-12 * t["elec"]
     assert t["copper"] > 0 and t["gearbox"] > 0 and t["link_friction"] > 0
 
@@ -258,7 +258,7 @@ def test_coulomb_deflection_term_closed_form(problem, design, trajectory):
 
     expected = 2 * c_s * problem.T_c_l2_Nm * (load(o + a, -a * w**2) - load(o - a, a * w**2))
     # The jumps of sign(θ̇) fall on cell boundaries of the midpoint grid, so the rectangle rule of the
-    # jumping integrand is second order: measured ≤ 2e-5 relative at N = 256.
+    # jumping integrand is second order: measured ≤ 3.7e-5 relative at N = 256.
     assert t["coulomb_deflection"] == pytest.approx(expected, rel=1e-4, abs=1e-15)
 
 
@@ -324,7 +324,7 @@ REFERENCE_SAMPLES = 16384
 SAMPLE_COUNTS = [64, 128, 256, 512, 1024, 2048, 4096]
 CONVERGENCE_CASES = ["pea-tuned-10deg-7", "sea-antires-0deg-7", "sea-30deg-5"]
 # Relative error bound of energy_elec_J at the default N = 256 (model.DEFAULT_SAMPLES): measured 1.4e-5
-# (PEA) and 8.5e-5, 9.0e-5 (SEA) against N = 16384; the bounds leave a factor ~2-3 for other tasks.
+# (PEA) and 8.5e-5, 8.0e-5 (SEA) against N = 16384; the bounds leave a factor ~2.5-3.5 for other tasks.
 BOUND_AT_256 = {"pea-tuned-10deg-7": 5e-5, "sea-antires-0deg-7": 2e-4, "sea-30deg-5": 2e-4}
 
 
@@ -349,7 +349,7 @@ def observed_order(errors) -> float:
 def test_metrics_converge_with_samples(convergence, name):
     model = convergence[name]
     # Second order: kinks (max(), the gearbox switch at T_g = 0) and the jump-corrected quadrature of
-    # Exact.integrate; measured 1.98 (PEA), 1.99 and 1.92 (SEA). 1.5 leaves room for the scatter that
+    # Exact.integrate; measured 1.98 (PEA), 1.99 and 2.28 (SEA). 1.5 leaves room for the scatter that
     # the position of the jumps relative to the grid causes.
     assert observed_order(model) > 1.5, model
     assert model[SAMPLE_COUNTS.index(256)] < BOUND_AT_256[name], model
