@@ -1,0 +1,115 @@
+"""The numbers docs/model.md quotes: convergence with the number of samples and the energy balance.
+
+    python benchmarks/model_tables.py
+
+Prints Markdown tables for the paper's tuned PEA (k_p = 6 N·m/rad, θ_nl = 17.3°, offset 10°, 7 rad/s)
+and SEA (k_s = 4 N·m/rad, offset 0°, 7 rad/s), amplitude 15°, on the default problem:
+  1. energy_elec_J for N = 64 … 4096 against N = 16384, for the model's quadrature (Exact.integrate,
+     jump-corrected) and for the plain rectangle rule of the same sampled rows;
+  2. the energy balance over one period at N = 256: every loss computed in numpy from the time-series
+     rows and the trajectory samples (as tests/test_model.py does), and the residual;
+  3. the smooth model's energy_elec_J against the exact one as the smoothing widths shrink, N = 256.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import spring_opt as so
+from spring_opt.model import period_functions
+from spring_opt.trajectory import sample_numeric
+
+REFERENCE = 16384
+COUNTS = [64, 128, 256, 512, 1024, 2048, 4096]
+CASES = {
+    "PEA k_p=6, θ_nl=17.3°, 10°, 7 rad/s": (
+        so.Design.from_values("pea", k_p=6.0, theta_nl_rad=math.radians(17.3)),
+        so.Trajectory.sinusoid(math.radians(10), math.radians(15), 7.0)),
+    "SEA k_s=4, 0°, 7 rad/s": (
+        so.Design.from_values("sea", k_s=4.0), so.Trajectory.sinusoid(0.0, math.radians(15), 7.0)),
+}
+
+
+def convergence_table(problem) -> None:
+    print("| case | N | energy_elec_J | rel. error | plain rectangle rule | rel. error |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, (design, task) in CASES.items():
+        ref = so.evaluate(design, task, problem, REFERENCE).metrics["energy_elec_J"]
+        model_err, plain_err = [], []
+        for n in COUNTS:
+            value = so.evaluate(design, task, problem, n).metrics["energy_elec_J"]
+            plain = so.time_series(design, task, problem, n)["elec_power_W"].sum() * task.period_s / n
+            model_err.append(abs(value / ref - 1))
+            plain_err.append(abs(plain / ref - 1))
+            print(f"| {name} | {n} | {value:.8f} | {model_err[-1]:.1e} | {plain:.8f} | {plain_err[-1]:.1e} |")
+        print(f"| {name} | {REFERENCE} (reference) | {ref:.8f} | | | |")
+        slope = [-np.polyfit(np.log(COUNTS), np.log(e), 1)[0] for e in (model_err, plain_err)]
+        print(f"| {name} | observed order (least squares, N = 64…4096) | | {slope[0]:.2f} | | {slope[1]:.2f} |")
+
+
+def energy_terms(problem, design, task, n):
+    rows = so.time_series(design, task, problem, n)
+    d = sample_numeric(task, n)
+    dt = task.period_s / n
+    k_p, _, c_s = design.model_variables()
+    rate = (problem.J_l2_kg_m2 * d[3] + problem.nu_l2_Nms_rad * d[2]
+            + (problem.Mgl_Nm * np.cos(d[0]) + k_p) * d[1])
+    link, shaft = d[1], d[1] + c_s * rate
+    current, mech = rows["current_A"], rows["mech_power_W"]
+    c = np.where(mech > 0, 1 / problem.eta_tr, problem.eta_tr)
+    inductive = rows["voltage_V"] - problem.R_ohm * current - problem.k_t_Nm_A * rows["motor_speed_rad_s"]
+    terms = {
+        "net electrical energy ∫U I": rows["elec_power_W"],
+        "copper loss ∫R I²": problem.R_ohm * current**2,
+        "motor viscous loss ∫ν_m θ̇_m²": problem.nu_m_Nms_rad * (problem.gear_ratio * shaft) ** 2,
+        "gearbox-shaft friction ∫(T_c,l1 abs(q̇) + ν_l1 q̇²)": problem.T_c_l1_Nm * np.abs(shaft)
+        + problem.nu_l1_Nms_rad * shaft**2,
+        "link friction ∫(T_c,l2 abs(θ̇) + ν_l2 θ̇²)": problem.T_c_l2_Nm * np.abs(link) + problem.nu_l2_Nms_rad * link**2,
+        "gearbox loss ∫(C − 1) P_mech": (c - 1) * mech,
+        "neglected Coulomb step in q: c_s T_c,l2 ∫sign(θ̇) dT_s/dt": c_s * problem.T_c_l2_Nm * np.sign(link) * rate,
+        "inductance L∫I dI/dt (jumps excluded)": inductive * current,
+    }
+    return {k: float(v.sum() * dt) for k, v in terms.items()}
+
+
+def balance_table(problem) -> None:
+    results = {name: energy_terms(problem, d, t, 256) for name, (d, t) in CASES.items()}
+    names = list(CASES)
+    print("| term [J], N = 256 | " + " | ".join(names) + " |")
+    print("|---|" + "---:|" * len(names))
+    for key in next(iter(results.values())):
+        print(f"| {key} | " + " | ".join(f"{results[n][key]:.4e}" for n in names) + " |")
+    residuals = []
+    for n in names:
+        t = results[n]
+        values = list(t.values())
+        residuals.append(values[0] - sum(values[1:]))
+    print("| residual (net − all terms) | " + " | ".join(f"{r:.1e}" for r in residuals) + " |")
+
+
+def smooth_table(problem, n=256) -> None:
+    metrics_fn, _ = period_functions(problem, 1, n, True)
+    print("| case | widths (rad/s, W) | smooth energy_elec_J | vs plain rectangle rule of exact rows | vs exact metric |")
+    print("|---|---:|---:|---:|---:|")
+    for name, (design, task) in CASES.items():
+        exact = so.evaluate(design, task, problem, n).metrics["energy_elec_J"]
+        plain = so.time_series(design, task, problem, n)["elec_power_W"].sum() * task.period_s / n
+        for width in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5):
+            value = float(np.asarray(metrics_fn(task.parameters(), design.model_variables(), [width, width]))[0, 0])
+            print(f"| {name} | {width:.0e} | {value:.8f} | {abs(value / plain - 1):.1e} | {abs(value / exact - 1):.1e} |")
+
+
+def main() -> None:
+    problem = so.load_problem()
+    print("## Convergence of energy_elec_J with the number of samples\n")
+    convergence_table(problem)
+    print("\n## Energy balance over one period\n")
+    balance_table(problem)
+    print("\n## Smooth model against the exact one\n")
+    smooth_table(problem)
+
+
+if __name__ == "__main__":
+    main()
