@@ -48,8 +48,19 @@ class SymbolicPeriod:
     metrics: dict       # METRIC_NAMES -> scalar expressions
 
 
-def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool) -> SymbolicPeriod:
-    """The whole-period model as SX expressions of (trajectory, variables, widths)."""
+#: Which of (k_p, m_p, c_s) a topology has; the others are the constant 0, which CasADi folds away.
+STRUCTURE = {"pea": (True, True, False), "sea": (False, False, True),
+             "spea": (True, True, True), "rigid": (False, False, False)}
+FULL_STRUCTURE = (True, True, True)
+
+
+def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
+                    structure: tuple[bool, bool, bool] = FULL_STRUCTURE) -> SymbolicPeriod:
+    """The whole-period model as SX expressions of (trajectory, variables, widths).
+
+    ``structure`` marks which of the variables (k_p, m_p, c_s) are present; absent ones are held at
+    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs.
+    """
     traj = symbolic_parameters(harmonics)
     variables = ca.SX.sym("variables", 3)
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
@@ -59,8 +70,9 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     point_variables = ca.SX.sym("point_variables", 3)
     point_widths = ca.SX.sym("point_widths", widths.numel())
     point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
+    present = ca.vertcat(*[point_variables[i] if on else 0 for i, on in enumerate(structure)])
     instant = ca.Function("instant", [point_derivatives, point_variables, point_widths],
-                          [instant_quantities(problem, point_derivatives, point_variables, point_ops)])
+                          [instant_quantities(problem, point_derivatives, present, point_ops)])
 
     samples = ca.vertcat(*sample(traj, harmonics, n_samples))            # 6 × N
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
