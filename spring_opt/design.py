@@ -1,0 +1,491 @@
+"""Optimal spring per topology for one task: the global strategy on top of the NLP (nlp.py).
+
+For each topology the springs are found by IPOPT on the smooth model from several starts, the width of
+the smoothing shrinking in stages (continuation), then polished by IPOPT on the exact model; the
+reported metrics are always the exact model's at the reported design.
+
+Why the answer is global within the bounds (docs/design.md has the argument and the tests):
+  * PEA: in (k_p, m_p = k_p θ_nl) the gearbox torque is affine, and with η = 1 the net electrical
+    energy is a convex quadratic. Its minimiser (a QP over the feasible cone θ_lo k_p ≤ m_p ≤ θ_hi k_p,
+    solved by cvxpy when a bound is active) and the paper's tuning rule are the starts.
+  * SEA: one variable, c_s = 1/k_s. An exact scan over log k_s supplies a start in every basin it sees,
+    plus the antiresonance rule and the η = 1 quadratic's minimiser (the motor angle is affine in c_s).
+  * SPEA: started from the optimal PEA and SEA and their combination.
+The degenerate PEA direction (k_p → 0, θ_nl → ±∞) is the finite point k_p = 0 in these variables; a
+design there reports θ_nl as None.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import natural
+from .errors import SpringOptError
+from .metrics import METRIC_NAMES
+from .model import DEFAULT_SAMPLES, evaluate, metrics_dict, period_functions, symbolic_period
+from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp
+from .objectives import OBJECTIVES, PEAK_OBJECTIVES, Limits, check_objective
+from .problem import Problem, load_problem
+from .topology import TOPOLOGIES, Design, check_topology
+from .trajectory import Trajectory
+
+#: Samples per period in the smooth NLP (the exact polish and all reported metrics use DEFAULT_SAMPLES).
+OPT_SAMPLES = 128
+#: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each.
+WIDTH_SCHEDULE = (1e-1, 2e-2)
+#: log-spaced exact scan of k_s that seeds the SEA starts.
+SEA_SCAN_POINTS = 16
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Box of the design search: k_p [N·m/rad], θ_nl [rad], k_s [N·m/rad], each (low, high)."""
+
+    k_p: tuple[float, float] = (0.0, 100.0)
+    theta_nl_rad: tuple[float, float] = (-math.pi, math.pi)
+    k_s: tuple[float, float] = (0.1, 1000.0)
+
+    def __post_init__(self):
+        for name in ("k_p", "theta_nl_rad", "k_s"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+                raise SpringOptError(f"bounds of {name} must be finite with low <= high, got {lo}:{hi}")
+        if self.k_p[0] < 0:
+            raise SpringOptError("k_p bounds must not be negative")
+        if self.k_s[0] <= 0:
+            raise SpringOptError("k_s bounds must be positive")
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What the optimiser did for one topology."""
+
+    status: str           # "optimal", "fixed" (nothing to optimise), or IPOPT's status of a failure
+    success: bool
+    iterations: int       # IPOPT iterations over all starts and stages
+    wall_s: float
+    starts: int = 0
+    polished: bool = False  # the exact-model polish improved on the smooth optimum
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        return {"status": self.status, "iterations": self.iterations, "wall_s": self.wall_s,
+                "starts": self.starts, "polished": self.polished, "message": self.message}
+
+
+@dataclass(frozen=True)
+class TopologyDesign:
+    """The best design of one topology for one task (exact metrics), like scipy's OptimizeResult."""
+
+    topology: str
+    design: Design
+    objective: str
+    fun: float                     # exact value of the objective's metric
+    metrics: dict = field(repr=False)
+    ratio_to_rigid: float | None
+    natural: natural.NaturalFrequencies = field(repr=False)
+    solver: SolverInfo
+    on_bound: tuple[str, ...] = ()
+    violations: tuple[str, ...] = ()
+
+    @property
+    def success(self) -> bool:
+        return self.solver.success and not self.violations
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    def to_dict(self) -> dict:
+        return {"topology": self.topology, "design": self.design.to_dict(), "metrics": self.metrics,
+                "ratio_to_rigid": self.ratio_to_rigid, "natural": self.natural.to_dict(),
+                "on_bound": list(self.on_bound), "feasible": self.feasible,
+                "violations": list(self.violations), "solver": self.solver.to_dict()}
+
+
+@dataclass(frozen=True)
+class DesignStudy:
+    """Optimal designs of several topologies for one task, the paper's tuning rules beside them."""
+
+    task: Trajectory
+    problem: Problem
+    objective: str
+    designs: dict          # topology -> TopologyDesign
+    rules: dict            # "pea_rule", "sea_rule" -> TopologyDesign (not optimised)
+    limits: Limits = Limits()
+
+    @property
+    def best(self) -> str | None:
+        """The feasible topology with the lowest objective (None if none is feasible)."""
+        feasible = [d for d in self.designs.values() if d.feasible]
+        return min(feasible, key=lambda d: d.fun).topology if feasible else None
+
+    def to_dict(self) -> dict:
+        return {"task": self.task.to_dict(), "problem": self.problem.name, "objective": self.objective,
+                "designs": [d.to_dict() for d in self.designs.values()],
+                "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
+                "best": self.best}
+
+
+# --- helpers -------------------------------------------------------------------------------------------
+
+def _speed_scale(task: Trajectory) -> float:
+    """Peak link speed bound Σ h ω (|a_h| + |b_h|) [rad/s]: the scale of the speed smoothing width."""
+    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad), 1))
+    return max(total * task.freq_rad_s, 1e-9)
+
+
+def _variable_box(topology: str, bounds: Bounds, fixed: dict):
+    """Bounds on (k_p, m_p, c_s) and the θ_nl range for one topology, with fixed values as lbx = ubx."""
+    parallel, series = topology in ("pea", "spea"), topology in ("sea", "spea")
+    k_lo, k_hi = bounds.k_p if fixed.get("k_p") is None else (fixed["k_p"],) * 2
+    th_lo, th_hi = bounds.theta_nl_rad if fixed.get("theta_nl_rad") is None else (fixed["theta_nl_rad"],) * 2
+    ks_lo, ks_hi = bounds.k_s if fixed.get("k_s") is None else (fixed["k_s"],) * 2
+    if not parallel:
+        k_lo = k_hi = 0.0
+    m_lo = min(th_lo * k_lo, th_lo * k_hi)
+    m_hi = max(th_hi * k_lo, th_hi * k_hi)
+    c_lo, c_hi = (1.0 / ks_hi, 1.0 / ks_lo) if series else (0.0, 0.0)
+    return np.array([k_lo, m_lo, c_lo]), np.array([k_hi, m_hi, c_hi]), np.array([th_lo, th_hi])
+
+
+def _clip_start(x, lower, upper, theta_range):
+    x = np.clip(np.asarray(x, float), lower, upper)
+    x[1] = np.clip(x[1], theta_range[0] * x[0], theta_range[1] * x[0])
+    return x
+
+
+@functools.lru_cache(maxsize=16)
+def _ideal_gearbox_quadratic(problem: Problem, harmonics: int):
+    """Energy, gradient and Hessian in (k_p, m_p, c_s) of the net electrical energy with η = 1 and no
+    gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p) for c_s = 0, and in c_s alone."""
+    ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
+    sym = symbolic_period(ideal, harmonics, OPT_SAMPLES, smooth=False)
+    energy = sym.metrics["energy_elec_J"]
+    hess, grad = ca.hessian(energy, sym.variables)
+    return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
+
+
+def _pea_surrogate_start(problem, task, lower, upper, theta_range):
+    """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set."""
+    _, grad, hess = _ideal_gearbox_quadratic(problem, task.harmonics)(task.parameters(), [0, 0, 0])
+    g, h = np.asarray(grad).ravel()[:2], np.asarray(hess)[:2, :2]
+    try:
+        x = np.linalg.solve(h, -g)
+    except np.linalg.LinAlgError:
+        x = np.zeros(2)
+    k, m = x
+    feasible = (lower[0] <= k <= upper[0]) and (theta_range[0] * k <= m <= theta_range[1] * k)
+    if not feasible:
+        import cvxpy as cp  # only when a bound is active: keeps the CLI's start-up short
+
+        v = cp.Variable(2)
+        h_psd = 0.5 * (h + h.T) + 1e-12 * np.eye(2)
+        cons = [v[0] >= lower[0], v[0] <= upper[0],
+                v[1] >= theta_range[0] * v[0], v[1] <= theta_range[1] * v[0]]
+        cp.Problem(cp.Minimize(0.5 * cp.quad_form(v, cp.psd_wrap(h_psd)) + g @ v), cons).solve()
+        if v.value is not None:
+            k, m = v.value
+    return np.array([k, m, 0.0])
+
+
+def _sea_surrogate_start(problem, task, c_guess):
+    """One Newton step of the η = 1 energy in c_s from ``c_guess`` (exact where the quadratic holds)."""
+    _, grad, hess = _ideal_gearbox_quadratic(problem, task.harmonics)(task.parameters(), [0, 0, c_guess])
+    g, h = float(np.asarray(grad)[2, 0]), float(np.asarray(hess)[2, 2])
+    return np.array([0.0, 0.0, c_guess - g / h if h > 0 else c_guess])
+
+
+def _scan_starts(problem, task, objective, lower, upper, keep=2):
+    """Starts at the best local minima of an exact scan of log k_s (k_p = m_p = 0)."""
+    if upper[2] <= lower[2]:
+        return [np.array([0.0, 0.0, lower[2]])]
+    c = np.geomspace(max(lower[2], 1e-12), upper[2], SEA_SCAN_POINTS)
+    values = _exact_objective_batch(problem, task, objective, np.vstack([0 * c, 0 * c, c]))
+    idx = [i for i in range(len(c)) if (i == 0 or values[i] <= values[i - 1])
+           and (i == len(c) - 1 or values[i] <= values[i + 1])]
+    idx = sorted(idx, key=lambda i: values[i])[:keep]
+    return [np.array([0.0, 0.0, c[i]]) for i in idx]
+
+
+def _exact_objective_batch(problem, task, objective, variables: np.ndarray) -> np.ndarray:
+    """Exact objective metric for a 3×M batch of model variables (one mapped call)."""
+    metrics_fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
+    m = variables.shape[1]
+    values = np.asarray(metrics_fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
+    return values[METRIC_NAMES.index(OBJECTIVES[objective])]
+
+
+def _exact_objective(problem, task, objective, variables) -> float:
+    metrics_fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
+    values = np.asarray(metrics_fn(task.parameters(), variables)).ravel()
+    return float(values[METRIC_NAMES.index(OBJECTIVES[objective])])
+
+
+# --- the optimiser -------------------------------------------------------------------------------------
+
+@dataclass
+class _Run:
+    """Book-keeping of one topology's optimisation."""
+
+    iterations: int = 0
+    starts: int = 0
+    status: str = ""
+    success: bool = True
+    polished: bool = False
+
+
+def _limit_values(limits: Limits) -> list:
+    return [getattr(limits, k) for k in limits.active]
+
+
+def _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range, starts, scale, power_scale, run):
+    """Continuation from several starts: all starts through the first width, the best on through the rest."""
+    nlp = design_nlp(problem, topology, objective, limits.active, task.harmonics, OPT_SAMPLES, True)
+    params = dict(trajectory=task.parameters(), theta_range=theta_range, scale=scale,
+                  limit_values=_limit_values(limits), lower=lower, upper=upper)
+
+    def widths(w):
+        return [w * _speed_scale(task), w * power_scale]
+
+    best: NLPSolution | None = None
+    best_value = math.inf
+    for start in starts:
+        sol = nlp.solve(widths=widths(WIDTH_SCHEDULE[0]), start=start, peak_start=1.0, **params)
+        run.iterations += sol.iterations
+        run.starts += 1
+        value = _exact_objective(problem, task, objective, sol.variables)
+        if sol.success and value < best_value or best is None:
+            best, best_value = sol, value
+    for w in WIDTH_SCHEDULE[1:]:
+        sol = nlp.solve(widths=widths(w), start=best.variables, warm=best, **params)
+        run.iterations += sol.iterations
+        if sol.success or not best.success:
+            best = sol
+    run.status, run.success = best.status, best.success
+    return best
+
+
+@functools.lru_cache(maxsize=32)
+def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int):
+    """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s): those of the active
+    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0)."""
+    from .model import STRUCTURE
+    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
+    value = sym.metrics[OBJECTIVES[objective]]
+    hess, grad = ca.hessian(value, sym.variables)
+    return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
+
+
+def _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range, x0, run):
+    """Polish the smooth optimum ``x0`` on the exact model; never returns a worse exact value.
+
+    The exact energy is piecewise smooth: kinks where the switching pattern of eq. (3) and of the
+    Coulomb terms changes are real (they persist as N grows), and an optimum may sit on one. So:
+    Newton steps on the active branch first (fast where it is smooth), then a compass search (each
+    free variable ± h, all trial points in one batched evaluation, h shrinking fourfold) that settles
+    on kinks. Peak objectives and limits are left to the smooth NLP, whose epigraph and limit
+    constraints hold on every sample.
+    """
+    x = _clip_start(x0, lower, upper, theta_range)
+    free = np.flatnonzero(lower < upper)
+    if free.size == 0 or objective in PEAK_OBJECTIVES or limits.active:
+        return x
+    value = _exact_objective(problem, task, objective, x)
+    x, value, hess = _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x,
+                                   value, run)
+    # directions: the free axes and the Hessian's eigenvectors (valleys along a kink are often oblique)
+    directions = [np.eye(3)[i] for i in free]
+    if free.size > 1:
+        _, vectors = np.linalg.eigh(hess[np.ix_(free, free)] / np.outer(1 / VARIABLE_SCALES[free],
+                                                                         1 / VARIABLE_SCALES[free]))
+        for v in vectors.T:
+            d = np.zeros(3)
+            d[free] = v
+            directions.append(d / np.abs(d).max())
+    step = 0.05 * np.maximum(np.abs(x), VARIABLE_SCALES * 1e-2)
+    while np.any(step[free] > 1e-7 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
+        trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
+                  for d in directions for sign in (1.0, -1.0)]
+        values = _exact_objective_batch(problem, task, objective, np.array(trials).T)
+        best = int(np.argmin(values))
+        if values[best] < value:
+            x, value = trials[best], float(values[best])
+            run.polished = True
+        else:
+            step = step / 4
+    return x
+
+
+def _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x, value, run,
+                  max_steps: int = 4):
+    """Safeguarded Newton on the exact model's active branch (regularised to positive definite,
+    projected into the bounds, halved until the exact value decreases); returns the last Hessian."""
+    newton = _exact_derivatives(problem, topology, objective, task.harmonics)
+    free = lower < upper
+    hess = np.eye(3)
+    for _ in range(max_steps):
+        _, g, hess = (np.asarray(v, float) for v in newton(task.parameters(), x))
+        g, h = g.ravel()[free], hess[np.ix_(free, free)]
+        shift = max(0.0, -np.linalg.eigvalsh(h).min()) * 1.01 + 1e-12 * max(1.0, np.abs(h).max())
+        step = np.zeros(3)
+        step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
+        for alpha in (1.0, 0.5, 0.25):
+            trial = _clip_start(x + alpha * step, lower, upper, theta_range)
+            trial_value = _exact_objective(problem, task, objective, trial)
+            if trial_value < value:
+                x, value = trial, trial_value
+                run.polished = True
+                break
+        else:
+            break
+    return x, value, hess
+
+
+def _on_bound(topology, design: Design, bounds: Bounds, fixed: dict) -> tuple[str, ...]:
+    flags = []
+
+    def near(a, b):
+        return abs(a - b) <= 1e-6 * max(1.0, abs(b))
+
+    if topology in ("pea", "spea") and fixed.get("k_p") is None:
+        lo, hi = bounds.k_p
+        if near(design.k_p, lo):
+            flags.append(f"k_p at lower bound {lo:g}")
+        if near(design.k_p, hi):
+            flags.append(f"k_p at upper bound {hi:g}")
+    if topology in ("pea", "spea") and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
+        lo, hi = bounds.theta_nl_rad
+        if near(design.theta_nl_rad, lo) or near(design.theta_nl_rad, hi):
+            flags.append("theta_nl at a bound")
+    if topology in ("sea", "spea") and fixed.get("k_s") is None:
+        lo, hi = bounds.k_s
+        if near(design.k_s, lo):
+            flags.append(f"k_s at lower bound {lo:g}")
+        if near(design.k_s, hi):
+            flags.append(f"k_s at upper bound {hi:g}")
+    return tuple(flags)
+
+
+def _result(problem, task, topology, design, objective, limits, rigid_value, solver_info, on_bound=()):
+    ev = evaluate(design, task, problem)
+    value = ev.metrics[OBJECTIVES[objective]]
+    nat = natural.natural_frequencies(
+        problem, task.offset_rad,
+        k_p=design.k_p if topology in ("pea", "spea", "rigid") else None,
+        k_s=design.k_s if topology in ("sea", "spea") else None)
+    ratio = value / rigid_value if rigid_value else None
+    return TopologyDesign(topology, design, objective, value, ev.metrics, ratio, nat, solver_info,
+                          tuple(on_bound), tuple(limits.violations(ev.metrics)))
+
+
+def optimise_topology(task: Trajectory, topology: str, problem: Problem, objective: str = "energy_elec",
+                      bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
+                      rigid_value: float | None = None, starts: list | None = None) -> TopologyDesign:
+    """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
+    model variables (k_p, m_p, c_s), e.g. a neighbouring task's optimum."""
+    fixed = fixed or {}
+    t0 = time.perf_counter()
+    run = _Run()
+    lower, upper, theta_range = _variable_box(topology, bounds, fixed)
+    if topology == "rigid":
+        design = Design("rigid")
+        info = SolverInfo("fixed", True, 0, time.perf_counter() - t0, message="nothing to optimise")
+        return _result(problem, task, topology, design, objective, limits, rigid_value, info)
+
+    rigid_metrics = evaluate(Design("rigid"), task, problem).metrics
+    scale = max(rigid_metrics[OBJECTIVES[objective]], 1e-9)
+    power_scale = max(rigid_metrics["peak_mech_power_W"], 1e-9)
+    candidates = list(starts or [])
+    rules = tuning_rule_designs(task, problem)
+    if topology in ("pea", "spea"):
+        candidates.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
+        if rules.get("pea") is not None:
+            candidates.append(rules["pea"].model_variables())
+    if topology in ("sea", "spea"):
+        sea_seeds = _scan_starts(problem, task, objective, lower, upper)
+        anti = rules.get("sea")
+        c_anti = anti.model_variables()[2] if anti is not None else sea_seeds[0][2]
+        sea_seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2]))))
+        if anti is not None:
+            sea_seeds.append(anti.model_variables())
+        if topology == "sea":
+            candidates += sea_seeds
+        else:  # SPEA: each parallel start combined with the best series seed, and the series seeds alone
+            parallel = [c for c in candidates]
+            c_best = sea_seeds[0][2]
+            candidates = [np.array([c[0], c[1], c_best]) for c in parallel] + sea_seeds
+    candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
+    smooth = _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range,
+                           candidates, scale, power_scale, run)
+    x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
+                      smooth.variables, run)
+    design = Design.from_model_variables(topology, *x)
+    status = "optimal" if run.success else run.status
+    message = "" if run.success else f"IPOPT: {run.status}; the last iterate is kept"
+    info = SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
+                      run.polished, message)
+    if not run.success:
+        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=2)
+    return _result(problem, task, topology, design, objective, limits, rigid_value, info,
+                   _on_bound(topology, design, bounds, fixed))
+
+
+def _dedupe(points, rtol=1e-3):
+    out = []
+    for p in points:
+        if all(np.linalg.norm(p - q) > rtol * (1 + np.linalg.norm(q)) for q in out):
+            out.append(p)
+    return out
+
+
+def tuning_rule_designs(task: Trajectory, problem: Problem) -> dict:
+    """The paper's rules at the task's mean angle and fundamental frequency: PEA with k_p at system
+    resonance (eq. 5) and θ_nl of eq. (7); SEA with k_s at antiresonance (eq. 12). None where the
+    rule asks for a non-positive stiffness."""
+    omega, offset = task.freq_rad_s, task.offset_rad
+    k_p = natural.k_p_for_system_resonance(problem, omega, offset)
+    k_s = natural.k_s_for_antiresonance(problem, omega, offset)
+    return {
+        "pea": None if k_p is None else Design("pea", k_p=k_p,
+                                               theta_nl_rad=natural.no_load_angle(problem, k_p, offset)),
+        "sea": None if k_s is None else Design("sea", k_s=k_s),
+    }
+
+
+def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
+    """Optimal spring per topology for one task, and the paper's tuning rules beside them.
+
+    ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
+    have them). ``limits``: optional voltage and current limits (objectives.Limits).
+    """
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = tuple(check_topology(t) for t in topologies)
+    if not topologies:
+        raise SpringOptError("no topology to design")
+    bounds = bounds or Bounds()
+    limits = limits or Limits()
+    fixed = {k: v for k, v in (fixed or {}).items() if v is not None}
+    for key in fixed:
+        if key not in ("k_p", "theta_nl_rad", "k_s"):
+            raise SpringOptError(f"cannot fix '{key}' (k_p, theta_nl_rad or k_s)")
+    if fixed.get("k_s") is not None and not fixed["k_s"] > 0:
+        raise SpringOptError("a fixed k_s must be positive")
+    if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:
+        raise SpringOptError("a fixed k_p must not be negative")
+    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
+    designs = {t: optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value)
+               for t in topologies}
+    rules = {f"{t}_rule": _result(problem, task, t, d, objective, limits, rigid_value,
+                                  SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
+             for t, d in tuning_rule_designs(task, problem).items() if d is not None}
+    return DesignStudy(task, problem, objective, designs, rules, limits)

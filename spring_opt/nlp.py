@@ -1,0 +1,121 @@
+"""The design NLP on the smooth (or exact) model, built once and re-solved with the task as parameters.
+
+Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each with a nominal scale
+(rockit/do-mpc style), plus an epigraph variable for peak objectives. The topology and any fixed value
+are bounds only (lbx = ubx fixes a variable), and the θ_nl range is the pair of linear constraints
+θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
+kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
+are folded to zero in the expressions (model.STRUCTURE), which keeps the PEA and SEA NLPs small.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .model import STRUCTURE, symbolic_period
+from .objectives import OBJECTIVES, PEAK_OBJECTIVES
+from .problem import Problem
+
+#: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]).
+VARIABLE_SCALES = np.array([10.0, 1.0, 0.1])
+
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+    "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 100,
+    "ipopt.mu_strategy": "adaptive",
+}
+
+
+@dataclass(frozen=True)
+class NLPSolution:
+    variables: np.ndarray   # (k_p, m_p, c_s), unscaled
+    objective: float        # smooth objective, unscaled
+    status: str
+    success: bool
+    iterations: int
+    wall_s: float
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    x_scaled: np.ndarray
+
+
+class DesignNLP:
+    """IPOPT for one (problem, objective, limit kinds, harmonics, samples), on the smooth model or,
+    for the final polish, on the exact one (whose derivatives are those of the active branch)."""
+
+    def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
+                 harmonics: int, n_samples: int, smooth: bool):
+        sym = symbolic_period(problem, harmonics, n_samples, smooth=smooth, structure=STRUCTURE[topology])
+        self.peak = objective in PEAK_OBJECTIVES
+        n_var = 3 + (1 if self.peak else 0)
+        x = ca.SX.sym("x", n_var)
+        variables = x[:3] * VARIABLE_SCALES
+        theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
+        limit_values = ca.SX.sym("limits", len(limit_kinds))
+
+        def substitute(expr):
+            return ca.substitute(expr, sym.variables, variables)
+
+        series = {k: substitute(v) for k, v in sym.series.items()}
+        k_p, m_p = variables[0], variables[1]
+        g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
+        if self.peak:
+            epigraph = x[3] * scale
+            power = series["mech_power_W"]
+            g += [ca.vec(epigraph - power), ca.vec(epigraph + power)]
+            f = x[3]
+        else:
+            f = substitute(sym.metrics[OBJECTIVES[objective]]) / scale
+        for i, kind in enumerate(limit_kinds):
+            if kind == "voltage_V":
+                volts = series["voltage_V"]
+                g += [ca.vec(limit_values[i] - volts), ca.vec(limit_values[i] + volts)]
+            elif kind == "current_peak_A":
+                amps = series["current_A"]
+                g += [ca.vec(limit_values[i] - amps), ca.vec(limit_values[i] + amps)]
+            elif kind == "current_rms_A":
+                g += [limit_values[i] ** 2 - substitute(sym.metrics["current_rms_A"]) ** 2]
+        g = ca.vertcat(*g)
+        p = ca.vertcat(sym.trajectory, sym.widths, theta_lo, theta_hi, scale, limit_values)
+        self.n_g = g.numel()
+        self.n_var = n_var
+        self.solver = ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+
+    def solve(self, trajectory: np.ndarray, widths, theta_range, scale: float, limit_values,
+              lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
+              warm: NLPSolution | None = None, peak_start: float | None = None) -> NLPSolution:
+        """Minimise from ``start`` (unscaled (k_p, m_p, c_s)) within [lower, upper]."""
+        lbx = np.concatenate([lower / VARIABLE_SCALES, [0.0] if self.peak else []])
+        ubx = np.concatenate([upper / VARIABLE_SCALES, [np.inf] if self.peak else []])
+        if warm is not None:
+            x0 = warm.x_scaled
+        else:
+            x0 = np.concatenate([start / VARIABLE_SCALES, [peak_start or 1.0] if self.peak else []])
+        x0 = np.clip(x0, lbx, ubx)
+        p = np.concatenate([trajectory, widths, theta_range, [scale], limit_values])
+        args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
+        if warm is not None:
+            args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+        t0 = time.perf_counter()
+        out = self.solver(**args)
+        wall = time.perf_counter() - t0
+        stats = self.solver.stats()
+        x_scaled = np.asarray(out["x"]).ravel()
+        return NLPSolution(
+            variables=x_scaled[:3] * VARIABLE_SCALES, objective=float(out["f"]) * scale,
+            status=stats["return_status"], success=bool(stats["success"]),
+            iterations=int(stats["iter_count"]), wall_s=wall,
+            lam_x=np.asarray(out["lam_x"]).ravel(), lam_g=np.asarray(out["lam_g"]).ravel(),
+            x_scaled=x_scaled)
+
+
+@functools.lru_cache(maxsize=64)
+def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
+               harmonics: int, n_samples: int, smooth: bool = True) -> DesignNLP:
+    """The NLP, built on first use and cached."""
+    return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth)
