@@ -8,11 +8,13 @@ from __future__ import annotations
 import json
 import math
 import sys
+import warnings
 
 import click
 
 from .errors import SpringOptError
 from .model import evaluate as evaluate_design
+from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
 from .problem import load_problem
@@ -206,3 +208,157 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
                  (f"k_s for omega_a = {freq_rad_s:g}", t["k_s_antiresonance"], "N·m/rad"),
                  (f"k_s for a resonance at {freq_rad_s:g}", t["k_s_resonance"], "N·m/rad")]
     _print_table([r for r in rows if r[1] is not None or r[0].startswith("k_")])
+
+
+# --- design ------------------------------------------------------------------------------------------
+
+def _parse_range(text: str | None, name: str):
+    """'LO:HI' -> (lo, hi) floats, or None."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise SpringOptError(f"{name} must be LO:HI with two numbers, got '{text}'") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise SpringOptError(f"{name} must be finite with LO <= HI, got '{text}'")
+    return lo, hi
+
+
+def _parse_topologies(text: str) -> tuple[str, ...]:
+    if text == "all":
+        return TOPOLOGIES
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    for name in names:
+        if name not in TOPOLOGIES:
+            raise SpringOptError(f"unknown topology '{name}' (choose from all, {', '.join(TOPOLOGIES)})")
+    if not names:
+        raise SpringOptError("no topology given")
+    return names
+
+
+def _design_cells(d) -> tuple[str, str]:
+    """(design values, natural frequencies) of one TopologyDesign, for the text table."""
+    values = d.design.to_dict()
+    parts = []
+    if "k_p" in values:
+        parts.append(f"k_p {values['k_p']:.4g} N·m/rad")
+        theta = values.get("theta_nl_deg")
+        parts.append("theta_nl -" if theta is None else f"theta_nl {theta:.4g} deg")
+    if "k_s" in values:
+        parts.append(f"k_s {values['k_s']:.4g} N·m/rad")
+    n = d.natural
+    freqs = []
+    for label, value in (("w_rs", n.pea_system_resonance_rad_s), ("w_rl", n.pea_link_resonance_rad_s),
+                         ("w_a", n.sea_antiresonance_rad_s), ("w_r1", n.sea_resonance_1_rad_s),
+                         ("w_r2", n.sea_resonance_2_rad_s)):
+        if value is not None:
+            freqs.append(f"{label} {value:.3g}")
+    return ", ".join(parts) or "no spring", " ".join(freqs)
+
+
+@cli.command()
+@_task_options
+@click.option("--topology", "topology_text", default="all", show_default=True,
+              help="all, or a comma list of pea, sea, spea, rigid.")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What to minimise per period.")
+@click.option("--kp", "k_p", type=float, help="Fix k_p [N·m/rad] (θ_nl still optimised).")
+@click.option("--ks", "k_s", type=float, help="Fix k_s [N·m/rad].")
+@click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
+@click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
+@click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
+@click.option("--max-voltage", "max_voltage_V", type=float, help="Limit |U| ≤ V [V].")
+@click.option("--within-supply", is_flag=True, help="Limit |U| to the problem's supply voltage.")
+@click.option("--max-current", "max_current_A", type=float, help="Limit the peak current [A].")
+@click.option("--max-current-rms", "max_current_rms_A", type=float, help="Limit the RMS current [A].")
+@_problem_option
+@_json_option
+@click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
+def design(offset_deg, freq_rad_s, amplitude_deg, topology_text, objective, k_p, k_s, theta_nl_deg,
+           kp_range, ks_range, max_voltage_V, within_supply, max_current_A, max_current_rms_A,
+           problem_file, as_json, plot_file):
+    """Optimal spring per topology for a sinusoidal task, and which topology wins."""
+    from .design import Bounds, design as run_design  # the optimiser loads only when asked for
+    from .objectives import Limits
+
+    problem = load_problem(problem_file)
+    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    topologies = _parse_topologies(topology_text)
+    defaults = Bounds()
+    bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
+                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s)
+    for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
+        if value is not None and not math.isfinite(value):
+            raise SpringOptError(f"{name} must be finite, got {value}")
+    if within_supply and max_voltage_V is not None:
+        raise SpringOptError("give either --max-voltage or --within-supply")
+    limits = Limits(voltage_V=problem.U_supply_V if within_supply else max_voltage_V,
+                    current_peak_A=max_current_A, current_rms_A=max_current_rms_A)
+    fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    with warnings.catch_warnings():  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", RuntimeWarning)
+        study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
+    if plot_file is not None:
+        from .plots import plot_design_landscape
+        plot_design_landscape(study, plot_file)
+    if as_json:
+        _print_json(_study_json(study))
+        return
+    _print_study(study, plot_file)
+
+
+def _check_plot_path(path: str) -> None:
+    from pathlib import Path
+
+    p = Path(path)
+    if p.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise SpringOptError(f"--plot {path}: use a .png, .pdf or .svg file name")
+    if not p.parent.exists():
+        raise SpringOptError(f"--plot {path}: folder {p.parent} does not exist")
+
+
+def _study_json(study) -> dict:
+    out = study.to_dict()
+    for d in out["designs"] + out["rules"]:
+        d["solver"] = {k: d["solver"][k] for k in ("status", "iterations", "wall_s", "starts",
+                                                    "polished", "message")}
+    return out
+
+
+def _print_study(study, plot_file) -> None:
+    from .objectives import OBJECTIVES as NAMES
+
+    metric = NAMES[study.objective]
+    t = study.task.to_dict()
+    click.echo(f"Optimal designs on {study.problem.name}: offset {t['offset_deg']:g} deg, amplitude "
+               f"{t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s; minimising {metric}")
+    rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
+    for d in list(study.designs.values()) + list(study.rules.values()):
+        name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
+        design_text, freq_text = _design_cells(d)
+        percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
+        status = d.solver.status
+        if d.on_bound:
+            status += "; " + "; ".join(d.on_bound)
+        if d.violations:
+            status += "; INFEASIBLE: " + "; ".join(d.violations)
+        rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+    best = study.best
+    if best is None:
+        click.echo("No topology meets the limits.")
+    else:
+        d = study.designs[best]
+        others = [o for o in study.designs.values() if o.topology != best and o.feasible]
+        runner = min(others, key=lambda o: o.fun) if others else None
+        margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
+        click.echo(f"Best: {best.upper()} ({_design_cells(d)[0]}) with {d.fun:.4g} {metric.rsplit('_', 1)[1]}"
+                   f" per period{margin}.")
+    if plot_file:
+        click.echo(f"Landscape written to {plot_file}")
