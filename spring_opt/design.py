@@ -215,11 +215,17 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
     return [np.array([0.0, 0.0, c[i]]) for i in idx]
 
 
+@functools.lru_cache(maxsize=64)
+def _mapped_metrics(problem: Problem, harmonics: int, batch: int):
+    """The exact metrics Function mapped over ``batch`` designs (built once per batch size)."""
+    metrics_fn, _ = period_functions(problem, harmonics, DEFAULT_SAMPLES, False)
+    return metrics_fn.map(batch)
+
+
 def _exact_objective_batch(problem, task, objective, variables: np.ndarray) -> np.ndarray:
     """Exact objective metric for a 3×M batch of model variables (one mapped call)."""
-    metrics_fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
     m = variables.shape[1]
-    values = np.asarray(metrics_fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
+    values = np.asarray(_mapped_metrics(problem, task.harmonics, m)(task.parameters(), variables))
     return values[METRIC_NAMES.index(OBJECTIVES[objective])]
 
 
@@ -289,9 +295,9 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
 
     The exact energy is piecewise smooth: kinks where the switching pattern of eq. (3) and of the
     Coulomb terms changes are real (they persist as N grows), and an optimum may sit on one. So:
-    Newton steps on the active branch first (fast where it is smooth), then a compass search (each
-    free variable ± h, all trial points in one batched evaluation, h shrinking fourfold) that settles
-    on kinks. Peak objectives and limits are left to the smooth NLP, whose epigraph and limit
+    Newton steps on the active branch first (fast where it is smooth), then a compass search along
+    the free axes and the Hessian's eigenvectors (± h, all trial points in one batched evaluation; h
+    doubles after a success and shrinks fourfold after a failure) that settles on kinks. Peak objectives and limits are left to the smooth NLP, whose epigraph and limit
     constraints hold on every sample.
     """
     x = _clip_start(x0, lower, upper, theta_range)
@@ -301,7 +307,8 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     value = _exact_objective(problem, task, objective, x)
     x, value, hess = _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x,
                                    value, run)
-    # directions: the free axes and the Hessian's eigenvectors (valleys along a kink are often oblique)
+    # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
+    # and, for a parallel spring, k_p at constant θ_nl
     directions = [np.eye(3)[i] for i in free]
     if free.size > 1:
         _, vectors = np.linalg.eigh(hess[np.ix_(free, free)] / np.outer(1 / VARIABLE_SCALES[free],
@@ -310,8 +317,11 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
             d = np.zeros(3)
             d[free] = v
             directions.append(d / np.abs(d).max())
-    step = 0.05 * np.maximum(np.abs(x), VARIABLE_SCALES * 1e-2)
-    while np.any(step[free] > 1e-7 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
+    if lower[0] < upper[0] and x[0] > 0:  # k_p at constant θ_nl: along the θ_nl bounds' edges
+        directions.append(np.array([1.0, x[1] / x[0], 0.0]))
+    first_step = 4e-3 * np.maximum(np.abs(x), VARIABLE_SCALES * 1e-2)
+    step = first_step
+    while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
         trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
                   for d in directions for sign in (1.0, -1.0)]
         values = _exact_objective_batch(problem, task, objective, np.array(trials).T)
@@ -319,6 +329,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
         if values[best] < value:
             x, value = trials[best], float(values[best])
             run.polished = True
+            step = np.minimum(2 * step, first_step)  # moving: lengthen the stride again
         else:
             step = step / 4
     return x
@@ -404,24 +415,8 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     scale = max(rigid_metrics[OBJECTIVES[objective]], 1e-9)
     power_scale = max(rigid_metrics["peak_mech_power_W"], 1e-9)
     candidates = list(starts or [])
-    rules = tuning_rule_designs(task, problem)
-    if topology in ("pea", "spea"):
-        candidates.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
-        if rules.get("pea") is not None:
-            candidates.append(rules["pea"].model_variables())
-    if topology in ("sea", "spea"):
-        sea_seeds = _scan_starts(problem, task, objective, lower, upper)
-        anti = rules.get("sea")
-        c_anti = anti.model_variables()[2] if anti is not None else sea_seeds[0][2]
-        sea_seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2]))))
-        if anti is not None:
-            sea_seeds.append(anti.model_variables())
-        if topology == "sea":
-            candidates += sea_seeds
-        else:  # SPEA: each parallel start combined with the best series seed, and the series seeds alone
-            parallel = [c for c in candidates]
-            c_best = sea_seeds[0][2]
-            candidates = [np.array([c[0], c[1], c_best]) for c in parallel] + sea_seeds
+    if not candidates or topology != "spea":
+        candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
     smooth = _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range,
                            candidates, scale, power_scale, run)
@@ -436,6 +431,25 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
         warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=2)
     return _result(problem, task, topology, design, objective, limits, rigid_value, info,
                    _on_bound(topology, design, bounds, fixed))
+
+
+def _default_starts(problem, task, topology, objective, lower, upper, theta_range) -> list:
+    """Starts in (k_p, m_p, c_s): the convex surrogates, the paper's rules and the exact k_s scan."""
+    rules = tuning_rule_designs(task, problem)
+    starts = []
+    if topology in ("pea", "spea"):
+        starts.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
+        if rules["pea"] is not None:
+            starts.append(rules["pea"].model_variables())
+    if topology in ("sea", "spea"):
+        seeds = _scan_starts(problem, task, objective, lower, upper, keep=1)
+        c_anti = rules["sea"].model_variables()[2] if rules["sea"] is not None else seeds[0][2]
+        seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2]))))
+        if topology == "sea":
+            starts += seeds
+        else:  # each parallel start with the best series seed, and the series seeds alone
+            starts = [np.array([c[0], c[1], seeds[0][2]]) for c in starts] + seeds
+    return starts
 
 
 def _dedupe(points, rtol=1e-3):
@@ -483,8 +497,21 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:
         raise SpringOptError("a fixed k_p must not be negative")
     rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
-    designs = {t: optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value)
-               for t in topologies}
+    designs = {}
+    for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
+        starts = None
+        if t == "spea" and ("pea" in designs or "sea" in designs):
+            pea = designs.get("pea")
+            sea = designs.get("sea")
+            starts = []
+            c_sea = sea.design.model_variables()[2] if sea else 1.0 / bounds.k_s[1]
+            if pea:
+                k_p, m_p, _ = pea.design.model_variables()
+                starts += [np.array([k_p, m_p, 1.0 / bounds.k_s[1]]), np.array([k_p, m_p, c_sea])]
+            if sea:
+                starts.append(np.array([0.0, 0.0, c_sea]))
+        designs[t] = optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value, starts)
+    designs = {t: designs[t] for t in topologies}
     rules = {f"{t}_rule": _result(problem, task, t, d, objective, limits, rigid_value,
                                   SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
              for t, d in tuning_rule_designs(task, problem).items() if d is not None}
