@@ -7,12 +7,15 @@ The three-line path::
     so.evaluate(so.Design.from_values("sea", k_s=4.0), task).metrics["energy_elec_J"]
 """
 
+from .design import Bounds, DesignStudy, TopologyDesign, design
 from .errors import SpringOptError
 from .model import Evaluation, evaluate, time_series
 from .natural import natural_frequencies
+from .objectives import OBJECTIVES, Limits
 from .problem import Problem, load_problem
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
-__all__ = ["Design", "Evaluation", "Problem", "SpringOptError", "TOPOLOGIES", "Trajectory",
+__all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
+           "design", "Problem", "SpringOptError", "TOPOLOGIES", "Trajectory",
            "evaluate", "load_problem", "natural_frequencies", "time_series"]
