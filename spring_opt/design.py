@@ -29,7 +29,7 @@ import numpy as np
 from . import natural
 from .errors import SpringOptError
 from .metrics import METRIC_NAMES
-from .model import DEFAULT_SAMPLES, evaluate, metrics_dict, period_functions, symbolic_period
+from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, period_functions, symbolic_period
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp
 from .objectives import OBJECTIVES, PEAK_OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
@@ -283,7 +283,6 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
 def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s): those of the active
     branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0)."""
-    from .model import STRUCTURE
     sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)

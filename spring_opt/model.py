@@ -21,7 +21,7 @@ from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import Design
-from .trajectory import N_DERIVATIVES, Trajectory, sample, symbolic_parameters
+from .trajectory import N_DERIVATIVES, Trajectory, phases, sample, symbolic_parameters
 
 #: Samples per period. Exact metrics converge to ~1e-4 relative at this N (docs/model.md).
 DEFAULT_SAMPLES = 256
@@ -139,7 +139,6 @@ def time_series(design: Design, task: Trajectory, problem=None, n_samples: int =
     problem = load_problem(problem)
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
     rows = np.asarray(series_fn(task.parameters(), design.model_variables()))
-    from .trajectory import phases
     out = {"time_s": phases(n_samples) / task.freq_rad_s}
     out.update({name: rows[i] for i, name in enumerate(SERIES_NAMES)})
     return out

@@ -1,8 +1,8 @@
 """The design NLP on the smooth (or exact) model, built once and re-solved with the task as parameters.
 
 Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each with a nominal scale
-(rockit/do-mpc style), plus an epigraph variable for peak objectives. The topology and any fixed value
-are bounds only (lbx = ubx fixes a variable), and the θ_nl range is the pair of linear constraints
+(rockit/do-mpc style), plus an epigraph variable for peak objectives. A fixed value is a bound only
+(lbx = ubx), and the θ_nl range is the pair of linear constraints
 θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
 kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
 are folded to zero in the expressions (model.STRUCTURE), which keeps the PEA and SEA NLPs small.
@@ -39,8 +39,6 @@ class NLPSolution:
     success: bool
     iterations: int
     wall_s: float
-    lam_x: np.ndarray
-    lam_g: np.ndarray
     x_scaled: np.ndarray
 
 
@@ -89,7 +87,8 @@ class DesignNLP:
     def solve(self, trajectory: np.ndarray, widths, theta_range, scale: float, limit_values,
               lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
               warm: NLPSolution | None = None, peak_start: float | None = None) -> NLPSolution:
-        """Minimise from ``start`` (unscaled (k_p, m_p, c_s)) within [lower, upper]."""
+        """Minimise from ``start`` (unscaled (k_p, m_p, c_s)), or from ``warm``'s solution, within
+        [lower, upper]."""
         lbx = np.concatenate([lower / VARIABLE_SCALES, [0.0] if self.peak else []])
         ubx = np.concatenate([upper / VARIABLE_SCALES, [np.inf] if self.peak else []])
         if warm is not None:
@@ -99,8 +98,6 @@ class DesignNLP:
         x0 = np.clip(x0, lbx, ubx)
         p = np.concatenate([trajectory, widths, theta_range, [scale], limit_values])
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
-        if warm is not None:
-            args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
         t0 = time.perf_counter()
         out = self.solver(**args)
         wall = time.perf_counter() - t0
@@ -109,9 +106,7 @@ class DesignNLP:
         return NLPSolution(
             variables=x_scaled[:3] * VARIABLE_SCALES, objective=float(out["f"]) * scale,
             status=stats["return_status"], success=bool(stats["success"]),
-            iterations=int(stats["iter_count"]), wall_s=wall,
-            lam_x=np.asarray(out["lam_x"]).ravel(), lam_g=np.asarray(out["lam_g"]).ravel(),
-            x_scaled=x_scaled)
+            iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
 
 
 @functools.lru_cache(maxsize=64)

@@ -90,7 +90,7 @@ class Problem:
     def replace(self, **changes) -> "Problem":
         """A copy with some values changed (same checks as a file)."""
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
-        for (section, key), (field_name, rule) in _SCHEMA.items():
+        for field_name, rule in _SCHEMA.values():
             _check_value(data[field_name], rule, f"{self.name}: {field_name}")
         return Problem(**data)
 
