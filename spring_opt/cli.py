@@ -34,6 +34,10 @@ class _OneLineErrors(click.Group):
             click.echo("error: interrupted", err=True)
             sys.exit(130)
         except click.ClickException as exc:
+            no_args = getattr(click.exceptions, "NoArgsIsHelpError", ())
+            if no_args and isinstance(exc, no_args):  # bare `spring-opt`: the help, not an error
+                click.echo(exc.ctx.get_help())
+                sys.exit(0)
             click.echo(f"error: {exc.format_message()}", err=True)
             sys.exit(exc.exit_code)
         except SpringOptError as exc:
