@@ -7,7 +7,6 @@ optimiser, and it parametrises the PEA by (k_p, θ_nl), not by the optimiser's (
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -36,33 +35,54 @@ def _to_variables(topology, axes_values):
     return np.vstack([k_p, k_p * theta, 10.0 ** -log_ks])
 
 
-def brute_force(problem, task, topology, metric="energy_elec_J", points=None, levels=5,
+def brute_force(problem, task, topology, metric="energy_elec_J", points=None, levels=5, basins=3,
                 bounds=((0.0, 100.0), (-math.pi, math.pi), (-1.0, 3.0))):
     """(best value, best grid coordinates) of the exact model over the default bounds.
 
     ``bounds``: k_p [N·m/rad], θ_nl [rad], log10 k_s. Level 0 is a uniform grid (k_p on a square-root
-    scale, dense near 0 where soft springs live); each later level is a grid of the same size over
-    ±2 cells of the previous best.
+    scale, dense near 0 where soft springs live); its ``basins`` best grid-local minima are each refined
+    by ``levels − 1`` grids (at most 41 points per axis) over ±2 cells of the previous best (so a narrow valley
+    that is not the best cell of the coarse grid is still followed).
     """
     axes_bounds = {"pea": bounds[:2], "sea": bounds[2:], "spea": bounds}[topology]
-    points = points or {"pea": 41, "sea": 401, "spea": 17}[topology]
-    lo = np.array([b[0] for b in axes_bounds], float)
-    hi = np.array([b[1] for b in axes_bounds], float)
+    # per axis; θ_nl needs the finer grid: the PEA's valley follows the eq. (7) curve and is narrow in θ_nl
+    points = points or {"pea": (41, 121), "sea": (401,), "spea": (17, 33, 17)}[topology]
+    lo0 = np.array([b[0] for b in axes_bounds], float)
+    hi0 = np.array([b[1] for b in axes_bounds], float)
+    axes = [np.linspace(np.sqrt(lo0[0]), np.sqrt(hi0[0]), points[0]) ** 2 if topology != "sea" and d == 0
+            else np.linspace(lo0[d], hi0[d], points[d]) for d in range(len(lo0))]
+    grid = np.meshgrid(*axes, indexing="ij")
+    values = exact_values(problem, task, _to_variables(topology, [m.ravel() for m in grid]), metric)
+    values = values.reshape(grid[0].shape)
     best_value, best_coords = math.inf, None
-    for level in range(levels):
-        axes = []
-        for d in range(len(lo)):
-            if level == 0 and topology != "sea" and d == 0:
-                axes.append(np.linspace(np.sqrt(lo[d]), np.sqrt(hi[d]), points) ** 2)
-            else:
-                axes.append(np.linspace(lo[d], hi[d], points))
-        mesh = [m.ravel() for m in np.meshgrid(*axes, indexing="ij")]
-        values = exact_values(problem, task, _to_variables(topology, mesh), metric)
-        i = int(np.argmin(values))
-        if values[i] < best_value:
-            best_value, best_coords = float(values[i]), np.array([m[i] for m in mesh])
-        # zoom: ±2 cells of this level around the best point, inside the bounds
-        width = np.array([2 * (a[-1] - a[0]) / (points - 1) if points > 1 else 0 for a in axes])
-        lo = np.maximum(best_coords - width, [b[0] for b in axes_bounds])
-        hi = np.minimum(best_coords + width, [b[1] for b in axes_bounds])
+    for index in _local_minima(values)[:basins]:
+        coords = np.array([a[i] for a, i in zip(axes, index)])
+        value = float(values[index])
+        spacing = np.array([(a[min(i + 1, len(a) - 1)] - a[max(i - 1, 0)]) for a, i in zip(axes, index)])
+        lo, hi = np.maximum(coords - spacing, lo0), np.minimum(coords + spacing, hi0)
+        for _ in range(levels - 1):
+            sub = [np.linspace(lo[d], hi[d], min(points[d], 41)) for d in range(len(lo))]
+            mesh = [m.ravel() for m in np.meshgrid(*sub, indexing="ij")]
+            sub_values = exact_values(problem, task, _to_variables(topology, mesh), metric)
+            i = int(np.argmin(sub_values))
+            if sub_values[i] < value:
+                value, coords = float(sub_values[i]), np.array([m[i] for m in mesh])
+            width = np.array([2 * (a[-1] - a[0]) / (len(a) - 1) for a in sub])
+            lo, hi = np.maximum(coords - width, lo0), np.minimum(coords + width, hi0)
+        if value < best_value:
+            best_value, best_coords = value, coords
     return best_value, best_coords
+
+
+def _local_minima(values: np.ndarray) -> list[tuple]:
+    """Grid indices no higher than their axis neighbours, best first."""
+    is_min = np.ones(values.shape, bool)
+    for axis in range(values.ndim):
+        for shift in (1, -1):
+            neighbour = np.roll(values, shift, axis=axis)
+            edge = [slice(None)] * values.ndim
+            edge[axis] = 0 if shift == 1 else -1
+            neighbour[tuple(edge)] = np.inf  # no wrap-around at the bounds
+            is_min &= values <= neighbour
+    indices = [tuple(i) for i in np.argwhere(is_min)]
+    return sorted(indices, key=lambda i: values[i])
