@@ -4,7 +4,7 @@
 
 Prints Markdown tables for the paper's tuned PEA (k_p = 6 N·m/rad, θ_nl = 17.3°, offset 10°, 7 rad/s)
 and SEA (k_s = 4 N·m/rad, offset 0°, 7 rad/s), amplitude 15°, on the default problem:
-  1. energy_elec_J for N = 64 … 4096 against N = 16384, for the model's quadrature (Exact.integrate,
+  1. energy_elec_J for N = 64 … 4096 against N = 16384, for the model's quadrature (Exact.integrator,
      jump-corrected) and for the plain rectangle rule of the same sampled rows;
   2. the energy balance over one period at N = 256: every loss computed in numpy from the time-series
      rows and the trajectory samples (as tests/test_model.py does), and the residual;

@@ -2,7 +2,7 @@
 
 Integrals use the rectangle rule on the uniform periodic grid, spectrally accurate for smooth
 integrands; the exact model corrects it where the integrand jumps (at the zeros of θ̇ and q̇, see
-``Exact.integrate``), which makes the jumps' error second order. docs/model.md shows the convergence.
+``Exact.integrator``), which makes the jumps' error second order. docs/model.md shows the convergence.
 """
 
 from __future__ import annotations
@@ -29,10 +29,7 @@ def period_metrics(rows: dict, period_s, ops) -> dict:
     n = rows["elec_power_W"].numel()
     dt = period_s / n
 
-    switching = (rows["link_speed_rad_s"], rows["gearbox_speed_rad_s"])
-
-    def integral(row):
-        return ops.integrate(row, dt, switching)
+    integral = ops.integrator(dt, (rows["link_speed_rad_s"], rows["gearbox_speed_rad_s"]))
 
     def peak(row):
         return ca.mmax(ca.fabs(row))

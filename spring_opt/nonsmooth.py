@@ -31,17 +31,18 @@ class Exact:
         """max(P, 0) for a power [W]."""
         return ca.fmax(power, 0)
 
-    def integrate(self, row, dt, switching_rows):
-        """∫ over the period of a sampled integrand that jumps where a switching row changes sign.
+    def integrator(self, dt, switching_rows):
+        """∫ over the period, as a function of a sampled integrand that jumps where a switching row
+        changes sign.
 
         The rectangle rule on the midpoint grid splits each interval [t_i, t_i+1] half to sample i and
         half to sample i+1. Where a switching row s (a continuous speed: every jump of the exact model
         sits at a zero of θ̇ or q̇) changes sign inside the interval, at the fraction α = s_i/(s_i − s_i+1)
         found by linear interpolation, sample i's branch holds for α·dt: the correction
         (α − ½)(f_i − f_i+1)·dt makes the jump's quadrature error O(dt²) instead of O(dt). Where two
-        rows cross in the same interval (they coincide in a PEA), their mean α is used.
+        rows cross in the same interval (they coincide in a PEA), their mean α is used. The crossing
+        weights are computed once and shared by every integrand.
         """
-        nxt = ca.horzcat(row[:, 1:], row[:, :1])
         count, alpha_sum = 0, 0
         for s in switching_rows:
             s_next = ca.horzcat(s[:, 1:], s[:, :1])
@@ -49,9 +50,13 @@ class Exact:
             alpha = s / ca.if_else(crosses, s - s_next, 1)
             count = count + crosses
             alpha_sum = alpha_sum + ca.if_else(crosses, alpha, 0)
-        alpha_mean = alpha_sum / ca.fmax(count, 1)
-        correction = ca.if_else(count > 0, (alpha_mean - 0.5) * (row - nxt), 0)
-        return dt * (ca.sum2(row) + ca.sum2(correction))
+        weight = ca.if_else(count > 0, alpha_sum / ca.fmax(count, 1) - 0.5, 0)
+
+        def integral(row):
+            nxt = ca.horzcat(row[:, 1:], row[:, :1])
+            return dt * (ca.sum2(row) + ca.sum2(weight * (row - nxt)))
+
+        return integral
 
 
 
@@ -77,9 +82,9 @@ class Smooth:
     def positive_part(self, power):
         return 0.5 * (power + ca.sqrt(power**2 + self.power_width_W**2))
 
-    def integrate(self, row, dt, switching_rows):
+    def integrator(self, dt, switching_rows):
         """Rectangle rule: spectrally accurate for the smooth periodic integrands of this model."""
-        return dt * ca.sum2(row)
+        return lambda row: dt * ca.sum2(row)
 
 
 EXACT = Exact()

@@ -349,7 +349,7 @@ def observed_order(errors) -> float:
 def test_metrics_converge_with_samples(convergence, name):
     model = convergence[name]
     # Second order: kinks (max(), the gearbox switch at T_g = 0) and the jump-corrected quadrature of
-    # Exact.integrate; measured 1.98 (PEA), 1.99 and 2.28 (SEA). 1.5 leaves room for the scatter that
+    # Exact.integrator; measured 1.98 (PEA), 1.99 and 2.28 (SEA). 1.5 leaves room for the scatter that
     # the position of the jumps relative to the grid causes.
     assert observed_order(model) > 1.5, model
     assert model[SAMPLE_COUNTS.index(256)] < BOUND_AT_256[name], model
