@@ -28,8 +28,7 @@ import numpy as np
 
 from . import natural
 from .errors import SpringOptError
-from .metrics import METRIC_NAMES
-from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, period_functions, symbolic_period
+from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, symbolic_period
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp
 from .objectives import OBJECTIVES, PEAK_OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
@@ -37,11 +36,16 @@ from .topology import TOPOLOGIES, Design, check_topology
 from .trajectory import Trajectory
 
 #: Samples per period in the smooth NLP (the exact polish and all reported metrics use DEFAULT_SAMPLES).
-OPT_SAMPLES = 128
+OPT_SAMPLES = 64
 #: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each.
 WIDTH_SCHEDULE = (1e-1, 2e-2)
 #: log-spaced exact scan of k_s that seeds the SEA starts.
 SEA_SCAN_POINTS = 16
+#: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
+#: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3}
+#: exact points of the ±3 % scan that starts the polish of a one-variable design.
+LOCAL_SCAN_POINTS = 13
 
 
 @dataclass(frozen=True)
@@ -208,7 +212,7 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
     if upper[2] <= lower[2]:
         return [np.array([0.0, 0.0, lower[2]])]
     c = np.geomspace(max(lower[2], 1e-12), upper[2], SEA_SCAN_POINTS)
-    values = _exact_objective_batch(problem, task, objective, np.vstack([0 * c, 0 * c, c]))
+    values = _exact_objective_batch(problem, task, "sea", objective, np.vstack([0 * c, 0 * c, c]))
     idx = [i for i in range(len(c)) if (i == 0 or values[i] <= values[i - 1])
            and (i == len(c) - 1 or values[i] <= values[i + 1])]
     idx = sorted(idx, key=lambda i: values[i])[:keep]
@@ -216,23 +220,24 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
 
 
 @functools.lru_cache(maxsize=64)
-def _mapped_metrics(problem: Problem, harmonics: int, batch: int):
-    """The exact metrics Function mapped over ``batch`` designs (built once per batch size)."""
-    metrics_fn, _ = period_functions(problem, harmonics, DEFAULT_SAMPLES, False)
-    return metrics_fn.map(batch)
+def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int, batch: int = 1):
+    """The exact objective metric alone, with the topology's absent variables folded away, mapped
+    over ``batch`` designs: what the scan, the start selection and the polish call many times."""
+    if batch > 1:
+        return _objective_function(problem, topology, objective, harmonics).map(batch)
+    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
+    return ca.Function("objective", [sym.trajectory, sym.variables], [sym.metrics[OBJECTIVES[objective]]])
 
 
-def _exact_objective_batch(problem, task, objective, variables: np.ndarray) -> np.ndarray:
-    """Exact objective metric for a 3×M batch of model variables (one mapped call)."""
-    m = variables.shape[1]
-    values = np.asarray(_mapped_metrics(problem, task.harmonics, m)(task.parameters(), variables))
-    return values[METRIC_NAMES.index(OBJECTIVES[objective])]
+def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray) -> np.ndarray:
+    """Exact objective for a 3×M batch of model variables (one mapped call)."""
+    fn = _objective_function(problem, topology, objective, task.harmonics, variables.shape[1])
+    return np.asarray(fn(task.parameters(), variables)).ravel()
 
 
-def _exact_objective(problem, task, objective, variables) -> float:
-    metrics_fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
-    values = np.asarray(metrics_fn(task.parameters(), variables)).ravel()
-    return float(values[METRIC_NAMES.index(OBJECTIVES[objective])])
+def _exact_objective(problem, task, topology, objective, variables) -> float:
+    fn = _objective_function(problem, topology, objective, task.harmonics)
+    return float(fn(task.parameters(), variables))
 
 
 # --- the optimiser -------------------------------------------------------------------------------------
@@ -267,7 +272,7 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
         sol = nlp.solve(widths=widths(WIDTH_SCHEDULE[0]), start=start, peak_start=1.0, **params)
         run.iterations += sol.iterations
         run.starts += 1
-        value = _exact_objective(problem, task, objective, sol.variables)
+        value = _exact_objective(problem, task, topology, objective, sol.variables)
         if sol.success and value < best_value or best is None:
             best, best_value = sol, value
     for w in WIDTH_SCHEDULE[1:]:
@@ -303,7 +308,15 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     free = np.flatnonzero(lower < upper)
     if free.size == 0 or objective in PEAK_OBJECTIVES or limits.active:
         return x
-    value = _exact_objective(problem, task, objective, x)
+    value = _exact_objective(problem, task, topology, objective, x)
+    if free.size == 1:  # one variable: a local exact scan first (±3 %), kinked minima lie close together
+        i = free[0]
+        grid = np.repeat(x[:, None], LOCAL_SCAN_POINTS, axis=1)
+        grid[i] = np.clip(x[i] * np.linspace(0.97, 1.03, LOCAL_SCAN_POINTS), lower[i], upper[i])
+        values = _exact_objective_batch(problem, task, topology, objective, grid)
+        if values.min() < value:
+            x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
+            run.polished = True
     x, value, hess = _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x,
                                    value, run)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
@@ -323,7 +336,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
         trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
                   for d in directions for sign in (1.0, -1.0)]
-        values = _exact_objective_batch(problem, task, objective, np.array(trials).T)
+        values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T)
         best = int(np.argmin(values))
         if values[best] < value:
             x, value = trials[best], float(values[best])
@@ -349,7 +362,7 @@ def _newton_steps(problem, task, topology, objective, lower, upper, theta_range,
         step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
         for alpha in (1.0, 0.5, 0.25):
             trial = _clip_start(x + alpha * step, lower, upper, theta_range)
-            trial_value = _exact_objective(problem, task, objective, trial)
+            trial_value = _exact_objective(problem, task, topology, objective, trial)
             if trial_value < value:
                 x, value = trial, trial_value
                 run.polished = True
@@ -417,6 +430,7 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     if not candidates or topology != "spea":
         candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
+    candidates = _best_starts(problem, task, topology, objective, candidates, MAX_STARTS[topology])
     smooth = _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range,
                            candidates, scale, power_scale, run)
     x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
@@ -449,6 +463,14 @@ def _default_starts(problem, task, topology, objective, lower, upper, theta_rang
         else:  # each parallel start with the best series seed, and the series seeds alone
             starts = [np.array([c[0], c[1], seeds[0][2]]) for c in starts] + seeds
     return starts
+
+
+def _best_starts(problem, task, topology, objective, starts, keep):
+    """The ``keep`` starts with the lowest exact objective (one batched evaluation)."""
+    if len(starts) <= keep:
+        return starts
+    values = _exact_objective_batch(problem, task, topology, objective, np.array(starts).T)
+    return [starts[i] for i in np.argsort(values)[:keep]]
 
 
 def _dedupe(points, rtol=1e-3):

@@ -54,12 +54,14 @@ STRUCTURE = {"pea": (True, True, False), "sea": (False, False, True),
 FULL_STRUCTURE = (True, True, True)
 
 
+@functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                     structure: tuple[bool, bool, bool] = FULL_STRUCTURE) -> SymbolicPeriod:
     """The whole-period model as SX expressions of (trajectory, variables, widths).
 
     ``structure`` marks which of the variables (k_p, m_p, c_s) are present; absent ones are held at
-    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs.
+    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs. Cached: the
+    metrics Functions, the NLPs and the polish's derivatives share one construction.
     """
     traj = symbolic_parameters(harmonics)
     variables = ca.SX.sym("variables", 3)
