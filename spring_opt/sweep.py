@@ -1,0 +1,757 @@
+"""Topology-selection maps: the optimal design of each topology over a grid of tasks, in parallel,
+written row by row as cells finish, and resumable.
+
+The grid is offsets θ_o [deg] × amplitudes θ_a [deg] × frequencies ω [rad/s]; every array of a
+:class:`TopologyMap` is shaped ``(n_offset, n_amplitude, n_freq)``, the order of map.csv's first
+three columns.
+
+Each cell is what ``design.design`` gives for that task (the same optimiser, ``optimise_topology``,
+with the same starts), plus one warm start per topology: the optimum of a neighbouring cell.
+
+Reproducibility. The cells are visited in a serpentine order (frequency up at the first offset, down
+at the next, …; the offsets likewise turn at each amplitude), cut into chains of ``chain_cells``
+consecutive cells. The first cell of a chain has no warm start; each later one is warm-started from
+its predecessor in the chain. A cell's result therefore depends on its chain only: not on the number
+of workers, on the scheduler (local processes or Dask), on the order in which chains finish, nor on
+where a run was interrupted. A resumed run recomputes the finished part of an interrupted chain,
+without writing it again, to hand the next cell the same warm start.
+
+Nothing lost. One chain has at most one cell in flight, and there are as many chains in flight as
+workers; every finished cell is appended to map.csv and flushed at once. A kill loses at most the
+cells in flight; ``resume=True`` reads map.csv back (dropping a row cut by the kill), checks map.json
+for the same problem, objective, topologies, bounds, ranges and chain length, and computes the
+missing cells only.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+import warnings
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, field, fields
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SpringOptError
+from .objectives import OBJECTIVES, check_objective
+from .problem import Problem, load_problem
+from .topology import DESIGN_KEYS, check_topology
+
+MAP_CSV = "map.csv"
+MAP_JSON = "map.json"
+#: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
+CHAIN_CELLS = 16
+DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: map.json is rewritten at most this often while a map runs [s].
+JSON_EVERY_S = 10.0
+_AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
+
+
+# --- columns -------------------------------------------------------------------------------------------
+
+def design_columns(topology: str) -> tuple[str, ...]:
+    """Design value columns of one topology, without its prefix: k_p, theta_nl_deg, k_s as it has them."""
+    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in DESIGN_KEYS[topology])
+
+
+def map_columns(topologies, objective: str) -> list[str]:
+    """map.csv's header: the task, then per topology its objective metric, design values and status,
+    then best and margin (second best ÷ best)."""
+    metric = OBJECTIVES[objective]
+    columns = list(_AXES)
+    for t in topologies:
+        columns += [f"{t}_{metric}"] + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
+    return columns + ["best", "margin"]
+
+
+# --- the result ------------------------------------------------------------------------------------------
+
+@dataclass
+class TopologyMap:
+    """Optimal designs over a grid of tasks; arrays shaped (n_offset, n_amplitude, n_freq), NaN (and
+    '' in the string arrays) where a cell is not done."""
+
+    offsets_deg: np.ndarray
+    amplitudes_deg: np.ndarray
+    freqs_rad_s: np.ndarray
+    topologies: tuple[str, ...]
+    objective: str
+    problem: Problem
+    values: dict = field(repr=False)     # topology -> objective metric
+    designs: dict = field(repr=False)    # topology -> {"k_p" | "theta_nl_deg" | "k_s": array}
+    status: dict = field(repr=False)     # topology -> str array ("optimal", IPOPT's status, "error: …")
+    best: np.ndarray = field(repr=False)    # str array: the winning topology
+    margin: np.ndarray = field(repr=False)  # second best ÷ best (NaN with one topology)
+    wall_s: float = 0.0
+
+    @classmethod
+    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem):
+        shape = (len(offsets_deg), len(amplitudes_deg), len(freqs_rad_s))
+
+        def nan():
+            return np.full(shape, np.nan)
+
+        return cls(np.asarray(offsets_deg, float), np.asarray(amplitudes_deg, float),
+                   np.asarray(freqs_rad_s, float), tuple(topologies), objective, problem,
+                   values={t: nan() for t in topologies},
+                   designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
+                   status={t: np.full(shape, "", dtype=object) for t in topologies},
+                   best=np.full(shape, "", dtype=object), margin=nan())
+
+    @property
+    def metric(self) -> str:
+        return OBJECTIVES[self.objective]
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.margin.shape
+
+    @property
+    def done(self) -> np.ndarray:
+        """Boolean array: the cells computed."""
+        return self.best != ""
+
+    @property
+    def cells_done(self) -> int:
+        return int(self.done.sum())
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.done.all())
+
+    def cell_values(self, index) -> list:
+        """One map.csv row (floats, strings, None for empty) of the cell at ``index``."""
+        row = [self.offsets_deg[index[0]], self.amplitudes_deg[index[1]], self.freqs_rad_s[index[2]]]
+        for t in self.topologies:
+            row.append(self.values[t][index])
+            row += [self.designs[t][c][index] for c in design_columns(t)]
+            row.append(self.status[t][index])
+        return row + [self.best[index], self.margin[index]]
+
+    def set_cell(self, index, per_topology: dict) -> None:
+        """Store one cell's results (``per_topology``: topology -> {value, design values, status})
+        and derive best and margin from them."""
+        for t in self.topologies:
+            r = per_topology[t]
+            self.values[t][index] = _float(r["value"])
+            for c in design_columns(t):
+                self.designs[t][c][index] = _float(r[c])
+            self.status[t][index] = r["status"]
+        ranked = sorted((self.values[t][index], i, t) for i, t in enumerate(self.topologies)
+                        if math.isfinite(self.values[t][index])
+                        and not self.status[t][index].startswith("error"))
+        self.best[index] = ranked[0][2] if ranked else "none"
+        self.margin[index] = (ranked[1][0] / ranked[0][0] if len(ranked) > 1 and ranked[0][0] > 0
+                              else np.nan)
+
+    def reference_stiffnesses(self) -> dict:
+        """k_p and k_s for the natural-frequency lines: the median optimal PEA k_p and SEA k_s over the
+        map (2 significant digits), else the paper's Fig. 2 values (k_p 6 N·m/rad, k_s 4 N·m/rad)."""
+        out = {"k_p": 6.0, "k_s": 4.0}
+        for key, topo in (("k_p", "pea"), ("k_s", "sea")):
+            if topo in self.topologies:
+                v = self.designs[topo][key]
+                v = v[np.isfinite(v) & (v > 1e-6)]
+                if v.size:
+                    out[key] = float(f"{np.median(v):.2g}")
+        return out
+
+    def natural_lines(self, k_p: float, k_s: float, points: int = 200) -> dict:
+        """ω_rs,PEA and ω_rl,PEA (eqs. 5, 6) at ``k_p`` and ω_a,SEA (eq. 12) at ``k_s`` against the
+        offset [deg] over the map's range: label -> (offsets_deg, ω [rad/s], NaN where none)."""
+        from . import natural
+
+        offsets = np.linspace(self.offsets_deg[0], self.offsets_deg[-1], points)
+        lines = {}
+        for label, fn, k in (
+                (f"ω_rs,PEA (k_p = {k_p:g})", natural.pea_system_resonance, k_p),
+                (f"ω_rl,PEA (k_p = {k_p:g})", natural.pea_link_resonance, k_p),
+                (f"ω_a,SEA (k_s = {k_s:g})", natural.sea_antiresonance, k_s)):
+            w = [fn(self.problem, k, math.radians(o)) for o in offsets]
+            lines[label] = (offsets, np.array([np.nan if x is None else x for x in w]))
+        return lines
+
+
+def _float(value) -> float:
+    return np.nan if value is None else float(value)
+
+
+# --- one cell (runs in a worker) -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CellJob:
+    """Everything a worker needs for one cell; pickled to local processes or Dask workers."""
+
+    problem: Problem
+    objective: str
+    topologies: tuple[str, ...]
+    bounds: object            # design.Bounds
+    index: tuple[int, int, int]
+    offset_deg: float
+    amplitude_deg: float
+    freq_rad_s: float
+    warm: dict | None = None  # topology -> (k_p, m_p, c_s) of the chain's previous cell
+
+
+def solve_cell(job: CellJob) -> dict:
+    """The optimal design of each topology for one cell, as ``design.design`` computes it, with the
+    warm start added: {"index", "wall_s", "topologies": {topology: {value, design values, status}},
+    "warm": {topology: model variables}}. An exception in one topology is that topology's status."""
+    from .design import optimise_topology
+    from .model import evaluate
+    from .objectives import Limits
+    from .topology import Design
+    from .trajectory import Trajectory
+
+    t0 = time.perf_counter()
+    task = Trajectory.sinusoid(math.radians(job.offset_deg), math.radians(job.amplitude_deg), job.freq_rad_s)
+    metric = OBJECTIVES[job.objective]
+    warm = job.warm or {}
+    out, variables, done = {}, {}, {}
+    with warnings.catch_warnings():  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rigid_value = evaluate(Design("rigid"), task, job.problem).metrics[metric]
+        for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
+            starts = _design_starts(t, done, job.bounds)
+            if warm.get(t) is not None and (t != "spea" or starts):  # design() gives SPEA no default
+                starts = (starts or []) + [np.array(warm[t], float)]  # starts beside given ones
+            try:
+                d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, Limits(),
+                                      rigid_value, starts)
+            except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long sweep
+                out[t] = {"value": None, **{c: None for c in design_columns(t)},
+                          "status": " ".join(f"error: {type(exc).__name__}: {exc}".split())}
+                continue
+            done[t] = d
+            variables[t] = tuple(float(v) for v in d.design.model_variables())
+            out[t] = _cell_entry(t, d)
+    return {"index": job.index, "wall_s": time.perf_counter() - t0, "topologies": out, "warm": variables}
+
+
+def _design_starts(topology, done: dict, bounds) -> list | None:
+    """The starts design.design() gives SPEA from the PEA and SEA optima (None for the others)."""
+    if topology != "spea" or not ("pea" in done or "sea" in done):
+        return None
+    pea, sea = done.get("pea"), done.get("sea")
+    c_sea = sea.design.model_variables()[2] if sea else 1.0 / bounds.k_s[1]
+    starts = []
+    if pea:
+        k_p, m_p, _ = pea.design.model_variables()
+        starts += [np.array([k_p, m_p, 1.0 / bounds.k_s[1]]), np.array([k_p, m_p, c_sea])]
+    if sea:
+        starts.append(np.array([0.0, 0.0, c_sea]))
+    return starts
+
+
+def _cell_entry(topology: str, d) -> dict:
+    values = d.design.to_dict()
+    status = d.solver.status
+    if d.on_bound:
+        status += " (" + "; ".join(d.on_bound) + ")"
+    if d.violations:
+        status += " (infeasible: " + "; ".join(d.violations) + ")"
+    return {"value": float(d.fun), **{c: values.get(c) for c in design_columns(topology)},
+            "status": status}
+
+
+# --- order and chains ------------------------------------------------------------------------------------
+
+def serpentine_order(shape) -> list[tuple[int, int, int]]:
+    """All cells (i_offset, i_amplitude, i_freq), each a neighbour of the one before: frequency up and
+    down in turn along each offset, the offsets turning at each amplitude."""
+    n_off, n_amp, n_freq = shape
+    order, row = [], 0
+    for ia in range(n_amp):
+        offsets = range(n_off) if ia % 2 == 0 else range(n_off - 1, -1, -1)
+        for io in offsets:
+            freqs = range(n_freq) if row % 2 == 0 else range(n_freq - 1, -1, -1)
+            order += [(io, ia, jf) for jf in freqs]
+            row += 1
+    return order
+
+
+def chains(shape, chain_cells: int = CHAIN_CELLS) -> list[list[tuple[int, int, int]]]:
+    """The serpentine order cut into chains of ``chain_cells`` cells (the last may be shorter)."""
+    order = serpentine_order(shape)
+    return [order[i:i + chain_cells] for i in range(0, len(order), chain_cells)]
+
+
+# --- executors -------------------------------------------------------------------------------------------
+
+class _InlineExecutor:
+    """One worker: the cells run in this process, one at a time (no pool to start)."""
+
+    def submit(self, fn, *args):
+        future = Future()
+        try:
+            future.set_result(fn(*args))
+        except Exception as exc:  # noqa: BLE001 - handed on through the future, as a pool does
+            future.set_exception(exc)
+        return future
+
+    def shutdown(self, wait=True, cancel_futures=False):
+        pass
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Local workers leave Ctrl-C to the parent, and exit when the parent is gone (e.g. SIGKILLed)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _local_executor(workers: int):
+    if workers == 1:
+        return _InlineExecutor()
+    import multiprocessing
+
+    # spawn: the workers do not inherit the parent's CasADi/IPOPT state or threads
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def _dask_executor(scheduler, workers: int | None):
+    """(executor, slots, client to close or None) for a Dask scheduler address or Client."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SpringOptError("--scheduler needs Dask: pip install 'spring_opt[dask]'") from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout="10s") if own else scheduler
+    except (OSError, TimeoutError) as exc:
+        raise SpringOptError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
+    threads = sum(client.nthreads().values())
+    if threads == 0 and not workers:
+        if own:
+            client.close()
+        raise SpringOptError(f"the Dask cluster at {scheduler} has no workers")
+    return client.get_executor(pure=False), workers or threads, client if own else None
+
+
+def _check_reachable(address: str) -> None:
+    """Fail at once, in one line, when nothing listens at a tcp:// scheduler address (Dask itself
+    retries until its timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if "://" not in address:
+        address = "tcp://" + address
+    parts = urlsplit(address)
+    if parts.scheme != "tcp" or parts.port is None:
+        return  # other protocols: left to Dask
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
+    except OSError as exc:
+        raise SpringOptError(f"cannot reach the Dask scheduler at {address} "
+                             f"({exc.strerror or exc})") from None
+
+
+def _stop(executor) -> None:
+    """Cancel what is queued and end local worker processes at once (their cells are in flight)."""
+    try:
+        executor.shutdown(wait=False, cancel_futures=True)
+    except Exception:  # noqa: BLE001 - best effort while stopping
+        pass
+    processes = getattr(executor, "_processes", None) or {}
+    for process in list(processes.values()):
+        if hasattr(process, "terminate"):
+            process.terminate()
+
+
+# --- progress --------------------------------------------------------------------------------------------
+
+class Progress:
+    """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate
+    counts from the first finished cell (worker start-up and NLP builds are not a per-cell cost)."""
+
+    def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2):
+        self.total, self.enabled, self.stream = total, enabled, stream or sys.stderr
+        self.every_s, self.last, self.done = every_s, 0.0, 0
+        self.first = None  # (time, cells) at the first finished cell
+
+    def update(self, done: int, force: bool = False) -> None:
+        now = time.perf_counter()
+        if self.first is None and done > 0:
+            self.first = (now, done)
+        self.done = done
+        if not self.enabled or (not force and now - self.last < self.every_s):
+            return
+        self.last = now
+        rate = 0.0
+        if self.first is not None and now > self.first[0] and done > self.first[1]:
+            rate = (done - self.first[1]) / (now - self.first[0])
+        left = (self.total - done) / rate if rate > 0 else math.nan
+        width = 24
+        filled = int(width * done / self.total) if self.total else width
+        bar = "#" * filled + "." * (width - filled)
+        self.stream.write(f"\r  {done}/{self.total} cells  [{bar}]  {rate:.2f} cells/s  "
+                          f"{_duration(left)} left ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.update(self.done, force=True)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--"
+    seconds = int(round(seconds))
+    if seconds >= 3600:
+        return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+# --- files -----------------------------------------------------------------------------------------------
+
+def _format(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value
+    value = float(value)
+    return "" if math.isnan(value) else repr(value)  # repr: reads back to the same float
+
+
+def _package_version() -> str:
+    try:
+        return version("spring_opt")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
+    """What a resumed run must share with the first (map.json)."""
+    return {
+        "problem": {"name": tmap.problem.name, "parameters": asdict(tmap.problem)},
+        "objective": tmap.objective,
+        "metric": tmap.metric,
+        "topologies": list(tmap.topologies),
+        "bounds": {"k_p": list(bounds.k_p), "theta_nl_deg": [math.degrees(b) for b in bounds.theta_nl_rad],
+                   "k_s": list(bounds.k_s)},
+        "ranges": {axis: {"spec": specs.get(axis), "values": [float(v) for v in values]}
+                   for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s))},
+        "chain_cells": chain_cells,
+        "columns": map_columns(tmap.topologies, tmap.objective),
+    }
+
+
+def _check_same(previous: dict, settings: dict, path: Path) -> None:
+    for key in ("problem", "objective", "topologies", "bounds", "chain_cells"):
+        if previous.get(key) != settings[key]:
+            raise SpringOptError(f"--resume: {path} was made with another {key.replace('_', ' ')}; "
+                                 f"use the same options or another output folder")
+    for axis in _AXES:
+        old = previous.get("ranges", {}).get(axis, {}).get("values")
+        new = settings["ranges"][axis]["values"]
+        if old is None or len(old) != len(new) or not np.allclose(old, new, rtol=1e-12, atol=1e-12):
+            raise SpringOptError(f"--resume: {path} was made with another {axis} range; "
+                                 f"use the same ranges or another output folder")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
+    """The rows of map.csv (header checked); a last row cut by a kill is dropped from the file."""
+    raw = path.read_bytes()
+    if raw and not raw.endswith(b"\n"):
+        cut = raw.rfind(b"\n") + 1
+        with open(path, "r+b") as f:
+            f.truncate(cut)
+        raw = raw[:cut]
+    reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+    header = next(reader, None)
+    if header is None:
+        return []
+    if header != columns:
+        raise SpringOptError(f"--resume: {path} has other columns than this map "
+                             f"(another objective or topologies?)")
+    rows = []
+    for line, row in enumerate(reader, 2):
+        if len(row) != len(columns):
+            raise SpringOptError(f"{path}, line {line}: {len(row)} fields, expected {len(columns)}")
+        rows.append(row)
+    return rows
+
+
+def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str) -> int:
+    try:
+        x = float(text)
+    except ValueError:
+        raise SpringOptError(f"{path}, line {line}: {axis} '{text}' is not a number") from None
+    hits = np.flatnonzero(np.isclose(values, x, rtol=1e-9, atol=1e-12))
+    if hits.size != 1:
+        raise SpringOptError(f"{path}, line {line}: {axis} {x:g} is not on this map's grid")
+    return int(hits[0])
+
+
+def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> None:
+    """Fill ``tmap`` from map.csv rows (the first of duplicated cells wins)."""
+    columns = map_columns(tmap.topologies, tmap.objective)
+    position = {c: i for i, c in enumerate(columns)}
+    axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
+    for line, row in enumerate(rows, 2):
+        index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES)))
+        if tmap.done[index]:
+            continue
+        per_topology = {}
+        try:
+            for t in tmap.topologies:
+                entry = {"value": _parse(row[position[f"{t}_{tmap.metric}"]]),
+                         "status": row[position[f"{t}_status"]]}
+                for c in design_columns(t):
+                    entry[c] = _parse(row[position[f"{t}_{c}"]])
+                per_topology[t] = entry
+        except ValueError as exc:
+            raise SpringOptError(f"{path}, line {line}: {exc}") from None
+        tmap.set_cell(index, per_topology)
+
+
+def _parse(text: str) -> float | None:
+    return None if text == "" else float(text)
+
+
+def read_map(out_dir) -> TopologyMap:
+    """The map in ``out_dir`` (map.json and map.csv), complete or not."""
+    out = Path(out_dir)
+    try:
+        meta = json.loads((out / MAP_JSON).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SpringOptError(f"{out / MAP_JSON}: cannot read ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise SpringOptError(f"{out / MAP_JSON}: not valid JSON ({exc})") from None
+    parameters = meta["problem"]["parameters"]
+    problem = Problem(**{f.name: parameters[f.name] for f in fields(Problem)})
+    axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
+    tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem)
+    tmap.wall_s = float(meta.get("wall_s", 0.0))
+    if (out / MAP_CSV).exists():
+        _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
+    return tmap
+
+
+# --- the sweep -------------------------------------------------------------------------------------------
+
+def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
+    a = np.atleast_1d(np.asarray(values, dtype=float))
+    if a.ndim != 1 or a.size == 0:
+        raise SpringOptError(f"{name}: give at least one value")
+    if not np.all(np.isfinite(a)):
+        raise SpringOptError(f"{name}: values must be finite")
+    if a.size > 1 and not np.all(np.diff(a) > 0):
+        raise SpringOptError(f"{name}: values must be strictly increasing")
+    if positive and a[0] <= 0:
+        raise SpringOptError(f"{name}: values must be positive, got {a[0]:g}")
+    if nonnegative and a[0] < 0:
+        raise SpringOptError(f"{name}: values must not be negative, got {a[0]:g}")
+    return a
+
+
+def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DEFAULT_TOPOLOGIES,
+                 objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
+                 workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
+                 chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
+                 on_start=None) -> TopologyMap:
+    """The optimal design of each topology on every cell of offsets × amplitudes × frequencies.
+
+    ``out_dir``: write map.csv (row by row), map.json and, once complete and with ``plots``, map.png and
+    map.pdf there. ``resume``: continue the map in ``out_dir`` (an existing map.csv is an error
+    without it). ``workers``: local processes (default: the cores; 1 runs in this process).
+    ``scheduler``: a Dask scheduler address (or ``distributed.Client``) instead of local processes;
+    ``workers`` then caps the cells in flight (default: the cluster's threads). ``progress``: a bar
+    on stderr (default: when stderr is a terminal). ``specs``: the range texts for map.json
+    (e.g. {"offset_deg": "0:60:1.5"}). ``on_start(pending_cells)`` is called once the map is set up.
+    Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
+    """
+    from .design import Bounds
+
+    offsets = _axis(offsets_deg, "offsets")
+    freqs = _axis(freqs_rad_s, "frequencies", positive=True)
+    amplitudes = _axis(amplitudes_deg, "amplitudes", nonnegative=True)
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = tuple(dict.fromkeys(check_topology(t) for t in topologies))
+    if not topologies:
+        raise SpringOptError("no topology to map")
+    bounds = bounds or Bounds()
+    if not (isinstance(chain_cells, int) and chain_cells >= 1):
+        raise SpringOptError(f"chain_cells must be a positive whole number, got {chain_cells!r}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise SpringOptError(f"workers must be a positive whole number, got {workers!r}")
+    if resume and out_dir is None:
+        raise SpringOptError("resume needs an output folder")
+    if isinstance(scheduler, str):
+        _check_reachable(scheduler)  # before any file is touched
+    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem)
+    settings = _settings(tmap, bounds, chain_cells, specs or {})
+    columns = settings["columns"]
+
+    out = csv_path = json_path = None
+    previous_wall, sessions, new_file = 0.0, 1, True
+    if out_dir is not None:
+        out = Path(out_dir)
+        if out.exists() and not out.is_dir():
+            raise SpringOptError(f"{out} exists and is not a folder")
+        csv_path, json_path = out / MAP_CSV, out / MAP_JSON
+        if csv_path.exists() and not resume:
+            raise SpringOptError(f"{csv_path} exists: continue it with --resume, or choose another folder")
+        if resume and csv_path.exists():
+            if not json_path.exists():
+                raise SpringOptError(f"--resume: {json_path} is missing, cannot check {csv_path}")
+            try:
+                previous = json.loads(json_path.read_text(encoding="utf-8"))
+            except json.JSONDecodeError as exc:
+                raise SpringOptError(f"{json_path}: not valid JSON ({exc})") from None
+            _check_same(previous, settings, json_path)
+            rows = _read_csv(csv_path, columns)
+            _load_rows(tmap, rows, csv_path)
+            previous_wall, sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
+            new_file = not rows and csv_path.stat().st_size == 0
+        out.mkdir(parents=True, exist_ok=True)
+
+    # the work: per chain, the cells up to its last missing one; only the missing ones are written
+    work = []
+    for chain in chains(tmap.shape, chain_cells):
+        missing = [not tmap.done[c] for c in chain]
+        if any(missing):
+            last = max(i for i, m in enumerate(missing) if m)
+            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
+    pending = sum(m for chain in work for _, m in chain)
+
+    t_start = time.perf_counter()
+    meta = dict(settings, version=_package_version(), cells_total=int(np.prod(tmap.shape)),
+                cells_done=tmap.cells_done, complete=tmap.complete, state="running",
+                wall_s=previous_wall, sessions=sessions,
+                workers=workers, scheduler=scheduler if isinstance(scheduler, str) else None)
+
+    def save_json(state):
+        if json_path is not None:
+            meta.update(state=state, cells_done=tmap.cells_done, complete=tmap.complete,
+                        wall_s=round(previous_wall + time.perf_counter() - t_start, 3))
+            _write_json(json_path, meta)
+
+    save_json("running")
+    if progress is None:
+        progress = sys.stderr.isatty()
+    bar = Progress(pending, bool(progress) and pending > 0)
+    if on_start is not None:
+        on_start(pending)
+
+    client = None
+    executor = None
+    csv_file = None
+    state = "failed"
+    try:
+        if work:
+            if scheduler is not None:
+                executor, slots, client = _dask_executor(scheduler, workers)
+            else:
+                slots = min(workers or default_workers(), len(work))
+                executor = _local_executor(slots)
+        if csv_path is not None:
+            csv_file = open(csv_path, "a", newline="", encoding="utf-8")
+            writer = csv.writer(csv_file, lineterminator="\n")
+            if new_file:
+                writer.writerow(columns)
+                csv_file.flush()
+        written, last_json = 0, time.perf_counter()
+        queue = iter(work)
+        active = {}  # future -> (chain, position in chain)
+
+        def submit(chain, position, warm):
+            cell = chain[position][0]
+            job = CellJob(problem, objective, topologies, bounds, cell, float(offsets[cell[0]]),
+                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm)
+            active[executor.submit(solve_cell, job)] = (chain, position)
+
+        def start_next_chain():
+            chain = next(queue, None)
+            if chain is not None:
+                submit(chain, 0, None)
+
+        for _ in range(slots if work else 0):
+            start_next_chain()
+        while active:
+            finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
+            for future in finished:
+                chain, position = active.pop(future)
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    raise SpringOptError("a worker process died (out of memory?); the finished cells "
+                                         "are kept: continue with --resume") from None
+                cell, emit = chain[position]
+                if emit:
+                    tmap.set_cell(cell, result["topologies"])
+                    if csv_file is not None:
+                        writer.writerow([_format(v) for v in tmap.cell_values(cell)])
+                        csv_file.flush()
+                    written += 1
+                if position + 1 < len(chain):
+                    submit(chain, position + 1, result["warm"])
+                else:
+                    start_next_chain()
+            bar.update(written)
+            if time.perf_counter() - last_json > JSON_EVERY_S:
+                save_json("running")
+                last_json = time.perf_counter()
+        state = "complete" if tmap.complete else "incomplete"
+    except KeyboardInterrupt:
+        state = "interrupted"
+        raise
+    finally:
+        bar.close()
+        if executor is not None:
+            if state in ("complete", "incomplete"):
+                executor.shutdown(wait=True)
+            else:
+                _stop(executor)
+        if client is not None:
+            client.close()
+        if csv_file is not None:
+            csv_file.close()
+        tmap.wall_s = previous_wall + time.perf_counter() - t_start
+        save_json(state)
+    if out is not None and plots and tmap.complete:
+        write_map_plots(tmap, out)
+    return tmap
+
+
+def write_map_plots(tmap: TopologyMap, out_dir) -> list[Path]:
+    """map.png and map.pdf in ``out_dir`` (plots.plot_topology_map)."""
+    from .plots import plot_topology_map
+
+    paths = [Path(out_dir) / "map.png", Path(out_dir) / "map.pdf"]
+    plot_topology_map(tmap, paths)
+    return paths
