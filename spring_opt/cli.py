@@ -366,3 +366,124 @@ def _print_study(study, plot_file) -> None:
                    f" per period{margin}.")
     if plot_file:
         click.echo(f"Landscape written to {plot_file}")
+
+
+# --- map and threshold (issue 4): self-contained ---------------------------------------------------------
+
+_RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one number")
+
+
+@cli.command("map")
+@click.option("--offset", "offset_text", required=True, metavar="RANGE",
+              help=f"Offsets θ_o [deg]: {_RANGE_HELP}.")
+@click.option("--freq", "freq_text", required=True, metavar="RANGE",
+              help=f"Frequencies ω [rad/s, not Hz]: {_RANGE_HELP}.")
+@click.option("--amplitude", "amplitude_text", default="15", show_default=True, metavar="RANGE",
+              help=f"Amplitudes θ_a [deg]: {_RANGE_HELP}.")
+@click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
+              help="all, or a comma list of pea, sea, spea, rigid.")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What each design minimises per period.")
+@_problem_option
+@click.option("--out", "out_dir", required=True, metavar="DIR",
+              help="Folder for map.csv, map.json, map.png and map.pdf (created if missing).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes [default: the number of cores]; with --scheduler, the "
+                   "cells in flight [default: the cluster's threads].")
+@click.option("--resume", is_flag=True, help="Continue the map in DIR: only its missing cells are computed.")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
+@click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
+def map_command(offset_text, freq_text, amplitude_text, topology_text, objective, problem_file, out_dir,
+                workers, resume, scheduler, quiet):
+    """Topology-selection map: the optimal design of each topology on every cell of offsets ×
+    amplitudes × frequencies, and which topology wins where.
+
+    Rows are appended to DIR/map.csv as cells finish, so an interrupted map loses only the cells in
+    flight; --resume continues it with the same values as an uninterrupted run.
+    """
+    import signal
+
+    from .ranges import parse_range
+    from .sweep import MAP_CSV, read_map, topology_map
+
+    offsets = parse_range(offset_text, "--offset")
+    freqs = parse_range(freq_text, "--freq")
+    amplitudes = parse_range(amplitude_text, "--amplitude")
+    if freqs[0] <= 0:
+        raise SpringOptError(f"--freq {freq_text}: frequencies must be positive")
+    if amplitudes[0] < 0:
+        raise SpringOptError(f"--amplitude {amplitude_text}: amplitudes must not be negative")
+    topologies = _parse_topologies(topology_text)
+    problem = load_problem(problem_file)
+    specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
+
+    def terminate(signum, frame):  # a kill: stop like Ctrl-C, so map.json says where the map stands
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
+                            workers=workers, resume=resume, scheduler=scheduler,
+                            progress=False if quiet else None, specs=specs)
+    except KeyboardInterrupt:
+        try:
+            done = read_map(out_dir)
+            kept = f"{done.cells_done} of {done.done.size} cells"
+        except SpringOptError:
+            kept = "the finished cells"
+        click.echo(f"error: interrupted; {kept} kept in {out_dir}/{MAP_CSV}: continue with --resume",
+                   err=True)
+        sys.exit(130)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    _print_map_summary(tmap, out_dir)
+
+
+def _print_map_summary(tmap, out_dir) -> None:
+    cells = tmap.done.size
+    click.echo(f"Map of {cells} cells on {tmap.problem.name} ({len(tmap.offsets_deg)} offsets × "
+               f"{len(tmap.amplitudes_deg)} amplitudes × {len(tmap.freqs_rad_s)} frequencies), minimising "
+               f"{tmap.metric}; {tmap.wall_s:.1f} s wall in all.")
+    wins = [(t, int((tmap.best == t).sum())) for t in tmap.topologies]
+    click.echo("Best: " + ", ".join(f"{t.upper()} in {n} cells" for t, n in wins if n) + ".")
+    for t in tmap.topologies:
+        status = tmap.status[t]
+        failed = int(sum(1 for s in status.ravel() if s not in ("fixed",) and not s.startswith("optimal")))
+        if failed:
+            click.echo(f"{t.upper()}: the solver did not report optimal in {failed} cells (see {t}_status).")
+    click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
+
+
+@cli.command()
+@click.option("--freq", "freq_rad_s", type=float, required=True, help="Frequency ω [rad/s] (not Hz).")
+@click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
+              help="Amplitude θ_a [deg].")
+@click.option("--offset-range", "offset_range", default="0:90", show_default=True, metavar="LO:HI",
+              help="Offsets θ_o searched [deg].")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What is compared (and what the optimal designs minimise).")
+@_problem_option
+@_json_option
+def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, as_json):
+    """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
+    paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
+    paper's 36°."""
+    from .ranges import parse_interval
+    from .threshold import pea_sea_threshold
+
+    lo, hi = parse_interval(offset_range, "--offset-range")
+    with warnings.catch_warnings():  # a failed solve shows in the scan, not as a traceback
+        warnings.simplefilter("ignore", RuntimeWarning)
+        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), load_problem(problem_file), objective)
+    if as_json:
+        _print_json(study.to_dict())
+        return
+    click.echo(f"PEA against SEA on {study.problem}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
+               f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective]}")
+    rows = [("optimal designs", study.optimal), ("paper's tuning rules", study.rules)]
+    for label, result in rows:
+        text = (f"PEA uses less above {result.threshold_deg:.2f} deg" if result.verdict == "crossing"
+                else result.message.split(": ", 1)[1])
+        click.echo(f"  {label:<22} {text}")
+    click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
