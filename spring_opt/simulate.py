@@ -1,0 +1,641 @@
+"""Forward dynamics of the actuators under the paper's controllers, to periodic steady state.
+
+The inverse model (model.py) assumes perfect tracking. Here the plant is driven by a motor current
+that a controller (controllers.py, eqs. 16-18) computes from measured states, integrated from rest
+until the motion is periodic; the electrical energy per period is then measured as the experiment
+measured it: start-up periods dropped, the rest averaged (docs/simulate.md).
+
+Plant: the structure of MODEL.md, solved for the accelerations instead of the current.
+
+    PEA, rigid  state (θ, θ̇); the gearbox shaft turns with the link (q = θ), J_out = J_l1 + J_l2,
+                rest = T_c sign θ̇ + ν θ̇ + Mgl sin θ + k_p (θ − θ_nl)  (eq. 2 + spring, T_c, ν summed)
+    SEA, SPEA   state (θ, θ̇, q, q̇); spring torque T_s = k_s (q − θ),
+                J_l2 θ̈ = T_s − T_c,l2 sign θ̇ − ν_l2 θ̇ − Mgl sin θ − k_p (θ − θ_nl)   (eq. 9, first line)
+                J_out = J_l1, rest = T_s + T_c,l1 sign q̇ + ν_l1 q̇
+
+and for both, at the gearbox output (speed v = q̇, acceleration a = q̈):
+
+    T_g = J_out a + rest,   J_mt n a + C T_g / n = k_t I − ν_m n v        (eqs. 1, 13)
+
+C of eq. (3) depends on the sign of T_g v, and T_g on a. Eliminating a gives
+T_g (1 + C J_out / (n² J_mt)) = T*, T* = J_out n (k_t I − ν_m n v) / (n² J_mt) + rest, so T_g has the
+sign of T* whatever C is: C = 1/η_tr if T* v > 0, else η_tr, and then T_g and a follow in closed form.
+
+Smoothing. sign(v) of the Coulomb terms becomes tanh(v / w); the gearbox switch is written
+C = (1/η + η)/2 + (1/η − η)/2 · sign(T*) · tanh(v / w), which is eq. (3) for w → 0 and makes C·T_g a
+smooth function of v (it stays continuous, with a kink, where T* crosses zero, so sign(T*) needs no
+smoothing). One width w, in rad/s, DEFAULT_SPEED_WIDTH_RAD_S = 1e-3; docs/simulate.md shows the energy
+converged to < 1e-4 at this width.
+
+Integrators. Continuous (ideal) feedback: CVODES (BDF, stiff-capable: the smoothing makes the plant
+stiff near every reversal) over the whole run, energies as quadratures. Sampled feedback (2 kHz, zero
+order hold): one fixed-step Radau IIA collocation step (order 3, A- and L-stable) per sampling interval, the
+sampled controller and sensors in between, chained by CasADi's mapaccum.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .controllers import pea_current, pole_placement_gains, sea_current
+from .errors import SpringOptError
+from .metrics import METRIC_NAMES
+from .model import Evaluation, evaluate, metrics_dict
+from .problem import Problem, load_problem
+from .topology import Design
+from .trajectory import Trajectory, sample_numeric
+
+#: Default error-dynamics pole ω_c (all poles at −ω_c) as a multiple of the task frequency ω: the
+#: loop's rejection of the periodic disturbances (friction, gearbox losses) goes with (ω/ω_c)^r, so a fixed
+#: ratio tracks every task about equally well (docs/simulate.md: tracking and energy against ω_c).
+DEFAULT_BANDWIDTH_PER_FREQ = 8.0
+#: Width w of tanh(v / w) for sign(v) and the gearbox switch [rad/s].
+DEFAULT_SPEED_WIDTH_RAD_S = 1e-3
+#: Periods averaged, as the experiment (at least ten), and start-up periods dropped before them.
+DEFAULT_PERIODS = 10
+DEFAULT_STARTUP_PERIODS = 5
+#: The reference's oscillation ramps up from zero over this many periods (C⁴ smooth): a start from rest.
+RAMP_PERIODS = 2
+#: Output samples per period in continuous mode (peaks and plots; energies are exact quadratures).
+SAMPLES_PER_PERIOD = 512
+#: Sampling intervals per mapaccum call in sampled mode (one Function, called block by block).
+CHUNK_STEPS = 2048
+#: CVODES tolerances; the energy per period is converged to ~1e-5 relative at these (docs/simulate.md).
+ABS_TOL = 1e-10
+REL_TOL = 1e-8
+
+#: Rows of ``Simulation.series`` besides time_s (the first ten named as model.SERIES_NAMES).
+SERIES_ROWS = (
+    "elec_power_W", "mech_power_W", "current_A", "voltage_V", "motor_speed_rad_s",
+    "gearbox_torque_Nm", "series_spring_torque_Nm", "parallel_spring_torque_Nm",
+    "link_speed_rad_s", "gearbox_speed_rad_s", "theta_rad", "theta_ref_rad",
+)
+#: Energy per period of each term of the balance ∫U I = Σ losses + Δ(stored) [J].
+BALANCE_TERMS = (
+    "copper_J", "motor_viscous_J", "gearbox_loss_J", "gearbox_shaft_friction_J", "link_friction_J",
+    "inductance_J",
+)
+_QUADRATURES = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_sq_A2s",
+                "tracking_sq_rad2s") + BALANCE_TERMS
+
+
+# --- sensors -----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Sensors:
+    """What the controller measures. The default is ideal: the true state, continuously.
+
+    ``sampling_hz``: the controller runs at this rate and holds its current in between (zero-order
+    hold); the paper's board runs at 2000 Hz. ``encoder_cpt``: counts per turn of the two incremental
+    encoders, one on the link (output) shaft for θ and one on the motor shaft for θ_m (so q = θ_m/n is
+    resolved n times finer); angles are rounded to the nearest count. The PEA's θ is read from the
+    motor encoder (θ = θ_m/n there). ``velocity_filter_s``: the speeds θ̇, θ_ṁ are first-order
+    backward differences of the sampled angles, then, if this time constant is > 0, low-passed by a
+    first-order filter (backward Euler). Quantisation and filtering need ``sampling_hz``.
+    """
+
+    sampling_hz: float | None = None
+    encoder_cpt: int | None = None
+    velocity_filter_s: float = 0.0
+
+    def __post_init__(self):
+        if self.sampling_hz is not None:
+            _positive("sampling rate", self.sampling_hz, "Hz")
+        if self.encoder_cpt is not None:
+            if isinstance(self.encoder_cpt, bool) or not isinstance(self.encoder_cpt, (int, np.integer)) \
+                    or self.encoder_cpt < 1:
+                raise SpringOptError(f"encoder counts per turn must be a positive integer, got {self.encoder_cpt!r}")
+        _finite("velocity filter time constant", self.velocity_filter_s)
+        if self.velocity_filter_s < 0:
+            raise SpringOptError(f"velocity filter time constant must not be negative, got {self.velocity_filter_s} s")
+        if self.sampling_hz is None and (self.encoder_cpt is not None or self.velocity_filter_s > 0):
+            raise SpringOptError("encoder quantisation and the velocity filter need a sampling rate")
+
+    @property
+    def ideal(self) -> bool:
+        return self.sampling_hz is None
+
+    def to_dict(self) -> dict:
+        return {"sampling_hz": self.sampling_hz, "encoder_cpt": self.encoder_cpt,
+                "velocity_filter_s": self.velocity_filter_s}
+
+
+def _finite(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise SpringOptError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise SpringOptError(f"{name} must be finite, got {value}")
+    return float(value)
+
+
+def _positive(name, value, unit):
+    value = _finite(name, value)
+    if value <= 0:
+        raise SpringOptError(f"{name} must be positive, got {value:g} {unit}")
+    return value
+
+
+# --- the plant ---------------------------------------------------------------------------------------
+
+def has_series_spring(topology: str) -> bool:
+    return topology in ("sea", "spea")
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """State derivative and instantaneous quantities of the forward model (symbols)."""
+
+    state_rate: object
+    gearbox_torque: object           # T_g [N·m]
+    gearbox_speed: object            # v = q̇ [rad/s]
+    link_speed: object               # θ̇ [rad/s]
+    series_spring_torque: object     # T_s [N·m] (PEA: the torque the link takes, as in the inverse model)
+    parallel_spring_torque: object   # k_p (θ − θ_nl) [N·m]
+    efficiency_factor: object        # C of eq. (3), smoothed
+    losses: dict                     # motor_viscous, gearbox_loss, gearbox_shaft_friction, link_friction [W]
+
+
+def _smooth_sign(speed, width):
+    return ca.tanh(speed / width)
+
+
+def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width) -> PlantOutput:
+    """Forward dynamics: state derivative for the motor current ``current`` [A] (see the module text).
+
+    ``state`` is (θ, θ̇) for PEA and rigid, (θ, θ̇, q, q̇) for SEA and SPEA; m_p = k_p θ_nl [N·m];
+    ``width`` [rad/s] smooths sign(v) and the gearbox switch.
+    """
+    p = problem
+    n = p.gear_ratio
+    parallel = k_p * state[0] - m_p
+    gravity = p.Mgl_Nm * ca.sin(state[0])
+    if has_series_spring(topology):
+        theta, theta_d, q, v = state[0], state[1], state[2], state[3]
+        series = k_s * (q - theta)
+        link_coulomb = p.T_c_l2_Nm * _smooth_sign(theta_d, width)
+        theta_dd = (series - link_coulomb - p.nu_l2_Nms_rad * theta_d - gravity - parallel) / p.J_l2_kg_m2
+        shaft_coulomb = p.T_c_l1_Nm * _smooth_sign(v, width)
+        rest = series + shaft_coulomb + p.nu_l1_Nms_rad * v
+        j_out = p.J_l1_kg_m2
+        link_loss = (link_coulomb + p.nu_l2_Nms_rad * theta_d) * theta_d
+        shaft_loss = (shaft_coulomb + p.nu_l1_Nms_rad * v) * v
+    else:
+        theta, v = state[0], state[1]
+        theta_d = v
+        sign_v = _smooth_sign(v, width)
+        rest = ((p.T_c_l1_Nm + p.T_c_l2_Nm) * sign_v + (p.nu_l1_Nms_rad + p.nu_l2_Nms_rad) * v
+                + gravity + parallel)
+        j_out = p.J_l_kg_m2
+        link_loss = (p.T_c_l2_Nm * sign_v + p.nu_l2_Nms_rad * v) * v
+        shaft_loss = (p.T_c_l1_Nm * sign_v + p.nu_l1_Nms_rad * v) * v
+
+    j_motor = n**2 * p.J_mt_kg_m2                              # motor + gearbox inertia at the output
+    force = n * (p.k_t_Nm_A * current - p.nu_m_Nms_rad * n * v)  # n (k_t I − ν_m θ̇_m)
+    t_star = j_out * force / j_motor + rest
+    mid, half = 0.5 * (1 / p.eta_tr + p.eta_tr), 0.5 * (1 / p.eta_tr - p.eta_tr)
+    c = mid + half * ca.sign(t_star) * _smooth_sign(v, width)
+    torque = t_star / (1 + c * j_out / j_motor)
+    acc = (force - c * torque) / j_motor
+
+    if has_series_spring(topology):
+        rate = ca.vertcat(theta_d, theta_dd, v, acc)
+    else:
+        rate = ca.vertcat(v, acc)
+        link_accel = acc
+        series = (p.J_l2_kg_m2 * link_accel + p.T_c_l2_Nm * _smooth_sign(v, width)
+                  + p.nu_l2_Nms_rad * v + gravity + parallel)
+    losses = {"motor_viscous": p.nu_m_Nms_rad * (n * v) ** 2, "gearbox_loss": (c - 1) * torque * v,
+              "gearbox_shaft_friction": shaft_loss, "link_friction": link_loss}
+    return PlantOutput(rate, torque, v, theta_d, series, parallel, c, losses)
+
+
+def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s) -> list[float]:
+    """The plant at rest at θ (SEA: the spring holds gravity and the parallel spring)."""
+    if not has_series_spring(topology):
+        return [theta_rad, 0.0]
+    hold = problem.Mgl_Nm * math.sin(theta_rad) + k_p * theta_rad - m_p
+    return [theta_rad, 0.0, theta_rad + hold / k_s, 0.0]
+
+
+# --- the reference ---------------------------------------------------------------------------------
+
+def _smoothstep(x, continuity: int = 4):
+    """0 → 1 on [0, 1] with the first ``continuity`` derivatives zero at both ends (polynomial)."""
+    m = continuity
+    s = 0
+    for k in range(m + 1):
+        s = s + math.comb(m + k, k) * math.comb(2 * m + 1, m - k) * (-x) ** k
+    return s * x ** (m + 1)
+
+
+def reference(trajectory_params, harmonics: int, t, order: int, ramp_s: float) -> list:
+    """θ_d and its first ``order`` time derivatives at time t (symbols).
+
+    θ_d = c_0 + s(t) (θ_task(t) − c_0): the task's oscillation faded in by a C⁴ smoothstep s over
+    ``ramp_s`` seconds (s = 1 after), so that the plant starts at rest at c_0 with a consistent reference.
+    """
+    omega, mean = trajectory_params[0], trajectory_params[1]
+    a = trajectory_params[2:2 + harmonics]
+    b = trajectory_params[2 + harmonics:2 + 2 * harmonics]
+    oscillation = 0
+    for h in range(1, harmonics + 1):
+        oscillation = oscillation + a[h - 1] * ca.cos(h * omega * t) + b[h - 1] * ca.sin(h * omega * t)
+    if ramp_s > 0:
+        fade = ca.if_else(t < ramp_s, _smoothstep(ca.fmin(ca.fmax(t / ramp_s, 0), 1)), 1)
+    else:
+        fade = 1
+    derivatives = [mean + fade * oscillation]
+    for _ in range(order):
+        derivatives.append(ca.jacobian(derivatives[-1], t))
+    return derivatives
+
+
+# --- the closed loop ------------------------------------------------------------------------------
+
+def _design_values(design: Design):
+    k_p, m_p, c_s = (float(v) for v in design.model_variables())
+    return k_p, m_p, (1.0 / c_s if c_s > 0 else 0.0)
+
+
+def _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward):
+    if has_series_spring(topology):
+        return sea_current(problem, k_s, k_p, m_p, desired, *measured, gains, feedforward)
+    return pea_current(problem, k_p, m_p, desired, *measured, gains, feedforward)
+
+
+def _instant_rows(problem, out: PlantOutput, current, voltage, theta, theta_ref):
+    """SERIES_ROWS at one instant (symbols)."""
+    n = problem.gear_ratio
+    return ca.vertcat(voltage * current, out.gearbox_torque * out.gearbox_speed, current, voltage,
+                      n * out.gearbox_speed, out.gearbox_torque, out.series_spring_torque,
+                      out.parallel_spring_torque, out.link_speed, out.gearbox_speed, theta, theta_ref)
+
+
+def _quadrature_rates(problem, out: PlantOutput, current, voltage, inductive_power, theta, theta_ref):
+    """Integrands of _QUADRATURES (symbols)."""
+    p_elec = voltage * current
+    p_mech = out.gearbox_torque * out.gearbox_speed
+    losses = out.losses
+    return ca.vertcat(p_elec, ca.fmax(p_elec, 0), ca.fmax(p_mech, 0), current**2, (theta_ref - theta) ** 2,
+                      problem.R_ohm * current**2, losses["motor_viscous"], losses["gearbox_loss"],
+                      losses["gearbox_shaft_friction"], losses["link_friction"], inductive_power)
+
+
+@dataclass(frozen=True)
+class _Run:
+    """Raw output of one closed-loop run."""
+
+    boundaries: np.ndarray    # cumulative quadratures at the period boundaries, (n_quad, periods + 1)
+    time_s: np.ndarray        # output times
+    rows: np.ndarray          # SERIES_ROWS at the output times
+    stored_J: np.ndarray      # stored energy (kinetic, springs, gravity) at the period boundaries
+
+
+def _stored_energy(problem: Problem, topology: str, k_p, m_p, k_s, states: np.ndarray) -> np.ndarray:
+    """Kinetic + spring + gravity energy of plant states (columns) [J], for the energy balance."""
+    p = problem
+    theta = states[0]
+    j_motor = p.gear_ratio**2 * p.J_mt_kg_m2
+    parallel = 0.5 * k_p * theta**2 - m_p * theta
+    gravity = -p.Mgl_Nm * np.cos(theta)
+    if has_series_spring(topology):
+        theta_d, q, v = states[1], states[2], states[3]
+        kinetic = 0.5 * p.J_l2_kg_m2 * theta_d**2 + 0.5 * (p.J_l1_kg_m2 + j_motor) * v**2
+        return kinetic + 0.5 * k_s * (q - theta) ** 2 + parallel + gravity
+    v = states[1]
+    return 0.5 * (p.J_l_kg_m2 + j_motor) * v**2 + parallel + gravity
+
+
+def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _Run:
+    topology = design.topology
+    k_p, m_p, k_s = _design_values(design)
+    nx = 4 if has_series_spring(topology) else 2
+    order = len(gains)
+    x = ca.SX.sym("x", nx)
+    t = ca.SX.sym("t")
+    traj = ca.SX.sym("trajectory", task.parameters().size)
+    desired = reference(traj, task.harmonics, t, order, ramp_s)
+    measured = [x[i] for i in range(nx)]
+    law = _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward)
+    current = law.current
+    out = plant(problem, topology, x, current, k_p, m_p, k_s, width)
+    current_rate = ca.jtimes(current, x, out.state_rate) + ca.jacobian(current, t)
+    n = problem.gear_ratio
+    inductive = problem.L_H * current_rate
+    voltage = inductive + problem.R_ohm * current + problem.k_t_Nm_A * n * out.gearbox_speed  # eq. (13)
+    quad = _quadrature_rates(problem, out, current, voltage, inductive * current, x[0], desired[0])
+    rows = ca.Function("rows", [x, t, traj], [_instant_rows(problem, out, current, voltage, x[0], desired[0])])
+
+    period = task.period_s
+    grid = np.linspace(0.0, n_periods * period, n_periods * SAMPLES_PER_PERIOD + 1)
+    integrator = ca.integrator("closed_loop", "cvodes", {"x": x, "p": traj, "t": t, "ode": out.state_rate,
+                                                          "quad": quad}, 0.0, grid[1:],
+                               {"abstol": ABS_TOL, "reltol": REL_TOL, "max_num_steps": 200000,
+                                "quad_err_con": True})
+    x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
+    try:
+        result = integrator(x0=x0, p=task.parameters())
+    except RuntimeError as exc:  # CVODES gave up: report it as one line
+        raise SpringOptError(f"the closed-loop simulation failed ({str(exc).splitlines()[-1]})") from None
+    states = np.hstack([np.array(x0)[:, None], np.asarray(result["xf"])])
+    quads = np.hstack([np.zeros((len(_QUADRATURES), 1)), np.asarray(result["qf"])])
+    values = np.asarray(rows.map(grid.size)(states, grid[None, :], np.tile(task.parameters()[:, None],
+                                                                          (1, grid.size))))
+    at = np.arange(0, grid.size, SAMPLES_PER_PERIOD)
+    return _Run(quads[:, at], grid, values,
+                _stored_energy(problem, topology, k_p, m_p, k_s, states[:, at]))
+
+
+def _quantise(angle, cpt):
+    if cpt is None:
+        return angle
+    step = 2 * math.pi / cpt
+    return ca.floor(angle / step + 0.5) * step
+
+
+def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _Run:
+    topology = design.topology
+    k_p, m_p, k_s = _design_values(design)
+    series = has_series_spring(topology)
+    nx = 4 if series else 2
+    na = nx // 2        # measured angles: θ (PEA: from θ_m); SEA: θ and q = θ_m / n
+    order = len(gains)
+    n = problem.gear_ratio
+    dt = 1.0 / sensors.sampling_hz
+    n_par = task.parameters().size
+
+    # The plant over one sampling interval with the current held; local time τ ∈ [0, dt].
+    x = ca.SX.sym("x", nx)
+    held = ca.SX.sym("I")
+    t_k = ca.SX.sym("t_k")
+    tau = ca.SX.sym("tau")
+    traj = ca.SX.sym("trajectory", n_par)
+    out = plant(problem, topology, x, held, k_p, m_p, k_s, width)
+    voltage = problem.R_ohm * held + problem.k_t_Nm_A * n * out.gearbox_speed  # L dI/dt = 0 between samples
+    theta_ref = reference(traj, task.harmonics, t_k + tau, 0, ramp_s)[0]
+    quad = _quadrature_rates(problem, out, held, voltage, 0, x[0], theta_ref)
+    interval = ca.integrator("hold", "collocation",
+                             {"x": x, "p": ca.vertcat(held, t_k, traj), "t": tau, "ode": out.state_rate,
+                              "quad": quad}, 0.0, dt,
+                             {"number_of_finite_elements": 1, "interpolation_order": 2,
+                              "collocation_scheme": "radau", "rootfinder": "fast_newton",
+                              "simplify": True})
+
+    # The controller at the sample instant t_k: sensors, differentiation, eq. (16) or (17).
+    memory = ca.SX.sym("memory", nx + 2 * na)   # plant state, previous measured angles, filtered speeds
+    xs, previous, speeds = memory[:nx], memory[nx:nx + na], memory[nx + na:]
+    if series:
+        angles = ca.vertcat(_quantise(xs[0], sensors.encoder_cpt),
+                            _quantise(n * xs[2], sensors.encoder_cpt) / n)
+    else:
+        angles = ca.vertcat(_quantise(n * xs[0], sensors.encoder_cpt) / n)
+    raw = (angles - previous) / dt
+    alpha = dt / (sensors.velocity_filter_s + dt)
+    speeds_next = speeds + alpha * (raw - speeds)
+    desired = reference(traj, task.harmonics, t_k, order, ramp_s)
+    measured = [angles[0], speeds_next[0]] + ([angles[1], speeds_next[1]] if series else [])
+    law = _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward)
+    out_k = plant(problem, topology, xs, law.current, k_p, m_p, k_s, width)
+    voltage_k = problem.R_ohm * law.current + problem.k_t_Nm_A * n * out_k.gearbox_speed
+    rows_k = _instant_rows(problem, out_k, law.current, voltage_k, xs[0], desired[0])
+    controller = ca.Function("controller", [memory, t_k, traj],
+                             [law.current, ca.vertcat(angles, speeds_next), rows_k])
+
+    mem = ca.MX.sym("memory", nx + 2 * na)
+    tk = ca.MX.sym("t_k")
+    par = ca.MX.sym("trajectory", n_par)
+    current_k, sensed, rows_mx = controller(mem, tk, par)
+    step_out = interval(x0=mem[:nx], p=ca.vertcat(current_k, tk, par))
+    step = ca.Function("step", [mem, tk, par],
+                       [ca.vertcat(step_out["xf"], sensed), ca.vertcat(rows_mx, step_out["qf"])])
+
+    period = task.period_s
+    n_steps = int(math.ceil(n_periods * period / dt)) + 1
+    times = np.arange(n_steps) * dt
+    x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
+    angles0 = [x0[0], x0[2]] if series else [x0[0]]
+    chunk = min(n_steps, CHUNK_STEPS)
+    run = step.mapaccum("run", chunk)
+    start = np.array(x0 + angles0 + [0.0] * na)
+    memory_parts, output_parts = [start[:, None]], []
+    par_block = np.tile(task.parameters()[:, None], (1, chunk))
+    for first in range(0, n_steps, chunk):
+        block_times = first * dt + np.arange(chunk) * dt
+        mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
+        memory_parts.append(np.asarray(mem_block))
+        output_parts.append(np.asarray(out_block))
+    memories = np.hstack(memory_parts)[:, :n_steps + 1]
+    outputs = np.hstack(output_parts)[:, :n_steps]
+    rows = outputs[:len(SERIES_ROWS)]
+    increments = outputs[len(SERIES_ROWS):]
+    if not np.all(np.isfinite(outputs)):
+        raise SpringOptError("the sampled closed loop diverged (try a lower --gains-bandwidth)")
+
+    # Cumulative quadratures at the sample instants, then at the period boundaries (linear between).
+    cumulative = np.hstack([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)])
+    edges = np.append(times, n_steps * dt)
+    bounds = np.arange(n_periods + 1) * period
+    at_bounds = np.vstack([np.interp(bounds, edges, c) for c in cumulative])
+    # The held current jumps at every sample: each jump puts L Δ(I²)/2 into the inductance. Their sum
+    # over a period telescopes to L (I_end² − I_start²)/2 (docs/simulate.md).
+    current = rows[SERIES_ROWS.index("current_A")]
+    held_at = np.interp(bounds, times, current)
+    inductance = problem.L_H * 0.5 * (held_at**2 - held_at[0] ** 2)
+    at_bounds[_QUADRATURES.index("energy_elec_J")] += inductance
+    at_bounds[_QUADRATURES.index("inductance_J")] += inductance
+    states_at = np.vstack([np.interp(bounds, edges, memories[i]) for i in range(nx)])
+    return _Run(at_bounds, times, rows, _stored_energy(problem, topology, k_p, m_p, k_s, states_at))
+
+
+# --- open loop -------------------------------------------------------------------------------------
+
+def open_loop(design: Design, problem, period_s: float, time_s, current_A, initial_state, duration_s: float,
+              n_out: int = 257, speed_width_rad_s: float = DEFAULT_SPEED_WIDTH_RAD_S) -> dict:
+    """The plant driven by a prescribed periodic current, no controller.
+
+    ``current_A`` samples one period at ``time_s`` (in [0, period_s)); it is extended periodically and
+    interpolated linearly. Integrates from ``initial_state`` at t = time_s[0] for ``duration_s`` and
+    returns ``time_s`` and the plant ``states`` (rows θ, θ̇ [, q, q̇]) at ``n_out`` uniform times.
+    Feeding it model.time_series' current checks forward against inverse dynamics without a controller.
+    """
+    problem = load_problem(problem)
+    k_p, m_p, k_s = _design_values(design)
+    nx = 4 if has_series_spring(design.topology) else 2
+    samples_t = np.asarray(time_s, dtype=float)
+    samples_i = np.asarray(current_A, dtype=float)
+    if len(initial_state) != nx:
+        raise SpringOptError(f"a {design.topology} plant has {nx} states, got {len(initial_state)}")
+    grid = np.concatenate([samples_t[-1:] - period_s, samples_t, samples_t[:1] + period_s])
+    values = np.concatenate([samples_i[-1:], samples_i, samples_i[:1]])
+    table = ca.interpolant("current", "linear", [grid], values)
+    x = ca.SX.sym("x", nx)
+    t = ca.SX.sym("t")
+    current = table(ca.fmod(t, period_s))
+    out = plant(problem, design.topology, x, current, k_p, m_p, k_s, speed_width_rad_s)
+    t0 = float(samples_t[0])
+    times = t0 + np.linspace(0.0, duration_s, n_out)
+    integrator = ca.integrator("open_loop", "cvodes", {"x": x, "t": t, "ode": out.state_rate}, t0, times[1:],
+                               {"abstol": ABS_TOL, "reltol": REL_TOL, "max_num_steps": 200000})
+    states = np.asarray(integrator(x0=list(initial_state))["xf"])
+    return {"time_s": times, "states": np.hstack([np.asarray(initial_state, dtype=float)[:, None], states])}
+
+
+# --- the result ------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Simulation:
+    """A design under its controller on a task, at periodic steady state.
+
+    ``metrics`` has evaluate's names, each the mean over the averaged periods; ``inverse`` is the
+    exact inverse-dynamics evaluation of the same design and task.
+    """
+
+    design: Design
+    task: Trajectory
+    problem: Problem
+    sensors: Sensors
+    bandwidth_rad_s: float
+    gains: tuple
+    feedforward: bool
+    startup_periods: int
+    periods: int
+    metrics: dict
+    tracking_rms_rad: float
+    tracking_peak_rad: float
+    period_energy_elec_J: np.ndarray = field(repr=False)   # every period, start-up included
+    balance_J: dict = field(repr=False)                    # per-period means of BALANCE_TERMS, stored, residual
+    series: dict = field(repr=False)                       # over the averaged periods
+    inverse: Evaluation = field(repr=False)
+    coulomb_step_term_J: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def energy_change(self) -> float:
+        """Largest period-to-period change of the electrical energy over the averaged periods, relative."""
+        e = self.period_energy_elec_J[self.startup_periods:]
+        if e.size < 2:
+            return 0.0
+        return float(np.max(np.abs(np.diff(e))) / max(abs(np.mean(e)), 1e-300))
+
+    @property
+    def energy_relative_to_inverse(self) -> float:
+        """(simulated − inverse-dynamics) / inverse-dynamics net electrical energy per period."""
+        inv = self.inverse.metrics["energy_elec_J"]
+        return (self.metrics["energy_elec_J"] - inv) / abs(inv)
+
+    def to_dict(self) -> dict:
+        inv = self.inverse.metrics["energy_elec_J"]
+        return {
+            "topology": self.design.topology,
+            "design": self.design.to_dict(),
+            "task": self.task.to_dict(),
+            "problem": self.problem.name,
+            "metrics": self.metrics,
+            "tracking_rms_deg": math.degrees(self.tracking_rms_rad),
+            "tracking_peak_deg": math.degrees(self.tracking_peak_rad),
+            "inverse_dynamics": {
+                "energy_elec_J": inv,
+                "relative_difference": self.energy_relative_to_inverse,
+                "coulomb_step_term_J": self.coulomb_step_term_J,
+                "energy_elec_sum_of_losses_J": inv - self.coulomb_step_term_J,
+            },
+            "controller": {"bandwidth_rad_s": self.bandwidth_rad_s,
+                           "gains": {f"R{k}": g for k, g in enumerate(self.gains)},
+                           "feedforward": self.feedforward},
+            "sensors": self.sensors.to_dict(),
+            "periods": {"startup": self.startup_periods, "averaged": self.periods,
+                        "energy_change_max": self.energy_change},
+            "energy_balance_J": self.balance_J,
+            "wall_s": self.wall_s,
+        }
+
+
+def coulomb_step_term(design: Design, task: Trajectory, problem: Problem, n_samples: int = 4096) -> float:
+    """The term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt that the inverse model's energy per period contains
+    because it differentiates the SEA spring deflection without the Coulomb step (docs/model.md,
+    departure 5) [J]; 0 for PEA and rigid. inverse − this = the sum of the inverse model's losses."""
+    k_p, m_p, c_s = design.model_variables()
+    if c_s == 0 or problem.T_c_l2_Nm == 0:
+        return 0.0
+    d = sample_numeric(task, n_samples)
+    p = problem
+    load = p.J_l2_kg_m2 * d[2] + p.nu_l2_Nms_rad * d[1] + p.Mgl_Nm * np.sin(d[0]) + k_p * d[0] - m_p
+    rate = p.J_l2_kg_m2 * d[3] + p.nu_l2_Nms_rad * d[2] + (p.Mgl_Nm * np.cos(d[0]) + k_p) * d[1]
+    return float(c_s * p.T_c_l2_Nm * np.sum(np.sign(d[1]) * rate) * task.period_s / n_samples)
+
+
+def simulate(design: Design, task: Trajectory, problem=None, *,
+             bandwidth_rad_s: float | None = None, periods: int = DEFAULT_PERIODS,
+             startup_periods: int = DEFAULT_STARTUP_PERIODS, sensors: Sensors | None = None,
+             feedforward: bool = True, speed_width_rad_s: float = DEFAULT_SPEED_WIDTH_RAD_S) -> Simulation:
+    """Run ``design`` under its controller (eq. 16 or 17 with eq. 18) on ``task`` to periodic steady state.
+
+    The plant starts at rest at the task's mean angle; the reference's oscillation fades in over
+    RAMP_PERIODS periods. ``startup_periods`` periods are dropped and the next ``periods`` averaged.
+    Gains place every error-dynamics pole at −``bandwidth_rad_s``, by default
+    DEFAULT_BANDWIDTH_PER_FREQ times the task's (fundamental) frequency.
+    """
+    started = time.perf_counter()
+    problem = load_problem(problem)
+    sensors = Sensors() if sensors is None else sensors
+    if bandwidth_rad_s is None:
+        bandwidth_rad_s = DEFAULT_BANDWIDTH_PER_FREQ * task.freq_rad_s
+    bandwidth = _positive("gains bandwidth", bandwidth_rad_s, "rad/s")
+    width = _positive("speed width", speed_width_rad_s, "rad/s")
+    for name, value, low in (("periods", periods, 1), ("start-up periods", startup_periods, RAMP_PERIODS)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise SpringOptError(f"{name} must be an integer >= {low}, got {value!r}")
+    order = 4 if has_series_spring(design.topology) else 2
+    gains = pole_placement_gains(order, bandwidth)
+    ramp_s = RAMP_PERIODS * task.period_s
+    total = startup_periods + periods
+    if sensors.ideal:
+        run = _run_continuous(problem, design, task, gains, feedforward, width, total, ramp_s)
+    else:
+        run = _run_sampled(problem, design, task, gains, feedforward, width, total, ramp_s, sensors)
+
+    per_period = np.diff(run.boundaries, axis=1)          # (n_quad, total)
+    kept = slice(startup_periods, total)
+    mean = {name: float(np.mean(per_period[i, kept])) for i, name in enumerate(_QUADRATURES)}
+    period_s = task.period_s
+    in_kept = (run.time_s >= startup_periods * period_s - 1e-12) & (run.time_s < total * period_s - 1e-12)
+    rows = {name: run.rows[i, in_kept] for i, name in enumerate(SERIES_ROWS)}
+    times = run.time_s[in_kept]
+    peaks = _period_peaks(rows, times, period_s, startup_periods, periods)
+    values = [mean["energy_elec_J"], mean["energy_elec_noregen_J"], mean["energy_mech_J"],
+              peaks["mech_power_W"], math.sqrt(max(mean["current_sq_A2s"], 0.0) / period_s),
+              peaks["current_A"], peaks["voltage_V"], peaks["motor_speed_rad_s"],
+              peaks["gearbox_torque_Nm"], peaks["series_spring_torque_Nm"],
+              peaks["parallel_spring_torque_Nm"]]
+    metrics = metrics_dict(design, np.array(values))
+
+    stored = float(np.mean(np.diff(run.stored_J)[kept]))
+    balance = {name: mean[name] for name in BALANCE_TERMS}
+    balance["stored_change_J"] = stored
+    balance["residual_J"] = mean["energy_elec_J"] - sum(balance.values())
+    error = rows["theta_ref_rad"] - rows["theta_rad"]
+    series = {"time_s": times} | rows
+    inverse = evaluate(design, task, problem)
+    return Simulation(
+        design=design, task=task, problem=problem, sensors=sensors, bandwidth_rad_s=bandwidth,
+        gains=gains, feedforward=feedforward, startup_periods=startup_periods, periods=periods,
+        metrics=metrics, tracking_rms_rad=math.sqrt(max(mean["tracking_sq_rad2s"], 0.0) / period_s),
+        tracking_peak_rad=float(np.max(np.abs(error))), period_energy_elec_J=per_period[0].copy(),
+        balance_J=balance, series=series, inverse=inverse,
+        coulomb_step_term_J=coulomb_step_term(design, task, problem),
+        wall_s=time.perf_counter() - started)
+
+
+def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, count: int) -> dict:
+    """max |row| within each averaged period, averaged over the periods."""
+    index = np.floor(times / period_s + 1e-9).astype(int) - first
+    peaks = {}
+    for name, row in rows.items():
+        per = [np.max(np.abs(row[index == k])) for k in range(count) if np.any(index == k)]
+        peaks[name] = float(np.mean(per))
+    return peaks
