@@ -487,3 +487,98 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
                 else result.message.split(": ", 1)[1])
         click.echo(f"  {label:<22} {text}")
     click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
+
+
+# --- simulate (issue 6): self-contained --------------------------------------------------------------
+
+_SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
+                  "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
+
+
+@cli.command()
+@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
+@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
+@click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
+@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@_task_options
+@_problem_option
+@click.option("--gains-bandwidth", "bandwidth_rad_s", type=float,
+              help="Error-dynamics pole ω_c [rad/s]: every pole at −ω_c  [default: 8 × --freq].")
+@click.option("--periods", type=int, default=10, show_default=True,
+              help="Periods averaged after the start-up periods.")
+@click.option("--startup-periods", type=int, default=5, show_default=True,
+              help="Start-up periods dropped (the task fades in over the first 2).")
+@click.option("--sampling-hz", "sampling_hz", type=float,
+              help="Run the controller at this rate with a zero-order hold (the paper: 2000) "
+                   "[default: continuous, ideal sensors].")
+@click.option("--encoder-cpt", "encoder_cpt", type=int,
+              help="Encoder counts per turn on the link and the motor shaft (needs --sampling-hz).")
+@click.option("--velocity-filter-ms", "velocity_filter_ms", type=float, default=0.0, show_default=True,
+              help="Time constant of a first-order low-pass after the backward-difference speeds [ms].")
+@click.option("--no-feedforward", is_flag=True, help="Drop the model terms of eq. (16)/(17) (feedback only).")
+@_json_option
+@click.option("--plot", "plot_file", metavar="FILE",
+              help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
+def simulate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude_deg, problem_file,
+             bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
+             no_feedforward, as_json, plot_file):
+    """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
+    state; energy per period measured as the experiment does, beside inverse dynamics."""
+    from .simulate import Sensors, simulate as run_simulation
+
+    problem = load_problem(problem_file)
+    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
+        if value is not None and not math.isfinite(value):
+            raise SpringOptError(f"{name} must be finite, got {value}")
+    design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
+    sensors = Sensors(sampling_hz=sampling_hz, encoder_cpt=encoder_cpt,
+                      velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
+                         startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
+    if plot_file is not None:
+        from .model import time_series
+        from .plots import plot_simulation
+        plot_simulation(sim, plot_file, inverse=time_series(design, task, problem))
+    if as_json:
+        _print_json(sim.to_dict())
+        return
+    _print_simulation(sim, plot_file)
+
+
+def _simulate_number(name: str, value: float) -> float:
+    if not math.isfinite(value):
+        raise SpringOptError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _print_simulation(sim, plot_file) -> None:
+    t = sim.task.to_dict()
+    s = sim.sensors
+    feedback = ("ideal continuous feedback" if s.ideal else
+                f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
+                + (f", speed filter {1e3 * s.velocity_filter_s:g} ms" if s.velocity_filter_s else ""))
+    click.echo(f"{sim.design.topology.upper()} on {sim.problem.name} under eq. "
+               f"{'(17)' if len(sim.gains) == 4 else '(16)'}{'' if sim.feedforward else ' without its model terms'}: "
+               f"offset {t['offset_deg']:g} deg, amplitude {t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s; "
+               f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
+    click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
+               f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
+    rows = [("quantity", "closed loop", "inverse dyn.", "unit"),
+            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), "0", "deg"),
+            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), "0", "deg")]
+    for key in _SIMULATE_ROWS:
+        label, unit = _METRIC_LABELS[key]
+        rows.append((label, _format(sim.metrics[key]), _format(sim.inverse.metrics[key]), unit))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    for r in rows:
+        click.echo(f"{r[0]:<{widths[0]}}  {r[1]:>{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]}".rstrip())
+    click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
+    if sim.coulomb_step_term_J:
+        click.echo(f"The inverse model's energy includes {sim.coulomb_step_term_J:+.4g} J from the neglected "
+                   f"Coulomb step in the spring deflection (docs/model.md); its losses sum to "
+                   f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
+    if plot_file:
+        click.echo(f"Plot written to {plot_file}")
