@@ -218,7 +218,8 @@ def test_without_feedforward_tracking_is_worse(name, offset, freq, problem, band
 def test_smoothing_width_does_not_change_the_energy(name, offset, freq):
     default = run(name, offset, freq)                                  # w = 1e-3 rad/s
     finer = run(name, offset, freq, speed_width_rad_s=1e-5)
-    # measured 1e-5 (PEA) and 5e-5 (SEA) relative; CVODES needs no wider smoothing than this
+    # measured 1e-5 (PEA) and 1.1e-4 (SEA) relative to w = 1e-5; CVODES needs no wider smoothing.
+    # (Wider does matter for the SEA: w = 0.1 rad/s softens the link's friction reversal, −17 %.)
     assert finer.metrics["energy_elec_J"] == pytest.approx(default.metrics["energy_elec_J"], rel=2e-4)
 
 
@@ -233,7 +234,7 @@ def test_sampling_at_2khz_changes_little(name, offset, freq, rtol):
     sampled = run(name, offset, freq, periods=3, sensors=Sensors(sampling_hz=2000.0))
     assert sampled.metrics["energy_elec_J"] == pytest.approx(continuous.metrics["energy_elec_J"], rel=rtol)
     assert sampled.tracking_rms_rad == pytest.approx(continuous.tracking_rms_rad, rel=0.1)
-    assert sampled.energy_change < 1e-3  # quasi-periodic (2 kHz is not a multiple of ω/2π); measured 1e-5
+    assert sampled.energy_change < 1e-3  # quasi-periodic (2 kHz is not a multiple of ω/2π); measured 6e-5
 
 
 def test_pea_with_encoders_and_differentiator():
@@ -251,7 +252,7 @@ def test_pea_with_encoders_and_differentiator():
 
 def test_sea_link_encoder_quantisation_is_amplified():
     """The SEA's θ̇ comes from the link encoder; eq. (17) multiplies its noise by J_dr J_l2 R_1 /(k_s k_t)
-    (≈ 500 A per rad/s at 56 rad/s). With 2000 counts per turn and backward differences the current
+    (73 A per rad/s at ω_c = 30 rad/s). With 2000 counts per turn and backward differences the current
     noise dominates the energy: a limit of the paper's sensor set with this controller, reported here."""
     s = run("sea-paper", 0, 7, periods=2, bandwidth_rad_s=30.0, sensors=Sensors(2000.0, 2000))
     ideal = run("sea-paper", 0, 7, bandwidth_rad_s=30.0)
@@ -263,7 +264,7 @@ def test_general_periodic_trajectory():
     trajectory = so.Trajectory(6.0, deg(5), (deg(2), 0.0), (deg(12), deg(3)))
     s = simulate(PEA_PAPER, trajectory, PROBLEM, periods=3)
     assert math.degrees(s.tracking_rms_rad) < 0.5
-    assert abs(s.energy_relative_to_inverse) < 0.03   # measured −1.4 %
+    assert abs(s.energy_relative_to_inverse) < 0.03   # measured −0.6 %, tracking 0.07 deg
 
 
 def test_coulomb_step_term_is_the_turning_point_formula():

@@ -1,0 +1,154 @@
+"""The tables docs/simulate.md quotes: closed loop against inverse dynamics.
+
+    python benchmarks/simulate_tables.py
+
+Prints markdown: the operating points at the default bandwidth, the trend with the bandwidth, the
+SEA's energy balance, the smoothing width, the sensor options, and the run time of one call.
+This is a report, not a test: it never fails.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import spring_opt as so
+from spring_opt.natural import no_load_angle
+from spring_opt.simulate import Sensors, simulate
+
+deg = math.radians
+P = so.load_problem()
+NO_LINK_COULOMB = P.replace(T_c_l2_Nm=0.0)
+PEA_PAPER = so.Design.from_values("pea", k_p=4.5, theta_nl_rad=no_load_angle(P, 4.5, deg(10)))
+SEA_PAPER = so.Design.from_values("sea", k_s=4.0)
+
+
+def task(offset, freq, amplitude=15.0):
+    return so.Trajectory.sinusoid(deg(offset), deg(amplitude), freq)
+
+
+CASES = [
+    ("PEA k_p=4.5, θ_nl=19.67° (eq. 7), 10°, 5 rad/s", PEA_PAPER, task(10, 5), P),
+    ("PEA k_p=6, θ_nl=17.3°, 10°, 7 rad/s", so.Design.from_values("pea", k_p=6.0, theta_nl_rad=deg(17.3)), task(10, 7), P),
+    ("PEA k_p=4.5, θ_nl=10° (detuned), 30°, 4 rad/s", so.Design.from_values("pea", k_p=4.5, theta_nl_rad=deg(10)), task(30, 4), P),
+    ("rigid, 20°, 9 rad/s, θ_a=10°", so.Design.from_values("rigid"), task(20, 9, 10), P),
+    ("SEA k_s=4, 0°, 7 rad/s", SEA_PAPER, task(0, 7), P),
+    ("SEA k_s=4, 30°, 5 rad/s", SEA_PAPER, task(30, 5), P),
+    ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), P),
+    ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), P),
+    ("SEA k_s=4, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB),
+    ("SEA k_s=4, 30°, 5 rad/s, T_c,l2 = 0", SEA_PAPER, task(30, 5), NO_LINK_COULOMB),
+    ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°, T_c,l2 = 0", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), NO_LINK_COULOMB),
+    ("SPEA (as above), 30°, 5 rad/s, T_c,l2 = 0", so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), NO_LINK_COULOMB),
+]
+
+
+def operating_points():
+    print("| case | ω_c [rad/s] | tracking RMS [deg] | closed loop [J] | inverse [J] | difference | inverse losses [J] |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for label, design, trajectory, problem in CASES:
+        s = simulate(design, trajectory, problem)
+        inv = s.inverse.metrics["energy_elec_J"]
+        losses = f"{inv - s.coulomb_step_term_J:.4f}" if s.coulomb_step_term_J else "= inverse"
+        print(f"| {label} | {s.bandwidth_rad_s:g} | {math.degrees(s.tracking_rms_rad):.3f} | "
+              f"{s.metrics['energy_elec_J']:.4f} | {inv:.4f} | {100 * s.energy_relative_to_inverse:+.2f} % | {losses} |")
+
+
+def bandwidth_trend():
+    rows = [("PEA paper, 10°, 5 rad/s", PEA_PAPER, task(10, 5), P),
+            ("SEA paper, 0°, 7 rad/s", SEA_PAPER, task(0, 7), P),
+            ("SEA paper, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB)]
+    widths = (10.0, 20.0, 30.0, 40.0, 56.0, 80.0, 120.0)
+    print("| case | " + " | ".join(f"ω_c = {w:g}" for w in widths) + " |")
+    print("|---|" + "---:|" * len(widths))
+    for label, design, trajectory, problem in rows:
+        cells = []
+        for w in widths:
+            s = simulate(design, trajectory, problem, bandwidth_rad_s=w, periods=2, startup_periods=3)
+            cells.append(f"{math.degrees(s.tracking_rms_rad):.3f}° / {100 * s.energy_relative_to_inverse:+.1f} %")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+
+
+def sea_balance():
+    print("| term [J] per period | inverse (docs/model.md) | closed loop ω_c = 30 | closed loop ω_c = 56 (default) |")
+    print("|---|---:|---:|---:|")
+    inverse = {"copper_J": 3.5625e-02, "motor_viscous_J": 4.1995e-03, "gearbox_loss_J": 4.6400e-02,
+               "gearbox_shaft_friction_J": 2.2617e-02, "link_friction_J": 2.0397e-01}
+    runs = [simulate(SEA_PAPER, task(0, 7), P, bandwidth_rad_s=w, periods=2, startup_periods=3) for w in (30.0, 56.0)]
+    for key, label in (("copper_J", "copper ∫R I²"), ("motor_viscous_J", "motor viscous"),
+                       ("gearbox_loss_J", "gearbox ∫(C − 1) P_mech"),
+                       ("gearbox_shaft_friction_J", "gearbox-shaft friction"), ("link_friction_J", "link friction")):
+        print(f"| {label} | {inverse[key]:.4f} | " + " | ".join(f"{r.balance_J[key]:.4f}" for r in runs) + " |")
+    print(f"| neglected Coulomb step | {runs[0].coulomb_step_term_J:.4f} | – | – |")
+    print("| inductance, stored energy, residual | -0.0000 | " + " | ".join(
+        f"{r.balance_J['inductance_J'] + r.balance_J['stored_change_J'] + r.balance_J['residual_J']:.1e}" for r in runs) + " |")
+    print(f"| net electrical energy | {runs[0].inverse.metrics['energy_elec_J']:.4f} | " + " | ".join(
+        f"{r.metrics['energy_elec_J']:.4f}" for r in runs) + " |")
+    print("| motor speed peak [rad/s] | 37.7 | " + " | ".join(f"{r.metrics['motor_speed_peak_rad_s']:.1f}" for r in runs) + " |")
+
+
+def smoothing():
+    print("| case | " + " | ".join(f"w = {w:g}" for w in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)) + " |")
+    print("|---|" + "---:|" * 5)
+    for label, design, trajectory in (("PEA paper", PEA_PAPER, task(10, 5)), ("SEA paper", SEA_PAPER, task(0, 7))):
+        values = [simulate(design, trajectory, P, speed_width_rad_s=w, periods=2, startup_periods=3)
+                  for w in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)]
+        ref = values[-1].metrics["energy_elec_J"]
+        print(f"| {label} | " + " | ".join(
+            f"{v.metrics['energy_elec_J']:.6f} ({(v.metrics['energy_elec_J'] - ref) / ref:+.0e}, {v.wall_s:.2f} s)"
+            for v in values) + " |")
+
+
+def sensors():
+    options = [("continuous, exact", Sensors()), ("2 kHz, exact angles", Sensors(2000.0)),
+               ("2 kHz, 1000 cpt", Sensors(2000.0, 1000)), ("2 kHz, 1000 cpt, 1 ms filter", Sensors(2000.0, 1000, 1e-3)),
+               ("2 kHz, 2000 cpt", Sensors(2000.0, 2000)), ("2 kHz, 2000 cpt, 3 ms filter", Sensors(2000.0, 2000, 3e-3)),
+               ("2 kHz, 2^20 cpt", Sensors(2000.0, 2**20))]
+    print("| sensors | PEA paper (ω_c 40): tracking, energy vs inverse, current RMS | SEA paper (ω_c 30): tracking, energy vs inverse, current RMS |")
+    print("|---|---|---|")
+    for label, sensor in options:
+        cells = []
+        for design, trajectory, w in ((PEA_PAPER, task(10, 5), None), (SEA_PAPER, task(0, 7), 30.0)):
+            s = simulate(design, trajectory, P, sensors=sensor, bandwidth_rad_s=w, periods=3)
+            cells.append(f"{math.degrees(s.tracking_rms_rad):.3f}°, {100 * s.energy_relative_to_inverse:+.3g} %, "
+                         f"{s.metrics['current_rms_A']:.3g} A")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+
+
+def run_time(repeat: int = 5):
+    print("| call | median [s] | min [s] |")
+    print("|---|---:|---:|")
+    so.evaluate(SEA_PAPER, task(0, 7))  # warm the inverse model's cache, as a second call in a process
+    for label, design, trajectory, sensor in (("PEA paper, continuous", PEA_PAPER, task(10, 5), Sensors()),
+                                              ("SEA paper, continuous", SEA_PAPER, task(0, 7), Sensors()),
+                                              ("PEA paper, 2 kHz", PEA_PAPER, task(10, 5), Sensors(2000.0)),
+                                              ("SEA paper, 2 kHz", SEA_PAPER, task(0, 7), Sensors(2000.0))):
+        times = []
+        for _ in range(repeat):
+            started = time.perf_counter()
+            simulate(design, trajectory, P, sensors=sensor)
+            times.append(time.perf_counter() - started)
+        print(f"| simulate(): {label}, 5 + 10 periods | {statistics.median(times):.2f} | {min(times):.2f} |")
+    exe = Path(sys.executable).parent / "spring-opt"
+    times = []
+    for _ in range(3):
+        started = time.perf_counter()
+        subprocess.run([str(exe), "simulate", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7",
+                        "--json"], check=True, capture_output=True)
+        times.append(time.perf_counter() - started)
+    print(f"| cold `spring-opt simulate --topology sea --ks 4 --offset 0 --freq 7 --json` | "
+          f"{statistics.median(times):.2f} | {min(times):.2f} |")
+
+
+if __name__ == "__main__":
+    for title, fn in (("Operating points, default bandwidth 8ω", operating_points),
+                      ("Tracking RMS / energy against inverse dynamics, by bandwidth", bandwidth_trend),
+                      ("SEA k_s = 4, 0°, 7 rad/s: energy balance", sea_balance),
+                      ("Smoothing width w [rad/s]: energy_elec_J (relative to w = 1e-5, wall)", smoothing),
+                      ("Sensors", sensors), ("Run time", run_time)):
+        print(f"\n### {title}\n")
+        fn()
