@@ -44,7 +44,6 @@ import numpy as np
 
 from .controllers import pea_current, pole_placement_gains, sea_current
 from .errors import SpringOptError
-from .metrics import METRIC_NAMES
 from .model import Evaluation, evaluate, metrics_dict
 from .problem import Problem, load_problem
 from .topology import Design
@@ -106,10 +105,9 @@ class Sensors:
     def __post_init__(self):
         if self.sampling_hz is not None:
             _positive("sampling rate", self.sampling_hz, "Hz")
-        if self.encoder_cpt is not None:
-            if isinstance(self.encoder_cpt, bool) or not isinstance(self.encoder_cpt, (int, np.integer)) \
-                    or self.encoder_cpt < 1:
-                raise SpringOptError(f"encoder counts per turn must be a positive integer, got {self.encoder_cpt!r}")
+        cpt = self.encoder_cpt
+        if cpt is not None and (isinstance(cpt, bool) or not isinstance(cpt, (int, np.integer)) or cpt < 1):
+            raise SpringOptError(f"encoder counts per turn must be a positive integer, got {self.encoder_cpt!r}")
         _finite("velocity filter time constant", self.velocity_filter_s)
         if self.velocity_filter_s < 0:
             raise SpringOptError(f"velocity filter time constant must not be negative, got {self.velocity_filter_s} s")
@@ -206,8 +204,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
         rate = ca.vertcat(theta_d, theta_dd, v, acc)
     else:
         rate = ca.vertcat(v, acc)
-        link_accel = acc
-        series = (p.J_l2_kg_m2 * link_accel + p.T_c_l2_Nm * _smooth_sign(v, width)
+        series = (p.J_l2_kg_m2 * acc + p.T_c_l2_Nm * _smooth_sign(v, width)
                   + p.nu_l2_Nms_rad * v + gravity + parallel)
     losses = {"motor_viscous": p.nu_m_Nms_rad * (n * v) ** 2, "gearbox_loss": (c - 1) * torque * v,
               "gearbox_shaft_friction": shaft_loss, "link_friction": link_loss}
@@ -415,7 +412,7 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
                        [ca.vertcat(step_out["xf"], sensed), ca.vertcat(rows_mx, step_out["qf"])])
 
     period = task.period_s
-    n_steps = int(math.ceil(n_periods * period / dt)) + 1
+    n_steps = math.ceil(n_periods * period / dt) + 1
     times = np.arange(n_steps) * dt
     x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
     angles0 = [x0[0], x0[2]] if series else [x0[0]]
@@ -559,12 +556,13 @@ def coulomb_step_term(design: Design, task: Trajectory, problem: Problem, n_samp
     """The term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt that the inverse model's energy per period contains
     because it differentiates the SEA spring deflection without the Coulomb step (docs/model.md,
     departure 5) [J]; 0 for PEA and rigid. inverse − this = the sum of the inverse model's losses."""
-    k_p, m_p, c_s = design.model_variables()
+    k_p, _, c_s = design.model_variables()
     if c_s == 0 or problem.T_c_l2_Nm == 0:
         return 0.0
     d = sample_numeric(task, n_samples)
     p = problem
-    load = p.J_l2_kg_m2 * d[2] + p.nu_l2_Nms_rad * d[1] + p.Mgl_Nm * np.sin(d[0]) + k_p * d[0] - m_p
+    # d(load)/dt, load = J_l2 θ̈ + ν_l2 θ̇ + Mgl sin θ + k_p θ − m_p; the rectangle rule on the midpoint
+    # grid is exact at the sign changes of a sinusoid's θ̇ (they fall on cell boundaries)
     rate = p.J_l2_kg_m2 * d[3] + p.nu_l2_Nms_rad * d[2] + (p.Mgl_Nm * np.cos(d[0]) + k_p) * d[1]
     return float(c_s * p.T_c_l2_Nm * np.sum(np.sign(d[1]) * rate) * task.period_s / n_samples)
 
