@@ -93,7 +93,7 @@ class Sensors:
     hold); the paper's board runs at 2000 Hz. ``encoder_cpt``: counts per turn of the two incremental
     encoders, one on the link (output) shaft for θ and one on the motor shaft for θ_m (so q = θ_m/n is
     resolved n times finer); angles are rounded to the nearest count. The PEA's θ is read from the
-    motor encoder (θ = θ_m/n there). ``velocity_filter_s``: the speeds θ̇, θ_ṁ are first-order
+    motor encoder (θ = θ_m/n there). ``velocity_filter_s``: the speeds θ̇ and θ̇_m are first-order
     backward differences of the sampled angles, then, if this time constant is > 0, low-passed by a
     first-order filter (backward Euler). Quantisation and filtering need ``sampling_hz``.
     """
