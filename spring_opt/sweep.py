@@ -206,15 +206,16 @@ class CellJob:
 
 def solve_cell(job: CellJob) -> dict:
     """The optimal design of each topology for one cell, as ``design.design`` computes it, with the
-    warm start added: {"index", "wall_s", "topologies": {topology: {value, design values, status}},
-    "warm": {topology: model variables}}. An exception in one topology is that topology's status."""
+    warm start added: {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies": {topology:
+    {value, design values, status}}, "warm": {topology: model variables}}. An exception in one
+    topology is that topology's status."""
     from .design import optimise_topology
     from .model import evaluate
     from .objectives import Limits
     from .topology import Design
     from .trajectory import Trajectory
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     task = Trajectory.sinusoid(math.radians(job.offset_deg), math.radians(job.amplitude_deg), job.freq_rad_s)
     metric = OBJECTIVES[job.objective]
     warm = job.warm or {}
@@ -236,7 +237,8 @@ def solve_cell(job: CellJob) -> dict:
             done[t] = d
             variables[t] = tuple(float(v) for v in d.design.model_variables())
             out[t] = _cell_entry(t, d)
-    return {"index": job.index, "wall_s": time.perf_counter() - t0, "topologies": out, "warm": variables}
+    return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
+            "topologies": out, "warm": variables}
 
 
 def _design_starts(topology, done: dict, bounds) -> list | None:
@@ -618,7 +620,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     columns = settings["columns"]
 
     out = csv_path = json_path = None
-    previous_wall, sessions, new_file = 0.0, 1, True
+    previous_wall, previous_cpu, sessions, new_file = 0.0, 0.0, 1, True
     if out_dir is not None:
         out = Path(out_dir)
         if out.exists() and not out.is_dir():
@@ -637,6 +639,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             rows = _read_csv(csv_path, columns)
             _load_rows(tmap, rows, csv_path)
             previous_wall, sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
+            previous_cpu = float(previous.get("cell_cpu_s", 0.0))
             new_file = not rows and csv_path.stat().st_size == 0
         out.mkdir(parents=True, exist_ok=True)
 
@@ -650,15 +653,17 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     pending = sum(m for chain in work for _, m in chain)
 
     t_start = time.perf_counter()
+    cpu = [0.0]  # CPU seconds of the workers in the cells of this session (recomputed ones included)
     meta = dict(settings, version=_package_version(), cells_total=int(np.prod(tmap.shape)),
                 cells_done=tmap.cells_done, complete=tmap.complete, state="running",
-                wall_s=previous_wall, sessions=sessions,
+                wall_s=previous_wall, cell_cpu_s=previous_cpu, sessions=sessions,
                 workers=workers, scheduler=scheduler if isinstance(scheduler, str) else None)
 
     def save_json(state):
         if json_path is not None:
             meta.update(state=state, cells_done=tmap.cells_done, complete=tmap.complete,
-                        wall_s=round(previous_wall + time.perf_counter() - t_start, 3))
+                        wall_s=round(previous_wall + time.perf_counter() - t_start, 3),
+                        cell_cpu_s=round(previous_cpu + cpu[0], 3))
             _write_json(json_path, meta)
 
     save_json("running")
@@ -711,6 +716,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 except BrokenProcessPool:
                     raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                          "are kept: continue with --resume") from None
+                cpu[0] += result.get("cpu_s", 0.0)
                 cell, emit = chain[position]
                 if emit:
                     tmap.set_cell(cell, result["topologies"])
