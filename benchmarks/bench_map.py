@@ -160,6 +160,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--brute-sample", type=int, default=None, help="cells for the brute force (16; quick 4)")
     parser.add_argument("--grid-sample", type=int, default=None, help="cells for grid + scipy (120; quick 20)")
+    parser.add_argument("--keep", action="store_true", help="keep the map folder (its path is printed)")
     args = parser.parse_args()
     grid = QUICK if args.quick else FULL
     brute_n = args.brute_sample or (4 if args.quick else 16)
@@ -219,7 +220,10 @@ def main() -> None:
                           f"speed ratio {ratio_grid:.1f}x (no target)")]
     for ok, text in verdicts:
         print(f"  {'PASS' if ok else 'MISS'}  {text}")
-    shutil.rmtree(out, ignore_errors=True)
+    if args.keep:
+        print(f"map kept in {out / 'map'}")
+    else:
+        shutil.rmtree(out, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -377,6 +377,8 @@ def _stop(executor) -> None:
     """Cancel what is queued and end local worker processes at once (their cells are in flight)."""
     try:
         executor.shutdown(wait=False, cancel_futures=True)
+    except TypeError:  # Dask's ClientExecutor: no cancel_futures (closing the client cancels them)
+        executor.shutdown(wait=False)
     except Exception:  # noqa: BLE001 - best effort while stopping
         pass
     processes = getattr(executor, "_processes", None) or {}
@@ -684,6 +686,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             else:
                 slots = min(workers or default_workers(), len(work))
                 executor = _local_executor(slots)
+            meta["workers"] = slots
         if csv_path is not None:
             csv_file = open(csv_path, "a", newline="", encoding="utf-8")
             writer = csv.writer(csv_file, lineterminator="\n")
