@@ -44,8 +44,10 @@ SEA_SCAN_POINTS = 16
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3}
-#: exact points of the ±3 % scan that starts the polish of a one-variable design.
-LOCAL_SCAN_POINTS = 13
+#: exact points of each of the two local scans (±15 %, ±1.2 %) that start the polish of a one-variable
+#: design (the SEA's narrow minima can lie 12 % apart in k_s, e.g. 30°, 15°, 10.25 rad/s, and its
+#: micro-kinks 0.2 % apart, e.g. 20°, 25°, 12 rad/s).
+LOCAL_SCAN_POINTS = 29
 
 
 @dataclass(frozen=True)
@@ -309,14 +311,15 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     if free.size == 0 or objective in PEAK_OBJECTIVES or limits.active:
         return x
     value = _exact_objective(problem, task, topology, objective, x)
-    if free.size == 1:  # one variable: a local exact scan first (±3 %), kinked minima lie close together
-        i = free[0]
-        grid = np.repeat(x[:, None], LOCAL_SCAN_POINTS, axis=1)
-        grid[i] = np.clip(x[i] * np.linspace(0.97, 1.03, LOCAL_SCAN_POINTS), lower[i], upper[i])
-        values = _exact_objective_batch(problem, task, topology, objective, grid)
-        if values.min() < value:
-            x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
-            run.polished = True
+    if free.size == 1:  # one variable: local exact scans first (±15 %, then ±1.2 %): kinked minima
+        i = free[0]      # lie close together
+        for spread in (1.15, 1.012):
+            grid = np.repeat(x[:, None], LOCAL_SCAN_POINTS, axis=1)
+            grid[i] = np.clip(x[i] * np.geomspace(1 / spread, spread, LOCAL_SCAN_POINTS), lower[i], upper[i])
+            values = _exact_objective_batch(problem, task, topology, objective, grid)
+            if values.min() < value:
+                x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
+                run.polished = True
     x, value, hess = _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x,
                                    value, run)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
