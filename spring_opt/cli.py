@@ -582,3 +582,26 @@ def _print_simulation(sim, plot_file) -> None:
                    f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
     if plot_file:
         click.echo(f"Plot written to {plot_file}")
+
+
+# --- reproduce (issue 5): self-contained -----------------------------------------------------------------
+
+@cli.command()
+@click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
+              help="Folder for reproduction.md, reproduction.json and the figures (created if missing).")
+@click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
+@_problem_option
+def reproduce(out_dir, quick, problem_file):
+    """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
+    every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
+    from .reproduce import run
+
+    with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rep = run(out_dir, load_problem(problem_file), quick=quick,
+                  progress=lambda message: click.echo(message, err=True))
+    counts = {}
+    for row in rep.rows:
+        counts[row.verdict] = counts.get(row.verdict, 0) + 1
+    click.echo(f"{len(rep.rows)} numbers of the paper: " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
+               + f". Report: {out_dir}/reproduction.md ({rep.timings['wall']:.0f} s).")
