@@ -1,0 +1,271 @@
+"""The paper's numbers this model reproduces (each with its tolerance and the reason for it), the pieces
+of the reproduction (threshold search, the SEA's Coulomb-step term, the printed-eq.-9 variant), and the
+committed reports/ against a fresh --quick run.
+
+What does not agree with the paper is not asserted here; reports/reproduction.md says so, with reasons.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import spring_opt as so
+from spring_opt import natural
+from spring_opt import reproduce as rp
+from spring_opt.cli import cli
+
+REPORTS = Path(__file__).resolve().parent.parent / "reports"
+AMP = math.radians(rp.paper("amplitude_deg"))
+TUNED = math.radians(rp.paper("tuned_offset_deg"))
+K_S = rp.paper("k_s_fig3")
+
+
+def _scan(problem, variables, offset_rad, lo, hi, step=0.005):
+    freqs = np.arange(lo, hi + step / 2, step)
+    return freqs, rp.metrics_grid(problem, freqs, offset_rad, variables, AMP)
+
+
+def _pea(problem, k_p):
+    return rp.pea_variables(k_p, natural.no_load_angle(problem, k_p, TUNED))
+
+
+# --- natural dynamics: 2 % (the paper prints one decimal: 0.05/6.0 ≈ 1 %, plus its rounding of inputs)
+
+@pytest.mark.parametrize("key, value", [
+    ("theta_nl_deg", lambda p: math.degrees(natural.no_load_angle(p, 6.0, TUNED))),
+    ("omega_rs", lambda p: natural.pea_system_resonance(p, 6.0, TUNED)),
+    ("omega_rl", lambda p: natural.pea_link_resonance(p, 6.0, TUNED)),
+    ("omega_a_exp", lambda p: natural.sea_antiresonance(p, K_S, 0.0)),
+    # the experimental ω_rs,PEA fits the caption's k_p = 4.5 (5.513 rad/s)
+    ("omega_rs_exp", lambda p: natural.pea_system_resonance(p, rp.paper("k_p_caption"), TUNED)),
+])
+def test_natural_dynamics_agree_within_2_percent(problem, key, value):
+    assert value(problem) == pytest.approx(rp.paper(key), rel=0.02)
+
+
+def test_fig3_antiresonance_spans_the_papers_range(problem):
+    """'between 7.3 and 7.1 rad/s' over 0–25°: ω_a(0°) = 7.303, ω_a(25°) = 7.122 (to 0.05 rad/s, half
+    the paper's last digit)."""
+    lo, hi = rp.paper("sea_power_min_range")
+    assert natural.sea_antiresonance(problem, K_S, 0.0) == pytest.approx(hi, abs=0.05)
+    assert natural.sea_antiresonance(problem, K_S, math.radians(25.0)) == pytest.approx(lo, abs=0.05)
+
+
+def test_caption_stiffness_contradicts_the_figures_numbers(problem):
+    """The paper's inconsistency, pinned: k_p = 4.5 misses θ_nl = 17.3° by 13.7 %, k_p = 6 hits it."""
+    theta_45 = math.degrees(natural.no_load_angle(problem, rp.paper("k_p_caption"), TUNED))
+    assert abs(theta_45 / rp.paper("theta_nl_deg") - 1) > 0.1
+
+
+# --- frequency optima and minima --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("k_p", rp.FIG2_STIFFNESSES)
+def test_pea_electrical_optimum_between_system_and_link_resonance(problem, k_p):
+    """III-A: 'in between the system and link resonances, which is typical for PEA' (both readings of
+    the caption; measured 6.34 in 5.96–8.10 and 5.62 in 5.51–7.49 rad/s)."""
+    freqs, m = _scan(problem, _pea(problem, k_p), TUNED, 3.0, 11.0)
+    w = rp.refined_argmin(freqs, m["energy_elec_J"])
+    assert natural.pea_system_resonance(problem, k_p, TUNED) < w < natural.pea_link_resonance(problem, k_p, TUNED)
+
+
+def test_pea_mechanical_optimum_below_link_resonance_because_of_friction(problem):
+    """III-A: the mechanical-energy optimum lies below ω_rl 'due to friction losses proportional to
+    speed'. Measured: 7.34 rad/s; without viscous friction the minimum is a plateau, 7.80–8.36 rad/s,
+    holding ω_rl = 8.099 (and the paper's 7.9); without any friction it sits at ω_rl to the scan's
+    resolution (0.5 %)."""
+    w_rl = natural.pea_link_resonance(problem, 6.0, TUNED)
+    freqs, m = _scan(problem, _pea(problem, 6.0), TUNED, 6.0, 9.0)
+    assert rp.refined_argmin(freqs, m["energy_mech_J"]) < w_rl
+    inviscid = problem.replace(nu_l1_Nms_rad=0.0, nu_l2_Nms_rad=0.0)
+    freqs, m = _scan(inviscid, _pea(inviscid, 6.0), TUNED, 6.0, 9.0)
+    e = m["energy_mech_J"]
+    flat = freqs[e <= e.min() * (1 + rp.FLAT_MINIMUM_REL)]
+    assert flat.min() < w_rl < flat.max()
+    free = inviscid.replace(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0, I_nl_A=0.0)
+    freqs, m = _scan(free, _pea(free, 6.0), TUNED, 6.0, 9.0)
+    assert rp.refined_argmin(freqs, m["energy_mech_J"]) == pytest.approx(w_rl, rel=0.005)
+
+
+@pytest.mark.parametrize("offset_deg", [0.0, 10.0, 25.0])
+def test_sea_electrical_minimum_within_0_3_rad_s_of_antiresonance(problem, offset_deg):
+    """III-B: 'energy consumption is minimal around antiresonance'; measured 7.41, 7.39, 7.08 against
+    ω_a 7.30, 7.27, 7.12 rad/s: within 0.3 rad/s (the paper's own ω_a values differ by 0.1)."""
+    o = math.radians(offset_deg)
+    w_a = natural.sea_antiresonance(problem, K_S, o)
+    freqs, m = _scan(problem, rp.sea_variables(K_S), o, w_a - 1.5, w_a + 1.5)
+    assert rp.refined_argmin(freqs, m["energy_elec_J"]) == pytest.approx(w_a, abs=0.3)
+
+
+def test_sea_peak_power_minimum_in_papers_range_and_flatter_than_antiresonance(problem):
+    """III-B: the peak-power minimum lies 'between 7.3 and 7.1 rad/s' and curves less over offset than
+    ω_a (measured 7.22–7.29 rad/s, spread 0.07 against ω_a's 0.18)."""
+    minima, anti = [], []
+    for offset_deg in range(0, 26, 5):
+        o = math.radians(offset_deg)
+        w_a = natural.sea_antiresonance(problem, K_S, o)
+        freqs, m = _scan(problem, rp.sea_variables(K_S), o, w_a - 1.0, w_a + 1.0)
+        minima.append(rp.refined_argmin(freqs, m["peak_mech_power_W"]))
+        anti.append(w_a)
+    lo, hi = rp.paper("sea_power_min_range")
+    assert lo <= min(minima) and max(minima) <= hi
+    assert np.ptp(minima) < np.ptp(anti)
+
+
+def test_sea_current_minimum_near_first_resonance(problem):
+    """III-B's 'less distinct minimum at 3.7 rad/s near ω_r1': the motor current has it (3.72 rad/s rms),
+    to 0.1 rad/s (the paper's last digit); gearbox-output peak power has none (report)."""
+    r1, _ = natural.sea_resonances(problem, K_S, 0.0)
+    freqs, m = _scan(problem, rp.sea_variables(K_S), 0.0, r1 - 1.0, r1 + 1.0, 0.01)
+    assert rp.local_minima(freqs, m["current_rms_A"]) == [pytest.approx(rp.paper("sea_weak_min"), abs=0.1)]
+
+
+# --- the experiment: the PEA within 15 % ("good accordance"; the model's inputs are partly estimates)
+
+@pytest.mark.parametrize("key", ["exp_pea_a", "exp_pea_b"])
+def test_experimental_pea_energies_within_15_percent(problem, key):
+    """Measured 0.829 J (−7 %) and 0.947 J (+10 %) with k_p = 4.5 tuned for 10°."""
+    offset_deg, freq, energy = rp.paper(key)
+    model = rp.metrics_grid(problem, freq, math.radians(offset_deg), _pea(problem, rp.paper("k_p_caption")),
+                            AMP)["energy_elec_J"]
+    assert float(model) == pytest.approx(energy, rel=0.15)
+
+
+def test_model_sea_minimum_below_pea_minimum_as_in_the_experiment(problem):
+    """IV-B: 'the minimum of the SEA (0.24 J) is lower than that of the PEA (0.9 J)', on the grid."""
+    e = rp.experiment_study(problem)
+    assert np.nanmin(e["sea"]) < np.nanmin(e["pea"][rp.paper("k_p_caption")])
+
+
+# --- Fig. 4 machinery ----------------------------------------------------------------------------------
+
+def test_crossing_of_known_curves():
+    o = np.linspace(0, 90, 91)
+    c = rp.crossing_from_curves(o, 1.0 + 0 * o, 0.2 + 0.02 * o)       # SEA line crosses at 40°
+    assert c.regime == "crossing" and c.threshold_deg == pytest.approx(40.0)
+    assert rp.crossing_from_curves(o, 0 * o, 1 + 0 * o).regime == "pea_everywhere"
+    assert rp.crossing_from_curves(o, 1 + 0 * o, 0 * o).regime == "sea_everywhere"
+    _, _, fit = rp.quadratic_fit_crossing([0, 15, 30, 45], [1, 1, 1, 1], [0.1 + 5e-4 * x * x for x in (0, 15, 30, 45)])
+    assert fit.threshold_deg == pytest.approx(math.sqrt(0.9 / 5e-4), rel=1e-6)
+
+
+def test_paper_procedure_sea_better_at_low_offsets_pea_at_high(problem):
+    """III-C's qualitative result: SEA better at low offsets, PEA above a threshold (here 55.6° with the
+    fits, not 36°: see the report)."""
+    offsets = np.linspace(0, 90, 181)
+    e_p, e_s = rp._natural_frequency_energies(problem, problem, offsets, 6.0, K_S, "energy_elec_J", False)
+    assert e_s[0] < e_p[0] and e_p[-1] < e_s[-1]
+    c = rp.crossing_from_curves(offsets, e_p, e_s)
+    assert c.regime == "crossing" and len(c.crossings) == 1
+
+
+# --- the SEA's Coulomb-step term (docs/model.md, departure 5) -------------------------------------------
+
+@pytest.mark.parametrize("offset_deg, freq, k_s", [(0.0, 7.0, 4.0), (30.0, 5.0, 4.0), (20.0, 8.0, 10.0)])
+def test_net_energy_minus_coulomb_step_is_the_sum_of_losses(problem, offset_deg, freq, k_s):
+    """Independently of the model's metrics: every loss from the time series in numpy (rectangle rule)
+    adds up to the net energy minus sea_coulomb_step_energy, to 1e-3 of the losses (the residual is the
+    inductance's jump term, ~1e-4, docs/model.md)."""
+    task = so.Trajectory.sinusoid(math.radians(offset_deg), AMP, freq)
+    ts = so.time_series(so.Design("sea", k_s=k_s), task, problem)
+    dt = ts["time_s"][1] - ts["time_s"][0]
+    p_mech = ts["mech_power_W"]
+    c = np.where(p_mech > 0, 1 / problem.eta_tr, problem.eta_tr)
+    q, th = ts["gearbox_speed_rad_s"], ts["link_speed_rad_s"]
+    losses = dt * np.sum(problem.R_ohm * ts["current_A"] ** 2 + problem.nu_m_Nms_rad * ts["motor_speed_rad_s"] ** 2
+                         + problem.T_c_l1_Nm * np.abs(q) + problem.nu_l1_Nms_rad * q ** 2
+                         + problem.T_c_l2_Nm * np.abs(th) + problem.nu_l2_Nms_rad * th ** 2 + (c - 1) * p_mech)
+    net = dt * np.sum(ts["elec_power_W"])
+    step = rp.sea_coulomb_step_energy(problem, freq, task.offset_rad, 1 / k_s, AMP)
+    assert net - step == pytest.approx(losses, rel=1e-3)
+    assert rp.sea_coulomb_step_energy(problem.replace(T_c_l2_Nm=0.0), freq, task.offset_rad, 1 / k_s, AMP) == 0
+
+
+@pytest.mark.parametrize("offset_deg, freq", [(0.0, 7.0), (30.0, 6.0)])
+def test_sea_scan_optimum_matches_design(problem, offset_deg, freq):
+    """The scan that optimises the loss-consistent SEA gives design()'s optimum on the plain metric, to
+    1e-3 (design's accuracy is ~1e-4, docs/design.md; the scan's zooms resolve k_s to ~1e-4)."""
+    task = so.Trajectory.sinusoid(math.radians(offset_deg), AMP, freq)
+    best = so.design(task, problem, ("sea",)).designs["sea"].fun
+    _, value = rp.sea_scan_optimum(problem, freq, task.offset_rad, "energy_elec_J", False)
+    assert value == pytest.approx(best, rel=1e-3)
+
+
+def test_printed_eq9_variant_is_the_printed_motor_line(problem):
+    """J_m + J_l1/n with J_l1 → 0 puts J_l1 θ̈_m/n on the motor side outside C/n, as printed; its
+    resonances are those of the printed eq. (11) to 1e-9."""
+    variant = next(v for v in rp.variants(problem) if v.key == "printed_eq9")
+    got = natural.sea_resonances(variant.sea, K_S, 0.0)
+    want = natural.sea_resonances_printed(problem, K_S, 0.0)
+    assert got == pytest.approx(want, rel=1e-9)
+    assert variant.pea == problem
+
+
+def test_variants_leave_the_default_problem_alone(problem):
+    for v in rp.variants(problem):
+        assert v.key == "base" or (v.pea, v.sea, v.objective, v.corrected) != (problem, problem, "energy_elec", False)
+    assert so.load_problem() == problem
+
+
+# --- the committed report ------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def committed():
+    path = REPORTS / "reproduction.json"
+    if not path.exists():
+        pytest.skip("reports/reproduction.json not committed yet")
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def test_committed_report_is_a_full_run_and_its_markdown_shows_its_numbers(committed):
+    assert committed["mode"] == "full"
+    md = (REPORTS / "reproduction.md").read_text(encoding="utf-8")
+    for row in committed["rows"]:
+        quantity, project = (row[k].replace("|", "\\|") for k in ("quantity", "project"))
+        line = next(l for l in md.splitlines() if l.startswith("| ") and f"| {quantity} |" in l)
+        assert f"| {project} |" in line and f"**{row['verdict']}**" in line
+    for name in ("fig2_pea_kp6.png", "fig2_pea_kp4.5.png", "fig3_sea_ks4.png", "fig4_offsets.png",
+                 "fig6_7_experiment.png", "threshold_frequency.png", "map.png", "sensitivity.png"):
+        assert (REPORTS / name).is_file() and f"]({name})" in md
+    assert sum(p.stat().st_size for p in REPORTS.iterdir()) < 3e6
+
+
+def test_committed_table_matches_a_fresh_quick_run(committed, problem):
+    """Each number of the committed (full) table against a fresh --quick computation, within the
+    row's quick_tol (what the coarser grids can move it; exact evaluations: 1e-9), and the same verdict."""
+    fresh = {row.key: row for row in rp.compute(problem, quick=True, with_map=False).rows}
+    assert set(fresh) == {row["key"] for row in committed["rows"]}
+    for row in committed["rows"]:
+        new = fresh[row["key"]]
+        assert new.verdict == row["verdict"], row["key"]
+        if row["value"] is None or row["quick_tol"] is None:
+            assert new.value is None or row["quick_tol"] is None, row["key"]
+            continue
+        assert new.value == pytest.approx(row["value"], abs=row["quick_tol"] + 1e-12), row["key"]
+
+
+# --- CLI ----------------------------------------------------------------------------------------------------
+
+def test_cli_reproduce_help_and_bad_out(tmp_path):
+    runner = CliRunner()
+    result = runner.invoke(cli, ["reproduce", "--help"])
+    assert result.exit_code == 0 and "--quick" in result.output and "reports" in result.output
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    result = runner.invoke(cli, ["reproduce", "--out", str(target)])
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines()[-1] == f"error: {target} exists and is not a folder"
+
+
+@pytest.mark.slow
+def test_cli_reproduce_quick_writes_the_report(tmp_path):
+    result = CliRunner().invoke(cli, ["reproduce", "--quick", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    md = (tmp_path / "reproduction.md").read_text(encoding="utf-8")
+    assert "--quick" in md
+    for link in [l.split("](")[1].split(")")[0] for l in md.splitlines() if l.startswith("![")]:
+        assert (tmp_path / link).is_file(), link
+    assert json.loads((tmp_path / "reproduction.json").read_text())["mode"] == "quick"
