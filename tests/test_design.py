@@ -1,0 +1,511 @@
+"""design(): the optimiser against eq. (7), a brute force of the exact model, the paper's tuning rules,
+its own bounds, fixed values, objectives and limits, and its error messages.
+
+The default run checks a representative subset; ``pytest -m slow`` runs the whole 31-task sweep against
+the brute force. Tasks are (offset [deg], amplitude [deg], frequency [rad/s]).
+"""
+
+import functools
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import spring_opt as so
+from bruteforce import brute_force, exact_values
+from spring_opt import natural
+from spring_opt.design import Bounds, design
+from spring_opt.metrics import METRIC_NAMES
+from spring_opt.model import DEFAULT_SAMPLES, period_functions
+from spring_opt.objectives import OBJECTIVES, Limits
+from spring_opt.topology import K_P_NEGLIGIBLE
+
+PROBLEM = so.load_problem()
+SPRINGS = ("pea", "sea", "spea")
+
+#: The issue's accuracy: the design's energy is no worse than the brute force's, relative.
+GLOBAL_RTOL = 1e-4
+
+#: A 22-point Latin hypercube over offsets 0–60°, amplitudes 5–30°, 1–12 rad/s (scipy.stats.qmc,
+#: seed 20240603, rounded to 0.01), the 8 corners of that box and the CLI's example task.
+LHS_TASKS = [
+    (28.61, 11.6, 11.07), (31.95, 20.04, 4.92), (34.03, 5.68, 2.19), (6.67, 29.46, 8.0),
+    (41.03, 28.72, 6.37), (48.53, 8.19, 9.03), (45.76, 12.17, 3.83), (35.94, 23.23, 11.96),
+    (15.47, 19.12, 10.47), (24.41, 25.96, 8.88), (18.74, 18.56, 10.76), (13.23, 6.21, 2.56),
+    (50.18, 24.86, 7.54), (26.36, 8.55, 5.38), (10.67, 21.17, 1.62), (4.49, 15.76, 4.25),
+    (19.78, 10.15, 6.87), (52.24, 13.39, 7.14), (57.71, 14.26, 9.9), (38.78, 17.49, 3.37),
+    (56.8, 22.45, 1.05), (2.39, 26.63, 5.83),
+]
+CORNERS = [(o, a, f) for o in (0.0, 60.0) for a in (5.0, 30.0) for f in (1.0, 12.0)]
+CLI_TASK = (30.0, 15.0, 6.0)
+ALL_TASKS = LHS_TASKS + CORNERS + [CLI_TASK]
+#: The default run's subset: the CLI task, two corners, a PEA on the θ_nl = 180° bound (narrow valley
+#: along it) and an SPEA with a second basin.
+DEFAULT_TASKS = [CLI_TASK, (0.0, 30.0, 12.0), (60.0, 5.0, 1.0), (45.76, 12.17, 3.83), (6.67, 29.46, 8.0)]
+
+#: Optimiser misses measured on this sweep (design worse than the reference by more than GLOBAL_RTOL):
+#: (task, topology) -> what goes wrong. Strict xfail: a fix makes them pass and the marker must go.
+KNOWN_MISSES = {}
+
+
+def sinusoid(offset_deg, amplitude_deg, freq_rad_s) -> so.Trajectory:
+    return so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(amplitude_deg), freq_rad_s)
+
+
+def task_id(task) -> str:
+    return "{:g}-{:g}-{:g}".format(*task)
+
+
+@functools.lru_cache(maxsize=None)
+def study(task, topologies=SPRINGS + ("rigid",), objective="energy_elec"):
+    """design() of one task, computed once per test session."""
+    return design(sinusoid(*task), PROBLEM, topologies, objective)
+
+
+# --- the reference: brute force of the exact model ---------------------------------------------------
+# Coarse grid over the user's values (k_p on a square-root scale, θ_nl, log10 k_s; the default bounds),
+# Nelder–Mead (scipy) on the exact model from the grid's best local minima; for the SEA and in the slow
+# sweep also tests/bruteforce.py's zooming grid, and Nelder–Mead from its best point. Only the exact
+# model Function is called, never the optimiser. Nelder–Mead follows the narrow valleys the grids step
+# over (the PEA's along θ_nl = 180°, the SPEA's oblique one in (k_p, θ_nl, k_s)); the zooming grid
+# finds the SEA's kinks, where Nelder–Mead stalls.
+
+GRID_BOUNDS = {"pea": ((0.0, 100.0), (-math.pi, math.pi)), "sea": ((-1.0, 3.0),),
+               "spea": ((0.0, 100.0), (-math.pi, math.pi), (-1.0, 3.0))}
+GRID_POINTS = {"pea": (41, 121), "sea": (401,), "spea": (17, 33, 17)}
+
+
+def to_variables(topology, coords) -> np.ndarray:
+    """User coordinates (k_p, θ_nl[, log10 k_s]) or (log10 k_s,), one row each -> (k_p, m_p, c_s)."""
+    if topology == "sea":
+        (log_ks,) = coords
+        return np.vstack([0 * log_ks, 0 * log_ks, 10.0 ** -log_ks])
+    k_p, theta = coords[0], coords[1]
+    c_s = 10.0 ** -coords[2] if topology == "spea" else 0 * k_p
+    return np.vstack([k_p, k_p * theta, c_s])
+
+
+def grid_basins(task, topology, count):
+    """The ``count`` best local minima of the coarse grid: [(value, user coordinates)]."""
+    bounds, points = GRID_BOUNDS[topology], GRID_POINTS[topology]
+    axes = [np.linspace(lo, hi, n) for (lo, hi), n in zip(bounds, points)]
+    if topology != "sea":
+        axes[0] = np.linspace(0.0, math.sqrt(bounds[0][1]), points[0]) ** 2
+    mesh = np.meshgrid(*axes, indexing="ij")
+    values = exact_values(PROBLEM, task, to_variables(topology, [m.ravel() for m in mesh]))
+    values = values.reshape(mesh[0].shape)
+    if topology != "sea":
+        values[0, 1:] = np.inf  # k_p = 0: every θ_nl is the same design, one basin is enough
+    is_min = np.ones(values.shape, bool)
+    for axis in range(values.ndim):
+        padded = np.pad(values, [(1, 1) if d == axis else (0, 0) for d in range(values.ndim)],
+                        constant_values=np.inf)
+        before = np.take(padded, range(0, values.shape[axis]), axis=axis)
+        after = np.take(padded, range(2, values.shape[axis] + 2), axis=axis)
+        is_min &= (values <= before) & (values <= after)
+    minima = sorted(map(tuple, np.argwhere(is_min & np.isfinite(values))), key=lambda i: values[i])
+    return [(float(values[i]), np.array([a[j] for a, j in zip(axes, i)])) for i in minima[:count]]
+
+
+def nelder_mead(task, topology, start):
+    """(value, coordinates) of scipy's Nelder–Mead on the exact energy within the default bounds."""
+    metrics, _ = period_functions(PROBLEM, task.harmonics, DEFAULT_SAMPLES, False)
+    row, trajectory = METRIC_NAMES.index("energy_elec_J"), task.parameters()
+    lo, hi = np.array(GRID_BOUNDS[topology]).T
+
+    def energy(x):
+        return float(metrics(trajectory, to_variables(topology, np.clip(x, lo, hi)[:, None]))[row])
+
+    result = minimize(energy, np.asarray(start, float), method="Nelder-Mead", bounds=GRID_BOUNDS[topology],
+                      options={"xatol": 1e-9, "fatol": 1e-13, "maxfev": 4000, "adaptive": True})
+    return float(result.fun), np.clip(result.x, lo, hi)
+
+
+@functools.lru_cache(maxsize=None)
+def reference(task_key, topology, dense=False) -> float:
+    """Lowest exact energy the brute force finds for one task and topology."""
+    task = sinusoid(*task_key)
+    found = [nelder_mead(task, topology, x) for _, x in grid_basins(task, topology, 8 if dense else 4)]
+    if topology == "sea" or dense:
+        value, coords = brute_force(PROBLEM, task, topology)
+        found += [(value, coords), nelder_mead(task, topology, coords)]
+    return min(v for v, _ in found)
+
+
+def check_against_reference(task, topology, dense):
+    d = study(task).designs[topology]
+    best = reference(task, topology, dense)
+    assert best > 0
+    assert d.fun <= best * (1 + GLOBAL_RTOL), f"{topology} {d.design.to_dict()}: {d.fun} J vs {best} J"
+    # the reference must mean something (a broken grid or metric would be far off): within 1e-3 of
+    # the optimiser, which the optimiser's own 1e-4 claim leaves ample room for
+    assert best <= d.fun * (1 + 1e-3)
+
+
+def reference_params(tasks, topologies=SPRINGS):
+    return [pytest.param(t, topology, id=f"{topology}-{task_id(t)}",
+                         marks=[pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[(t, topology)])]
+                         if (t, topology) in KNOWN_MISSES else [])
+            for t in tasks for topology in topologies]
+
+
+@pytest.mark.parametrize("task, topology", reference_params(DEFAULT_TASKS) + reference_params(
+    [(60.0, 30.0, 12.0)], ["sea"]))
+def test_no_worse_than_brute_force(task, topology):
+    check_against_reference(task, topology, dense=False)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task, topology", reference_params(ALL_TASKS))
+def test_no_worse_than_brute_force_sweep(task, topology):
+    check_against_reference(task, topology, dense=True)
+
+
+# --- static limit: eq. (7) -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("coulomb", [True, False], ids=["coulomb", "no-coulomb"])
+@pytest.mark.parametrize("k_p", [2.0, 6.0, 20.0])
+@pytest.mark.parametrize("offset_deg", [-20.0, 0.0, 10.0, 30.0, 60.0])
+def test_static_limit_theta_nl_is_eq7(problem, coulomb, k_p, offset_deg):
+    """At 0.01° and 0.05 rad/s inertia, viscous and inductive torques vanish and gravity is
+    Mgl sin θ_o (to 1e-8); the best spring then carries it alone, which is eq. (7).
+
+    The Coulomb terms leave a square wave ±T_c in the gearbox torque, exact at any amplitude. It does
+    not move the optimum: while the static torque s stays below T_c the motor always drives (C = 1/η),
+    and the energy is (1/η)² R ∫(s ± T_c)² / (n k_t)² plus terms that do not depend on s, symmetric in
+    s because the square wave has zero mean; so s = 0 exactly. Both readings are checked."""
+    if not coulomb:
+        problem = problem.replace(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0)
+    offset = math.radians(offset_deg)
+    task = so.Trajectory.sinusoid(offset, math.radians(0.01), 0.05)
+    d = design(task, problem, ("pea",), fixed={"k_p": k_p}).designs["pea"]
+    assert d.design.k_p == k_p
+    expected = natural.no_load_angle(problem, k_p, offset)
+    # the issue's 0.01°; measured 5e-7° (the gravity torque's mean is Mgl sin θ_o J_0(θ_a))
+    assert math.degrees(d.design.theta_nl_rad) == pytest.approx(math.degrees(expected), abs=0.01)
+
+
+# --- the paper's tuning rules, SPEA against PEA and SEA, rigid -----------------------------------------
+
+@pytest.mark.parametrize("task", [(0.0, 15.0, 8.0), (10.0, 30.0, 10.0), CLI_TASK, (45.0, 5.0, 12.0),
+                                  (60.0, 15.0, 6.0)], ids=task_id)
+def test_sea_near_antiresonance(task):
+    """The optimal SEA puts its antiresonance (eq. 12) near the task frequency.
+
+    The rule comes from the loss-free linear model; the exact optimum also weighs the copper loss of
+    the motor-side inertia torque, friction and the gearbox losses, which move it by a few percent.
+    Measured |ω_a/ω − 1| on 63 tasks with ω ≥ 6 rad/s: 0.01 %–5.2 %; on these five 0.7 %–3.8 %."""
+    d = study(task).designs["sea"]
+    offset = math.radians(task[0])
+    k_anti = natural.k_s_for_antiresonance(PROBLEM, task[2], offset)
+    assert k_anti is not None
+    omega_a = natural.sea_antiresonance(PROBLEM, d.design.k_s, offset)
+    assert d.natural.sea_antiresonance_rad_s == pytest.approx(omega_a, rel=1e-12)  # the same formula
+    assert omega_a / task[2] == pytest.approx(1.0, abs=0.06)  # see the docstring
+
+
+def rule_params(tasks):
+    return [pytest.param(t, topology, id=f"{topology}-{task_id(t)}",
+                         marks=[pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[(t, topology)])]
+                         if (t, topology) in KNOWN_MISSES else [])
+            for t in tasks for topology in ("pea", "sea")]
+
+
+def check_no_worse_than_rule(task, topology):
+    s = study(task)
+    rule = s.rules.get(f"{topology}_rule")
+    if rule is None:
+        pytest.skip("the rule asks for a non-positive stiffness here")
+    bounds = Bounds()
+    values = rule.design
+    if not (bounds.theta_nl_rad[0] <= (values.theta_nl_rad or 0.0) <= bounds.theta_nl_rad[1]
+            and bounds.k_p[0] <= values.k_p <= bounds.k_p[1]
+            and (math.isinf(values.k_s) or bounds.k_s[0] <= values.k_s <= bounds.k_s[1])):
+        pytest.skip("the rule's design is outside the default bounds")
+    assert s.designs[topology].fun <= rule.fun * (1 + GLOBAL_RTOL)  # the rule is a point in the box
+
+
+@pytest.mark.parametrize("task, topology", rule_params(DEFAULT_TASKS + [(60.0, 30.0, 12.0)]))
+def test_no_worse_than_the_papers_rule(task, topology):
+    check_no_worse_than_rule(task, topology)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task, topology", rule_params(ALL_TASKS))
+def test_no_worse_than_the_papers_rule_sweep(task, topology):
+    check_no_worse_than_rule(task, topology)
+
+
+def spea_params(tasks):
+    return [pytest.param(t, id=task_id(t),
+                         marks=[pytest.mark.xfail(strict=True, reason=SPEA_MISSES[t])] if t in SPEA_MISSES else [])
+            for t in tasks]
+
+
+#: Tasks where the SPEA, designed together with PEA and SEA, ends worse than one of them.
+SPEA_MISSES = {
+    (35.94, 23.23, 11.96):
+        "SPEA designed with PEA and SEA starts only from their optima and ends at k_s = 1000 beside the "
+        "PEA: 3.088 J, worse than the SEA's 1.301 J; design(task, topologies=('spea',)) finds 0.5388 J",
+}
+
+
+def check_spea_never_worse(task):
+    s = study(task)
+    pea, sea, spea = (s.designs[t] for t in SPRINGS)
+    # SEA is SPEA with k_p = 0, a point of the SPEA's box: only the solver's accuracy in between
+    assert spea.fun <= sea.fun * (1 + GLOBAL_RTOL)
+    # PEA is not: the SPEA's k_s stops at 1000 N·m/rad. The PEA's springs with that series spring:
+    stiff = so.Design("spea", k_p=pea.design.k_p, theta_nl_rad=pea.design.theta_nl_rad,
+                      preload_Nm=pea.design.preload_Nm, k_s=Bounds().k_s[1])
+    stiff_energy = so.evaluate(stiff, sinusoid(*task), PROBLEM).metrics["energy_elec_J"]
+    assert spea.fun <= stiff_energy * (1 + GLOBAL_RTOL)
+    # ... which costs 0.2 %–0.4 % more than the PEA on the default tasks (the series spring's resonance
+    # sqrt(k_s / (n² J_mt)) ≈ 87 rad/s is not far enough above 12 rad/s): 0.5 % bounds it
+    assert stiff_energy <= pea.fun * (1 + 5e-3)
+    assert spea.fun <= pea.fun * (1 + 5e-3)
+
+
+@pytest.mark.parametrize("task", spea_params(DEFAULT_TASKS + [(35.94, 23.23, 11.96)]))
+def test_spea_never_worse_than_pea_or_sea(task):
+    check_spea_never_worse(task)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", spea_params(ALL_TASKS))
+def test_spea_never_worse_than_pea_or_sea_sweep(task):
+    check_spea_never_worse(task)
+
+
+@pytest.mark.parametrize("task", DEFAULT_TASKS[:3], ids=task_id)
+def test_rigid_is_pea_without_spring(task):
+    s = study(task)
+    rigid = s.designs["rigid"]
+    pea0 = so.evaluate(so.Design("pea", k_p=0.0), sinusoid(*task), PROBLEM).metrics
+    for name, value in rigid.metrics.items():
+        if value is not None:
+            assert value == pytest.approx(pea0[name], rel=1e-12, abs=1e-15)  # the same expressions
+    assert rigid.ratio_to_rigid == 1.0
+    assert rigid.solver.status == "fixed"
+    for topology in SPRINGS:
+        assert s.designs[topology].ratio_to_rigid == pytest.approx(s.designs[topology].fun / rigid.fun,
+                                                                   rel=1e-12)  # one division
+
+
+# --- fixed values and bounds -----------------------------------------------------------------------------
+
+def free(topology):
+    return study(CLI_TASK).designs[topology]
+
+
+@pytest.mark.parametrize("fixed, topologies, key, value", [
+    ({"k_s": 2.0}, ("sea", "spea"), "k_s", 2.0),
+    ({"k_p": 3.0}, ("pea", "spea"), "k_p", 3.0),
+    ({"theta_nl_rad": math.radians(60)}, ("pea", "spea"), "theta_nl_rad", math.radians(60)),
+], ids=["k_s", "k_p", "theta_nl"])
+def test_fixed_value_is_kept(fixed, topologies, key, value):
+    s = design(sinusoid(*CLI_TASK), PROBLEM, topologies, fixed=fixed)
+    for topology in topologies:
+        d = s.designs[topology]
+        assert getattr(d.design, key) == pytest.approx(value, rel=1e-12)  # through 1/k_s or m_p/k_p
+        assert not any(flag.startswith(key.split("_rad")[0]) for flag in d.on_bound)  # not a bound
+        # fixing cannot beat the free optimum (both within the solver's accuracy)
+        assert free(topology).fun <= d.fun * (1 + GLOBAL_RTOL)
+
+
+def test_fixed_value_leaves_other_topologies_alone():
+    s = design(sinusoid(*CLI_TASK), PROBLEM, ("pea", "rigid"), fixed={"k_s": 2.0})
+    assert s.designs["pea"].design == free("pea").design
+    assert s.designs["pea"].fun == free("pea").fun
+
+
+def test_everything_fixed_is_the_evaluation():
+    fixed = {"k_p": 6.0, "theta_nl_rad": math.radians(17.3)}
+    d = design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed).designs["pea"]
+    expected = so.evaluate(so.Design("pea", k_p=6.0, theta_nl_rad=math.radians(17.3)), sinusoid(*CLI_TASK))
+    assert d.fun == pytest.approx(expected.metrics["energy_elec_J"], rel=1e-12)  # same design, same model
+    assert d.success
+
+
+def test_bounds_respected_and_flagged():
+    # free optimum at this task: k_p 3.31, θ_nl 66.9° (PEA), k_s 1.95 (SEA)
+    bounds = Bounds(k_p=(1.0, 2.0), k_s=(3.0, 5.0))
+    s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS, bounds=bounds)
+    for topology, d in s.designs.items():
+        assert bounds.k_p[0] <= d.design.k_p <= bounds.k_p[1] or topology == "sea"
+        assert bounds.k_s[0] <= d.design.k_s <= bounds.k_s[1] or topology == "pea"
+    assert s.designs["pea"].design.k_p == pytest.approx(2.0, rel=1e-6)  # _on_bound's 1e-6
+    assert "k_p at upper bound 2" in s.designs["pea"].on_bound
+    assert s.designs["sea"].design.k_s == pytest.approx(3.0, rel=1e-6)
+    assert "k_s at lower bound 3" in s.designs["sea"].on_bound
+    assert free("pea").on_bound == () and free("sea").on_bound == ()
+
+
+def test_theta_nl_bounds_respected_and_flagged():
+    d = design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), bounds=Bounds(theta_nl_rad=(0.0, 1.0))).designs["pea"]
+    assert d.design.theta_nl_rad == pytest.approx(1.0, rel=1e-6)  # the free optimum is at 1.17 rad
+    assert "theta_nl at a bound" in d.on_bound
+
+
+@pytest.mark.parametrize("task", [(30.0, 15.0, 2.0), (0.0, 15.0, 1.0), (0.0, 15.0, 4.0)], ids=task_id)
+def test_sea_below_lowest_antiresonance_wants_to_be_rigid(task):
+    assert natural.k_s_for_antiresonance(PROBLEM, task[2], math.radians(task[0])) is None
+    d = design(sinusoid(*task), PROBLEM, ("sea",)).designs["sea"]
+    assert d.design.k_s == pytest.approx(Bounds().k_s[1], rel=1e-6)
+    assert "k_s at upper bound 1000" in d.on_bound
+
+
+def test_pea_without_spring_has_no_theta_nl():
+    # at 0°, 4 rad/s (below the pendulum's own resonance, 4.9 rad/s) any parallel spring costs energy
+    d = design(sinusoid(0.0, 15.0, 4.0), PROBLEM, ("pea",)).designs["pea"]
+    assert d.design.k_p <= K_P_NEGLIGIBLE
+    assert d.design.theta_nl_rad is None
+    assert d.design.to_dict()["theta_nl_deg"] is None
+    assert "k_p at lower bound 0" in d.on_bound
+
+
+def test_pea_with_k_p_bounds_zero_is_rigid():
+    task = sinusoid(*CLI_TASK)
+    d = design(task, PROBLEM, ("pea",), bounds=Bounds(k_p=(0.0, 0.0))).designs["pea"]
+    assert d.design.k_p == 0.0 and d.design.theta_nl_rad is None
+    assert d.to_dict()["design"]["theta_nl_deg"] is None
+    rigid = so.evaluate(so.Design("rigid"), task).metrics["energy_elec_J"]
+    assert d.fun == pytest.approx(rigid, rel=1e-12)  # with m_p = 0 it is the rigid actuator
+
+
+# --- objectives ------------------------------------------------------------------------------------------
+
+OBJECTIVE_TASKS = [CLI_TASK, (10.0, 20.0, 9.0)]
+#: (task, objective, topology) where the design is worse in its own metric than the energy_elec design.
+OBJECTIVE_MISSES = {
+    (CLI_TASK, "current_rms", "spea"):
+        "SPEA for current_rms ends on the PEA-like corner k_s = 1000, k_p 5.1: 0.0980 A RMS, while the "
+        "energy_elec design (k_s 1.10, k_p 0.75, θ_nl 180°) has 0.0881 A (+11 %)",
+    ((10.0, 20.0, 9.0), "energy_elec_noregen", "spea"):
+        "SPEA for energy_elec_noregen ends on the PEA-like corner k_s = 1000, k_p 13.7: 1.95 J, while the "
+        "energy_elec design (k_s 3.24, k_p 5.02) has 0.277 J (7x), and the SEA 0.412 J",
+}
+
+
+def objective_params():
+    return [pytest.param(t, objective, topology, id=f"{objective}-{topology}-{task_id(t)}",
+                         marks=[pytest.mark.xfail(strict=True, reason=OBJECTIVE_MISSES[(t, objective, topology)])]
+                         if (t, objective, topology) in OBJECTIVE_MISSES else [])
+            for t in OBJECTIVE_TASKS for objective in OBJECTIVES for topology in SPRINGS]
+
+
+@pytest.mark.parametrize("task, objective, topology", objective_params())
+def test_objective_no_worse_in_its_own_metric(task, objective, topology):
+    metric = OBJECTIVES[objective]
+    s = study(task, SPRINGS, objective)
+    d = s.designs[topology]
+    assert s.objective == objective and d.objective == objective
+    assert d.fun == d.metrics[metric]
+    assert s.best == min(s.designs, key=lambda t: s.designs[t].fun)
+    # the energy design is a point of the same box: only the solver's accuracy in between
+    assert d.fun <= study(task, SPRINGS).designs[topology].metrics[metric] * (1 + GLOBAL_RTOL)
+
+
+# --- limits ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("limits, metric", [
+    (Limits(current_peak_A=0.01), "current_peak_A"),
+    (Limits(current_rms_A=0.001), "current_rms_A"),
+    (Limits(voltage_V=0.5), "voltage_peak_V"),
+], ids=["current-peak", "current-rms", "voltage"])
+def test_infeasible_limit_is_reported(limits, metric):
+    with pytest.warns(RuntimeWarning, match="IPOPT"):  # a failed solve never passes silently
+        s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS + ("rigid",), limits=limits)
+    for d in s.designs.values():
+        assert not d.feasible and not d.success
+        assert len(d.violations) == 1 and d.violations[0].startswith(metric)
+    assert s.best is None
+
+
+@pytest.mark.xfail(strict=True, reason="with any limit the exact-model polish is skipped: limits of "
+                   "1000 V/A change the energy by +1.0e-4 (PEA), +4.8e-4 (SEA), +3.8e-4 (SPEA)")
+@pytest.mark.parametrize("topology", SPRINGS)
+def test_loose_limit_changes_nothing(topology):
+    loose = Limits(voltage_V=1000.0, current_peak_A=1000.0, current_rms_A=1000.0)
+    d = design(sinusoid(*CLI_TASK), PROBLEM, (topology,), limits=loose).designs[topology]
+    assert d.feasible
+    assert d.fun <= free(topology).fun * (1 + GLOBAL_RTOL)
+
+
+def test_loose_limit_is_feasible():
+    loose = Limits(voltage_V=1000.0, current_peak_A=1000.0, current_rms_A=1000.0)
+    s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS, limits=loose)
+    assert all(d.feasible and d.success for d in s.designs.values())
+    assert s.best == study(CLI_TASK).best
+    for topology, d in s.designs.items():
+        assert d.fun <= free(topology).fun * (1 + 1e-3)  # see test_loose_limit_changes_nothing
+
+
+#: (task, topology, fraction of the unconstrained design's voltage peak)
+BINDING = [(CLI_TASK, "sea", 0.95), (CLI_TASK, "spea", 0.9), ((0.0, 15.0, 8.0), "sea", 0.8),
+           ((0.0, 15.0, 8.0), "spea", 0.95), ((0.0, 15.0, 8.0), "sea", 0.9), ((45.0, 10.0, 9.0), "spea", 0.9)]
+BINDING_MISSES = {
+    ((45.0, 10.0, 9.0), "spea", 0.9):
+        "IPOPT 'optimal', but the exact voltage peak is 2.2e-3 above the limit, so the design is reported "
+        "infeasible (a feasible SPEA exists: the SEA with k_s 8.9 peaks at 2.11 V < 2.56 V)",
+    ((0.0, 15.0, 8.0), "sea", 0.9):
+        "IPOPT 'optimal', but the exact voltage peak is 1.6e-3 above the limit: reported infeasible",
+}
+
+
+@pytest.mark.parametrize("task, topology, fraction", [
+    pytest.param(*b, id=f"{b[1]}-{task_id(b[0])}-{b[2]:g}",
+                 marks=[pytest.mark.xfail(strict=True, reason=BINDING_MISSES[b])] if b in BINDING_MISSES else [])
+    for b in BINDING])
+def test_binding_voltage_limit(task, topology, fraction):
+    unconstrained = design(sinusoid(*task), PROBLEM, (topology,)).designs[topology]
+    limit = fraction * unconstrained.metrics["voltage_peak_V"]
+    d = design(sinusoid(*task), PROBLEM, (topology,), limits=Limits(voltage_V=limit)).designs[topology]
+    assert d.solver.success and d.feasible
+    assert d.fun > unconstrained.fun  # the limit costs energy: it binds
+    # the NLP holds |U| ≤ limit on the smooth model's samples; the exact peak over 256 exact samples
+    # may differ by the smoothing and sampling error; Limits.violations allows 1e-3, so must this.
+    # Measured: +2e-4 to +4e-4 on these cases
+    assert d.metrics["voltage_peak_V"] == pytest.approx(limit, rel=1e-3)
+
+
+# --- failure paths ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("make, message", [
+    (lambda t: design(t, objective="energy"), "unknown objective 'energy' (choose from energy_elec, "),
+    (lambda t: design(t, topologies=("pea", "vsa")), "unknown topology 'vsa' (choose from pea, sea, spea, rigid)"),
+    (lambda t: design(t, topologies=()), "no topology to design"),
+    (lambda t: design(t, bounds=Bounds(k_p=(5.0, 1.0))), "bounds of k_p must be finite with low <= high, got 5.0:1.0"),
+    (lambda t: design(t, bounds=Bounds(k_s=(10.0, 1.0))), "bounds of k_s must be finite with low <= high"),
+    (lambda t: design(t, bounds=Bounds(theta_nl_rad=(1.0, -1.0))), "bounds of theta_nl_rad must be finite"),
+    (lambda t: design(t, bounds=Bounds(k_s=(0.0, 10.0))), "k_s bounds must be positive"),
+    (lambda t: design(t, bounds=Bounds(k_p=(-1.0, 10.0))), "k_p bounds must not be negative"),
+    (lambda t: design(t, fixed={"k_s": -1.0}), "a fixed k_s must be positive"),
+    (lambda t: design(t, fixed={"k_s": 0.0}), "a fixed k_s must be positive"),
+    (lambda t: design(t, fixed={"k_p": -1.0}), "a fixed k_p must not be negative"),
+    (lambda t: design(t, fixed={"theta": 1.0}), "cannot fix 'theta' (k_p, theta_nl_rad or k_s)"),
+    (lambda t: design(t, limits=Limits(current_peak_A=0.0)), "limit current_peak_A must be positive and finite"),
+    (lambda t: design(t, limits=Limits(voltage_V=math.nan)), "limit voltage_V must be positive and finite"),
+], ids=["objective", "topology", "no-topology", "kp-bounds-inverted", "ks-bounds-inverted",
+        "theta-bounds-inverted", "ks-bounds-zero", "kp-bounds-negative", "fixed-ks-negative", "fixed-ks-zero",
+        "fixed-kp-negative", "fixed-unknown-key", "limit-zero", "limit-nan"])
+def test_failure_message(make, message):
+    with pytest.raises(so.SpringOptError) as info:
+        make(sinusoid(*CLI_TASK))
+    text = str(info.value)
+    assert text.startswith(message)
+    assert "\n" not in text
+
+
+@pytest.mark.xfail(strict=True, reason="non-finite fixed values reach "
+                   "cvxpy: θ_nl inf/nan -> ValueError 'Problem data contains NaN or Inf', k_p inf -> "
+                   "cvxpy SolverError '1' (OSQP prints to stdout); the CLI checks, the API does not")
+@pytest.mark.parametrize("fixed", [{"theta_nl_rad": math.inf}, {"theta_nl_rad": math.nan}, {"k_p": math.inf}],
+                         ids=["theta-inf", "theta-nan", "kp-inf"])
+def test_non_finite_fixed_value_message(fixed):
+    with pytest.raises(so.SpringOptError, match="finite"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed)
