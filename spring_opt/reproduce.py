@@ -972,7 +972,9 @@ def table(problem: Problem, r: dict) -> list[Row]:
     rows.append(_value_row("exp_sea", f"SEA experiment, {w:g} rad/s, {o:g}°", PAPER["exp_sea"].where, ref, proj,
                            "J", EXPERIMENT_TOL, "",
                            f"model below the measurement; its SEA energy leaves out the Coulomb step of eq. (8) "
-                           f"(docs/model.md): the sum of its own losses is {corr:.3f} J "
+                           f"(docs/model.md, departure 5): the sum of its own losses is {corr:.3f} J "
+                           f"({(corr - ref) / ref:+.0%}); the measurement lies between the two (docs/simulate.md "
+                           "follows the step in closed loop)" if proj < ref < corr else
                            f"({(corr - ref) / ref:+.0%})", 1e-9))
     pea_min = _grid_min(e["pea"][b["k_p"]], e["offsets_deg"], e["freqs"])
     sea_min = _grid_min(e["sea"], e["offsets_deg"], e["freqs"])
@@ -1252,9 +1254,12 @@ def markdown(rep: Reproduction) -> str:
           "above 0.2 % of the value, to skip sampling ripples of peak values):", ""]
     for key, v in weak.items():
         L.append(f"- {key}: {', '.join(f'{w:.3f} rad/s' for w in v) if v else 'none'}")
-    L += ["", "So the minimum the paper sees near 3.7 rad/s is not in the gearbox-output power or in either "
-          "energy of this model; the motor current has one there (the motor-side resonance ω_r1 lowers the "
-          "torque the motor must make).", ""]
+    with_min = [k for k, v in weak.items() if v]
+    without = [k for k, v in weak.items() if not v]
+    L += ["", f"So near ω_r1 this model has a minimum in {', '.join(with_min) or 'nothing'} and none in "
+          f"{', '.join(without) or 'nothing'}: the paper's weaker peak-power minimum is not in the "
+          "gearbox-output power P_mech = T_g q̇ of MODEL.md; the motor-side quantities, whose resonance ω_r1 "
+          "is, show it.", ""]
     # Fig. 4
     f4 = r["offsets"]
     L += ["## Fig. 4: electrical energy against offset, and the threshold", "",
@@ -1353,7 +1358,9 @@ def markdown(rep: Reproduction) -> str:
               f"Optimal PEA, SEA and rigid actuator on every cell, from {src}, offsets "
               f"{m['offsets_deg'][0]:g}–{m['offsets_deg'][-1]:g}° × {m['freqs'][0]:g}–{m['freqs'][-1]:g} rad/s, "
               "amplitude 15°. Where optimal PEA and SEA cross, per frequency (consecutive frequencies with the "
-              "same answer merged):", "", "| ω [rad/s] | PEA better than SEA |", "|---|---|"]
+              "same answer merged):", "",
+              f"| ω [rad/s] | PEA better than SEA (over {m['offsets_deg'][0]:g}–{m['offsets_deg'][-1]:g}°) |",
+              "|---|---|"]
         groups = []
         for f, c in map_boundary(m):
             text = c.text().replace("none: ", "")
