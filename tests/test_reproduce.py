@@ -269,3 +269,16 @@ def test_cli_reproduce_quick_writes_the_report(tmp_path):
     for link in [l.split("](")[1].split(")")[0] for l in md.splitlines() if l.startswith("![")]:
         assert (tmp_path / link).is_file(), link
     assert json.loads((tmp_path / "reproduction.json").read_text())["mode"] == "quick"
+
+
+def test_map_falls_back_to_design_calls_without_sweep(problem, monkeypatch):
+    """Without sweep.py the map section is a small map of design() calls (the report says so)."""
+    import sys
+
+    from spring_opt import plots
+
+    monkeypatch.setitem(sys.modules, "spring_opt.sweep", None)  # import fails
+    m = rp.map_study(problem, rp.settings(quick=True), lambda message: None)
+    assert m["source"] == "design" and m["best"].shape == (m["offsets_deg"].size, m["freqs"].size)
+    assert {b for row in m["best"] for b in row} <= {"pea", "sea", "rigid"}
+    plots.selection_grid(m["offsets_deg"], m["freqs"], m["best"])
