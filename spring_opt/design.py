@@ -30,7 +30,7 @@ from . import natural
 from .errors import SpringOptError
 from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, symbolic_period
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp
-from .objectives import OBJECTIVES, PEAK_OBJECTIVES, Limits, check_objective
+from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .topology import TOPOLOGIES, Design, check_topology
 from .trajectory import Trajectory
@@ -41,9 +41,11 @@ OPT_SAMPLES = 64
 WIDTH_SCHEDULE = (1e-1, 2e-2)
 #: log-spaced exact scan of k_s that seeds the SEA starts.
 SEA_SCAN_POINTS = 16
+#: Relative slack on a limit in the exact polish (the same as the infeasibility report's).
+LIMIT_RTOL = 1e-3
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
-MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3}
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4}
 #: exact points of each of the two local scans (±15 %, ±1.2 %) that start the polish of a one-variable
 #: design (the SEA's narrow minima can lie 12 % apart in k_s, e.g. 30°, 15°, 10.25 rad/s, and its
 #: micro-kinks 0.2 % apart, e.g. 20°, 25°, 12 rad/s).
@@ -221,25 +223,38 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
     return [np.array([0.0, 0.0, c[i]]) for i in idx]
 
 
+#: metric of each limit kind (objectives.Limits)
+_LIMIT_METRICS = {"voltage_V": "voltage_peak_V", "current_peak_A": "current_peak_A",
+                  "current_rms_A": "current_rms_A"}
+
+
 @functools.lru_cache(maxsize=64)
-def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int, batch: int = 1):
-    """The exact objective metric alone, with the topology's absent variables folded away, mapped
-    over ``batch`` designs: what the scan, the start selection and the polish call many times."""
+def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
+                        limit_kinds: tuple[str, ...] = (), batch: int = 1):
+    """The exact objective metric, then the metrics of the given limits, with the topology's absent
+    variables folded away, mapped over ``batch`` designs: what the scan, the start selection and the
+    polish call many times."""
     if batch > 1:
-        return _objective_function(problem, topology, objective, harmonics).map(batch)
+        return _objective_function(problem, topology, objective, harmonics, limit_kinds).map(batch)
     sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
-    return ca.Function("objective", [sym.trajectory, sym.variables], [sym.metrics[OBJECTIVES[objective]]])
+    outputs = [sym.metrics[OBJECTIVES[objective]]] + [sym.metrics[_LIMIT_METRICS[k]] for k in limit_kinds]
+    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 
-def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray) -> np.ndarray:
-    """Exact objective for a 3×M batch of model variables (one mapped call)."""
-    fn = _objective_function(problem, topology, objective, task.harmonics, variables.shape[1])
-    return np.asarray(fn(task.parameters(), variables)).ravel()
+def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
+                           limits: Limits = Limits()) -> np.ndarray:
+    """Exact objective for a 3×M batch of model variables (one mapped call); +inf where a limit breaks."""
+    fn = _objective_function(problem, topology, objective, task.harmonics, limits.active, variables.shape[1])
+    out = np.asarray(fn(task.parameters(), variables)).reshape(1 + len(limits.active), -1)
+    values = out[0].copy()
+    for row, kind in zip(out[1:], limits.active):
+        values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
+    return values
 
 
-def _exact_objective(problem, task, topology, objective, variables) -> float:
-    fn = _objective_function(problem, topology, objective, task.harmonics)
-    return float(fn(task.parameters(), variables))
+def _exact_objective(problem, task, topology, objective, variables, limits: Limits = Limits()) -> float:
+    return float(_exact_objective_batch(problem, task, topology, objective,
+                                        np.asarray(variables, float).reshape(3, 1), limits)[0])
 
 
 # --- the optimiser -------------------------------------------------------------------------------------
@@ -274,7 +289,7 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
         sol = nlp.solve(widths=widths(WIDTH_SCHEDULE[0]), start=start, peak_start=1.0, **params)
         run.iterations += sol.iterations
         run.starts += 1
-        value = _exact_objective(problem, task, topology, objective, sol.variables)
+        value = _exact_objective(problem, task, topology, objective, sol.variables, limits)
         if sol.success and value < best_value or best is None:
             best, best_value = sol, value
     for w in WIDTH_SCHEDULE[1:]:
@@ -303,25 +318,27 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     Coulomb terms changes are real (they persist as N grows), and an optimum may sit on one. So:
     Newton steps on the active branch first (fast where it is smooth), then a compass search along
     the free axes and the Hessian's eigenvectors (± h, all trial points in one batched evaluation; h
-    doubles after a success and shrinks fourfold after a failure) that settles on kinks. Peak objectives and limits are left to the smooth NLP, whose epigraph and limit
-    constraints hold on every sample.
+    doubles after a success and shrinks fourfold after a failure) that settles on kinks. With limits,
+    a trial that breaks one on the exact model (beyond LIMIT_RTOL) counts as +inf, so the polish stays
+    feasible; peak objectives are polished the same way (only the exact values are compared; the
+    Newton steps then just rarely succeed).
     """
     x = _clip_start(x0, lower, upper, theta_range)
     free = np.flatnonzero(lower < upper)
-    if free.size == 0 or objective in PEAK_OBJECTIVES or limits.active:
+    if free.size == 0:
         return x
-    value = _exact_objective(problem, task, topology, objective, x)
+    value = _exact_objective(problem, task, topology, objective, x, limits)
     if free.size == 1:  # one variable: local exact scans first (±15 %, then ±1.2 %): kinked minima
         i = free[0]      # lie close together
         for spread in (1.15, 1.012):
             grid = np.repeat(x[:, None], LOCAL_SCAN_POINTS, axis=1)
             grid[i] = np.clip(x[i] * np.geomspace(1 / spread, spread, LOCAL_SCAN_POINTS), lower[i], upper[i])
-            values = _exact_objective_batch(problem, task, topology, objective, grid)
+            values = _exact_objective_batch(problem, task, topology, objective, grid, limits)
             if values.min() < value:
                 x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
                 run.polished = True
-    x, value, hess = _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x,
-                                   value, run)
+    x, value, hess = _newton_steps(problem, task, topology, objective, limits, lower, upper,
+                                   theta_range, x, value, run)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
     # and, for a parallel spring, k_p at constant θ_nl
     directions = [np.eye(3)[i] for i in free]
@@ -339,7 +356,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
         trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
                   for d in directions for sign in (1.0, -1.0)]
-        values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T)
+        values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T, limits)
         best = int(np.argmin(values))
         if values[best] < value:
             x, value = trials[best], float(values[best])
@@ -350,7 +367,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     return x
 
 
-def _newton_steps(problem, task, topology, objective, lower, upper, theta_range, x, value, run,
+def _newton_steps(problem, task, topology, objective, limits, lower, upper, theta_range, x, value, run,
                   max_steps: int = 4):
     """Safeguarded Newton on the exact model's active branch (regularised to positive definite,
     projected into the bounds, halved until the exact value decreases); returns the last Hessian."""
@@ -365,7 +382,7 @@ def _newton_steps(problem, task, topology, objective, lower, upper, theta_range,
         step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
         for alpha in (1.0, 0.5, 0.25):
             trial = _clip_start(x + alpha * step, lower, upper, theta_range)
-            trial_value = _exact_objective(problem, task, topology, objective, trial)
+            trial_value = _exact_objective(problem, task, topology, objective, trial, limits)
             if trial_value < value:
                 x, value = trial, trial_value
                 run.polished = True
@@ -430,14 +447,19 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     scale = max(rigid_metrics[OBJECTIVES[objective]], 1e-9)
     power_scale = max(rigid_metrics["peak_mech_power_W"], 1e-9)
     candidates = list(starts or [])
-    if not candidates or topology != "spea":
-        candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
+    candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
-    candidates = _best_starts(problem, task, topology, objective, candidates, MAX_STARTS[topology])
+    candidates, start_values = _best_starts(problem, task, topology, objective, candidates,
+                                            MAX_STARTS[topology], limits)
     smooth = _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range,
                            candidates, scale, power_scale, run)
     x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
                       smooth.variables, run)
+    if _exact_objective(problem, task, topology, objective, x, limits) > start_values[0]:
+        # IPOPT left the best start's basin for a worse one: polish the start itself instead, so the
+        # result is never worse than a start (the SPEA is then never worse than the SEA it started from)
+        x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
+                          candidates[0], run)
     design = Design.from_model_variables(topology, *x)
     status = "optimal" if run.success else run.status
     message = "" if run.success else f"IPOPT: {run.status}; the last iterate is kept"
@@ -468,12 +490,12 @@ def _default_starts(problem, task, topology, objective, lower, upper, theta_rang
     return starts
 
 
-def _best_starts(problem, task, topology, objective, starts, keep):
-    """The ``keep`` starts with the lowest exact objective (one batched evaluation)."""
-    if len(starts) <= keep:
-        return starts
-    values = _exact_objective_batch(problem, task, topology, objective, np.array(starts).T)
-    return [starts[i] for i in np.argsort(values)[:keep]]
+def _best_starts(problem, task, topology, objective, starts, keep, limits):
+    """The ``keep`` starts with the lowest exact objective (one batched evaluation), best first, and
+    their values (+inf where a limit breaks)."""
+    values = _exact_objective_batch(problem, task, topology, objective, np.array(starts).T, limits)
+    order = np.argsort(values, kind="stable")[:keep]
+    return [starts[i] for i in order], values[order]
 
 
 def _dedupe(points, rtol=1e-3):
