@@ -75,6 +75,16 @@ def _problem_option(f):
                         help="Problem TOML file (default: the built-in beckerle2017).")(f)
 
 
+def _design_options(f):
+    """--topology and the spring values of one design."""
+    f = click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")(f)
+    f = click.option("--theta-nl", "theta_nl_deg", type=float,
+                     help="No-load angle θ_nl of the parallel spring [deg].")(f)
+    f = click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")(f)
+    return click.option("--topology", type=click.Choice(TOPOLOGIES), required=True,
+                        help="Actuator topology.")(f)
+
+
 def _json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
 
@@ -107,10 +117,7 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 # --- evaluate ----------------------------------------------------------------------------------------
 
 @cli.command()
-@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
-@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
-@click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
-@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@_design_options
 @_task_options
 @_problem_option
 @_json_option
@@ -496,10 +503,7 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 
 
 @cli.command()
-@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
-@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
-@click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
-@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@_design_options
 @_task_options
 @_problem_option
 @click.option("--gains-bandwidth", "bandwidth_rad_s", type=float,

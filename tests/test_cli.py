@@ -10,10 +10,9 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
 
 import spring_opt as so
-from spring_opt.cli import cli
+from cli_runner import run
 
 SEVEN_METRICS = {"energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
                  "current_rms_A", "current_peak_A", "voltage_peak_V"}
@@ -27,16 +26,6 @@ DESIGN_ARGS = {
 TASK_ARGS = ["--offset", "10", "--freq", "7"]
 
 
-def runner() -> CliRunner:
-    """A runner that keeps stderr apart from stdout (click ≥ 8.2 always does; 8.1 needs the flag)."""
-    try:
-        return CliRunner(mix_stderr=False)
-    except TypeError:
-        return CliRunner()
-
-
-def run(args):
-    return runner().invoke(cli, args, catch_exceptions=False)
 
 
 def api_design(topology):

@@ -9,12 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
 
 import spring_opt as so
-from spring_opt.cli import cli
 from spring_opt.design import design
 from spring_opt.objectives import OBJECTIVES
+from cli_runner import run
 
 TASK_ARGS = ["design", "--offset", "30", "--freq", "6"]
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
@@ -22,16 +21,6 @@ DESIGN_KEYS = {"pea": {"k_p", "theta_nl_deg"}, "sea": {"k_s"}, "spea": {"k_s", "
                "rigid": set()}
 
 
-def runner() -> CliRunner:
-    """A runner that keeps stderr apart from stdout (click ≥ 8.2 always does; 8.1 needs the flag)."""
-    try:
-        return CliRunner(mix_stderr=False)
-    except TypeError:
-        return CliRunner()
-
-
-def run(args):
-    return runner().invoke(cli, args, catch_exceptions=False)
 
 
 def run_json(args) -> dict:

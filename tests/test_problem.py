@@ -7,7 +7,6 @@ from importlib import resources
 
 import pytest
 
-import spring_opt as so
 from spring_opt import SpringOptError, load_problem
 
 

@@ -15,15 +15,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 import spring_opt as so
-from spring_opt.cli import cli
 from spring_opt.design import design
 from spring_opt.ranges import parse_interval, parse_range
 from spring_opt.sweep import (MAP_CSV, MAP_JSON, Progress, TopologyMap, chains, map_columns, read_map,
                               serpentine_order, topology_map)
 from spring_opt.threshold import pea_sea_threshold
+from cli_runner import run
 
 #: Map values against design(): the map runs design's own optimiser with one more start (the chain
 #: neighbour's optimum), so a cell agrees with design() to the exact polish's stopping test (relative
@@ -32,15 +31,6 @@ from spring_opt.threshold import pea_sea_threshold
 MAP_RTOL = 1e-6
 
 
-def runner() -> CliRunner:
-    try:
-        return CliRunner(mix_stderr=False)
-    except TypeError:
-        return CliRunner()
-
-
-def run(args):
-    return runner().invoke(cli, args, catch_exceptions=False)
 
 
 def assert_one_error_line(result, *phrases):

@@ -1,0 +1,17 @@
+"""Running the click CLI in-process for the tests (imported by the CLI test files)."""
+
+from click.testing import CliRunner
+
+from spring_opt.cli import cli
+
+
+def runner() -> CliRunner:
+    """A runner that keeps stderr apart from stdout (click ≥ 8.2 always does; 8.1 needs the flag)."""
+    try:
+        return CliRunner(mix_stderr=False)
+    except TypeError:
+        return CliRunner()
+
+
+def run(args):
+    return runner().invoke(cli, args, catch_exceptions=False)
