@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import statistics
 import subprocess
 import sys
@@ -41,6 +40,8 @@ import time
 import warnings
 from importlib.metadata import version
 from pathlib import Path
+
+from _common import console_script
 
 import numpy as np
 
@@ -82,14 +83,6 @@ def report(label: str, samples: list[float], target: float | None, unit: float =
     print(f"  {label:<46} median {median * unit:9.{digits}f} {unit_name}  IQR {(q3 - q1) * unit:7.{digits}f} {unit_name}"
           f"  (n={len(samples)})  target <= {target * unit:g} {unit_name}: {verdict(ok)}")
     return ok
-
-
-def console_script() -> str:
-    beside = Path(sys.executable).parent / "spring-opt"
-    found = str(beside) if beside.exists() else shutil.which("spring-opt")
-    if not found:
-        sys.exit("spring-opt console script not found; pip install . first")
-    return found
 
 
 def source_revision(package_dir: Path) -> str:

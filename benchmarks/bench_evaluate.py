@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import statistics
 import subprocess
 import sys
 import time
 from importlib.metadata import version
 from pathlib import Path
+
+from _common import console_script
 
 TARGET_IN_PROCESS_S = 2e-3
 TARGET_CLI_S = 1.0
@@ -42,14 +43,6 @@ def report(label: str, samples: list[float], target: float | None) -> None:
     verdict = "meets" if median < target else "MISSES"
     print(f"  {label:<44} median {median * 1e3:8.3f} ms  IQR {(q3 - q1) * 1e3:7.3f} ms"
           f"  (n={len(samples)})  target < {target * 1e3:g} ms: {verdict}")
-
-
-def console_script() -> str:
-    beside = Path(sys.executable).parent / "spring-opt"
-    found = str(beside) if beside.exists() else shutil.which("spring-opt")
-    if not found:
-        sys.exit("spring-opt console script not found; pip install . first")
-    return found
 
 
 def main() -> None:

@@ -37,6 +37,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from _common import console_script
+
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
@@ -85,14 +87,6 @@ def _run_baseline(kind, problem, task):
         return brute.brute_force(problem, task, "pea")[0], brute.brute_force(problem, task, "sea")[0]
     out = _BASELINES[kind](task)
     return out["pea"], out["sea"]
-
-
-def console_script() -> str:
-    beside = Path(sys.executable).parent / "spring-opt"
-    found = str(beside) if beside.exists() else shutil.which("spring-opt")
-    if not found:
-        sys.exit("spring-opt console script not found; pip install . first")
-    return found
 
 
 def load_average() -> str:

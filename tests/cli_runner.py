@@ -15,3 +15,13 @@ def runner() -> CliRunner:
 
 def run(args):
     return runner().invoke(cli, args, catch_exceptions=False)
+
+
+def assert_one_error_line(result):
+    """Bad input: non-zero exit, nothing on stdout, exactly one 'error: ...' line on stderr."""
+    assert result.exit_code != 0
+    assert result.stdout == ""
+    assert "Traceback" not in result.stderr and "Traceback" not in result.stdout
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: ")

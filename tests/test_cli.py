@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import spring_opt as so
-from cli_runner import run
+from cli_runner import assert_one_error_line, run
 
 SEVEN_METRICS = {"energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
                  "current_rms_A", "current_peak_A", "voltage_peak_V"}
@@ -168,15 +168,6 @@ BAD_INPUTS = {
     "natural-missing-offset": ["natural", "--ks", "4"],
     "unknown-command": ["optimise"],
 }
-
-
-def assert_one_error_line(result):
-    assert result.exit_code != 0
-    assert result.stdout == ""
-    assert "Traceback" not in result.stderr and "Traceback" not in result.stdout
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ")
 
 
 @pytest.mark.parametrize("args", list(BAD_INPUTS.values()), ids=list(BAD_INPUTS))

@@ -13,7 +13,7 @@ import pytest
 import spring_opt as so
 from spring_opt.design import design
 from spring_opt.objectives import OBJECTIVES
-from cli_runner import run
+from cli_runner import assert_one_error_line, run
 
 TASK_ARGS = ["design", "--offset", "30", "--freq", "6"]
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
@@ -217,15 +217,6 @@ BAD_INPUTS = {
     "two-voltage-limits": ["--max-voltage", "12", "--within-supply"],
     "missing-problem-file": ["--problem", "/nonexistent/p.toml"],
 }
-
-
-def assert_one_error_line(result):
-    assert result.exit_code != 0
-    assert result.stdout == ""
-    assert "Traceback" not in result.stderr and "Traceback" not in result.stdout
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ")
 
 
 @pytest.mark.parametrize("extra", list(BAD_INPUTS.values()), ids=list(BAD_INPUTS))
