@@ -134,9 +134,10 @@ def reference(task_key, topology, dense=False) -> float:
     return min(v for v, _ in found)
 
 
-def check_against_reference(task, topology, dense):
+def check_against_reference(task, topology, dense, record_property):
     d = study(task).designs[topology]
     best = reference(task, topology, dense)
+    record_property("relative_gap", (d.fun - best) / best)  # for --junitxml: the sweep's numbers
     assert best > 0
     assert d.fun <= best * (1 + GLOBAL_RTOL), f"{topology} {d.design.to_dict()}: {d.fun} J vs {best} J"
     # the reference must mean something (a broken grid or metric would be far off): within 1e-3 of
@@ -153,14 +154,14 @@ def reference_params(tasks, topologies=SPRINGS):
 
 @pytest.mark.parametrize("task, topology", reference_params(DEFAULT_TASKS) + reference_params(
     [(60.0, 30.0, 12.0)], ["sea"]))
-def test_no_worse_than_brute_force(task, topology):
-    check_against_reference(task, topology, dense=False)
+def test_no_worse_than_brute_force(task, topology, record_property):
+    check_against_reference(task, topology, False, record_property)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("task, topology", reference_params(ALL_TASKS))
-def test_no_worse_than_brute_force_sweep(task, topology):
-    check_against_reference(task, topology, dense=True)
+def test_no_worse_than_brute_force_sweep(task, topology, record_property):
+    check_against_reference(task, topology, True, record_property)
 
 
 # --- static limit: eq. (7) -------------------------------------------------------------------------------
@@ -196,7 +197,8 @@ def test_sea_near_antiresonance(task):
 
     The rule comes from the loss-free linear model; the exact optimum also weighs the copper loss of
     the motor-side inertia torque, friction and the gearbox losses, which move it by a few percent.
-    Measured |ω_a/ω − 1| on 63 tasks with ω ≥ 6 rad/s: 0.01 %–5.2 %; on these five 0.7 %–3.8 %."""
+    Measured |ω_a/ω − 1| on 60 tasks (offsets 0–60°, amplitudes 5–30°, 6–12 rad/s): 0.008 %–5.1 %
+    (k_s itself up to 20 % off where the antiresonance stiffness is small); on these five 0.7 %–3.8 %."""
     d = study(task).designs["sea"]
     offset = math.radians(task[0])
     k_anti = natural.k_s_for_antiresonance(PROBLEM, task[2], offset)
@@ -245,11 +247,7 @@ def spea_params(tasks):
 
 
 #: Tasks where the SPEA, designed together with PEA and SEA, ends worse than one of them.
-SPEA_MISSES = {
-    (35.94, 23.23, 11.96):
-        "SPEA designed with PEA and SEA starts only from their optima and ends at k_s = 1000 beside the "
-        "PEA: 3.088 J, worse than the SEA's 1.301 J; design(task, topologies=('spea',)) finds 0.5388 J",
-}
+SPEA_MISSES = {}
 
 
 def check_spea_never_worse(task):
@@ -262,10 +260,11 @@ def check_spea_never_worse(task):
                       preload_Nm=pea.design.preload_Nm, k_s=Bounds().k_s[1])
     stiff_energy = so.evaluate(stiff, sinusoid(*task), PROBLEM).metrics["energy_elec_J"]
     assert spea.fun <= stiff_energy * (1 + GLOBAL_RTOL)
-    # ... which costs 0.2 %–0.4 % more than the PEA on the default tasks (the series spring's resonance
-    # sqrt(k_s / (n² J_mt)) ≈ 87 rad/s is not far enough above 12 rad/s): 0.5 % bounds it
-    assert stiff_energy <= pea.fun * (1 + 5e-3)
-    assert spea.fun <= pea.fun * (1 + 5e-3)
+    # ... which costs more than the PEA: the series spring's resonance sqrt(k_s / (n² J_mt)) ≈ 87 rad/s
+    # is not far above the task. Measured over the 31 sweep tasks: +0.14 % to +0.65 %, the most at
+    # 12 rad/s and 5° amplitude; 1 % bounds it
+    assert stiff_energy <= pea.fun * (1 + 1e-2)
+    assert spea.fun <= pea.fun * (1 + 1e-2)
 
 
 @pytest.mark.parametrize("task", spea_params(DEFAULT_TASKS + [(35.94, 23.23, 11.96)]))
@@ -383,9 +382,6 @@ OBJECTIVE_MISSES = {
     (CLI_TASK, "current_rms", "spea"):
         "SPEA for current_rms ends on the PEA-like corner k_s = 1000, k_p 5.1: 0.0980 A RMS, while the "
         "energy_elec design (k_s 1.10, k_p 0.75, θ_nl 180°) has 0.0881 A (+11 %)",
-    ((10.0, 20.0, 9.0), "energy_elec_noregen", "spea"):
-        "SPEA for energy_elec_noregen ends on the PEA-like corner k_s = 1000, k_p 13.7: 1.95 J, while the "
-        "energy_elec design (k_s 3.24, k_p 5.02) has 0.277 J (7x), and the SEA 0.412 J",
 }
 
 
@@ -424,23 +420,15 @@ def test_infeasible_limit_is_reported(limits, metric):
     assert s.best is None
 
 
-@pytest.mark.xfail(strict=True, reason="with any limit the exact-model polish is skipped: limits of "
-                   "1000 V/A change the energy by +1.0e-4 (PEA), +4.8e-4 (SEA), +3.8e-4 (SPEA)")
-@pytest.mark.parametrize("topology", SPRINGS)
-def test_loose_limit_changes_nothing(topology):
-    loose = Limits(voltage_V=1000.0, current_peak_A=1000.0, current_rms_A=1000.0)
-    d = design(sinusoid(*CLI_TASK), PROBLEM, (topology,), limits=loose).designs[topology]
-    assert d.feasible
-    assert d.fun <= free(topology).fun * (1 + GLOBAL_RTOL)
-
-
-def test_loose_limit_is_feasible():
+def test_loose_limit_changes_nothing():
     loose = Limits(voltage_V=1000.0, current_peak_A=1000.0, current_rms_A=1000.0)
     s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS, limits=loose)
-    assert all(d.feasible and d.success for d in s.designs.values())
     assert s.best == study(CLI_TASK).best
     for topology, d in s.designs.items():
-        assert d.fun <= free(topology).fun * (1 + 1e-3)  # see test_loose_limit_changes_nothing
+        assert d.feasible and d.success
+        # the same optimum as without limits, to the optimiser's accuracy (before 0336da9 a limit
+        # skipped the exact polish and cost up to +4.8e-4)
+        assert d.fun == pytest.approx(free(topology).fun, rel=GLOBAL_RTOL)
 
 
 #: (task, topology, fraction of the unconstrained design's voltage peak)
@@ -448,10 +436,8 @@ BINDING = [(CLI_TASK, "sea", 0.95), (CLI_TASK, "spea", 0.9), ((0.0, 15.0, 8.0), 
            ((0.0, 15.0, 8.0), "spea", 0.95), ((0.0, 15.0, 8.0), "sea", 0.9), ((45.0, 10.0, 9.0), "spea", 0.9)]
 BINDING_MISSES = {
     ((45.0, 10.0, 9.0), "spea", 0.9):
-        "IPOPT 'optimal', but the exact voltage peak is 2.2e-3 above the limit, so the design is reported "
-        "infeasible (a feasible SPEA exists: the SEA with k_s 8.9 peaks at 2.11 V < 2.56 V)",
-    ((0.0, 15.0, 8.0), "sea", 0.9):
-        "IPOPT 'optimal', but the exact voltage peak is 1.6e-3 above the limit: reported infeasible",
+        "the exact voltage peak ends 2.8e-3 below the 2.559 V limit, not on it, while the energy rises "
+        "+0.52 % over the unconstrained 0.07487 J (before 0336da9: 2.2e-3 above it, reported infeasible)",
 }
 
 
