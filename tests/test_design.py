@@ -47,7 +47,12 @@ DEFAULT_TASKS = [CLI_TASK, (0.0, 30.0, 12.0), (60.0, 5.0, 1.0), (45.76, 12.17, 3
 
 #: Optimiser misses measured on this sweep (design worse than the reference by more than GLOBAL_RTOL):
 #: (task, topology) -> what goes wrong. Strict xfail: a fix makes them pass and the marker must go.
-KNOWN_MISSES = {}
+KNOWN_MISSES = {
+    ((50.18, 24.86, 7.54), "spea"):
+        "0.491986 J at k_s 4.284, k_p 1.622, θ_nl 154.4°, beside one of the sampled model's small steps "
+        "(1.4e-4 high); across it, k_s 4.276, k_p 1.605, θ_nl 155.1° gives 0.491922 J (-1.3e-4). "
+        "At 1024 samples the design is the lower one, so this is the 256-sample model's, not physics",
+}
 
 
 def sinusoid(offset_deg, amplitude_deg, freq_rad_s) -> so.Trajectory:
@@ -109,6 +114,19 @@ def grid_basins(task, topology, count):
     return [(float(values[i]), np.array([a[j] for a, j in zip(axes, i)])) for i in minima[:count]]
 
 
+def robust_energy(task, topology, x) -> float:
+    """The exact energy near ``x``: the lowest at eight points 1e-9 away, not at ``x`` itself.
+
+    The sampled exact model has isolated low values where a sample sits exactly on a switching
+    instant: at 48.53°/8.19°/9.03 rad/s Nelder–Mead found an SPEA point 3.4e-4 below all its
+    neighbours 1e-9 away. No spring can be built to hit one, so the reference does not count them; a
+    point on the edge of one of the model's small steps keeps the lower side's value."""
+    lo, hi = np.array(GRID_BOUNDS[topology]).T
+    jitter = 1e-9 * np.maximum(np.abs(x), 1.0)[:, None] * np.random.default_rng(0).standard_normal((len(x), 8))
+    points = np.clip(x[:, None] + jitter, lo[:, None], hi[:, None])
+    return float(exact_values(PROBLEM, task, to_variables(topology, points)).min())
+
+
 def nelder_mead(task, topology, start):
     """(value, coordinates) of scipy's Nelder–Mead on the exact energy within the default bounds."""
     metrics, _ = period_functions(PROBLEM, task.harmonics, DEFAULT_SAMPLES, False)
@@ -120,7 +138,8 @@ def nelder_mead(task, topology, start):
 
     result = minimize(energy, np.asarray(start, float), method="Nelder-Mead", bounds=GRID_BOUNDS[topology],
                       options={"xatol": 1e-9, "fatol": 1e-13, "maxfev": 4000, "adaptive": True})
-    return float(result.fun), np.clip(result.x, lo, hi)
+    x = np.clip(result.x, lo, hi)
+    return robust_energy(task, topology, x), x
 
 
 @functools.lru_cache(maxsize=None)
@@ -129,8 +148,8 @@ def reference(task_key, topology, dense=False) -> float:
     task = sinusoid(*task_key)
     found = [nelder_mead(task, topology, x) for _, x in grid_basins(task, topology, 8 if dense else 4)]
     if topology == "sea" or dense:
-        value, coords = brute_force(PROBLEM, task, topology)
-        found += [(value, coords), nelder_mead(task, topology, coords)]
+        _, coords = brute_force(PROBLEM, task, topology)
+        found += [(robust_energy(task, topology, coords), coords), nelder_mead(task, topology, coords)]
     return min(v for v, _ in found)
 
 
