@@ -529,6 +529,8 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     """
     problem = load_problem(problem)
     check_objective(objective)
+    if isinstance(topologies, str):
+        topologies = (topologies,)
     topologies = tuple(check_topology(t) for t in topologies)
     if not topologies:
         raise SpringOptError("no topology to design")
@@ -538,6 +540,10 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     for key in fixed:
         if key not in ("k_p", "theta_nl_rad", "k_s"):
             raise SpringOptError(f"cannot fix '{key}' (k_p, theta_nl_rad or k_s)")
+        value = fixed[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(value):
+            raise SpringOptError(f"a fixed {key} must be a finite number, got {value!r}")
     if fixed.get("k_s") is not None and not fixed["k_s"] > 0:
         raise SpringOptError("a fixed k_s must be positive")
     if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:

@@ -506,9 +506,6 @@ def test_failure_message(make, message):
     assert "\n" not in text
 
 
-@pytest.mark.xfail(strict=True, reason="non-finite fixed values reach "
-                   "cvxpy: θ_nl inf/nan -> ValueError 'Problem data contains NaN or Inf', k_p inf -> "
-                   "cvxpy SolverError '1' (OSQP prints to stdout); the CLI checks, the API does not")
 @pytest.mark.parametrize("fixed", [{"theta_nl_rad": math.inf}, {"theta_nl_rad": math.nan}, {"k_p": math.inf}],
                          ids=["theta-inf", "theta-nan", "kp-inf"])
 def test_non_finite_fixed_value_message(fixed):
