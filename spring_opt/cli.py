@@ -85,6 +85,43 @@ def _design_options(f):
                         help="Actuator topology.")(f)
 
 
+def _limit_options(f):
+    """Actuator limits (objectives.Limits); ``_limits`` turns them into one."""
+    for flag, name, text in reversed((
+            ("--max-voltage", "max_voltage_V", "Limit |U| ≤ V [V]."),
+            ("--within-supply", "within_supply", "Limit |U| to the problem's supply voltage."),
+            ("--max-current", "max_current_A", "Limit the peak current [A]."),
+            ("--max-current-rms", "max_current_rms_A", "Limit the RMS current [A]."),
+            ("--max-motor-speed", "max_motor_speed_rad_s", "Limit the motor shaft speed [rad/s]."),
+            ("--max-spring-torque", "max_spring_torque_Nm", "Limit the torque of each spring [N·m]."),
+            ("--max-spring-deflection", "max_spring_deflection_deg",
+             "Limit the deflection of each spring [deg]."))):
+        if name == "within_supply":
+            f = click.option(flag, name, is_flag=True, help=text)(f)
+        else:
+            f = click.option(flag, name, type=float, help=text)(f)
+    return f
+
+
+def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None, max_current_rms_A=None,
+            max_motor_speed_rad_s=None, max_spring_torque_Nm=None, max_spring_deflection_deg=None):
+    """The Limits the limit flags ask for (degrees in, radians inside)."""
+    from .objectives import Limits
+
+    if within_supply and max_voltage_V is not None:
+        raise SpringOptError("give either --max-voltage or --within-supply")
+    for flag, value in (("--max-voltage", max_voltage_V), ("--max-current", max_current_A),
+                        ("--max-current-rms", max_current_rms_A), ("--max-motor-speed", max_motor_speed_rad_s),
+                        ("--max-spring-torque", max_spring_torque_Nm),
+                        ("--max-spring-deflection", max_spring_deflection_deg)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+    return Limits(voltage_V=problem.U_supply_V if within_supply else max_voltage_V,
+                  current_peak_A=max_current_A, current_rms_A=max_current_rms_A,
+                  motor_speed_rad_s=max_motor_speed_rad_s, spring_torque_Nm=max_spring_torque_Nm,
+                  spring_deflection_rad=_radians(max_spring_deflection_deg))
+
+
 def _json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
 
@@ -280,19 +317,14 @@ def _design_cells(d) -> tuple[str, str]:
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
 @click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
 @click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
-@click.option("--max-voltage", "max_voltage_V", type=float, help="Limit |U| ≤ V [V].")
-@click.option("--within-supply", is_flag=True, help="Limit |U| to the problem's supply voltage.")
-@click.option("--max-current", "max_current_A", type=float, help="Limit the peak current [A].")
-@click.option("--max-current-rms", "max_current_rms_A", type=float, help="Limit the RMS current [A].")
+@_limit_options
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
 def design(offset_deg, freq_rad_s, amplitude_deg, topology_text, objective, k_p, k_s, theta_nl_deg,
-           kp_range, ks_range, max_voltage_V, within_supply, max_current_A, max_current_rms_A,
-           problem_file, as_json, plot_file):
+           kp_range, ks_range, problem_file, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a sinusoidal task, and which topology wins."""
     from .design import Bounds, design as run_design  # the optimiser loads only when asked for
-    from .objectives import Limits
 
     problem = load_problem(problem_file)
     task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
@@ -303,10 +335,7 @@ def design(offset_deg, freq_rad_s, amplitude_deg, topology_text, objective, k_p,
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
         if value is not None and not math.isfinite(value):
             raise SpringOptError(f"{name} must be finite, got {value}")
-    if within_supply and max_voltage_V is not None:
-        raise SpringOptError("give either --max-voltage or --within-supply")
-    limits = Limits(voltage_V=problem.U_supply_V if within_supply else max_voltage_V,
-                    current_peak_A=max_current_A, current_rms_A=max_current_rms_A)
+    limits = _limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
     if plot_file is not None:
         _check_plot_path(plot_file)
@@ -401,13 +430,15 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
 @click.option("--scheduler", metavar="ADDRESS",
               help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
+@_limit_options
 def map_command(offset_text, freq_text, amplitude_text, topology_text, objective, problem_file, out_dir,
-                workers, resume, scheduler, quiet):
+                workers, resume, scheduler, quiet, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
     Rows are appended to DIR/map.csv as cells finish, so an interrupted map loses only the cells in
-    flight; --resume continues it with the same values as an uninterrupted run.
+    flight; --resume continues it with the same values as an uninterrupted run. With limits, a design
+    that breaks one is marked infeasible (hatched in map.png) and cannot win its cell.
     """
     import signal
 
@@ -423,6 +454,7 @@ def map_command(offset_text, freq_text, amplitude_text, topology_text, objective
         raise SpringOptError(f"--amplitude {amplitude_text}: amplitudes must not be negative")
     topologies = _parse_topologies(topology_text)
     problem = load_problem(problem_file)
+    limits = _limits(problem, **limit_values)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
 
     def terminate(signum, frame):  # a kill: stop like Ctrl-C, so map.json says where the map stands
@@ -432,7 +464,7 @@ def map_command(offset_text, freq_text, amplitude_text, topology_text, objective
     try:
         tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
                             workers=workers, resume=resume, scheduler=scheduler,
-                            progress=False if quiet else None, specs=specs)
+                            progress=False if quiet else None, specs=specs, limits=limits)
     except KeyboardInterrupt:
         try:
             done = read_map(out_dir)
@@ -452,13 +484,18 @@ def _print_map_summary(tmap, out_dir) -> None:
     click.echo(f"Map of {cells} cells on {tmap.problem.name} ({len(tmap.offsets_deg)} offsets × "
                f"{len(tmap.amplitudes_deg)} amplitudes × {len(tmap.freqs_rad_s)} frequencies), minimising "
                f"{tmap.metric}; {tmap.wall_s:.1f} s wall in all.")
-    wins = [(t, int((tmap.best == t).sum())) for t in tmap.topologies]
-    click.echo("Best: " + ", ".join(f"{t.upper()} in {n} cells" for t, n in wins if n) + ".")
+    wins = [(t.upper(), int((tmap.best == t).sum())) for t in tmap.topologies]
+    wins.append(("no topology within the limits", int((tmap.best == "none").sum())))
+    click.echo("Best: " + ", ".join(f"{t} in {n} cells" for t, n in wins if n) + ".")
     for t in tmap.topologies:
         status = tmap.status[t]
-        failed = int(sum(1 for s in status.ravel() if s not in ("fixed",) and not s.startswith("optimal")))
+        failed = int(sum(1 for s in status.ravel() if s not in ("fixed",) and not s.startswith("optimal")
+                         and "(infeasible:" not in s))
+        infeasible = int((~tmap.feasible(t) & tmap.done).sum())
         if failed:
             click.echo(f"{t.upper()}: the solver did not report optimal in {failed} cells (see {t}_status).")
+        if infeasible:
+            click.echo(f"{t.upper()}: breaks a limit in {infeasible} cells (see {t}_status).")
     click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
 
 

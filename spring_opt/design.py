@@ -29,7 +29,7 @@ import numpy as np
 from . import natural
 from .errors import SpringOptError
 from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, symbolic_period
-from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp
+from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .topology import TOPOLOGIES, Design, check_topology
@@ -223,11 +223,6 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
     return [np.array([0.0, 0.0, c[i]]) for i in idx]
 
 
-#: metric of each limit kind (objectives.Limits)
-_LIMIT_METRICS = {"voltage_V": "voltage_peak_V", "current_peak_A": "current_peak_A",
-                  "current_rms_A": "current_rms_A"}
-
-
 @functools.lru_cache(maxsize=64)
 def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                         limit_kinds: tuple[str, ...] = (), batch: int = 1):
@@ -237,7 +232,8 @@ def _objective_function(problem: Problem, topology: str, objective: str, harmoni
     if batch > 1:
         return _objective_function(problem, topology, objective, harmonics, limit_kinds).map(batch)
     sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
-    outputs = [sym.metrics[OBJECTIVES[objective]]] + [sym.metrics[_LIMIT_METRICS[k]] for k in limit_kinds]
+    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, STRUCTURE[topology])
+                                                      for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 

@@ -69,15 +69,13 @@ class DesignNLP:
             f = x[3]
         else:
             f = substitute(sym.metrics[OBJECTIVES[objective]]) / scale
+        structure = STRUCTURE[topology]
         for i, kind in enumerate(limit_kinds):
-            if kind == "voltage_V":
-                volts = series["voltage_V"]
-                g += [ca.vec(limit_values[i] - volts), ca.vec(limit_values[i] + volts)]
-            elif kind == "current_peak_A":
-                amps = series["current_A"]
-                g += [ca.vec(limit_values[i] - amps), ca.vec(limit_values[i] + amps)]
-            elif kind == "current_rms_A":
+            if kind == "current_rms_A":
                 g += [limit_values[i] ** 2 - substitute(sym.metrics["current_rms_A"]) ** 2]
+                continue
+            for row, factor in bounded_rows(kind, series, variables, structure):
+                g += [ca.vec(factor - row / limit_values[i]), ca.vec(factor + row / limit_values[i])]
         g = ca.vertcat(*g)
         p = ca.vertcat(sym.trajectory, sym.widths, theta_lo, theta_hi, scale, limit_values)
         self.n_g = g.numel()
@@ -107,6 +105,43 @@ class DesignNLP:
             variables=x_scaled[:3] * VARIABLE_SCALES, objective=float(out["f"]) * scale,
             status=stats["return_status"], success=bool(stats["success"]),
             iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
+
+
+def bounded_rows(kind: str, series: dict, variables, structure) -> list:
+    """(row, factor) pairs of a per-sample limit kind (objectives.LIMIT_KINDS): the limit holds when
+    |row| ≤ factor · limit at every sample. ``structure`` says which springs the topology has; the
+    parallel spring's deflection |θ − θ_nl| ≤ δ is written |k_p (θ − θ_nl)| ≤ k_p δ, so that it stays
+    smooth (and binds the constant-torque spring k_p → 0 as it should)."""
+    has_parallel, has_series = structure[0], structure[2]
+    k_p, c_s = variables[0], variables[2]
+    series_torque, parallel_torque = series["series_spring_torque_Nm"], series["parallel_spring_torque_Nm"]
+    if kind == "voltage_V":
+        return [(series["voltage_V"], 1.0)]
+    if kind == "current_peak_A":
+        return [(series["current_A"], 1.0)]
+    if kind == "motor_speed_rad_s":
+        return [(series["motor_speed_rad_s"], 1.0)]
+    if kind == "spring_torque_Nm":
+        return [(series_torque, 1.0)] * has_series + [(parallel_torque, 1.0)] * has_parallel
+    if kind == "spring_deflection_rad":
+        return [(series_torque * c_s, 1.0)] * has_series + [(parallel_torque, k_p)] * has_parallel
+    raise ValueError(f"no per-sample form for limit {kind}")
+
+
+def limit_metric(kind: str, sym, structure) -> ca.SX:
+    """The exact period metric a limit kind bounds (objectives.LIMIT_KINDS), on ``sym``'s variables:
+    the peak of |row| / factor over ``bounded_rows``, +inf for a deflection of a constant-torque
+    parallel spring (k_p = 0, m_p ≠ 0), 0 when the topology has no such spring."""
+    if kind == "current_rms_A":
+        return sym.metrics["current_rms_A"]
+    peaks = []
+    for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+        peak = ca.mmax(ca.fabs(row))
+        if isinstance(factor, float):
+            peaks.append(peak / factor)
+        else:
+            peaks.append(ca.if_else(factor > 0, peak / factor, ca.if_else(peak > 0, ca.inf, 0)))
+    return ca.mmax(ca.vertcat(*peaks)) if peaks else ca.SX(0)
 
 
 @functools.lru_cache(maxsize=64)

@@ -143,6 +143,19 @@ def _pea_sea_boundary(tmap, amplitude_index: int, ax, **style):
     return ax.contour(tmap.offsets_deg, tmap.freqs_rad_s, ratio.T, levels=[0.0], **style)
 
 
+def _hatch_cells(ax, tmap, mask: np.ndarray, hatch: str = "xxx"):
+    """Hatch the offset × frequency cells where ``mask`` (n_offset × n_freq) is True; True if any."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    if not mask.any():
+        return False
+    x, y = _edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s)
+    cells = [Rectangle((x[i], y[j]), x[i + 1] - x[i], y[j + 1] - y[j]) for i, j in np.argwhere(mask)]
+    ax.add_collection(PatchCollection(cells, facecolor="none", edgecolor="0.35", linewidth=0.0, hatch=hatch))
+    return True
+
+
 def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict | None = None):
     """The winning topology per cell over offset × frequency (its colour, faded where the margin is
     small), the PEA/SEA boundary, and the natural-frequency lines at reference stiffnesses.
@@ -164,6 +177,8 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
                           shading="flat")
     handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best") for t in tmap.topologies
                if np.any(best == t)]
+    if _hatch_cells(ax, tmap, best == "none"):
+        handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="xxx", label="no topology within the limits"))
     if _pea_sea_boundary(tmap, amplitude_index, ax, colors="k", linewidths=2.0) is not None:
         handles.append(Line2D([], [], color="k", lw=2.0, label="PEA = SEA"))
     refs = references or tmap.reference_stiffnesses()
@@ -237,7 +252,11 @@ def energy_heatmap(tmap, topology: str, amplitude_index: int = 0, ax=None, norm=
                 stiffness.append(f"{key} [N·m/rad] {'dashed' if log else 'solid'}")
         if _pea_sea_boundary(tmap, amplitude_index, ax, colors="k", linewidths=1.2, linestyles="dotted"):
             notes.append("dotted: PEA = SEA")
-    bad = np.array([[s not in ("", "fixed") and not s.startswith("optimal") for s in row] for row in status])
+    infeasible = tmap.done[:, amplitude_index, :] & ~tmap.feasible(topology)[:, amplitude_index, :]
+    if _hatch_cells(ax, tmap, infeasible):
+        notes.append("cross-hatched: breaks a limit")
+    bad = np.array([[s not in ("", "fixed") and not s.startswith("optimal") and "(infeasible:" not in s
+                     for s in row] for row in status])
     if bad.any():
         oo, ff = np.meshgrid(tmap.offsets_deg, tmap.freqs_rad_s, indexing="ij")
         ax.plot(oo[bad], ff[bad], "rx", ms=5, label="solver did not converge")

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SpringOptError
-from .objectives import OBJECTIVES, check_objective
+from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .topology import DESIGN_KEYS, check_topology
 
@@ -90,13 +90,15 @@ class TopologyMap:
     problem: Problem
     values: dict = field(repr=False)     # topology -> objective metric
     designs: dict = field(repr=False)    # topology -> {"k_p" | "theta_nl_deg" | "k_s": array}
-    status: dict = field(repr=False)     # topology -> str array ("optimal", IPOPT's status, "error: …")
-    best: np.ndarray = field(repr=False)    # str array: the winning topology
+    status: dict = field(repr=False)     # topology -> str array ("optimal", IPOPT's status, "error: …",
+    #                                      with " (infeasible: …)" where the design breaks a limit)
+    best: np.ndarray = field(repr=False)    # str array: the winning feasible topology, "none" if none is
     margin: np.ndarray = field(repr=False)  # second best ÷ best (NaN with one topology)
     wall_s: float = 0.0
+    limits: Limits = Limits()
 
     @classmethod
-    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem):
+    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem, limits=Limits()):
         shape = (len(offsets_deg), len(amplitudes_deg), len(freqs_rad_s))
 
         def nan():
@@ -107,7 +109,7 @@ class TopologyMap:
                    values={t: nan() for t in topologies},
                    designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
                    status={t: np.full(shape, "", dtype=object) for t in topologies},
-                   best=np.full(shape, "", dtype=object), margin=nan())
+                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits)
 
     @property
     def metric(self) -> str:
@@ -121,6 +123,11 @@ class TopologyMap:
     def done(self) -> np.ndarray:
         """Boolean array: the cells computed."""
         return self.best != ""
+
+    def feasible(self, topology: str) -> np.ndarray:
+        """Boolean array: the cells where ``topology``'s design meets the limits (False where not done)."""
+        status = self.status[topology]
+        return np.vectorize(_feasible_status, otypes=[bool])(status) if status.size else np.zeros(0, bool)
 
     @property
     def cells_done(self) -> int:
@@ -149,8 +156,7 @@ class TopologyMap:
                 self.designs[t][c][index] = _float(r[c])
             self.status[t][index] = r["status"]
         ranked = sorted((self.values[t][index], i, t) for i, t in enumerate(self.topologies)
-                        if math.isfinite(self.values[t][index])
-                        and not self.status[t][index].startswith("error"))
+                        if math.isfinite(self.values[t][index]) and _feasible_status(self.status[t][index]))
         self.best[index] = ranked[0][2] if ranked else "none"
         self.margin[index] = (ranked[1][0] / ranked[0][0] if len(ranked) > 1 and ranked[0][0] > 0
                               else np.nan)
@@ -187,6 +193,11 @@ def _float(value) -> float:
     return np.nan if value is None else float(value)
 
 
+def _feasible_status(status: str) -> bool:
+    """A done cell whose design solved without error and meets the limits (see ``_cell_entry``)."""
+    return bool(status) and not status.startswith("error") and "(infeasible:" not in status
+
+
 # --- one cell (runs in a worker) -------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -202,6 +213,7 @@ class CellJob:
     amplitude_deg: float
     freq_rad_s: float
     warm: dict | None = None  # topology -> (k_p, m_p, c_s) of the chain's previous cell
+    limits: Limits = Limits()
 
 
 def solve_cell(job: CellJob) -> dict:
@@ -211,7 +223,6 @@ def solve_cell(job: CellJob) -> dict:
     topology is that topology's status."""
     from .design import optimise_topology
     from .model import evaluate
-    from .objectives import Limits
     from .topology import Design
     from .trajectory import Trajectory
 
@@ -228,7 +239,7 @@ def solve_cell(job: CellJob) -> dict:
             if warm.get(t) is not None and (t != "spea" or starts):  # design() gives SPEA no default
                 starts = (starts or []) + [np.array(warm[t], float)]  # starts beside given ones
             try:
-                d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, Limits(),
+                d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, job.limits,
                                       rigid_value, starts)
             except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long sweep
                 out[t] = {"value": None, **{c: None for c in design_columns(t)},
@@ -463,13 +474,14 @@ def _settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
         "ranges": {axis: {"spec": specs.get(axis), "values": [float(v) for v in values]}
                    for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s))},
         "chain_cells": chain_cells,
+        "limits": tmap.limits.to_dict(),
         "columns": map_columns(tmap.topologies, tmap.objective),
     }
 
 
 def _check_same(previous: dict, settings: dict, path: Path) -> None:
-    for key in ("problem", "objective", "topologies", "bounds", "chain_cells"):
-        if previous.get(key) != settings[key]:
+    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits"):
+        if previous.get(key, {} if key == "limits" else None) != settings[key]:
             raise SpringOptError(f"--resume: {path} was made with another {key.replace('_', ' ')}; "
                                  f"use the same options or another output folder")
     for axis in _AXES:
@@ -558,11 +570,19 @@ def read_map(out_dir) -> TopologyMap:
     parameters = meta["problem"]["parameters"]
     problem = Problem(**{f.name: parameters[f.name] for f in fields(Problem)})
     axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
-    tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem)
+    tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem,
+                             _limits_from_json(meta.get("limits", {})))
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():
         _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
     return tmap
+
+
+def _limits_from_json(data: dict) -> Limits:
+    values = dict(data)
+    if "spring_deflection_deg" in values:
+        values["spring_deflection_rad"] = math.radians(values.pop("spring_deflection_deg"))
+    return Limits(**values)
 
 
 # --- the sweep -------------------------------------------------------------------------------------------
@@ -586,7 +606,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
                  chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
-                 on_start=None) -> TopologyMap:
+                 on_start=None, limits: Limits | None = None) -> TopologyMap:
     """The optimal design of each topology on every cell of offsets × amplitudes × frequencies.
 
     ``out_dir``: write map.csv (row by row), map.json and, once complete and with ``plots``, map.png and
@@ -596,6 +616,8 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     ``workers`` then caps the cells in flight (default: the cluster's threads). ``progress``: a bar
     on stderr (default: when stderr is a terminal). ``specs``: the range texts for map.json
     (e.g. {"offset_deg": "0:60:1.5"}). ``on_start(pending_cells)`` is called once the map is set up.
+    ``limits``: actuator limits (objectives.Limits) every design must meet; a design that cannot is
+    kept with "(infeasible: …)" in its status, and a cell without a feasible topology has best "none".
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
     from .design import Bounds
@@ -617,7 +639,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         raise SpringOptError("resume needs an output folder")
     if isinstance(scheduler, str):
         _check_reachable(scheduler)  # before any file is touched
-    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem)
+    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits())
     settings = _settings(tmap, bounds, chain_cells, specs or {})
     columns = settings["columns"]
 
@@ -700,7 +722,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         def submit(chain, position, warm):
             cell = chain[position][0]
             job = CellJob(problem, objective, topologies, bounds, cell, float(offsets[cell[0]]),
-                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm)
+                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm, tmap.limits)
             active[executor.submit(solve_cell, job)] = (chain, position)
 
         def start_next_chain():
