@@ -629,3 +629,81 @@ def reproduction_figures(rep, out_dir) -> dict:
             plt.close(fig)
         figures["map"] = path
     return figures
+
+
+# --- off-design sensitivity (sensitivity.OffDesign) ------------------------------------------------------
+
+def _off_design_map(result, ax, band_rel: float):
+    """Filled contours of the fixed design's objective over offset × frequency, the +band contour, the two
+    cuts (dotted) and the design point. Returns the contour set (None on a one-row grid)."""
+    offsets, freqs = result.offset_deg, result.freq_rad_s
+    i0, j0 = result.design_index
+    v0 = result.design_value
+    cs = None
+    if min(len(offsets), len(freqs)) >= 2:
+        cs = ax.contourf(offsets, freqs, result.value, levels=14, cmap="viridis")
+        plt.colorbar(cs, ax=ax, label=f"{result.metric} (fixed design)")
+        band = v0 + band_rel * abs(v0)
+        if np.nanmin(result.value) < band < np.nanmax(result.value):
+            lines = ax.contour(offsets, freqs, result.value, levels=[band], colors="w", linestyles="--")
+            ax.clabel(lines, fmt={band: f"+{100 * band_rel:g} %"}, fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "one-row grid: see the cuts", transform=ax.transAxes, ha="center")
+    ax.axhline(freqs[i0], color="w", lw=0.8, ls=":")
+    ax.axvline(offsets[j0], color="w", lw=0.8, ls=":")
+    ax.plot(offsets[j0], freqs[i0], "r*", ms=14, mec="k", label="design point")
+    ax.set_xlabel("offset θ_o [deg]")
+    ax.set_ylabel("frequency ω [rad/s]")
+    ax.set_title(f"{result.design.topology.upper()} held fixed, task drifted", fontsize=10)
+    ax.legend(loc="upper right", fontsize=8)
+    return cs
+
+
+def _off_design_cut(result, ax, cut: str, band_rel: float):
+    """One cut through the design point: fixed design, re-optimised (if computed) and rigid, the +band
+    level and its edges. Returns the fixed design's line."""
+    fixed, rigid, reopt, _ = result.cut(cut)
+    if cut == "frequency":
+        x, x0, label = result.freq_rad_s, result.freq_rad_s[result.design_index[0]], "frequency ω [rad/s]"
+        edges = result.freq_band_rad_s(band_rel)
+    else:
+        x, x0, label = result.offset_deg, result.offset_deg[result.design_index[1]], "offset θ_o [deg]"
+        edges = result.offset_band_deg(band_rel)
+    (line,) = ax.plot(x, fixed, "b-o", ms=3, label="fixed design")
+    if reopt is not None:
+        ax.plot(x, reopt, "g--s", ms=3, label=f"re-optimised {result.design.topology.upper()}")
+    ax.plot(x, rigid, "k:", label="rigid")
+    v0 = result.design_value
+    ax.axhline(v0 + band_rel * abs(v0), color="grey", lw=0.7, ls="--", label=f"+{100 * band_rel:g} % of design point")
+    for edge in edges:
+        if edge is not None:
+            ax.axvline(edge, color="grey", lw=0.7, ls="--")
+    ax.plot(x0, v0, "r*", ms=12, mec="k")
+    ax.set_xlabel(label)
+    ax.set_ylabel(result.metric)
+    ax.legend(loc="best", fontsize=7)
+    return line
+
+
+def plot_off_design(result, paths, band_rel: float | None = None):
+    """An off-design study (sensitivity.OffDesign): left the fixed design's objective over offset ×
+    frequency, right the frequency and the offset cut through the design point (fixed, re-optimised,
+    rigid). Written to every file in ``paths`` (one path or several, e.g. .png and .pdf); returns the
+    figure."""
+    from .sensitivity import BAND_REL
+
+    band_rel = BAND_REL if band_rel is None else band_rel
+    fig = plt.figure(figsize=(13, 5.6))
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.15, 1))
+    _off_design_map(result, fig.add_subplot(grid[:, 0]), band_rel)
+    _off_design_cut(result, fig.add_subplot(grid[0, 1]), "frequency", band_rel)
+    _off_design_cut(result, fig.add_subplot(grid[1, 1]), "offset", band_rel)
+    springs = ", ".join(f"{k} {v:.4g}" for k, v in result.design.to_dict().items() if v is not None)
+    fig.suptitle(f"{result.problem}: {result.design.topology.upper()} ({springs or 'no spring'}) designed for "
+                 f"offset {math.degrees(result.task.mean_rad):g} deg, {result.task.freq_rad_s:g} rad/s — "
+                 f"{result.metric} when the task drifts", fontsize=10)
+    fig.tight_layout()
+    for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
