@@ -32,6 +32,7 @@ from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, symbolic_period
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
+from .taskset import TaskSet, members
 from .topology import TOPOLOGIES, Design, check_topology
 from .trajectory import Trajectory
 
@@ -181,10 +182,20 @@ def _ideal_gearbox_quadratic(problem: Problem, harmonics: int):
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
 
 
+def _ideal_quadratic(problem, task, x) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
+    g, h = np.zeros(3), np.zeros((3, 3))
+    for trajectory, weight in members(task):
+        _, grad, hess = _ideal_gearbox_quadratic(problem, trajectory.harmonics)(trajectory.parameters(), x)
+        g += weight * np.asarray(grad).ravel()
+        h += weight * np.asarray(hess)
+    return g, h
+
+
 def _pea_surrogate_start(problem, task, lower, upper, theta_range):
     """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set."""
-    _, grad, hess = _ideal_gearbox_quadratic(problem, task.harmonics)(task.parameters(), [0, 0, 0])
-    g, h = np.asarray(grad).ravel()[:2], np.asarray(hess)[:2, :2]
+    grad, hess = _ideal_quadratic(problem, task, [0, 0, 0])
+    g, h = grad[:2], hess[:2, :2]
     try:
         x = np.linalg.solve(h, -g)
     except np.linalg.LinAlgError:
@@ -206,8 +217,8 @@ def _pea_surrogate_start(problem, task, lower, upper, theta_range):
 
 def _sea_surrogate_start(problem, task, c_guess):
     """One Newton step of the η = 1 energy in c_s from ``c_guess`` (exact where the quadratic holds)."""
-    _, grad, hess = _ideal_gearbox_quadratic(problem, task.harmonics)(task.parameters(), [0, 0, c_guess])
-    g, h = float(np.asarray(grad)[2, 0]), float(np.asarray(hess)[2, 2])
+    grad, hess = _ideal_quadratic(problem, task, [0, 0, c_guess])
+    g, h = float(grad[2]), float(hess[2, 2])
     return np.array([0.0, 0.0, c_guess - g / h if h > 0 else c_guess])
 
 
@@ -239,12 +250,16 @@ def _objective_function(problem: Problem, topology: str, objective: str, harmoni
 
 def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
                            limits: Limits = Limits()) -> np.ndarray:
-    """Exact objective for a 3×M batch of model variables (one mapped call); +inf where a limit breaks."""
-    fn = _objective_function(problem, topology, objective, task.harmonics, limits.active, variables.shape[1])
-    out = np.asarray(fn(task.parameters(), variables)).reshape(1 + len(limits.active), -1)
-    values = out[0].copy()
-    for row, kind in zip(out[1:], limits.active):
-        values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
+    """Exact objective for a 3×M batch of model variables (one mapped call per task; weighted over a
+    task set's tasks); +inf where a limit breaks on any task."""
+    values = np.zeros(variables.shape[1])
+    for trajectory, weight in members(task):
+        fn = _objective_function(problem, topology, objective, trajectory.harmonics, limits.active,
+                                 variables.shape[1])
+        out = np.asarray(fn(trajectory.parameters(), variables)).reshape(1 + len(limits.active), -1)
+        values += weight * out[0]
+        for row, kind in zip(out[1:], limits.active):
+            values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
     return values
 
 
@@ -272,12 +287,15 @@ def _limit_values(limits: Limits) -> list:
 
 def _solve_smooth(problem, task, topology, objective, limits, lower, upper, theta_range, starts, scale, power_scale, run):
     """Continuation from several starts: all starts through the first width, the best on through the rest."""
-    nlp = design_nlp(problem, topology, objective, limits.active, task.harmonics, OPT_SAMPLES, True)
-    params = dict(trajectory=task.parameters(), theta_range=theta_range, scale=scale,
-                  limit_values=_limit_values(limits), lower=lower, upper=upper)
+    tasks = members(task)
+    nlp = design_nlp(problem, topology, objective, limits.active, tuple(t.harmonics for t, _ in tasks),
+                     OPT_SAMPLES, True)
+    params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
+                  theta_range=theta_range, scale=scale, limit_values=_limit_values(limits),
+                  lower=lower, upper=upper)
 
     def widths(w):
-        return [w * _speed_scale(task), w * power_scale]
+        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale)]
 
     best: NLPSolution | None = None
     best_value = math.inf
@@ -367,12 +385,15 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
                   max_steps: int = 4):
     """Safeguarded Newton on the exact model's active branch (regularised to positive definite,
     projected into the bounds, halved until the exact value decreases); returns the last Hessian."""
-    newton = _exact_derivatives(problem, topology, objective, task.harmonics)
     free = lower < upper
     hess = np.eye(3)
     for _ in range(max_steps):
-        _, g, hess = (np.asarray(v, float) for v in newton(task.parameters(), x))
-        g, h = g.ravel()[free], hess[np.ix_(free, free)]
+        g, hess = np.zeros(3), np.zeros((3, 3))
+        for trajectory, weight in members(task):
+            newton = _exact_derivatives(problem, topology, objective, trajectory.harmonics)
+            _, grad, h = (np.asarray(v, float) for v in newton(trajectory.parameters(), x))
+            g, hess = g + weight * grad.ravel(), hess + weight * h
+        g, h = g[free], hess[np.ix_(free, free)]
         shift = max(0.0, -np.linalg.eigvalsh(h).min()) * 1.01 + 1e-12 * max(1.0, np.abs(h).max())
         step = np.zeros(3)
         step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
@@ -388,7 +409,7 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
     return x, value, hess
 
 
-def _on_bound(topology, design: Design, bounds: Bounds, fixed: dict) -> tuple[str, ...]:
+def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict) -> tuple[str, ...]:
     flags = []
 
     def near(a, b):
@@ -431,17 +452,31 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
     model variables (k_p, m_p, c_s), e.g. a neighbouring task's optimum."""
     fixed = fixed or {}
+    design, info = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts)
+    on_bound = bound_flags(topology, design, bounds, fixed) if topology != "rigid" else ()
+    return _result(problem, task, topology, design, objective, limits, rigid_value, info, on_bound)
+
+
+def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
+                    bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
+                    starts: list | None = None) -> tuple[Design, SolverInfo]:
+    """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
+    for the weighted objective of a TaskSet, limits held on every task. No metrics (see
+    ``optimise_topology`` and taskset_design for the results around it)."""
+    fixed = fixed or {}
     t0 = time.perf_counter()
     run = _Run()
     lower, upper, theta_range = _variable_box(topology, bounds, fixed)
     if topology == "rigid":
-        design = Design("rigid")
-        info = SolverInfo("fixed", True, 0, time.perf_counter() - t0, message="nothing to optimise")
-        return _result(problem, task, topology, design, objective, limits, rigid_value, info)
+        return Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
+                                           message="nothing to optimise")
 
-    rigid_metrics = evaluate(Design("rigid"), task, problem).metrics
-    scale = max(rigid_metrics[OBJECTIVES[objective]], 1e-9)
-    power_scale = max(rigid_metrics["peak_mech_power_W"], 1e-9)
+    scale, power_scale = 0.0, []
+    for trajectory, weight in members(task):
+        rigid_metrics = evaluate(Design("rigid"), trajectory, problem).metrics
+        scale += weight * rigid_metrics[OBJECTIVES[objective]]
+        power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
+    scale = max(scale, 1e-9)
     candidates = list(starts or [])
     candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
@@ -456,20 +491,19 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
         # result is never worse than a start (the SPEA is then never worse than the SEA it started from)
         x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
                           candidates[0], run)
-    design = Design.from_model_variables(topology, *x)
     status = "optimal" if run.success else run.status
     message = "" if run.success else f"IPOPT: {run.status}; the last iterate is kept"
     info = SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
                       run.polished, message)
     if not run.success:
-        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=2)
-    return _result(problem, task, topology, design, objective, limits, rigid_value, info,
-                   _on_bound(topology, design, bounds, fixed))
+        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=3)
+    return Design.from_model_variables(topology, *x), info
 
 
 def _default_starts(problem, task, topology, objective, lower, upper, theta_range) -> list:
-    """Starts in (k_p, m_p, c_s): the convex surrogates, the paper's rules and the exact k_s scan."""
-    rules = tuning_rule_designs(task, problem)
+    """Starts in (k_p, m_p, c_s): the convex surrogates, the paper's rules and the exact k_s scan (for
+    a task set: the weighted surrogates and scan, the rules of its heaviest task)."""
+    rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, problem)
     starts = []
     if topology in ("pea", "spea"):
         starts.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
@@ -516,27 +550,22 @@ def tuning_rule_designs(task: Trajectory, problem: Problem) -> dict:
     }
 
 
-def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
-           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
-    """Optimal spring per topology for one task, and the paper's tuning rules beside them.
-
-    ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
-    have them). ``limits``: optional voltage and current limits (objectives.Limits).
-    """
-    problem = load_problem(problem)
-    check_objective(objective)
+def check_topologies(topologies) -> tuple[str, ...]:
+    """A topology name or a sequence of them, checked; at least one."""
     if isinstance(topologies, str):
         topologies = (topologies,)
     topologies = tuple(check_topology(t) for t in topologies)
     if not topologies:
         raise SpringOptError("no topology to design")
-    bounds = bounds or Bounds()
-    limits = limits or Limits()
+    return topologies
+
+
+def validated_fixed(fixed: dict | None) -> dict:
+    """The fixed values given (None entries dropped), checked: k_p ≥ 0, θ_nl finite, k_s > 0."""
     fixed = {k: v for k, v in (fixed or {}).items() if v is not None}
-    for key in fixed:
+    for key, value in fixed.items():
         if key not in ("k_p", "theta_nl_rad", "k_s"):
             raise SpringOptError(f"cannot fix '{key}' (k_p, theta_nl_rad or k_s)")
-        value = fixed[key]
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
                 or not math.isfinite(value):
             raise SpringOptError(f"a fixed {key} must be a finite number, got {value!r}")
@@ -544,20 +573,44 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
         raise SpringOptError("a fixed k_s must be positive")
     if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:
         raise SpringOptError("a fixed k_p must not be negative")
+    return fixed
+
+
+def spea_starts(pea: Design | None, sea: Design | None, bounds: Bounds) -> list | None:
+    """The SPEA's starts from the optimal PEA and SEA: the PEA with a stiff and with the SEA's series
+    spring, and the SEA alone (None when neither is known: the SPEA's own defaults only)."""
+    if pea is None and sea is None:
+        return None
+    c_stiff = 1.0 / bounds.k_s[1]
+    c_sea = sea.model_variables()[2] if sea else c_stiff
+    starts = []
+    if pea:
+        k_p, m_p, _ = pea.model_variables()
+        starts += [np.array([k_p, m_p, c_stiff]), np.array([k_p, m_p, c_sea])]
+    if sea:
+        starts.append(np.array([0.0, 0.0, c_sea]))
+    return starts
+
+
+def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
+    """Optimal spring per topology for one task, and the paper's tuning rules beside them.
+
+    ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
+    have them). ``limits``: optional actuator limits (objectives.Limits).
+    """
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = check_topologies(topologies)
+    bounds = bounds or Bounds()
+    limits = limits or Limits()
+    fixed = validated_fixed(fixed)
     rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = None
-        if t == "spea" and ("pea" in designs or "sea" in designs):
-            pea = designs.get("pea")
-            sea = designs.get("sea")
-            starts = []
-            c_sea = sea.design.model_variables()[2] if sea else 1.0 / bounds.k_s[1]
-            if pea:
-                k_p, m_p, _ = pea.design.model_variables()
-                starts += [np.array([k_p, m_p, 1.0 / bounds.k_s[1]]), np.array([k_p, m_p, c_sea])]
-            if sea:
-                starts.append(np.array([0.0, 0.0, c_sea]))
+        if t == "spea":
+            starts = spea_starts(*(designs[k].design if k in designs else None for k in ("pea", "sea")), bounds)
         designs[t] = optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value, starts)
     designs = {t: designs[t] for t in topologies}
     rules = {f"{t}_rule": _result(problem, task, t, d, objective, limits, rigid_value,

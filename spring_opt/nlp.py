@@ -43,58 +43,75 @@ class NLPSolution:
 
 
 class DesignNLP:
-    """IPOPT for one (problem, objective, limit kinds, harmonics, samples), on the smooth model or,
-    for the final polish, on the exact one (whose derivatives are those of the active branch)."""
+    """IPOPT for one (problem, objective, limit kinds, tasks' harmonics, samples), on the smooth model
+    or, for the final polish, on the exact one (whose derivatives are those of the active branch).
+
+    ``harmonics`` holds one entry per task: a single task is ``(K,)``; a task set minimises the
+    weighted sum of the tasks' objectives (weights are parameters) with the limits on every task.
+    """
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-                 harmonics: int, n_samples: int, smooth: bool):
-        sym = symbolic_period(problem, harmonics, n_samples, smooth=smooth, structure=STRUCTURE[topology])
+                 harmonics: tuple[int, ...], n_samples: int, smooth: bool):
         self.peak = objective in PEAK_OBJECTIVES
-        n_var = 3 + (1 if self.peak else 0)
+        n_tasks = len(harmonics)
+        n_var = 3 + (n_tasks if self.peak else 0)
         x = ca.SX.sym("x", n_var)
         variables = x[:3] * VARIABLE_SCALES
         theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
+        weights = ca.SX.sym("weights", n_tasks)
         limit_values = ca.SX.sym("limits", len(limit_kinds))
-
-        def substitute(expr):
-            return ca.substitute(expr, sym.variables, variables)
-
-        series = {k: substitute(v) for k, v in sym.series.items()}
         k_p, m_p = variables[0], variables[1]
         g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
-        if self.peak:
-            epigraph = x[3] * scale
-            power = series["mech_power_W"]
-            g += [ca.vec(epigraph - power), ca.vec(epigraph + power)]
-            f = x[3]
-        else:
-            f = substitute(sym.metrics[OBJECTIVES[objective]]) / scale
+        f = 0
+        trajectories, widths = [], []
         structure = STRUCTURE[topology]
-        for i, kind in enumerate(limit_kinds):
-            if kind == "current_rms_A":
-                g += [limit_values[i] ** 2 - substitute(sym.metrics["current_rms_A"]) ** 2]
-                continue
-            for row, factor in bounded_rows(kind, series, variables, structure):
-                g += [ca.vec(factor - row / limit_values[i]), ca.vec(factor + row / limit_values[i])]
+        for i, k in enumerate(harmonics):
+            sym = symbolic_period(problem, k, n_samples, smooth=smooth, structure=structure)
+            trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
+                f"widths_{i}", sym.widths.numel())
+            trajectories.append(trajectory)
+            widths.append(width)
+            old = ca.vertcat(sym.variables, sym.trajectory, sym.widths)
+            new = ca.vertcat(variables, trajectory, width)
+
+            def substitute(expr, old=old, new=new):
+                return ca.substitute(expr, old, new)
+
+            series = {name: substitute(v) for name, v in sym.series.items()}
+            if self.peak:
+                epigraph = x[3 + i] * scale
+                power = series["mech_power_W"]
+                g += [ca.vec(epigraph - power), ca.vec(epigraph + power)]
+                f += weights[i] * x[3 + i]
+            else:
+                f += weights[i] * substitute(sym.metrics[OBJECTIVES[objective]]) / scale
+            for j, kind in enumerate(limit_kinds):
+                if kind == "current_rms_A":
+                    g += [limit_values[j] ** 2 - substitute(sym.metrics["current_rms_A"]) ** 2]
+                    continue
+                for row, factor in bounded_rows(kind, series, variables, structure):
+                    g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
         g = ca.vertcat(*g)
-        p = ca.vertcat(sym.trajectory, sym.widths, theta_lo, theta_hi, scale, limit_values)
+        p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values)
         self.n_g = g.numel()
         self.n_var = n_var
+        self.n_tasks = n_tasks
         self.solver = ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
 
-    def solve(self, trajectory: np.ndarray, widths, theta_range, scale: float, limit_values,
+    def solve(self, trajectories: list, widths: list, weights, theta_range, scale: float, limit_values,
               lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
               warm: NLPSolution | None = None, peak_start: float | None = None) -> NLPSolution:
         """Minimise from ``start`` (unscaled (k_p, m_p, c_s)), or from ``warm``'s solution, within
-        [lower, upper]."""
-        lbx = np.concatenate([lower / VARIABLE_SCALES, [0.0] if self.peak else []])
-        ubx = np.concatenate([upper / VARIABLE_SCALES, [np.inf] if self.peak else []])
+        [lower, upper]; one trajectory parameter vector and one pair of widths per task."""
+        n_peak = self.n_tasks if self.peak else 0
+        lbx = np.concatenate([lower / VARIABLE_SCALES, np.zeros(n_peak)])
+        ubx = np.concatenate([upper / VARIABLE_SCALES, np.full(n_peak, np.inf)])
         if warm is not None:
             x0 = warm.x_scaled
         else:
-            x0 = np.concatenate([start / VARIABLE_SCALES, [peak_start or 1.0] if self.peak else []])
+            x0 = np.concatenate([start / VARIABLE_SCALES, np.full(n_peak, peak_start or 1.0)])
         x0 = np.clip(x0, lbx, ubx)
-        p = np.concatenate([trajectory, widths, theta_range, [scale], limit_values])
+        p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values])
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
         t0 = time.perf_counter()
         out = self.solver(**args)
@@ -146,6 +163,6 @@ def limit_metric(kind: str, sym, structure) -> ca.SX:
 
 @functools.lru_cache(maxsize=64)
 def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-               harmonics: int, n_samples: int, smooth: bool = True) -> DesignNLP:
+               harmonics: tuple[int, ...], n_samples: int, smooth: bool = True) -> DesignNLP:
     """The NLP, built on first use and cached."""
     return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth)

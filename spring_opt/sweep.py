@@ -254,17 +254,11 @@ def solve_cell(job: CellJob) -> dict:
 
 def _design_starts(topology, done: dict, bounds) -> list | None:
     """The starts design.design() gives SPEA from the PEA and SEA optima (None for the others)."""
-    if topology != "spea" or not ("pea" in done or "sea" in done):
+    from .design import spea_starts
+
+    if topology != "spea":
         return None
-    pea, sea = done.get("pea"), done.get("sea")
-    c_sea = sea.design.model_variables()[2] if sea else 1.0 / bounds.k_s[1]
-    starts = []
-    if pea:
-        k_p, m_p, _ = pea.design.model_variables()
-        starts += [np.array([k_p, m_p, 1.0 / bounds.k_s[1]]), np.array([k_p, m_p, c_sea])]
-    if sea:
-        starts.append(np.array([0.0, 0.0, c_sea]))
-    return starts
+    return spea_starts(*(done[k].design if k in done else None for k in ("pea", "sea")), bounds)
 
 
 def _cell_entry(topology: str, d) -> dict:

@@ -1,0 +1,137 @@
+"""One spring per topology for a whole task set, and what each task pays for sharing it.
+
+For every topology the design minimises the weighted objective Σ_i w_i f_i over the set's tasks
+(design.optimise_design with a TaskSet, limits held on every task), started from each task's own
+optimum among the usual starts. Each task's own optimum (design.design on that task alone) is kept,
+so the result shows the penalty f_i(shared design) / f_i(own optimum) − 1 of every task, and the
+topology decision is made on the weighted objective of the whole set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .design import (
+    Bounds,
+    SolverInfo,
+    bound_flags,
+    check_topologies,
+    design,
+    optimise_design,
+    spea_starts,
+    validated_fixed,
+)
+from .errors import SpringOptError
+from .model import evaluate
+from .objectives import OBJECTIVES, Limits, check_objective
+from .problem import Problem, load_problem
+from .taskset import TaskSet
+from .topology import TOPOLOGIES, Design
+
+
+@dataclass(frozen=True)
+class TaskShare:
+    """One task of the set under the shared design."""
+
+    name: str
+    weight: float              # duty fraction (the set's weights sum to 1)
+    value: float               # the objective's metric of this task with the shared design
+    own_value: float           # ... with this task's own optimal design of the same topology
+    metrics: dict = field(repr=False)
+    violations: tuple[str, ...] = ()
+
+    @property
+    def penalty(self) -> float | None:
+        """value / own_value − 1: what sharing the spring costs this task (None if own_value is 0)."""
+        return self.value / self.own_value - 1.0 if self.own_value > 0 else None
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "weight": self.weight, "value": self.value, "own_value": self.own_value,
+                "penalty": self.penalty, "metrics": self.metrics, "violations": list(self.violations)}
+
+
+@dataclass(frozen=True)
+class TaskSetDesign:
+    """The shared design of one topology over a task set."""
+
+    topology: str
+    design: Design
+    objective: str
+    fun: float                        # Σ w_i value_i (exact)
+    ratio_to_rigid: float | None      # fun ÷ the rigid actuator's weighted value
+    shares: tuple[TaskShare, ...]
+    solver: SolverInfo
+    on_bound: tuple[str, ...] = ()
+
+    @property
+    def violations(self) -> tuple[str, ...]:
+        return tuple(f"{s.name}: {v}" for s in self.shares for v in s.violations)
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    def to_dict(self) -> dict:
+        return {"topology": self.topology, "design": self.design.to_dict(), "value": self.fun,
+                "ratio_to_rigid": self.ratio_to_rigid, "feasible": self.feasible,
+                "violations": list(self.violations), "on_bound": list(self.on_bound),
+                "tasks": [s.to_dict() for s in self.shares], "solver": self.solver.to_dict()}
+
+
+@dataclass(frozen=True)
+class TaskSetStudy:
+    """Shared designs per topology for a task set, and each task's own optima."""
+
+    task_set: TaskSet
+    problem: Problem
+    objective: str
+    designs: dict          # topology -> TaskSetDesign
+    own: tuple             # per task: design.DesignStudy of that task alone
+    limits: Limits = Limits()
+
+    @property
+    def best(self) -> str | None:
+        """The feasible topology with the lowest weighted objective (None if none is feasible)."""
+        feasible = [d for d in self.designs.values() if d.feasible]
+        return min(feasible, key=lambda d: d.fun).topology if feasible else None
+
+    def to_dict(self) -> dict:
+        return {"task_set": self.task_set.to_dict(), "problem": self.problem.name,
+                "objective": self.objective, "limits": self.limits.to_dict(),
+                "designs": [d.to_dict() for d in self.designs.values()], "best": self.best}
+
+
+def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+                    bounds: Bounds | None = None, fixed: dict | None = None,
+                    limits: Limits | None = None) -> TaskSetStudy:
+    """One optimal spring per topology for the whole ``task_set`` (module doc); arguments as
+    design.design."""
+    if not isinstance(task_set, TaskSet):
+        raise SpringOptError(f"design_task_set needs a TaskSet, got {type(task_set).__name__}")
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = check_topologies(topologies)
+    bounds = bounds or Bounds()
+    limits = limits or Limits()
+    fixed = validated_fixed(fixed)
+    metric = OBJECTIVES[objective]
+    own = tuple(design(task, problem, topologies, objective, bounds, fixed, limits) for task in task_set.tasks)
+    rigid = sum(w * evaluate(Design("rigid"), t, problem).metrics[metric] for t, w in task_set.members)
+    designs = {}
+    for topology in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
+        starts = [study.designs[topology].design.model_variables() for study in own]
+        if topology == "spea":  # the shared PEA and SEA combined, as design() starts the SPEA
+            starts += spea_starts(*(designs[k].design if k in designs else None for k in ("pea", "sea")),
+                                  bounds) or []
+        shared, info = optimise_design(task_set, topology, problem, objective, bounds, fixed, limits, starts)
+        shares = []
+        for (task, weight), name, study in zip(task_set.members, task_set.names, own):
+            metrics = evaluate(shared, task, problem).metrics
+            shares.append(TaskShare(name, weight, metrics[metric], study.designs[topology].fun, metrics,
+                                    tuple(limits.violations(metrics))))
+        fun = math.fsum(s.weight * s.value for s in shares)
+        designs[topology] = TaskSetDesign(
+            topology, shared, objective, fun, fun / rigid if rigid else None, tuple(shares), info,
+            bound_flags(topology, shared, bounds, fixed) if topology != "rigid" else ())
+    return TaskSetStudy(task_set, problem, objective, {t: designs[t] for t in topologies}, own, limits)
