@@ -21,14 +21,14 @@ import functools
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from . import natural
 from .errors import SpringOptError
-from .model import DEFAULT_SAMPLES, STRUCTURE, evaluate, symbolic_period
+from .model import DEFAULT_SAMPLES, evaluate, symbolic_period, variable_structure
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
@@ -46,7 +46,7 @@ SEA_SCAN_POINTS = 16
 LIMIT_RTOL = 1e-3
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
-MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4}
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
 #: exact points of each of the two local scans (±15 %, ±1.2 %) that start the polish of a one-variable
 #: design (the SEA's narrow minima can lie 12 % apart in k_s, e.g. 30°, 15°, 10.25 rad/s, and its
 #: micro-kinks 0.2 % apart, e.g. 20°, 25°, 12 rad/s).
@@ -55,14 +55,17 @@ LOCAL_SCAN_POINTS = 29
 
 @dataclass(frozen=True)
 class Bounds:
-    """Box of the design search: k_p [N·m/rad], θ_nl [rad], k_s [N·m/rad], each (low, high)."""
+    """Box of the design search: k_p [N·m/rad], θ_nl [rad], k_s [N·m/rad], each (low, high), and the
+    gear ratio n (motor turns per link turn): None keeps the problem's n, a (low, high) range makes n
+    a design variable of every topology."""
 
     k_p: tuple[float, float] = (0.0, 100.0)
     theta_nl_rad: tuple[float, float] = (-math.pi, math.pi)
     k_s: tuple[float, float] = (0.1, 1000.0)
+    gear_ratio: tuple[float, float] | None = None
 
     def __post_init__(self):
-        for name in ("k_p", "theta_nl_rad", "k_s"):
+        for name in ("k_p", "theta_nl_rad", "k_s") + (("gear_ratio",) if self.gear_ratio is not None else ()):
             lo, hi = getattr(self, name)
             if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
                 raise SpringOptError(f"bounds of {name} must be finite with low <= high, got {lo}:{hi}")
@@ -70,6 +73,8 @@ class Bounds:
             raise SpringOptError("k_p bounds must not be negative")
         if self.k_s[0] <= 0:
             raise SpringOptError("k_s bounds must be positive")
+        if self.gear_ratio is not None and self.gear_ratio[0] <= 0:
+            raise SpringOptError("gear ratio bounds must be positive")
 
 
 @dataclass(frozen=True)
@@ -103,6 +108,8 @@ class TopologyDesign:
     solver: SolverInfo
     on_bound: tuple[str, ...] = ()
     violations: tuple[str, ...] = ()
+    gear_ratio: float | None = None   # the optimal n when it is a design variable (metrics at this n)
+    gear_scan: tuple = ()             # ((n, objective at the best springs for that n), ...) over a scan
 
     @property
     def success(self) -> bool:
@@ -116,6 +123,9 @@ class TopologyDesign:
         return {"topology": self.topology, "design": self.design.to_dict(), "metrics": self.metrics,
                 "ratio_to_rigid": self.ratio_to_rigid, "natural": self.natural.to_dict(),
                 "on_bound": list(self.on_bound), "feasible": self.feasible,
+                **({"gear_ratio": self.gear_ratio,
+                    "gear_scan": [{"gear_ratio": n, "value": v} for n, v in self.gear_scan]}
+                   if self.gear_ratio is not None else {}),
                 "violations": list(self.violations), "solver": self.solver.to_dict()}
 
 
@@ -152,7 +162,8 @@ def _speed_scale(task: Trajectory) -> float:
 
 
 def _variable_box(topology: str, bounds: Bounds, fixed: dict):
-    """Bounds on (k_p, m_p, c_s) and the θ_nl range for one topology, with fixed values as lbx = ubx."""
+    """Bounds on (k_p, m_p, c_s[, n]) and the θ_nl range for one topology, with fixed values as
+    lbx = ubx; the gear ratio n is a fourth variable when ``bounds.gear_ratio`` is set."""
     parallel, series = topology in ("pea", "spea"), topology in ("sea", "spea")
     k_lo, k_hi = bounds.k_p if fixed.get("k_p") is None else (fixed["k_p"],) * 2
     th_lo, th_hi = bounds.theta_nl_rad if fixed.get("theta_nl_rad") is None else (fixed["theta_nl_rad"],) * 2
@@ -162,7 +173,11 @@ def _variable_box(topology: str, bounds: Bounds, fixed: dict):
     m_lo = min(th_lo * k_lo, th_lo * k_hi)
     m_hi = max(th_hi * k_lo, th_hi * k_hi)
     c_lo, c_hi = (1.0 / ks_hi, 1.0 / ks_lo) if series else (0.0, 0.0)
-    return np.array([k_lo, m_lo, c_lo]), np.array([k_hi, m_hi, c_hi]), np.array([th_lo, th_hi])
+    lower, upper = [k_lo, m_lo, c_lo], [k_hi, m_hi, c_hi]
+    if bounds.gear_ratio is not None:
+        lower.append(bounds.gear_ratio[0])
+        upper.append(bounds.gear_ratio[1])
+    return np.array(lower), np.array(upper), np.array([th_lo, th_hi])
 
 
 def _clip_start(x, lower, upper, theta_range):
@@ -172,11 +187,12 @@ def _clip_start(x, lower, upper, theta_range):
 
 
 @functools.lru_cache(maxsize=16)
-def _ideal_gearbox_quadratic(problem: Problem, harmonics: int):
-    """Energy, gradient and Hessian in (k_p, m_p, c_s) of the net electrical energy with η = 1 and no
-    gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p) for c_s = 0, and in c_s alone."""
+def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
+    """Energy, gradient and Hessian in (k_p, m_p, c_s[, n]) of the net electrical energy with η = 1 and
+    no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p) for c_s = 0, and in c_s alone
+    (at any fixed n)."""
     ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
-    sym = symbolic_period(ideal, harmonics, OPT_SAMPLES, smooth=False)
+    sym = symbolic_period(ideal, harmonics, OPT_SAMPLES, smooth=False, structure=variable_structure("spea", gear))
     energy = sym.metrics["energy_elec_J"]
     hess, grad = ca.hessian(energy, sym.variables)
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
@@ -184,17 +200,19 @@ def _ideal_gearbox_quadratic(problem: Problem, harmonics: int):
 
 def _ideal_quadratic(problem, task, x) -> tuple[np.ndarray, np.ndarray]:
     """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
-    g, h = np.zeros(3), np.zeros((3, 3))
+    size = len(x)
+    g, h = np.zeros(size), np.zeros((size, size))
     for trajectory, weight in members(task):
-        _, grad, hess = _ideal_gearbox_quadratic(problem, trajectory.harmonics)(trajectory.parameters(), x)
+        fn = _ideal_gearbox_quadratic(problem, trajectory.harmonics, size == 4)
+        _, grad, hess = fn(trajectory.parameters(), x)
         g += weight * np.asarray(grad).ravel()
         h += weight * np.asarray(hess)
     return g, h
 
 
 def _pea_surrogate_start(problem, task, lower, upper, theta_range):
-    """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set."""
-    grad, hess = _ideal_quadratic(problem, task, [0, 0, 0])
+    """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set (at the box's n)."""
+    grad, hess = _ideal_quadratic(problem, task, [0, 0, 0, *lower[3:]])
     g, h = grad[:2], hess[:2, :2]
     try:
         x = np.linalg.solve(h, -g)
@@ -215,9 +233,10 @@ def _pea_surrogate_start(problem, task, lower, upper, theta_range):
     return np.array([k, m, 0.0])
 
 
-def _sea_surrogate_start(problem, task, c_guess):
-    """One Newton step of the η = 1 energy in c_s from ``c_guess`` (exact where the quadratic holds)."""
-    grad, hess = _ideal_quadratic(problem, task, [0, 0, c_guess])
+def _sea_surrogate_start(problem, task, c_guess, gear=()):
+    """One Newton step of the η = 1 energy in c_s from ``c_guess`` (exact where the quadratic holds);
+    ``gear``: () or the fixed (n,)."""
+    grad, hess = _ideal_quadratic(problem, task, [0, 0, c_guess, *gear])
     g, h = float(grad[2]), float(hess[2, 2])
     return np.array([0.0, 0.0, c_guess - g / h if h > 0 else c_guess])
 
@@ -227,7 +246,8 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
     if upper[2] <= lower[2]:
         return [np.array([0.0, 0.0, lower[2]])]
     c = np.geomspace(max(lower[2], 1e-12), upper[2], SEA_SCAN_POINTS)
-    values = _exact_objective_batch(problem, task, "sea", objective, np.vstack([0 * c, 0 * c, c]))
+    rows = [0 * c, 0 * c, c] + [0 * c + n for n in lower[3:]]  # at the box's fixed n, if any
+    values = _exact_objective_batch(problem, task, "sea", objective, np.vstack(rows))
     idx = [i for i in range(len(c)) if (i == 0 or values[i] <= values[i - 1])
            and (i == len(c) - 1 or values[i] <= values[i + 1])]
     idx = sorted(idx, key=lambda i: values[i])[:keep]
@@ -236,26 +256,26 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
 
 @functools.lru_cache(maxsize=64)
 def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
-                        limit_kinds: tuple[str, ...] = (), batch: int = 1):
+                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
     variables folded away, mapped over ``batch`` designs: what the scan, the start selection and the
-    polish call many times."""
+    polish call many times. ``gear``: the gear ratio is a fourth variable."""
     if batch > 1:
-        return _objective_function(problem, topology, objective, harmonics, limit_kinds).map(batch)
-    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
-    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, STRUCTURE[topology])
-                                                      for k in limit_kinds]
+        return _objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
+    structure = variable_structure(topology, gear)
+    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=structure)
+    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, structure) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 
 def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
                            limits: Limits = Limits()) -> np.ndarray:
-    """Exact objective for a 3×M batch of model variables (one mapped call per task; weighted over a
-    task set's tasks); +inf where a limit breaks on any task."""
+    """Exact objective for a 3×M (or 4×M with the gear ratio) batch of model variables (one mapped call
+    per task; weighted over a task set's tasks); +inf where a limit breaks on any task."""
     values = np.zeros(variables.shape[1])
     for trajectory, weight in members(task):
         fn = _objective_function(problem, topology, objective, trajectory.harmonics, limits.active,
-                                 variables.shape[1])
+                                 variables.shape[1], variables.shape[0] == 4)
         out = np.asarray(fn(trajectory.parameters(), variables)).reshape(1 + len(limits.active), -1)
         values += weight * out[0]
         for row, kind in zip(out[1:], limits.active):
@@ -265,7 +285,7 @@ def _exact_objective_batch(problem, task, topology, objective, variables: np.nda
 
 def _exact_objective(problem, task, topology, objective, variables, limits: Limits = Limits()) -> float:
     return float(_exact_objective_batch(problem, task, topology, objective,
-                                        np.asarray(variables, float).reshape(3, 1), limits)[0])
+                                        np.asarray(variables, float).reshape(-1, 1), limits)[0])
 
 
 # --- the optimiser -------------------------------------------------------------------------------------
@@ -289,7 +309,7 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
     """Continuation from several starts: all starts through the first width, the best on through the rest."""
     tasks = members(task)
     nlp = design_nlp(problem, topology, objective, limits.active, tuple(t.harmonics for t, _ in tasks),
-                     OPT_SAMPLES, True)
+                     OPT_SAMPLES, True, lower.size == 4)
     params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
                   theta_range=theta_range, scale=scale, limit_values=_limit_values(limits),
                   lower=lower, upper=upper)
@@ -316,10 +336,11 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
 
 
 @functools.lru_cache(maxsize=32)
-def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int):
-    """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s): those of the active
+def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int, gear: bool = False):
+    """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
     branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0)."""
-    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=STRUCTURE[topology])
+    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False,
+                          structure=variable_structure(topology, gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
@@ -355,19 +376,20 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
                                    theta_range, x, value, run)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
     # and, for a parallel spring, k_p at constant θ_nl
-    directions = [np.eye(3)[i] for i in free]
+    size = x.size
+    scales = VARIABLE_SCALES[:size]
+    directions = [np.eye(size)[i] for i in free]
     if free.size > 1:
-        _, vectors = np.linalg.eigh(hess[np.ix_(free, free)] / np.outer(1 / VARIABLE_SCALES[free],
-                                                                         1 / VARIABLE_SCALES[free]))
+        _, vectors = np.linalg.eigh(hess[np.ix_(free, free)] / np.outer(1 / scales[free], 1 / scales[free]))
         for v in vectors.T:
-            d = np.zeros(3)
+            d = np.zeros(size)
             d[free] = v
             directions.append(d / np.abs(d).max())
     if lower[0] < upper[0] and x[0] > 0:  # k_p at constant θ_nl: along the θ_nl bounds' edges
-        directions.append(np.array([1.0, x[1] / x[0], 0.0]))
-    first_step = 4e-3 * np.maximum(np.abs(x), VARIABLE_SCALES * 1e-2)
+        directions.append(np.concatenate([[1.0, x[1] / x[0]], np.zeros(size - 2)]))
+    first_step = 4e-3 * np.maximum(np.abs(x), scales * 1e-2)
     step = first_step
-    while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), VARIABLE_SCALES[free] * 1e-3)):
+    while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), scales[free] * 1e-3)):
         trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
                   for d in directions for sign in (1.0, -1.0)]
         values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T, limits)
@@ -386,16 +408,17 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
     """Safeguarded Newton on the exact model's active branch (regularised to positive definite,
     projected into the bounds, halved until the exact value decreases); returns the last Hessian."""
     free = lower < upper
-    hess = np.eye(3)
+    size = x.size
+    hess = np.eye(size)
     for _ in range(max_steps):
-        g, hess = np.zeros(3), np.zeros((3, 3))
+        g, hess = np.zeros(size), np.zeros((size, size))
         for trajectory, weight in members(task):
-            newton = _exact_derivatives(problem, topology, objective, trajectory.harmonics)
+            newton = _exact_derivatives(problem, topology, objective, trajectory.harmonics, size == 4)
             _, grad, h = (np.asarray(v, float) for v in newton(trajectory.parameters(), x))
             g, hess = g + weight * grad.ravel(), hess + weight * h
         g, h = g[free], hess[np.ix_(free, free)]
         shift = max(0.0, -np.linalg.eigvalsh(h).min()) * 1.01 + 1e-12 * max(1.0, np.abs(h).max())
-        step = np.zeros(3)
+        step = np.zeros(size)
         step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
         for alpha in (1.0, 0.5, 0.25):
             trial = _clip_start(x + alpha * step, lower, upper, theta_range)
@@ -409,7 +432,8 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
     return x, value, hess
 
 
-def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict) -> tuple[str, ...]:
+def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_ratio=None) -> tuple[str, ...]:
+    """Phrases for the free design values (and the optimised gear ratio) that sit on a bound."""
     flags = []
 
     def near(a, b):
@@ -431,10 +455,19 @@ def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict) -> tuple[
             flags.append(f"k_s at lower bound {lo:g}")
         if near(design.k_s, hi):
             flags.append(f"k_s at upper bound {hi:g}")
+    if gear_ratio is not None and bounds.gear_ratio is not None and bounds.gear_ratio[0] < bounds.gear_ratio[1]:
+        lo, hi = bounds.gear_ratio
+        if near(gear_ratio, lo):
+            flags.append(f"gear ratio at lower bound {lo:g}")
+        if near(gear_ratio, hi):
+            flags.append(f"gear ratio at upper bound {hi:g}")
     return tuple(flags)
 
 
-def _result(problem, task, topology, design, objective, limits, rigid_value, solver_info, on_bound=()):
+def _result(problem, task, topology, design, objective, limits, rigid_value, solver_info, on_bound=(),
+            gear_ratio=None, gear_scan=()):
+    if gear_ratio is not None:
+        problem = problem.replace(gear_ratio=gear_ratio)
     ev = evaluate(design, task, problem)
     value = ev.metrics[OBJECTIVES[objective]]
     nat = natural.natural_frequencies(
@@ -443,7 +476,7 @@ def _result(problem, task, topology, design, objective, limits, rigid_value, sol
         k_s=design.k_s if topology in ("sea", "spea") else None)
     ratio = value / rigid_value if rigid_value else None
     return TopologyDesign(topology, design, objective, value, ev.metrics, ratio, nat, solver_info,
-                          tuple(on_bound), tuple(limits.violations(ev.metrics)))
+                          tuple(on_bound), tuple(limits.violations(ev.metrics)), gear_ratio, tuple(gear_scan))
 
 
 def optimise_topology(task: Trajectory, topology: str, problem: Problem, objective: str = "energy_elec",
@@ -452,33 +485,88 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
     model variables (k_p, m_p, c_s), e.g. a neighbouring task's optimum."""
     fixed = fixed or {}
-    design, info = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts)
-    on_bound = bound_flags(topology, design, bounds, fixed) if topology != "rigid" else ()
-    return _result(problem, task, topology, design, objective, limits, rigid_value, info, on_bound)
+    opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts)
+    return _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
+                   bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
+                   opt.gear_scan)
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """What ``optimise_design`` finds (no metrics)."""
+
+    design: Design
+    solver: SolverInfo
+    variables: np.ndarray = field(repr=False)  # the model's (k_p, m_p, c_s[, n])
+    gear_ratio: float | None = None            # the optimal n when it is a design variable
+    gear_scan: tuple = ()                      # ((n, objective of the best springs at that n), ...)
 
 
 def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
                     bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                    starts: list | None = None) -> tuple[Design, SolverInfo]:
+                    starts: list | None = None) -> Optimum:
     """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
-    for the weighted objective of a TaskSet, limits held on every task. No metrics (see
-    ``optimise_topology`` and taskset_design for the results around it)."""
+    for the weighted objective of a TaskSet, limits held on every task (see ``optimise_topology`` and
+    taskset_design for the results around it). With ``bounds.gear_ratio`` the gear ratio is optimised
+    too: the best springs at each n of a log scan of the range, then all variables together from the
+    best of them."""
     fixed = fixed or {}
     t0 = time.perf_counter()
-    run = _Run()
     lower, upper, theta_range = _variable_box(topology, bounds, fixed)
+    if lower.size == 4 and lower[3] < upper[3]:
+        return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0)
+    gear_ratio = float(lower[3]) if lower.size == 4 else None
     if topology == "rigid":
-        return Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
-                                           message="nothing to optimise")
+        return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
+                                                   message="nothing to optimise"), lower, gear_ratio)
+    tail = [] if gear_ratio is None else [gear_ratio]  # the fixed n of every start
+    candidates = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (starts or [])]
+    candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
+    run = _Run()
+    x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run)
+    return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, run, t0), x, gear_ratio)
 
+
+#: Gear ratios of the scan that starts the joint optimisation of springs and n (log-spaced over the range).
+GEAR_SCAN_POINTS = 7
+
+
+def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0) -> Optimum:
+    """Springs and gear ratio together: the optimal springs at each n of a log scan over the range
+    (each scan point warm-started from the one before), then all variables from the best two."""
+    lo, hi = bounds.gear_ratio
+    ratios = set(np.geomspace(lo, hi, GEAR_SCAN_POINTS).tolist())
+    if lo <= problem.gear_ratio <= hi:
+        ratios.add(problem.gear_ratio)
+    scan, previous = [], []
+    iterations = 0
+    for n in sorted(ratios):
+        with warnings.catch_warnings():  # a failed scan point is only a start
+            warnings.simplefilter("ignore", RuntimeWarning)
+            opt = optimise_design(task, topology, problem, objective, replace(bounds, gear_ratio=(n, n)),
+                                  fixed, limits, list(starts or []) + previous)
+        iterations += opt.solver.iterations
+        previous = [opt.variables[:3]]
+        scan.append((n, _exact_objective(problem, task, topology, objective, opt.variables, limits), opt))
+    lower, upper, theta_range = _variable_box(topology, bounds, fixed)
+    best = sorted(scan, key=lambda item: item[1])[:2]
+    run = _Run(iterations=iterations)
+    x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range,
+                      [opt.variables for _, _, opt in best], run)
+    design = Design.from_model_variables(topology, *x[:3]) if topology != "rigid" else Design("rigid")
+    return Optimum(design, _solver_info(topology, run, t0), x, float(x[3]),
+                   tuple((n, value) for n, value, _ in scan))
+
+
+def _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run):
+    """The best variables in the box from the candidate starts: the best starts by exact value through
+    the smooth continuation, then the exact polish; never worse than the best start."""
     scale, power_scale = 0.0, []
     for trajectory, weight in members(task):
         rigid_metrics = evaluate(Design("rigid"), trajectory, problem).metrics
         scale += weight * rigid_metrics[OBJECTIVES[objective]]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     scale = max(scale, 1e-9)
-    candidates = list(starts or [])
-    candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     candidates = _dedupe([_clip_start(c, lower, upper, theta_range) for c in candidates])
     candidates, start_values = _best_starts(problem, task, topology, objective, candidates,
                                             MAX_STARTS[topology], limits)
@@ -491,19 +579,28 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
         # result is never worse than a start (the SPEA is then never worse than the SEA it started from)
         x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
                           candidates[0], run)
+    return x
+
+
+def _solver_info(topology: str, run: _Run, t0: float) -> SolverInfo:
     status = "optimal" if run.success else run.status
     message = "" if run.success else f"IPOPT: {run.status}; the last iterate is kept"
-    info = SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
-                      run.polished, message)
     if not run.success:
-        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=3)
-    return Design.from_model_variables(topology, *x), info
+        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=4)
+    return SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
+                      run.polished, message)
 
 
 def _default_starts(problem, task, topology, objective, lower, upper, theta_range) -> list:
-    """Starts in (k_p, m_p, c_s): the convex surrogates, the paper's rules and the exact k_s scan (for
-    a task set: the weighted surrogates and scan, the rules of its heaviest task)."""
-    rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, problem)
+    """Starts in (k_p, m_p, c_s[, n]): the convex surrogates, the paper's rules and the exact k_s scan
+    (for a task set: the weighted surrogates and scan, the rules of its heaviest task), at the fixed
+    gear ratio of the box when n is a variable."""
+    if lower.size == 4:
+        tail = [lower[3]]
+        rule_problem = problem.replace(gear_ratio=float(lower[3]))
+    else:
+        tail, rule_problem = [], problem
+    rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, rule_problem)
     starts = []
     if topology in ("pea", "spea"):
         starts.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
@@ -512,12 +609,12 @@ def _default_starts(problem, task, topology, objective, lower, upper, theta_rang
     if topology in ("sea", "spea"):
         seeds = _scan_starts(problem, task, objective, lower, upper, keep=1)
         c_anti = rules["sea"].model_variables()[2] if rules["sea"] is not None else seeds[0][2]
-        seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2]))))
+        seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2])), tail))
         if topology == "sea":
             starts += seeds
         else:  # each parallel start with the best series seed, and the series seeds alone
             starts = [np.array([c[0], c[1], seeds[0][2]]) for c in starts] + seeds
-    return starts
+    return [np.concatenate([np.asarray(c, float)[:3], tail]) for c in starts]
 
 
 def _best_starts(problem, task, topology, objective, starts, keep, limits):

@@ -19,10 +19,11 @@ class MotorState:
     elec_power: object   # P_elec = U I [W]
 
 
-def drive(problem: Problem, out: GearboxOutput, ops) -> MotorState:
-    """Motor current, voltage and power that produce the gearbox output motion ``out``."""
+def drive(problem: Problem, out: GearboxOutput, ops, gear_ratio=None) -> MotorState:
+    """Motor current, voltage and power that produce the gearbox output motion ``out``; ``gear_ratio``
+    (a symbol when it is a design variable) replaces the problem's n."""
     p = problem
-    n = p.gear_ratio
+    n = p.gear_ratio if gear_ratio is None else gear_ratio
     mech_power = out.torque * out.speed
     # eq. (3): 1/η when the motor drives the load (power flows out of the gearbox), η otherwise.
     c = ops.switch_power(mech_power, 1.0 / p.eta_tr, p.eta_tr)

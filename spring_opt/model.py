@@ -28,10 +28,11 @@ DEFAULT_SAMPLES = 256
 
 
 def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
-    """The SERIES_NAMES quantities at one instant, stacked (variables = (k_p, m_p, c_s))."""
+    """The SERIES_NAMES quantities at one instant, stacked (variables = (k_p, m_p, c_s), or
+    (k_p, m_p, c_s, n) with the gear ratio n as a design variable)."""
     k_p, m_p, c_s = variables[0], variables[1], variables[2]
     out = gearbox_output(problem, derivatives, k_p, m_p, c_s, ops)
-    motor = drive(problem, out, ops)
+    motor = drive(problem, out, ops, gear_ratio=variables[3] if variables.numel() == 4 else None)
     return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
                       out.torque, out.series_spring_torque, out.parallel_spring_torque,
                       derivatives[1], out.speed)
@@ -42,7 +43,7 @@ class SymbolicPeriod:
     """Symbols and expressions of one period: for building NLPs on top (design.py)."""
 
     trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
-    variables: ca.SX    # (k_p, m_p, c_s)
+    variables: ca.SX    # (k_p, m_p, c_s), and the gear ratio n when it is a design variable
     widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
     series: dict        # SERIES_NAMES -> 1×N expressions
     metrics: dict       # METRIC_NAMES -> scalar expressions
@@ -54,22 +55,28 @@ STRUCTURE = {"pea": (True, True, False), "sea": (False, False, True),
 FULL_STRUCTURE = (True, True, True)
 
 
+def variable_structure(topology: str, gear: bool = False) -> tuple[bool, ...]:
+    """The topology's STRUCTURE, with a fourth entry (the gear ratio n) when n is a design variable."""
+    return STRUCTURE[topology] + ((True,) if gear else ())
+
+
 @functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                    structure: tuple[bool, bool, bool] = FULL_STRUCTURE) -> SymbolicPeriod:
+                    structure: tuple[bool, ...] = FULL_STRUCTURE) -> SymbolicPeriod:
     """The whole-period model as SX expressions of (trajectory, variables, widths).
 
     ``structure`` marks which of the variables (k_p, m_p, c_s) are present; absent ones are held at
-    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs. Cached: the
+    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs. A fourth entry
+    makes the gear ratio n a fourth variable (the problem's n is then not used). Cached: the
     metrics Functions, the NLPs and the polish's derivatives share one construction.
     """
     traj = symbolic_parameters(harmonics)
-    variables = ca.SX.sym("variables", 3)
+    variables = ca.SX.sym("variables", len(structure))
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
 
     point_derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
-    point_variables = ca.SX.sym("point_variables", 3)
+    point_variables = ca.SX.sym("point_variables", len(structure))
     point_widths = ca.SX.sym("point_widths", widths.numel())
     point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
     present = ca.vertcat(*[point_variables[i] if on else 0 for i, on in enumerate(structure)])

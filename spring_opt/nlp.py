@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .model import STRUCTURE, symbolic_period
+from .model import symbolic_period, variable_structure
 from .objectives import OBJECTIVES, PEAK_OBJECTIVES
 from .problem import Problem
 
-#: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]).
-VARIABLE_SCALES = np.array([10.0, 1.0, 0.1])
+#: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]) and of the gear ratio n when it is a
+#: design variable.
+VARIABLE_SCALES = np.array([10.0, 1.0, 0.1, 100.0])
 
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
@@ -33,7 +34,7 @@ IPOPT_OPTIONS = {
 
 @dataclass(frozen=True)
 class NLPSolution:
-    variables: np.ndarray   # (k_p, m_p, c_s), unscaled
+    variables: np.ndarray   # (k_p, m_p, c_s[, n]), unscaled
     objective: float        # smooth objective, unscaled
     status: str
     success: bool
@@ -48,15 +49,19 @@ class DesignNLP:
 
     ``harmonics`` holds one entry per task: a single task is ``(K,)``; a task set minimises the
     weighted sum of the tasks' objectives (weights are parameters) with the limits on every task.
+    ``gear``: the gear ratio n is a fourth variable.
     """
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-                 harmonics: tuple[int, ...], n_samples: int, smooth: bool):
+                 harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
         self.peak = objective in PEAK_OBJECTIVES
         n_tasks = len(harmonics)
-        n_var = 3 + (n_tasks if self.peak else 0)
+        structure = variable_structure(topology, gear)
+        self.n_model = len(structure)
+        self.scales = VARIABLE_SCALES[:self.n_model]
+        n_var = self.n_model + (n_tasks if self.peak else 0)
         x = ca.SX.sym("x", n_var)
-        variables = x[:3] * VARIABLE_SCALES
+        variables = x[:self.n_model] * self.scales
         theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
         weights = ca.SX.sym("weights", n_tasks)
         limit_values = ca.SX.sym("limits", len(limit_kinds))
@@ -64,7 +69,6 @@ class DesignNLP:
         g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
         f = 0
         trajectories, widths = [], []
-        structure = STRUCTURE[topology]
         for i, k in enumerate(harmonics):
             sym = symbolic_period(problem, k, n_samples, smooth=smooth, structure=structure)
             trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
@@ -79,10 +83,10 @@ class DesignNLP:
 
             series = {name: substitute(v) for name, v in sym.series.items()}
             if self.peak:
-                epigraph = x[3 + i] * scale
+                epigraph = x[self.n_model + i] * scale
                 power = series["mech_power_W"]
                 g += [ca.vec(epigraph - power), ca.vec(epigraph + power)]
-                f += weights[i] * x[3 + i]
+                f += weights[i] * x[self.n_model + i]
             else:
                 f += weights[i] * substitute(sym.metrics[OBJECTIVES[objective]]) / scale
             for j, kind in enumerate(limit_kinds):
@@ -101,15 +105,15 @@ class DesignNLP:
     def solve(self, trajectories: list, widths: list, weights, theta_range, scale: float, limit_values,
               lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
               warm: NLPSolution | None = None, peak_start: float | None = None) -> NLPSolution:
-        """Minimise from ``start`` (unscaled (k_p, m_p, c_s)), or from ``warm``'s solution, within
+        """Minimise from ``start`` (unscaled (k_p, m_p, c_s[, n])), or from ``warm``'s solution, within
         [lower, upper]; one trajectory parameter vector and one pair of widths per task."""
         n_peak = self.n_tasks if self.peak else 0
-        lbx = np.concatenate([lower / VARIABLE_SCALES, np.zeros(n_peak)])
-        ubx = np.concatenate([upper / VARIABLE_SCALES, np.full(n_peak, np.inf)])
+        lbx = np.concatenate([lower / self.scales, np.zeros(n_peak)])
+        ubx = np.concatenate([upper / self.scales, np.full(n_peak, np.inf)])
         if warm is not None:
             x0 = warm.x_scaled
         else:
-            x0 = np.concatenate([start / VARIABLE_SCALES, np.full(n_peak, peak_start or 1.0)])
+            x0 = np.concatenate([start / self.scales, np.full(n_peak, peak_start or 1.0)])
         x0 = np.clip(x0, lbx, ubx)
         p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values])
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
@@ -119,7 +123,7 @@ class DesignNLP:
         stats = self.solver.stats()
         x_scaled = np.asarray(out["x"]).ravel()
         return NLPSolution(
-            variables=x_scaled[:3] * VARIABLE_SCALES, objective=float(out["f"]) * scale,
+            variables=x_scaled[:self.n_model] * self.scales, objective=float(out["f"]) * scale,
             status=stats["return_status"], success=bool(stats["success"]),
             iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
 
@@ -163,6 +167,6 @@ def limit_metric(kind: str, sym, structure) -> ca.SX:
 
 @functools.lru_cache(maxsize=64)
 def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-               harmonics: tuple[int, ...], n_samples: int, smooth: bool = True) -> DesignNLP:
+               harmonics: tuple[int, ...], n_samples: int, smooth: bool = True, gear: bool = False) -> DesignNLP:
     """The NLP, built on first use and cached."""
-    return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth)
+    return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)

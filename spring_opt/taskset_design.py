@@ -63,6 +63,7 @@ class TaskSetDesign:
     shares: tuple[TaskShare, ...]
     solver: SolverInfo
     on_bound: tuple[str, ...] = ()
+    gear_ratio: float | None = None   # the optimal n when it is a design variable
 
     @property
     def violations(self) -> tuple[str, ...]:
@@ -76,6 +77,7 @@ class TaskSetDesign:
         return {"topology": self.topology, "design": self.design.to_dict(), "value": self.fun,
                 "ratio_to_rigid": self.ratio_to_rigid, "feasible": self.feasible,
                 "violations": list(self.violations), "on_bound": list(self.on_bound),
+                **({"gear_ratio": self.gear_ratio} if self.gear_ratio is not None else {}),
                 "tasks": [s.to_dict() for s in self.shares], "solver": self.solver.to_dict()}
 
 
@@ -124,14 +126,16 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
         if topology == "spea":  # the shared PEA and SEA combined, as design() starts the SPEA
             starts += spea_starts(*(designs[k].design if k in designs else None for k in ("pea", "sea")),
                                   bounds) or []
-        shared, info = optimise_design(task_set, topology, problem, objective, bounds, fixed, limits, starts)
+        opt = optimise_design(task_set, topology, problem, objective, bounds, fixed, limits, starts)
+        shared = opt.design
+        at_ratio = problem if opt.gear_ratio is None else problem.replace(gear_ratio=opt.gear_ratio)
         shares = []
         for (task, weight), name, study in zip(task_set.members, task_set.names, own):
-            metrics = evaluate(shared, task, problem).metrics
+            metrics = evaluate(shared, task, at_ratio).metrics
             shares.append(TaskShare(name, weight, metrics[metric], study.designs[topology].fun, metrics,
                                     tuple(limits.violations(metrics))))
         fun = math.fsum(s.weight * s.value for s in shares)
         designs[topology] = TaskSetDesign(
-            topology, shared, objective, fun, fun / rigid if rigid else None, tuple(shares), info,
-            bound_flags(topology, shared, bounds, fixed) if topology != "rigid" else ())
+            topology, shared, objective, fun, fun / rigid if rigid else None, tuple(shares), opt.solver,
+            bound_flags(topology, shared, bounds, fixed, opt.gear_ratio), opt.gear_ratio)
     return TaskSetStudy(task_set, problem, objective, {t: designs[t] for t in topologies}, own, limits)
