@@ -5,12 +5,14 @@ Degrees at this edge, SI inside. Every bad input ends as one line on stderr and 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
 import warnings
 
 import click
+import numpy as np
 
 from .errors import SpringOptError
 from .model import evaluate as evaluate_design
@@ -61,13 +63,79 @@ def main():
 # --- shared options ----------------------------------------------------------------------------------
 
 def _task_options(f):
-    f = click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
-                     help="Amplitude θ_a [deg].")(f)
-    f = click.option("--freq", "freq_rad_s", type=float, required=True,
-                     help="Frequency ω [rad/s] (not Hz).")(f)
-    f = click.option("--offset", "offset_deg", type=float, required=True,
-                     help="Offset θ_o of the sinusoid [deg].")(f)
-    return f
+    """The task: a sinusoid (--offset, --freq, --amplitude) or a periodic trajectory from a file
+    (--trajectory, --period, --harmonics). The command receives ``task`` (a Trajectory, None when
+    neither is given) and ``fit`` (trajectory_fit.FittedTrajectory of a file, else None)."""
+
+    @functools.wraps(f)
+    def wrapper(*args, offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harmonics, **kwargs):
+        task, fit = _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harmonics)
+        return f(*args, task=task, fit=fit, **kwargs)
+
+    for option in reversed((
+            click.option("--offset", "offset_deg", type=float, help="Offset θ_o of the sinusoid [deg]."),
+            click.option("--freq", "freq_rad_s", type=float, help="Frequency ω [rad/s] (not Hz)."),
+            click.option("--amplitude", "amplitude_deg", type=float,
+                         help="Amplitude θ_a [deg]  [default: 15]."),
+            click.option("--trajectory", "trajectory_file", metavar="FILE",
+                         help="A periodic task instead of the sinusoid: a time_s,angle_deg CSV, a task "
+                              "TOML, or a built-in name (gait_knee, two_harmonics); docs/trajectories.md."),
+            click.option("--period", "period_s", type=float,
+                         help="Period of the --trajectory data [s]  [default: detected]."),
+            click.option("--harmonics", type=int,
+                         help="Fourier harmonics fitted to the --trajectory data  [default: chosen by "
+                              "the fit residual]."))):
+        wrapper = option(wrapper)
+    return wrapper
+
+
+def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harmonics):
+    """(Trajectory or None, FittedTrajectory or None) from the task options."""
+    if trajectory_file is None:
+        if period_s is not None or harmonics is not None:
+            raise SpringOptError("--period and --harmonics apply to --trajectory data")
+        if offset_deg is None and freq_rad_s is None:
+            if amplitude_deg is not None:
+                raise SpringOptError("--amplitude needs --offset and --freq")
+            return None, None
+        if offset_deg is None or freq_rad_s is None:
+            raise SpringOptError(f"a sinusoidal task needs {'--offset' if offset_deg is None else '--freq'} "
+                                 "(or give --trajectory FILE)")
+        amplitude = 15.0 if amplitude_deg is None else amplitude_deg
+        return Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude), freq_rad_s), None
+    for flag, value in (("--offset", offset_deg), ("--freq", freq_rad_s), ("--amplitude", amplitude_deg)):
+        if value is not None:
+            raise SpringOptError(f"give either --trajectory or {flag} (the trajectory sets the whole task)")
+    from .trajectory_fit import load_trajectory_file
+
+    fit = load_trajectory_file(trajectory_file, period_s, harmonics)
+    return fit.trajectory, fit
+
+
+def _need_task(task):
+    if task is None:
+        raise SpringOptError("give the task: --offset DEG --freq RAD_S [--amplitude DEG], or --trajectory FILE")
+    return task
+
+
+def _task_text(task, fit=None) -> str:
+    """One line describing the task, degrees at the edge."""
+    if task.is_sinusoid and (fit is None or fit.form == "sinusoid"):
+        t = task.to_dict()
+        return f"offset {t['offset_deg']:g} deg, amplitude {t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s"
+    text = (f"trajectory{' ' + fit.source if fit else ''}: {task.harmonics} harmonic"
+            f"{'s' if task.harmonics > 1 else ''}, mean {math.degrees(task.mean_rad):.4g} deg, "
+            f"half range {math.degrees(task.amplitude_rad):.4g} deg, period {task.period_s:.4g} s "
+            f"({task.freq_rad_s:.4g} rad/s)")
+    if fit is not None and fit.form == "data":
+        text += f", fit residual {math.degrees(fit.residual_rms_rad):.2g} deg RMS"
+    return text
+
+
+def _task_json(out: dict, fit) -> dict:
+    if fit is not None:
+        out["trajectory_fit"] = {k: v for k, v in fit.to_dict().items() if k != "trajectory"}
+    return out
 
 
 def _problem_option(f):
@@ -158,17 +226,17 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 @_task_options
 @_problem_option
 @_json_option
-def evaluate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude_deg, problem_file, as_json):
-    """Energy, power, current and voltage per period of one design on a sinusoidal task."""
+def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file, as_json):
+    """Energy, power, current and voltage per period of one design on a task (a sinusoid or a periodic
+    trajectory)."""
     problem = load_problem(problem_file)
-    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
     result = evaluate_design(design, task, problem)
     if as_json:
-        _print_json(result.to_dict())
+        _print_json(_task_json(result.to_dict(), fit))
         return
-    click.echo(f"{topology.upper()} on {problem.name}: offset {offset_deg:g} deg, amplitude "
-               f"{amplitude_deg:g} deg, {freq_rad_s:g} rad/s")
+    click.echo(f"{topology.upper()} on {problem.name}: {_task_text(task, fit)}")
     _print_table(_metric_rows(result.metrics))
 
 
@@ -286,16 +354,21 @@ def _parse_topologies(text: str) -> tuple[str, ...]:
     return names
 
 
-def _design_cells(d) -> tuple[str, str]:
-    """(design values, natural frequencies) of one TopologyDesign, for the text table."""
-    values = d.design.to_dict()
-    parts = []
+def _design_text(design: Design, gear_ratio: float | None = None) -> str:
+    """The design values (and an optimised gear ratio), with units."""
+    values = design.to_dict()
+    parts = [] if gear_ratio is None else [f"n {gear_ratio:.4g}"]
     if "k_p" in values:
         parts.append(f"k_p {values['k_p']:.4g} N·m/rad")
         theta = values.get("theta_nl_deg")
         parts.append("theta_nl -" if theta is None else f"theta_nl {theta:.4g} deg")
     if "k_s" in values:
         parts.append(f"k_s {values['k_s']:.4g} N·m/rad")
+    return ", ".join(parts) or "no spring"
+
+
+def _design_cells(d) -> tuple[str, str]:
+    """(design values, natural frequencies) of one TopologyDesign, for the text table."""
     n = d.natural
     freqs = []
     for label, value in (("w_rs", n.pea_system_resonance_rad_s), ("w_rl", n.pea_link_resonance_rad_s),
@@ -303,7 +376,50 @@ def _design_cells(d) -> tuple[str, str]:
                          ("w_r2", n.sea_resonance_2_rad_s)):
         if value is not None:
             freqs.append(f"{label} {value:.3g}")
-    return ", ".join(parts) or "no spring", " ".join(freqs)
+    return _design_text(d.design, d.gear_ratio), " ".join(freqs)
+
+
+def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json) -> None:
+    """design --tasks: the shared design per topology, each task's value and penalty."""
+    from .taskset import load_task_set
+    from .taskset_design import design_task_set
+
+    task_set = load_task_set(tasks_file)
+    with warnings.catch_warnings():  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", RuntimeWarning)
+        study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
+    if as_json:
+        _print_json(study.to_dict())
+        return
+    metric = OBJECTIVES[objective]
+    click.echo(f"One spring per topology for the task set {task_set.name} on {problem.name}, minimising the "
+               f"weighted {metric}:")
+    for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks):
+        click.echo(f"  {name} (weight {weight:.3g}): {_task_text(task)}")
+    rows = [("topology", "design", f"weighted {metric}", "% rigid", "per task: value (own optimum, penalty)",
+             "status")]
+    for d in study.designs.values():
+        design_text = _design_text(d.design, d.gear_ratio)
+        shares = "; ".join(f"{s.name} {s.value:.4g} ({s.own_value:.4g}, "
+                           f"{'-' if s.penalty is None else f'{100 * s.penalty:+.1f} %'})" for s in d.shares)
+        percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
+        status = d.solver.status + "".join("; " + b for b in d.on_bound)
+        if d.violations:
+            status += "; INFEASIBLE: " + "; ".join(d.violations)
+        rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+    best = study.best
+    if best is None:
+        click.echo("No topology meets the limits on every task.")
+        return
+    d = study.designs[best]
+    others = [o for o in study.designs.values() if o.topology != best and o.feasible]
+    runner = min(others, key=lambda o: o.fun) if others else None
+    margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
+    click.echo(f"Best over the set: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
+               f"{metric.rsplit('_', 1)[1]} per period on average{margin}.")
 
 
 @cli.command()
@@ -317,28 +433,46 @@ def _design_cells(d) -> tuple[str, str]:
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
 @click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
 @click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
+@click.option("--gear-range", metavar="LO:HI",
+              help="Optimise the gear ratio n (motor turns per link turn) within LO:HI too "
+                   "[default: the problem's n, fixed].")
+@click.option("--tasks", "tasks_file", metavar="FILE",
+              help="A task set (TOML: tasks with weights, or the built-in knee_tasks): one spring per "
+                   "topology for all of them, instead of one task.")
 @_limit_options
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
-def design(offset_deg, freq_rad_s, amplitude_deg, topology_text, objective, k_p, k_s, theta_nl_deg,
-           kp_range, ks_range, problem_file, as_json, plot_file, **limit_values):
-    """Optimal spring per topology for a sinusoidal task, and which topology wins."""
+def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, gear_range,
+           tasks_file, problem_file, as_json, plot_file, **limit_values):
+    """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
+    which topology wins."""
     from .design import Bounds, design as run_design  # the optimiser loads only when asked for
 
     problem = load_problem(problem_file)
-    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    if tasks_file is not None and task is not None:
+        raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
+    if tasks_file is None:
+        task = _need_task(task)
     topologies = _parse_topologies(topology_text)
     defaults = Bounds()
+    gear = _parse_range(gear_range, "--gear-range")
+    if gear is not None and gear[0] <= 0:
+        raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
     bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
-                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s)
+                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s, gear_ratio=gear)
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
         if value is not None and not math.isfinite(value):
             raise SpringOptError(f"{name} must be finite, got {value}")
     limits = _limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
     if plot_file is not None:
+        if tasks_file is not None:
+            raise SpringOptError("--plot draws one task's landscape: not with --tasks")
         _check_plot_path(plot_file)
+    if tasks_file is not None:
+        _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
+        return
     with warnings.catch_warnings():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", RuntimeWarning)
         study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
@@ -346,9 +480,9 @@ def design(offset_deg, freq_rad_s, amplitude_deg, topology_text, objective, k_p,
         from .plots import plot_design_landscape
         plot_design_landscape(study, plot_file)
     if as_json:
-        _print_json(_study_json(study))
+        _print_json(_task_json(_study_json(study), fit))
         return
-    _print_study(study, plot_file)
+    _print_study(study, plot_file, fit)
 
 
 def _check_plot_path(path: str) -> None:
@@ -369,13 +503,9 @@ def _study_json(study) -> dict:
     return out
 
 
-def _print_study(study, plot_file) -> None:
-    from .objectives import OBJECTIVES as NAMES
-
-    metric = NAMES[study.objective]
-    t = study.task.to_dict()
-    click.echo(f"Optimal designs on {study.problem.name}: offset {t['offset_deg']:g} deg, amplitude "
-               f"{t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s; minimising {metric}")
+def _print_study(study, plot_file, fit=None) -> None:
+    metric = OBJECTIVES[study.objective]
+    click.echo(f"Optimal designs on {study.problem.name}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
     for d in list(study.designs.values()) + list(study.rules.values()):
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
@@ -398,7 +528,7 @@ def _print_study(study, plot_file) -> None:
         others = [o for o in study.designs.values() if o.topology != best and o.feasible]
         runner = min(others, key=lambda o: o.fun) if others else None
         margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
-        click.echo(f"Best: {best.upper()} ({_design_cells(d)[0]}) with {d.fun:.4g} {metric.rsplit('_', 1)[1]}"
+        click.echo(f"Best: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} {metric.rsplit('_', 1)[1]}"
                    f" per period{margin}.")
     if plot_file:
         click.echo(f"Landscape written to {plot_file}")
@@ -414,8 +544,15 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
               help=f"Offsets θ_o [deg]: {_RANGE_HELP}.")
 @click.option("--freq", "freq_text", required=True, metavar="RANGE",
               help=f"Frequencies ω [rad/s, not Hz]: {_RANGE_HELP}.")
-@click.option("--amplitude", "amplitude_text", default="15", show_default=True, metavar="RANGE",
-              help=f"Amplitudes θ_a [deg]: {_RANGE_HELP}.")
+@click.option("--amplitude", "amplitude_text", default=None, metavar="RANGE",
+              help=f"Amplitudes θ_a [deg]: {_RANGE_HELP}  [default: 15, or the --trajectory's own half "
+                   f"range].")
+@click.option("--trajectory", "trajectory_file", metavar="FILE",
+              help="Map this periodic trajectory's shape instead of the sinusoid: each cell moves its mean "
+                   "to the offset, scales its half range to the amplitude and plays it at the frequency "
+                   "(CSV, task TOML or built-in name; docs/trajectories.md).")
+@click.option("--period", "period_s", type=float, help="Period of the --trajectory data [s]  [default: detected].")
+@click.option("--harmonics", type=int, help="Fourier harmonics fitted to the --trajectory data.")
 @click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
 @click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
@@ -431,8 +568,8 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
               help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
 @_limit_options
-def map_command(offset_text, freq_text, amplitude_text, topology_text, objective, problem_file, out_dir,
-                workers, resume, scheduler, quiet, **limit_values):
+def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
+                objective, problem_file, out_dir, workers, resume, scheduler, quiet, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -445,6 +582,15 @@ def map_command(offset_text, freq_text, amplitude_text, topology_text, objective
     from .ranges import parse_range
     from .sweep import MAP_CSV, read_map, topology_map
 
+    shape = None
+    if trajectory_file is not None:
+        from .trajectory_fit import load_trajectory_file
+
+        shape = load_trajectory_file(trajectory_file, period_s, harmonics).trajectory
+    elif period_s is not None or harmonics is not None:
+        raise SpringOptError("--period and --harmonics apply to --trajectory data")
+    if amplitude_text is None:
+        amplitude_text = "15" if shape is None else repr(round(math.degrees(shape.amplitude_rad), 9))
     offsets = parse_range(offset_text, "--offset")
     freqs = parse_range(freq_text, "--freq")
     amplitudes = parse_range(amplitude_text, "--amplitude")
@@ -464,7 +610,7 @@ def map_command(offset_text, freq_text, amplitude_text, topology_text, objective
     try:
         tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
                             workers=workers, resume=resume, scheduler=scheduler,
-                            progress=False if quiet else None, specs=specs, limits=limits)
+                            progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
     except KeyboardInterrupt:
         try:
             done = read_map(out_dir)
@@ -533,6 +679,68 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
     click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
 
 
+# --- sensitivity (issue 7): self-contained ----------------------------------------------------------
+
+@cli.command()
+@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
+@click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
+@click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
+@click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")
+@click.option("--optimal", is_flag=True,
+              help="Use the topology's optimal design for the task (as `design` finds it) instead of given values.")
+@_task_options
+@click.option("--freq-drift", "freq_drift_text", default="-30:30:5", show_default=True, metavar="RANGE",
+              help=f"Frequency drifts [% of ω]: {_RANGE_HELP}.")
+@click.option("--offset-drift", "offset_drift_text", default="-15:15:2.5", show_default=True, metavar="RANGE",
+              help=f"Offset drifts [deg]: {_RANGE_HELP}.")
+@click.option("--reoptimise", is_flag=True,
+              help="Also re-optimise the springs at every drifted task of the two cuts (the cost of not re-tuning).")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What is compared (and what --optimal and --reoptimise minimise).")
+@_problem_option
+@_json_option
+@click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
+def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
+                reoptimise, objective, problem_file, as_json, plot_file):
+    """Off-design sensitivity: a fixed design's energy when the task's frequency and offset drift
+    around the design point, as a table (the two cuts), a map and the +10 % band."""
+    from .ranges import parse_range
+    from .sensitivity import off_design
+
+    problem = load_problem(problem_file)
+    task = _need_task(task)
+    given = any(v is not None for v in (k_p, theta_nl_deg, k_s))
+    if optimal and given:
+        raise SpringOptError("give either --optimal or the design values (--kp, --theta-nl, --ks)")
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    freq_drifts = parse_range(freq_drift_text, "--freq-drift") / 100.0
+    offset_drifts = np.radians(parse_range(offset_drift_text, "--offset-drift"))
+    with warnings.catch_warnings():  # a failed re-optimisation shows in its values
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if optimal:
+            from .design import design as run_design
+
+            design = run_design(task, problem, (topology,), objective).designs[topology].design
+        else:
+            for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
+                if value is not None and not math.isfinite(value):
+                    raise SpringOptError(f"{name} must be finite, got {value}")
+            design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
+        result = off_design(design, task, problem, freq_drifts, offset_drifts, objective, reoptimise)
+    if plot_file is not None:
+        from .plots import plot_off_design
+        plot_off_design(result, plot_file)
+    if as_json:
+        _print_json(_task_json(result.to_dict(), fit))
+        return
+    click.echo(f"{topology.upper()} ({_design_text(design)}) on {problem.name}: {_task_text(task, fit)}; "
+               f"{result.metric} {result.design_value:.4g} at the design point")
+    click.echo(result.format_table())
+    if plot_file:
+        click.echo(f"Plot written to {plot_file}")
+
+
 # --- simulate (issue 6): self-contained --------------------------------------------------------------
 
 _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
@@ -560,7 +768,7 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
-def simulate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude_deg, problem_file,
+def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
              no_feedforward, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
@@ -568,7 +776,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude
     from .simulate import Sensors, simulate as run_simulation
 
     problem = load_problem(problem_file)
-    task = Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude_deg), freq_rad_s)
+    task = _need_task(task)
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
         if value is not None and not math.isfinite(value):
             raise SpringOptError(f"{name} must be finite, got {value}")
@@ -584,9 +792,9 @@ def simulate(topology, k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, amplitude
         from .plots import plot_simulation
         plot_simulation(sim, plot_file, inverse=time_series(design, task, problem))
     if as_json:
-        _print_json(sim.to_dict())
+        _print_json(_task_json(sim.to_dict(), fit))
         return
-    _print_simulation(sim, plot_file)
+    _print_simulation(sim, plot_file, fit)
 
 
 def _simulate_number(name: str, value: float) -> float:
@@ -595,15 +803,14 @@ def _simulate_number(name: str, value: float) -> float:
     return value
 
 
-def _print_simulation(sim, plot_file) -> None:
-    t = sim.task.to_dict()
+def _print_simulation(sim, plot_file, fit=None) -> None:
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
                 + (f", speed filter {1e3 * s.velocity_filter_s:g} ms" if s.velocity_filter_s else ""))
     click.echo(f"{sim.design.topology.upper()} on {sim.problem.name} under eq. "
                f"{'(17)' if len(sim.gains) == 4 else '(16)'}{'' if sim.feedforward else ' without its model terms'}: "
-               f"offset {t['offset_deg']:g} deg, amplitude {t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s; "
+               f"{_task_text(sim.task, fit)}; "
                f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import natural
 from .errors import SpringOptError
-from .model import DEFAULT_SAMPLES, evaluate, symbolic_period, variable_structure
+from .model import DEFAULT_SAMPLES, evaluate, exact_samples, symbolic_period, variable_structure
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
@@ -36,7 +36,8 @@ from .taskset import TaskSet, members
 from .topology import TOPOLOGIES, Design, check_topology
 from .trajectory import Trajectory
 
-#: Samples per period in the smooth NLP (the exact polish and all reported metrics use DEFAULT_SAMPLES).
+#: Samples per period in the smooth NLP for a task of up to four harmonics (``_smooth_samples``); the exact
+#: polish and all reported metrics use model.exact_samples.
 OPT_SAMPLES = 64
 #: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each.
 WIDTH_SCHEDULE = (1e-1, 2e-2)
@@ -186,13 +187,21 @@ def _clip_start(x, lower, upper, theta_range):
     return x
 
 
+def _smooth_samples(harmonics: int) -> int:
+    """Samples per period of the smooth NLP for a K-harmonic task: OPT_SAMPLES up to 4 harmonics, then
+    16 per harmonic. The NLP only has to land in the right basin for the exact polish, and its build
+    time grows with the samples (7 harmonics: 3 s cold at 64, 10 s at 256)."""
+    return max(OPT_SAMPLES, 16 * harmonics)
+
+
 @functools.lru_cache(maxsize=16)
 def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
     """Energy, gradient and Hessian in (k_p, m_p, c_s[, n]) of the net electrical energy with η = 1 and
     no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p) for c_s = 0, and in c_s alone
     (at any fixed n)."""
     ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
-    sym = symbolic_period(ideal, harmonics, OPT_SAMPLES, smooth=False, structure=variable_structure("spea", gear))
+    sym = symbolic_period(ideal, harmonics, _smooth_samples(harmonics), smooth=False,
+                          structure=variable_structure("spea", gear))
     energy = sym.metrics["energy_elec_J"]
     hess, grad = ca.hessian(energy, sym.variables)
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
@@ -263,7 +272,7 @@ def _objective_function(problem: Problem, topology: str, objective: str, harmoni
     if batch > 1:
         return _objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
     structure = variable_structure(topology, gear)
-    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False, structure=structure)
+    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, structure=structure)
     outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, structure) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
@@ -309,7 +318,7 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
     """Continuation from several starts: all starts through the first width, the best on through the rest."""
     tasks = members(task)
     nlp = design_nlp(problem, topology, objective, limits.active, tuple(t.harmonics for t, _ in tasks),
-                     OPT_SAMPLES, True, lower.size == 4)
+                     max(_smooth_samples(t.harmonics) for t, _ in tasks), True, lower.size == 4)
     params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
                   theta_range=theta_range, scale=scale, limit_values=_limit_values(limits),
                   lower=lower, upper=upper)
@@ -338,8 +347,10 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
 @functools.lru_cache(maxsize=32)
 def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
-    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0)."""
-    sym = symbolic_period(problem, harmonics, DEFAULT_SAMPLES, smooth=False,
+    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On at most
+    DEFAULT_SAMPLES samples: they only choose the Newton steps, whose value the polish checks on the
+    full exact model (and an SX Hessian of 1024 samples takes seconds to build)."""
+    sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
                           structure=variable_structure(topology, gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)

@@ -23,8 +23,16 @@ from .problem import Problem, load_problem
 from .topology import Design
 from .trajectory import N_DERIVATIVES, Trajectory, phases, sample, symbolic_parameters
 
-#: Samples per period. Exact metrics converge to ~1e-4 relative at this N (docs/model.md).
+#: Samples per period for a trajectory of one or two harmonics. Exact metrics converge to ~1e-4
+#: relative at this N (docs/model.md).
 DEFAULT_SAMPLES = 256
+
+
+def exact_samples(harmonics: int) -> int:
+    """Samples per period of the exact model for a K-harmonic trajectory: DEFAULT_SAMPLES per two
+    harmonics, so each harmonic keeps as many samples per cycle (the 7-harmonic gait example is then
+    within 4e-5 of N = 4096, where 256 samples leave 2e-3)."""
+    return DEFAULT_SAMPLES * max(1, math.ceil(harmonics / 2))
 
 
 def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
@@ -135,17 +143,20 @@ def metrics_dict(design: Design, values) -> dict:
     return metrics
 
 
-def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int = DEFAULT_SAMPLES) -> Evaluation:
-    """Exact per-period metrics (MODEL.md names) of ``design`` tracking ``task`` perfectly."""
+def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> Evaluation:
+    """Exact per-period metrics (MODEL.md names) of ``design`` tracking ``task`` perfectly, on
+    ``n_samples`` per period (default ``exact_samples(task.harmonics)``)."""
     problem = load_problem(problem)
+    n_samples = n_samples or exact_samples(task.harmonics)
     metrics_fn, _ = period_functions(problem, task.harmonics, n_samples, False)
     values = metrics_fn(task.parameters(), design.model_variables())
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 
-def time_series(design: Design, task: Trajectory, problem=None, n_samples: int = DEFAULT_SAMPLES) -> dict:
+def time_series(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> dict:
     """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
     problem = load_problem(problem)
+    n_samples = n_samples or exact_samples(task.harmonics)
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
     rows = np.asarray(series_fn(task.parameters(), design.model_variables()))
     out = {"time_s": phases(n_samples) / task.freq_rad_s}

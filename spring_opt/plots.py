@@ -14,12 +14,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .metrics import METRIC_NAMES  # noqa: E402
-from .model import DEFAULT_SAMPLES, period_functions  # noqa: E402
+from .model import exact_samples, period_functions  # noqa: E402
 from .objectives import OBJECTIVES  # noqa: E402
 
 
 def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray:
-    fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
+    fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
     m = variables.shape[1]
     values = np.asarray(fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
     return values[METRIC_NAMES.index(metric)]
@@ -294,7 +294,9 @@ def plot_topology_map(tmap, paths, references: dict | None = None):
             ax.set_title(ax.get_title().replace(":", f", θ_a = {tmap.amplitudes_deg[ia]:g}°:", 1), fontsize=9)
         for ax in block[panels:]:
             ax.set_visible(False)
-    fig.suptitle(f"{tmap.problem.name}: which actuator for the task θ_o + θ_a sin(ωt), minimising {tmap.metric}")
+    task = ("the task θ_o + θ_a sin(ωt)" if tmap.task_shape is None else
+            f"a {tmap.task_shape.harmonics}-harmonic trajectory at mean θ_o, half range θ_a, fundamental ω")
+    fig.suptitle(f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
     fig.tight_layout()
     for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
         fig.savefig(path, dpi=110)

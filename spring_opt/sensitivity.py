@@ -20,7 +20,7 @@ import numpy as np
 from .design import Bounds, optimise_topology
 from .errors import SpringOptError
 from .metrics import METRIC_NAMES
-from .model import DEFAULT_SAMPLES, metrics_dict, period_functions
+from .model import exact_samples, metrics_dict, period_functions
 from .objectives import OBJECTIVES, check_objective
 from .problem import load_problem
 from .topology import Design
@@ -269,7 +269,7 @@ def _drifts(name: str, values) -> np.ndarray:
 def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """Every metric of every design on the grid freqs × offsets, in one mapped call of the exact model:
     an array [metric, design, frequency, offset]."""
-    fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
+    fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
     ff, oo = np.meshgrid(freqs, offsets, indexing="ij")
     n = ff.size
     rest = task.parameters()[2:]

@@ -47,6 +47,7 @@ from .errors import SpringOptError
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .topology import DESIGN_KEYS, check_topology
+from .trajectory import Trajectory
 
 MAP_CSV = "map.csv"
 MAP_JSON = "map.json"
@@ -96,9 +97,11 @@ class TopologyMap:
     margin: np.ndarray = field(repr=False)  # second best ÷ best (NaN with one topology)
     wall_s: float = 0.0
     limits: Limits = Limits()
+    task_shape: Trajectory | None = None  # the periodic shape each cell scales (None: the sinusoid, eq. 15)
 
     @classmethod
-    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem, limits=Limits()):
+    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem, limits=Limits(),
+              task_shape=None):
         shape = (len(offsets_deg), len(amplitudes_deg), len(freqs_rad_s))
 
         def nan():
@@ -109,7 +112,7 @@ class TopologyMap:
                    values={t: nan() for t in topologies},
                    designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
                    status={t: np.full(shape, "", dtype=object) for t in topologies},
-                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits)
+                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape)
 
     @property
     def metric(self) -> str:
@@ -214,6 +217,7 @@ class CellJob:
     freq_rad_s: float
     warm: dict | None = None  # topology -> (k_p, m_p, c_s) of the chain's previous cell
     limits: Limits = Limits()
+    task_shape: Trajectory | None = None
 
 
 def solve_cell(job: CellJob) -> dict:
@@ -224,10 +228,9 @@ def solve_cell(job: CellJob) -> dict:
     from .design import optimise_topology
     from .model import evaluate
     from .topology import Design
-    from .trajectory import Trajectory
 
     t0, cpu0 = time.perf_counter(), time.process_time()
-    task = Trajectory.sinusoid(math.radians(job.offset_deg), math.radians(job.amplitude_deg), job.freq_rad_s)
+    task = cell_task(job.task_shape, job.offset_deg, job.amplitude_deg, job.freq_rad_s)
     metric = OBJECTIVES[job.objective]
     warm = job.warm or {}
     out, variables, done = {}, {}, {}
@@ -250,6 +253,15 @@ def solve_cell(job: CellJob) -> dict:
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
             "topologies": out, "warm": variables}
+
+
+def cell_task(shape, offset_deg: float, amplitude_deg: float, freq_rad_s: float) -> Trajectory:
+    """A cell's task: the sinusoid of eq. (15), or ``shape`` moved to the offset (its mean), scaled to
+    the amplitude (its half peak-to-peak range) and played at the frequency (its fundamental)."""
+    offset, amplitude = math.radians(offset_deg), math.radians(amplitude_deg)
+    if shape is None:
+        return Trajectory.sinusoid(offset, amplitude, freq_rad_s)
+    return shape.reshaped(offset, amplitude, freq_rad_s)
 
 
 def _design_starts(topology, done: dict, bounds) -> list | None:
@@ -469,12 +481,13 @@ def _settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
                    for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s))},
         "chain_cells": chain_cells,
         "limits": tmap.limits.to_dict(),
+        "task_shape": None if tmap.task_shape is None else tmap.task_shape.to_dict(),
         "columns": map_columns(tmap.topologies, tmap.objective),
     }
 
 
 def _check_same(previous: dict, settings: dict, path: Path) -> None:
-    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits"):
+    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits", "task_shape"):
         if previous.get(key, {} if key == "limits" else None) != settings[key]:
             raise SpringOptError(f"--resume: {path} was made with another {key.replace('_', ' ')}; "
                                  f"use the same options or another output folder")
@@ -565,11 +578,21 @@ def read_map(out_dir) -> TopologyMap:
     problem = Problem(**{f.name: parameters[f.name] for f in fields(Problem)})
     axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
     tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem,
-                             _limits_from_json(meta.get("limits", {})))
+                             _limits_from_json(meta.get("limits", {})), _shape_from_json(meta.get("task_shape")))
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():
         _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
     return tmap
+
+
+def _shape_from_json(data: dict | None) -> Trajectory | None:
+    if data is None:
+        return None
+    if "offset_deg" in data:  # a sinusoid
+        return Trajectory.sinusoid(math.radians(data["offset_deg"]), math.radians(data["amplitude_deg"]),
+                                   data["freq_rad_s"])
+    return Trajectory(data["freq_rad_s"], math.radians(data["mean_deg"]),
+                      tuple(math.radians(c) for c in data["cos_deg"]), tuple(math.radians(s) for s in data["sin_deg"]))
 
 
 def _limits_from_json(data: dict) -> Limits:
@@ -600,7 +623,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
                  chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
-                 on_start=None, limits: Limits | None = None) -> TopologyMap:
+                 on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None) -> TopologyMap:
     """The optimal design of each topology on every cell of offsets × amplitudes × frequencies.
 
     ``out_dir``: write map.csv (row by row), map.json and, once complete and with ``plots``, map.png and
@@ -612,6 +635,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     (e.g. {"offset_deg": "0:60:1.5"}). ``on_start(pending_cells)`` is called once the map is set up.
     ``limits``: actuator limits (objectives.Limits) every design must meet; a design that cannot is
     kept with "(infeasible: …)" in its status, and a cell without a feasible topology has best "none".
+    ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
     from .design import Bounds
@@ -633,7 +657,10 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         raise SpringOptError("resume needs an output folder")
     if isinstance(scheduler, str):
         _check_reachable(scheduler)  # before any file is touched
-    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits())
+    if task_shape is not None and not isinstance(task_shape, Trajectory):
+        raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
+    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
+                             task_shape)
     settings = _settings(tmap, bounds, chain_cells, specs or {})
     columns = settings["columns"]
 
@@ -716,7 +743,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         def submit(chain, position, warm):
             cell = chain[position][0]
             job = CellJob(problem, objective, topologies, bounds, cell, float(offsets[cell[0]]),
-                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm, tmap.limits)
+                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm, tmap.limits, task_shape)
             active[executor.submit(solve_cell, job)] = (chain, position)
 
         def start_next_chain():

@@ -83,6 +83,22 @@ class Trajectory:
         theta = sample_numeric(self, 512)[0]
         return 0.5 * float(theta.max() - theta.min())
 
+    def reshaped(self, offset_rad: float | None = None, amplitude_rad: float | None = None,
+                 freq_rad_s: float | None = None) -> "Trajectory":
+        """The same shape moved to another mean angle [rad], scaled to another half peak-to-peak range
+        [rad] and played at another fundamental frequency [rad/s] (None keeps each as it is)."""
+        scale = 1.0
+        if amplitude_rad is not None:
+            own = self.amplitude_rad
+            if own <= 0:
+                raise SpringOptError("a trajectory without motion cannot be scaled to an amplitude")
+            scale = _check_finite("amplitude", amplitude_rad) / own
+            if scale < 0:
+                raise SpringOptError(f"amplitude must not be negative, got {math.degrees(amplitude_rad):g} deg")
+        return Trajectory(self.freq_rad_s if freq_rad_s is None else freq_rad_s,
+                          self.mean_rad if offset_rad is None else offset_rad,
+                          tuple(scale * c for c in self.cos_rad), tuple(scale * s for s in self.sin_rad))
+
     def parameters(self) -> np.ndarray:
         """The model's trajectory input: [ω, c_0, a_1..a_K, b_1..b_K]."""
         return np.array([self.freq_rad_s, self.mean_rad, *self.cos_rad, *self.sin_rad])

@@ -299,7 +299,22 @@ def _detect_period(t, y, step, harmonics, ptp):
     _, _, omega, k, short, long = min((f for f in found if f[1] <= best + PERIOD_PREFERENCE * ptp),
                                       key=lambda f: f[0])
     lo, hi = 2 * math.pi / long, 2 * math.pi / short
-    return _polish(t, y, omega, k, lo, hi, float(np.sum(_lstsq(t, y, omega, k)[1] ** 2)))[0]
+    omega = _polish(t, y, omega, k, lo, hi, float(np.sum(_lstsq(t, y, omega, k)[1] ** 2)))[0]
+    return _fundamental(t, y, omega, k, ptp)
+
+
+def _fundamental(t, y, omega, harmonics, ptp) -> float:
+    """The fundamental behind a fitted ω: a period found as a whole multiple m of the true one (e.g. a
+    record of exactly two periods, whose lag of one period lies just beyond the autocorrelation's
+    reach) fits with only every m-th harmonic. The largest m ≤ ``harmonics`` whose fit at m ω, with
+    harmonics // m harmonics, is as good (residual standard error within PERIOD_PREFERENCE of the
+    range) gives the fundamental m ω."""
+    base = _standard_error(_ssr(t, y, omega, harmonics), t.size, harmonics)
+    for m in range(harmonics, 1, -1):
+        k = harmonics // m
+        if _standard_error(_ssr(t, y, m * omega, k), t.size, k) <= base + PERIOD_PREFERENCE * ptp:
+            return m * omega
+    return omega
 
 
 def _choose_harmonics(t, y, omega, limit, ptp) -> int:
@@ -572,6 +587,12 @@ def load_trajectory_file(path, period_s: float | None = None,
     except tomllib.TOMLDecodeError as exc:
         raise SpringOptError(f"{source}: not valid TOML ({exc})") from None
     return _task_from_dict(data, source, None if builtin else path, period_s, harmonics)
+
+
+def trajectory_from_table(table, source: str, path: Path | None) -> FittedTrajectory:
+    """The trajectory of one ``[trajectory]``-like table (any of the task file's three forms), e.g. of a
+    task set's entry; a data file is resolved against ``path`` (None: a shipped file)."""
+    return _task_from_dict({"trajectory": table}, source, path, None, None)
 
 
 _FORMS = {  # form -> (keys that mark it, required keys, optional keys)

@@ -189,7 +189,7 @@ def test_energy_on_fitted_trajectory_matches_numpy(problem, k_p, theta_nl_deg):
 
 # --- period detection -----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("periods", [1, 3])
+@pytest.mark.parametrize("periods", [1, 2, 3, 4])  # 2: its one-period lag is just past half the record
 @pytest.mark.parametrize("endpoint", [False, True], ids=["no-endpoint", "endpoint"])
 def test_period_detected_whole_periods(periods, endpoint):
     """t_i = i T/64 for i < 64·periods, and with the end point t = periods·T added: both give T."""
@@ -479,3 +479,13 @@ def test_to_dict_is_json_with_degrees(gait):
     assert data["residual_rms_deg"] == pytest.approx(math.degrees(gait.residual_rms_rad), rel=1e-15)
     assert data["harmonics"] == gait.harmonics and data["source"].endswith("gait_knee.csv")
     assert len(data["trajectory"]["cos_deg"]) == gait.harmonics
+
+
+@pytest.mark.parametrize("periods", [2, 4])
+def test_sinusoid_of_whole_periods_has_its_own_period(periods):
+    """Exactly two (or four) periods of a sinusoid at 100 Hz, rounded to 1e-4 deg: the fit must find T,
+    not the record's span with the sinusoid as its 2nd harmonic (found by the CLI's CSV-vs-flags check)."""
+    t = np.arange(0.0, periods * 2 * math.pi / 6.0, 0.01)
+    fit = fit_trajectory(t, np.radians(np.round(30 + 15 * np.sin(6 * t), 4)))
+    assert fit.harmonics == 1
+    assert fit.period_s == pytest.approx(2 * math.pi / 6.0, rel=1e-6)  # rounding noise of 1e-4 deg
