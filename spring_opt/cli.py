@@ -379,6 +379,27 @@ def _design_cells(d) -> tuple[str, str]:
     return _design_text(d.design, d.gear_ratio), " ".join(freqs)
 
 
+def _print_columns(rows: list[tuple[str, ...]]) -> None:
+    """Text rows as left-aligned columns."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+
+
+def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> None:
+    """The winner in one sentence, with its margin over the runner-up."""
+    best = study.best
+    if best is None:
+        click.echo(f"No topology meets the limits{' ' + where if where else ''}.")
+        return
+    d = study.designs[best]
+    others = [o for o in study.designs.values() if o.topology != best and o.feasible]
+    runner = min(others, key=lambda o: o.fun) if others else None
+    margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
+    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
+               f"{metric.rsplit('_', 1)[1]} {per}{margin}.")
+
+
 def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json) -> None:
     """design --tasks: the shared design per topology, each task's value and penalty."""
     from .taskset import load_task_set
@@ -407,19 +428,8 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
         if d.violations:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for r in rows:
-        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
-    best = study.best
-    if best is None:
-        click.echo("No topology meets the limits on every task.")
-        return
-    d = study.designs[best]
-    others = [o for o in study.designs.values() if o.topology != best and o.feasible]
-    runner = min(others, key=lambda o: o.fun) if others else None
-    margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
-    click.echo(f"Best over the set: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
-               f"{metric.rsplit('_', 1)[1]} per period on average{margin}.")
+    _print_columns(rows)
+    _print_best(study, metric, "Best over the set", "per period on average", "on every task")
 
 
 @cli.command()
@@ -517,19 +527,8 @@ def _print_study(study, plot_file, fit=None) -> None:
         if d.violations:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for r in rows:
-        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
-    best = study.best
-    if best is None:
-        click.echo("No topology meets the limits.")
-    else:
-        d = study.designs[best]
-        others = [o for o in study.designs.values() if o.topology != best and o.feasible]
-        runner = min(others, key=lambda o: o.fun) if others else None
-        margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
-        click.echo(f"Best: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} {metric.rsplit('_', 1)[1]}"
-                   f" per period{margin}.")
+    _print_columns(rows)
+    _print_best(study, metric, "Best", "per period")
     if plot_file:
         click.echo(f"Landscape written to {plot_file}")
 

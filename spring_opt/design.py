@@ -144,14 +144,19 @@ class DesignStudy:
     @property
     def best(self) -> str | None:
         """The feasible topology with the lowest objective (None if none is feasible)."""
-        feasible = [d for d in self.designs.values() if d.feasible]
-        return min(feasible, key=lambda d: d.fun).topology if feasible else None
+        return best_feasible(self.designs)
 
     def to_dict(self) -> dict:
         return {"task": self.task.to_dict(), "problem": self.problem.name, "objective": self.objective,
                 "designs": [d.to_dict() for d in self.designs.values()],
                 "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
                 "best": self.best}
+
+
+def best_feasible(designs: dict) -> str | None:
+    """The topology whose design meets the limits with the lowest ``fun`` (None if none does)."""
+    feasible = [d for d in designs.values() if d.feasible]
+    return min(feasible, key=lambda d: d.fun).topology if feasible else None
 
 
 # --- helpers -------------------------------------------------------------------------------------------

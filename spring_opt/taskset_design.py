@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from .design import (
     Bounds,
     SolverInfo,
+    best_feasible,
     bound_flags,
     check_topologies,
     design,
@@ -95,8 +96,7 @@ class TaskSetStudy:
     @property
     def best(self) -> str | None:
         """The feasible topology with the lowest weighted objective (None if none is feasible)."""
-        feasible = [d for d in self.designs.values() if d.feasible]
-        return min(feasible, key=lambda d: d.fun).topology if feasible else None
+        return best_feasible(self.designs)
 
     def to_dict(self) -> dict:
         return {"task_set": self.task_set.to_dict(), "problem": self.problem.name,
