@@ -1,0 +1,78 @@
+"""What a compiled exact model would buy (evidence for issues 3 and 4, not used by the package).
+
+The design optimiser spends most of its time in batched calls of the exact model (the polish), which
+CasADi evaluates in its SX virtual machine. This script times the same Function interpreted and
+compiled with CasADi's JIT (a C compiler at run time), per design point, and the compile time, so the
+issue owner can weigh a compiled model (with an on-disk cache) against the speed targets. It also
+splits one warm design() of the PEA into IPOPT and the exact polish.
+
+Run: python benchmarks/bench_compiled.py
+"""
+
+from __future__ import annotations
+
+import cProfile
+import math
+import pstats
+import shutil
+import statistics
+import time
+
+import casadi as ca
+import numpy as np
+
+import spring_opt as so
+from spring_opt.design import _objective_function
+
+POINTS = 20
+REPEATS = 30
+
+
+def per_point_us(fn, params, points) -> float:
+    times = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        fn(params, points)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) / points.shape[1] * 1e6
+
+
+def main() -> None:
+    problem = so.load_problem()
+    task = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
+    points = np.vstack([np.linspace(1, 5, POINTS), np.linspace(1, 3, POINTS), np.zeros(POINTS)])
+    exact = _objective_function(problem, "pea", "energy_elec", 1)
+    interpreted = per_point_us(exact.map(POINTS), task.parameters(), points)
+    print(f"exact PEA energy, 256 samples, batches of {POINTS} points (median of {REPEATS}):")
+    print(f"  interpreted (CasADi SX VM)   {interpreted:8.1f} us per point")
+    if shutil.which("gcc") or shutil.which("cc"):
+        inputs = exact.mx_in()
+        t0 = time.perf_counter()
+        compiled = ca.Function("objective", inputs, exact.call(inputs),
+                               {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}})
+        compile_s = time.perf_counter() - t0
+        fast = per_point_us(compiled.map(POINTS), task.parameters(), points)
+        same = float(np.max(np.abs(np.asarray(compiled.map(POINTS)(task.parameters(), points))
+                                   - np.asarray(exact.map(POINTS)(task.parameters(), points)))))
+        print(f"  compiled (JIT, gcc -O2)      {fast:8.1f} us per point  ({interpreted / fast:.1f}x), "
+              f"compile {compile_s:.1f} s, max difference {same:.1e} J")
+    else:
+        print("  compiled: no C compiler on this machine")
+
+    so.design(task, topologies=("pea",))  # warm
+    profile = cProfile.Profile()
+    profile.enable()
+    runs = 20
+    for _ in range(runs):
+        so.design(task, topologies=("pea",))
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    total = sum(v[3] for k, v in stats.items() if k[2] == "design" and k[0].endswith("design.py")) / runs
+    polish = sum(v[3] for k, v in stats.items() if k[2] == "_polish_exact") / runs
+    smooth = sum(v[3] for k, v in stats.items() if k[2] == "_solve_smooth") / runs
+    print(f"one warm PEA design() (mean of {runs}): {1e3 * total:.1f} ms, of which IPOPT stages "
+          f"{1e3 * smooth:.1f} ms and the exact polish {1e3 * polish:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
