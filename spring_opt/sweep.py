@@ -649,6 +649,9 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     if not topologies:
         raise SpringOptError("no topology to map")
     bounds = bounds or Bounds()
+    if bounds.gear_ratio is not None:
+        raise SpringOptError("maps keep the problem's gear ratio (map.csv has no column for it): "
+                             "give bounds without gear_ratio, or a problem with the ratio you want")
     if not (isinstance(chain_cells, int) and chain_cells >= 1):
         raise SpringOptError(f"chain_cells must be a positive whole number, got {chain_cells!r}")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):

@@ -87,3 +87,10 @@ def test_without_a_range_the_problem_ratio_is_kept():
 def test_bad_gear_range(gear, message):
     with pytest.raises(so.SpringOptError, match=message):
         Bounds(gear_ratio=gear)
+
+
+def test_map_refuses_a_gear_range(tmp_path):
+    from spring_opt.sweep import topology_map
+
+    with pytest.raises(so.SpringOptError, match="maps keep the problem's gear ratio"):
+        topology_map([30.0], [6.0], bounds=Bounds(gear_ratio=RANGE), out_dir=tmp_path, progress=False)
