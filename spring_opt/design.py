@@ -350,13 +350,15 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
 
 
 @functools.lru_cache(maxsize=32)
-def _exact_derivatives(problem: Problem, topology: str, objective: str, harmonics: int, gear: bool = False):
+def _exact_derivatives(problem: Problem, objective: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
     branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On at most
     DEFAULT_SAMPLES samples: they only choose the Newton steps, whose value the polish checks on the
-    full exact model (and an SX Hessian of 1024 samples takes seconds to build)."""
+    full exact model (and an SX Hessian of 1024 samples takes seconds to build). One Function for all
+    topologies (the SPEA's: the others are its points with absent springs at zero), as the symbolic
+    Hessian is the costliest build of a cold design (about 0.1 s per topology)."""
     sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
-                          structure=variable_structure(topology, gear))
+                          structure=variable_structure("spea", gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
@@ -429,7 +431,7 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
     for _ in range(max_steps):
         g, hess = np.zeros(size), np.zeros((size, size))
         for trajectory, weight in members(task):
-            newton = _exact_derivatives(problem, topology, objective, trajectory.harmonics, size == 4)
+            newton = _exact_derivatives(problem, objective, trajectory.harmonics, size == 4)
             _, grad, h = (np.asarray(v, float) for v in newton(trajectory.parameters(), x))
             g, hess = g + weight * grad.ravel(), hess + weight * h
         g, h = g[free], hess[np.ix_(free, free)]
