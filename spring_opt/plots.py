@@ -96,8 +96,9 @@ def plot_design_landscape(study, path: str):
 # --- topology-selection maps (sweep.TopologyMap) ------------------------------------------------------
 
 #: Colour of each topology in the maps.
+#: "none": no topology solved, or none meets the limits: white under the cross-hatching.
 TOPOLOGY_COLOURS = {"pea": "#e66101", "sea": "#2b83ba", "spea": "#4dac26", "rigid": "#7f7f7f",
-                    "none": "#000000"}
+                    "none": "#ffffff"}
 #: Winners' colours are full at this margin (second best ÷ best) and fade towards white as it → 1.
 FULL_MARGIN = 2.0
 
