@@ -35,8 +35,8 @@ BAND_REL = 0.10
 
 def drifted_task(task: Trajectory, freq_drift_rel: float = 0.0, offset_drift_rad: float = 0.0) -> Trajectory:
     """``task`` at ω(1 + δ) with its mean shifted by Δ (harmonics and coefficients unchanged)."""
-    return Trajectory(task.freq_rad_s * (1.0 + freq_drift_rel), task.mean_rad + offset_drift_rad,
-                      task.cos_rad, task.sin_rad)
+    return task.reshaped(offset_rad=task.mean_rad + offset_drift_rad,
+                         freq_rad_s=task.freq_rad_s * (1.0 + freq_drift_rel))
 
 
 @dataclass(frozen=True, eq=False)
