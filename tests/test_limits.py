@@ -207,3 +207,19 @@ def test_resume_with_other_limits_is_refused(tmp_path):
     with pytest.raises(so.SpringOptError, match="another limits"):
         topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                      progress=False, resume=True)
+
+
+@pytest.mark.parametrize("kind, metric", [("current_peak_A", "current_peak_A"), ("current_rms_A", "current_rms_A")])
+def test_sea_current_limits_bind(kind, metric):
+    # at 0°, 15°, 8 rad/s the energy-optimal SEA (k_s 5.27) draws 0.284 A peak, 0.174 A RMS; softer
+    # springs draw down to 0.096 A and 0.080 A: a limit between them binds
+    task = so.Trajectory.sinusoid(0.0, math.radians(15.0), 8.0)
+    unlimited = designed("sea", Limits(), task)
+    _, m = sea_grid(task=task)
+    limit = 0.5 * (unlimited.metrics[metric] + m[metric].min())
+    d = designed("sea", Limits(**{kind: limit}), task)
+    assert d.feasible and d.solver.success
+    assert d.fun > unlimited.fun
+    assert d.metrics[metric] == pytest.approx(limit, rel=LIMIT_RTOL)
+    ok = m[metric] <= limit
+    assert d.fun <= m["energy_elec_J"][ok].min() * (1 + GRID_RTOL)
