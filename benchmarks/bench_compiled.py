@@ -1,10 +1,13 @@
-"""What a compiled exact model would buy (evidence for issues 3 and 4, not used by the package).
+"""What the obvious speed-ups would buy (evidence for issues 3 and 4, not used by the package).
 
 The design optimiser spends most of its time in batched calls of the exact model (the polish), which
-CasADi evaluates in its SX virtual machine. This script times the same Function interpreted and
-compiled with CasADi's JIT (a C compiler at run time), per design point, and the compile time, so the
-issue owner can weigh a compiled model (with an on-disk cache) against the speed targets. It also
-splits one warm design() of the PEA into IPOPT and the exact polish.
+CasADi evaluates in its SX virtual machine. This script
+  1. times the same Function interpreted and compiled with CasADi's JIT (a C compiler at run time),
+     per design point, and the compile time;
+  2. splits one warm design() of the PEA into IPOPT and the exact polish;
+  3. tries IPOPT on the 256-sample smoothed model with small widths in place of the exact polish
+     (from the optimum perturbed by 2-3 %, as the 64-sample stage leaves it): time, iterations, and
+     how far its exact energy ends above design()'s.
 
 Run: python benchmarks/bench_compiled.py
 """
@@ -70,8 +73,36 @@ def main() -> None:
     total = sum(v[3] for k, v in stats.items() if k[2] == "design" and k[0].endswith("design.py")) / runs
     polish = sum(v[3] for k, v in stats.items() if k[2] == "_polish_exact") / runs
     smooth = sum(v[3] for k, v in stats.items() if k[2] == "_solve_smooth") / runs
-    print(f"one warm PEA design() (mean of {runs}): {1e3 * total:.1f} ms, of which IPOPT stages "
-          f"{1e3 * smooth:.1f} ms and the exact polish {1e3 * polish:.1f} ms")
+    print(f"one warm PEA design() (mean of {runs}, under the profiler): {1e3 * total:.1f} ms, of which IPOPT "
+          f"stages {1e3 * smooth:.1f} ms and the exact polish {1e3 * polish:.1f} ms")
+    ipopt_instead_of_polish()
+
+
+def ipopt_instead_of_polish() -> None:
+    from spring_opt.design import Bounds, _exact_objective, _speed_scale, _variable_box
+    from spring_opt.nlp import design_nlp
+
+    problem = so.load_problem()
+    print("IPOPT on the smoothed 256-sample model instead of the exact polish (widths 1e-2, 2e-3, 5e-4 "
+          "of the task's scales in turn):")
+    for offset, amplitude, freq in ((30, 15, 6), (0, 15, 7), (60, 15, 4), (45, 30, 10)):
+        task = so.Trajectory.sinusoid(math.radians(offset), math.radians(amplitude), freq)
+        reference = so.design(task, problem, ("pea", "sea"))
+        rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
+        for topology in ("pea", "sea"):
+            lower, upper, theta = _variable_box(topology, Bounds(), {})
+            nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 256, True)
+            x = reference.designs[topology].design.model_variables() * np.array([1.03, 1.02, 1.03])
+            t0, iterations = time.perf_counter(), 0
+            for width in (1e-2, 2e-3, 5e-4):
+                sol = nlp.solve([task.parameters()], [[width * _speed_scale(task), width * rigid["peak_mech_power_W"]]],
+                                [1.0], theta, rigid["energy_elec_J"], [], lower, upper, x)
+                x, iterations = sol.variables, iterations + sol.iterations
+            wall = time.perf_counter() - t0
+            exact = _exact_objective(problem, task, topology, "energy_elec", x)
+            best = reference.designs[topology].fun
+            print(f"  {offset:>2}°±{amplitude}° {freq:>2} rad/s {topology}: {1e3 * wall:6.1f} ms, {iterations:3d} "
+                  f"iterations, exact energy {(exact - best) / best:+.1e} against design()")
 
 
 if __name__ == "__main__":
