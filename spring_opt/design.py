@@ -212,16 +212,21 @@ def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = Fals
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
 
 
-def _ideal_quadratic(problem, task, x) -> tuple[np.ndarray, np.ndarray]:
-    """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
+def _weighted_derivatives(function_for, task, x) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient and Hessian at ``x``, weighted over a task set's tasks, of the (value, gradient, Hessian)
+    Functions ``function_for(harmonics, gear)`` gives (one task: its own)."""
     size = len(x)
     g, h = np.zeros(size), np.zeros((size, size))
     for trajectory, weight in members(task):
-        fn = _ideal_gearbox_quadratic(problem, trajectory.harmonics, size == 4)
-        _, grad, hess = fn(trajectory.parameters(), x)
-        g += weight * np.asarray(grad).ravel()
-        h += weight * np.asarray(hess)
+        _, grad, hess = function_for(trajectory.harmonics, size == 4)(trajectory.parameters(), x)
+        g += weight * np.asarray(grad, float).ravel()
+        h += weight * np.asarray(hess, float)
     return g, h
+
+
+def _ideal_quadratic(problem, task, x) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
+    return _weighted_derivatives(functools.partial(_ideal_gearbox_quadratic, problem), task, x)
 
 
 def _pea_surrogate_start(problem, task, lower, upper, theta_range):
@@ -429,11 +434,7 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
     size = x.size
     hess = np.eye(size)
     for _ in range(max_steps):
-        g, hess = np.zeros(size), np.zeros((size, size))
-        for trajectory, weight in members(task):
-            newton = _exact_derivatives(problem, objective, trajectory.harmonics, size == 4)
-            _, grad, h = (np.asarray(v, float) for v in newton(trajectory.parameters(), x))
-            g, hess = g + weight * grad.ravel(), hess + weight * h
+        g, hess = _weighted_derivatives(functools.partial(_exact_derivatives, problem, objective), task, x)
         g, h = g[free], hess[np.ix_(free, free)]
         shift = max(0.0, -np.linalg.eigvalsh(h).min()) * 1.01 + 1e-12 * max(1.0, np.abs(h).max())
         step = np.zeros(size)
@@ -457,28 +458,21 @@ def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_rati
     def near(a, b):
         return abs(a - b) <= 1e-6 * max(1.0, abs(b))
 
+    def at_bounds(label, value, box):
+        lo, hi = box
+        flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
+                     if near(value, bound))
+
     if topology in ("pea", "spea") and fixed.get("k_p") is None:
-        lo, hi = bounds.k_p
-        if near(design.k_p, lo):
-            flags.append(f"k_p at lower bound {lo:g}")
-        if near(design.k_p, hi):
-            flags.append(f"k_p at upper bound {hi:g}")
+        at_bounds("k_p", design.k_p, bounds.k_p)
     if topology in ("pea", "spea") and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
         lo, hi = bounds.theta_nl_rad
         if near(design.theta_nl_rad, lo) or near(design.theta_nl_rad, hi):
             flags.append("theta_nl at a bound")
     if topology in ("sea", "spea") and fixed.get("k_s") is None:
-        lo, hi = bounds.k_s
-        if near(design.k_s, lo):
-            flags.append(f"k_s at lower bound {lo:g}")
-        if near(design.k_s, hi):
-            flags.append(f"k_s at upper bound {hi:g}")
+        at_bounds("k_s", design.k_s, bounds.k_s)
     if gear_ratio is not None and bounds.gear_ratio is not None and bounds.gear_ratio[0] < bounds.gear_ratio[1]:
-        lo, hi = bounds.gear_ratio
-        if near(gear_ratio, lo):
-            flags.append(f"gear ratio at lower bound {lo:g}")
-        if near(gear_ratio, hi):
-            flags.append(f"gear ratio at upper bound {hi:g}")
+        at_bounds("gear ratio", gear_ratio, bounds.gear_ratio)
     return tuple(flags)
 
 
@@ -532,7 +526,8 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
     t0 = time.perf_counter()
     lower, upper, theta_range = _variable_box(topology, bounds, fixed)
     if lower.size == 4 and lower[3] < upper[3]:
-        return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0)
+        return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0,
+                                   (lower, upper, theta_range))
     gear_ratio = float(lower[3]) if lower.size == 4 else None
     if topology == "rigid":
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
@@ -549,7 +544,7 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
 GEAR_SCAN_POINTS = 7
 
 
-def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0) -> Optimum:
+def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0, box) -> Optimum:
     """Springs and gear ratio together: the optimal springs at each n of a log scan over the range
     (each scan point warm-started from the one before), then all variables from the best two."""
     lo, hi = bounds.gear_ratio
@@ -566,13 +561,10 @@ def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limit
         iterations += opt.solver.iterations
         previous = [opt.variables[:3]]
         scan.append((n, _exact_objective(problem, task, topology, objective, opt.variables, limits), opt))
-    lower, upper, theta_range = _variable_box(topology, bounds, fixed)
     best = sorted(scan, key=lambda item: item[1])[:2]
     run = _Run(iterations=iterations)
-    x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range,
-                      [opt.variables for _, _, opt in best], run)
-    design = Design.from_model_variables(topology, *x[:3]) if topology != "rigid" else Design("rigid")
-    return Optimum(design, _solver_info(topology, run, t0), x, float(x[3]),
+    x = _optimise_box(problem, task, topology, objective, limits, *box, [opt.variables for _, _, opt in best], run)
+    return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, run, t0), x, float(x[3]),
                    tuple((n, value) for n, value, _ in scan))
 
 
@@ -691,9 +683,20 @@ def validated_fixed(fixed: dict | None) -> dict:
     return fixed
 
 
-def spea_starts(pea: Design | None, sea: Design | None, bounds: Bounds) -> list | None:
-    """The SPEA's starts from the optimal PEA and SEA: the PEA with a stiff and with the SEA's series
-    spring, and the SEA alone (None when neither is known: the SPEA's own defaults only)."""
+def design_arguments(problem, objective, topologies, bounds, fixed, limits):
+    """The arguments of design() (and of taskset_design.design_task_set) checked and with their
+    defaults: (problem, topologies, bounds, fixed, limits)."""
+    check_objective(objective)
+    return (load_problem(problem), check_topologies(topologies), bounds or Bounds(), validated_fixed(fixed),
+            limits or Limits())
+
+
+def spea_starts(found: dict, bounds: Bounds) -> list | None:
+    """The SPEA's starts from the optimal PEA and SEA among ``found`` (topology -> a result with a
+    ``design``): the PEA with a stiff and with the SEA's series spring, and the SEA alone (None when
+    neither is known: the SPEA's own defaults only)."""
+    pea = found["pea"].design if "pea" in found else None
+    sea = found["sea"].design if "sea" in found else None
     if pea is None and sea is None:
         return None
     c_stiff = 1.0 / bounds.k_s[1]
@@ -714,18 +717,14 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
     have them). ``limits``: optional actuator limits (objectives.Limits).
     """
-    problem = load_problem(problem)
-    check_objective(objective)
-    topologies = check_topologies(topologies)
-    bounds = bounds or Bounds()
-    limits = limits or Limits()
-    fixed = validated_fixed(fixed)
+    problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
+                                                                  limits)
     rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = None
         if t == "spea":
-            starts = spea_starts(*(designs[k].design if k in designs else None for k in ("pea", "sea")), bounds)
+            starts = spea_starts(designs, bounds)
         designs[t] = optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value, starts)
     designs = {t: designs[t] for t in topologies}
     rules = {f"{t}_rule": _result(problem, task, t, d, objective, limits, rigid_value,

@@ -268,9 +268,7 @@ def _design_starts(topology, done: dict, bounds) -> list | None:
     """The starts design.design() gives SPEA from the PEA and SEA optima (None for the others)."""
     from .design import spea_starts
 
-    if topology != "spea":
-        return None
-    return spea_starts(*(done[k].design if k in done else None for k in ("pea", "sea")), bounds)
+    return spea_starts(done, bounds) if topology == "spea" else None
 
 
 def _cell_entry(topology: str, d) -> dict:

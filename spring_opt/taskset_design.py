@@ -12,21 +12,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .design import (
-    Bounds,
-    SolverInfo,
-    best_feasible,
-    bound_flags,
-    check_topologies,
-    design,
-    optimise_design,
-    spea_starts,
-    validated_fixed,
-)
+from .design import (Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design,
+                     spea_starts)
 from .errors import SpringOptError
 from .model import evaluate
-from .objectives import OBJECTIVES, Limits, check_objective
-from .problem import Problem, load_problem
+from .objectives import OBJECTIVES, Limits
+from .problem import Problem
 from .taskset import TaskSet
 from .topology import TOPOLOGIES, Design
 
@@ -111,12 +102,8 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
     design.design."""
     if not isinstance(task_set, TaskSet):
         raise SpringOptError(f"design_task_set needs a TaskSet, got {type(task_set).__name__}")
-    problem = load_problem(problem)
-    check_objective(objective)
-    topologies = check_topologies(topologies)
-    bounds = bounds or Bounds()
-    limits = limits or Limits()
-    fixed = validated_fixed(fixed)
+    problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
+                                                                  limits)
     metric = OBJECTIVES[objective]
     own = tuple(design(task, problem, topologies, objective, bounds, fixed, limits) for task in task_set.tasks)
     rigid = sum(w * evaluate(Design("rigid"), t, problem).metrics[metric] for t, w in task_set.members)
@@ -124,8 +111,7 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
     for topology in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
         starts = [study.designs[topology].design.model_variables() for study in own]
         if topology == "spea":  # the shared PEA and SEA combined, as design() starts the SPEA
-            starts += spea_starts(*(designs[k].design if k in designs else None for k in ("pea", "sea")),
-                                  bounds) or []
+            starts += spea_starts(designs, bounds) or []
         opt = optimise_design(task_set, topology, problem, objective, bounds, fixed, limits, starts)
         shared = opt.design
         at_ratio = problem if opt.gear_ratio is None else problem.replace(gear_ratio=opt.gear_ratio)
