@@ -73,6 +73,14 @@ class Limits:
                 math.degrees(value) if name == "spring_deflection_rad" else value)
         return out
 
+    @classmethod
+    def from_dict(cls, data: dict) -> "Limits":
+        """Back from ``to_dict``."""
+        values = dict(data)
+        if "spring_deflection_deg" in values:
+            values["spring_deflection_rad"] = math.radians(values.pop("spring_deflection_deg"))
+        return cls(**values)
+
     def violations(self, metrics: dict, rtol: float = 1e-3) -> list[str]:
         """One phrase per limit the exact metrics (model.metrics_dict) break beyond ``rtol``, the
         solver's slack."""

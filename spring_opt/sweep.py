@@ -129,8 +129,7 @@ class TopologyMap:
 
     def feasible(self, topology: str) -> np.ndarray:
         """Boolean array: the cells where ``topology``'s design meets the limits (False where not done)."""
-        status = self.status[topology]
-        return np.vectorize(_feasible_status, otypes=[bool])(status) if status.size else np.zeros(0, bool)
+        return np.vectorize(_feasible_status, otypes=[bool])(self.status[topology])
 
     @property
     def cells_done(self) -> int:
@@ -575,29 +574,17 @@ def read_map(out_dir) -> TopologyMap:
     parameters = meta["problem"]["parameters"]
     problem = Problem(**{f.name: parameters[f.name] for f in fields(Problem)})
     axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
+    shape = meta.get("task_shape")
+    if shape is not None:  # Trajectory.to_dict is a task file's sinusoid or coefficient form
+        from .trajectory_fit import trajectory_from_table
+
+        shape = trajectory_from_table(shape, f"{out / MAP_JSON}: task_shape", None).trajectory
     tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem,
-                             _limits_from_json(meta.get("limits", {})), _shape_from_json(meta.get("task_shape")))
+                             Limits.from_dict(meta.get("limits", {})), shape)
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():
         _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
     return tmap
-
-
-def _shape_from_json(data: dict | None) -> Trajectory | None:
-    if data is None:
-        return None
-    if "offset_deg" in data:  # a sinusoid
-        return Trajectory.sinusoid(math.radians(data["offset_deg"]), math.radians(data["amplitude_deg"]),
-                                   data["freq_rad_s"])
-    return Trajectory(data["freq_rad_s"], math.radians(data["mean_deg"]),
-                      tuple(math.radians(c) for c in data["cos_deg"]), tuple(math.radians(s) for s in data["sin_deg"]))
-
-
-def _limits_from_json(data: dict) -> Limits:
-    values = dict(data)
-    if "spring_deflection_deg" in values:
-        values["spring_deflection_rad"] = math.radians(values.pop("spring_deflection_deg"))
-    return Limits(**values)
 
 
 # --- the sweep -------------------------------------------------------------------------------------------
