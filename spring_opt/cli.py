@@ -190,6 +190,13 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
                   spring_deflection_rad=_radians(max_spring_deflection_deg))
 
 
+def _check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
+    """--kp, --ks, --theta-nl, where given, must be finite."""
+    for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
+        if value is not None and not math.isfinite(value):
+            raise SpringOptError(f"{name} must be finite, got {value}")
+
+
 def _json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
 
@@ -471,9 +478,7 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
         raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
     bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
                     k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s, gear_ratio=gear)
-    for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
-        if value is not None and not math.isfinite(value):
-            raise SpringOptError(f"{name} must be finite, got {value}")
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
     limits = _limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
     if plot_file is not None:
@@ -722,9 +727,7 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
 
             design = run_design(task, problem, (topology,), objective).designs[topology].design
         else:
-            for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
-                if value is not None and not math.isfinite(value):
-                    raise SpringOptError(f"{name} must be finite, got {value}")
+            _check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
         result = off_design(design, task, problem, freq_drifts, offset_drifts, objective, reoptimise)
     if plot_file is not None:
@@ -776,9 +779,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
 
     problem = load_problem(problem_file)
     task = _need_task(task)
-    for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
-        if value is not None and not math.isfinite(value):
-            raise SpringOptError(f"{name} must be finite, got {value}")
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
     sensors = Sensors(sampling_hz=sampling_hz, encoder_cpt=encoder_cpt,
                       velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
