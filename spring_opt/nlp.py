@@ -75,26 +75,26 @@ class DesignNLP:
                 f"widths_{i}", sym.widths.numel())
             trajectories.append(trajectory)
             widths.append(width)
-            old = ca.vertcat(sym.variables, sym.trajectory, sym.widths)
-            new = ca.vertcat(variables, trajectory, width)
-
-            def substitute(expr, old=old, new=new):
-                return ca.substitute(expr, old, new)
-
-            series = {name: substitute(v) for name, v in sym.series.items()}
+            # this task's objective and constraints on the model's own symbols, then substituted once
             if self.peak:
                 epigraph = x[self.n_model + i] * scale
-                power = series["mech_power_W"]
-                g += [ca.vec(epigraph - power), ca.vec(epigraph + power)]
-                f += weights[i] * x[self.n_model + i]
+                power = sym.series["mech_power_W"]
+                task_f = weights[i] * x[self.n_model + i]
+                task_g = [ca.vec(epigraph - power), ca.vec(epigraph + power)]
             else:
-                f += weights[i] * substitute(sym.metrics[OBJECTIVES[objective]]) / scale
+                task_f = weights[i] * sym.metrics[OBJECTIVES[objective]] / scale
+                task_g = []
             for j, kind in enumerate(limit_kinds):
                 if kind == "current_rms_A":
-                    g += [limit_values[j] ** 2 - substitute(sym.metrics["current_rms_A"]) ** 2]
+                    task_g.append(limit_values[j] ** 2 - sym.metrics["current_rms_A"] ** 2)
                     continue
-                for row, factor in bounded_rows(kind, series, variables, structure):
-                    g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
+                for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+                    task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
+            task_f, *task_g = ca.substitute([task_f, *task_g],
+                                            [ca.vertcat(sym.variables, sym.trajectory, sym.widths)],
+                                            [ca.vertcat(variables, trajectory, width)])
+            f += task_f
+            g += task_g
         g = ca.vertcat(*g)
         p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values)
         self.n_g = g.numel()
