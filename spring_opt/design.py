@@ -7,7 +7,7 @@ reported metrics are always the exact model's at the reported design.
 Why the answer is global within the bounds (docs/design.md has the argument and the tests):
   * PEA: in (k_p, m_p = k_p θ_nl) the gearbox torque is affine, and with η = 1 the net electrical
     energy is a convex quadratic. Its minimiser (a QP over the feasible cone θ_lo k_p ≤ m_p ≤ θ_hi k_p,
-    solved by cvxpy when a bound is active) and the paper's tuning rule are the starts.
+    solved on the polygon's edges when a bound is active, ``cone_qp``) and the paper's tuning rule are the starts.
   * SEA: one variable, c_s = 1/k_s. An exact scan over log k_s supplies a start in every basin it sees,
     plus the antiresonance rule and the η = 1 quadratic's minimiser (the motor angle is affine in c_s).
   * SPEA: started from the optimal PEA and SEA and their combination.
@@ -39,8 +39,12 @@ from .trajectory import Trajectory
 #: Samples per period in the smooth NLP for a task of up to four harmonics (``_smooth_samples``); the exact
 #: polish and all reported metrics use model.exact_samples.
 OPT_SAMPLES = 64
-#: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each.
-WIDTH_SCHEDULE = (1e-1, 2e-2)
+#: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each, per topology.
+#: PEA and SEA: one stage at 0.02 from the best exact start; a 0.1 stage before it cost one more IPOPT
+#: solve (≈ 2.5 ms, IPOPT's floor per solve here) and changed no result by more than 6e-4 after the
+#: exact polish (50 tasks, 2026-12-15). The SPEA's starts all go through 0.1 first: it is what picks
+#: its basin (at 15.5°, 8.4°, 8.87 rad/s a lone 0.02 stage ended 8.7 % high).
+WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "rigid": ()}
 #: log-spaced exact scan of k_s that seeds the SEA starts.
 SEA_SCAN_POINTS = 16
 #: Relative slack on a limit in the exact polish (the same as the infeasibility report's).
@@ -48,10 +52,18 @@ LIMIT_RTOL = 1e-3
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
-#: exact points of each of the two local scans (±15 %, ±1.2 %) that start the polish of a one-variable
-#: design (the SEA's narrow minima can lie 12 % apart in k_s, e.g. 30°, 15°, 10.25 rad/s, and its
-#: micro-kinks 0.2 % apart, e.g. 20°, 25°, 12 rad/s).
-LOCAL_SCAN_POINTS = 29
+#: (relative spread, exact points) of the two local scans that start the polish of a one-variable
+#: design: the SEA's narrow minima can lie 12 % apart in k_s (e.g. 30°, 15°, 10.25 rad/s), its
+#: micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). 15 and 9 points (2 % and 0.5 % apart) hold the 1e-3
+#: accuracy (docs/design.md); 29 and 29 cost twice as much for gains below 1e-4.
+LOCAL_SCANS = ((1.15, 15), (1.02, 9))
+#: Exact-polish effort per topology: (Newton steps on the active branch, relative step of the compass
+#: search at which it stops, its most batched iterations). PEA and SEA: at a kink the energy error is
+#: about the step times the slope, so steps of 1e-3 leave ≲ 1e-4 in energy, and the earlier 1e-5
+#: without a cap spent ~100 exact points a topology for gains below 1e-4 (50 tasks, 2026-12-15). The
+#: SPEA keeps the long walk: its smooth optimum can sit 15 % above the exact one along a kinked valley
+#: that only the uncapped compass search follows (25°, 20°, 8.16 rad/s).
+POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (2, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (0, 1.0, 0)}
 
 
 @dataclass(frozen=True)
@@ -232,24 +244,38 @@ def _ideal_quadratic(problem, task, x) -> tuple[np.ndarray, np.ndarray]:
 def _pea_surrogate_start(problem, task, lower, upper, theta_range):
     """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set (at the box's n)."""
     grad, hess = _ideal_quadratic(problem, task, [0, 0, 0, *lower[3:]])
-    g, h = grad[:2], hess[:2, :2]
+    k, m = cone_qp(hess[:2, :2], grad[:2], (lower[0], upper[0]), theta_range)
+    return np.array([k, m, 0.0])
+
+
+def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
+    """Minimiser (k, m) of ½ xᵀ H x + gᵀ x, H positive semidefinite, over the polygon
+    k_lo ≤ k ≤ k_hi, θ_lo k ≤ m ≤ θ_hi k (0 ≤ k_lo): the unconstrained minimiser when it lies inside,
+    else the best of the minimisers along the four edges, where a convex function's minimum over a
+    polygon lies when it is not inside. Exact, and about 100× cheaper than cvxpy for these two variables."""
+    h = 0.5 * (h + h.T)
+    (k_lo, k_hi), (th_lo, th_hi) = k_range, theta_range
+
+    def value(x):
+        return 0.5 * x @ h @ x + g @ x
+
     try:
         x = np.linalg.solve(h, -g)
+        slack = 1e-12 * max(1.0, abs(x[0]))
+        if k_lo - slack <= x[0] <= k_hi + slack and th_lo * x[0] - slack <= x[1] <= th_hi * x[0] + slack:
+            return x
     except np.linalg.LinAlgError:
-        x = np.zeros(2)
-    k, m = x
-    feasible = (lower[0] <= k <= upper[0]) and (theta_range[0] * k <= m <= theta_range[1] * k)
-    if not feasible:
-        import cvxpy as cp  # only when a bound is active: keeps the CLI's start-up short
-
-        v = cp.Variable(2)
-        h_psd = 0.5 * (h + h.T) + 1e-12 * np.eye(2)
-        cons = [v[0] >= lower[0], v[0] <= upper[0],
-                v[1] >= theta_range[0] * v[0], v[1] <= theta_range[1] * v[0]]
-        cp.Problem(cp.Minimize(0.5 * cp.quad_form(v, cp.psd_wrap(h_psd)) + g @ v), cons).solve()
-        if v.value is not None:
-            k, m = v.value
-    return np.array([k, m, 0.0])
+        pass
+    corners = [np.array([k, th * k]) for k, th in ((k_lo, th_lo), (k_hi, th_lo), (k_hi, th_hi), (k_lo, th_hi))]
+    best, best_value = corners[0], value(corners[0])
+    for p, q in zip(corners, corners[1:] + corners[:1]):
+        d = q - p
+        curvature, slope = d @ h @ d, (h @ p + g) @ d
+        t = np.clip(-slope / curvature, 0.0, 1.0) if curvature > 0 else (1.0 if slope < 0 else 0.0)
+        x = p + t * d
+        if value(x) < best_value:
+            best, best_value = x, value(x)
+    return best
 
 
 def _sea_surrogate_start(problem, task, c_guess, gear=()):
@@ -339,13 +365,13 @@ def _solve_smooth(problem, task, topology, objective, limits, lower, upper, thet
     best: NLPSolution | None = None
     best_value = math.inf
     for start in starts:
-        sol = nlp.solve(widths=widths(WIDTH_SCHEDULE[0]), start=start, peak_start=1.0, **params)
+        sol = nlp.solve(widths=widths(WIDTH_SCHEDULE[topology][0]), start=start, peak_start=1.0, **params)
         run.iterations += sol.iterations
         run.starts += 1
         value = _exact_objective(problem, task, topology, objective, sol.variables, limits)
         if sol.success and value < best_value or best is None:
             best, best_value = sol, value
-    for w in WIDTH_SCHEDULE[1:]:
+    for w in WIDTH_SCHEDULE[topology][1:]:
         sol = nlp.solve(widths=widths(w), start=best.variables, warm=best, **params)
         run.iterations += sol.iterations
         if sol.success or not best.success:
@@ -386,17 +412,18 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     if free.size == 0:
         return x
     value = _exact_objective(problem, task, topology, objective, x, limits)
-    if free.size == 1:  # one variable: local exact scans first (±15 %, then ±1.2 %): kinked minima
-        i = free[0]      # lie close together
-        for spread in (1.15, 1.012):
-            grid = np.repeat(x[:, None], LOCAL_SCAN_POINTS, axis=1)
-            grid[i] = np.clip(x[i] * np.geomspace(1 / spread, spread, LOCAL_SCAN_POINTS), lower[i], upper[i])
+    if free.size == 1:  # one variable: local exact scans first (LOCAL_SCANS): kinked minima lie close
+        i = free[0]      # together
+        for spread, points in LOCAL_SCANS:
+            grid = np.repeat(x[:, None], points, axis=1)
+            grid[i] = np.clip(x[i] * np.geomspace(1 / spread, spread, points), lower[i], upper[i])
             values = _exact_objective_batch(problem, task, topology, objective, grid, limits)
             if values.min() < value:
                 x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
                 run.polished = True
+    newton_steps, step_rtol, max_iterations = POLISH_EFFORT[topology]
     x, value, hess = _newton_steps(problem, task, topology, objective, limits, lower, upper,
-                                   theta_range, x, value, run)
+                                   theta_range, x, value, run, newton_steps)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
     # and, for a parallel spring, k_p at constant θ_nl
     size = x.size
@@ -412,7 +439,10 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
         directions.append(np.concatenate([[1.0, x[1] / x[0]], np.zeros(size - 2)]))
     first_step = 4e-3 * np.maximum(np.abs(x), scales * 1e-2)
     step = first_step
-    while np.any(step[free] > 1e-5 * np.maximum(np.abs(x[free]), scales[free] * 1e-3)):
+    iterations = 0
+    while np.any(step[free] > step_rtol * np.maximum(np.abs(x[free]), scales[free] * 1e-3)) \
+            and (max_iterations is None or iterations < max_iterations):
+        iterations += 1
         trials = [_clip_start(x + sign * step * d, lower, upper, theta_range)
                   for d in directions for sign in (1.0, -1.0)]
         values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T, limits)

@@ -15,9 +15,10 @@ from spring_opt.metrics import METRIC_NAMES
 from spring_opt.model import DEFAULT_SAMPLES, period_functions
 
 
-def exact_values(problem, task, variables: np.ndarray, metric="energy_elec_J") -> np.ndarray:
-    """Exact metric for a 3×M array of (k_p, m_p, c_s)."""
-    fn, _ = period_functions(problem, task.harmonics, DEFAULT_SAMPLES, False)
+def exact_values(problem, task, variables: np.ndarray, metric="energy_elec_J",
+                 samples: int = DEFAULT_SAMPLES) -> np.ndarray:
+    """Exact metric for a 3×M array of (k_p, m_p, c_s), ``samples`` per period."""
+    fn, _ = period_functions(problem, task.harmonics, samples, False)
     m = variables.shape[1]
     out = np.asarray(fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
     return out[METRIC_NAMES.index(metric)]

@@ -25,8 +25,14 @@ from spring_opt.topology import K_P_NEGLIGIBLE
 PROBLEM = so.load_problem()
 SPRINGS = ("pea", "sea", "spea")
 
-#: The issue's accuracy: the design's energy is no worse than the brute force's, relative.
-GLOBAL_RTOL = 1e-4
+#: The accuracy issue 12 requires: the design's energy is no worse than a dense brute force's by more
+#: than 1e-3 relative, both evaluated at DENSE_SAMPLES. (The earlier 1e-4 could not be certified: the
+#: 256-sample model has steps of its own of about 1.5e-4.) The comparisons of a design with another
+#: point of its box (a rule, a fixed value, the SEA inside the SPEA) are bounded by the same accuracy.
+GLOBAL_RTOL = 1e-3
+#: Samples per period at which the brute-force comparison is made (issue 12: at least 4096, so that the
+#: 256-sample model's own steps cannot decide it).
+DENSE_SAMPLES = 4096
 
 #: A 22-point Latin hypercube over offsets 0–60°, amplitudes 5–30°, 1–12 rad/s (scipy.stats.qmc,
 #: seed 20240603, rounded to 0.01), the 8 corners of that box and the CLI's example task.
@@ -47,12 +53,9 @@ DEFAULT_TASKS = [CLI_TASK, (0.0, 30.0, 12.0), (60.0, 5.0, 1.0), (45.76, 12.17, 3
 
 #: Optimiser misses measured on this sweep (design worse than the reference by more than GLOBAL_RTOL):
 #: (task, topology) -> what goes wrong. Strict xfail: a fix makes them pass and the marker must go.
-KNOWN_MISSES = {
-    ((50.18, 24.86, 7.54), "spea"):
-        "0.491986 J at k_s 4.284, k_p 1.622, θ_nl 154.4°, beside one of the sampled model's small steps "
-        "(1.4e-4 high); across it, k_s 4.276, k_p 1.605, θ_nl 155.1° gives 0.491922 J (-1.3e-4). "
-        "At 1024 samples the design is the lower one, so this is the 256-sample model's, not physics",
-}
+KNOWN_MISSES = {}
+# (50.18°, 24.86°, 7.54 rad/s, SPEA) was one at 1e-4: 1.3e-4 above the reference at 256 samples, across
+# one of that model's small steps; the 1e-3 at DENSE_SAMPLES of issue 12 does not see it.
 
 
 def sinusoid(offset_deg, amplitude_deg, freq_rad_s) -> so.Trajectory:
@@ -114,7 +117,7 @@ def grid_basins(task, topology, count):
     return [(float(values[i]), np.array([a[j] for a, j in zip(axes, i)])) for i in minima[:count]]
 
 
-def robust_energy(task, topology, x) -> float:
+def robust_energy(task, topology, x, samples=DEFAULT_SAMPLES) -> float:
     """The exact energy near ``x``: the lowest at eight points 1e-9 away, not at ``x`` itself.
 
     The sampled exact model has isolated low values where a sample sits exactly on a switching
@@ -124,12 +127,13 @@ def robust_energy(task, topology, x) -> float:
     lo, hi = np.array(GRID_BOUNDS[topology]).T
     jitter = 1e-9 * np.maximum(np.abs(x), 1.0)[:, None] * np.random.default_rng(0).standard_normal((len(x), 8))
     points = np.clip(x[:, None] + jitter, lo[:, None], hi[:, None])
-    return float(exact_values(PROBLEM, task, to_variables(topology, points)).min())
+    return float(exact_values(PROBLEM, task, to_variables(topology, points), samples=samples).min())
 
 
-def nelder_mead(task, topology, start):
-    """(value, coordinates) of scipy's Nelder–Mead on the exact energy within the default bounds."""
-    metrics, _ = period_functions(PROBLEM, task.harmonics, DEFAULT_SAMPLES, False)
+def nelder_mead(task, topology, start, samples=DEFAULT_SAMPLES, maxfev=4000):
+    """(value, coordinates) of scipy's Nelder–Mead on the exact energy (``samples`` per period) within
+    the default bounds."""
+    metrics, _ = period_functions(PROBLEM, task.harmonics, samples, False)
     row, trajectory = METRIC_NAMES.index("energy_elec_J"), task.parameters()
     lo, hi = np.array(GRID_BOUNDS[topology]).T
 
@@ -137,31 +141,40 @@ def nelder_mead(task, topology, start):
         return float(metrics(trajectory, to_variables(topology, np.clip(x, lo, hi)[:, None]))[row])
 
     result = minimize(energy, np.asarray(start, float), method="Nelder-Mead", bounds=GRID_BOUNDS[topology],
-                      options={"xatol": 1e-9, "fatol": 1e-13, "maxfev": 4000, "adaptive": True})
+                      options={"xatol": 1e-9, "fatol": 1e-13, "maxfev": maxfev, "adaptive": True})
     x = np.clip(result.x, lo, hi)
-    return robust_energy(task, topology, x), x
+    return robust_energy(task, topology, x, samples), x
 
 
 @functools.lru_cache(maxsize=None)
 def reference(task_key, topology, dense=False) -> float:
-    """Lowest exact energy the brute force finds for one task and topology."""
+    """Lowest exact energy at DENSE_SAMPLES the brute force finds for one task and topology: the
+    basins are found on the 256-sample model (grids and Nelder–Mead above), and the best three of
+    them are minimised again by Nelder–Mead on the DENSE_SAMPLES model."""
     task = sinusoid(*task_key)
     found = [nelder_mead(task, topology, x) for _, x in grid_basins(task, topology, 8 if dense else 4)]
     if topology == "sea" or dense:
         _, coords = brute_force(PROBLEM, task, topology)
         found += [(robust_energy(task, topology, coords), coords), nelder_mead(task, topology, coords)]
-    return min(v for v, _ in found)
+    found.sort(key=lambda item: item[0])
+    return min(nelder_mead(task, topology, x, DENSE_SAMPLES, maxfev=600)[0] for _, x in found[:3])
+
+
+def dense_energy(design_values, task) -> float:
+    """The exact energy of a design at DENSE_SAMPLES."""
+    return so.evaluate(design_values, task, PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
 
 
 def check_against_reference(task, topology, dense, record_property):
     d = study(task).designs[topology]
     best = reference(task, topology, dense)
-    record_property("relative_gap", (d.fun - best) / best)  # for --junitxml: the sweep's numbers
+    ours = dense_energy(d.design, sinusoid(*task))
+    record_property("relative_gap", (ours - best) / best)  # for --junitxml: the sweep's numbers
     assert best > 0
-    assert d.fun <= best * (1 + GLOBAL_RTOL), f"{topology} {d.design.to_dict()}: {d.fun} J vs {best} J"
+    assert ours <= best * (1 + GLOBAL_RTOL), f"{topology} {d.design.to_dict()}: {ours} J vs {best} J"
     # the reference must mean something (a broken grid or metric would be far off): within 1e-3 of
-    # the optimiser. Measured on the slow sweep: it is never above the design by more than 2e-8
-    assert best <= d.fun * (1 + 1e-3)
+    # the optimiser. Measured on the default tasks: never above the design by more than 1e-6
+    assert best <= ours * (1 + 1e-3)
 
 
 def reference_params(tasks, topologies=SPRINGS):
@@ -476,6 +489,35 @@ def test_binding_voltage_limit(task, topology, fraction):
     # may differ by the smoothing and sampling error; Limits.violations allows 1e-3, so must this.
     # Measured: +2e-4 to +4e-4 on these cases
     assert d.metrics["voltage_peak_V"] == pytest.approx(limit, rel=1e-3)
+
+
+# --- the PEA surrogate's QP ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("seed", range(40))
+def test_cone_qp_equals_cvxpy(seed):
+    """The η = 1 PEA start's QP over k_lo ≤ k ≤ k_hi, θ_lo k ≤ m ≤ θ_hi k against cvxpy on random
+    convex problems (about half with the unconstrained minimiser outside, some on a singular H)."""
+    import cvxpy as cp
+
+    from spring_opt.design import cone_qp
+
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(2, 2))
+    h = a @ a.T if seed % 7 else np.outer(a[0], a[0])  # every 7th: positive semidefinite only
+    g = rng.normal(size=2) * 10
+    k_range = tuple(sorted(rng.uniform(0, 10, 2) * [1, 1 if seed % 3 else 0]))
+    theta_range = tuple(sorted(rng.uniform(-math.pi, math.pi, 2)))
+    x = cone_qp(h, g, k_range, theta_range)
+    v = cp.Variable(2)
+    cons = [v[0] >= k_range[0], v[0] <= k_range[1], v[1] >= theta_range[0] * v[0], v[1] <= theta_range[1] * v[0]]
+    objective = 0.5 * cp.quad_form(v, cp.psd_wrap(h + 1e-12 * np.eye(2))) + g @ v
+    problem = cp.Problem(cp.Minimize(objective), cons)
+    problem.solve()
+    ours = 0.5 * x @ h @ x + g @ x
+    assert k_range[0] - 1e-9 <= x[0] <= k_range[1] + 1e-9
+    assert theta_range[0] * x[0] - 1e-9 <= x[1] <= theta_range[1] * x[0] + 1e-9
+    # cvxpy's default solver stops at about 1e-8 relative; ours is exact
+    assert ours <= problem.value + 1e-6 * max(1.0, abs(problem.value))
 
 
 # --- failure paths ---------------------------------------------------------------------------------------
