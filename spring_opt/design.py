@@ -26,9 +26,10 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from . import natural
+from . import compiled, natural
 from .errors import SpringOptError
-from .model import DEFAULT_SAMPLES, evaluate, exact_samples, symbolic_period, variable_structure
+from .metrics import SERIES_NAMES
+from .model import DEFAULT_SAMPLES, evaluate, exact_samples, period_functions, symbolic_period, variable_structure
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
@@ -53,17 +54,24 @@ LIMIT_RTOL = 1e-3
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
 #: (relative spread, exact points) of the two local scans that start the polish of a one-variable
-#: design: the SEA's narrow minima can lie 12 % apart in k_s (e.g. 30°, 15°, 10.25 rad/s), its
-#: micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). 15 and 9 points (2 % and 0.5 % apart) hold the 1e-3
-#: accuracy (docs/design.md); 29 and 29 cost twice as much for gains below 1e-4.
-LOCAL_SCANS = ((1.15, 15), (1.02, 9))
+#: design: the SEA's narrow minima can lie 15 % apart in k_s (e.g. 30°, 15°, 10.25 rad/s; 60°, 15°,
+#: 5 rad/s) and be V-shaped notches 0.7 % wide at the level of the basin beside them (60°, 5 rad/s:
+#: 0.5 % deeper), so the wide scan steps 0.5 %; its micro-kinks lie 0.2 % apart (20°, 25°, 12 rad/s).
+LOCAL_SCANS = ((1.15, 29), (1.012, 13))
 #: Exact-polish effort per topology: (Newton steps on the active branch, relative step of the compass
 #: search at which it stops, its most batched iterations). PEA and SEA: at a kink the energy error is
 #: about the step times the slope, so steps of 1e-3 leave ≲ 1e-4 in energy, and the earlier 1e-5
 #: without a cap spent ~100 exact points a topology for gains below 1e-4 (50 tasks, 2026-12-15). The
 #: SPEA keeps the long walk: its smooth optimum can sit 15 % above the exact one along a kinked valley
 #: that only the uncapped compass search follows (25°, 20°, 8.16 rad/s).
-POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (2, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (0, 1.0, 0)}
+#: Topologies whose map cells skip the smooth NLP when a neighbour's optimum is their best start
+#: (``_optimise_box``). The SEA's guard is its local scans (LOCAL_SCANS): with 2 % steps they missed
+#: notches the neighbours had not seen, by up to 1.5 % (11 × 41 cells, 2026-12-15).
+PREDICTOR_CORRECTOR = ("pea", "sea", "spea")
+#: The SEA needs no Newton step after its local scans (0.2 % apart): the compass search finishes.
+#: With limits every topology takes the SPEA's: the walk along a binding limit is long (a capped one
+#: ended 2.6e-3 below a voltage limit, test_design.py::test_binding_voltage_limit).
+POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (0, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (0, 1.0, 0)}
 
 
 @dataclass(frozen=True)
@@ -101,10 +109,12 @@ class SolverInfo:
     starts: int = 0
     polished: bool = False  # the exact-model polish improved on the smooth optimum
     message: str = ""
+    continued: bool = False  # continued from a predictor (a neighbour's optimum): exact polish only
 
     def to_dict(self) -> dict:
         return {"status": self.status, "iterations": self.iterations, "wall_s": self.wall_s,
-                "starts": self.starts, "polished": self.polished, "message": self.message}
+                "starts": self.starts, "polished": self.polished, "continued": self.continued,
+                "message": self.message}
 
 
 @dataclass(frozen=True)
@@ -300,17 +310,40 @@ def _scan_starts(problem, task, objective, lower, upper, keep=2):
 
 
 @functools.lru_cache(maxsize=64)
-def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
-                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
+def _objective_expressions(problem: Problem, topology: str, objective: str, harmonics: int,
+                           limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
-    variables folded away, mapped over ``batch`` designs: what the scan, the start selection and the
-    polish call many times. ``gear``: the gear ratio is a fourth variable."""
-    if batch > 1:
-        return _objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
+    variables folded away, for one design (an SX Function). ``gear``: the gear ratio is a fourth
+    variable."""
     structure = variable_structure(topology, gear)
     sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, structure=structure)
     outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, structure) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
+
+
+@functools.lru_cache(maxsize=64)
+def _objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
+                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
+    """``_objective_expressions`` mapped over ``batch`` designs, compiled when the cache holds it
+    (compiled.py): what the scan, the start selection and the polish call many times."""
+    if batch > 1:
+        return _objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
+    return compiled.lookup(_objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear))
+
+
+def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
+               limits: Limits | None = None) -> int:
+    """Compile the exact objective Functions the optimiser calls most (compiled.py) for these
+    topologies, once per machine and problem: about 4 s each, in parallel, for a 5-8× faster exact
+    evaluation afterwards in every process. Returns how many were compiled (0: all cached, or no C
+    compiler, in which case everything stays interpreted)."""
+    problem = load_problem(problem)
+    kinds = (limits or Limits()).active
+    done = compiled.ensure_compiled([_objective_expressions(problem, t, check_objective(objective), harmonics, kinds)
+                                     for t in check_topologies(topologies) if t != "rigid"])
+    if done:
+        _objective_function.cache_clear()  # lookups made before now found no library
+    return done
 
 
 def _exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
@@ -344,6 +377,8 @@ class _Run:
     status: str = ""
     success: bool = True
     polished: bool = False
+    continued: bool = False  # the polish started from a predictor, without the smooth NLP
+    capped: bool = False     # the last compass search stopped at its iteration cap, still moving
 
 
 def _limit_values(limits: Limits) -> list:
@@ -414,6 +449,15 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     value = _exact_objective(problem, task, topology, objective, x, limits)
     if free.size == 1:  # one variable: local exact scans first (LOCAL_SCANS): kinked minima lie close
         i = free[0]      # together
+        if i == 2:  # c_s alone: the motor-reversal kinks first, wherever they are in the box
+            kinks = reversal_compliances(problem, task, x, lower[2], upper[2])
+            if kinks.size:
+                grid = np.repeat(x[:, None], kinks.size, axis=1)
+                grid[2] = kinks
+                values = _exact_objective_batch(problem, task, topology, objective, grid, limits)
+                if values.min() < value:
+                    x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
+                    run.polished = True
         for spread, points in LOCAL_SCANS:
             grid = np.repeat(x[:, None], points, axis=1)
             grid[i] = np.clip(x[i] * np.geomspace(1 / spread, spread, points), lower[i], upper[i])
@@ -421,7 +465,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
             if values.min() < value:
                 x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
                 run.polished = True
-    newton_steps, step_rtol, max_iterations = POLISH_EFFORT[topology]
+    newton_steps, step_rtol, max_iterations = POLISH_EFFORT["spea" if limits.active else topology]
     x, value, hess = _newton_steps(problem, task, topology, objective, limits, lower, upper,
                                    theta_range, x, value, run, newton_steps)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
@@ -453,7 +497,32 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
             step = np.minimum(2 * step, first_step)  # moving: lengthen the stride again
         else:
             step = step / 4
+    run.capped = max_iterations is not None and iterations == max_iterations
     return x
+
+
+def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarray:
+    """The series compliances c_s in [c_lo, c_hi] at which the gearbox-shaft speed q̇ = θ̇ + c_s ℓ̇
+    (eq. 8 differentiated, ℓ the link load: affine in c_s at the fixed k_p, m_p of ``x``) gains or
+    loses a pair of zeros on the exact model's samples: the local extrema over the samples of
+    −θ̇/ℓ̇. There the shaft's Coulomb term T_c,l1 sign(q̇) changes pattern, and the exact energy has a
+    V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439 N·m/rad), which
+    no affordable scan resolves; found this way, each costs one exact point. Each side of a kink
+    (relative 1e-9) is returned, for every task of a task set."""
+    out = []
+    for trajectory, _ in members(task):
+        _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
+        c0 = 1.0
+        rows = np.asarray(series_fn(trajectory.parameters(), [x[0], x[1], c0]))
+        theta_d = rows[SERIES_NAMES.index("link_speed_rad_s")]
+        load_d = (rows[SERIES_NAMES.index("gearbox_speed_rad_s")] - theta_d) / c0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.where(load_d != 0, -theta_d / load_d, np.nan)
+        before, after = np.roll(c, 1), np.roll(c, -1)
+        no_pole = (np.sign(load_d) == np.sign(np.roll(load_d, 1))) & (np.sign(load_d) == np.sign(np.roll(load_d, -1)))
+        extrema = c[no_pole & (((c >= before) & (c >= after)) | ((c <= before) & (c <= after)))]
+        out += [k * f for k in extrema if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
+    return np.clip(np.array(sorted(out)), c_lo, c_hi)
 
 
 def _newton_steps(problem, task, topology, objective, limits, lower, upper, theta_range, x, value, run,
@@ -469,15 +538,14 @@ def _newton_steps(problem, task, topology, objective, limits, lower, upper, thet
         shift = max(0.0, -np.linalg.eigvalsh(h).min()) * 1.01 + 1e-12 * max(1.0, np.abs(h).max())
         step = np.zeros(size)
         step[free] = -np.linalg.solve(h + shift * np.eye(len(g)), g)
-        for alpha in (1.0, 0.5, 0.25):
-            trial = _clip_start(x + alpha * step, lower, upper, theta_range)
-            trial_value = _exact_objective(problem, task, topology, objective, trial, limits)
-            if trial_value < value:
-                x, value = trial, trial_value
-                run.polished = True
-                break
-        else:
+        # the step and its halvings in one batched evaluation; the longest that lowers the value wins
+        trials = [_clip_start(x + alpha * step, lower, upper, theta_range) for alpha in (1.0, 0.5, 0.25)]
+        values = _exact_objective_batch(problem, task, topology, objective, np.array(trials).T, limits)
+        lower_ones = np.flatnonzero(values < value)
+        if lower_ones.size == 0:
             break
+        x, value = trials[lower_ones[0]], float(values[lower_ones[0]])
+        run.polished = True
     return x, value, hess
 
 
@@ -523,11 +591,13 @@ def _result(problem, task, topology, design, objective, limits, rigid_value, sol
 
 def optimise_topology(task: Trajectory, topology: str, problem: Problem, objective: str = "energy_elec",
                       bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                      rigid_value: float | None = None, starts: list | None = None) -> TopologyDesign:
+                      rigid_value: float | None = None, starts: list | None = None,
+                      predictors: list | None = None) -> TopologyDesign:
     """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
-    model variables (k_p, m_p, c_s), e.g. a neighbouring task's optimum."""
+    model variables (k_p, m_p, c_s); ``predictors``: neighbouring tasks' optima to continue from
+    (``optimise_design``)."""
     fixed = fixed or {}
-    opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts)
+    opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts, predictors)
     return _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
                    bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
                    opt.gear_scan)
@@ -546,18 +616,24 @@ class Optimum:
 
 def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
                     bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                    starts: list | None = None) -> Optimum:
+                    starts: list | None = None, predictors: list | None = None) -> Optimum:
     """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
     for the weighted objective of a TaskSet, limits held on every task (see ``optimise_topology`` and
     taskset_design for the results around it). With ``bounds.gear_ratio`` the gear ratio is optimised
     too: the best springs at each n of a log scan of the range, then all variables together from the
-    best of them."""
+    best of them.
+
+    ``predictors`` (model variables, e.g. the optima of a map's neighbouring cells, extrapolated):
+    continuation as predictor–corrector. They are evaluated with the default starts in one exact
+    batch; when one of them is the best, the smooth NLP is skipped and the exact polish starts from
+    it (the default starts are the guard: a better basin elsewhere shows in their exact values).
+    Otherwise they are starts like the others."""
     fixed = fixed or {}
     t0 = time.perf_counter()
     lower, upper, theta_range = _variable_box(topology, bounds, fixed)
     if lower.size == 4 and lower[3] < upper[3]:
-        return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits, starts, t0,
-                                   (lower, upper, theta_range))
+        return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits,
+                                   list(starts or []) + list(predictors or []), t0, (lower, upper, theta_range))
     gear_ratio = float(lower[3]) if lower.size == 4 else None
     if topology == "rigid":
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
@@ -565,8 +641,10 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
     tail = [] if gear_ratio is None else [gear_ratio]  # the fixed n of every start
     candidates = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (starts or [])]
     candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
+    predicted = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (predictors or [])]
     run = _Run()
-    x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run)
+    x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run,
+                      predicted)
     return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, run, t0), x, gear_ratio)
 
 
@@ -598,9 +676,26 @@ def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limit
                    tuple((n, value) for n, value, _ in scan))
 
 
-def _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run):
+def _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run,
+                  predicted=()):
     """The best variables in the box from the candidate starts: the best starts by exact value through
-    the smooth continuation, then the exact polish; never worse than the best start."""
+    the smooth continuation, then the exact polish; never worse than the best start. When one of the
+    ``predicted`` points is better than every candidate, only the exact polish runs, from it."""
+    if predicted and topology not in PREDICTOR_CORRECTOR:
+        candidates, predicted = list(predicted) + list(candidates), ()  # plain starts
+    if predicted:
+        predicted = _dedupe([_clip_start(c, lower, upper, theta_range) for c in predicted])
+        points = predicted + [_clip_start(c, lower, upper, theta_range) for c in candidates]
+        values = _exact_objective_batch(problem, task, topology, objective, np.array(points).T, limits)
+        best = int(np.argmin(values))
+        if best < len(predicted) and math.isfinite(values[best]):
+            x = _polish_exact(problem, task, topology, objective, limits, lower, upper, theta_range,
+                              predicted[best], run)
+            if not run.capped:  # converged near the predictor: the corrector is done
+                run.continued = True
+                return x
+            predicted = [x] + predicted  # still moving (e.g. onto a bound): the full way, from here too
+        candidates = predicted + list(candidates)
     scale, power_scale = 0.0, []
     for trajectory, weight in members(task):
         rigid_metrics = evaluate(Design("rigid"), trajectory, problem).metrics
@@ -628,7 +723,7 @@ def _solver_info(topology: str, run: _Run, t0: float) -> SolverInfo:
     if not run.success:
         warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=4)
     return SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
-                      run.polished, message)
+                      run.polished, message, run.continued)
 
 
 def _default_starts(problem, task, topology, objective, lower, upper, theta_range) -> list:

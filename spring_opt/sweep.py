@@ -54,6 +54,10 @@ MAP_JSON = "map.json"
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
 CHAIN_CELLS = 16
 DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: Maps with at least this many cells to compute first compile the exact objectives (design.precompile:
+#: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
+#: spend more on the compiler than they save. Compiled and interpreted values are identical.
+PRECOMPILE_CELLS = 200
 #: map.json is rewritten at most this often while a map runs [s].
 JSON_EVERY_S = 10.0
 _AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
@@ -214,16 +218,18 @@ class CellJob:
     offset_deg: float
     amplitude_deg: float
     freq_rad_s: float
-    warm: dict | None = None  # topology -> (k_p, m_p, c_s) of the chain's previous cell
+    warm: dict | None = None  # topology -> [(k_p, m_p, c_s) of the chain's previous cell, of the one before]
     limits: Limits = Limits()
     task_shape: Trajectory | None = None
 
 
 def solve_cell(job: CellJob) -> dict:
-    """The optimal design of each topology for one cell, as ``design.design`` computes it, with the
-    warm start added: {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies": {topology:
-    {value, design values, status}}, "warm": {topology: model variables}}. An exception in one
-    topology is that topology's status."""
+    """The optimal design of each topology for one cell, as ``design.design`` computes it, continued
+    from the chain's previous cells: their optima, and the linear extrapolation of the last two, are
+    the predictors of ``design.optimise_design`` (a predictor–corrector step where one of them beats
+    the default starts). Returns {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies":
+    {topology: {value, design values, status}}, "warm": {topology: [model variables of this cell, of
+    the previous one]}}. An exception in one topology is that topology's status."""
     from .design import optimise_topology
     from .model import evaluate
     from .topology import Design
@@ -238,17 +244,20 @@ def solve_cell(job: CellJob) -> dict:
         rigid_value = evaluate(Design("rigid"), task, job.problem).metrics[metric]
         for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
             starts = _design_starts(t, done, job.bounds)
-            if warm.get(t) is not None and (t != "spea" or starts):  # design() gives SPEA no default
-                starts = (starts or []) + [np.array(warm[t], float)]  # starts beside given ones
+            history = [np.array(x, float) for x in warm.get(t) or []]
+            predictors = None
+            if history and (t != "spea" or starts):  # design() gives SPEA no default starts beside given ones
+                predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
             try:
                 d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, job.limits,
-                                      rigid_value, starts)
+                                      rigid_value, starts, predictors)
             except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long sweep
                 out[t] = {"value": None, **{c: None for c in design_columns(t)},
                           "status": " ".join(f"error: {type(exc).__name__}: {exc}".split())}
                 continue
             done[t] = d
-            variables[t] = tuple(float(v) for v in d.design.model_variables())
+            variables[t] = [tuple(float(v) for v in d.design.model_variables())] + [
+                tuple(x) for x in history[:1]]
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
             "topologies": out, "warm": variables}
@@ -712,6 +721,11 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     state = "failed"
     try:
         if work:
+            if pending >= PRECOMPILE_CELLS:  # before the workers start, so that every worker loads them
+                from .design import precompile
+
+                precompile(problem, topologies, objective, task_shape.harmonics if task_shape else 1,
+                           tmap.limits)
             if scheduler is not None:
                 executor, slots, client = _dask_executor(scheduler, workers)
             else:

@@ -87,3 +87,51 @@ def _local_minima(values: np.ndarray) -> list[tuple]:
             is_min &= values <= neighbour
     indices = [tuple(i) for i in np.argwhere(is_min)]
     return sorted(indices, key=lambda i: values[i])
+
+
+#: Samples per period of the dense comparison issue 12 asks for (at least 4096).
+DENSE_SAMPLES = 4096
+
+
+def sea_notch_scan(problem, task, metric="energy_elec_J", points=4001, keep=5):
+    """(best value, log10 k_s) of the SEA over 0.1-1000 N·m/rad on a log scan of ``points`` (0.23 %
+    apart: the exact SEA energy has V-shaped notches 0.2-0.7 % wide), each of its ``keep`` best local
+    minima zoomed three times by 201 points."""
+    log_ks = np.linspace(-1.0, 3.0, points)
+    values = exact_values(problem, task, _to_variables("sea", [log_ks]), metric)
+    best_value, best = float(values.min()), float(log_ks[int(np.argmin(values))])
+    minima = [j for j in range(1, points - 1) if values[j] <= values[j - 1] and values[j] <= values[j + 1]]
+    for j in sorted(minima, key=lambda j: values[j])[:keep]:
+        lo, hi = log_ks[j - 1], log_ks[j + 1]
+        for _ in range(3):
+            zoom = np.linspace(lo, hi, 201)
+            v = exact_values(problem, task, _to_variables("sea", [zoom]), metric)
+            i = int(np.argmin(v))
+            if v[i] < best_value:
+                best_value, best = float(v[i]), float(zoom[i])
+            lo, hi = zoom[max(i - 1, 0)], zoom[min(i + 1, 200)]
+    return best_value, np.array([best])
+
+
+def dense_reference(problem, task, topology, samples=DENSE_SAMPLES, metric="energy_elec_J") -> float:
+    """The lowest exact value at ``samples`` per period that the brute force finds: its basins on the
+    256-sample model (``brute_force``, and for the SEA also ``sea_notch_scan``), then Nelder–Mead
+    (scipy) on the ``samples`` model from the best of them."""
+    from scipy.optimize import minimize
+
+    candidates = [brute_force(problem, task, topology, metric)]
+    if topology == "sea":
+        candidates.append(sea_notch_scan(problem, task, metric))
+    _, coords = min(candidates, key=lambda c: c[0])
+    bounds = {"pea": [(0.0, 100.0), (-math.pi, math.pi)], "sea": [(-1.0, 3.0)],
+              "spea": [(0.0, 100.0), (-math.pi, math.pi), (-1.0, 3.0)]}[topology]
+    lo, hi = np.array(bounds).T
+
+    def value(x):
+        x = np.clip(x, lo, hi)
+        return float(exact_values(problem, task, _to_variables(topology, [np.array([v]) for v in x]), metric,
+                                  samples)[0])
+
+    result = minimize(value, coords, method="Nelder-Mead", bounds=bounds,
+                      options={"xatol": 1e-7, "fatol": 1e-12, "maxfev": 300, "adaptive": True})
+    return min(value(coords), float(result.fun))

@@ -24,11 +24,10 @@ from spring_opt.sweep import (MAP_CSV, MAP_JSON, Progress, TopologyMap, chains, 
 from spring_opt.threshold import pea_sea_threshold
 from cli_runner import run
 
-#: Map values against design(): the map runs design's own optimiser with one more start (the chain
-#: neighbour's optimum), so a cell agrees with design() to the exact polish's stopping test (relative
-#: steps of 1e-5 in the variables, i.e. ~1e-9 in energy near the optimum; measured ≤ 8e-9), unless the
-#: extra start finds a better basin, which is allowed (the map may only be lower).
-MAP_RTOL = 1e-6
+#: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
+#: design.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative
+#: (issue 12; measured ≤ 3.5e-4 on 11 × 41 cells), either way.
+MAP_RTOL = 1e-3
 
 
 
@@ -192,12 +191,33 @@ def test_small_map_equals_design_cell_by_cell(small_map, problem):
             index = (io_, 0, jf)
             for topo, d in study.designs.items():
                 value = tmap.values[topo][index]
-                assert value <= d.fun * (1 + MAP_RTOL), (topo, offset, freq)
                 assert value == pytest.approx(d.fun, rel=MAP_RTOL), (topo, offset, freq)
             assert tmap.best[index] == study.best
             assert tmap.status["pea"][index].startswith(study.designs["pea"].solver.status)
             runner_up = sorted(d.fun for d in study.designs.values())[1]
-            assert tmap.margin[index] == pytest.approx(runner_up / study.designs[study.best].fun, rel=1e-5)
+            # a ratio of two values, each within MAP_RTOL of design()'s
+            assert tmap.margin[index] == pytest.approx(runner_up / study.designs[study.best].fun, rel=2 * MAP_RTOL)
+
+
+def test_small_map_against_dense_brute_force(small_map, problem):
+    """Issue 12's accuracy: every cell's PEA and SEA within 1e-3 of a dense brute force, both at 4096
+    samples (tests/bruteforce.py)."""
+    from bruteforce import DENSE_SAMPLES, dense_reference
+
+    tmap, _ = small_map
+    for io_, offset in enumerate(SMALL["offsets_deg"]):
+        for jf, freq in enumerate(SMALL["freqs_rad_s"]):
+            task = so.Trajectory.sinusoid(math.radians(offset), math.radians(15.0), freq)
+            for topo in ("pea", "sea"):
+                values = {k: float(v[io_, 0, jf]) for k, v in tmap.designs[topo].items()}
+                theta = values.get("theta_nl_deg")
+                design_values = so.Design.from_values(
+                    topo, k_p=values.get("k_p"), k_s=values.get("k_s"),
+                    theta_nl_rad=None if theta is None else (0.0 if math.isnan(theta) else math.radians(theta)))
+                ours = so.evaluate(design_values, task, problem, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+                best = dense_reference(problem, task, topo)
+                assert ours <= best * (1 + 1e-3), (topo, offset, freq, ours, best)
+                assert best <= ours * (1 + 1e-3), (topo, offset, freq)  # the reference means something
 
 
 def test_small_map_files(small_map):
@@ -445,4 +465,4 @@ def test_larger_map_with_spea_equals_design(problem):
         study = design(task, problem, ("pea", "sea", "spea", "rigid"))
         for topo, d in study.designs.items():
             assert tmap.values[topo][io_, 0, jf] <= d.fun * (1 + MAP_RTOL), (topo, offsets[io_], freqs[jf])
-            assert tmap.values[topo][io_, 0, jf] == pytest.approx(d.fun, rel=1e-4)
+            assert tmap.values[topo][io_, 0, jf] == pytest.approx(d.fun, rel=MAP_RTOL)

@@ -1,0 +1,111 @@
+"""The pieces of issue 12's fast optimiser, each against something independent: the compiled exact
+model against the interpreted one, the motor-reversal kinks against the sampled motor speed, and the
+SEA's narrow notches against a dense scan at 4096 samples."""
+
+import math
+
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt import compiled
+from spring_opt.design import _objective_expressions, design, reversal_compliances
+from spring_opt.metrics import SERIES_NAMES
+from spring_opt.model import exact_samples, period_functions
+
+PROBLEM = so.load_problem()
+
+
+def sinusoid(offset_deg, amplitude_deg, freq_rad_s) -> so.Trajectory:
+    return so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(amplitude_deg), freq_rad_s)
+
+
+def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    fn = _objective_expressions(PROBLEM, "sea", "energy_elec", 1)
+    assert compiled.lookup(fn) is fn  # not in this empty cache: interpreted, nothing compiled
+    assert compiled.ensure_compiled([fn]) == 1
+    assert compiled.ensure_compiled([fn]) == 0  # cached
+    fast = compiled.lookup(fn)
+    assert fast is not fn and fast.is_a("External")
+    rng = np.random.default_rng(3)
+    points = np.vstack([np.zeros(50), np.zeros(50), 10.0 ** rng.uniform(-3, 1, 50)])
+    task = sinusoid(30.0, 15.0, 6.0).parameters()
+    ours, theirs = (np.asarray(f.map(50)(task, points)) for f in (fast, fn))
+    # the same operations in the same order, compiled without -ffast-math: bit for bit
+    np.testing.assert_array_equal(ours, theirs)
+
+
+def test_compiling_can_be_turned_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("SPRING_OPT_COMPILE", "0")
+    fn = _objective_expressions(PROBLEM, "pea", "energy_elec", 1)
+    assert compiled.ensure_compiled([fn]) == 0 and compiled.lookup(fn) is fn
+    assert not list(tmp_path.iterdir())
+
+
+def motor_speed_sign_changes(task, c_s) -> int:
+    """Sign changes over the period of the sampled gearbox-shaft speed q̇ of an SEA."""
+    _, series = period_functions(PROBLEM, task.harmonics, exact_samples(task.harmonics), False)
+    q_d = np.asarray(series(task.parameters(), [0.0, 0.0, c_s]))[SERIES_NAMES.index("gearbox_speed_rad_s")]
+    return int(np.count_nonzero(np.sign(q_d) != np.sign(np.roll(q_d, 1))))
+
+
+@pytest.mark.parametrize("task, count", [((54.0, 15.0, 8.25), 2), ((30.0, 15.0, 6.75), 2), ((60.0, 15.0, 5.0), 2),
+                                         ((0.0, 30.0, 9.0), 0)],
+                         ids=lambda t: "{:g}-{:g}-{:g}".format(*t) if isinstance(t, tuple) else str(t))
+def test_reversal_kinks_are_where_the_motor_speed_zeros_change(task, count):
+    """Independent of the formula: the number of zeros of the sampled q̇ changes across every kink
+    returned (each is returned once on either side, 1e-9 apart) and nowhere between two kinks."""
+    trajectory = sinusoid(*task)
+    c_lo, c_hi = 1e-3, 10.0
+    kinks = reversal_compliances(PROBLEM, trajectory, np.zeros(3), c_lo, c_hi)
+    assert kinks.size == 2 * count  # as found (k_s 0.1-1000 N·m/rad), so that the checks below see some
+    edges = kinks[::2] * (1 + 0.5e-9)  # the kinks, between their two sides
+    for c in edges:
+        assert motor_speed_sign_changes(trajectory, c * (1 - 1e-7)) != motor_speed_sign_changes(trajectory, c * (1 + 1e-7))
+    between = np.concatenate([[c_lo], edges, [c_hi]])
+    for lo, hi in zip(between[:-1], between[1:]):
+        probes = np.geomspace(lo * (1 + 1e-6), hi * (1 - 1e-6), 7)
+        assert len({motor_speed_sign_changes(trajectory, c) for c in probes}) == 1
+
+
+#: SEA tasks whose optimum is a narrow notch at a motor-reversal kink, 0.2–0.7 % wide, that the
+#: smooth NLP and 2 % local scans missed by 0.4–1.8 % (measured 2026-12-15).
+NOTCH_TASKS = [(54.0, 15.0, 8.25), (30.0, 15.0, 6.75), (60.0, 15.0, 5.0), (60.0, 15.0, 4.5)]
+
+
+@pytest.mark.parametrize("task", NOTCH_TASKS, ids=lambda t: "{:g}-{:g}-{:g}".format(*t))
+def test_sea_finds_narrow_notches(task):
+    """design()'s SEA against a dense scan: 4001 log-spaced k_s over the bounds on the 256-sample model,
+    each of its 5 best local minima zoomed three times by 201 points, the best evaluated again at 4096
+    samples; the design too. Issue 12's accuracy: within 1e-3."""
+    trajectory = sinusoid(*task)
+    fn, _ = period_functions(PROBLEM, 1, 256, False)
+
+    def energies(k_s, function=fn):
+        m = k_s.size
+        return np.asarray(function.map(m)(np.tile(trajectory.parameters()[:, None], (1, m)),
+                                          np.vstack([0 * k_s, 0 * k_s, 1 / k_s])))[0]
+
+    k_s = np.geomspace(0.1, 1000.0, 4001)
+    values = energies(k_s)
+    minima = [j for j in range(1, k_s.size - 1) if values[j] <= values[j - 1] and values[j] <= values[j + 1]]
+    best_k, best_value = k_s[int(np.argmin(values))], values.min()
+    for j in sorted(minima, key=lambda j: values[j])[:5]:
+        lo, hi = k_s[j - 1], k_s[j + 1]
+        for _ in range(3):
+            zoom = np.geomspace(lo, hi, 201)
+            v = energies(zoom)
+            i = int(np.argmin(v))
+            if v[i] < best_value:
+                best_k, best_value = zoom[i], v[i]
+            lo, hi = zoom[max(i - 1, 0)], zoom[min(i + 1, 200)]
+    dense, _ = period_functions(PROBLEM, 1, 4096, False)
+    reference = float(energies(np.array([best_k]), dense)[0])
+    ours = so.evaluate(design(trajectory, PROBLEM, ("sea",)).designs["sea"].design, trajectory, PROBLEM,
+                       n_samples=4096).metrics["energy_elec_J"]
+    assert ours <= reference * (1 + 1e-3)
+    assert reference <= ours * (1 + 1e-3)  # the scan means something: measured ≤ 3e-4 above the design
