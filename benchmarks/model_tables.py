@@ -74,19 +74,48 @@ def energy_terms(problem, design, task, n):
     return {k: float(v.sum() * dt) for k, v in terms.items()}
 
 
+def reversal_terms(problem, design, task, n):
+    """The reversal term of the default reading, split as docs/model.md does: the spring's work
+    Σ Δq (T_s⁻ + T_s⁺)/2, the gearbox shaft's friction T_c,l1 Σ abs(Δq) and the gearbox loss Σ (C − 1) W,
+    from the model's own energy_reversal_J with the real and an ideal (η = 1) gearbox."""
+    metrics = so.evaluate(design, task, problem, n).metrics
+    if "energy_reversal_J" not in metrics:
+        return {key: 0.0 for key in REVERSAL_ROWS}
+    energy = metrics["energy_reversal_J"]
+    work = so.evaluate(design, task, problem.replace(eta_tr=1.0), n).metrics["energy_reversal_J"]
+    reversals = 2  # a sinusoid's turning points
+    friction = problem.T_c_l1_Nm * reversals * 2 * problem.T_c_l2_Nm * design.model_variables()[2]
+    return dict(zip(REVERSAL_ROWS, (work - friction, friction, energy - work)))
+
+
+REVERSAL_ROWS = ("reversals: spring's work Σ Δq (T_s⁻ + T_s⁺)/2",
+                 "reversals: gearbox-shaft friction T_c,l1 Σ abs(Δq)",
+                 "reversals: gearbox loss Σ (C − 1) W")
+
+
 def balance_table(problem) -> None:
-    results = {name: energy_terms(problem, d, t, 256) for name, (d, t) in CASES.items()}
+    """Both readings: ``paper`` (net = ∫U I, which falls below the losses by the neglected-step term)
+    and ``quasi_static`` (net = ∫U I + E_r, the reversal terms beside the losses)."""
+    results = {name: energy_terms(problem, d, t, 256) | reversal_terms(problem, d, t, 256)
+               for name, (d, t) in CASES.items()}
     names = list(CASES)
     print("| term [J], N = 256 | " + " | ".join(names) + " |")
     print("|---|" + "---:|" * len(names))
     for key in next(iter(results.values())):
         print(f"| {key} | " + " | ".join(f"{results[n][key]:.4e}" for n in names) + " |")
-    residuals = []
+    nets, paper, quasi = [], [], []
     for n in names:
         t = results[n]
-        values = list(t.values())
-        residuals.append(values[0] - sum(values[1:]))
-    print("| residual (net − all terms) | " + " | ".join(f"{r:.1e}" for r in residuals) + " |")
+        net = t["net electrical energy ∫U I"]
+        losses = sum(v for k, v in t.items() if k != "net electrical energy ∫U I" and not k.startswith(
+            ("neglected", "reversals")))
+        reversal = sum(t[k] for k in REVERSAL_ROWS)
+        nets.append(net + reversal)
+        paper.append(net - losses)
+        quasi.append(net + reversal - losses - t[REVERSAL_ROWS[1]] - t[REVERSAL_ROWS[2]])
+    print("| paper: net ∫U I − dissipations | " + " | ".join(f"{r:.4e}" for r in paper) + " |")
+    print("| quasi_static: net ∫U I + E_r | " + " | ".join(f"{r:.4e}" for r in nets) + " |")
+    print("| quasi_static: net − dissipations (residual) | " + " | ".join(f"{r:.1e}" for r in quasi) + " |")
 
 
 def smooth_table(problem, n=256) -> None:

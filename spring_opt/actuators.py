@@ -34,6 +34,8 @@ class GearboxOutput:
     torque_rate: object    # dT_g/dt [N·m/s], jump-free (Coulomb steps excluded)
     series_spring_torque: object    # T_s [N·m]
     parallel_spring_torque: object  # k_p (θ − θ_nl) [N·m]
+    link_load: object               # T_s without its Coulomb step [N·m], continuous at θ̇ = 0
+    link_load_rate: object          # d(link_load)/dt [N·m/s]
 
 
 def time_derivative(expr, derivatives):
@@ -69,4 +71,45 @@ def gearbox_output(problem: Problem, derivatives, k_p, m_p, c_s, ops) -> Gearbox
     torque = (series_spring + p.J_l1_kg_m2 * q_dd
               + p.T_c_l1_Nm * ops.sign_speed(q_d) + p.nu_l1_Nms_rad * q_d)
     torque_rate = load_rate + p.J_l1_kg_m2 * q_ddd + p.nu_l1_Nms_rad * q_dd
-    return GearboxOutput(q_d, q_dd, q_ddd, torque, torque_rate, series_spring, parallel_spring)
+    return GearboxOutput(q_d, q_dd, q_ddd, torque, torque_rate, series_spring, parallel_spring, link_load,
+                         load_rate)
+
+
+def _next(row):
+    """The row shifted by one sample, cyclically: x_{i+1} (1×N)."""
+    return ca.horzcat(row[:, 1:], row[:, :1])
+
+
+def reversal_intervals(link_speed):
+    """1 on the sample intervals [t_i, t_i+1] where sign θ̇ changes (a reversal of the link), else 0."""
+    return ca.sign(_next(link_speed)) != ca.sign(link_speed)
+
+
+def reversal_work(problem: Problem, link_speed, link_load, link_load_rate, c_s, dt):
+    """Work W_r [J] the gearbox output does at each reversal of the link, one entry per sample
+    interval [t_i, t_i+1] (0 where θ̇ keeps its sign): docs/model.md, "Reversals of the link".
+
+    At a zero of θ̇ the Coulomb term steps T_s by ΔT_s = T_c,l2 (sign θ̇_i+1 − sign θ̇_i) while the link
+    stands, so the gearbox output moves by Δq = c_s ΔT_s (eq. 8) quasi-statically and does
+    W_r = Δq (T_s⁻ + T_s⁺)/2 on the spring plus T_c,l1 |Δq| against its own Coulomb friction. The
+    reversals depend on the task only, so W_r is affine in c_s and, through the load, in (k_p, m_p).
+
+    The load at the reversal is the running rectangle sum of the sampled d(load)/dt up to the cell
+    boundary between t_i and t_i+1, moved to the zero of θ̇ (at the fraction α of the interval, by linear
+    interpolation of θ̇) as the jump correction of the exact integrator moves it; the constant of the
+    running sum puts it on the sampled load. On these terms the spring's work at the reversals is
+    exactly minus the model's own c_s T_c,l2 ∫ sign(θ̇) d(load)/dt, so the energy balance closes to
+    round-off at any number of samples.
+    """
+    p = problem
+    speed_next, rate_next = _next(link_speed), _next(link_load_rate)
+    sign, sign_next = ca.sign(link_speed), ca.sign(speed_next)
+    reverses = reversal_intervals(link_speed)
+    alpha = ca.if_else(reverses, link_speed / ca.if_else(reverses, link_speed - speed_next, 1), 0.5)
+    running = dt * ca.cumsum(link_load_rate, 1)                             # ∫ d(load)/dt to t_i + dt/2
+    boundary_load = running + ca.sum2(0.5 * (link_load + _next(link_load)) - running) / link_load.numel()
+    load = boundary_load + (alpha - 0.5) * dt * 0.5 * (link_load_rate + rate_next)   # at θ̇ = 0
+    step = p.T_c_l2_Nm * (sign_next - sign)                                 # ΔT_s
+    mean_torque = load + 0.5 * p.T_c_l2_Nm * (sign + sign_next)             # (T_s⁻ + T_s⁺)/2
+    deflection = c_s * step                                                 # Δq
+    return deflection * mean_torque + p.T_c_l1_Nm * ca.fabs(deflection)

@@ -37,3 +37,11 @@ def drive(problem: Problem, out: GearboxOutput, ops, gear_ratio=None) -> MotorSt
                     + p.nu_m_Nms_rad * n * out.acceleration) / p.k_t_Nm_A
     voltage = p.L_H * current_rate + p.R_ohm * current + p.k_t_Nm_A * speed            # eq. (13), k_b = k_t
     return MotorState(mech_power, speed, current, voltage, voltage * current)
+
+
+def reversal_energy(problem: Problem, work, period_s, ops):
+    """Energy [J] the motor delivers for gearbox-output work ``work`` done while the link stands at a
+    reversal (actuators.reversal_work): W passes the gearbox like any other work, E_r = C·W with
+    C = 1/η_tr for W > 0 and η_tr for W < 0 (eq. 3). The switch sees W as the mean power W/T over the
+    period, so the smooth model's power width applies to it."""
+    return ops.switch_power(work / period_s, 1.0 / problem.eta_tr, problem.eta_tr) * work

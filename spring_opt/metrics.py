@@ -13,7 +13,8 @@ import casadi as ca
 SERIES_NAMES = (
     "elec_power_W", "mech_power_W", "current_A", "voltage_V", "motor_speed_rad_s",
     "gearbox_torque_Nm", "series_spring_torque_Nm", "parallel_spring_torque_Nm",
-    "link_speed_rad_s", "gearbox_speed_rad_s",
+    "link_speed_rad_s", "gearbox_speed_rad_s", "link_load_Nm",
+    "link_load_rate_Nm_s",
 )
 
 #: Period metrics, in this order.
@@ -21,11 +22,18 @@ METRIC_NAMES = (
     "energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
     "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s",
     "gearbox_torque_peak_Nm", "series_spring_torque_peak_Nm", "parallel_spring_torque_peak_Nm",
+    "energy_reversal_J",
 )
 
 
-def period_metrics(rows: dict, period_s, ops) -> dict:
-    """Metrics of one period from 1×N rows named as SERIES_NAMES; ``ops`` smooths max(P, 0)."""
+def period_metrics(rows: dict, period_s, ops, reversal=None) -> dict:
+    """Metrics of one period from 1×N rows named as SERIES_NAMES; ``ops`` smooths max(P, 0).
+
+    ``reversal``: (W_r, E_r), the 1×N rows of the gearbox-output work [J] at the link's reversals and
+    the motor energy [J] it takes (actuators.reversal_work, drive.reversal_energy), added to the three
+    energies with their own rules (docs/model.md, "Reversals of the link"); None adds nothing (the
+    ``paper`` reading, and every actuator without a series spring).
+    """
     n = rows["elec_power_W"].numel()
     dt = period_s / n
 
@@ -34,10 +42,17 @@ def period_metrics(rows: dict, period_s, ops) -> dict:
     def peak(row):
         return ca.mmax(ca.fabs(row))
 
+    work, energy = reversal if reversal is not None else (ca.DM.zeros(1, 1), ca.DM.zeros(1, 1))
+
+    def positive_sum(row):
+        """Σ max(E, 0) of energies [J]: E where the mean power E/T is positive (the smooth model blends
+        E and 0, which leaves a vanishing term at 0 exactly)."""
+        return ca.sum2(ops.switch_power(row / period_s, row, 0))
+
     return {
-        "energy_elec_J": integral(rows["elec_power_W"]),
-        "energy_elec_noregen_J": integral(ops.positive_part(rows["elec_power_W"])),
-        "energy_mech_J": integral(ops.positive_part(rows["mech_power_W"])),
+        "energy_elec_J": integral(rows["elec_power_W"]) + ca.sum2(energy),
+        "energy_elec_noregen_J": integral(ops.positive_part(rows["elec_power_W"])) + positive_sum(energy),
+        "energy_mech_J": integral(ops.positive_part(rows["mech_power_W"])) + positive_sum(work),
         "peak_mech_power_W": peak(rows["mech_power_W"]),
         "current_rms_A": ca.sqrt(integral(rows["current_A"] ** 2) / period_s),
         "current_peak_A": peak(rows["current_A"]),
@@ -46,4 +61,5 @@ def period_metrics(rows: dict, period_s, ops) -> dict:
         "gearbox_torque_peak_Nm": peak(rows["gearbox_torque_Nm"]),
         "series_spring_torque_peak_Nm": peak(rows["series_spring_torque_Nm"]),
         "parallel_spring_torque_peak_Nm": peak(rows["parallel_spring_torque_Nm"]),
+        "energy_reversal_J": ca.sum2(energy),
     }

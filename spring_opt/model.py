@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .actuators import gearbox_output
-from .drive import drive
+from .actuators import gearbox_output, reversal_work
+from .drive import drive, reversal_energy
 from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
@@ -43,7 +43,7 @@ def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
     motor = drive(problem, out, ops, gear_ratio=variables[3] if variables.numel() == 4 else None)
     return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
                       out.torque, out.series_spring_torque, out.parallel_spring_torque,
-                      derivatives[1], out.speed)
+                      derivatives[1], out.speed, out.link_load, out.link_load_rate)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,13 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
                                          ca.repmat(widths, 1, n_samples))
     series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
     period_s = 2 * math.pi / traj[0]
-    metrics = period_metrics(series, period_s, ops)
+    reversal = None
+    if problem.sea_reversal == "quasi_static" and structure[2]:  # a series spring: docs/model.md
+        link_speed = series["link_speed_rad_s"]
+        work = reversal_work(problem, link_speed, series["link_load_Nm"], series["link_load_rate_Nm_s"],
+                             variables[2], period_s / n_samples)
+        reversal = (work, reversal_energy(problem, work, period_s, ops))
+    metrics = period_metrics(series, period_s, ops, reversal)
     return SymbolicPeriod(traj, variables, widths, series, metrics)
 
 
@@ -124,7 +130,7 @@ class Evaluation:
 
     def to_dict(self) -> dict:
         return {"topology": self.design.topology, "design": self.design.to_dict(),
-                "task": self.task.to_dict(), "problem": self.problem.name, "metrics": self.metrics}
+                "task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(), "metrics": self.metrics}
 
 
 def metrics_dict(design: Design, values) -> dict:
@@ -135,6 +141,7 @@ def metrics_dict(design: Design, values) -> dict:
         metrics["series_spring_deflection_peak_rad"] = metrics["series_spring_torque_peak_Nm"] / design.k_s
     else:
         del metrics["series_spring_torque_peak_Nm"]
+        metrics.pop("energy_reversal_J", None)  # absent from the closed loop's own metrics
     if design.topology in ("pea", "spea"):
         metrics["parallel_spring_deflection_peak_rad"] = (
             metrics["parallel_spring_torque_peak_Nm"] / design.k_p if design.k_p > 0 else None)

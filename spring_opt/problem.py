@@ -40,6 +40,13 @@ _SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
 }
 _TOP_LEVEL = {"name", "description"}
 
+#: Readings of the SEA/SPEA link reversals (docs/model.md, "Reversals of the link"): the first is the
+#: default. ``quasi_static``: the gearbox output makes the spring's Coulomb step while the link stands,
+#: and that work is paid; ``paper``: the printed approximation, without it.
+SEA_REVERSALS = ("quasi_static", "paper")
+#: Optional section [model]: key -> (field name, allowed values, default).
+_MODEL_KEYS = {"sea_reversal": ("sea_reversal", SEA_REVERSALS, SEA_REVERSALS[0])}
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -66,6 +73,7 @@ class Problem:
     I_nl_A: float
     omega_nl_rpm: float
     U_supply_V: float
+    sea_reversal: str = SEA_REVERSALS[0]  # [model] reading of the link reversals (SEA_REVERSALS)
 
     @property
     def Mgl_Nm(self) -> float:
@@ -92,7 +100,19 @@ class Problem:
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
         for field_name, rule in _SCHEMA.values():
             _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+        for field_name, allowed, _ in _MODEL_KEYS.values():
+            _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
         return Problem(**data)
+
+    def model_dict(self) -> dict:
+        """The model reading, for JSON output beside the problem's name."""
+        return {key: getattr(self, field_name) for key, (field_name, _, _) in _MODEL_KEYS.items()}
+
+
+def _check_choice(value, allowed: tuple[str, ...], where: str) -> str:
+    if value not in allowed:
+        raise SpringOptError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
+    return value
 
 
 def _check_value(value, rule: str, where: str) -> float:
@@ -114,9 +134,9 @@ def problem_from_dict(data: dict, source: str) -> Problem:
     """Validate a parsed problem file (``source`` names it in messages) and build a Problem."""
     sections = {s for s, _ in _SCHEMA}
     for key in data:
-        if key not in sections and key not in _TOP_LEVEL:
+        if key not in sections and key not in _TOP_LEVEL and key != "model":
             raise SpringOptError(f"{source}: unknown key '{key}'")
-    values: dict[str, float] = {}
+    values: dict[str, float | str] = {}
     for section in sorted(sections):
         table = data.get(section)
         if table is None:
@@ -132,6 +152,14 @@ def problem_from_dict(data: dict, source: str) -> Problem:
                 raise SpringOptError(f"{source}: missing key '{section}.{key}'")
             field_name, rule = _SCHEMA[(section, key)]
             values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise SpringOptError(f"{source}: 'model' must be a table [model]")
+    for key in model:
+        if key not in _MODEL_KEYS:
+            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
+    for key, (field_name, allowed, default) in _MODEL_KEYS.items():
+        values[field_name] = _check_choice(model.get(key, default), allowed, f"{source}: model.{key}")
     name = data.get("name", Path(source).stem)
     description = data.get("description", "")
     for key, text in (("name", name), ("description", description)):

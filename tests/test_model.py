@@ -162,8 +162,22 @@ def test_metric_consistency(problem, design, trajectory):
 
 # --- energy balance ----------------------------------------------------------------------------------
 
-def energy_terms(problem, design, trajectory, n_samples):
-    """Net electrical energy and every loss, from the time-series rows and the trajectory samples.
+def jump_corrected_weights(switching_rows):
+    """The exact integrator's jump correction written out (docs/model.md, "Sampling and quadrature"):
+    on an interval where a switching row changes sign at the fraction α, sample i's value holds for α·dt,
+    i.e. weight (α − ½) on (f_i − f_i+1); two rows crossing in one interval share their mean α."""
+    count, alpha_sum = 0, 0
+    for row in switching_rows:
+        nxt = np.roll(row, -1)
+        crosses = row * nxt < 0
+        count = count + crosses
+        alpha_sum = alpha_sum + np.where(crosses, row / np.where(crosses, row - nxt, 1), 0)
+    return np.where(count > 0, alpha_sum / np.maximum(count, 1) - 0.5, 0)
+
+
+def energy_terms(problem, design, trajectory, n_samples, corrected=False):
+    """Net electrical energy and every loss, from the time-series rows and the trajectory samples, by the
+    rectangle rule (``corrected``: with the exact integrator's jump correction).
 
     ∫ U I = ∫ R I² + L∫ I İ + ∫ k_t θ̇_m I, and k_t θ̇_m I = θ̇_m T_m + ν_m θ̇_m²,
     θ̇_m T_m = J_mt n² q̇ q̈ + P_mech + (C − 1) P_mech, and P_mech = T_g q̇ splits into friction at q̇
@@ -181,8 +195,10 @@ def energy_terms(problem, design, trajectory, n_samples):
     c = np.where(mech_power > 0, 1 / problem.eta_tr, problem.eta_tr)                       # eq. (3)
     inductive_voltage = rows["voltage_V"] - problem.R_ohm * current - problem.k_t_Nm_A * rows["motor_speed_rad_s"]
 
+    weights = jump_corrected_weights((link_speed, shaft_speed)) if corrected else 0
+
     def integral(values):
-        return float(np.sum(values) * dt)
+        return float((np.sum(values) + np.sum(weights * (values - np.roll(values, -1)))) * dt)
 
     return {
         "elec": integral(rows["elec_power_W"]),
@@ -274,6 +290,187 @@ def test_coulomb_deflection_term_size(problem):
     assert no_step["coulomb_deflection"] == 0.0
 
 
+# --- reversals of the link (docs/model.md, "Reversals of the link") --------------------------------
+
+def reversal_work(problem, design, trajectory, n_samples):
+    """W_r per sample interval, written out in numpy from the trajectory samples: at a change of
+    sign(θ̇) between samples i and i+1, ΔT_s = T_c,l2 Δsign and Δq = c_s ΔT_s, and
+    W = Δq (load_r + T_c,l2 (s_i + s_i+1)/2) + T_c,l1 |Δq|, with load_r the running rectangle sum of
+    d(load)/dt at the cell boundary, put on the sampled load, and moved to the zero of θ̇."""
+    d = sample_numeric(trajectory, n_samples)
+    dt = trajectory.period_s / n_samples
+    c_s = design.model_variables()[2]
+    load, rate = link_load_and_rate(problem, design, d)
+    speed, speed_next = d[1], np.roll(d[1], -1)
+    s, s_next = np.sign(speed), np.sign(speed_next)
+    running = dt * np.cumsum(rate)
+    boundary = running + np.mean(0.5 * (load + np.roll(load, -1)) - running)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        alpha = np.where(s != s_next, speed / (speed - speed_next), 0.5)
+    load_r = boundary + (alpha - 0.5) * dt * 0.5 * (rate + np.roll(rate, -1))
+    deflection = c_s * problem.T_c_l2_Nm * (s_next - s)
+    return deflection * (load_r + 0.5 * problem.T_c_l2_Nm * (s + s_next)) + problem.T_c_l1_Nm * np.abs(deflection)
+
+
+def gearbox_factor(problem, work):
+    return np.where(work > 0, 1 / problem.eta_tr, problem.eta_tr)  # eq. (3) on the reversal's work
+
+
+def two_harmonics():
+    """An asymmetric periodic task (harmonics 1 and 2): its reversals fall off the cell boundaries."""
+    return so.Trajectory(4.0, deg(10), (deg(3.0), deg(-2.0)), (deg(15.0), deg(4.0)))
+
+
+REVERSAL_CASES = {
+    "sea-antires-0deg-7": CASES["sea-antires-0deg-7"],
+    "sea-30deg-5": CASES["sea-30deg-5"],
+    "sea-stiff-10deg-12": CASES["sea-stiff-10deg-12"],
+    "sea-soft-45deg-3": (sea(0.5), task(45, 3, 25)),
+    "spea-30deg-5": CASES["spea-30deg-5"],
+    "spea-60deg-8": (spea(2.0, 8.0, 70.0), task(60, 8, 10)),
+}
+reversal_params = pytest.mark.parametrize(("design", "trajectory"), list(REVERSAL_CASES.values()),
+                                          ids=list(REVERSAL_CASES))
+
+
+def reversal_balance(problem, design, trajectory, n_samples, corrected=False):
+    """(net, Σ dissipations) per period on the samples: the rectangle rule of the rows (whose
+    pointwise decomposition test_energy_balance_closes checks) plus the model's reversal energy on the
+    net side, and its gearbox loss (C − 1) W and gearbox-shaft friction T_c,l1 |Δq| on the other."""
+    t = energy_terms(problem, design, trajectory, n_samples, corrected)
+    m = so.evaluate(design, trajectory, problem, n_samples).metrics
+    work = reversal_work(problem, design, trajectory, n_samples)
+    c_s = design.model_variables()[2]
+    moves = c_s * problem.T_c_l2_Nm * np.abs(np.sign(np.roll(trajectory_speed(trajectory, n_samples), -1))
+                                           - np.sign(trajectory_speed(trajectory, n_samples)))
+    dissipations = (t["copper"] + t["motor_viscous"] + t["shaft_friction"] + t["link_friction"] + t["gearbox"]
+                    + t["inductance"] + np.sum((gearbox_factor(problem, work) - 1) * work)
+                    + problem.T_c_l1_Nm * np.sum(moves))
+    return t["elec"] + m.get("energy_reversal_J", 0.0), dissipations, m, work
+
+
+def trajectory_speed(trajectory, n_samples):
+    return sample_numeric(trajectory, n_samples)[1]
+
+
+@pytest.mark.parametrize("n_samples", [64, 256])
+@reversal_params
+def test_reversal_term_written_out(problem, design, trajectory, n_samples):
+    """The model's reversal energy is Σ C W over the reversals of the numpy version, and it is the
+    whole difference between the two readings of the net electrical energy."""
+    _, _, m, work = reversal_balance(problem, design, trajectory, n_samples)
+    paper = so.evaluate(design, trajectory, problem.replace(sea_reversal="paper"), n_samples).metrics
+    assert np.count_nonzero(work) == 2  # one rise and one fall per period
+    assert m["energy_reversal_J"] == pytest.approx(np.sum(gearbox_factor(problem, work) * work), rel=1e-12)
+    assert m["energy_elec_J"] - paper["energy_elec_J"] == pytest.approx(m["energy_reversal_J"], rel=1e-12)
+    positive = np.maximum(gearbox_factor(problem, work) * work, 0).sum()
+    assert m["energy_elec_noregen_J"] - paper["energy_elec_noregen_J"] == pytest.approx(positive, rel=1e-12)
+    assert m["energy_mech_J"] - paper["energy_mech_J"] == pytest.approx(np.maximum(work, 0).sum(), rel=1e-12)
+    for peak in ("peak_mech_power_W", "current_peak_A", "voltage_peak_V", "current_rms_A"):
+        assert m[peak] == paper[peak]  # the move has no duration: peaks and RMS unchanged
+
+
+@pytest.mark.parametrize("n_samples", [64, 256])
+@reversal_params
+def test_energy_balance_closes_with_the_reversal_term(problem, design, trajectory, n_samples):
+    """Net energy = Σ dissipations: the spring's work at the reversals is minus the model's
+    c_s T_c,l2 ∫ sign(θ̇) d(load)/dt. On a sinusoid the reversals sit on cell boundaries of the midpoint
+    grid and the running sum of d(load)/dt is the rectangle rule's own, so the identity is discrete:
+    measured ≤ 3e-16 relative."""
+    net, dissipations, _, _ = reversal_balance(problem, design, trajectory, n_samples)
+    assert abs(net - dissipations) <= 1e-12 * net
+
+
+def test_energy_balance_with_the_reversal_term_on_two_harmonics(problem):
+    """Off the cell boundaries the reversal's load is moved to the zero of θ̇ as the exact integrator
+    moves the jumps, so the balance is taken with that integrator (the model's own, whose net is
+    ``energy_elec_J``). It also corrects the smooth c_s T_c,l2 sign(θ̇) d(load)/dt where q̇ crosses zero,
+    which the reversals do not see: the balance closes to that second-order term, not to round-off."""
+    residuals = []
+    for n_samples in (256, 1024):
+        for design in (sea(4.0), spea(3.0, 5.0, 20.0)):
+            net, dissipations, m, _ = reversal_balance(problem, design, two_harmonics(), n_samples, True)
+            assert net == pytest.approx(m["energy_elec_J"], rel=1e-12)  # the model's integrator, written out
+            residuals.append(abs(net - dissipations) / net)
+    residuals = np.array(residuals).reshape(2, 2)
+    # measured 7.8e-5 (SEA) and 5.5e-6 (SPEA) of the net at N = 256, 2.4e-6 and 2.3e-7 at 1024
+    assert np.all(residuals[0] < 2e-4), residuals
+    assert np.all(residuals[1] < residuals[0] / 8), residuals  # second order: ÷16 expected per ×4 in N
+
+
+@pytest.mark.parametrize("k_s", [0.3, 1.0, 3.0, 10.0, 30.0, 300.0])
+@pytest.mark.parametrize("offset_deg, freq", [(0, 7), (30, 6), (50, 3), (10, 12)])
+def test_net_energy_never_below_the_losses(problem, k_s, offset_deg, freq):
+    """quasi_static: net − Σ dissipations ≥ −1e-12 J everywhere (here it is round-off)."""
+    net, dissipations, _, _ = reversal_balance(problem, sea(k_s), task(offset_deg, freq), 256)
+    assert net - dissipations >= -1e-12
+
+
+def test_paper_reading_falls_below_its_losses(problem):
+    """The defect the reversal term mends: without it (``paper``), the SEA at its antiresonance
+    (k_s = 4, 0°, 7 rad/s) draws 0.115 J less than it dissipates (docs/model.md)."""
+    design, trajectory = CASES["sea-antires-0deg-7"]
+    t = energy_terms(problem, design, trajectory, 256)
+    losses = t["copper"] + t["motor_viscous"] + t["shaft_friction"] + t["link_friction"] + t["gearbox"]
+    assert t["elec"] - losses - t["inductance"] == pytest.approx(-0.1147, abs=5e-4)  # the 4 digits quoted
+
+
+@pytest.mark.parametrize("offset_deg, freq, k_s", [(0, 7, 4.0), (30, 6, 2.04), (50, 6, 3.18), (20, 2, 1.0)])
+def test_reversal_closed_form_on_a_sinusoid(problem, offset_deg, freq, k_s):
+    """θ = θ_o + θ_a sin ωt reverses at θ_o ± θ_a (θ̈ = ∓θ_a ω²):
+    W_top + W_bot = −2 c_s T_c,l2 (load(top) − load(bottom)) + 4 T_c,l1 T_c,l2 c_s, and the energy is
+    C(W_top) W_top + C(W_bot) W_bot. With η = 1 the model's reversal energy is the sum itself."""
+    trajectory = task(offset_deg, freq)
+    a, o, w, c_s = trajectory.amplitude_rad, trajectory.offset_rad, freq, 1 / k_s
+    p = problem
+
+    def load(theta, theta_dd):
+        return p.J_l2_kg_m2 * theta_dd + p.Mgl_Nm * math.sin(theta)
+
+    w_top = -2 * c_s * p.T_c_l2_Nm * load(o + a, -a * w**2) + 2 * c_s * p.T_c_l1_Nm * p.T_c_l2_Nm
+    w_bot = 2 * c_s * p.T_c_l2_Nm * load(o - a, a * w**2) + 2 * c_s * p.T_c_l1_Nm * p.T_c_l2_Nm
+    assert w_top + w_bot == pytest.approx(
+        -2 * c_s * p.T_c_l2_Nm * (load(o + a, -a * w**2) - load(o - a, a * w**2))
+        + 4 * p.T_c_l1_Nm * p.T_c_l2_Nm * c_s, rel=1e-14)
+    ideal = so.evaluate(sea(k_s), trajectory, p.replace(eta_tr=1.0)).metrics["energy_reversal_J"]
+    real = so.evaluate(sea(k_s), trajectory, p).metrics["energy_reversal_J"]
+    expected = float(np.sum(gearbox_factor(p, np.array([w_top, w_bot])) * np.array([w_top, w_bot])))
+    # The model's load at the reversal is the running rectangle sum of d(load)/dt, second order in
+    # 1/N: measured ≤ 4e-5 relative at N = 256 against the closed form.
+    assert ideal == pytest.approx(w_top + w_bot, rel=1e-4)
+    assert real == pytest.approx(expected, rel=1e-4)
+
+
+#: Values of the current code before the reversal term (main 7e0bfdb), pinned at full precision: the
+#: ``paper`` reading must keep them (energy_elec, energy_elec_noregen, energy_mech, current_rms).
+PAPER_PINNED = {
+    "sea-ks4-0deg-7": (sea(4.0), task(0, 7.0),
+                       (0.1980267448654667, 0.20762524918472414, 0.11621647245133734, 0.15000636179728855)),
+    "sea-ks2-30deg-6": (sea(2.0), task(30, 6.0),
+                        (0.45092156822223084, 0.5467932132404344, 0.26475499125007107, 0.33402731575805783)),
+    "spea-40deg-5": (spea(3.0, 5.0, 20.0), task(40, 5.0),
+                     (7.224957222119012, 10.390781512285718, 6.5793051691131526, 0.7107945258341393)),
+    "sea-two-harmonics": (sea(6.0), two_harmonics(),
+                          (1.204304387111156, 1.3440329676424503, 0.9140904386334651, 0.15510445975585666)),
+}
+
+
+@pytest.mark.parametrize("design, trajectory, values", list(PAPER_PINNED.values()), ids=list(PAPER_PINNED))
+def test_paper_reading_keeps_the_values_before_the_reversal_term(problem, design, trajectory, values):
+    m = so.evaluate(design, trajectory, problem.replace(sea_reversal="paper")).metrics
+    names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
+    assert [m[n] for n in names] == pytest.approx(values, rel=1e-12)  # the same arithmetic: round-off
+    assert m["energy_reversal_J"] == 0.0
+
+
+def test_reversal_term_absent_without_a_series_spring_or_link_coulomb(problem):
+    trajectory = task(30, 6)
+    for design in (pea(6.0, 17.3), rigid()):
+        assert "energy_reversal_J" not in so.evaluate(design, trajectory, problem).metrics
+    no_coulomb = problem.replace(T_c_l2_Nm=0.0)
+    assert so.evaluate(sea(4.0), trajectory, no_coulomb).metrics["energy_reversal_J"] == 0.0
+
+
 # --- smooth model -> exact model ---------------------------------------------------------------------
 
 SMOOTH_SAMPLES = 256
@@ -291,6 +488,15 @@ def rectangle_metrics(rows: dict, period_s: float) -> np.ndarray:
     ])
 
 
+def reversal_terms(problem, design, trajectory, n_samples):
+    """What the reversal term adds to each exact metric: the default reading less the paper's (the rows
+    have no reversal term, so the rectangle rule of the rows does not see it)."""
+    metrics_fn, _ = period_functions(problem, trajectory.harmonics, n_samples, False)
+    paper_fn, _ = period_functions(problem.replace(sea_reversal="paper"), trajectory.harmonics, n_samples, False)
+    args = (trajectory.parameters(), design.model_variables())
+    return np.asarray(metrics_fn(*args)).ravel() - np.asarray(paper_fn(*args)).ravel()
+
+
 @case_params
 def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory):
     metrics_fn, series_fn = period_functions(problem, trajectory.harmonics, SMOOTH_SAMPLES, True)
@@ -298,6 +504,7 @@ def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory)
     exact = rectangle_metrics(so.time_series(design, trajectory, problem, SMOOTH_SAMPLES), trajectory.period_s)
     names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
     index = [so.metrics.METRIC_NAMES.index(name) for name in names]
+    exact += reversal_terms(problem, design, trajectory, SMOOTH_SAMPLES)[index]
     errors = []
     for width in WIDTHS:
         smooth = np.asarray(metrics_fn(params, variables, [width, width])).ravel()[index]

@@ -203,3 +203,39 @@ def test_derived_values(problem):
     assert problem.J_l_kg_m2 == pytest.approx(1.31e-4 + 0.157, rel=1e-15)
     omega_nl = 6690 * 2 * math.pi / 60
     assert problem.nu_m_Nms_rad == pytest.approx(0.0683 * 0.070 / omega_nl, rel=1e-14)  # eq. (14)
+
+
+# --- the model reading, [model] sea_reversal ---------------------------------------------------------
+
+def test_sea_reversal_default_and_from_file(tmp_path, problem):
+    assert problem.sea_reversal == "quasi_static"
+    data = shipped_data()
+    del data["model"]
+    path = tmp_path / "no_model.toml"
+    path.write_text(to_toml(data), encoding="utf-8")
+    assert load_problem(path) == problem  # the section is optional: the default reading
+    data["model"] = {"sea_reversal": "paper"}
+    path.write_text(to_toml(data), encoding="utf-8")
+    assert load_problem(path) == problem.replace(sea_reversal="paper")
+    assert load_problem(path).model_dict() == {"sea_reversal": "paper"}
+
+
+@pytest.mark.parametrize("model, names", [
+    ({"sea_reversal": "exact"}, ("model.sea_reversal", "quasi_static, paper", "'exact'")),
+    ({"sea_reversal": 1}, ("model.sea_reversal", "quasi_static, paper")),
+    ({"reversal": "paper"}, ("unknown key 'model.reversal'",)),
+])
+def test_bad_sea_reversal_is_one_line(tmp_path, model, names):
+    data = shipped_data()
+    data["model"] = model
+    path = tmp_path / "bad.toml"
+    path.write_text(to_toml(data), encoding="utf-8")
+    with pytest.raises(SpringOptError) as info:
+        load_problem(path)
+    assert_one_line_naming(info.value, str(path), *names)
+
+
+def test_replace_checks_the_reading(problem):
+    with pytest.raises(SpringOptError) as info:
+        problem.replace(sea_reversal="quasistatic")
+    assert_one_line_naming(info.value, "sea_reversal", "quasi_static, paper")

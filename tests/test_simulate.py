@@ -326,7 +326,8 @@ def test_cli_json_is_the_api_result():
     assert out["topology"] == "sea" and out["design"] == {"k_s": 4.0}
     assert out["task"] == {"offset_deg": 0.0, "amplitude_deg": 15.0, "freq_rad_s": 7.0}
     api = run("sea-paper", 0, 7)
-    assert set(out["metrics"]) == set(so.evaluate(SEA_PAPER, task(0, 7)).metrics)  # evaluate's names
+    # evaluate's names, but for the inverse model's reversal term: the closed-loop plant makes that move
+    assert set(out["metrics"]) == set(so.evaluate(SEA_PAPER, task(0, 7)).metrics) - {"energy_reversal_J"}
     assert out["metrics"]["energy_elec_J"] == pytest.approx(api.metrics["energy_elec_J"], rel=1e-9)  # same run
     assert out["tracking_rms_deg"] == pytest.approx(math.degrees(api.tracking_rms_rad), rel=1e-9)
     assert out["inverse_dynamics"]["energy_elec_J"] == so.evaluate(SEA_PAPER, task(0, 7)).metrics["energy_elec_J"]

@@ -367,13 +367,14 @@ def test_map_plots(tmp_path, problem, shape):
 
 @pytest.fixture(scope="module")
 def threshold_6():
-    """Offsets 35-70° at 6 rad/s: both crossings (optimal ~53°, rules ~60°) inside."""
-    return pea_sea_threshold(6.0, 15.0, (35.0, 70.0))
+    """Offsets 15-50° at 6 rad/s: both crossings (optimal ~30.8°, rules ~34.0° with the default
+    quasi_static reading of the link reversals) inside."""
+    return pea_sea_threshold(6.0, 15.0, (15.0, 50.0))
 
 
 def test_threshold_root_agrees_with_a_scan_of_design(threshold_6, problem):
     root = threshold_6.optimal.threshold_deg
-    assert threshold_6.optimal.verdict == "crossing" and 35 < root < 70
+    assert threshold_6.optimal.verdict == "crossing" and 15 < root < 50
 
     def difference(offset_deg):
         study = design(so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(15), 6.0), problem,
@@ -412,13 +413,13 @@ def test_threshold_no_crossing(freq, verdict):
 
 
 def test_threshold_command(threshold_6):
-    result = run(["threshold", "--freq", "6", "--offset-range", "35:70", "--json"])
+    result = run(["threshold", "--freq", "6", "--offset-range", "15:50", "--json"])
     assert result.exit_code == 0, result.stderr
     out = json.loads(result.stdout)
     assert out["optimal"]["threshold_deg"] == pytest.approx(threshold_6.optimal.threshold_deg, abs=1e-9)
     assert out["rules"]["threshold_deg"] == pytest.approx(threshold_6.rules.threshold_deg, abs=1e-9)
     assert out["paper_threshold_deg"] == 36.0 and out["metric"] == "energy_elec_J"
-    text = run(["threshold", "--freq", "6", "--offset-range", "35:70"]).stdout
+    text = run(["threshold", "--freq", "6", "--offset-range", "15:50"]).stdout
     assert f"above {threshold_6.optimal.threshold_deg:.2f} deg" in text and "36 deg" in text
     assert "paper's tuning rules" in text
 
