@@ -19,7 +19,7 @@ from .model import evaluate as evaluate_design
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
-from .problem import load_problem
+from .problem import SEA_REVERSALS, load_problem
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
@@ -139,8 +139,29 @@ def _task_json(out: dict, fit) -> dict:
 
 
 def _problem_option(f):
+    """--problem FILE and --sea-reversal READING; the command receives ``problem`` (a Problem)."""
+
+    @functools.wraps(f)
+    def wrapper(*args, problem_file, sea_reversal, **kwargs):
+        problem = load_problem(problem_file)
+        if sea_reversal is not None:
+            problem = problem.replace(sea_reversal=sea_reversal)
+        return f(*args, problem=problem, **kwargs)
+
+    wrapper = click.option(
+        "--sea-reversal", type=click.Choice(SEA_REVERSALS), default=None,
+        help="Reading of the SEA/SPEA link reversals: quasi_static (the gearbox output pays for the "
+             "spring's Coulomb step) or paper (the printed approximation)  [default: the problem "
+             "file's, else quasi_static]; docs/model.md.")(wrapper)
     return click.option("--problem", "problem_file", default=None, metavar="FILE",
-                        help="Problem TOML file (default: the built-in beckerle2017).")(f)
+                        help="Problem TOML file (default: the built-in beckerle2017).")(wrapper)
+
+
+def _problem_text(problem) -> str:
+    """The problem's name, and its model reading where that is not the default."""
+    if problem.sea_reversal == SEA_REVERSALS[0]:
+        return problem.name
+    return f"{problem.name} (sea_reversal = {problem.sea_reversal})"
 
 
 def _design_options(f):
@@ -233,17 +254,16 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 @_task_options
 @_problem_option
 @_json_option
-def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file, as_json):
+def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
     """Energy, power, current and voltage per period of one design on a task (a sinusoid or a periodic
     trajectory)."""
-    problem = load_problem(problem_file)
     task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
     result = evaluate_design(design, task, problem)
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
-    click.echo(f"{topology.upper()} on {problem.name}: {_task_text(task, fit)}")
+    click.echo(f"{topology.upper()} on {_problem_text(problem)}: {_task_text(task, fit)}")
     _print_table(_metric_rows(result.metrics))
 
 
@@ -251,6 +271,7 @@ _METRIC_LABELS = {
     "energy_elec_J": ("electrical energy (net, regen.)", "J"),
     "energy_elec_noregen_J": ("electrical energy (no regen.)", "J"),
     "energy_mech_J": ("mechanical energy", "J"),
+    "energy_reversal_J": ("  of the net: link reversals", "J"),
     "peak_mech_power_W": ("peak mechanical power", "W"),
     "current_rms_A": ("current RMS", "A"),
     "current_peak_A": ("current peak", "A"),
@@ -266,8 +287,10 @@ _METRIC_LABELS = {
 
 def _metric_rows(metrics: dict) -> list:
     rows = []
-    for key, value in metrics.items():
-        label, unit = _METRIC_LABELS[key]
+    for key, (label, unit) in _METRIC_LABELS.items():
+        if key not in metrics:
+            continue
+        value = metrics[key]
         if unit == "deg" and value is not None:
             value = math.degrees(value)
         rows.append((label, value, unit))
@@ -286,9 +309,8 @@ def _metric_rows(metrics: dict) -> list:
               help="Also give the stiffnesses that put each resonance at this frequency [rad/s].")
 @_problem_option
 @_json_option
-def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_json):
+def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
     """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
-    problem = load_problem(problem_file)
     offset = _radians(offset_deg)
     if not math.isfinite(offset):
         raise SpringOptError("offset must be finite")
@@ -297,7 +319,7 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
     if freq_rad_s is not None and not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
         raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
     nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
-    out = {"problem": problem.name, "offset_deg": offset_deg, "natural": nat.to_dict()}
+    out = {"problem": problem.name, "model": problem.model_dict(), "offset_deg": offset_deg, "natural": nat.to_dict()}
     if theta_nl_deg is not None:
         out["theta_nl_deg"] = theta_nl_deg
     if freq_rad_s is not None:
@@ -312,7 +334,7 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
         _print_json(out)
         return
     n = nat.to_dict()
-    click.echo(f"Natural dynamics on {problem.name} at offset {offset_deg:g} deg")
+    click.echo(f"Natural dynamics on {_problem_text(problem)} at offset {offset_deg:g} deg")
     rows = [("k_p", k_p, "N·m/rad"), ("k_s", k_s, "N·m/rad"),
             ("theta_nl, eq. (7)", n["theta_nl_eq7_deg"], "deg")]
     if theta_nl_deg is not None:
@@ -420,7 +442,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
         _print_json(study.to_dict())
         return
     metric = OBJECTIVES[objective]
-    click.echo(f"One spring per topology for the task set {task_set.name} on {problem.name}, minimising the "
+    click.echo(f"One spring per topology for the task set {task_set.name} on {_problem_text(problem)}, minimising the "
                f"weighted {metric}:")
     for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks):
         click.echo(f"  {name} (weight {weight:.3g}): {_task_text(task)}")
@@ -461,12 +483,11 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
 def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, gear_range,
-           tasks_file, problem_file, as_json, plot_file, **limit_values):
+           tasks_file, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
     from .design import Bounds, design as run_design  # the optimiser loads only when asked for
 
-    problem = load_problem(problem_file)
     if tasks_file is not None and task is not None:
         raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
     if tasks_file is None:
@@ -520,7 +541,7 @@ def _study_json(study) -> dict:
 
 def _print_study(study, plot_file, fit=None) -> None:
     metric = OBJECTIVES[study.objective]
-    click.echo(f"Optimal designs on {study.problem.name}: {_task_text(study.task, fit)}; minimising {metric}")
+    click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
     for d in list(study.designs.values()) + list(study.rules.values()):
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
@@ -573,7 +594,7 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
 @_limit_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem_file, out_dir, workers, resume, scheduler, quiet, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -603,7 +624,6 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     if amplitudes[0] < 0:
         raise SpringOptError(f"--amplitude {amplitude_text}: amplitudes must not be negative")
     topologies = _parse_topologies(topology_text)
-    problem = load_problem(problem_file)
     limits = _limits(problem, **limit_values)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
 
@@ -631,7 +651,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
 
 def _print_map_summary(tmap, out_dir) -> None:
     cells = tmap.done.size
-    click.echo(f"Map of {cells} cells on {tmap.problem.name} ({len(tmap.offsets_deg)} offsets × "
+    click.echo(f"Map of {cells} cells on {_problem_text(tmap.problem)} ({len(tmap.offsets_deg)} offsets × "
                f"{len(tmap.amplitudes_deg)} amplitudes × {len(tmap.freqs_rad_s)} frequencies), minimising "
                f"{tmap.metric}; {tmap.wall_s:.1f} s wall in all.")
     wins = [(t.upper(), int((tmap.best == t).sum())) for t in tmap.topologies]
@@ -659,7 +679,7 @@ def _print_map_summary(tmap, out_dir) -> None:
               help="What is compared (and what the optimal designs minimise).")
 @_problem_option
 @_json_option
-def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, as_json):
+def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
     """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
     paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
     paper's 36°."""
@@ -669,11 +689,11 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
     lo, hi = parse_interval(offset_range, "--offset-range")
     with warnings.catch_warnings():  # a failed solve shows in the scan, not as a traceback
         warnings.simplefilter("ignore", RuntimeWarning)
-        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), load_problem(problem_file), objective)
+        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
     if as_json:
         _print_json(study.to_dict())
         return
-    click.echo(f"PEA against SEA on {study.problem}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
+    click.echo(f"PEA against SEA on {_problem_text(problem)}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
                f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective]}")
     rows = [("optimal designs", study.optimal), ("paper's tuning rules", study.rules)]
     for label, result in rows:
@@ -705,13 +725,12 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
 def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
-                reoptimise, objective, problem_file, as_json, plot_file):
+                reoptimise, objective, problem, as_json, plot_file):
     """Off-design sensitivity: a fixed design's energy when the task's frequency and offset drift
     around the design point, as a table (the two cuts), a map and the +10 % band."""
     from .ranges import parse_range
     from .sensitivity import off_design
 
-    problem = load_problem(problem_file)
     task = _need_task(task)
     given = any(v is not None for v in (k_p, theta_nl_deg, k_s))
     if optimal and given:
@@ -736,7 +755,7 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
-    click.echo(f"{topology.upper()} ({_design_text(design)}) on {problem.name}: {_task_text(task, fit)}; "
+    click.echo(f"{topology.upper()} ({_design_text(design)}) on {_problem_text(problem)}: {_task_text(task, fit)}; "
                f"{result.metric} {result.design_value:.4g} at the design point")
     click.echo(result.format_table())
     if plot_file:
@@ -770,14 +789,13 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
-def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
+def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
              no_feedforward, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
     from .simulate import Sensors, simulate as run_simulation
 
-    problem = load_problem(problem_file)
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
@@ -808,7 +826,7 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
                 + (f", speed filter {1e3 * s.velocity_filter_s:g} ms" if s.velocity_filter_s else ""))
-    click.echo(f"{sim.design.topology.upper()} on {sim.problem.name} under eq. "
+    click.echo(f"{sim.design.topology.upper()} on {_problem_text(sim.problem)} under eq. "
                f"{'(17)' if len(sim.gains) == 4 else '(16)'}{'' if sim.feedforward else ' without its model terms'}: "
                f"{_task_text(sim.task, fit)}; "
                f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
@@ -839,14 +857,14 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
               help="Folder for reproduction.md, reproduction.json and the figures (created if missing).")
 @click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
 @_problem_option
-def reproduce(out_dir, quick, problem_file):
+def reproduce(out_dir, quick, problem):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
     every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
     from .reproduce import run
 
     with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
         warnings.simplefilter("ignore", RuntimeWarning)
-        rep = run(out_dir, load_problem(problem_file), quick=quick,
+        rep = run(out_dir, problem, quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     counts = {}
     for row in rep.rows:

@@ -147,7 +147,8 @@ class DesignStudy:
         return best_feasible(self.designs)
 
     def to_dict(self) -> dict:
-        return {"task": self.task.to_dict(), "problem": self.problem.name, "objective": self.objective,
+        return {"task": self.task.to_dict(), "problem": self.problem.name,
+                "model": self.problem.model_dict(), "objective": self.objective,
                 "designs": [d.to_dict() for d in self.designs.values()],
                 "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
                 "best": self.best}

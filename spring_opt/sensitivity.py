@@ -63,6 +63,7 @@ class OffDesign:
     reoptimised_offset_cut: np.ndarray | None = None  # … along the offset cut
     reoptimised_freq_designs: tuple | None = field(default=None, repr=False)
     reoptimised_offset_designs: tuple | None = field(default=None, repr=False)
+    model: dict = field(default_factory=dict)  # Problem.model_dict(): the model reading
 
     @property
     def design_index(self) -> tuple[int, int]:
@@ -187,7 +188,7 @@ class OffDesign:
                          "reoptimised_designs": None if designs is None else [d.to_dict() for d in designs]}
         return {
             "topology": self.design.topology, "design": self.design.to_dict(), "task": self.task.to_dict(),
-            "problem": self.problem, "objective": self.objective, "metric": self.metric,
+            "problem": self.problem, "model": self.model, "objective": self.objective, "metric": self.metric,
             "freq_drift_rel": _json(self.freq_drift_rel), "freq_rad_s": _json(self.freq_rad_s),
             "offset_drift_deg": _json(np.degrees(self.offset_drift_rad)), "offset_deg": _json(self.offset_deg),
             "design_value": _json(self.design_value), "value": _json(self.value),
@@ -245,7 +246,8 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
             reopt[f"reoptimised_{name}_designs"] = tuple(r.design for r in results)
 
     return OffDesign(design, task, problem.name, objective, metric, _frozen(deltas), _frozen(shifts),
-                     _frozen(freqs), _frozen(offsets), fixed[metric], rigid, fixed, **reopt)
+                     _frozen(freqs), _frozen(offsets), fixed[metric], rigid, fixed, **reopt,
+                     model=problem.model_dict())
 
 
 # --- helpers -------------------------------------------------------------------------------------------

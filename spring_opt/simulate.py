@@ -532,6 +532,7 @@ class Simulation:
             "design": self.design.to_dict(),
             "task": self.task.to_dict(),
             "problem": self.problem.name,
+            "model": self.problem.model_dict(),
             "metrics": self.metrics,
             "tracking_rms_deg": math.degrees(self.tracking_rms_rad),
             "tracking_peak_deg": math.degrees(self.tracking_peak_rad),

@@ -469,6 +469,7 @@ def _settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
     """What a resumed run must share with the first (map.json)."""
     return {
         "problem": {"name": tmap.problem.name, "parameters": asdict(tmap.problem)},
+        "model": tmap.problem.model_dict(),
         "objective": tmap.objective,
         "metric": tmap.metric,
         "topologies": list(tmap.topologies),
@@ -572,7 +573,9 @@ def read_map(out_dir) -> TopologyMap:
     except json.JSONDecodeError as exc:
         raise SpringOptError(f"{out / MAP_JSON}: not valid JSON ({exc})") from None
     parameters = meta["problem"]["parameters"]
-    problem = Problem(**{f.name: parameters[f.name] for f in fields(Problem)})
+    # a map made before the reversal term existed has no sea_reversal: it was the paper's reading
+    problem = Problem(**{f.name: parameters.get(f.name, "paper" if f.name == "sea_reversal" else None)
+                         for f in fields(Problem)})
     axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
     shape = meta.get("task_shape")
     if shape is not None:  # Trajectory.to_dict is a task file's sinusoid or coefficient form

@@ -91,7 +91,7 @@ class TaskSetStudy:
 
     def to_dict(self) -> dict:
         return {"task_set": self.task_set.to_dict(), "problem": self.problem.name,
-                "objective": self.objective, "limits": self.limits.to_dict(),
+                "model": self.problem.model_dict(), "objective": self.objective, "limits": self.limits.to_dict(),
                 "designs": [d.to_dict() for d in self.designs.values()], "best": self.best}
 
 

@@ -10,7 +10,7 @@ PEA better above about 36° (its Fig. 5 experiment); the tool prints its answers
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -69,9 +69,10 @@ class ThresholdStudy:
     optimal: Threshold
     rules: Threshold
     paper_deg: float = PAPER_THRESHOLD_DEG
+    model: dict = field(default_factory=dict)  # Problem.model_dict(): the model reading
 
     def to_dict(self) -> dict:
-        return {"problem": self.problem, "objective": self.objective, "metric": OBJECTIVES[self.objective],
+        return {"problem": self.problem, "model": self.model, "objective": self.objective, "metric": OBJECTIVES[self.objective],
                 "freq_rad_s": self.freq_rad_s, "amplitude_deg": self.amplitude_deg,
                 "offset_range_deg": list(self.offset_range_deg), "optimal": self.optimal.to_dict(),
                 "rules": self.rules.to_dict(), "paper_threshold_deg": self.paper_deg}
@@ -175,4 +176,4 @@ def pea_sea_threshold(freq_rad_s: float, amplitude_deg: float = 15.0, offset_ran
     rules = _solve("rules", _energies("rules", problem, objective, freq_rad_s, amplitude_deg, bounds),
                    lo, hi, min(step_deg, RULE_SCAN_STEP_DEG), xtol_deg)
     return ThresholdStudy(problem.name, objective, float(freq_rad_s), float(amplitude_deg), (lo, hi),
-                          optimal, rules)
+                          optimal, rules, model=problem.model_dict())

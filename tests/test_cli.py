@@ -49,7 +49,7 @@ def test_evaluate_json(topology):
     assert result.exit_code == 0, result.stderr
     assert result.stderr == ""
     out = json.loads(result.stdout)  # exactly one JSON object, nothing else on stdout
-    assert set(out) == {"topology", "design", "task", "problem", "metrics"}
+    assert set(out) == {"topology", "design", "task", "problem", "model", "metrics"}
     assert out["topology"] == topology
     assert set(out["design"]) == design_keys
     assert out["task"] == {"offset_deg": 10.0, "amplitude_deg": 15.0, "freq_rad_s": 7.0}
