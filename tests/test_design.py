@@ -517,3 +517,26 @@ def test_non_finite_fixed_value_message(fixed):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed)
+
+
+# --- the reading of the link reversals ------------------------------------------------------------------
+
+def test_reversal_term_makes_the_optimal_sea_stiffer():
+    """At 30°, 15°, 6 rad/s the reversal term (∝ c_s) no longer rewards a soft spring: the optimal k_s
+    rises from 1.947 (paper) to 2.061 N·m/rad (quasi_static, measured) and the energy from 0.449 to
+    0.783 J. Both optima against the 1-D brute force of the same exact model (tests/bruteforce.py)."""
+    task = sinusoid(*CLI_TASK)
+    found = {}
+    for reading in ("quasi_static", "paper"):
+        problem = PROBLEM.replace(sea_reversal=reading)
+        d = design(task, problem, ("sea",)).designs["sea"]
+        best, (log_ks,) = brute_force(problem, task, "sea")
+        assert d.fun <= best * (1 + GLOBAL_RTOL)
+        assert best <= d.fun * (1 + 1e-6)  # the grid may land a hair lower or higher on the kink
+        # the minimum sits on a kink of the sampled model: its location agrees to 1 % (energy to 1e-3)
+        assert d.design.k_s == pytest.approx(10.0**log_ks, rel=1e-2)
+        found[reading] = d
+    assert found["quasi_static"].design.k_s == pytest.approx(2.061, rel=5e-3)
+    assert found["paper"].design.k_s == pytest.approx(1.947, rel=5e-3)
+    assert found["quasi_static"].fun == pytest.approx(0.7831, rel=1e-3)
+    assert found["paper"].fun == pytest.approx(0.4494, rel=1e-3)
