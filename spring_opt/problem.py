@@ -168,6 +168,17 @@ def problem_from_dict(data: dict, source: str) -> Problem:
     return Problem(name=name, description=description, **values)
 
 
+def shipped_file(name: str):
+    """A file shipped with spring_opt (the top-level folder ``problems/``): in an installed copy it is
+    the package ``spring_opt.problems``; in a source checkout, where that package is not built, the
+    folder beside ``spring_opt/``. The one place that finds the built-in problems, tasks and data."""
+    try:
+        folder = resources.files("spring_opt.problems")
+    except ModuleNotFoundError:  # running from a clone: ./spring_opt shadows any installed copy
+        folder = Path(__file__).resolve().parent.parent / "problems"
+    return folder / name
+
+
 def load_problem(problem: str | Path | Problem | None = None) -> Problem:
     """The problem named, read from a file path, or the built-in default (``None``).
 
@@ -180,7 +191,7 @@ def load_problem(problem: str | Path | Problem | None = None) -> Problem:
         problem = DEFAULT_PROBLEM
     path = Path(problem)
     if path.suffix != ".toml" and not path.exists():
-        shipped = resources.files("spring_opt.problems") / f"{problem}.toml"
+        shipped = shipped_file(f"{problem}.toml")
         if not shipped.is_file():
             raise SpringOptError(f"no problem file or built-in problem named '{problem}'")
         text, source = shipped.read_text(encoding="utf-8"), f"{problem}.toml"

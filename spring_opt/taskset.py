@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from .errors import SpringOptError
+from .problem import shipped_file
 from .trajectory import Trajectory
 
 
@@ -80,7 +80,7 @@ def load_task_set(path) -> TaskSet:
         if str(path) not in BUILTIN_TASK_SETS:
             raise SpringOptError(f"no task-set file or built-in task set named '{path}' "
                                  f"(built-in: {', '.join(BUILTIN_TASK_SETS)})")
-        resource, source, base = resources.files("spring_opt.problems") / f"{path}.toml", f"{path}.toml", None
+        resource, source, base = shipped_file(f"{path}.toml"), f"{path}.toml", None
     else:
         resource, source, base = path, str(path), path
     try:

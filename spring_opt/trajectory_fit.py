@@ -16,13 +16,13 @@ import csv
 import math
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from scipy import optimize, stats
 
 from .errors import SpringOptError
+from .problem import shipped_file
 from .trajectory import Trajectory
 
 #: Fewest samples accepted, and fewest samples per period (a period shorter than this is not detected).
@@ -552,7 +552,7 @@ def _load_csv(resource, source, period_s, harmonics) -> FittedTrajectory:
 
 
 def _builtin(name: str):
-    shipped = resources.files("spring_opt.problems") / f"{name}.toml"
+    shipped = shipped_file(f"{name}.toml")
     if name not in BUILTIN_TRAJECTORIES or not shipped.is_file():
         raise SpringOptError(f"no trajectory file or built-in trajectory named '{name}' "
                              f"(built-in: {', '.join(BUILTIN_TRAJECTORIES)})")
@@ -658,7 +658,7 @@ def _task_from_dict(data: dict, source: str, path: Path | None, period_s, harmon
             csv_resource = path.parent / name
             csv_source = str(csv_resource)
         else:                                             # a built-in task: a shipped file
-            csv_resource, csv_source = resources.files("spring_opt.problems") / name, name
+            csv_resource, csv_source = shipped_file(name), name
         if not csv_resource.is_file():
             raise SpringOptError(f"{source}: trajectory.file: no file {csv_source}")
         return _load_csv(csv_resource, csv_source, period_s, harmonics)

@@ -6,12 +6,12 @@ import re
 import shutil
 import subprocess
 import sys
-from importlib import resources
 from pathlib import Path
 
 import pytest
 
 import spring_opt as so
+from spring_opt.problem import shipped_file
 from cli_runner import assert_one_error_line, run
 
 SEVEN_METRICS = {"energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
@@ -82,7 +82,7 @@ def test_evaluate_text_table(topology):
 
 def test_evaluate_default_amplitude_and_explicit_problem(tmp_path):
     path = tmp_path / "copy.toml"
-    shipped = resources.files("spring_opt.problems") / "beckerle2017.toml"
+    shipped = shipped_file("beckerle2017.toml")
     path.write_text(shipped.read_text(encoding="utf-8"), encoding="utf-8")
     a = json.loads(run(["evaluate", "--topology", "sea", "--ks", "4", *TASK_ARGS, "--json"]).stdout)
     b = json.loads(run(["evaluate", "--topology", "sea", "--ks", "4", *TASK_ARGS, "--amplitude", "15",

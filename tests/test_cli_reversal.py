@@ -8,6 +8,7 @@ import pytest
 import spring_opt as so
 from cli_runner import assert_one_error_line, run
 from spring_opt.cli import cli
+from spring_opt.problem import shipped_file
 
 SEA_ARGS = ["--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7"]
 
@@ -60,7 +61,7 @@ def test_evaluate_shows_the_reversal_energy_line(topology, args, shown):
 
 
 def test_flag_overrides_the_file(tmp_path):
-    text = so.problem.resources.files("spring_opt.problems").joinpath("beckerle2017.toml").read_text("utf-8")
+    text = shipped_file("beckerle2017.toml").read_text("utf-8")
     path = tmp_path / "paper.toml"
     path.write_text(text.replace('sea_reversal = "quasi_static"', 'sea_reversal = "paper"'), encoding="utf-8")
     from_file = json.loads(run(["evaluate", *SEA_ARGS, "--problem", str(path), "--json"]).stdout)
@@ -91,7 +92,7 @@ def test_unknown_reading_on_the_flag_is_one_line():
 
 
 def test_unknown_reading_in_the_file_is_one_line(tmp_path):
-    text = so.problem.resources.files("spring_opt.problems").joinpath("beckerle2017.toml").read_text("utf-8")
+    text = shipped_file("beckerle2017.toml").read_text("utf-8")
     path = tmp_path / "bad.toml"
     path.write_text(text.replace('sea_reversal = "quasi_static"', 'sea_reversal = "exact"'), encoding="utf-8")
     result = run(["evaluate", *SEA_ARGS, "--problem", str(path)])

@@ -3,15 +3,15 @@
 import json
 import math
 import tomllib
-from importlib import resources
 
 import pytest
 
 from spring_opt import SpringOptError, load_problem
+from spring_opt.problem import shipped_file
 
 
 def shipped_text() -> str:
-    return (resources.files("spring_opt.problems") / "beckerle2017.toml").read_text(encoding="utf-8")
+    return shipped_file("beckerle2017.toml").read_text(encoding="utf-8")
 
 
 def shipped_data() -> dict:
