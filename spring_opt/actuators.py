@@ -9,7 +9,7 @@ with the design entering as (k_p, m_p = k_p·θ_nl, c_s = 1/k_s):
   SPEA: all three, rigid: all zero. In these variables the gearbox torque of the PEA is affine in
   (k_p, m_p) and the SEA motor angle is affine in c_s, and k_s → ∞ is the finite point c_s = 0.
 
-With c_s = 0 the equations below are exactly MODEL.md's PEA: T_g = J_l θ̈ + T_c sign θ̇ + ν θ̇ + Mgl sin θ
+With c_s = 0 the equations below are exactly docs/model.md's PEA: T_g = J_l θ̈ + T_c sign θ̇ + ν θ̇ + Mgl sin θ
 + k_p (θ − θ_nl), with J_l = J_l1 + J_l2, T_c = T_c,l1 + T_c,l2, ν = ν_l1 + ν_l2 (eqs. 1-2).
 """
 
@@ -67,7 +67,7 @@ def gearbox_output(problem: Problem, derivatives, k_p, m_p, c_s, ops) -> Gearbox
     q_dd = theta_dd + c_s * load_rate2
     q_ddd = derivatives[3] + c_s * load_rate3
 
-    # Gearbox output torque: spring torque plus the gearbox shaft's inertia and friction (MODEL.md, SEA).
+    # Gearbox output torque: spring torque plus the gearbox shaft's inertia and friction (docs/model.md, SEA).
     torque = (series_spring + p.J_l1_kg_m2 * q_dd
               + p.T_c_l1_Nm * ops.sign_speed(q_d) + p.nu_l1_Nms_rad * q_d)
     torque_rate = load_rate + p.J_l1_kg_m2 * q_ddd + p.nu_l1_Nms_rad * q_dd

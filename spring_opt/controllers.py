@@ -22,7 +22,7 @@ with G(θ) = Mgl sin θ + k_p (θ − θ_nl) the gravity (and, for the SPEA, par
 
 Eq. (17) as printed writes the drive-side inertia J_dr = n J_mt + J_l1, the misplaced J_l1 of
 eq. (9) (docs/model.md, departure 1). Here J_dr = n J_mt + J_l1/n, so that the law inverts the plant
-that MODEL.md defines. The SPEA uses eq. (17) with G including the parallel spring; the rigid drive
+that docs/model.md defines. The SPEA uses eq. (17) with G including the parallel spring; the rigid drive
 uses eq. (16) with k_p = 0.
 """
 

@@ -1,4 +1,4 @@
-"""Per-period metrics (MODEL.md) from the sampled instantaneous quantities.
+"""Per-period metrics (docs/model.md) from the sampled instantaneous quantities.
 
 Integrals use the rectangle rule on the uniform periodic grid, spectrally accurate for smooth
 integrands; the exact model corrects it where the integrand jumps (at the zeros of θ̇ and q̇, see

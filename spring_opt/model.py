@@ -151,7 +151,7 @@ def metrics_dict(design: Design, values) -> dict:
 
 
 def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> Evaluation:
-    """Exact per-period metrics (MODEL.md names) of ``design`` tracking ``task`` perfectly, on
+    """Exact per-period metrics (docs/model.md names) of ``design`` tracking ``task`` perfectly, on
     ``n_samples`` per period (default ``exact_samples(task.harmonics)``)."""
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)

@@ -65,7 +65,7 @@ def link_load_and_rate(problem, design, d):
 
 @case_params
 def test_rows_match_equations_written_out(problem, design, trajectory):
-    """Gearbox torque (eqs. 1-2, 8-9 as MODEL.md reads them) and current (eqs. 3, 13) against numpy."""
+    """Gearbox torque (eqs. 1-2, 8-9 as docs/model.md reads them) and current (eqs. 3, 13) against numpy."""
     n_samples = 128
     rows = so.time_series(design, trajectory, problem, n_samples)
     d = sample_numeric(trajectory, n_samples)
@@ -132,7 +132,7 @@ def test_spea_without_parallel_spring_is_sea(problem, trajectory):
 def test_sea_approaches_rigid_as_1_over_ks(problem, trajectory):
     """The model is smooth in c_s = 1/k_s and c_s = 0 is the rigid drive: the difference is ~ c_s."""
     reference = so.evaluate(rigid(), trajectory, problem).metrics
-    keys = list(so.metrics.METRIC_NAMES[:7])  # the seven of MODEL.md
+    keys = list(so.metrics.METRIC_NAMES[:7])  # the seven of docs/model.md's metrics table
     stiffnesses = [1e3, 1e4, 1e5, 1e6]
     differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem).metrics[k] - reference[k])
                              for k in keys] for k_s in stiffnesses])

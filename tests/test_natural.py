@@ -134,7 +134,7 @@ def test_paper_pea_values_for_kp_6_at_10_deg(problem):
 
 
 def test_fig2_caption_kp_4_5_does_not_give_the_printed_values(problem):
-    """MODEL.md: with the caption's k_p = 4.5 the values would be 19.7°, 5.5 and 7.5 rad/s."""
+    """docs/model.md (departure 3): with the caption's k_p = 4.5 the values would be 19.7°, 5.5 and 7.5 rad/s."""
     offset = deg(10)
     assert math.degrees(natural.no_load_angle(problem, 4.5, offset)) == pytest.approx(19.7, abs=PAPER_ROUNDING)
     assert natural.pea_system_resonance(problem, 4.5, offset) == pytest.approx(5.5, abs=PAPER_ROUNDING)

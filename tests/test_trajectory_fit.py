@@ -1,6 +1,6 @@
 """Trajectories from data (spring_opt.trajectory_fit): the Fourier fit recovers known trajectories,
 the period and the number of harmonics are found, the energy on a fitted trajectory agrees with an
-independent numpy evaluation of MODEL.md, bad data and files are refused in one line, and the shipped
+independent numpy evaluation of docs/model.md, bad data and files are refused in one line, and the shipped
 gait example loads."""
 
 import itertools
@@ -108,7 +108,7 @@ def test_harmonics_given_are_used():
     np.testing.assert_allclose(fit.trajectory.cos_rad[2:] + fit.trajectory.sin_rad[2:], 0.0, atol=1e-9)
 
 
-# --- energy on a fitted trajectory against MODEL.md in plain numpy --------------------------------
+# --- energy on a fitted trajectory against docs/model.md in plain numpy --------------------------------
 
 def fourier_derivatives(t, omega, mean, cos, sin, orders=4):
     """θ, θ̇, θ̈, θ⃛ of the Fourier series at times t, differentiated analytically."""
@@ -124,7 +124,7 @@ def fourier_derivatives(t, omega, mean, cos, sin, orders=4):
 
 
 def elec_power_pea(problem, t, k_p, theta_nl, traj):
-    """P_elec = U·I of a PEA (k_p = 0: rigid), MODEL.md: eqs. (2), (1), (3), (13), (14); the inductive
+    """P_elec = U·I of a PEA (k_p = 0: rigid), docs/model.md: eqs. (2), (1), (3), (13), (14); the inductive
     voltage L·dI/dt with C held and the Coulomb step left out, as docs/model.md pins it."""
     p = problem
     th, th_d, th_dd, th_ddd = fourier_derivatives(t, traj["omega"], traj["mean"], traj["cos"], traj["sin"])
