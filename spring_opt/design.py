@@ -169,7 +169,8 @@ class DesignStudy:
         return best_feasible(self.designs)
 
     def to_dict(self) -> dict:
-        return {"task": self.task.to_dict(), "problem": self.problem.name, "objective": self.objective,
+        return {"task": self.task.to_dict(), "problem": self.problem.name,
+                "model": self.problem.model_dict(), "objective": self.objective,
                 "designs": [d.to_dict() for d in self.designs.values()],
                 "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
                 "best": self.best}
@@ -512,10 +513,9 @@ def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarr
     out = []
     for trajectory, _ in members(task):
         _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
-        c0 = 1.0
-        rows = np.asarray(series_fn(trajectory.parameters(), [x[0], x[1], c0]))
+        rows = np.asarray(series_fn(trajectory.parameters(), [x[0], x[1], 1.0]))
         theta_d = rows[SERIES_NAMES.index("link_speed_rad_s")]
-        load_d = (rows[SERIES_NAMES.index("gearbox_speed_rad_s")] - theta_d) / c0
+        load_d = rows[SERIES_NAMES.index("link_load_rate_Nm_s")]
         with np.errstate(divide="ignore", invalid="ignore"):
             c = np.where(load_d != 0, -theta_d / load_d, np.nan)
         before, after = np.roll(c, 1), np.roll(c, -1)

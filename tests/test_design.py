@@ -25,10 +25,11 @@ from spring_opt.topology import K_P_NEGLIGIBLE
 PROBLEM = so.load_problem()
 SPRINGS = ("pea", "sea", "spea")
 
-#: The accuracy issue 12 requires: the design's energy is no worse than a dense brute force's by more
-#: than 1e-3 relative, both evaluated at DENSE_SAMPLES. (The earlier 1e-4 could not be certified: the
-#: 256-sample model has steps of its own of about 1.5e-4.) The comparisons of a design with another
-#: point of its box (a rule, a fixed value, the SEA inside the SPEA) are bounded by the same accuracy.
+#: The accuracy designs promise (issue 12): no worse than a dense brute force's energy by more than 1e-3
+#: relative, both evaluated at DENSE_SAMPLES. (1e-4 cannot be certified: the 256-sample exact model has
+#: steps of its own of ~1.5e-4; the smallest basin error seen, the SEA's narrow minima, was 4.9 %, far
+#: above 1e-3.) The comparisons of a design with another point of its box (a rule, a fixed value, the
+#: SEA inside the SPEA) are bounded by the same accuracy.
 GLOBAL_RTOL = 1e-3
 #: Samples per period at which the brute-force comparison is made (issue 12: at least 4096, so that the
 #: 256-sample model's own steps cannot decide it).
@@ -465,8 +466,10 @@ def test_loose_limit_changes_nothing():
         assert d.fun == pytest.approx(free(topology).fun, rel=GLOBAL_RTOL)
 
 
-#: (task, topology, fraction of the unconstrained design's voltage peak)
-BINDING = [(CLI_TASK, "sea", 0.95), (CLI_TASK, "spea", 0.9), ((0.0, 15.0, 8.0), "sea", 0.8),
+#: (task, topology, fraction of the unconstrained design's voltage peak); at 0°, 15°, 8 rad/s no SEA
+#: gets below 0.843 of its optimum's peak (k_s = 5.84 N·m/rad; a 3000-point scan), so 0.87 is the
+#: tight case there
+BINDING = [(CLI_TASK, "sea", 0.95), (CLI_TASK, "spea", 0.9), ((0.0, 15.0, 8.0), "sea", 0.87),
            ((0.0, 15.0, 8.0), "spea", 0.95), ((0.0, 15.0, 8.0), "sea", 0.9), ((45.0, 10.0, 9.0), "spea", 0.9)]
 BINDING_MISSES = {
     ((45.0, 10.0, 9.0), "spea", 0.9):
@@ -555,3 +558,28 @@ def test_non_finite_fixed_value_message(fixed):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed)
+
+
+# --- the reading of the link reversals ------------------------------------------------------------------
+
+def test_reversal_term_makes_the_optimal_sea_stiffer():
+    """At 30°, 15°, 6 rad/s the reversal term (∝ c_s) no longer rewards a soft spring: the optimal k_s
+    rises from 1.947 (paper) to 2.061 N·m/rad (quasi_static, measured) and the energy from 0.449 to
+    0.783 J. Both optima against the 1-D brute force of the same exact model (tests/bruteforce.py)."""
+    task = sinusoid(*CLI_TASK)
+    found = {}
+    for reading in ("quasi_static", "paper"):
+        problem = PROBLEM.replace(sea_reversal=reading)
+        d = design(task, problem, ("sea",)).designs["sea"]
+        best, (log_ks,) = brute_force(problem, task, "sea")
+        assert d.fun <= best * (1 + GLOBAL_RTOL)
+        # the grid may land a hair lower or higher on the kink; the design sits on the kink itself
+        # (design.reversal_compliances) and is measured 1.8e-6 below the grid's best
+        assert best <= d.fun * (1 + 1e-5)
+        # the minimum sits on a kink of the sampled model: its location agrees to 1 % (energy to 1e-3)
+        assert d.design.k_s == pytest.approx(10.0**log_ks, rel=1e-2)
+        found[reading] = d
+    assert found["quasi_static"].design.k_s == pytest.approx(2.061, rel=5e-3)
+    assert found["paper"].design.k_s == pytest.approx(1.947, rel=5e-3)
+    assert found["quasi_static"].fun == pytest.approx(0.7831, rel=1e-3)
+    assert found["paper"].fun == pytest.approx(0.4494, rel=1e-3)
