@@ -5,14 +5,15 @@ same Function, generated as C by CasADi and compiled with ``cc -O1``, takes abou
 2026-12-15, benchmarks/bench_fast.py). The expressions are the same (model.py); only who runs them
 changes.
 
-* ``lookup(fn)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself. Nothing is
-  compiled here, so a cold ``spring-opt design`` never waits for a compiler.
-* ``ensure_compiled(functions)``: compile those not yet in the cache (a few seconds each, in
-  parallel), e.g. at the start of a map, whose thousands of cells then all gain.
+* ``lookup(fn, identity)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself.
+  Nothing is compiled here, so a cold ``spring-opt design`` never waits for a compiler.
+* ``ensure_compiled([(fn, identity), ...])``: compile those not yet in the cache (a few seconds
+  each, in parallel), e.g. at the start of a map, whose thousands of cells then all gain.
 
-The cache key is a hash of the Function's serialisation (its expressions and the problem's constants
-baked into them), CasADi's version and the compiler flags, so another problem or model gets its own
-entry. The folder is ``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
+``identity`` is what the caller built ``fn`` from (the problem's values, topology, objective, ...).
+The cache key hashes it with the source of the package's model modules, CasADi's version and the
+compiler flags, so another problem or another model gets its own entry (hashing the Function's own
+serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is ``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
 the whole mechanism off (everything interpreted). Without a C compiler, or when a compile fails,
 everything stays interpreted, silently: results are the same either way to round-off (tested).
 """
@@ -47,34 +48,47 @@ def cache_dir() -> Path:
     return Path(os.environ.get("SPRING_OPT_CACHE") or Path.home() / ".cache" / "spring_opt")
 
 
-def _key(fn: ca.Function) -> str:
-    text = fn.serialize() + ca.__version__ + " ".join(FLAGS)
-    return "so_" + hashlib.sha256(text.encode()).hexdigest()[:24]
+#: The modules whose source the expressions come from (model.py and what it builds on).
+MODEL_SOURCES = ("actuators.py", "drive.py", "metrics.py", "model.py", "nonsmooth.py", "trajectory.py",
+                 "nlp.py", "design.py", "problem.py", "compiled.py")
 
 
-def _library(fn: ca.Function) -> Path:
-    return cache_dir() / f"{_key(fn)}.so"
+@functools.lru_cache(maxsize=1)
+def _source_hash() -> str:
+    here = Path(__file__).parent
+    digest = hashlib.sha256(ca.__version__.encode() + " ".join(FLAGS).encode())
+    for name in MODEL_SOURCES:
+        digest.update((here / name).read_bytes())
+    return digest.hexdigest()
 
 
-def lookup(fn: ca.Function) -> ca.Function:
+def _key(identity: str) -> str:
+    return "so_" + hashlib.sha256((_source_hash() + identity).encode()).hexdigest()[:24]
+
+
+def _library(identity: str) -> Path:
+    return cache_dir() / f"{_key(identity)}.so"
+
+
+def lookup(fn: ca.Function, identity: str) -> ca.Function:
     """``fn`` compiled, if its library is in the cache; else ``fn``."""
     if not enabled():
         return fn
-    path = _library(fn)
+    path = _library(identity)
     if not path.exists():
         return fn
     try:
-        return ca.external(_key(fn), str(path))
+        return ca.external(_key(identity), str(path))
     except RuntimeError:  # a library of another platform or a truncated file: interpret instead
         return fn
 
 
 def ensure_compiled(functions) -> int:
-    """Compile the Functions whose library is not in the cache yet, all compilers at once; returns how
-    many were compiled. A failing compile leaves that Function interpreted."""
+    """Compile the (Function, identity) pairs whose library is not in the cache yet, all compilers at
+    once; returns how many were compiled. A failing compile leaves that Function interpreted."""
     if not enabled():
         return 0
-    todo = {_key(fn): fn for fn in functions if not _library(fn).exists()}
+    todo = {_key(identity): fn for fn, identity in functions if not _library(identity).exists()}
     if not todo:
         return 0
     cache_dir().mkdir(parents=True, exist_ok=True)

@@ -329,7 +329,13 @@ def _objective_function(problem: Problem, topology: str, objective: str, harmoni
     (compiled.py): what the scan, the start selection and the polish call many times."""
     if batch > 1:
         return _objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
-    return compiled.lookup(_objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear))
+    return compiled.lookup(_objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
+                           _objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+
+
+def _objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
+    """What ``_objective_expressions`` builds from, as text: the compile cache's key (compiled.py)."""
+    return repr(("objective", problem, topology, objective, harmonics, tuple(limit_kinds), gear))
 
 
 def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
@@ -340,7 +346,9 @@ def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_ele
     compiler, in which case everything stays interpreted)."""
     problem = load_problem(problem)
     kinds = (limits or Limits()).active
-    done = compiled.ensure_compiled([_objective_expressions(problem, t, check_objective(objective), harmonics, kinds)
+    check_objective(objective)
+    done = compiled.ensure_compiled([(_objective_expressions(problem, t, objective, harmonics, kinds),
+                                      _objective_identity(problem, t, objective, harmonics, kinds))
                                      for t in check_topologies(topologies) if t != "rigid"])
     if done:
         _objective_function.cache_clear()  # lookups made before now found no library

@@ -9,7 +9,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt import compiled
-from spring_opt.design import _objective_expressions, design, reversal_compliances
+from spring_opt.design import _objective_expressions, _objective_identity, design, reversal_compliances
 from spring_opt.metrics import SERIES_NAMES
 from spring_opt.model import exact_samples, period_functions
 
@@ -25,10 +25,11 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
     if not compiled.enabled():
         pytest.skip("no C compiler")
     fn = _objective_expressions(PROBLEM, "sea", "energy_elec", 1)
-    assert compiled.lookup(fn) is fn  # not in this empty cache: interpreted, nothing compiled
-    assert compiled.ensure_compiled([fn]) == 1
-    assert compiled.ensure_compiled([fn]) == 0  # cached
-    fast = compiled.lookup(fn)
+    identity = _objective_identity(PROBLEM, "sea", "energy_elec", 1, ())
+    assert compiled.lookup(fn, identity) is fn  # not in this empty cache: interpreted, nothing compiled
+    assert compiled.ensure_compiled([(fn, identity)]) == 1
+    assert compiled.ensure_compiled([(fn, identity)]) == 0  # cached
+    fast = compiled.lookup(fn, identity)
     assert fast is not fn and fast.is_a("External")
     rng = np.random.default_rng(3)
     points = np.vstack([np.zeros(50), np.zeros(50), 10.0 ** rng.uniform(-3, 1, 50)])
@@ -42,7 +43,8 @@ def test_compiling_can_be_turned_off(tmp_path, monkeypatch):
     monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
     monkeypatch.setenv("SPRING_OPT_COMPILE", "0")
     fn = _objective_expressions(PROBLEM, "pea", "energy_elec", 1)
-    assert compiled.ensure_compiled([fn]) == 0 and compiled.lookup(fn) is fn
+    identity = _objective_identity(PROBLEM, "pea", "energy_elec", 1, ())
+    assert compiled.ensure_compiled([(fn, identity)]) == 0 and compiled.lookup(fn, identity) is fn
     assert not list(tmp_path.iterdir())
 
 
