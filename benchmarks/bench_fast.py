@@ -1,0 +1,374 @@
+"""Issue 12's targets, each beside the baseline measured in the same run (2 cores, shared).
+
+    python benchmarks/bench_fast.py [--quick] [--workers 2] [--accuracy-cells 40] [--baseline-cells 60]
+
+Every time is printed as wall and CPU (time.process_time, or the children's rusage for subprocesses):
+the machine is shared, and CPU time is what other load disturbs least. The run starts with an empty
+compile cache of its own (SPRING_OPT_CACHE in a temporary folder, spring_opt/compiled.py), so the
+first map pays the compiler and the cold commands run as on a new machine.
+
+1. Cold commands (fresh processes, empty cache): ``spring-opt design --offset 30 --freq 6`` (≤ 1.0 s),
+   ``design --trajectory gait_knee`` and ``design --tasks knee_tasks`` (≤ 3 s).
+2. ``spring-opt map --offset 0:60:1.5 --freq 2:12:0.25 --topology pea,sea,rigid --workers 2``: once with
+   the empty cache (it compiles), once with it warm (≤ 8 s); against GridPolishBaseline
+   (bench_design.py, grid + scipy polish of the same exact model) on a sample of cells on as many
+   worker processes, extrapolated to the whole map (≥ 5×, aim 10×).
+3. Accuracy of the map: on ``--accuracy-cells`` sampled cells (≥ 40), the PEA and SEA of map.csv at
+   4096 samples against tests/bruteforce.py's dense_reference (its grids and notch scan, then
+   Nelder–Mead at 4096 samples): every cell within 1e-3.
+4. The 3-D map 41 × 41 × 6 (amplitude 5:30:5), warm cache: ≤ 60 s.
+5. In-process design(), warm: all four topologies ≤ 40 ms median, PEA + SEA ≤ 10 ms; beside the
+   baseline on the same tasks, and interpreted (SPRING_OPT_COMPILE=0) beside compiled.
+6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy).
+
+``--quick``: an 11 × 11 map, a 11 × 11 × 2 3-D map, 12 accuracy cells; for a check in a few minutes.
+A benchmark, not a test: it reports and never fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from _common import console_script
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+FULL = {"offset": "0:60:1.5", "freq": "2:12:0.25", "amplitude3d": "5:30:5"}
+QUICK = {"offset": "0:60:6", "freq": "2:12:1", "amplitude3d": "5:30:25"}
+TARGETS = {"cli": 1.0, "cli_fit": 3.0, "map": 8.0, "map_ratio": 5.0, "map3d": 60.0, "design4": 40e-3,
+           "design2": 10e-3, "spea_ratio": 20.0, "rtol": 1e-3}
+DESIGN_TASKS = ((30.0, 15.0, 6.0), (0.0, 15.0, 7.0), (60.0, 30.0, 6.0), (10.0, 5.0, 2.0), (20.0, 25.0, 12.0),
+                (45.0, 30.0, 10.0), (50.0, 10.0, 1.0), (5.0, 20.0, 8.0), (40.0, 5.0, 11.0), (15.0, 30.0, 3.0))
+SPEA_TASKS = ((30.0, 15.0, 6.0), (10.0, 5.0, 12.0), (45.0, 12.0, 3.8), (6.7, 29.5, 8.0), (60.0, 30.0, 6.0),
+              (25.0, 20.0, 8.2))
+
+
+def load(name: str, path: Path):
+    """A module from a file of this repository (tests/ and benchmarks/ are not packages)."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def verdict(ok) -> str:
+    return "PASS" if ok else "MISS"
+
+
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_command(args: list[str], env: dict) -> tuple[float, float]:
+    """(wall, CPU) of one fresh ``spring-opt`` process and its workers."""
+    cpu0, t0 = children_cpu(), time.perf_counter()
+    done = subprocess.run([console_script(), *args], capture_output=True, text=True, env=env, check=False)
+    wall, cpu = time.perf_counter() - t0, children_cpu() - cpu0
+    if done.returncode != 0:
+        sys.exit(f"spring-opt {' '.join(args)} failed: {done.stderr.strip()}")
+    return wall, cpu
+
+
+def load_average() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def sinusoid(so, spec):
+    return so.Trajectory.sinusoid(math.radians(spec[0]), math.radians(spec[1]), spec[2])
+
+
+# --- worker-side jobs (spawned processes) ------------------------------------------------------------------
+
+_STATE = {}
+
+
+def grid_cell(offset_deg: float, freq: float) -> tuple[float, float]:
+    """(wall, CPU) of GridPolishBaseline (PEA + SEA) on one map cell."""
+    import spring_opt as so
+
+    if "grid" not in _STATE:  # built once per worker and warmed, as a user would keep it; not timed
+        _STATE["grid"] = load("bench_design", HERE / "bench_design.py").GridPolishBaseline(so.load_problem())
+        _STATE["grid"](sinusoid(so, (25.0, 12.0, 5.0)))
+    task = sinusoid(so, (offset_deg, 15.0, freq))
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    _STATE["grid"](task)
+    return time.perf_counter() - t0, time.process_time() - cpu0
+
+
+def dense_cell(offset_deg: float, freq: float, designs: dict) -> dict:
+    """For one cell: topology -> (ours at 4096 samples, dense brute force at 4096 samples)."""
+    import spring_opt as so
+
+    brute = _STATE.setdefault("brute", load("bruteforce", ROOT / "tests" / "bruteforce.py"))
+    problem = so.load_problem()
+    task = sinusoid(so, (offset_deg, 15.0, freq))
+    out = {}
+    for topology, values in designs.items():
+        design = so.Design.from_values(topology, **values)
+        ours = so.evaluate(design, task, problem, n_samples=brute.DENSE_SAMPLES).metrics["energy_elec_J"]
+        out[topology] = (ours, brute.dense_reference(problem, task, topology))
+    return out
+
+
+def pool(workers: int):
+    import multiprocessing
+
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+# --- parts ---------------------------------------------------------------------------------------------------
+
+def cold_commands(env: dict, runs: int, results: dict) -> None:
+    print(f"\n1. Cold commands, fresh processes, empty compile cache (median of {runs}):")
+    for label, args, target in (("design --offset 30 --freq 6", ["design", "--offset", "30", "--freq", "6"], "cli"),
+                                ("design --trajectory gait_knee", ["design", "--trajectory", "gait_knee"], "cli_fit"),
+                                ("design --tasks knee_tasks", ["design", "--tasks", "knee_tasks"], "cli_fit")):
+        walls, cpus = zip(*[run_command(args, env) for _ in range(runs)])
+        wall, cpu = statistics.median(walls), statistics.median(cpus)
+        ok = wall <= TARGETS[target]
+        print(f"   spring-opt {label:<32} wall {wall:6.2f} s  CPU {cpu:6.2f} s   target <= {TARGETS[target]:g} s: "
+              f"{verdict(ok)}")
+        results[f"cold spring-opt {label}: {wall:.2f} s wall, {cpu:.2f} s CPU <= {TARGETS[target]:g} s"] = ok
+
+
+def read_map_designs(path: Path) -> dict:
+    """(offset, freq) -> {topology: design values} from map.csv (amplitude 15°)."""
+    import csv
+
+    out = {}
+    with open(path, newline="", encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            theta = row["pea_theta_nl_deg"]
+            out[(float(row["offset_deg"]), float(row["freq_rad_s"]))] = {
+                "pea": {"k_p": float(row["pea_k_p"]), "theta_nl_rad": math.radians(float(theta)) if theta else 0.0},
+                "sea": {"k_s": float(row["sea_k_s"])}}
+    return out
+
+
+def maps(grid: dict, args, env: dict, tmp: Path, results: dict) -> None:
+    from spring_opt.ranges import parse_range
+
+    offsets, freqs = parse_range(grid["offset"]), parse_range(grid["freq"])
+    n_cells = len(offsets) * len(freqs)
+    base = ["map", "--offset", grid["offset"], "--freq", grid["freq"], "--topology", "pea,sea,rigid",
+            "--workers", str(args.workers), "--quiet"]
+    print(f"\n2. spring-opt {' '.join(base)} ({len(offsets)} × {len(freqs)} = {n_cells} cells)")
+    first_wall, first_cpu = run_command([*base, "--out", str(tmp / "map1")], env)
+    print(f"   empty compile cache (compiles the PEA and SEA objectives first): wall {first_wall:.1f} s, "
+          f"CPU {first_cpu:.1f} s")
+    walls, cpus = [], []
+    for k in range(args.map_runs):
+        wall, cpu = run_command([*base, "--out", str(tmp / f"map2_{k}")], env)
+        walls.append(wall)
+        cpus.append(cpu)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
+    meta = json.loads((tmp / "map2_0" / "map.json").read_text())
+    ok_wall = wall <= TARGETS["map"]
+    print(f"   warm cache, median of {args.map_runs}: wall {wall:.1f} s (runs {', '.join(f'{w:.1f}' for w in walls)}), "
+          f"CPU {cpu:.1f} s of which {meta['cell_cpu_s']:.1f} s in the cells ({meta['cell_cpu_s'] / n_cells * 1e3:.1f} ms "
+          f"a cell); target <= {TARGETS['map']:g} s: {verdict(ok_wall)}")
+    results[f"map {n_cells} cells, {args.workers} workers, warm cache: {wall:.1f} s <= {TARGETS['map']:g} s"] = ok_wall
+
+    rng = np.random.default_rng(12)
+    cells = [(float(o), float(f)) for o in offsets for f in freqs]
+    sample = [cells[i] for i in sorted(rng.choice(len(cells), min(args.baseline_cells, len(cells)), replace=False))]
+    with pool(args.workers) as executor:
+        timed = list(executor.map(grid_cell, *zip(*sample)))
+    base_wall = statistics.mean(t[0] for t in timed) * n_cells / args.workers
+    base_cpu = statistics.mean(t[1] for t in timed) * n_cells
+    ratio, cpu_ratio = base_wall / wall, base_cpu / meta["cell_cpu_s"]
+    ok_ratio = ratio >= TARGETS["map_ratio"]
+    print(f"   baseline (grid + scipy polish, bench_design.py), {len(sample)} sampled cells on {args.workers} workers: "
+          f"{statistics.mean(t[0] for t in timed) * 1e3:.0f} ms wall, {statistics.mean(t[1] for t in timed) * 1e3:.0f} ms "
+          f"CPU a cell; for the map {base_wall:.1f} s on {args.workers} cores")
+    print(f"   ratio baseline / map: {ratio:.1f}x wall (whole command), {cpu_ratio:.1f}x CPU (in the cells); "
+          f"target >= {TARGETS['map_ratio']:g}x (aim 10x): {verdict(ok_ratio)}")
+    results[f"map vs grid + scipy: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU >= {TARGETS['map_ratio']:g}x"] = ok_ratio
+
+    designs = read_map_designs(tmp / "map2_0" / "map.csv")
+    picks = [cells[i] for i in sorted(rng.choice(len(cells), min(args.accuracy_cells, len(cells)), replace=False))]
+    print(f"\n3. Accuracy of the map on {len(picks)} sampled cells: PEA and SEA at 4096 samples against the dense "
+          f"brute force (tests/bruteforce.py dense_reference)")
+    t0 = time.perf_counter()
+    with pool(args.workers) as executor:
+        checked = list(executor.map(dense_cell, *zip(*picks), [designs[c] for c in picks]))
+    gaps = sorted((((ours - best) / best, topology, cell) for cell, per in zip(picks, checked)
+                   for topology, (ours, best) in per.items()), reverse=True)
+    ok_acc = gaps[0][0] <= TARGETS["rtol"]
+    print(f"   ({time.perf_counter() - t0:.0f} s) worst (ours − brute) / brute: "
+          + ", ".join(f"{g:+.1e} ({t} {c[0]:g}°, {c[1]:g} rad/s)" for g, t, c in gaps[:3])
+          + f"; lowest {gaps[-1][0]:+.1e}; every cell within {TARGETS['rtol']:g}: {verdict(ok_acc)}")
+    results[f"map accuracy, {len(picks)} cells: worst {gaps[0][0]:+.1e} <= {TARGETS['rtol']:g}"] = ok_acc
+
+    amplitudes = parse_range(grid["amplitude3d"])
+    n3 = n_cells * len(amplitudes)
+    print(f"\n4. 3-D map, amplitude {grid['amplitude3d']} ({n3} cells), warm cache:")
+    wall3, cpu3 = run_command([*base, "--amplitude", grid["amplitude3d"], "--out", str(tmp / "map3d")], env)
+    ok3 = wall3 <= TARGETS["map3d"]
+    print(f"   wall {wall3:.1f} s, CPU {cpu3:.1f} s ({cpu3 / n3 * 1e3:.1f} ms a cell); target <= {TARGETS['map3d']:g} s"
+          f": {verdict(ok3)}")
+    results[f"3-D map {n3} cells: {wall3:.1f} s <= {TARGETS['map3d']:g} s"] = ok3
+
+
+def timed(fn, repeat: int) -> tuple[float, float]:
+    """Median (wall, CPU) of ``repeat`` calls."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls), statistics.median(cpus)
+
+
+def in_process(args, results: dict) -> None:
+    import spring_opt as so
+    import spring_opt.design  # noqa: F401 - the module, for its caches (spring_opt.design is the function)
+
+    module = sys.modules["spring_opt.design"]
+    problem = so.load_problem()
+    baseline = load("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
+    t0 = time.perf_counter()
+    compiled_now = module.precompile(problem)
+    print(f"\n5. In-process design(), warm, on {len(DESIGN_TASKS)} tasks (median over the tasks of each task's "
+          f"median of {args.repeat}); precompile: {compiled_now} Functions in {time.perf_counter() - t0:.1f} s")
+    rows = {}
+    for mode in ("compiled", "interpreted"):
+        os.environ["SPRING_OPT_COMPILE"] = "1" if mode == "compiled" else "0"
+        module._objective_function.cache_clear()
+        module.design(sinusoid(so, (25.0, 12.0, 5.0)), problem)  # warm: builds, lookups
+        four, two = [], []
+        for spec in DESIGN_TASKS:
+            task = sinusoid(so, spec)
+            four.append(timed(lambda: module.design(task, problem), args.repeat))
+            two.append(timed(lambda: module.design(task, problem, ("pea", "sea")), args.repeat))
+        rows[mode] = [statistics.median(x[i] for x in four) for i in (0, 1)] + \
+                     [statistics.median(x[i] for x in two) for i in (0, 1)]
+    os.environ["SPRING_OPT_COMPILE"] = "1"
+    module._objective_function.cache_clear()
+    base = [timed(lambda: baseline(sinusoid(so, spec)), args.repeat) for spec in DESIGN_TASKS]
+    base_wall, base_cpu = statistics.median(b[0] for b in base), statistics.median(b[1] for b in base)
+    for mode, (w4, c4, w2, c2) in rows.items():
+        print(f"   {mode:<12} 4 topologies: wall {w4 * 1e3:6.1f} ms, CPU {c4 * 1e3:6.1f} ms;   PEA + SEA: wall "
+              f"{w2 * 1e3:6.1f} ms, CPU {c2 * 1e3:6.1f} ms   (baseline PEA + SEA: wall {base_wall * 1e3:.1f} ms, "
+              f"CPU {base_cpu * 1e3:.1f} ms: {base_cpu / c2:.1f}x)")
+    w4, c4, w2, c2 = rows["compiled"]
+    ok4, ok2 = w4 <= TARGETS["design4"], w2 <= TARGETS["design2"]
+    print(f"   targets (compiled): 4 topologies <= {TARGETS['design4'] * 1e3:g} ms: {verdict(ok4)};  PEA + SEA <= "
+          f"{TARGETS['design2'] * 1e3:g} ms: {verdict(ok2)}")
+    results[f"design() 4 topologies warm: {w4 * 1e3:.1f} ms wall, {c4 * 1e3:.1f} ms CPU <= 40 ms"] = ok4
+    results[f"design() PEA + SEA warm: {w2 * 1e3:.1f} ms wall, {c2 * 1e3:.1f} ms CPU <= 10 ms"] = ok2
+
+
+def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
+    """A 3-D grid over (√k_p, θ_nl, log10 k_s) in one mapped call, then Nelder–Mead (scipy) on the
+    exact energy from its best point: the SPEA a competent user would write."""
+    from scipy.optimize import minimize
+
+    k, th, ls = points
+    m = k.size
+    values = np.asarray(fn_map(np.tile(task.parameters()[:, None], (1, m)), np.vstack([k, k * th, 10.0 ** -ls])))[0]
+    i = int(np.argmin(values))
+    lo, hi = np.array([0.0, -math.pi, -1.0]), np.array([100.0, math.pi, 3.0])
+
+    def energy(x):
+        x = np.clip(x, lo, hi)
+        return float(np.asarray(fn(task.parameters(), [x[0], x[0] * x[1], 10.0 ** -x[2]])).ravel()[0])
+
+    res = minimize(energy, [k[i], th[i], ls[i]], method="Nelder-Mead", bounds=list(zip(lo, hi)),
+                   options={"xatol": 1e-5, "fatol": 1e-9 * values[i], "maxfev": 3000, "adaptive": True})
+    return min(float(values[i]), float(res.fun))
+
+
+def spea(args, results: dict) -> None:
+    import spring_opt as so
+    from spring_opt.model import DEFAULT_SAMPLES, period_functions
+
+    problem = so.load_problem()
+    fn, _ = period_functions(problem, 1, DEFAULT_SAMPLES, False)
+    axes = np.meshgrid(np.linspace(0, 10, 9) ** 2, np.linspace(-math.pi, math.pi, 13), np.linspace(-1, 3, 17),
+                       indexing="ij")
+    points = [a.ravel() for a in axes]
+    fn_map = fn.map(points[0].size)
+    print(f"\n6. SPEA alone: design(task, topologies=('spea',)) against a {points[0].size}-point 3-D grid + "
+          f"Nelder–Mead polish of the same exact model, {len(SPEA_TASKS)} tasks:")
+    so.design(sinusoid(so, (25.0, 12.0, 5.0)), problem, ("spea",))
+    ratios, gaps = [], []
+    for spec in SPEA_TASKS:
+        task = sinusoid(so, spec)
+        found = {}
+        ours = timed(lambda: found.update(d=so.design(task, problem, ("spea",)).designs["spea"]), args.spea_repeat)
+        base_value = []
+        base = timed(lambda: base_value.append(spea_grid_baseline(so, problem, task, fn_map, fn, points)), 1)
+        gap = (found["d"].fun - base_value[-1]) / base_value[-1]
+        ratios.append(base[1] / ours[1])
+        gaps.append(gap)
+        print(f"   {spec[0]:g}°±{spec[1]:g}° {spec[2]:g} rad/s: ours {ours[0] * 1e3:6.1f} ms wall {ours[1] * 1e3:6.1f} ms "
+              f"CPU, baseline {base[0] * 1e3:7.1f} ms wall {base[1] * 1e3:7.1f} ms CPU ({ratios[-1]:.1f}x CPU); "
+              f"(ours − baseline) / baseline {gap:+.1e}")
+    ratio = statistics.median(ratios)
+    ok = ratio >= TARGETS["spea_ratio"] and max(gaps) <= TARGETS["rtol"]
+    print(f"   median ratio {ratio:.1f}x CPU, worst gap {max(gaps):+.1e}: target >= {TARGETS['spea_ratio']:g}x at equal "
+          f"accuracy: {verdict(ok)}")
+    results[f"SPEA vs 3-D grid + scipy: {ratio:.1f}x, worst gap {max(gaps):+.1e}"] = ok
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--accuracy-cells", type=int, default=None, help="cells checked against the dense brute force")
+    parser.add_argument("--baseline-cells", type=int, default=60)
+    parser.add_argument("--map-runs", type=int, default=3, help="warm-cache runs of the 2-D map")
+    parser.add_argument("--runs", type=int, default=3, help="runs of each cold command")
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--spea-repeat", type=int, default=3)
+    args = parser.parse_args()
+    grid = QUICK if args.quick else FULL
+    args.accuracy_cells = args.accuracy_cells or (12 if args.quick else 40)
+    warnings.simplefilter("ignore", RuntimeWarning)
+
+    import spring_opt as so
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_fast_"))
+    os.environ["SPRING_OPT_CACHE"] = str(tmp / "cache")  # this run's own, empty at the start
+    env = dict(os.environ)
+    print(f"spring_opt from {Path(so.__file__).parent}; python {sys.version.split()[0]}; {os.cpu_count()} cores; "
+          f"load average {load_average()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    results: dict[str, bool] = {}
+    try:
+        cold_commands(env, args.runs, results)
+        maps(grid, args, env, tmp, results)
+        in_process(args, results)
+        spea(args, results)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(f"\nload average at the end: {load_average()}")
+    print("Summary:")
+    for label, ok in results.items():
+        print(f"  {verdict(ok)}  {label}")
+
+
+if __name__ == "__main__":
+    main()
