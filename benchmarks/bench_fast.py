@@ -20,8 +20,11 @@ first map pays the compiler and the cold commands run as on a new machine.
 5. In-process design(), warm: all four topologies ≤ 40 ms median, PEA + SEA ≤ 10 ms; beside the
    baseline on the same tasks, and interpreted (SPRING_OPT_COMPILE=0) beside compiled.
 6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy).
+7. Floors: one IPOPT solve, one exact point interpreted and compiled, one Newton step, and how a map
+   cell's time splits between them (the evidence for the targets this does not meet).
 
 ``--quick``: an 11 × 11 map, a 11 × 11 × 2 3-D map, 12 accuracy cells; for a check in a few minutes.
+``--parts``: a subset (the 3-D map needs the map's part).
 A benchmark, not a test: it reports and never fails.
 """
 
@@ -166,7 +169,7 @@ def read_map_designs(path: Path) -> dict:
     return out
 
 
-def maps(grid: dict, args, env: dict, tmp: Path, results: dict) -> None:
+def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = True) -> None:
     from spring_opt.ranges import parse_range
 
     offsets, freqs = parse_range(grid["offset"]), parse_range(grid["freq"])
@@ -221,6 +224,8 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict) -> None:
           + f"; lowest {gaps[-1][0]:+.1e}; every cell within {TARGETS['rtol']:g}: {verdict(ok_acc)}")
     results[f"map accuracy, {len(picks)} cells: worst {gaps[0][0]:+.1e} <= {TARGETS['rtol']:g}"] = ok_acc
 
+    if not map3d:
+        return
     amplitudes = parse_range(grid["amplitude3d"])
     n3 = n_cells * len(amplitudes)
     print(f"\n4. 3-D map, amplitude {grid['amplitude3d']} ({n3} cells), warm cache:")
@@ -334,6 +339,60 @@ def spea(args, results: dict) -> None:
     results[f"SPEA vs 3-D grid + scipy: {ratio:.1f}x, worst gap {max(gaps):+.1e}"] = ok
 
 
+def floors(args, results: dict) -> None:
+    """What one cell is made of: the unit costs that bound the targets, and a profile of one row of
+    the map split into the optimiser's parts."""
+    import cProfile
+    import pstats
+
+    import spring_opt as so
+    import spring_opt.design  # noqa: F401 - the module (spring_opt.design is the function)
+    from spring_opt.nlp import design_nlp
+    from spring_opt.sweep import topology_map
+
+    module = sys.modules["spring_opt.design"]
+    problem = so.load_problem()
+    module.precompile(problem, ("pea", "sea"))
+    task = sinusoid(so, (30.0, 15.0, 6.0))
+    print("\n7. Floors (unit costs, median of 50; CPU):")
+    for topology in ("pea", "sea"):
+        x = module.optimise_design(task, topology, problem).variables
+        lower, upper, theta = module._variable_box(topology, module.Bounds(), {})
+        nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 64, True)
+        rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
+        widths = [[0.02 * module._speed_scale(task), 0.02 * rigid["peak_mech_power_W"]]]
+        solve = timed(lambda: nlp.solve([task.parameters()], widths, [1.0], theta, rigid["energy_elec_J"], [], lower,
+                                        upper, x * 1.01), 50)[1]
+        fast = module._objective_function(problem, topology, "energy_elec", 1, (), 20)
+        slow = module._objective_expressions(problem, topology, "energy_elec", 1).map(20)
+        points = np.repeat(x[:, None], 20, axis=1)
+        per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
+        per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20
+        print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
+              f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled")
+    hessian = module._exact_derivatives(problem, "energy_elec", 1)
+    print(f"   exact gradient + Hessian (Newton step) {timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1] * 1e3:.2f}"
+          f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")
+    from spring_opt.ranges import parse_range
+
+    topology_map([30.0], [5.0], workers=1, progress=False)
+    profile = cProfile.Profile()
+    profile.enable()
+    cells = topology_map([28.5, 30.0], parse_range("2:12:0.25"), workers=1, progress=False)
+    profile.disable()
+    stats = pstats.Stats(profile).stats
+    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("sweep.py"))
+    where = {"solve": "nlp.py", "_exact_objective_batch": "design.py", "_weighted_derivatives": "design.py",
+             "evaluate": "model.py", "_default_starts": "design.py"}
+    parts = {name: sum(v[3] for k, v in stats.items() if k[2] == name and k[0].endswith(module_file))
+             for name, module_file in where.items()}
+    n = int(np.prod(cells.shape))
+    print(f"   a map row pair ({n} cells, one process, under the profiler): {total / n * 1e3:.1f} ms a cell, of which "
+          f"IPOPT {parts['solve'] / total:.0%}, exact batches {parts['_exact_objective_batch'] / total:.0%}, "
+          f"Newton derivatives {parts['_weighted_derivatives'] / total:.0%}, full evaluations {parts['evaluate'] / total:.0%}, "
+          f"default starts {parts['_default_starts'] / total:.0%}, the rest Python")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -344,7 +403,11 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3, help="runs of each cold command")
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--spea-repeat", type=int, default=3)
+    parser.add_argument("--parts", default="cold,map,map3d,design,spea,floors",
+                        help="comma list of the parts to run: cold (1), map (2, 3), map3d (4), design (5), spea (6), "
+                             "floors (7)")
     args = parser.parse_args()
+    parts = set(args.parts.split(","))
     grid = QUICK if args.quick else FULL
     args.accuracy_cells = args.accuracy_cells or (12 if args.quick else 40)
     warnings.simplefilter("ignore", RuntimeWarning)
@@ -358,10 +421,16 @@ def main() -> None:
           f"load average {load_average()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     results: dict[str, bool] = {}
     try:
-        cold_commands(env, args.runs, results)
-        maps(grid, args, env, tmp, results)
-        in_process(args, results)
-        spea(args, results)
+        if "cold" in parts:
+            cold_commands(env, args.runs, results)
+        if "map" in parts:
+            maps(grid, args, env, tmp, results, "map3d" in parts)
+        if "design" in parts:
+            in_process(args, results)
+        if "spea" in parts:
+            spea(args, results)
+        if "floors" in parts:
+            floors(args, results)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\nload average at the end: {load_average()}")

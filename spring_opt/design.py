@@ -507,6 +507,8 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
         else:
             step = step / 4
     run.capped = max_iterations is not None and iterations == max_iterations
+    if list(free) == [2] and not limits.active:
+        x = _to_continuous_kink(problem, task, x, lower, upper)
     return x
 
 
@@ -518,6 +520,15 @@ def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarr
     V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439 N·m/rad), which
     no affordable scan resolves; found this way, each costs one exact point. Each side of a kink
     (relative 1e-9) is returned, for every task of a task set."""
+    out = [k * f for k, _ in _reversal_kinks(problem, task, x) if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
+    return np.clip(np.array(sorted(out)), c_lo, c_hi)
+
+
+def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
+    """(sampled, continuous) compliance of each motor-reversal kink (``reversal_compliances``): the
+    extremum of −θ̇/ℓ̇ over the samples, and the vertex of the parabola through it and its two
+    neighbours, which is where the kink lies in continuous time (at 256 samples within 3e-6 of where
+    16384 samples put it, where the extremum itself is up to 6e-5 off; tests/test_fast.py)."""
     out = []
     for trajectory, _ in members(task):
         _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
@@ -528,9 +539,25 @@ def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarr
             c = np.where(load_d != 0, -theta_d / load_d, np.nan)
         before, after = np.roll(c, 1), np.roll(c, -1)
         no_pole = (np.sign(load_d) == np.sign(np.roll(load_d, 1))) & (np.sign(load_d) == np.sign(np.roll(load_d, -1)))
-        extrema = c[no_pole & (((c >= before) & (c >= after)) | ((c <= before) & (c <= after)))]
-        out += [k * f for k in extrema if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
-    return np.clip(np.array(sorted(out)), c_lo, c_hi)
+        for i in np.flatnonzero(no_pole & (((c >= before) & (c >= after)) | ((c <= before) & (c <= after)))):
+            curvature = after[i] - 2 * c[i] + before[i]
+            vertex = c[i] - (after[i] - before[i]) ** 2 / (8 * curvature) if curvature != 0 else c[i]
+            out.append((float(c[i]), float(vertex)))
+    return out
+
+
+def _to_continuous_kink(problem, task, x, lower, upper) -> np.ndarray:
+    """An SEA design at a sampled motor-reversal kink (within 1e-3 relative), moved with the kink to
+    where it lies in continuous time. The sampled model puts the kink where a sample's q̇ changes sign,
+    up to ~1e-4 relative in c_s from the continuous one, and the energy there can fall by 1e-3 across
+    that gap (57°, 15°, 5.5 rad/s: k_s 2.85208 against 2.85223 N·m/rad, 1.1e-3 at 4096 samples); the
+    sampled model's own value there is within its discretisation error of the sampled kink's."""
+    for sampled, continuous in _reversal_kinks(problem, task, x):
+        if sampled > 0 and abs(x[2] / sampled - 1) <= 1e-3:
+            x = x.copy()
+            x[2] = float(np.clip(x[2] * continuous / sampled, lower[2], upper[2]))
+            break
+    return x
 
 
 def _newton_steps(problem, task, topology, objective, limits, lower, upper, theta_range, x, value, run,

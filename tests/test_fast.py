@@ -74,40 +74,46 @@ def test_reversal_kinks_are_where_the_motor_speed_zeros_change(task, count):
         assert len({motor_speed_sign_changes(trajectory, c) for c in probes}) == 1
 
 
+@pytest.mark.parametrize("task", [(57.0, 15.0, 5.5), (54.0, 15.0, 8.25), (30.0, 15.0, 6.75)],
+                         ids=lambda t: "{:g}-{:g}-{:g}".format(*t))
+def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
+    """The parabola's vertex through the 256-sample extremum and its neighbours against the extremum
+    itself on 16384 samples: the kink in continuous time, to 5e-6 relative (measured ≤ 3e-6), and
+    closer than the 256-sample extremum itself (up to 6e-5 off)."""
+    from spring_opt.design import _reversal_kinks
+
+    trajectory = sinusoid(*task)
+    kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])
+    coarse = [continuous for _, continuous in kinks]
+    _, series = period_functions(PROBLEM, 1, 16384, False)
+    rows = np.asarray(series(trajectory.parameters(), [0.0, 0.0, 1.0]))
+    c = -rows[SERIES_NAMES.index("link_speed_rad_s")] / rows[SERIES_NAMES.index("link_load_rate_Nm_s")]
+    dense = sorted(k for k in c[((c >= np.roll(c, 1)) & (c >= np.roll(c, -1))) | ((c <= np.roll(c, 1))
+                                                                                & (c <= np.roll(c, -1)))]
+                   if any(abs(k / x - 1) < 1e-2 for x in coarse))
+    assert len(coarse) >= 2 and len(dense) == len(coarse)
+    np.testing.assert_allclose(coarse, dense, rtol=5e-6)
+    assert all(abs(v / d - 1) < abs(sampled / d - 1) for (sampled, v), d in zip(kinks, dense))
+
+
 #: SEA tasks whose optimum is a narrow notch at a motor-reversal kink, 0.2–0.7 % wide, that the
-#: smooth NLP and 2 % local scans missed by 0.4–1.8 % (measured 2026-12-15).
-NOTCH_TASKS = [(54.0, 15.0, 8.25), (30.0, 15.0, 6.75), (60.0, 15.0, 5.0), (60.0, 15.0, 4.5)]
+#: smooth NLP and 2 % local scans missed by 0.4–1.8 % (measured 2026-12-15); and two where the
+#: design sat on the 256-sample model's kink, 1.2e-3 (57°, 5.5 rad/s) and 8.6e-4 (54°, 7 rad/s) above
+#: the dense optimum at 4096 samples, until it was moved to the kink's continuous position.
+NOTCH_TASKS = [(54.0, 15.0, 8.25), (30.0, 15.0, 6.75), (60.0, 15.0, 5.0), (60.0, 15.0, 4.5), (57.0, 15.0, 5.5),
+               (54.0, 15.0, 7.0)]
 
 
 @pytest.mark.parametrize("task", NOTCH_TASKS, ids=lambda t: "{:g}-{:g}-{:g}".format(*t))
 def test_sea_finds_narrow_notches(task):
-    """design()'s SEA against a dense scan: 4001 log-spaced k_s over the bounds on the 256-sample model,
-    each of its 5 best local minima zoomed three times by 201 points, the best evaluated again at 4096
-    samples; the design too. Issue 12's accuracy: within 1e-3."""
+    """design()'s SEA against tests/bruteforce.py's dense reference (a 4001-point log scan of k_s, its
+    best local minima zoomed, and the brute-force grid, then Nelder–Mead at 4096 samples), both at
+    4096 samples. Issue 12's accuracy: within 1e-3."""
+    from bruteforce import DENSE_SAMPLES, dense_reference
+
     trajectory = sinusoid(*task)
-    fn, _ = period_functions(PROBLEM, 1, 256, False)
-
-    def energies(k_s, function=fn):
-        m = k_s.size
-        return np.asarray(function.map(m)(np.tile(trajectory.parameters()[:, None], (1, m)),
-                                          np.vstack([0 * k_s, 0 * k_s, 1 / k_s])))[0]
-
-    k_s = np.geomspace(0.1, 1000.0, 4001)
-    values = energies(k_s)
-    minima = [j for j in range(1, k_s.size - 1) if values[j] <= values[j - 1] and values[j] <= values[j + 1]]
-    best_k, best_value = k_s[int(np.argmin(values))], values.min()
-    for j in sorted(minima, key=lambda j: values[j])[:5]:
-        lo, hi = k_s[j - 1], k_s[j + 1]
-        for _ in range(3):
-            zoom = np.geomspace(lo, hi, 201)
-            v = energies(zoom)
-            i = int(np.argmin(v))
-            if v[i] < best_value:
-                best_k, best_value = zoom[i], v[i]
-            lo, hi = zoom[max(i - 1, 0)], zoom[min(i + 1, 200)]
-    dense, _ = period_functions(PROBLEM, 1, 4096, False)
-    reference = float(energies(np.array([best_k]), dense)[0])
+    reference = dense_reference(PROBLEM, trajectory, "sea")
     ours = so.evaluate(design(trajectory, PROBLEM, ("sea",)).designs["sea"].design, trajectory, PROBLEM,
-                       n_samples=4096).metrics["energy_elec_J"]
+                       n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
     assert ours <= reference * (1 + 1e-3)
-    assert reference <= ours * (1 + 1e-3)  # the scan means something: measured ≤ 3e-4 above the design
+    assert reference <= ours * (1 + 1e-3)  # the reference means something (a broken one would be far off)
