@@ -9,7 +9,10 @@ Why the answer is global within the bounds (docs/design.md has the argument and 
     energy is a convex quadratic. Its minimiser (a QP over the feasible cone θ_lo k_p ≤ m_p ≤ θ_hi k_p,
     solved on the polygon's edges when a bound is active, ``cone_qp``) and the paper's tuning rule are the starts.
   * SEA: one variable, c_s = 1/k_s. An exact scan over log k_s supplies a start in every basin it sees,
-    plus the antiresonance rule and the η = 1 quadratic's minimiser (the motor angle is affine in c_s).
+    plus the antiresonance rule and the η = 1 quadratic's minimiser (the motor angle is affine in c_s);
+    the polish tries the motor-reversal kinks, where the exact energy has narrow notches
+    (``reversal_compliances``).
+A map cell continues from its neighbours' optima (``optimise_design``'s predictors).
   * SPEA: started from the optimal PEA and SEA and their combination.
 The degenerate PEA direction (k_p → 0, θ_nl → ±∞) is the finite point k_p = 0 in these variables; a
 design there reports θ_nl as None.
@@ -45,7 +48,7 @@ OPT_SAMPLES = 64
 #: solve (≈ 2.5 ms, IPOPT's floor per solve here) and changed no result by more than 6e-4 after the
 #: exact polish (50 tasks, 2026-12-15). The SPEA's starts all go through 0.1 first: it is what picks
 #: its basin (at 15.5°, 8.4°, 8.87 rad/s a lone 0.02 stage ended 8.7 % high).
-WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "rigid": ()}
+WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "rigid": (2e-2,)}  # rigid: n alone
 #: log-spaced exact scan of k_s that seeds the SEA starts.
 SEA_SCAN_POINTS = 16
 #: Relative slack on a limit in the exact polish (the same as the infeasibility report's).
@@ -53,25 +56,25 @@ LIMIT_RTOL = 1e-3
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
-#: (relative spread, exact points) of the two local scans that start the polish of a one-variable
-#: design: the SEA's narrow minima can lie 15 % apart in k_s (e.g. 30°, 15°, 10.25 rad/s; 60°, 15°,
-#: 5 rad/s) and be V-shaped notches 0.7 % wide at the level of the basin beside them (60°, 5 rad/s:
-#: 0.5 % deeper), so the wide scan steps 0.5 %; its micro-kinks lie 0.2 % apart (20°, 25°, 12 rad/s).
+#: (relative spread, exact points) of the two local scans that follow the reversal kinks in the polish
+#: of a one-variable design (1 % and 0.2 % apart): the SEA's minima can lie 12–15 % apart in k_s (30°,
+#: 15°, 10.25 rad/s; 60°, 15°, 5 rad/s) and its micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). Its
+#: notches, 0.2–0.7 % wide, no scan of this size resolves: ``reversal_compliances`` finds them.
 LOCAL_SCANS = ((1.15, 29), (1.012, 13))
+#: Topologies whose map cells skip the smooth NLP when a neighbour's optimum is their best start
+#: (``_optimise_box``). The SEA's guard against a notch that moved is its reversal kinks, tried in every
+#: polish: with local scans alone (2 % steps) continued cells missed by up to 1.5 % (11 × 41 cells).
+PREDICTOR_CORRECTOR = ("pea", "sea", "spea")
 #: Exact-polish effort per topology: (Newton steps on the active branch, relative step of the compass
 #: search at which it stops, its most batched iterations). PEA and SEA: at a kink the energy error is
 #: about the step times the slope, so steps of 1e-3 leave ≲ 1e-4 in energy, and the earlier 1e-5
 #: without a cap spent ~100 exact points a topology for gains below 1e-4 (50 tasks, 2026-12-15). The
 #: SPEA keeps the long walk: its smooth optimum can sit 15 % above the exact one along a kinked valley
 #: that only the uncapped compass search follows (25°, 20°, 8.16 rad/s).
-#: Topologies whose map cells skip the smooth NLP when a neighbour's optimum is their best start
-#: (``_optimise_box``). The SEA's guard is its local scans (LOCAL_SCANS): with 2 % steps they missed
-#: notches the neighbours had not seen, by up to 1.5 % (11 × 41 cells, 2026-12-15).
-PREDICTOR_CORRECTOR = ("pea", "sea", "spea")
 #: The SEA needs no Newton step after its local scans (0.2 % apart): the compass search finishes.
 #: With limits every topology takes the SPEA's: the walk along a binding limit is long (a capped one
 #: ended 2.6e-3 below a voltage limit, test_design.py::test_binding_voltage_limit).
-POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (0, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (0, 1.0, 0)}
+POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (0, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (2, 1e-3, 8)}
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ sinusoid against the analytic one), and checks that bad input is one error line.
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -132,7 +133,11 @@ def test_sensitivity_optimal_text(tmp_path):
     result = run(["sensitivity", "--topology", "pea", "--optimal", *SINE, "--freq-drift", "-10:10:10",
                   "--offset-drift", "0", "--plot", str(plot)])
     assert result.exit_code == 0, result.stderr
-    assert result.stdout.startswith("PEA (k_p 3.305 N·m/rad, theta_nl 66.95 deg)")
+    # the optimal PEA's valley is flat along eq. (7): the polish (steps down to 1e-3, docs/design.md)
+    # leaves k_p within a per cent and θ_nl within 0.5° (measured 3.305/66.95 and 3.314/66.86; 1e-5 in energy)
+    found = re.match(r"PEA \(k_p (\d+\.\d+) N·m/rad, theta_nl (\d+\.\d+) deg\)", result.stdout)
+    assert found, result.stdout
+    assert float(found[1]) == pytest.approx(3.31, rel=1e-2) and float(found[2]) == pytest.approx(66.9, abs=0.5)
     assert "within +10 % of the design point" in result.stdout and plot.stat().st_size > 0
 
 
