@@ -14,12 +14,14 @@ import warnings
 import click
 import numpy as np
 
+from . import inputs
 from .errors import SpringOptError
 from .model import evaluate as evaluate_design
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
 from .problem import load_problem
+from .streams import solver_output_to_stderr
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
@@ -102,6 +104,7 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
             raise SpringOptError(f"a sinusoidal task needs {'--offset' if offset_deg is None else '--freq'} "
                                  "(or give --trajectory FILE)")
         amplitude = 15.0 if amplitude_deg is None else amplitude_deg
+        inputs.check_task(offset_deg, freq_rad_s, amplitude)
         return Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude), freq_rad_s), None
     for flag, value in (("--offset", offset_deg), ("--freq", freq_rad_s), ("--amplitude", amplitude_deg)):
         if value is not None:
@@ -109,6 +112,7 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
     from .trajectory_fit import load_trajectory_file
 
     fit = load_trajectory_file(trajectory_file, period_s, harmonics)
+    inputs.FREQ.check(f"--trajectory {trajectory_file}: its frequency", fit.trajectory.freq_rad_s)
     return fit.trajectory, fit
 
 
@@ -191,10 +195,11 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
 
 
 def _check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
-    """--kp, --ks, --theta-nl, where given, must be finite."""
+    """--kp, --ks, --theta-nl, where given, must be finite and in their accepted ranges."""
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
         if value is not None and not math.isfinite(value):
             raise SpringOptError(f"{name} must be finite, got {value}")
+    inputs.check_springs(k_p, k_s, theta_nl_deg)
 
 
 def _json_option(f):
@@ -239,7 +244,9 @@ def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file, as_json)
     problem = load_problem(problem_file)
     task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
-    result = evaluate_design(design, task, problem)
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
+    with solver_output_to_stderr():
+        result = evaluate_design(design, task, problem)
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
@@ -296,6 +303,8 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
         raise SpringOptError("theta_nl must be finite")
     if freq_rad_s is not None and not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
         raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
+    inputs.check_task(offset_deg, freq_rad_s)
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
     nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
     out = {"problem": problem.name, "offset_deg": offset_deg, "natural": nat.to_dict()}
     if theta_nl_deg is not None:
@@ -402,7 +411,11 @@ def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> Non
     d = study.designs[best]
     others = [o for o in study.designs.values() if o.topology != best and o.feasible]
     runner = min(others, key=lambda o: o.fun) if others else None
-    margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
+    margin = ""
+    if runner and d.fun > 0:
+        ratio = runner.fun / d.fun
+        margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
+                  else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
     click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
                f"{metric.rsplit('_', 1)[1]} {per}{margin}.")
 
@@ -413,7 +426,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     from .taskset_design import design_task_set
 
     task_set = load_task_set(tasks_file)
-    with warnings.catch_warnings():  # a failed solve shows in the status column
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", RuntimeWarning)
         study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
@@ -450,6 +463,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
 @click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
 @click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
+@click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
 @click.option("--gear-range", metavar="LO:HI",
               help="Optimise the gear ratio n (motor turns per link turn) within LO:HI too "
                    "[default: the problem's n, fixed].")
@@ -460,8 +474,8 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
-def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, gear_range,
-           tasks_file, problem_file, as_json, plot_file, **limit_values):
+def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
+           gear_range, tasks_file, problem_file, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
     from .design import Bounds, design as run_design  # the optimiser loads only when asked for
@@ -477,10 +491,14 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     if gear is not None and gear[0] <= 0:
         raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
     bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
-                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s, gear_ratio=gear)
+                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s,
+                    theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
+    inputs.K_P.check_span("--kp-range", bounds.k_p)
+    inputs.K_S.check_span("--ks-range", bounds.k_s)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     limits = _limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
+    _check_fixed_topologies(topologies, fixed)
     if plot_file is not None:
         if tasks_file is not None:
             raise SpringOptError("--plot draws one task's landscape: not with --tasks")
@@ -488,7 +506,7 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     if tasks_file is not None:
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
-    with warnings.catch_warnings():  # a failed solve shows in the status column
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", RuntimeWarning)
         study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
     if plot_file is not None:
@@ -498,6 +516,29 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
         _print_json(_task_json(_study_json(study), fit))
         return
     _print_study(study, plot_file, fit)
+
+
+def _check_fixed_topologies(topologies, fixed: dict) -> None:
+    """Every topology designed takes each fixed value given, as ``evaluate`` asks of a design."""
+    from .topology import DESIGN_KEYS
+
+    for key, flag in (("k_p", "--kp"), ("theta_nl_rad", "--theta-nl"), ("k_s", "--ks")):
+        if fixed.get(key) is None:
+            continue
+        cannot = [t for t in topologies if key not in DESIGN_KEYS[t]]
+        if cannot:
+            takers = ",".join(t for t in TOPOLOGIES if key in DESIGN_KEYS[t])
+            raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
+                                 f"(choose --topology among {takers})")
+
+
+def _theta_nl_range(text: str | None):
+    """--theta-nl-range LO:HI [deg] -> (lo, hi) [rad], each in the accepted θ_nl range, or None."""
+    interval = _parse_range(text, "--theta-nl-range")
+    if interval is None:
+        return None
+    inputs.THETA_NL.check_span("--theta-nl-range", interval)
+    return math.radians(interval[0]), math.radians(interval[1])
 
 
 def _check_plot_path(path: str) -> None:
@@ -512,6 +553,7 @@ def _check_plot_path(path: str) -> None:
 
 def _study_json(study) -> dict:
     out = study.to_dict()
+    out["rules"] = [r for r in out["rules"] if r["topology"] in study.designs]
     for d in out["designs"] + out["rules"]:
         d["solver"] = {k: d["solver"][k] for k in ("status", "iterations", "wall_s", "starts",
                                                     "polished", "message")}
@@ -522,7 +564,8 @@ def _print_study(study, plot_file, fit=None) -> None:
     metric = OBJECTIVES[study.objective]
     click.echo(f"Optimal designs on {study.problem.name}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
-    for d in list(study.designs.values()) + list(study.rules.values()):
+    rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
+    for d in list(study.designs.values()) + rules:
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
         design_text, freq_text = _design_cells(d)
         percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
@@ -602,6 +645,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         raise SpringOptError(f"--freq {freq_text}: frequencies must be positive")
     if amplitudes[0] < 0:
         raise SpringOptError(f"--amplitude {amplitude_text}: amplitudes must not be negative")
+    for flag, accepted, values in (("--offset", inputs.OFFSET, offsets), ("--freq", inputs.FREQ, freqs),
+                                   ("--amplitude", inputs.AMPLITUDE, amplitudes)):
+        accepted.check_span(flag, values)
     topologies = _parse_topologies(topology_text)
     problem = load_problem(problem_file)
     limits = _limits(problem, **limit_values)
@@ -612,9 +658,11 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
 
     previous = signal.signal(signal.SIGTERM, terminate)
     try:
-        tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
-                            workers=workers, resume=resume, scheduler=scheduler,
-                            progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
+        with solver_output_to_stderr():
+            tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
+                                workers=workers, resume=resume, scheduler=scheduler,
+                                progress=False if quiet else None, specs=specs, limits=limits,
+                                task_shape=shape)
     except KeyboardInterrupt:
         try:
             done = read_map(out_dir)
@@ -667,7 +715,9 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
     from .threshold import pea_sea_threshold
 
     lo, hi = parse_interval(offset_range, "--offset-range")
-    with warnings.catch_warnings():  # a failed solve shows in the scan, not as a traceback
+    inputs.check_task(None, freq_rad_s, amplitude_deg)
+    inputs.OFFSET.check_span("--offset-range", (lo, hi))
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the scan
         warnings.simplefilter("ignore", RuntimeWarning)
         study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), load_problem(problem_file), objective)
     if as_json:
@@ -719,8 +769,10 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     if plot_file is not None:
         _check_plot_path(plot_file)
     freq_drifts = parse_range(freq_drift_text, "--freq-drift") / 100.0
-    offset_drifts = np.radians(parse_range(offset_drift_text, "--offset-drift"))
-    with warnings.catch_warnings():  # a failed re-optimisation shows in its values
+    offset_drifts = parse_range(offset_drift_text, "--offset-drift")
+    _check_drifts(task, freq_drift_text, freq_drifts, offset_drift_text, offset_drifts)
+    offset_drifts = np.radians(offset_drifts)
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed re-optimisation shows in its values
         warnings.simplefilter("ignore", RuntimeWarning)
         if optimal:
             from .design import design as run_design
@@ -741,6 +793,18 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     click.echo(result.format_table())
     if plot_file:
         click.echo(f"Plot written to {plot_file}")
+
+
+def _check_drifts(task, freq_text, freq_drifts, offset_text, offset_drifts) -> None:
+    """The drifted tasks' frequencies and offsets stay in their accepted ranges."""
+    freqs = task.freq_rad_s * (1.0 + freq_drifts)
+    offsets = math.degrees(task.mean_rad) + offset_drifts
+    for flag, text, accepted, values, unit in (("--freq-drift", freq_text, inputs.FREQ, freqs, "rad/s"),
+                                               ("--offset-drift", offset_text, inputs.OFFSET, offsets, "deg")):
+        for value in (float(np.min(values)), float(np.max(values))):
+            if not accepted.low <= value <= accepted.high:
+                raise SpringOptError(f"{flag} {text} takes {accepted.what} to {value:g} {unit}, outside "
+                                     f"{accepted.text()} (docs/inputs.md)")
 
 
 # --- simulate (issue 6): self-contained --------------------------------------------------------------
@@ -781,12 +845,16 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
+    if not velocity_filter_ms >= 0:  # said in ms, the unit of the flag
+        raise SpringOptError(f"--velocity-filter-ms must be finite and not negative, got {velocity_filter_ms:g} ms")
     sensors = Sensors(sampling_hz=sampling_hz, encoder_cpt=encoder_cpt,
                       velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
+    _check_simulation_length(task, periods, startup_periods, sampling_hz)
     if plot_file is not None:
         _check_plot_path(plot_file)
-    sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
-                         startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
+    with solver_output_to_stderr():
+        sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
+                             startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
     if plot_file is not None:
         from .model import time_series
         from .plots import plot_simulation
@@ -795,6 +863,20 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
         _print_json(_task_json(sim.to_dict(), fit))
         return
     _print_simulation(sim, plot_file, fit)
+
+
+def _check_simulation_length(task, periods: int, startup_periods: int, sampling_hz) -> None:
+    """Refuse simulations that would run for minutes (inputs.SIMULATED_PERIODS, SIMULATED_STEPS)."""
+    total = periods + startup_periods
+    if total > inputs.SIMULATED_PERIODS:
+        raise SpringOptError(f"--periods {periods} with --startup-periods {startup_periods}: at most "
+                             f"{inputs.SIMULATED_PERIODS} periods in all (docs/inputs.md)")
+    if sampling_hz is not None and math.isfinite(sampling_hz) and sampling_hz > 0:
+        steps = sampling_hz * task.period_s * total
+        if steps > inputs.SIMULATED_STEPS:
+            raise SpringOptError(f"--sampling-hz {sampling_hz:g} over {total} periods of {task.period_s:.3g} s is "
+                                 f"{steps:.3g} controller steps, more than {inputs.SIMULATED_STEPS:.0e} "
+                                 f"(docs/inputs.md): fewer periods or a lower rate")
 
 
 def _simulate_number(name: str, value: float) -> float:
@@ -844,7 +926,7 @@ def reproduce(out_dir, quick, problem_file):
     every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
     from .reproduce import run
 
-    with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
         warnings.simplefilter("ignore", RuntimeWarning)
         rep = run(out_dir, load_problem(problem_file), quick=quick,
                   progress=lambda message: click.echo(message, err=True))

@@ -35,6 +35,8 @@ sampled controller and sensors in between, chained by CasADi's mapaccum.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import time
 from dataclasses import dataclass, field
@@ -423,7 +425,14 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     par_block = np.tile(task.parameters()[:, None], (1, chunk))
     for first in range(0, n_steps, chunk):
         block_times = first * dt + np.arange(chunk) * dt
-        mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
+        try:  # on a failure CasADi prints the inputs of every call on the stack; the message below says it
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
+        except RuntimeError:  # the implicit step over dt did not converge: one line, not CasADi's trace
+            raise SpringOptError(f"the sampled closed loop failed at {sensors.sampling_hz:g} Hz: one step of "
+                                 f"{1e3 * dt:.3g} ms does not converge on this stiff plant; use a higher "
+                                 f"--sampling-hz (the paper's 2000 Hz, more for stiff springs at high "
+                                 f"frequency)") from None
         memory_parts.append(np.asarray(mem_block))
         output_parts.append(np.asarray(out_block))
     memories = np.hstack(memory_parts)[:, :n_steps + 1]

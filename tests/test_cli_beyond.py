@@ -152,7 +152,7 @@ def test_sensitivity_optimal_text(tmp_path):
     (["design", *SINE, "--max-motor-speed", "nan"], "--max-motor-speed must be positive and finite"),
     (["sensitivity", "--topology", "pea", "--optimal", "--kp", "3", *SINE], "give either --optimal or the design values"),
     (["sensitivity", "--topology", "pea", "--kp", "3", *SINE], "topology pea needs theta_nl"),
-    (["sensitivity", "--topology", "sea", "--ks", "3", *SINE, "--freq-drift", "-120:0:10"], "frequency drift"),
+    (["sensitivity", "--topology", "sea", "--ks", "3", *SINE, "--freq-drift", "-120:0:10"], "--freq-drift -120:0:10 takes the frequency to -1.2 rad/s"),
     (["map", "--offset", "0", "--freq", "6", "--out", "x", "--period", "1"], "--period and --harmonics apply to --trajectory"),
 ])
 def test_bad_input_one_error_line(args, phrase):

@@ -119,7 +119,7 @@ def test_topology_list_text():
     result = run([*TASK_ARGS, "--topology", "sea,rigid"])
     assert result.exit_code == 0, result.stderr
     names = [line.split("  ")[0] for line in result.stdout.splitlines()[2:-1]]
-    assert names == ["sea", "rigid", "pea (paper rule)", "sea (paper rule)"]
+    assert names == ["sea", "rigid", "sea (paper rule)"]  # the rules of the topologies asked for only
 
 
 @pytest.mark.parametrize("args, topologies, expected", [
@@ -234,7 +234,7 @@ def test_bad_input_one_error_line(extra, tmp_path):
     (["--topology", "pea,vsa"], ["'vsa'"]),
     (["--plot", "/nonexistent-folder/landscape.png"], ["does not exist"]),
     (["--plot", "landscape.txt"], [".png"]),
-    (["--ks", "-1"], ["k_s", "positive"]),
+    (["--ks", "-1", "--topology", "sea"], ["--ks", "0.01 to 10000 N·m/rad"]),
 ], ids=["range-not-numbers", "range-reversed", "unknown-topology", "plot-folder", "plot-suffix", "negative-ks"])
 def test_bad_input_message_names_the_problem(extra, words):
     message = run([*TASK_ARGS, *extra]).stderr

@@ -1,0 +1,172 @@
+"""Bad input and faults at the command line: one `error: ...` line naming the flag or file and exit 2,
+no traceback, nothing on stdout; solver output kept off stdout; results finite; `--json` parses."""
+
+import json
+import math
+import os
+import subprocess
+
+import pytest
+from cli_runner import run
+from test_cli import console_script
+
+SEA = ["evaluate", "--topology", "sea", "--ks", "4"]
+DESIGN = ["design", "--offset", "30", "--freq", "6"]
+SIMULATE_SEA = ["simulate", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7"]
+
+
+def assert_refused(result, *words):
+    """Exit 2, empty stdout, one stderr line `error: ...` that holds each of ``words``."""
+    assert result.exit_code == 2, (result.exit_code, result.stderr)
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: ") and "Traceback" not in lines[0]
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
+def finite_numbers(value) -> bool:
+    """Every number in a parsed JSON value is finite."""
+    if isinstance(value, dict):
+        return all(finite_numbers(v) for v in value.values())
+    if isinstance(value, list):
+        return all(finite_numbers(v) for v in value)
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return True
+
+
+def assert_json_ok(result) -> dict:
+    """Exit 0, stdout one JSON object with finite numbers only."""
+    assert result.exit_code == 0, result.stderr
+    out = json.loads(result.stdout)
+    assert finite_numbers(out)
+    return out
+
+
+# --- solver output stays off stdout ---------------------------------------------------------------------
+
+def test_c_level_and_python_output_go_to_stderr_inside_the_block(capfd):
+    from spring_opt.streams import solver_output_to_stderr
+
+    with solver_output_to_stderr():
+        os.write(1, b"from C\n")
+        print("from Python")
+    print("after")
+    out, err = capfd.readouterr()
+    assert out == "after\n"
+    assert "from C" in err and "from Python" in err
+
+
+def test_osqp_polish_message_does_not_reach_stdout_of_design_json():
+    # amplitude 0: the PEA surrogate start goes through cvxpy/OSQP, which prints from C on fd 1
+    completed = subprocess.run([console_script(), *DESIGN, "--amplitude", "0", "--json"],
+                               capture_output=True, text=True, timeout=120, check=False)
+    assert completed.returncode == 0, completed.stderr
+    out = json.loads(completed.stdout)
+    assert finite_numbers(out) and out["task"]["amplitude_deg"] == 0.0
+
+
+# --- inputs outside the ranges the model is valid for ---------------------------------------------------
+
+OUT_OF_RANGE = {
+    "design-freq-1e9": ([*DESIGN[:3], "--freq", "1e9"], ["--freq 1e+09", "0.01 to 100 rad/s"]),
+    "design-freq-1e-6": ([*DESIGN[:3], "--freq", "1e-6"], ["--freq 1e-06", "0.01 to 100 rad/s"]),
+    "evaluate-freq-1e9": ([*SEA, "--offset", "10", "--freq", "1e9"], ["--freq", "0.01 to 100 rad/s"]),
+    "evaluate-offset-1e6": ([*SEA, "--offset", "1e6", "--freq", "7"], ["--offset", "-180 to 180 deg"]),
+    "design-offset-1e6": (["design", "--offset", "1e6", "--freq", "6"], ["--offset", "-180 to 180 deg"]),
+    "amplitude-200": ([*SEA, "--offset", "0", "--freq", "7", "--amplitude", "200"], ["--amplitude", "0 to 180 deg"]),
+    "kp-1e300": (["evaluate", "--topology", "pea", "--kp", "1e300", "--theta-nl", "17", "--offset", "10",
+                  "--freq", "7"], ["--kp", "0 to 10000 N·m/rad"]),
+    "ks-1e-300-json": (["evaluate", "--topology", "sea", "--ks", "1e-300", "--offset", "10", "--freq", "7",
+                        "--json"], ["--ks", "0.01 to 10000 N·m/rad"]),
+    "theta-nl-1e4": (["evaluate", "--topology", "pea", "--kp", "3", "--theta-nl", "1e4", "--offset", "10",
+                      "--freq", "7"], ["--theta-nl", "-360 to 360 deg"]),
+    "natural-ks-1e-300": (["natural", "--ks", "1e-300", "--offset", "0"], ["--ks", "0.01 to"]),
+    "design-ks-range": ([*DESIGN, "--ks-range", "1e-9:10"], ["--ks-range", "0.01 to"]),
+    "design-theta-nl-range": ([*DESIGN, "--theta-nl-range", "-400:0"], ["--theta-nl-range", "-360 to 360"]),
+    "map-freq": (["map", "--offset", "0", "--freq", "1:1000:100", "--out", "OUT"], ["--freq", "0.01 to 100"]),
+    "threshold-freq": (["threshold", "--freq", "1e9"], ["--freq", "0.01 to 100"]),
+    "threshold-offset-range": (["threshold", "--freq", "6", "--offset-range", "0:400"], ["--offset-range"]),
+    "sensitivity-freq-drift": (["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7",
+                                "--freq-drift", "-200:0:50"], ["--freq-drift -200:0:50", "-7 rad/s"]),
+    "sensitivity-offset-drift": (["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "170",
+                                  "--freq", "7", "--offset-drift", "0:20:10"], ["--offset-drift", "190 deg"]),
+    "offset-nan": ([*SEA, "--offset", "nan", "--freq", "7"], ["--offset nan"]),
+}
+
+
+@pytest.mark.parametrize("args, words", list(OUT_OF_RANGE.values()), ids=list(OUT_OF_RANGE))
+def test_out_of_range_refused_naming_flag_and_range(args, words, tmp_path):
+    args = [str(tmp_path / "map") if a == "OUT" else a for a in args]
+    assert_refused(run(args), *words)
+    assert not (tmp_path / "map").exists()
+
+
+@pytest.mark.parametrize("args", [
+    [*SEA, "--offset", "180", "--freq", "100", "--amplitude", "180", "--ks", "0.01"],
+    ["evaluate", "--topology", "spea", "--ks", "1e4", "--kp", "1e4", "--theta-nl", "-360", "--offset", "-180",
+     "--freq", "0.01", "--amplitude", "180"],
+    ["evaluate", "--topology", "pea", "--kp", "0", "--theta-nl", "360", "--offset", "180", "--freq", "100",
+     "--amplitude", "0"],
+], ids=["sea-corner", "spea-corner", "pea-corner"])
+def test_corners_of_the_accepted_ranges_give_finite_results(args):
+    out = assert_json_ok(run([*args, "--json"]))
+    assert all(v is None or math.isfinite(v) for v in out["metrics"].values())
+
+
+# --- fixed values the topology cannot take ---------------------------------------------------------------
+
+@pytest.mark.parametrize("extra, words", [
+    (["--kp", "5", "--topology", "sea"], ["--kp", "topology sea takes no kp", "pea,spea"]),
+    (["--ks", "3", "--topology", "pea"], ["--ks", "topology pea takes no ks", "sea,spea"]),
+    (["--ks", "3", "--topology", "rigid"], ["--ks", "topology rigid"]),
+    (["--theta-nl", "10", "--topology", "sea,pea"], ["--theta-nl", "topology sea"]),
+    (["--kp", "5"], ["--kp", "topology sea"]),  # --topology all: SEA and rigid cannot take it
+], ids=["kp-sea", "ks-pea", "ks-rigid", "theta-nl-sea", "kp-all"])
+def test_fixed_value_the_topology_cannot_take_is_refused(extra, words):
+    assert_refused(run([*DESIGN, *extra]), *words)
+
+
+# --- simulate ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("hz", ["200", "10"])
+def test_sampling_rate_too_low_is_one_line(hz):
+    assert_refused(run([*SIMULATE_SEA, "--sampling-hz", hz, "--periods", "1"]), f"at {hz} Hz",
+                   "higher --sampling-hz")
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--periods", "100000"], ["--periods 100000", "at most 1000 periods"]),
+    (["--sampling-hz", "1e6", "--periods", "100"], ["--sampling-hz 1e+06", "controller steps"]),
+    (["--velocity-filter-ms", "-1", "--sampling-hz", "2000"], ["--velocity-filter-ms", "-1 ms"]),
+], ids=["periods", "steps", "filter-in-ms"])
+def test_simulate_refusals(extra, words):
+    assert_refused(run([*SIMULATE_SEA, *extra]), *words)
+
+
+# --- confusing outputs ---------------------------------------------------------------------------------
+
+def test_design_of_one_topology_shows_its_own_rule_only():
+    result = run([*DESIGN, "--topology", "pea"])
+    assert result.exit_code == 0, result.stderr
+    assert "pea (paper rule)" in result.stdout and "sea (paper rule)" not in result.stdout
+    out = assert_json_ok(run([*DESIGN, "--topology", "pea", "--json"]))
+    assert [r["rule"] for r in out["rules"]] == ["pea_rule"]
+
+
+def test_tie_is_called_a_tie():
+    # at 0.1 rad/s the SPEA's optimum is the PEA with a stiff series spring: energies within 0.1 %
+    out = assert_json_ok(run(["design", "--offset", "30", "--freq", "0.1", "--topology", "pea,spea", "--json"]))
+    values = {d["topology"]: d["metrics"]["energy_elec_J"] for d in out["designs"]}
+    assert abs(values["spea"] / values["pea"] - 1) < 5e-3  # the premise: a tie
+    best = run(["design", "--offset", "30", "--freq", "0.1", "--topology", "pea,spea"]).stdout.splitlines()[-1]
+    assert "tied with" in best and "x less" not in best, best
+
+
+def test_margin_says_how_much_more_the_runner_up_needs():
+    out = assert_json_ok(run([*DESIGN, "--topology", "pea,rigid", "--json"]))
+    values = {d["topology"]: d["metrics"]["energy_elec_J"] for d in out["designs"]}
+    best = run([*DESIGN, "--topology", "pea,rigid"]).stdout.splitlines()[-1]
+    assert f"RIGID needs {values['rigid'] / values['pea']:.2f}x as much" in best, best
