@@ -509,13 +509,15 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", RuntimeWarning)
         study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
-    if plot_file is not None:
-        from .plots import plot_design_landscape
-        plot_design_landscape(study, plot_file)
     if as_json:
         _print_json(_task_json(_study_json(study), fit))
-        return
-    _print_study(study, plot_file, fit)
+    else:
+        _print_study(study, fit)
+    if plot_file is not None:
+        from .plots import plot_design_landscape
+        _write_plot(plot_file, plot_design_landscape, study)
+        if not as_json:
+            click.echo(f"Landscape written to {plot_file}")
 
 
 def _check_fixed_topologies(topologies, fixed: dict) -> None:
@@ -542,13 +544,18 @@ def _theta_nl_range(text: str | None):
 
 
 def _check_plot_path(path: str) -> None:
-    from pathlib import Path
+    """--plot: a .png, .pdf or .svg file that can be written, checked before any computing."""
+    from .outputs import check_file
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise SpringOptError(f"--plot {path}: use a .png, .pdf or .svg file name")
-    if not p.parent.exists():
-        raise SpringOptError(f"--plot {path}: folder {p.parent} does not exist")
+    check_file("--plot", path, (".png", ".pdf", ".svg"))
+
+
+def _write_plot(plot_file, draw, *args, **kwargs) -> None:
+    """``draw(*args, plot_file, **kwargs)`` after the results are printed; a failure is one line."""
+    from .outputs import writing
+
+    with writing("--plot", plot_file):
+        draw(*args, plot_file, **kwargs)
 
 
 def _study_json(study) -> dict:
@@ -560,7 +567,7 @@ def _study_json(study) -> dict:
     return out
 
 
-def _print_study(study, plot_file, fit=None) -> None:
+def _print_study(study, fit=None) -> None:
     metric = OBJECTIVES[study.objective]
     click.echo(f"Optimal designs on {study.problem.name}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
@@ -577,8 +584,6 @@ def _print_study(study, plot_file, fit=None) -> None:
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
     _print_best(study, metric, "Best", "per period")
-    if plot_file:
-        click.echo(f"Landscape written to {plot_file}")
 
 
 # --- map and threshold (issue 4): self-contained ---------------------------------------------------------
@@ -626,6 +631,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     """
     import signal
 
+    from .outputs import check_folder
     from .ranges import parse_range
     from .sweep import MAP_CSV, read_map, topology_map
 
@@ -651,6 +657,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     topologies = _parse_topologies(topology_text)
     problem = load_problem(problem_file)
     limits = _limits(problem, **limit_values)
+    check_folder("--out", out_dir)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
 
     def terminate(signum, frame):  # a kill: stop like Ctrl-C, so map.json says where the map stands
@@ -782,17 +789,17 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
             _check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
         result = off_design(design, task, problem, freq_drifts, offset_drifts, objective, reoptimise)
-    if plot_file is not None:
-        from .plots import plot_off_design
-        plot_off_design(result, plot_file)
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
-        return
-    click.echo(f"{topology.upper()} ({_design_text(design)}) on {problem.name}: {_task_text(task, fit)}; "
-               f"{result.metric} {result.design_value:.4g} at the design point")
-    click.echo(result.format_table())
-    if plot_file:
-        click.echo(f"Plot written to {plot_file}")
+    else:
+        click.echo(f"{topology.upper()} ({_design_text(design)}) on {problem.name}: {_task_text(task, fit)}; "
+                   f"{result.metric} {result.design_value:.4g} at the design point")
+        click.echo(result.format_table())
+    if plot_file is not None:
+        from .plots import plot_off_design
+        _write_plot(plot_file, plot_off_design, result)
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
 
 
 def _check_drifts(task, freq_text, freq_drifts, offset_text, offset_drifts) -> None:
@@ -855,14 +862,16 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
     with solver_output_to_stderr():
         sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                              startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
+    if as_json:
+        _print_json(_task_json(sim.to_dict(), fit))
+    else:
+        _print_simulation(sim, fit)
     if plot_file is not None:
         from .model import time_series
         from .plots import plot_simulation
-        plot_simulation(sim, plot_file, inverse=time_series(design, task, problem))
-    if as_json:
-        _print_json(_task_json(sim.to_dict(), fit))
-        return
-    _print_simulation(sim, plot_file, fit)
+        _write_plot(plot_file, plot_simulation, sim, inverse=time_series(design, task, problem))
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
 
 
 def _check_simulation_length(task, periods: int, startup_periods: int, sampling_hz) -> None:
@@ -885,7 +894,7 @@ def _simulate_number(name: str, value: float) -> float:
     return value
 
 
-def _print_simulation(sim, plot_file, fit=None) -> None:
+def _print_simulation(sim, fit=None) -> None:
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
@@ -910,24 +919,25 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
         click.echo(f"The inverse model's energy includes {sim.coulomb_step_term_J:+.4g} J from the neglected "
                    f"Coulomb step in the spring deflection (docs/model.md); its losses sum to "
                    f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
-    if plot_file:
-        click.echo(f"Plot written to {plot_file}")
 
 
 # --- reproduce (issue 5): self-contained -----------------------------------------------------------------
 
 @cli.command()
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
-              help="Folder for reproduction.md, reproduction.json and the figures (created if missing).")
+              help="Folder for reproduction.md, reproduction.json and the figures, relative to the current "
+                   "directory (created if missing): run from a checkout's root to regenerate its reports/.")
 @click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
 @_problem_option
 def reproduce(out_dir, quick, problem_file):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
     every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
+    from .outputs import check_folder, writing
     from .reproduce import run
 
-    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
-        warnings.simplefilter("ignore", RuntimeWarning)
+    check_folder("--out", out_dir)
+    with warnings.catch_warnings(), solver_output_to_stderr(), writing("--out", out_dir):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the results
         rep = run(out_dir, load_problem(problem_file), quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     counts = {}

@@ -257,7 +257,7 @@ def test_cli_reproduce_help_and_bad_out(tmp_path):
     target.write_text("x")
     result = runner.invoke(cli, ["reproduce", "--out", str(target)])
     assert result.exit_code == 2
-    assert result.output.strip().splitlines()[-1] == f"error: {target} exists and is not a folder"
+    assert result.output.strip().splitlines()[-1] == f"error: --out {target}: exists and is not a folder"
 
 
 @pytest.mark.slow
