@@ -161,6 +161,8 @@ def load_problem(problem: str | Path | Problem | None = None) -> Problem:
             text, source = path.read_text(encoding="utf-8"), str(path)
         except OSError as exc:
             raise SpringOptError(f"{path}: cannot read problem file ({exc.strerror})") from None
+        except UnicodeDecodeError:
+            raise SpringOptError(f"{path}: not a text file (UTF-8)") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

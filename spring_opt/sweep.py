@@ -510,7 +510,13 @@ def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
         with open(path, "r+b") as f:
             f.truncate(cut)
         raw = raw[:cut]
-    reader = csv.reader(io.StringIO(raw.decode("utf-8")))
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise SpringOptError(f"{path}, line {line}: not UTF-8 text (byte {exc.start}); remove that row, "
+                             f"or start the map in another folder") from None
+    reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None:
         return []
@@ -569,6 +575,8 @@ def read_map(out_dir) -> TopologyMap:
         meta = json.loads((out / MAP_JSON).read_text(encoding="utf-8"))
     except OSError as exc:
         raise SpringOptError(f"{out / MAP_JSON}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise SpringOptError(f"{out / MAP_JSON}: not a text file (UTF-8)") from None
     except json.JSONDecodeError as exc:
         raise SpringOptError(f"{out / MAP_JSON}: not valid JSON ({exc})") from None
     parameters = meta["problem"]["parameters"]
@@ -666,6 +674,8 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 raise SpringOptError(f"--resume: {json_path} is missing, cannot check {csv_path}")
             try:
                 previous = json.loads(json_path.read_text(encoding="utf-8"))
+            except UnicodeDecodeError:
+                raise SpringOptError(f"{json_path}: not a text file (UTF-8)") from None
             except json.JSONDecodeError as exc:
                 raise SpringOptError(f"{json_path}: not valid JSON ({exc})") from None
             _check_same(previous, settings, json_path)
@@ -674,7 +684,10 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             previous_wall, sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
             previous_cpu = float(previous.get("cell_cpu_s", 0.0))
             new_file = not rows and csv_path.stat().st_size == 0
-        out.mkdir(parents=True, exist_ok=True)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SpringOptError(f"{out}: cannot create the folder ({exc.strerror})") from None
 
     # the work: per chain, the cells up to its last missing one; only the missing ones are written
     work = []

@@ -170,3 +170,83 @@ def test_margin_says_how_much_more_the_runner_up_needs():
     values = {d["topology"]: d["metrics"]["energy_elec_J"] for d in out["designs"]}
     best = run([*DESIGN, "--topology", "pea,rigid"]).stdout.splitlines()[-1]
     assert f"RIGID needs {values['rigid'] / values['pea']:.2f}x as much" in best, best
+
+
+# --- output paths, checked before any computing --------------------------------------------------------
+
+def unwritable_paths(tmp_path, name):
+    """Paths that fail the write check even for root: under /proc, a folder of that name, below a file."""
+    (tmp_path / name).mkdir()
+    (tmp_path / "file").write_text("")
+    return {"proc": f"/proc/{name}", "folder": str(tmp_path / name), "below-a-file": str(tmp_path / "file" / name)}
+
+
+@pytest.mark.parametrize("where", ["proc", "folder", "below-a-file"])
+@pytest.mark.parametrize("command", [
+    [*DESIGN, "--topology", "rigid"],
+    ["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7"],
+    [*SIMULATE_SEA, "--periods", "1"],
+], ids=["design", "sensitivity", "simulate"])
+def test_plot_path_checked_before_computing(command, where, tmp_path):
+    path = unwritable_paths(tmp_path, "x.png")[where]
+    assert_refused(run([*command, "--plot", path]), f"--plot {path}")
+
+
+@pytest.mark.parametrize("where", ["proc", "below-a-file"])
+@pytest.mark.parametrize("command", [
+    ["map", "--offset", "0", "--freq", "6", "--topology", "rigid", "--workers", "1"],
+    ["reproduce", "--quick"],
+], ids=["map", "reproduce"])
+def test_out_folder_checked_before_computing(command, where, tmp_path):
+    path = unwritable_paths(tmp_path, "x")[where]
+    assert_refused(run([*command, "--out", path]), f"--out {path}")
+
+
+@pytest.mark.parametrize("as_json", [False, True], ids=["text", "json"])
+def test_failure_while_writing_the_plot_keeps_the_printed_results(as_json, tmp_path, monkeypatch):
+    import spring_opt.plots
+
+    def full_disk(study, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(spring_opt.plots, "plot_design_landscape", full_disk)
+    path = tmp_path / "landscape.png"
+    result = run([*DESIGN, "--topology", "rigid", "--plot", str(path), *(["--json"] if as_json else [])])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == [f"error: --plot {path}: writing failed (No space left on device)"]
+    if as_json:
+        assert json.loads(result.stdout)["designs"][0]["topology"] == "rigid"  # printed before the plot
+    else:
+        assert result.stdout.startswith("Optimal designs on beckerle2017") and "Best: RIGID" in result.stdout
+    assert not path.exists()
+
+
+# --- file encodings ------------------------------------------------------------------------------------
+
+NOT_UTF8 = "offset_deg = 1\n# caf\xe9\n".encode("latin-1") + b"\x00\xff\xfe\n"
+
+
+@pytest.mark.parametrize("flag, name, command", [
+    ("--problem", "p.toml", [*SEA, "--offset", "0", "--freq", "7"]),
+    ("--trajectory", "t.csv", ["evaluate", "--topology", "rigid"]),
+    ("--trajectory", "t.toml", ["evaluate", "--topology", "rigid"]),
+    ("--tasks", "s.toml", ["design"]),
+], ids=["problem", "trajectory-csv", "trajectory-toml", "task-set"])
+def test_file_with_bad_encoding_is_one_line_naming_it(flag, name, command, tmp_path):
+    path = tmp_path / name
+    path.write_bytes(NOT_UTF8)
+    assert_refused(run([*command, flag, str(path)]), str(path), "UTF-8")
+
+
+def small_map(out, *extra):
+    return run(["map", "--offset", "0:10:10", "--freq", "6", "--topology", "rigid", "--workers", "1",
+                "--out", str(out), *extra])
+
+
+@pytest.mark.parametrize("name", ["map.csv", "map.json"])
+def test_resume_with_bad_bytes_in_the_map_files_is_one_line(name, tmp_path):
+    out = tmp_path / "m"
+    assert small_map(out).exit_code == 0
+    with open(out / name, "ab") as f:
+        f.write(b"\xff\xfe\x00garbage\n")
+    assert_refused(small_map(out, "--resume"), str(out / name), "UTF-8")
