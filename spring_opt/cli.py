@@ -33,7 +33,9 @@ class _OneLineErrors(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings():
+                warnings.showwarning = _one_line_warning
+                rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click.exceptions.Abort:
             click.echo("error: interrupted", err=True)
             sys.exit(130)
@@ -50,6 +52,11 @@ class _OneLineErrors(click.Group):
         if isinstance(rv, int) and standalone_mode:  # click returns the exit code of --help etc.
             sys.exit(rv)
         return rv
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr: ``warning: ...``."""
+    click.echo(f"warning: {' '.join(str(message).split())}", err=True)
 
 
 @click.group(cls=_OneLineErrors)
@@ -619,9 +626,10 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
 @click.option("--scheduler", metavar="ADDRESS",
               help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
+@click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
 @_limit_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem_file, out_dir, workers, resume, scheduler, quiet, **limit_values):
+                objective, problem_file, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -633,7 +641,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
 
     from .outputs import check_folder
     from .ranges import parse_range
-    from .sweep import MAP_CSV, read_map, topology_map
+    from .sweep import MAP_CSV, read_map, request_stop, topology_map
 
     shape = None
     if trajectory_file is not None:
@@ -654,16 +662,24 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     for flag, accepted, values in (("--offset", inputs.OFFSET, offsets), ("--freq", inputs.FREQ, freqs),
                                    ("--amplitude", inputs.AMPLITUDE, amplitudes)):
         accepted.check_span(flag, values)
+    cells = len(offsets) * len(freqs) * len(amplitudes)
+    if cells > inputs.MAP_CELLS and not yes:
+        raise SpringOptError(f"--offset × --freq × --amplitude make {cells} cells, more than {inputs.MAP_CELLS}: "
+                             f"add --yes to run them (an estimate of the time follows the first cells)")
+    if scheduler is not None:
+        from .sweep import scheduler_address
+        scheduler_address(scheduler)
     topologies = _parse_topologies(topology_text)
     problem = load_problem(problem_file)
     limits = _limits(problem, **limit_values)
     check_folder("--out", out_dir)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
 
-    def terminate(signum, frame):  # a kill: stop like Ctrl-C, so map.json says where the map stands
+    def terminate(signum, frame):  # a kill or Ctrl-C: stop at once, so map.json says where the map stands
+        request_stop()  # in case a solver swallows the KeyboardInterrupt (IPOPT turns it into a status)
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, terminate)
+    previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         with solver_output_to_stderr():
             tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
@@ -671,17 +687,26 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
                                 progress=False if quiet else None, specs=specs, limits=limits,
                                 task_shape=shape)
     except KeyboardInterrupt:
-        try:
-            done = read_map(out_dir)
-            kept = f"{done.cells_done} of {done.done.size} cells"
-        except SpringOptError:
-            kept = "the finished cells"
-        click.echo(f"error: interrupted; {kept} kept in {out_dir}/{MAP_CSV}: continue with --resume",
-                   err=True)
+        click.echo(f"error: interrupted; {_kept_cells(out_dir, MAP_CSV, read_map)}", err=True)
         sys.exit(130)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     _print_map_summary(tmap, out_dir)
+
+
+def _kept_cells(out_dir, csv_name, read_map) -> str:
+    """Where an interrupted map's finished cells are, as the files say (not as hoped)."""
+    from pathlib import Path
+
+    try:
+        done = read_map(out_dir)
+    except SpringOptError:
+        done = None
+    if done is None or done.cells_done == 0 or not (Path(out_dir) / csv_name).exists():
+        return "no cell had finished, nothing was kept"
+    return (f"{done.cells_done} of {done.done.size} cells kept in {Path(out_dir) / csv_name}: "
+            f"continue with --resume")
 
 
 def _print_map_summary(tmap, out_dir) -> None:

@@ -54,9 +54,14 @@ MAP_JSON = "map.json"
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
 CHAIN_CELLS = 16
 DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: A Dask scheduler must answer within this time [s] (after the 3 s reachability check).
+SCHEDULER_TIMEOUT_S = 7.0
+#: A map of more than twice this many cells to compute writes one estimate of its time after them.
+ESTIMATE_AFTER_CELLS = 8
 #: map.json is rewritten at most this often while a map runs [s].
 JSON_EVERY_S = 10.0
 _AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
+_stop_requested = threading.Event()  # set by request_stop, cleared when a map starts
 
 
 # --- columns -------------------------------------------------------------------------------------------
@@ -357,10 +362,7 @@ def _dask_executor(scheduler, workers: int | None):
     except ImportError:
         raise SpringOptError("--scheduler needs Dask: pip install 'spring_opt[dask]'") from None
     own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="10s") if own else scheduler
-    except (OSError, TimeoutError) as exc:
-        raise SpringOptError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
+    client = _client_within(scheduler, SCHEDULER_TIMEOUT_S) if own else scheduler
     threads = sum(client.nthreads().values())
     if threads == 0 and not workers:
         if own:
@@ -369,21 +371,67 @@ def _dask_executor(scheduler, workers: int | None):
     return client.get_executor(pure=False), workers or threads, client if own else None
 
 
-def _check_reachable(address: str) -> None:
-    """Fail at once, in one line, when nothing listens at a tcp:// scheduler address (Dask itself
-    retries until its timeout)."""
+def _client_within(address: str, timeout_s: float):
+    """``distributed.Client(address)`` within ``timeout_s`` whatever listens there: Dask's own timeout
+    does not bound a service that accepts the connection and then says nothing (or something else),
+    so the client is made in a thread that is given up on at the deadline."""
+    from distributed import Client
+
+    box = {}
+
+    def connect():
+        try:
+            box["client"] = Client(address, timeout=f"{timeout_s}s")
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller as one line
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    if thread.is_alive():
+        raise SpringOptError(f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s "
+                             f"(is something else listening there?)")
+    if "error" in box:
+        exc = box["error"]
+        reason = (str(exc).splitlines() or [""])[0][:200] or type(exc).__name__
+        raise SpringOptError(f"--scheduler {address}: not a Dask scheduler, or it cannot be reached "
+                             f"({type(exc).__name__}: {reason})")
+    return box["client"]
+
+
+def scheduler_address(address: str) -> str:
+    """``address`` as tcp://HOST:PORT (or tls://), checked: HOST:PORT gets tcp://; an inproc:// address
+    (a cluster in this process) passes; anything else is an error naming --scheduler."""
+    from urllib.parse import urlsplit
+
+    text = address.strip()
+    full = text if "://" in text else "tcp://" + text
+    if full.startswith("inproc://"):
+        return full
+    try:
+        parts = urlsplit(full)
+        port = parts.port
+    except ValueError:
+        port, parts = None, None
+    if parts is None or parts.scheme not in ("tcp", "tls") or not parts.hostname or port is None \
+            or parts.path not in ("", "/"):
+        raise SpringOptError(f"--scheduler {address}: give a Dask scheduler address tcp://HOST:PORT")
+    return full
+
+
+def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
+    """Fail at once, in one line, when nothing listens at a scheduler address (Dask itself retries
+    until its timeout)."""
     import socket
     from urllib.parse import urlsplit
 
-    if "://" not in address:
-        address = "tcp://" + address
-    parts = urlsplit(address)
-    if parts.scheme != "tcp" or parts.port is None:
-        return  # other protocols: left to Dask
+    parts = urlsplit(scheduler_address(address))
+    if parts.scheme == "inproc":
+        return  # in this process: nothing to reach
     try:
-        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
+        socket.create_connection((parts.hostname, parts.port), timeout=timeout_s).close()
     except OSError as exc:
-        raise SpringOptError(f"cannot reach the Dask scheduler at {address} "
+        raise SpringOptError(f"--scheduler {address}: cannot reach a Dask scheduler there "
                              f"({exc.strerror or exc})") from None
 
 
@@ -407,22 +455,28 @@ class Progress:
     """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate
     counts from the first finished cell (worker start-up and NLP builds are not a per-cell cost)."""
 
-    def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2):
+    def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2,
+                 estimate_after: int | None = None):
         self.total, self.enabled, self.stream = total, enabled, stream or sys.stderr
         self.every_s, self.last, self.done = every_s, 0.0, 0
         self.first = None  # (time, cells) at the first finished cell
+        self.estimate_after = estimate_after  # cells after which one estimate line is written (None: never)
 
     def update(self, done: int, force: bool = False) -> None:
         now = time.perf_counter()
         if self.first is None and done > 0:
             self.first = (now, done)
         self.done = done
+        if self.estimate_after is not None and done >= self.estimate_after and self._rate(now) > 0:
+            rate, self.estimate_after = self._rate(now), None
+            self.stream.write(f"\r  estimate: {self.total} cells at {rate:.3g} cells/s (from the first "
+                              f"{done}): {_duration(self.total / rate)} in all, "
+                              f"{_duration((self.total - done) / rate)} left\n")
+            self.stream.flush()
         if not self.enabled or (not force and now - self.last < self.every_s):
             return
         self.last = now
-        rate = 0.0
-        if self.first is not None and now > self.first[0] and done > self.first[1]:
-            rate = (done - self.first[1]) / (now - self.first[0])
+        rate = self._rate(now)
         left = (self.total - done) / rate if rate > 0 else math.nan
         width = 24
         filled = int(width * done / self.total) if self.total else width
@@ -430,6 +484,12 @@ class Progress:
         self.stream.write(f"\r  {done}/{self.total} cells  [{bar}]  {rate:.2f} cells/s  "
                           f"{_duration(left)} left ")
         self.stream.flush()
+
+    def _rate(self, now: float) -> float:
+        """Cells per second since the first finished cell (0 before a second one)."""
+        if self.first is not None and now > self.first[0] and self.done > self.first[1]:
+            return (self.done - self.first[1]) / (now - self.first[0])
+        return 0.0
 
     def close(self) -> None:
         if self.enabled:
@@ -531,6 +591,28 @@ def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
     return rows
 
 
+def _rewrite_csv(path: Path, columns: list[str], rows: list[list[str]]) -> None:
+    """map.csv with exactly these rows (replaced at once: a kill leaves the old file or the new)."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(columns)
+        writer.writerows(rows)
+    os.replace(tmp, path)
+
+
+def _remove_created(paths) -> None:
+    """Remove the files and (empty) folders of ``paths`` that exist, files first."""
+    for p in paths:
+        try:
+            if p.is_dir():
+                p.rmdir()
+            else:
+                p.unlink()
+        except OSError:
+            pass  # not there, or not empty: nothing of ours to remove
+
+
 def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str) -> int:
     try:
         x = float(text)
@@ -542,15 +624,17 @@ def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str)
     return int(hits[0])
 
 
-def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> None:
-    """Fill ``tmap`` from map.csv rows (the first of duplicated cells wins)."""
+def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[list[str]]:
+    """Fill ``tmap`` from map.csv rows; the rows used (the first of duplicated cells wins)."""
     columns = map_columns(tmap.topologies, tmap.objective)
     position = {c: i for i, c in enumerate(columns)}
     axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
+    kept = []
     for line, row in enumerate(rows, 2):
         index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES)))
         if tmap.done[index]:
             continue
+        kept.append(row)
         per_topology = {}
         try:
             for t in tmap.topologies:
@@ -562,6 +646,7 @@ def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> None:
         except ValueError as exc:
             raise SpringOptError(f"{path}, line {line}: {exc}") from None
         tmap.set_cell(index, per_topology)
+    return kept
 
 
 def _parse(text: str) -> float | None:
@@ -662,11 +747,13 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
 
     out = csv_path = json_path = None
     previous_wall, previous_cpu, sessions, new_file = 0.0, 0.0, 1, True
+    created = []  # what this session creates: removed again if it ends before any cell is done
     if out_dir is not None:
         out = Path(out_dir)
         if out.exists() and not out.is_dir():
             raise SpringOptError(f"{out} exists and is not a folder")
         csv_path, json_path = out / MAP_CSV, out / MAP_JSON
+        created = [p for p in (csv_path, json_path, out) if not p.exists()]
         if csv_path.exists() and not resume:
             raise SpringOptError(f"{csv_path} exists: continue it with --resume, or choose another folder")
         if resume and csv_path.exists():
@@ -680,7 +767,12 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 raise SpringOptError(f"{json_path}: not valid JSON ({exc})") from None
             _check_same(previous, settings, json_path)
             rows = _read_csv(csv_path, columns)
-            _load_rows(tmap, rows, csv_path)
+            kept = _load_rows(tmap, rows, csv_path)
+            if len(kept) < len(rows):
+                _rewrite_csv(csv_path, columns, kept)
+                warnings.warn(f"--resume: {csv_path} had {len(rows) - len(kept)} duplicated rows; kept the "
+                              f"first of each cell and removed the others from the file", stacklevel=2)
+                rows = kept
             previous_wall, sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
             previous_cpu = float(previous.get("cell_cpu_s", 0.0))
             new_file = not rows and csv_path.stat().st_size == 0
@@ -698,6 +790,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
     pending = sum(m for chain in work for _, m in chain)
 
+    _stop_requested.clear()
     t_start = time.perf_counter()
     cpu = [0.0]  # CPU seconds of the workers in the cells of this session (recomputed ones included)
     meta = dict(settings, version=_package_version(), cells_total=int(np.prod(tmap.shape)),
@@ -713,9 +806,10 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             _write_json(json_path, meta)
 
     save_json("running")
+    estimate = ESTIMATE_AFTER_CELLS if progress is not False and pending > 2 * ESTIMATE_AFTER_CELLS else None
     if progress is None:
         progress = sys.stderr.isatty()
-    bar = Progress(pending, bool(progress) and pending > 0)
+    bar = Progress(pending, bool(progress) and pending > 0, estimate_after=estimate)
     if on_start is not None:
         on_start(pending)
 
@@ -757,6 +851,8 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         while active:
             finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
             for future in finished:
+                if _stop_requested.is_set():  # before writing: this cell may hold a swallowed interrupt
+                    raise KeyboardInterrupt
                 chain, position = active.pop(future)
                 try:
                     result = future.result()
@@ -796,9 +892,17 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             csv_file.close()
         tmap.wall_s = previous_wall + time.perf_counter() - t_start
         save_json(state)
+        if state in ("failed", "interrupted") and tmap.cells_done == 0:
+            _remove_created(created)  # a failed start leaves nothing behind
     if out is not None and plots and tmap.complete:
         write_map_plots(tmap, out)
     return tmap
+
+
+def request_stop() -> None:
+    """Ask the running map to stop (e.g. from a signal handler): it raises KeyboardInterrupt before
+    the next cell is written, even where a solver swallowed the interrupt the handler raised."""
+    _stop_requested.set()
 
 
 def write_map_plots(tmap: TopologyMap, out_dir) -> list[Path]:

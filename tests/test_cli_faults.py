@@ -4,6 +4,7 @@ no traceback, nothing on stdout; solver output kept off stdout; results finite; 
 import json
 import math
 import os
+import re
 import subprocess
 
 import pytest
@@ -250,3 +251,160 @@ def test_resume_with_bad_bytes_in_the_map_files_is_one_line(name, tmp_path):
     with open(out / name, "ab") as f:
         f.write(b"\xff\xfe\x00garbage\n")
     assert_refused(small_map(out, "--resume"), str(out / name), "UTF-8")
+
+
+# --- maps: scheduler, failed starts, size, interrupts, resume -------------------------------------------
+
+RIGID_MAP = ["map", "--offset", "0:40:10", "--freq", "2:10:2", "--topology", "rigid", "--workers", "1"]  # 25 cells
+
+
+@pytest.fixture
+def listener():
+    """A non-Dask TCP service on 127.0.0.1: ``listener(reply)`` accepts connections, sends ``reply``
+    (b"": nothing) and keeps them open; its address is returned."""
+    import socket
+    import threading
+
+    servers = []
+
+    def start(reply: bytes) -> str:
+        server = socket.create_server(("127.0.0.1", 0))
+        server.settimeout(30)
+        servers.append(server)
+
+        def serve():
+            kept = []
+            while True:
+                try:
+                    conn, _ = server.accept()
+                except OSError:
+                    break
+                if reply:
+                    conn.sendall(reply)
+                kept.append(conn)
+            for conn in kept:
+                conn.close()
+
+        threading.Thread(target=serve, daemon=True).start()
+        return f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+    yield start
+    for server in servers:
+        server.close()
+
+
+@pytest.mark.parametrize("address, words", [
+    ("nonsense", ["--scheduler nonsense", "tcp://HOST:PORT"]),
+    ("tcp://127.0.0.1", ["--scheduler tcp://127.0.0.1:", "tcp://HOST:PORT"]),
+    ("http://127.0.0.1:8786", ["--scheduler http://127.0.0.1:8786"]),
+    ("127.0.0.1:99999", ["--scheduler 127.0.0.1:99999"]),
+], ids=["word", "no-port", "http", "port-out-of-range"])
+def test_bad_scheduler_address_is_one_line_and_leaves_no_files(address, words, tmp_path):
+    out = tmp_path / "m"
+    assert_refused(run([*RIGID_MAP, "--out", str(out), "--scheduler", address]), *words)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("reply, words", [
+    (b"", ["no Dask scheduler answered within 7 s"]),
+    (b"HTTP/1.1 400 Bad Request\r\n\r\n" * 8, ["not a Dask scheduler"]),
+], ids=["silent-service", "http-service"])
+def test_non_dask_service_is_one_line_within_10_s_and_leaves_no_files(reply, words, listener, tmp_path):
+    import time
+
+    pytest.importorskip("distributed")
+    out = tmp_path / "m"
+    address = listener(reply)
+    started = time.monotonic()
+    result = run([*RIGID_MAP, "--out", str(out), "--scheduler", address])
+    assert time.monotonic() - started < 10.0
+    assert_refused(result, f"--scheduler {address}", *words)
+    assert not out.exists()  # no map.json, no map.csv, no folder
+
+
+def test_map_over_the_cell_limit_needs_yes(tmp_path, monkeypatch):
+    out = tmp_path / "m"
+    big = ["map", "--offset", "-180:180:1", "--freq", "1:100:0.1", "--out", str(out)]  # 361 × 991 cells
+    assert_refused(run(big), "357751 cells", "more than 200000", "--yes")
+    assert not out.exists()
+    import spring_opt.inputs
+
+    monkeypatch.setattr(spring_opt.inputs, "MAP_CELLS", 10)
+    assert_refused(run([*RIGID_MAP, "--out", str(out)]), "25 cells", "more than 10")
+    result = run([*RIGID_MAP, "--out", str(out), "--yes"])
+    assert result.exit_code == 0, result.stderr
+
+
+def test_map_prints_an_estimate_after_the_first_cells(tmp_path):
+    result = run([*RIGID_MAP, "--out", str(tmp_path / "m")])
+    assert result.exit_code == 0, result.stderr
+    assert re.fullmatch(r"\s*estimate: 25 cells at \S+ cells/s \(from the first 8\): \S+ in all, \S+ left",
+                        result.stderr.strip()), result.stderr
+    quiet = run([*RIGID_MAP, "--out", str(tmp_path / "q"), "--quiet"])
+    assert quiet.exit_code == 0 and quiet.stderr == ""
+
+
+@pytest.mark.parametrize("after", [0, 3], ids=["before-any-cell", "after-three-cells"])
+def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
+    import spring_opt.sweep as sweep
+
+    real, calls = sweep.solve_cell, []
+
+    def interrupted(job):
+        if len(calls) == after:
+            raise KeyboardInterrupt
+        calls.append(job.index)
+        return real(job)
+
+    monkeypatch.setattr(sweep, "solve_cell", interrupted)
+    out = tmp_path / "m"
+    result = run([*RIGID_MAP, "--out", str(out)])
+    assert result.exit_code == 130 and result.stdout == ""
+    if after == 0:
+        assert result.stderr.splitlines() == ["error: interrupted; no cell had finished, nothing was kept"]
+        assert not out.exists()
+    else:
+        assert result.stderr.splitlines() == [f"error: interrupted; 3 of 25 cells kept in {out / 'map.csv'}: "
+                                              f"continue with --resume"]
+        assert len((out / "map.csv").read_text().splitlines()) == 1 + 3
+
+
+def test_sigterm_keeps_the_finished_cells_and_says_where(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "m"
+    process = subprocess.Popen([console_script(), "map", "--offset", "0:60:5", "--freq", "3:9:1", "--topology",
+                                "pea", "--workers", "1", "--quiet", "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            csv = out / "map.csv"
+            if csv.exists() and len(csv.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.1)
+        process.send_signal(signal.SIGTERM)
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        process.kill()
+    rows = len((out / "map.csv").read_text().splitlines()) - 1
+    assert process.returncode == 130 and stdout == "" and "Traceback" not in stderr
+    # the last line (CasADi may log one line of its own when the signal lands inside IPOPT)
+    assert stderr.splitlines()[-1] == (f"error: interrupted; {rows} of 91 cells kept in {out / 'map.csv'}: "
+                                       f"continue with --resume")
+    assert rows >= 2
+
+
+def test_resume_drops_duplicated_rows_keeping_the_first(tmp_path):
+    out = tmp_path / "m"
+    assert run([*RIGID_MAP, "--out", str(out)]).exit_code == 0
+    lines = (out / "map.csv").read_text().splitlines()
+    fields = lines[1].split(",")
+    fields[3] = "123.0"  # a different value for the same cell: the first row must win
+    (out / "map.csv").write_text("\n".join([*lines, ",".join(fields)]) + "\n")
+    result = run([*RIGID_MAP, "--out", str(out), "--resume"])
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr.splitlines() == [f"warning: --resume: {out / 'map.csv'} had 1 duplicated rows; kept the "
+                                          f"first of each cell and removed the others from the file"]
+    assert (out / "map.csv").read_text().splitlines() == lines

@@ -424,7 +424,7 @@ def test_threshold_command(threshold_6):
 
 
 @pytest.mark.parametrize("args, phrase", [
-    (["--freq", "0"], "frequency must be positive"),
+    (["--freq", "0"], "--freq 0: the frequency must lie in 0.01 to 100 rad/s"),
     (["--freq", "6", "--offset-range", "90:0"], "LO must be below HI"),
     (["--freq", "6", "--offset-range", "0:90:5"], "two numbers"),
     (["--freq", "6", "--amplitude", "-1"], "amplitude"),
