@@ -48,6 +48,9 @@ LIMIT_RTOL = 1e-3
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
+#: An objective within this fraction of the rigid actuator's of zero is a (degenerate) optimum, whatever
+#: IPOPT's status: every objective is ≥ 0.
+DEGENERATE_REL = 1e-6
 #: exact points of each of the two local scans (±15 %, ±1.2 %) that start the polish of a one-variable
 #: design (the SEA's narrow minima can lie 12 % apart in k_s, e.g. 30°, 15°, 10.25 rad/s, and its
 #: micro-kinks 0.2 % apart, e.g. 20°, 25°, 12 rad/s).
@@ -498,9 +501,17 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     model variables (k_p, m_p, c_s), e.g. a neighbouring task's optimum."""
     fixed = fixed or {}
     opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts)
-    return _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
-                   bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
-                   opt.gear_scan)
+    result = _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
+                     bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
+                     opt.gear_scan)
+    if not result.solver.success and rigid_value and abs(result.fun) <= DEGENERATE_REL * abs(rigid_value):
+        # every objective is ≥ 0, so a zero one is the optimum; IPOPT stalls there (e.g. the RMS
+        # current's square root has no derivative at zero) and reports a failure
+        result = replace(result, solver=replace(
+            result.solver, status="optimal", success=True,
+            message=f"degenerate optimum: the objective is zero to {DEGENERATE_REL:g} of the rigid "
+                    f"actuator's (IPOPT stopped with {result.solver.status})"))
+    return result
 
 
 @dataclass(frozen=True)

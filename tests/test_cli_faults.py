@@ -408,3 +408,45 @@ def test_resume_drops_duplicated_rows_keeping_the_first(tmp_path):
     assert result.stderr.splitlines() == [f"warning: --resume: {out / 'map.csv'} had 1 duplicated rows; kept the "
                                           f"first of each cell and removed the others from the file"]
     assert (out / "map.csv").read_text().splitlines() == lines
+
+
+# --- a degenerate optimum ------------------------------------------------------------------------------
+
+def ideal_problem_file(tmp_path):
+    """The default bench with no gravity, no friction, no no-load current and an ideal gearbox: a
+    pure-inertia task whose resonant spring needs no current at all."""
+    from importlib import resources
+
+    text = (resources.files("spring_opt.problems") / "beckerle2017.toml").read_text(encoding="utf-8")
+    out = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if key in ("gravity_m_s2", "no_load_current_A") or key.endswith(("_coulomb_Nm", "_viscous_Nms_rad")):
+            line = f"{key} = 0.0"
+        elif key == "efficiency":
+            line = "efficiency = 1.0"
+        out.append(line)
+    path = tmp_path / "ideal.toml"
+    path.write_text("\n".join(out) + "\n", encoding="utf-8")
+    return path
+
+
+def test_zero_rms_current_optimum_reports_success(tmp_path):
+    import spring_opt as so
+    from spring_opt import natural
+
+    path = ideal_problem_file(tmp_path)
+    out = assert_json_ok(run(["design", "--offset", "0", "--freq", "6", "--objective", "current_rms",
+                              "--problem", str(path), "--topology", "pea,sea,spea,rigid", "--json"]))
+    designs = {d["topology"]: d for d in out["designs"]}
+    rigid = designs["rigid"]["metrics"]["current_rms_A"]
+    for topology in ("pea", "sea", "spea"):
+        d = designs[topology]
+        assert d["solver"]["status"] == "optimal", d["solver"]
+        assert d["solver"]["message"].startswith("degenerate optimum")
+        assert d["metrics"]["current_rms_A"] <= 1e-6 * rigid
+    problem = so.load_problem(str(path))
+    # independent: the springs that put a resonance at 6 rad/s (eq. 5; the SEA's two-inertia resonance)
+    assert designs["pea"]["design"]["k_p"] == pytest.approx(natural.k_p_for_system_resonance(problem, 6.0, 0.0),
+                                                           rel=1e-6)
+    assert designs["sea"]["design"]["k_s"] == pytest.approx(natural.k_s_for_resonance(problem, 6.0, 0.0), rel=1e-3)
