@@ -240,7 +240,7 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 
 # --- evaluate ----------------------------------------------------------------------------------------
 
-@cli.command()
+@cli.command(short_help="Energy, current and voltage per period of one design.")
 @_design_options
 @_task_options
 @_problem_option
@@ -290,7 +290,7 @@ def _metric_rows(metrics: dict) -> list:
 
 # --- natural -----------------------------------------------------------------------------------------
 
-@cli.command()
+@cli.command(short_help="Resonances and tuning stiffnesses, eqs. (5)-(12).")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float,
               help="No-load angle θ_nl [deg], shown beside the eq. (7) angle for the offset.")
@@ -459,7 +459,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     _print_best(study, metric, "Best over the set", "per period on average", "on every task")
 
 
-@cli.command()
+@cli.command(short_help="The optimal spring per topology for a task; the winner.")
 @_task_options
 @click.option("--topology", "topology_text", default="all", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
@@ -598,7 +598,7 @@ def _print_study(study, fit=None) -> None:
 _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one number")
 
 
-@cli.command("map")
+@cli.command("map", short_help="Which topology wins where over a grid of tasks.")
 @click.option("--offset", "offset_text", required=True, metavar="RANGE",
               help=f"Offsets θ_o [deg]: {_RANGE_HELP}.")
 @click.option("--freq", "freq_text", required=True, metavar="RANGE",
@@ -729,7 +729,7 @@ def _print_map_summary(tmap, out_dir) -> None:
     click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
 
 
-@cli.command()
+@cli.command(short_help="The offset above which a PEA beats an SEA.")
 @click.option("--freq", "freq_rad_s", type=float, required=True, help="Frequency ω [rad/s] (not Hz).")
 @click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
               help="Amplitude θ_a [deg].")
@@ -767,7 +767,7 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
 
 # --- sensitivity (issue 7): self-contained ----------------------------------------------------------
 
-@cli.command()
+@cli.command(short_help="A design's energy as frequency and offset drift.")
 @click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
@@ -845,7 +845,7 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
                   "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
 
 
-@cli.command()
+@cli.command(short_help="Closed loop under the paper's controllers, eqs. (16)-(18).")
 @_design_options
 @_task_options
 @_problem_option
@@ -948,7 +948,7 @@ def _print_simulation(sim, fit=None) -> None:
 
 # --- reproduce (issue 5): self-contained -----------------------------------------------------------------
 
-@cli.command()
+@cli.command(short_help="The paper's Figs. 2-7 and numbers, as a report.")
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
               help="Folder for reproduction.md, reproduction.json and the figures, relative to the current "
                    "directory (created if missing): run from a checkout's root to regenerate its reports/.")

@@ -18,6 +18,16 @@ from .model import exact_samples, period_functions  # noqa: E402
 from .objectives import OBJECTIVES  # noqa: E402
 
 
+#: Axis and colour-bar labels of the objective metrics.
+METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
+                 "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",
+                 "energy_mech_J": "mechanical energy per period [J]",
+                 "peak_mech_power_W": "peak mechanical power [W]",
+                 "current_rms_A": "RMS current [A]"}
+#: Legend font size of the wide multi-panel report figures (Fig. 4).
+WIDE_LEGEND_FONTSIZE = 10
+
+
 def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray:
     fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
     m = variables.shape[1]
@@ -31,16 +41,17 @@ def pea_landscape(study, ax=None, points: int = 61):
     metric = OBJECTIVES[study.objective]
     best = study.designs.get("pea")
     rule = study.rules.get("pea_rule")
-    k_hi = max(20.0, 2 * (best.design.k_p if best else 0), 1.3 * (rule.design.k_p if rule else 0))
+    k_hi, theta_lo, theta_hi = _pea_window(study, best, rule)
     k_p = np.linspace(0.0, k_hi, points)
-    theta_c = math.degrees(study.task.offset_rad)
-    theta = np.linspace(theta_c - 90, theta_c + 90, points)
+    theta = np.linspace(theta_lo, theta_hi, points)
     kk, tt = np.meshgrid(k_p, np.radians(theta))
     values = _exact_grid(study.problem, study.task,
                          np.vstack([kk.ravel(), (kk * tt).ravel(), 0 * kk.ravel()]), metric).reshape(kk.shape)
-    levels = np.quantile(values, np.linspace(0, 0.9, 15))
-    cs = ax.contourf(k_p, theta, values, levels=np.unique(levels), cmap="viridis", extend="max")
-    plt.colorbar(cs, ax=ax, label=metric)
+    from matplotlib.ticker import MaxNLocator
+
+    levels = MaxNLocator(14).tick_values(np.nanmin(values), np.nanquantile(values, 0.9))  # even steps
+    cs = ax.contourf(k_p, theta, values, levels=levels, cmap="viridis", extend="both")
+    plt.colorbar(cs, ax=ax, label=METRIC_LABELS.get(metric, metric), ticks=levels[::2])
     if best is not None and best.design.theta_nl_rad is not None:
         ax.plot(best.design.k_p, math.degrees(best.design.theta_nl_rad), "r*", ms=14, label="optimum")
     if rule is not None:
@@ -57,14 +68,30 @@ def pea_landscape(study, ax=None, points: int = 61):
     return cs
 
 
+def _pea_window(study, best, rule) -> tuple[float, float, float]:
+    """(k_p high [N·m/rad], θ_nl low, high [deg]) of the PEA panel: the ±90° band around the offset
+    and 0-20 N·m/rad, widened to hold the optimum and the rule with a margin, within θ_nl ±180°."""
+    k_hi, theta_c = 20.0, math.degrees(study.task.offset_rad)
+    theta_lo, theta_hi = theta_c - 90.0, theta_c + 90.0
+    for d in (best, rule):
+        if d is None:
+            continue
+        k_hi = max(k_hi, 1.3 * d.design.k_p)
+        if d.design.theta_nl_rad is not None:
+            theta = math.degrees(d.design.theta_nl_rad)
+            theta_lo, theta_hi = min(theta_lo, theta - 20.0), max(theta_hi, theta + 20.0)
+    return k_hi, max(theta_lo, -180.0), min(theta_hi, 180.0)
+
+
 def sea_landscape(study, ax=None, points: int = 400):
     """Exact objective against k_s (log axis) for the SEA, optimum and antiresonance rule marked."""
     ax = ax or plt.gca()
     metric = OBJECTIVES[study.objective]
-    k_s = np.geomspace(0.1, 1000, points)
-    values = _exact_grid(study.problem, study.task, np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), metric)
-    (line,) = ax.loglog(k_s, values, "b-", label=metric)
     best, rule = study.designs.get("sea"), study.rules.get("sea_rule")
+    reach = [d.design.k_s for d in (best, rule) if d is not None]
+    k_s = np.geomspace(min([0.1] + [k / 2 for k in reach]), max([1000.0] + [2 * k for k in reach]), points)
+    values = _exact_grid(study.problem, study.task, np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), metric)
+    (line,) = ax.loglog(k_s, values, "b-", label="SEA")
     if best is not None:
         ax.plot(best.design.k_s, best.fun, "r*", ms=14, label="optimum")
     if rule is not None:
@@ -73,7 +100,7 @@ def sea_landscape(study, ax=None, points: int = 400):
     if rigid is not None:
         ax.axhline(rigid.fun, color="k", ls=":", label="rigid")
     ax.set_xlabel("k_s [N·m/rad]")
-    ax.set_ylabel(metric)
+    ax.set_ylabel(METRIC_LABELS.get(metric, metric))
     ax.set_title("SEA")
     ax.legend(loc="best", fontsize=8)
     return line
@@ -85,8 +112,12 @@ def plot_design_landscape(study, path: str):
     pea_landscape(study, left)
     sea_landscape(study, right)
     t = study.task.to_dict()
-    fig.suptitle(f"{study.problem.name}: offset {t.get('offset_deg', 0):g} deg, "
-                 f"{t['freq_rad_s']:g} rad/s — best {study.best}")
+    best = study.best
+    drawn = "" if best in ("pea", "sea") else ", not drawn here"
+    winner = (f"best of the topologies designed: {best.upper()} at {study.designs[best].fun:.4g}{drawn}"
+              if best else "no topology meets the limits")
+    fig.suptitle(f"{study.problem.name}: offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s — "
+                 f"PEA and SEA landscapes; {winner}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -157,6 +188,20 @@ def _hatch_cells(ax, tmap, mask: np.ndarray, hatch: str = "xxx"):
     return True
 
 
+def _shown_best(tmap, amplitude_index: int) -> tuple[np.ndarray, bool]:
+    """The winners to colour (n_offset × n_freq): a PEA whose optimal k_p is zero is a rigid actuator
+    and is shown as one; and whether there are such cells."""
+    from .topology import K_P_NEGLIGIBLE
+
+    best = tmap.best[:, amplitude_index, :].copy()
+    if "pea" not in tmap.topologies:
+        return best, False
+    k_p = tmap.designs["pea"]["k_p"][:, amplitude_index, :]
+    springless = (best == "pea") & (np.nan_to_num(k_p, nan=np.inf) <= K_P_NEGLIGIBLE)
+    best[springless] = "rigid"
+    return best, bool(springless.any())
+
+
 def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict | None = None):
     """The winning topology per cell over offset × frequency (its colour, faded where the margin is
     small), the PEA/SEA boundary, and the natural-frequency lines at reference stiffnesses.
@@ -166,7 +211,7 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
     from matplotlib.patches import Patch
 
     ax = ax or plt.gca()
-    best = tmap.best[:, amplitude_index, :]
+    best, springless = _shown_best(tmap, amplitude_index)
     margin = tmap.margin[:, amplitude_index, :]
     strength = np.clip(np.log(np.nan_to_num(margin, nan=FULL_MARGIN)) / math.log(FULL_MARGIN), 0.0, 1.0)
     strength = 0.2 + 0.8 * strength  # the grey scale of _margin_colourbar
@@ -176,7 +221,9 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
         rgb[where] = 1 - strength[where][:, None] * (1 - np.array(to_rgb(colour)))
     image = ax.pcolormesh(_edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s), np.transpose(rgb, (1, 0, 2)),
                           shading="flat")
-    handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best") for t in tmap.topologies
+    handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best"
+                     + (" (or a PEA with k_p = 0)" if t == "rigid" and springless else ""))
+               for t in tuple(tmap.topologies) + (("rigid",) if "rigid" not in tmap.topologies else ())
                if np.any(best == t)]
     if _hatch_cells(ax, tmap, best == "none"):
         handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="xxx", label="no topology within the limits"))
@@ -464,14 +511,22 @@ def offsets_panel(offsets_deg, pea, sea, fit_offsets, points, fits, crossing, ax
     ax.set_ylabel("electrical energy per period [J]")
     ax.set_title(title, fontsize=9)
     ax.set_xlim(0, max(offsets_deg))
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=WIDE_LEGEND_FONTSIZE, loc="upper left")
     return ax
 
 
 def fig4_offsets(offsets_data, path, threshold_deg: float):
-    """Fig. 4 equivalent (reproduce.offsets_study): (F) fixed springs, then (R) and (O) per frequency."""
+    """Fig. 4 equivalent (reproduce.offsets_study) written to ``path`` (fig4_figure); returns ``path``."""
+    fig = fig4_figure(offsets_data, threshold_deg)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def fig4_figure(offsets_data, threshold_deg: float):
+    """Fig. 4 equivalent: (F) fixed springs, then (R) and (O) per frequency; returns the figure."""
     freqs = list(offsets_data["rules"])
-    fig, axes = plt.subplots(1, 1 + len(freqs), figsize=(6 * (1 + len(freqs)), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, 1 + len(freqs), figsize=(6.5 * (1 + len(freqs)), 6.0), squeeze=False)
     axes = axes[0]
     o = offsets_data["offsets_deg"]
     fo = offsets_data["fit_offsets_deg"]
@@ -483,7 +538,7 @@ def fig4_offsets(offsets_data, path, threshold_deg: float):
     for k in ks[1:]:
         e = offsets_data["fixed"][k]
         axes[0].plot(o, e["pea"], color=TOPOLOGY_COLOURS["pea"], ls="-.", lw=1.0, label=f"PEA k_p = {k:g}")
-    axes[0].legend(fontsize=7, loc="upper left")
+    axes[0].legend(fontsize=WIDE_LEGEND_FONTSIZE, loc="upper left")
     for ax, f in zip(axes[1:], freqs):
         r, opt = offsets_data["rules"][f], offsets_data["optimal"][f]
         offsets_panel(o, r["pea"], r["sea"], fo, r["points"], (r["fit_pea"], r["fit_sea"]), r["fit_crossing"], ax,
@@ -495,13 +550,11 @@ def fig4_offsets(offsets_data, path, threshold_deg: float):
         if opt["crossing"].threshold_deg is not None:
             ax.axvline(opt["crossing"].threshold_deg, color="k", ls="-", lw=1.0,
                        label=f"optimal cross {opt['crossing'].threshold_deg:.1f}°")
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=WIDE_LEGEND_FONTSIZE, loc="upper left")
     fig.suptitle("Minimum electrical energy against offset (θ_a = 15°); points at 0/15/30/45° with the paper's "
-                 "second-order fits", fontsize=10)
+                 "second-order fits", fontsize=12)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def threshold_frequency(data, path, threshold_deg: float, hi: float = 90.0):

@@ -450,3 +450,31 @@ def test_zero_rms_current_optimum_reports_success(tmp_path):
     assert designs["pea"]["design"]["k_p"] == pytest.approx(natural.k_p_for_system_resonance(problem, 6.0, 0.0),
                                                            rel=1e-6)
     assert designs["sea"]["design"]["k_s"] == pytest.approx(natural.k_s_for_resonance(problem, 6.0, 0.0), rel=1e-3)
+
+
+# --- help, θ_nl range ----------------------------------------------------------------------------------
+
+def test_top_level_help_gives_each_command_a_whole_sentence():
+    result = run(["--help"])
+    assert result.exit_code == 0
+    commands = result.stdout.split("Commands:\n", 1)[1].splitlines()
+    assert len(commands) == 8  # one line each: nothing wrapped
+    for line in commands:
+        name, text = line.split(None, 1)
+        assert text.endswith(".") and not text.endswith(("...", "(eqs.", "Figs.")), line
+
+
+def test_theta_nl_range_widens_the_search():
+    def spea(*extra):
+        out = assert_json_ok(run([*DESIGN, "--topology", "spea", *extra, "--json"]))
+        return out["designs"][0]
+
+    default, wide = spea(), spea("--theta-nl-range", "-360:360")
+    assert default["design"]["theta_nl_deg"] == pytest.approx(180.0)  # the premise: on the default bound
+    assert -360.0 <= wide["design"]["theta_nl_deg"] <= 360.0
+    # a larger feasible set cannot do worse (0.1 % for the exact polish's tolerance)
+    assert wide["metrics"]["energy_elec_J"] <= default["metrics"]["energy_elec_J"] * (1 + 1e-3)
+    narrow = spea("--theta-nl-range", "0:40")  # no parallel spring pays here: k_p 0, θ_nl null
+    theta = narrow["design"]["theta_nl_deg"]
+    assert (theta is None and narrow["design"]["k_p"] < 1e-6) or 0.0 <= theta <= 40.0
+    assert narrow["metrics"]["energy_elec_J"] >= default["metrics"]["energy_elec_J"] * (1 - 1e-3)

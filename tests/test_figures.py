@@ -1,0 +1,106 @@
+"""What the figures say: labels in words with units, even colour-bar steps, panels that hold the
+designs they mark, titles and legends that match what is drawn, legends large enough to read."""
+
+import math
+from types import SimpleNamespace
+
+import matplotlib
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt import plots
+from spring_opt.design import Bounds, design
+from spring_opt.sweep import TopologyMap
+
+TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
+
+
+@pytest.fixture(scope="module")
+def study():
+    return design(TASK)  # all four topologies; the SPEA wins here
+
+
+def colour_bar(fig):
+    return next(ax for ax in fig.axes if ax.get_label() == "<colorbar>")
+
+
+def test_landscape_labels_in_words_and_even_colour_bar_ticks(study, tmp_path):
+    fig = plots.plot_design_landscape(study, tmp_path / "l.png")
+    bar = colour_bar(fig)
+    assert bar.get_ylabel() == "electrical energy per period [J]"
+    assert fig.axes[1].get_ylabel() == "electrical energy per period [J]"  # the SEA panel
+    ticks = [t for t in bar.get_yticks() if bar.get_ylim()[0] <= t <= bar.get_ylim()[1]]
+    assert len(ticks) >= 3
+    steps = np.diff(ticks)
+    np.testing.assert_allclose(steps, steps[0], rtol=1e-9)
+
+
+def test_landscape_title_says_the_winner_is_not_drawn(study, tmp_path):
+    assert study.best not in ("pea", "sea")  # the premise of this task
+    title = plots.plot_design_landscape(study, tmp_path / "l.png")._suptitle.get_text()
+    assert f"{study.best.upper()} at {study.designs[study.best].fun:.4g}, not drawn here" in title
+    assert "PEA and SEA landscapes" in title
+
+
+def test_landscape_title_of_a_drawn_winner(tmp_path):
+    pea_sea = design(TASK, topologies=("pea", "sea"))
+    title = plots.plot_design_landscape(pea_sea, tmp_path / "l.png")._suptitle.get_text()
+    assert f"{pea_sea.best.upper()} at " in title and "not drawn" not in title
+
+
+def test_pea_panel_holds_the_optimum_and_the_rule_beyond_the_default_window(tmp_path):
+    far = design(TASK, topologies=("pea", "sea"), bounds=Bounds(k_p=(30.0, 60.0)))
+    pea = far.designs["pea"].design
+    assert pea.k_p >= 30.0  # the premise: outside the 0-20 N·m/rad default window
+    fig = plots.plot_design_landscape(far, tmp_path / "l.png")
+    ax = fig.axes[0]
+    lo, hi = ax.get_ylim()
+    assert ax.get_xlim()[1] >= 1.3 * pea.k_p - 1e-9
+    for d in (pea, far.rules["pea_rule"].design):
+        assert lo <= math.degrees(d.theta_nl_rad) <= hi
+
+
+def springless_pea_map(problem):
+    """2 × 2 cells: the PEA wins everywhere, with k_p = 0 in the first offset's cells."""
+    tmap = TopologyMap.empty([0.0, 40.0], [15.0], [4.0, 8.0], ("pea", "sea", "rigid"), "energy_elec", problem)
+    for io, ia, jf in np.ndindex(*tmap.shape):
+        k_p = 0.0 if io == 0 else 6.0
+        tmap.set_cell((io, ia, jf), {
+            "pea": {"value": 1.0, "k_p": k_p, "theta_nl_deg": None if k_p == 0 else 20.0, "status": "optimal"},
+            "sea": {"value": 2.0, "k_s": 4.0, "status": "optimal"},
+            "rigid": {"value": 1.0 + 1e-9, "status": "fixed"}})
+    return tmap
+
+
+def test_map_shows_a_springless_pea_as_rigid(problem):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    plots.topology_selection(springless_pea_map(problem), 0, ax)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    plt.close(fig)
+    assert "RIGID best (or a PEA with k_p = 0)" in labels
+    assert "PEA best" in labels  # the cells at 40° have a real spring
+
+
+def synthetic_offsets_data():
+    """reproduce.offsets_study's shape with made-up curves (no solving): Fig. 4's layout only."""
+    o = np.linspace(0, 60, 13)
+    fits = (np.array([1e-4, 0, 0.5]), np.array([0, 1e-3, 0.6]))
+    curves = {"pea": 0.5 + 1e-4 * o**2, "sea": 0.6 + 1e-3 * o, "points": ([0.5, 0.52, 0.59, 0.7], [0.6] * 4),
+              "fit_pea": fits[0], "fit_sea": fits[1], "fit_crossing": SimpleNamespace(threshold_deg=30.0)}
+    optimal = {"pea": 0.4 + 1e-4 * o**2, "sea": 0.5 + 1e-3 * o, "offsets_deg": o,
+               "crossing": SimpleNamespace(threshold_deg=35.0)}
+    return {"offsets_deg": o, "fit_offsets_deg": [0, 15, 30, 45], "fixed": {6.0: curves, 10.0: curves},
+            "rules": {6.0: curves, 10.0: curves}, "optimal": {6.0: optimal, 10.0: optimal}}
+
+
+def test_fig4_legends_are_readable(tmp_path):
+    fig = plots.fig4_figure(synthetic_offsets_data(), 36.0)
+    sizes = [t.get_fontsize() for ax in fig.axes for t in ax.get_legend().get_texts()]
+    matplotlib.pyplot.close(fig)
+    assert len(sizes) > 10 and min(sizes) >= plots.WIDE_LEGEND_FONTSIZE >= 10
+    path = plots.fig4_offsets(synthetic_offsets_data(), tmp_path / "fig4.png", 36.0)
+    width, height = matplotlib.image.imread(path).shape[1::-1]
+    assert height >= 800 and width >= 2500  # 150 dpi: the 10-point legends are ~21 px high
