@@ -119,7 +119,10 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
     from .trajectory_fit import load_trajectory_file
 
     fit = load_trajectory_file(trajectory_file, period_s, harmonics)
-    inputs.FREQ.check(f"--trajectory {trajectory_file}: its frequency", fit.trajectory.freq_rad_s)
+    shape = fit.trajectory
+    inputs.FREQ.check(f"--trajectory {trajectory_file}: its frequency", shape.freq_rad_s)
+    inputs.OFFSET.check(f"--trajectory {trajectory_file}: its mean", math.degrees(shape.mean_rad))
+    inputs.AMPLITUDE.check(f"--trajectory {trajectory_file}: its half range", math.degrees(shape.amplitude_rad))
     return fit.trajectory, fit
 
 

@@ -105,6 +105,19 @@ def test_out_of_range_refused_naming_flag_and_range(args, words, tmp_path):
     assert not (tmp_path / "map").exists()
 
 
+@pytest.mark.parametrize("field, value, words", [
+    ("freq_rad_s", "1e9", ["its frequency 1e+09", "0.01 to 100 rad/s"]),
+    ("mean_deg", "1e6", ["its mean 1e+06", "-180 to 180 deg"]),
+    ("sin_deg", "[1e5]", ["its half range 99998.2", "0 to 180 deg"]),  # half peak-to-peak with cos 11.5
+], ids=["frequency", "mean", "half-range"])
+def test_trajectory_outside_the_accepted_ranges(field, value, words, tmp_path):
+    table = {"freq_rad_s": "6", "mean_deg": "17.0", "cos_deg": "[11.5]", "sin_deg": "[14.3]", field: value}
+    path = tmp_path / "task.toml"
+    path.write_text("[trajectory]\n" + "".join(f"{k} = {v}\n" for k, v in table.items()), encoding="utf-8")
+    assert_refused(run(["evaluate", "--topology", "rigid", "--trajectory", str(path)]),
+                   f"--trajectory {path}", *words)
+
+
 @pytest.mark.parametrize("args", [
     [*SEA, "--offset", "180", "--freq", "100", "--amplitude", "180", "--ks", "0.01"],
     ["evaluate", "--topology", "spea", "--ks", "1e4", "--kp", "1e4", "--theta-nl", "-360", "--offset", "-180",
