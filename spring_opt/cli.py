@@ -119,11 +119,15 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
     from .trajectory_fit import load_trajectory_file
 
     fit = load_trajectory_file(trajectory_file, period_s, harmonics)
-    shape = fit.trajectory
-    inputs.FREQ.check(f"--trajectory {trajectory_file}: its frequency", shape.freq_rad_s)
-    inputs.OFFSET.check(f"--trajectory {trajectory_file}: its mean", math.degrees(shape.mean_rad))
-    inputs.AMPLITUDE.check(f"--trajectory {trajectory_file}: its half range", math.degrees(shape.amplitude_rad))
+    _check_shape(f"--trajectory {trajectory_file}:", fit.trajectory)
     return fit.trajectory, fit
+
+
+def _check_shape(where: str, task: Trajectory) -> None:
+    """A periodic task's frequency, mean and half range, each in its accepted range."""
+    inputs.FREQ.check(f"{where} its frequency", task.freq_rad_s)
+    inputs.OFFSET.check(f"{where} its mean", math.degrees(task.mean_rad))
+    inputs.AMPLITUDE.check(f"{where} its half range", math.degrees(task.amplitude_rad))
 
 
 def _need_task(task):
@@ -436,6 +440,8 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     from .taskset_design import design_task_set
 
     task_set = load_task_set(tasks_file)
+    for name, task in zip(task_set.names, task_set.tasks):
+        _check_shape(f"--tasks {tasks_file}: task '{name}':", task)
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", RuntimeWarning)
         study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
@@ -885,6 +891,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
     sensors = Sensors(sampling_hz=sampling_hz, encoder_cpt=encoder_cpt,
                       velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
     _check_simulation_length(task, periods, startup_periods, sampling_hz)
+    inputs.GAINS_BANDWIDTH.check("--gains-bandwidth", bandwidth_rad_s)
     if plot_file is not None:
         _check_plot_path(plot_file)
     with solver_output_to_stderr():
@@ -903,7 +910,9 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
 
 
 def _check_simulation_length(task, periods: int, startup_periods: int, sampling_hz) -> None:
-    """Refuse simulations that would run for minutes (inputs.SIMULATED_PERIODS, SIMULATED_STEPS)."""
+    """Refuse simulations that would run for minutes or outrun the integrator (inputs.SIMULATED_FREQ,
+    SIMULATED_PERIODS, SIMULATED_STEPS)."""
+    inputs.SIMULATED_FREQ.check("--freq", task.freq_rad_s)
     total = periods + startup_periods
     if total > inputs.SIMULATED_PERIODS:
         raise SpringOptError(f"--periods {periods} with --startup-periods {startup_periods}: at most "

@@ -50,6 +50,10 @@ K_P = Accepted("k_p", 0.0, 1e4, "N·m/rad")
 K_S = Accepted("k_s", 0.01, 1e4, "N·m/rad")
 #: θ_nl, the parallel spring's no-load angle [deg].
 THETA_NL = Accepted("theta_nl", -360.0, 360.0, "deg")
+#: ω of a closed-loop simulation [rad/s]: slower tasks outrun CVODES's step budget.
+SIMULATED_FREQ = Accepted("the frequency of a simulation", 0.1, 100.0, "rad/s")
+#: ω_c, the error-dynamics pole of the simulated controller [rad/s].
+GAINS_BANDWIDTH = Accepted("the gains bandwidth", 0.01, 1000.0, "rad/s")
 #: Periods of a closed-loop simulation (start-up and averaged together).
 SIMULATED_PERIODS = 1000
 #: Controller steps of a whole sampled simulation (about 50 s at 20 000 steps per second).

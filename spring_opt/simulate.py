@@ -337,8 +337,9 @@ def _run_continuous(problem, design, task, gains, feedforward, width, n_periods,
                                {"abstol": ABS_TOL, "reltol": REL_TOL, "max_num_steps": 200000,
                                 "quad_err_con": True})
     x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
-    try:
-        result = integrator(x0=x0, p=task.parameters())
+    try:  # CVODES logs its failures line by line; the message below says it in one
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            result = integrator(x0=x0, p=task.parameters())
     except RuntimeError as exc:  # CVODES gave up: report it as one line
         raise SpringOptError(f"the closed-loop simulation failed ({str(exc).splitlines()[-1]})") from None
     states = np.hstack([np.array(x0)[:, None], np.asarray(result["xf"])])

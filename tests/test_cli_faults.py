@@ -118,6 +118,13 @@ def test_trajectory_outside_the_accepted_ranges(field, value, words, tmp_path):
                    f"--trajectory {path}", *words)
 
 
+def test_task_set_outside_the_accepted_ranges(tmp_path):
+    path = tmp_path / "set.toml"
+    path.write_text('[[task]]\nname = "fast"\nweight = 1\n[task.trajectory]\noffset_deg = 10\n'
+                    'amplitude_deg = 15\nfreq_rad_s = 1e9\n', encoding="utf-8")
+    assert_refused(run(["design", "--tasks", str(path)]), f"--tasks {path}: task 'fast': its frequency 1e+09")
+
+
 @pytest.mark.parametrize("args", [
     [*SEA, "--offset", "180", "--freq", "100", "--amplitude", "180", "--ks", "0.01"],
     ["evaluate", "--topology", "spea", "--ks", "1e4", "--kp", "1e4", "--theta-nl", "-360", "--offset", "-180",
@@ -155,7 +162,9 @@ def test_sampling_rate_too_low_is_one_line(hz):
     (["--periods", "100000"], ["--periods 100000", "at most 1000 periods"]),
     (["--sampling-hz", "1e6", "--periods", "100"], ["--sampling-hz 1e+06", "controller steps"]),
     (["--velocity-filter-ms", "-1", "--sampling-hz", "2000"], ["--velocity-filter-ms", "-1 ms"]),
-], ids=["periods", "steps", "filter-in-ms"])
+    (["--gains-bandwidth", "1e4"], ["--gains-bandwidth 10000", "0.01 to 1000 rad/s"]),
+    (["--freq", "0.01"], ["--freq 0.01", "simulation", "0.1 to 100 rad/s"]),
+], ids=["periods", "steps", "filter-in-ms", "bandwidth", "slow-task"])
 def test_simulate_refusals(extra, words):
     assert_refused(run([*SIMULATE_SEA, *extra]), *words)
 
