@@ -60,13 +60,27 @@ def test_c_level_and_python_output_go_to_stderr_inside_the_block(capfd):
     assert "from C" in err and "from Python" in err
 
 
-def test_osqp_polish_message_does_not_reach_stdout_of_design_json():
+@pytest.mark.parametrize("args", [
+    [*DESIGN, "--amplitude", "0", "--json"],
+    ["threshold", "--freq", "6", "--amplitude", "0", "--json"],
+    ["sensitivity", "--topology", "pea", "--optimal", "--offset", "30", "--freq", "6", "--amplitude", "0",
+     "--freq-drift", "0", "--offset-drift", "0", "--json"],
+], ids=["design", "threshold", "sensitivity"])
+def test_osqp_polish_message_does_not_reach_stdout_of_json(args):
     # amplitude 0: the PEA surrogate start goes through cvxpy/OSQP, which prints from C on fd 1
-    completed = subprocess.run([console_script(), *DESIGN, "--amplitude", "0", "--json"],
+    completed = subprocess.run([console_script(), *args], capture_output=True, text=True, timeout=120,
+                               check=False)
+    assert completed.returncode == 0, completed.stderr
+    assert finite_numbers(json.loads(completed.stdout))
+
+
+def test_osqp_polish_message_does_not_reach_stdout_of_a_map(tmp_path):
+    completed = subprocess.run([console_script(), "map", "--offset", "0:20:10", "--freq", "6", "--amplitude", "0",
+                                "--topology", "pea", "--workers", "1", "--out", str(tmp_path / "m")],
                                capture_output=True, text=True, timeout=120, check=False)
     assert completed.returncode == 0, completed.stderr
-    out = json.loads(completed.stdout)
-    assert finite_numbers(out) and out["task"]["amplitude_deg"] == 0.0
+    lines = completed.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == ["Map", "Best:", "Written"], completed.stdout
 
 
 # --- inputs outside the ranges the model is valid for ---------------------------------------------------
