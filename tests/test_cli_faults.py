@@ -514,3 +514,12 @@ def test_theta_nl_range_widens_the_search():
     theta = narrow["design"]["theta_nl_deg"]
     assert (theta is None and narrow["design"]["k_p"] < 1e-6) or 0.0 <= theta <= 40.0
     assert narrow["metrics"]["energy_elec_J"] >= default["metrics"]["energy_elec_J"] * (1 - 1e-3)
+
+
+def test_reproduce_says_where_it_writes():
+    from pathlib import Path
+
+    help_text = " ".join(run(["reproduce", "--help"]).stdout.split())
+    assert "relative to the current directory" in help_text and "[default: reports]" in help_text
+    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8").split())
+    assert "by default `reports/` in the current directory" in readme
