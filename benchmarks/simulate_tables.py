@@ -2,8 +2,9 @@
 
     python benchmarks/simulate_tables.py
 
-Prints markdown: the operating points at the default bandwidth, the trend with the bandwidth, the
-SEA's energy balance, the smoothing width, the sensor options, and the run time of one call.
+Prints markdown: the operating points at the default bandwidth (closed loop beside the inverse model
+in both readings of the link reversals), the trend with the bandwidth, the SEA's energy balance, the
+smoothing width, the sensor options, and the run time of one call.
 This is a report, not a test: it never fails.
 """
 
@@ -48,14 +49,19 @@ CASES = [
 
 
 def operating_points():
-    print("| case | ω_c [rad/s] | tracking RMS [deg] | closed loop [J] | inverse [J] | difference | inverse losses [J] |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| case | ω_c [rad/s] | tracking RMS [deg] | closed loop [J] | inverse quasi_static [J] | "
+          "closed loop vs quasi_static | inverse paper [J] | closed loop vs paper |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for label, design, trajectory, problem in CASES:
         s = simulate(design, trajectory, problem)
-        inv = s.inverse.metrics["energy_elec_J"]
-        losses = f"{inv - s.coulomb_step_term_J:.4f}" if s.coulomb_step_term_J else "= inverse"
+        qs, paper = (s.inverse_readings[r].metrics["energy_elec_J"] for r in ("quasi_static", "paper"))
+        if qs == paper:
+            cells = f"{qs:.4f} | {100 * s.energy_relative_to('quasi_static'):+.2f} % | = quasi_static | |"
+        else:
+            cells = (f"{qs:.4f} | **{100 * s.energy_relative_to('quasi_static'):+.2f} %** | {paper:.4f} | "
+                     f"{100 * s.energy_relative_to('paper'):+.2f} % |")
         print(f"| {label} | {s.bandwidth_rad_s:g} | {math.degrees(s.tracking_rms_rad):.3f} | "
-              f"{s.metrics['energy_elec_J']:.4f} | {inv:.4f} | {100 * s.energy_relative_to_inverse:+.2f} % | {losses} |")
+              f"{s.metrics['energy_elec_J']:.4f} | {cells}")
 
 
 def bandwidth_trend():
@@ -74,21 +80,29 @@ def bandwidth_trend():
 
 
 def sea_balance():
-    print("| term [J] per period | inverse (docs/model.md) | closed loop ω_c = 30 | closed loop ω_c = 56 (default) |")
-    print("|---|---:|---:|---:|")
+    print("| term [J] per period | inverse paper | inverse quasi_static | closed loop ω_c = 30 | "
+          "closed loop ω_c = 56 (default) |")
+    print("|---|---:|---:|---:|---:|")
+    # the inverse model's terms: docs/model.md, energy balance over one period (N = 256)
     inverse = {"copper_J": 3.5625e-02, "motor_viscous_J": 4.1995e-03, "gearbox_loss_J": 4.6400e-02,
                "gearbox_shaft_friction_J": 2.2617e-02, "link_friction_J": 2.0397e-01}
     runs = [simulate(SEA_PAPER, task(0, 7), P, bandwidth_rad_s=w, periods=2, startup_periods=3) for w in (30.0, 56.0)]
     for key, label in (("copper_J", "copper ∫R I²"), ("motor_viscous_J", "motor viscous"),
                        ("gearbox_loss_J", "gearbox ∫(C − 1) P_mech"),
                        ("gearbox_shaft_friction_J", "gearbox-shaft friction"), ("link_friction_J", "link friction")):
-        print(f"| {label} | {inverse[key]:.4f} | " + " | ".join(f"{r.balance_J[key]:.4f}" for r in runs) + " |")
-    print(f"| neglected Coulomb step | {runs[0].coulomb_step_term_J:.4f} | – | – |")
-    print("| inductance, stored energy, residual | -0.0000 | " + " | ".join(
+        print(f"| {label} | {inverse[key]:.4f} | {inverse[key]:.4f} | "
+              + " | ".join(f"{r.balance_J[key]:.4f}" for r in runs) + " |")
+    print("| paper's term c_s T_c,l2 ∫sign θ̇ d(load) | -0.1147 | -0.1147 | – | – |")
+    reversal = runs[0].inverse_readings["quasi_static"].metrics["energy_reversal_J"]
+    print(f"| reversal energy Σ E_r (spring's work 0.1147, shaft friction 0.0107, gearbox loss 0.0487) | – | "
+          f"{reversal:.4f} | – | – |")
+    print("| inductance, stored energy, residual | -0.0000 | -0.0000 | " + " | ".join(
         f"{r.balance_J['inductance_J'] + r.balance_J['stored_change_J'] + r.balance_J['residual_J']:.1e}" for r in runs) + " |")
-    print(f"| net electrical energy | {runs[0].inverse.metrics['energy_elec_J']:.4f} | " + " | ".join(
-        f"{r.metrics['energy_elec_J']:.4f}" for r in runs) + " |")
-    print("| motor speed peak [rad/s] | 37.7 | " + " | ".join(f"{r.metrics['motor_speed_peak_rad_s']:.1f}" for r in runs) + " |")
+    print(f"| net electrical energy | {runs[0].inverse_readings['paper'].metrics['energy_elec_J']:.4f} | "
+          f"{runs[0].inverse_readings['quasi_static'].metrics['energy_elec_J']:.4f} | " + " | ".join(
+              f"{r.metrics['energy_elec_J']:.4f}" for r in runs) + " |")
+    print("| motor speed peak [rad/s] | 37.7 | 37.7 | " + " | ".join(
+        f"{r.metrics['motor_speed_peak_rad_s']:.1f}" for r in runs) + " |")
 
 
 def smoothing():
@@ -145,10 +159,11 @@ def run_time(repeat: int = 5):
 
 
 if __name__ == "__main__":
-    for title, fn in (("Operating points, default bandwidth 8ω", operating_points),
-                      ("Tracking RMS / energy against inverse dynamics, by bandwidth", bandwidth_trend),
-                      ("SEA k_s = 4, 0°, 7 rad/s: energy balance", sea_balance),
-                      ("Smoothing width w [rad/s]: energy_elec_J (relative to w = 1e-5, wall)", smoothing),
-                      ("Sensors", sensors), ("Run time", run_time)):
+    sections = (("Operating points, default bandwidth 8ω", operating_points),
+                ("Tracking RMS / energy against inverse dynamics, by bandwidth", bandwidth_trend),
+                ("SEA k_s = 4, 0°, 7 rad/s: energy balance", sea_balance),
+                ("Smoothing width w [rad/s]: energy_elec_J (relative to w = 1e-5, wall)", smoothing),
+                ("Sensors", sensors), ("Run time", run_time))
+    for title, fn in sections:
         print(f"\n### {title}\n")
         fn()

@@ -822,6 +822,8 @@ def _simulate_number(name: str, value: float) -> float:
 
 
 def _print_simulation(sim, plot_file, fit=None) -> None:
+    from .simulate import LOWER_BOUND_TOLERANCE, has_series_spring
+
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
@@ -832,20 +834,33 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
                f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
-    rows = [("quantity", "closed loop", "inverse dyn.", "unit"),
-            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), "0", "deg"),
-            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), "0", "deg")]
+    # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
+    readings = SEA_REVERSALS if has_series_spring(sim.design.topology) else (sim.problem.sea_reversal,)
+    inverses = [sim.inverse_readings[r] for r in readings]
+    header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
+    rows = [("quantity", "closed loop", *header, "unit"),
+            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), *["0"] * len(inverses), "deg"),
+            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), *["0"] * len(inverses), "deg")]
     for key in _SIMULATE_ROWS:
         label, unit = _METRIC_LABELS[key]
-        rows.append((label, _format(sim.metrics[key]), _format(sim.inverse.metrics[key]), unit))
-    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        rows.append((label, _format(sim.metrics[key]), *[_format(e.metrics[key]) for e in inverses], unit))
+        if key == "energy_elec_J" and len(readings) > 1:
+            rows.append(("  of the net: link reversals", "-",
+                         *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        click.echo(f"{r[0]:<{widths[0]}}  {r[1]:>{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]}".rstrip())
-    click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
-    if sim.coulomb_step_term_J:
-        click.echo(f"The inverse model's energy includes {sim.coulomb_step_term_J:+.4g} J from the neglected "
-                   f"Coulomb step in the spring deflection (docs/model.md); its losses sum to "
-                   f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
+        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1])] + [r[-1]]
+        click.echo("  ".join(cells).rstrip())
+    if len(readings) == 1:
+        click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
+    else:
+        below = sim.energy_relative_to("quasi_static")
+        click.echo(f"Electrical energy {100 * below:+.2f} % against the quasi_static inverse (the lower bound "
+                   f"for exact tracking), {100 * sim.energy_relative_to('paper'):+.2f} % against paper.")
+        if below < -LOWER_BOUND_TOLERANCE:
+            click.echo(f"Below that bound by more than {100 * LOWER_BOUND_TOLERANCE:g} %: the loop does not "
+                       f"track exactly through the link's reversals (tracking error RMS "
+                       f"{math.degrees(sim.tracking_rms_rad):.2g} deg; docs/simulate.md).")
     if plot_file:
         click.echo(f"Plot written to {plot_file}")
 

@@ -349,10 +349,14 @@ def plot_simulation(sim, path: str, periods: int = 2, inverse: dict | None = Non
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
     simulation_panels(sim, axes, periods, inverse)
     t = sim.task.to_dict()
+    inverses = {r: e.metrics["energy_elec_J"] for r, e in sim.inverse_readings.items()}
+    if len(set(inverses.values())) > 1:  # a series spring: both readings of the link reversals
+        inverse_text = "inverse dynamics " + ", ".join(f"{r} {e:.4g} J" for r, e in inverses.items())
+    else:
+        inverse_text = f"inverse dynamics {sim.inverse.metrics['energy_elec_J']:.4g} J"
     title = (f"{sim.design.topology.upper()} on {sim.problem.name}: offset {t.get('offset_deg', 0):g} deg, "
              f"{t['freq_rad_s']:g} rad/s, bandwidth {sim.bandwidth_rad_s:g} rad/s — "
-             f"{sim.metrics['energy_elec_J']:.4g} J per period "
-             f"(inverse dynamics {sim.inverse.metrics['energy_elec_J']:.4g} J)")
+             f"{sim.metrics['energy_elec_J']:.4g} J per period ({inverse_text})")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -45,9 +45,9 @@ import numpy as np
 from .controllers import pea_current, pole_placement_gains, sea_current
 from .errors import SpringOptError
 from .model import Evaluation, evaluate, metrics_dict
-from .problem import Problem, load_problem
+from .problem import SEA_REVERSALS, Problem, load_problem
 from .topology import Design
-from .trajectory import Trajectory, sample_numeric
+from .trajectory import Trajectory
 
 #: Default error-dynamics pole ω_c (all poles at −ω_c) as a multiple of the task frequency ω: the
 #: loop's rejection of the periodic disturbances (friction, gearbox losses) goes with (ω/ω_c)^r, so a fixed
@@ -64,6 +64,12 @@ RAMP_PERIODS = 2
 SAMPLES_PER_PERIOD = 512
 #: Sampling intervals per mapaccum call in sampled mode (one Function, called block by block).
 CHUNK_STEPS = 2048
+#: With a series spring, exact tracking costs at least the quasi_static inverse energy (docs/model.md:
+#: the reversal move made quasi-statically is its cheapest). The closed loop may fall below it by the
+#: tracking lag of the uncompensated losses, which costs up to −1.6 % against the inverse model at the
+#: default bandwidth where nothing else separates them (PEA, rigid, no link Coulomb friction); further
+#: below, the loop does not track exactly through the reversals (docs/simulate.md).
+LOWER_BOUND_TOLERANCE = 0.03
 #: CVODES tolerances; the energy per period is converged to ~1e-5 relative at these (docs/simulate.md).
 ABS_TOL = 1e-10
 REL_TOL = 1e-8
@@ -488,8 +494,10 @@ def open_loop(design: Design, problem, period_s: float, time_s, current_A, initi
 class Simulation:
     """A design under its controller on a task, at periodic steady state.
 
-    ``metrics`` has evaluate's names, each the mean over the averaged periods; ``inverse`` is the
-    exact inverse-dynamics evaluation of the same design and task.
+    ``metrics`` has evaluate's names (without ``energy_reversal_J``: the plant makes that move itself),
+    each the mean over the averaged periods. ``inverse_readings`` holds the exact inverse-dynamics
+    evaluation of the same design and task in both readings of the link reversals (docs/model.md),
+    keyed by reading; ``inverse`` is the one of the problem's reading.
     """
 
     design: Design
@@ -507,9 +515,13 @@ class Simulation:
     period_energy_elec_J: np.ndarray = field(repr=False)   # every period, start-up included
     balance_J: dict = field(repr=False)                    # per-period means of BALANCE_TERMS, stored, residual
     series: dict = field(repr=False)                       # over the averaged periods
-    inverse: Evaluation = field(repr=False)
-    coulomb_step_term_J: float = 0.0
+    inverse_readings: dict = field(repr=False)             # {sea_reversal reading: Evaluation}
     wall_s: float = 0.0
+
+    @property
+    def inverse(self) -> Evaluation:
+        """The inverse-dynamics evaluation in the problem's reading of the link reversals."""
+        return self.inverse_readings[self.problem.sea_reversal]
 
     @property
     def energy_change(self) -> float:
@@ -519,14 +531,23 @@ class Simulation:
             return 0.0
         return float(np.max(np.abs(np.diff(e))) / max(abs(np.mean(e)), 1e-300))
 
-    @property
-    def energy_relative_to_inverse(self) -> float:
-        """(simulated − inverse-dynamics) / inverse-dynamics net electrical energy per period."""
-        inv = self.inverse.metrics["energy_elec_J"]
+    def energy_relative_to(self, reading: str) -> float:
+        """(simulated − inverse-dynamics) / inverse-dynamics net electrical energy per period, with the
+        inverse model in ``reading`` (quasi_static or paper)."""
+        inv = self.inverse_readings[reading].metrics["energy_elec_J"]
         return (self.metrics["energy_elec_J"] - inv) / abs(inv)
 
+    @property
+    def energy_relative_to_inverse(self) -> float:
+        """energy_relative_to the problem's reading."""
+        return self.energy_relative_to(self.problem.sea_reversal)
+
     def to_dict(self) -> dict:
-        inv = self.inverse.metrics["energy_elec_J"]
+        readings = {}
+        for reading, evaluation in self.inverse_readings.items():
+            readings[reading] = {"energy_elec_J": evaluation.metrics["energy_elec_J"],
+                                 "energy_reversal_J": evaluation.metrics.get("energy_reversal_J", 0.0),
+                                 "relative_difference": self.energy_relative_to(reading)}
         return {
             "topology": self.design.topology,
             "design": self.design.to_dict(),
@@ -537,10 +558,10 @@ class Simulation:
             "tracking_rms_deg": math.degrees(self.tracking_rms_rad),
             "tracking_peak_deg": math.degrees(self.tracking_peak_rad),
             "inverse_dynamics": {
-                "energy_elec_J": inv,
+                "sea_reversal": self.problem.sea_reversal,
+                "energy_elec_J": self.inverse.metrics["energy_elec_J"],
                 "relative_difference": self.energy_relative_to_inverse,
-                "coulomb_step_term_J": self.coulomb_step_term_J,
-                "energy_elec_sum_of_losses_J": inv - self.coulomb_step_term_J,
+                "readings": readings,
             },
             "controller": {"bandwidth_rad_s": self.bandwidth_rad_s,
                            "gains": {f"R{k}": g for k, g in enumerate(self.gains)},
@@ -553,19 +574,13 @@ class Simulation:
         }
 
 
-def coulomb_step_term(design: Design, task: Trajectory, problem: Problem, n_samples: int = 4096) -> float:
-    """The term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt that the inverse model's energy per period contains
-    because it differentiates the SEA spring deflection without the Coulomb step (docs/model.md,
-    departure 5) [J]; 0 for PEA and rigid. inverse − this = the sum of the inverse model's losses."""
-    k_p, _, c_s = design.model_variables()
-    if c_s == 0 or problem.T_c_l2_Nm == 0:
-        return 0.0
-    d = sample_numeric(task, n_samples)
-    p = problem
-    # d(load)/dt, load = J_l2 θ̈ + ν_l2 θ̇ + Mgl sin θ + k_p θ − m_p; the rectangle rule on the midpoint
-    # grid is exact at the sign changes of a sinusoid's θ̇ (they fall on cell boundaries)
-    rate = p.J_l2_kg_m2 * d[3] + p.nu_l2_Nms_rad * d[2] + (p.Mgl_Nm * np.cos(d[0]) + k_p) * d[1]
-    return float(c_s * p.T_c_l2_Nm * np.sum(np.sign(d[1]) * rate) * task.period_s / n_samples)
+def inverse_readings(design: Design, task: Trajectory, problem: Problem) -> dict:
+    """evaluate() of ``design`` on ``task`` in every reading of the link reversals, {reading: Evaluation}.
+    Without a series spring the readings coincide and one evaluation serves both."""
+    if not has_series_spring(design.topology):
+        evaluation = evaluate(design, task, problem)
+        return {reading: evaluation for reading in SEA_REVERSALS}
+    return {reading: evaluate(design, task, problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
 
 
 def simulate(design: Design, task: Trajectory, problem=None, *,
@@ -619,14 +634,12 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     balance["residual_J"] = mean["energy_elec_J"] - sum(balance.values())
     error = rows["theta_ref_rad"] - rows["theta_rad"]
     series = {"time_s": times} | rows
-    inverse = evaluate(design, task, problem)
     return Simulation(
         design=design, task=task, problem=problem, sensors=sensors, bandwidth_rad_s=bandwidth,
         gains=gains, feedforward=feedforward, startup_periods=startup_periods, periods=periods,
         metrics=metrics, tracking_rms_rad=math.sqrt(max(mean["tracking_sq_rad2s"], 0.0) / period_s),
         tracking_peak_rad=float(np.max(np.abs(error))), period_energy_elec_J=per_period[0].copy(),
-        balance_J=balance, series=series, inverse=inverse,
-        coulomb_step_term_J=coulomb_step_term(design, task, problem),
+        balance_J=balance, series=series, inverse_readings=inverse_readings(design, task, problem),
         wall_s=time.perf_counter() - started)
 
 
@@ -638,3 +651,4 @@ def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, co
         per = [np.max(np.abs(row[index == k])) for k in range(count) if np.any(index == k)]
         peaks[name] = float(np.mean(per))
     return peaks
+

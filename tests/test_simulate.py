@@ -2,9 +2,10 @@
 
 The independent checks: the plant driven open loop by the inverse model's current follows the task;
 on a loss-free plant feedback linearisation is exact, so the closed loop reproduces inverse dynamics;
-with losses the controller's steady-state energy is compared with ``evaluate``. Where the two part
-for a physical reason (the SEA link's Coulomb step, docs/simulate.md) the tests pin the reason, and
-the 3 % comparison is an expected failure, not a loosened tolerance.
+with losses the controller's steady-state energy is compared with ``evaluate``. With a series spring
+and link Coulomb friction the quasi_static inverse energy is a lower bound for exact tracking
+(docs/model.md, reversals of the link): the closed loop must not fall below it by more than 3 %, and
+where it does (a loop too slow to track through the reversals) the tests pin the reason.
 """
 
 import json
@@ -18,7 +19,7 @@ import spring_opt as so
 from spring_opt.cli import cli
 from spring_opt.controllers import pole_placement_gains
 from spring_opt.natural import no_load_angle
-from spring_opt.simulate import Sensors, coulomb_step_term, open_loop, simulate
+from spring_opt.simulate import Sensors, open_loop, simulate
 from spring_opt.trajectory import sample_numeric
 
 deg = math.radians
@@ -44,6 +45,10 @@ DESIGNS = {
     "sea-paper": SEA_PAPER,
     "sea-stiff": so.Design.from_values("sea", k_s=25.0),
     "spea": so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)),
+    # the quasi_static optima at 6 rad/s, 15 deg (docs/model.md, reversals of the link)
+    "sea-1.37": so.Design.from_values("sea", k_s=1.37),
+    "sea-2.04": so.Design.from_values("sea", k_s=2.04),
+    "sea-3.18": so.Design.from_values("sea", k_s=3.18),
 }
 
 _CACHE = {}
@@ -171,29 +176,50 @@ def test_energy_balance_closes():
 
 
 def test_sea_paper_tracks_but_its_energy_parts_from_inverse_dynamics():
-    """The paper's SEA at antiresonance tracks within 0.5 deg, but needs several times the inverse model's
-    energy: at each link reversal the Coulomb step 2 T_c,l2 must pass the spring, so the gearbox shaft
-    moves 2 T_c,l2 / k_s = 3.7 deg quickly; the inverse model books none of that motion and subtracts
-    0.115 J besides (its neglected Coulomb step). The excess grows with the loop's bandwidth."""
+    """The paper's SEA at antiresonance tracks within 0.5 deg, but needs more than either inverse reading:
+    at each link reversal the Coulomb step 2 T_c,l2 must pass the spring, so the gearbox shaft moves
+    2 T_c,l2 / k_s = 3.7 deg; quasi_static books that move at its cheapest (slowly, while the link
+    stands), paper not at all, and a loop that tracks makes it quickly. The excess grows with the
+    loop's bandwidth."""
     s = run("sea-paper", 0, 7)
     assert math.degrees(s.tracking_rms_rad) < 0.5                  # measured 0.12 deg
-    losses_booked = s.inverse.metrics["energy_elec_J"] - s.coulomb_step_term_J
-    assert s.coulomb_step_term_J == pytest.approx(-0.1147, abs=1e-4)  # docs/model.md's energy balance
-    assert s.metrics["energy_elec_J"] > losses_booked             # 0.84 J against 0.31 J
+    quasi_static, paper = (s.inverse_readings[r].metrics for r in ("quasi_static", "paper"))
+    assert s.inverse is s.inverse_readings["quasi_static"]         # the default problem's reading
+    assert quasi_static["energy_elec_J"] == pytest.approx(0.3721, abs=1e-4)  # docs/model.md's table
+    assert paper["energy_elec_J"] == pytest.approx(0.19803, abs=1e-5)
+    # the readings differ by the reversal term alone (round-off of two evaluations)
+    assert quasi_static["energy_elec_J"] - paper["energy_elec_J"] == pytest.approx(
+        quasi_static["energy_reversal_J"], abs=1e-12)
+    assert s.metrics["energy_elec_J"] > quasi_static["energy_elec_J"]  # 0.84 J against 0.37 J
     energies = [run("sea-paper", 0, 7, bandwidth_rad_s=w).metrics["energy_elec_J"] for w in (20.0, 30.0, 56.0)]
     assert energies[0] < energies[1] < energies[2]                # measured 0.376, 0.451, 0.841 J
     # Without the link's Coulomb friction the same loop agrees (test above: −0.3 %).
 
 
-@pytest.mark.xfail(strict=True, reason="SEA with link Coulomb friction: the closed loop pays for moving "
-                                       "the gearbox shaft through the spring's Coulomb step at every "
-                                       "reversal, which inverse dynamics neglects (docs/simulate.md)")
-@pytest.mark.parametrize(("name", "offset", "freq", "amplitude"),
-                         [("sea-paper", 0, 7, 15), ("sea-paper", 30, 5, 15), ("spea", 30, 5, 15)],
-                         ids=["sea-paper-0deg-7", "sea-paper-30deg-5", "spea-30deg-5"])
-def test_sea_with_link_coulomb_within_3_percent(name, offset, freq, amplitude):
+#: Series-spring cases with the link's Coulomb friction, at the default bandwidth 8ω:
+#: (design, offset, freq, amplitude) and the measured closed loop against the quasi_static inverse.
+BOUND_CASES = {
+    "sea-paper-0deg-7": ("sea-paper", 0, 7, 15),       # +126 %
+    "sea-paper-30deg-5": ("sea-paper", 30, 5, 15),     # +10.1 %
+    "sea-stiff-10deg-12": ("sea-stiff", 10, 12, 20),   # +3.4 %
+    "spea-30deg-5": ("spea", 30, 5, 15),               # +4.8 %
+    "sea-1.37-0deg-6": ("sea-1.37", 0, 6, 15),         # +765 %
+    "sea-2.04-30deg-6": ("sea-2.04", 30, 6, 15),       # +155 %
+    "sea-3.18-50deg-6": ("sea-3.18", 50, 6, 15),       # +50 %
+}
+
+
+@pytest.mark.parametrize(("name", "offset", "freq", "amplitude"), list(BOUND_CASES.values()), ids=list(BOUND_CASES))
+def test_series_spring_closed_loop_is_not_below_the_quasi_static_inverse(name, offset, freq, amplitude):
+    """Exact tracking through a link reversal costs at least the quasi_static inverse energy (the move
+    of the gearbox output made quasi-statically is its cheapest); a loop that tracks well pays more."""
     s = run(name, offset, freq, amplitude)
-    assert abs(s.energy_relative_to_inverse) < 0.03  # measured +325 %, +18 %, +5 %
+    assert math.degrees(s.tracking_rms_rad) < 0.25   # it tracks: measured 0.06 .. 0.22 deg
+    # 3 %: the tracking lag of the uncompensated losses lowers the closed loop's energy by up to 1.6 %
+    # where nothing else separates it from inverse dynamics (PEA, rigid, no link Coulomb friction, above)
+    assert s.energy_relative_to("quasi_static") > -0.03
+    # paper books no reversal move at all, so it lies further below (exactly: it is the same loop)
+    assert s.energy_relative_to("paper") >= s.energy_relative_to("quasi_static")
 
 
 # --- the feed-forward ---------------------------------------------------------------------------------
@@ -267,20 +293,6 @@ def test_general_periodic_trajectory():
     assert abs(s.energy_relative_to_inverse) < 0.03   # measured −0.6 %, tracking 0.07 deg
 
 
-def test_coulomb_step_term_is_the_turning_point_formula():
-    """For a sinusoid the term is 2 c_s T_c,l2 [load(top) − load(bottom)] (docs/model.md)."""
-    trajectory = task(0, 7)
-    p = PROBLEM
-    a, w = deg(15), 7.0
-
-    def load(theta, accel):
-        return p.J_l2_kg_m2 * accel + p.Mgl_Nm * math.sin(theta)
-
-    expected = 2 / 4.0 * p.T_c_l2_Nm * (load(a, -a * w**2) - load(-a, a * w**2))
-    assert coulomb_step_term(SEA_PAPER, trajectory, p) == pytest.approx(expected, rel=1e-6)
-    assert coulomb_step_term(PEA_PAPER, trajectory, p) == 0.0
-
-
 # --- bad input ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("options", [
@@ -332,17 +344,37 @@ def test_cli_json_is_the_api_result():
     assert out["tracking_rms_deg"] == pytest.approx(math.degrees(api.tracking_rms_rad), rel=1e-9)
     assert out["inverse_dynamics"]["energy_elec_J"] == so.evaluate(SEA_PAPER, task(0, 7)).metrics["energy_elec_J"]
     assert out["controller"]["bandwidth_rad_s"] == 56.0  # default 8 × --freq
+    inverse = out["inverse_dynamics"]
+    assert inverse["sea_reversal"] == out["model"]["sea_reversal"] == "quasi_static"
+    for reading in ("quasi_static", "paper"):
+        evaluation = so.evaluate(SEA_PAPER, task(0, 7), PROBLEM.replace(sea_reversal=reading)).metrics
+        assert inverse["readings"][reading]["energy_elec_J"] == evaluation["energy_elec_J"]
+        assert inverse["readings"][reading]["relative_difference"] == pytest.approx(
+            api.energy_relative_to(reading), rel=1e-9)
+    assert inverse["readings"]["paper"]["energy_reversal_J"] == 0.0
+    assert inverse["readings"]["quasi_static"]["energy_reversal_J"] == pytest.approx(0.1741, abs=1e-4)
 
 
-def test_cli_text_and_plot(tmp_path):
-    path = tmp_path / "pea.png"
-    result = invoke(["simulate", "--topology", "pea", "--kp", "4.5", "--theta-nl", "19.67", "--offset", "10",
-                     "--freq", "5", "--periods", "3", "--gains-bandwidth", "40", "--plot", str(path)])
+def test_cli_sea_text_shows_both_readings():
+    result = invoke([*SEA_ARGS, "--periods", "2", "--sea-reversal", "paper"])
     assert result.exit_code == 0, result.stderr
-    text = result.stdout
-    assert text.startswith("PEA on beckerle2017 under eq. (16)")
-    assert "tracking error RMS" in text and "against inverse dynamics" in text
-    assert path.stat().st_size > 10_000
+    lines = result.stdout.splitlines()
+    assert "(sea_reversal = paper)" in lines[0]
+    header = next(line for line in lines if line.startswith("quantity"))
+    assert "inverse, quasi_static" in header and "inverse, paper" in header
+    reversals = next(line for line in lines if "link reversals" in line).split()
+    assert reversals[-4:] == ["-", "0.1741", "0", "J"]
+    assert any(line.startswith("Electrical energy +") and "against the quasi_static inverse" in line
+               and "against paper" in line for line in lines)
+    assert "Below that bound" not in result.stdout  # measured +126 %
+
+
+def test_cli_says_when_the_loop_is_below_the_bound():
+    # 2ω: tracking 2.6 deg RMS, −28 % against the quasi_static inverse
+    result = invoke(["simulate", "--topology", "sea", "--ks", "4", "--offset", "30", "--freq", "5", "--periods", "2",
+                     "--gains-bandwidth", "10"])
+    assert result.exit_code == 0, result.stderr
+    assert "Below that bound by more than 3 %: the loop does not track exactly" in result.stdout
 
 
 def test_cli_sampled_options():
