@@ -3,8 +3,13 @@
     python benchmarks/simulate_tables.py
 
 Prints markdown: the operating points at the default bandwidth (closed loop beside the inverse model
-in both readings of the link reversals), the trend with the bandwidth, the SEA's energy balance, the
-smoothing width, the sensor options, and the run time of one call.
+in both readings of the link reversals), the trend with the bandwidth, the SEA's energy and tracking
+against the bandwidth (simulate.bandwidth_sweep), the SEA's energy balance, the smoothing width, the
+sensor options, and the run time of one call.
+
+    python benchmarks/simulate_tables.py --only sweep [--plot sweep.png]
+
+prints only the bandwidth-sweep tables (and draws the SEA k_s = 4, 0°, 7 rad/s one).
 This is a report, not a test: it never fails.
 """
 
@@ -19,7 +24,7 @@ from pathlib import Path
 
 import spring_opt as so
 from spring_opt.natural import no_load_angle
-from spring_opt.simulate import Sensors, simulate
+from spring_opt.simulate import Sensors, bandwidth_sweep, simulate
 
 deg = math.radians
 P = so.load_problem()
@@ -77,6 +82,40 @@ def bandwidth_trend():
             s = simulate(design, trajectory, problem, bandwidth_rad_s=w, periods=2, startup_periods=3)
             cells.append(f"{math.degrees(s.tracking_rms_rad):.3f}° / {100 * s.energy_relative_to_inverse:+.1f} %")
         print(f"| {label} | " + " | ".join(cells) + " |")
+
+
+SWEEPS = [("SEA k_s=4, 0°, 7 rad/s", SEA_PAPER, task(0, 7)),
+          ("SEA k_s=4, 30°, 5 rad/s", SEA_PAPER, task(30, 5)),
+          ("SEA k_s=3.18, 50°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=3.18), task(50, 6)),
+          ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", CASES[7][1], task(30, 5))]
+
+
+def sweep_tables():
+    """SEA energy and tracking against ω_c / ω (2 .. 16), beside both inverse readings."""
+    for label, design, trajectory in SWEEPS:
+        sweep = bandwidth_sweep(design, trajectory, P)
+        print(f"\n{label}: inverse quasi_static {sweep.inverse_J['quasi_static']:.4f} J, "
+              f"paper {sweep.inverse_J['paper']:.4f} J\n")
+        print("| ω_c/ω | ω_c [rad/s] | tracking RMS / peak [deg] | amplitude moved [deg] | closed loop [J] | "
+              "vs quasi_static | vs paper | quasi_static at the amplitude moved [J] | closed loop vs it | "
+              "motor speed peak [rad/s] | voltage peak [V] |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for row in sweep.rows():
+            moved = row["moved_inverse_J"]
+            below = row["relative_to_quasi_static"] < -0.03
+            vs_qs = f"{100 * row['relative_to_quasi_static']:+.1f} %"
+            print(f"| {row['ratio']:g} | {row['bandwidth_rad_s']:g} | {row['tracking_rms_deg']:.3f} / "
+                  f"{row['tracking_peak_deg']:.3f} | {row['amplitude_deg']:.2f} | {row['energy_elec_J']:.4f} | "
+                  f"{f'**{vs_qs}**' if below else vs_qs} | {100 * row['relative_to_paper']:+.1f} % | {moved:.4f} | "
+                  f"{100 * (row['energy_elec_J'] / moved - 1):+.1f} % | {row['motor_speed_peak_rad_s']:.0f} | "
+                  f"{row['voltage_peak_V']:.1f} |")
+
+
+def plot_sweep(path: Path):
+    from spring_opt.plots import plot_bandwidth_sweep
+
+    plot_bandwidth_sweep(bandwidth_sweep(SEA_PAPER, task(0, 7), P), str(path))
+    print(f"written {path}")
 
 
 def sea_balance():
@@ -159,11 +198,22 @@ def run_time(repeat: int = 5):
 
 
 if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=["sweep"], help="print only the bandwidth-sweep tables")
+    parser.add_argument("--plot", type=Path, metavar="FILE", help="also draw the SEA k_s=4, 0°, 7 rad/s sweep")
+    args = parser.parse_args()
+    if args.plot:
+        plot_sweep(args.plot)
     sections = (("Operating points, default bandwidth 8ω", operating_points),
                 ("Tracking RMS / energy against inverse dynamics, by bandwidth", bandwidth_trend),
+                ("SEA energy and tracking against the bandwidth ω_c / ω", sweep_tables),
                 ("SEA k_s = 4, 0°, 7 rad/s: energy balance", sea_balance),
                 ("Smoothing width w [rad/s]: energy_elec_J (relative to w = 1e-5, wall)", smoothing),
                 ("Sensors", sensors), ("Run time", run_time))
     for title, fn in sections:
+        if args.only == "sweep" and fn is not sweep_tables:
+            continue
         print(f"\n### {title}\n")
         fn()

@@ -786,12 +786,15 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @click.option("--velocity-filter-ms", "velocity_filter_ms", type=float, default=0.0, show_default=True,
               help="Time constant of a first-order low-pass after the backward-difference speeds [ms].")
 @click.option("--no-feedforward", is_flag=True, help="Drop the model terms of eq. (16)/(17) (feedback only).")
+@click.option("--bandwidth-sweep", is_flag=True,
+              help="Run at every bandwidth of 2-16 × --freq instead of one, and print energy and tracking "
+                   "against it beside inverse dynamics (--plot draws them).")
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
 def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
-             no_feedforward, as_json, plot_file):
+             no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
     from .simulate import Sensors, simulate as run_simulation
@@ -803,6 +806,23 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
                       velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
     if plot_file is not None:
         _check_plot_path(plot_file)
+    if bandwidth_sweep:
+        if bandwidth_rad_s is not None:
+            raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
+        from .simulate import bandwidth_sweep as run_sweep
+
+        sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
+                          sensors=sensors, feedforward=not no_feedforward)
+        if plot_file is not None:
+            from .plots import plot_bandwidth_sweep
+            plot_bandwidth_sweep(sweep, plot_file)
+        if as_json:
+            _print_json(_task_json(sweep.to_dict() | {"sensors": sensors.to_dict(),
+                                                      "periods": {"startup": startup_periods, "averaged": periods},
+                                                      "feedforward": not no_feedforward}, fit))
+            return
+        _print_sweep(sweep, sensors, periods, startup_periods, not no_feedforward, plot_file, fit)
+        return
     sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                          startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
     if plot_file is not None:
@@ -861,6 +881,40 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
             click.echo(f"Below that bound by more than {100 * LOWER_BOUND_TOLERANCE:g} %: the loop does not "
                        f"track exactly through the link's reversals (tracking error RMS "
                        f"{math.degrees(sim.tracking_rms_rad):.2g} deg; docs/simulate.md).")
+    if plot_file:
+        click.echo(f"Plot written to {plot_file}")
+
+
+def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, plot_file, fit=None) -> None:
+    from .simulate import has_series_spring
+
+    feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
+    click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
+               f"{'(17)' if has_series_spring(sweep.design.topology) else '(16)'}"
+               f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
+               f"{periods} periods averaged after {startup_periods} start-up periods")
+    series = has_series_spring(sweep.design.topology)
+    readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
+    if series:
+        click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
+                   + "; quasi_static is the lower bound for exact tracking (docs/simulate.md).")
+    else:
+        click.echo(f"Inverse dynamics: {_format(sweep.inverse_J[readings[0]])} J.")
+    vs = [f"vs {r}" for r in readings] if series else ["vs inverse"]
+    rows = [("ω_c/ω", "ω_c [rad/s]", "tracking RMS [deg]", "tracking peak [deg]", "amplitude [deg]",
+             "closed loop [J]", *vs, "quasi_static at amplitude [J]", "motor speed peak [rad/s]", "voltage peak [V]")]
+    for row in sweep.rows():
+        rows.append((f"{row['ratio']:g}", f"{row['bandwidth_rad_s']:g}", _format(row["tracking_rms_deg"], 3),
+                     _format(row["tracking_peak_deg"], 3), _format(row["amplitude_deg"]),
+                     _format(row["energy_elec_J"]),
+                     *[f"{100 * row[f'relative_to_{r}']:+.1f} %" for r in readings],
+                     _format(row["moved_inverse_J"]), _format(row["motor_speed_peak_rad_s"]),
+                     _format(row["voltage_peak_V"])))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
+    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; quasi_static at amplitude: "
+               "the inverse energy of a sinusoid with that mean and amplitude.")
     if plot_file:
         click.echo(f"Plot written to {plot_file}")
 

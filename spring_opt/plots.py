@@ -364,6 +364,61 @@ def plot_simulation(sim, path: str, periods: int = 2, inverse: dict | None = Non
     return fig
 
 
+_READING_STYLES = {"quasi_static": ("k", "--"), "paper": ("0.5", ":")}
+
+
+def bandwidth_sweep_panels(sweep, axes=None):
+    """A simulate.BandwidthSweep against ω_c/ω: the closed loop's electrical energy per period with the
+    inverse model's in both readings of the link reversals (horizontal lines) and the quasi_static
+    energy of the amplitude the loop moved (top), and the tracking error RMS and peak (bottom). Two
+    axes (made if None); returns them."""
+    if axes is None:
+        _, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    energy, tracking = axes
+    r = sweep.ratios
+    energy.plot(r, sweep.energy_elec_J, "bo-", lw=1.2, label="closed loop")
+    for reading, value in sweep.inverse_J.items():
+        colour, style = _READING_STYLES.get(reading, ("k", "-."))
+        energy.axhline(value, color=colour, ls=style, lw=1.2, label=f"inverse, {reading}: {value:.3g} J")
+    if np.all(np.isfinite(sweep.moved_inverse_J)):
+        energy.plot(r, sweep.moved_inverse_J, "k.:", lw=0.8, label="quasi_static, amplitude moved")
+    energy.set_yscale("log")
+    energy.set_ylabel("electrical energy per period [J]")
+    energy.legend(loc="upper left", fontsize=8)
+    tracking.plot(r, np.degrees(sweep.tracking_rms_rad), "ro-", lw=1.2, label="RMS")
+    tracking.plot(r, np.degrees(sweep.tracking_peak_rad), "r^--", lw=0.8, label="peak")
+    tracking.set_yscale("log")
+    tracking.set_xscale("log")
+    tracking.set_xticks(r)
+    tracking.set_xticklabels([f"{x:g}" for x in r])
+    tracking.minorticks_off()
+    tracking.set_ylabel("tracking error θ_d − θ [deg]")
+    tracking.set_xlabel("controller bandwidth ω_c / ω")
+    tracking.legend(loc="upper right", fontsize=8)
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for ax in axes:
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.grid(True, which="major", lw=0.3)
+    return axes
+
+
+def plot_bandwidth_sweep(sweep, path: str):
+    """``bandwidth_sweep_panels`` written to ``path``; returns the figure."""
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    bandwidth_sweep_panels(sweep, axes)
+    t = sweep.task.to_dict()
+    design = ", ".join(f"{k} = {v:g}" for k, v in sweep.design.to_dict().items())
+    fig.suptitle(f"{sweep.design.topology.upper()} ({design}) on {sweep.problem.name}: "
+                 f"offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
+
+
 # --- paper reproduction (reproduce.py): self-contained ---------------------------------------------------
 
 #: Line styles of the natural frequencies in the Fig. 2/3 equivalents (the paper: grey, black, white).

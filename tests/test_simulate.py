@@ -19,7 +19,8 @@ import spring_opt as so
 from spring_opt.cli import cli
 from spring_opt.controllers import pole_placement_gains
 from spring_opt.natural import no_load_angle
-from spring_opt.simulate import Sensors, open_loop, simulate
+from spring_opt.plots import bandwidth_sweep_panels, plot_bandwidth_sweep
+from spring_opt.simulate import Sensors, bandwidth_sweep, open_loop, simulate
 from spring_opt.trajectory import sample_numeric
 
 deg = math.radians
@@ -222,6 +223,72 @@ def test_series_spring_closed_loop_is_not_below_the_quasi_static_inverse(name, o
     assert s.energy_relative_to("paper") >= s.energy_relative_to("quasi_static")
 
 
+@pytest.fixture(scope="module")
+def sweep_sea_30deg():
+    # 2 averaged periods after 3: the loop settles within the 2-period ramp (energy change 5e-7)
+    return bandwidth_sweep(SEA_PAPER, task(30, 5), PROBLEM, ratios=(2.0, 4.0, 8.0), periods=2, startup_periods=3)
+
+
+def test_bandwidth_sweep_is_simulate(sweep_sea_30deg):
+    sweep = sweep_sea_30deg
+    s = simulate(SEA_PAPER, task(30, 5), PROBLEM, bandwidth_rad_s=20.0, periods=2, startup_periods=3)
+    assert sweep.bandwidth_rad_s.tolist() == [10.0, 20.0, 40.0]
+    assert sweep.energy_elec_J[1] == s.metrics["energy_elec_J"]            # the same run
+    assert sweep.tracking_rms_rad[1] == s.tracking_rms_rad
+    assert sweep.inverse_J == {r: e.metrics["energy_elec_J"] for r, e in s.inverse_readings.items()}
+    rows = json.loads(json.dumps(sweep.to_dict()))["bandwidths"]
+    assert [r["ratio"] for r in rows] == [2.0, 4.0, 8.0]
+    assert rows[1]["relative_to_quasi_static"] == s.energy_relative_to("quasi_static")
+
+
+def test_a_slow_loop_falls_below_the_bound_by_not_tracking_the_task(sweep_sea_30deg):
+    """Below about 6ω the loop no longer tracks through the reversals: it lags and moves less than the
+    task's amplitude (11.3 deg of 15 at 2ω), and with less motion it needs less than the quasi_static
+    inverse of the task. Against the quasi_static inverse of the sinusoid it actually moved (its mean
+    and amplitude) the deficit nearly vanishes: the bound is one for exact tracking."""
+    sweep = sweep_sea_30deg
+    relative = sweep.relative_to("quasi_static")
+    tracking = np.degrees(sweep.tracking_rms_rad)
+    assert relative[0] < relative[1] < -0.03 < relative[2]       # measured −28.4 %, −6.1 %, +10.1 %
+    assert tracking[0] > tracking[1] > 0.5 > tracking[2]         # measured 2.6, 0.81, 0.22 deg
+    amplitude = np.degrees(sweep.amplitude_rad)
+    assert amplitude[0] < amplitude[1] < amplitude[2] < 15.0     # measured 11.3, 14.0, 14.8 deg
+    # The amplitude it moved explains the deficit: measured 80 % of it at 2ω, 99.5 % at 4ω (the rest
+    # at 2ω is the shape: a 2.6 deg RMS error leaves the motion no sinusoid).
+    quasi_static = sweep.inverse_J["quasi_static"]
+    explained = (quasi_static - sweep.moved_inverse_J[:2]) / (quasi_static - sweep.energy_elec_J[:2])
+    assert explained[0] > 0.7 and explained[1] > 0.9
+    # 3 %: the same tracking-lag allowance as the bound itself (measured −0.0 % at 4ω)
+    assert sweep.energy_elec_J[1] > (1 - 0.03) * sweep.moved_inverse_J[1]
+
+
+def test_forcing_exact_tracking_through_the_reversals_costs_energy():
+    """The paper's SEA at 0 deg, 7 rad/s, 2ω .. 16ω: tracking improves as (ω/ω_c)^1, the energy rises
+    from about the quasi_static inverse to ten times it."""
+    sweep = bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=(2.0, 4.0, 16.0), periods=2,
+                            startup_periods=3)
+    assert np.all(np.diff(sweep.energy_elec_J) > 0)              # measured 0.339, 0.434, 3.80 J
+    assert np.all(np.diff(sweep.tracking_rms_rad) < 0)           # measured 1.23, 0.43, 0.031 deg
+    assert sweep.relative_to("quasi_static")[-1] > 5             # measured +920 %
+    assert np.all(sweep.relative_to("paper") > sweep.relative_to("quasi_static"))
+    axes = bandwidth_sweep_panels(sweep)
+    assert len(axes) == 2 and len(axes[0].lines) == 4 and len(axes[1].lines) == 2  # loop, 2 readings, moved
+
+
+def test_bandwidth_sweep_plot_file(tmp_path, sweep_sea_30deg):
+    path = tmp_path / "sweep.png"
+    plot_bandwidth_sweep(sweep_sea_30deg, str(path))
+    assert path.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("ratios", [(), (0.0,), (float("nan"),), (-2.0, 4.0)],
+                         ids=["empty", "zero", "nan", "negative"])
+def test_bandwidth_sweep_bad_ratios(ratios):
+    with pytest.raises(so.SpringOptError) as info:
+        bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=ratios)
+    assert "\n" not in str(info.value)
+
+
 # --- the feed-forward ---------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("name", "offset", "freq", "problem", "bandwidth", "factor"), [
@@ -377,6 +444,35 @@ def test_cli_says_when_the_loop_is_below_the_bound():
     assert "Below that bound by more than 3 %: the loop does not track exactly" in result.stdout
 
 
+def test_cli_bandwidth_sweep(tmp_path):
+    path = tmp_path / "sweep.png"
+    args = ["simulate", "--topology", "sea", "--ks", "4", "--offset", "30", "--freq", "5", "--periods", "2",
+            "--startup-periods", "3", "--bandwidth-sweep"]
+    result = invoke([*args, "--plot", str(path)])
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[1].startswith("Inverse dynamics: quasi_static 1.633 J, paper 1.523 J")
+    assert lines[2].split()[:2] == ["ω_c/ω", "ω_c"]
+    assert [line.split()[0] for line in lines[3:10]] == ["2", "3", "4", "6", "8", "12", "16"]
+    assert path.stat().st_size > 10_000
+    out = json.loads(invoke([*args, "--json"]).stdout)
+    assert [row["ratio"] for row in out["bandwidths"]] == [2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0]
+    assert set(out["inverse_dynamics"]) == {"quasi_static", "paper"}
+    assert out["model"] == {"sea_reversal": "quasi_static"}
+    assert out["bandwidths"][4]["relative_to_quasi_static"] == pytest.approx(0.10, abs=0.01)  # measured +10.1 %
+
+
+def test_cli_text_and_plot(tmp_path):
+    path = tmp_path / "pea.png"
+    result = invoke(["simulate", "--topology", "pea", "--kp", "4.5", "--theta-nl", "19.67", "--offset", "10",
+                     "--freq", "5", "--periods", "3", "--gains-bandwidth", "40", "--plot", str(path)])
+    assert result.exit_code == 0, result.stderr
+    text = result.stdout
+    assert text.startswith("PEA on beckerle2017 under eq. (16)")
+    assert "tracking error RMS" in text and "against inverse dynamics" in text
+    assert path.stat().st_size > 10_000
+
+
 def test_cli_sampled_options():
     result = invoke(["simulate", "--topology", "rigid", "--offset", "20", "--freq", "9", "--amplitude", "10",
                      "--periods", "1", "--sampling-hz", "2000", "--encoder-cpt", "1000",
@@ -391,9 +487,10 @@ def test_cli_sampled_options():
     ["--encoder-cpt", "1000"], ["--sampling-hz", "-2000"], ["--velocity-filter-ms", "nan"],
     ["--velocity-filter-ms", "-1", "--sampling-hz", "2000"], ["--plot", "out.txt"],
     ["--plot", "/nonexistent/dir/p.png"], ["--freq", "0"], ["--kp", "3"], ["--ks", "inf"],
+    ["--bandwidth-sweep", "--gains-bandwidth", "20"],
 ], ids=["zero-bandwidth", "nan-bandwidth", "zero-periods", "short-startup", "encoder-without-rate",
         "negative-rate", "nan-filter", "negative-filter", "plot-suffix", "plot-folder", "zero-freq",
-        "unwanted-kp", "inf-ks"])
+        "unwanted-kp", "inf-ks", "sweep-with-bandwidth"])
 def test_cli_bad_input_one_error_line(extra):
     result = invoke([*SEA_ARGS, *extra])
     assert result.exit_code != 0
