@@ -46,6 +46,9 @@ CASES = [
     ("SEA k_s=4, 30°, 5 rad/s", SEA_PAPER, task(30, 5), P),
     ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), P),
     ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), P),
+    ("SEA k_s=1.37, 0°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=1.37), task(0, 6), P),
+    ("SEA k_s=2.04, 30°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=2.04), task(30, 6), P),
+    ("SEA k_s=3.18, 50°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=3.18), task(50, 6), P),
     ("SEA k_s=4, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB),
     ("SEA k_s=4, 30°, 5 rad/s, T_c,l2 = 0", SEA_PAPER, task(30, 5), NO_LINK_COULOMB),
     ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°, T_c,l2 = 0", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), NO_LINK_COULOMB),
@@ -186,6 +189,13 @@ def run_time(repeat: int = 5):
             simulate(design, trajectory, P, sensors=sensor)
             times.append(time.perf_counter() - started)
         print(f"| simulate(): {label}, 5 + 10 periods | {statistics.median(times):.2f} | {min(times):.2f} |")
+    times = []
+    for _ in range(3):
+        started = time.perf_counter()
+        bandwidth_sweep(SEA_PAPER, task(0, 7), P)
+        times.append(time.perf_counter() - started)
+    print(f"| bandwidth_sweep(): SEA paper, 7 bandwidths 2ω .. 16ω, 5 + 10 periods each | "
+          f"{statistics.median(times):.2f} | {min(times):.2f} |")
     exe = Path(sys.executable).parent / "spring-opt"
     times = []
     for _ in range(3):

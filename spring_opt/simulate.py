@@ -5,7 +5,7 @@ that a controller (controllers.py, eqs. 16-18) computes from measured states, in
 until the motion is periodic; the electrical energy per period is then measured as the experiment
 measured it: start-up periods dropped, the rest averaged (docs/simulate.md).
 
-Plant: the structure of MODEL.md, solved for the accelerations instead of the current.
+Plant: the structure of docs/model.md, solved for the accelerations instead of the current.
 
     PEA, rigid  state (θ, θ̇); the gearbox shaft turns with the link (q = θ), J_out = J_l1 + J_l2,
                 rest = T_c sign θ̇ + ν θ̇ + Mgl sin θ + k_p (θ − θ_nl)  (eq. 2 + spring, T_c, ν summed)

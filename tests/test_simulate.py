@@ -1,4 +1,4 @@
-"""Forward simulation under the paper's controllers (issue 6), checked against the inverse model.
+"""Forward simulation under the paper's controllers, checked against the inverse model.
 
 The independent checks: the plant driven open loop by the inverse model's current follows the task;
 on a loss-free plant feedback linearisation is exact, so the closed loop reproduces inverse dynamics;
@@ -154,7 +154,7 @@ AGREEING = {
                          ids=list(AGREEING))
 def test_closed_loop_energy_matches_inverse_dynamics(name, offset, freq, amplitude, problem):
     s = run(name, offset, freq, amplitude, problem)
-    # The issue's bounds. Measured at the default bandwidth 8ω: tracking 0.03-0.32 deg, energy
+    # The agreement asked of the closed loop. Measured at the default bandwidth 8ω: tracking 0.03-0.32 deg, energy
     # −1.6 % .. −0.04 %; the closed loop is below inverse dynamics because the uncompensated losses
     # leave a small lag and amplitude loss (docs/simulate.md has the trend with the bandwidth).
     assert math.degrees(s.tracking_rms_rad) < 0.5
@@ -165,7 +165,7 @@ def test_closed_loop_energy_matches_inverse_dynamics(name, offset, freq, amplitu
                          ids=["pea-paper", "sea-paper"])
 def test_periodic_steady_state(name, offset, freq):
     s = run(name, offset, freq)
-    assert s.energy_change < 1e-3  # the issue's 0.1 %; measured 3e-7 (PEA), 5e-7 (SEA)
+    assert s.energy_change < 1e-3  # 0.1 %; measured 3e-7 (PEA), 5e-7 (SEA)
     assert s.period_energy_elec_J.size == s.startup_periods + s.periods == 15
 
 
