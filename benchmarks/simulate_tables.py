@@ -25,6 +25,7 @@ from pathlib import Path
 import spring_opt as so
 from spring_opt.natural import no_load_angle
 from spring_opt.simulate import Sensors, bandwidth_sweep, simulate
+from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians
 P = so.load_problem()
@@ -35,6 +36,9 @@ SEA_PAPER = so.Design.from_values("sea", k_s=4.0)
 
 def task(offset, freq, amplitude=15.0):
     return so.Trajectory.sinusoid(deg(offset), deg(amplitude), freq)
+
+
+TWO_HARMONICS = load_trajectory_file(builtin_trajectory_path("two_harmonics")).trajectory
 
 
 CASES = [
@@ -90,7 +94,9 @@ def bandwidth_trend():
 SWEEPS = [("SEA k_s=4, 0°, 7 rad/s", SEA_PAPER, task(0, 7)),
           ("SEA k_s=4, 30°, 5 rad/s", SEA_PAPER, task(30, 5)),
           ("SEA k_s=3.18, 50°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=3.18), task(50, 6)),
-          ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", CASES[7][1], task(30, 5))]
+          ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", CASES[7][1], task(30, 5)),
+          ("SEA k_s=4, two_harmonics trajectory (6 rad/s)", SEA_PAPER, TWO_HARMONICS),
+          ("SEA k_s=25, two_harmonics trajectory (6 rad/s)", CASES[6][1], TWO_HARMONICS)]
 
 
 def sweep_tables():
@@ -112,6 +118,22 @@ def sweep_tables():
                   f"{f'**{vs_qs}**' if below else vs_qs} | {100 * row['relative_to_paper']:+.1f} % | {moved:.4f} | "
                   f"{100 * (row['energy_elec_J'] / moved - 1):+.1f} % | {row['motor_speed_peak_rad_s']:.0f} | "
                   f"{row['voltage_peak_V']:.1f} |")
+
+
+def deficit_without_reversal():
+    """The same low-bandwidth deficit where no reversal step exists (PEA; SEA without T_c,l2)."""
+    print("| case | ω_c/ω | tracking RMS [deg] | amplitude moved [deg] | closed loop vs inverse | "
+          "vs inverse of the range moved |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for label, design, trajectory, problem, ratios in (
+            ("PEA paper, 10°, 5 rad/s", PEA_PAPER, task(10, 5), P, (2.0, 4.0, 8.0)),
+            ("SEA k_s=4, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB, (2.0, 4.0, 8.0)),
+            ("SEA k_s=4, two_harmonics, T_c,l2 = 0", SEA_PAPER, TWO_HARMONICS, NO_LINK_COULOMB, (4.0, 6.0, 8.0))):
+        sweep = bandwidth_sweep(design, trajectory, problem, ratios=ratios)
+        for row in sweep.rows():
+            print(f"| {label} | {row['ratio']:g} | {row['tracking_rms_deg']:.3f} | {row['amplitude_deg']:.2f} | "
+                  f"{100 * row['relative_to_quasi_static']:+.1f} % | "
+                  f"{100 * (row['energy_elec_J'] / row['moved_inverse_J'] - 1):+.1f} % |")
 
 
 def plot_sweep(path: Path):
@@ -219,11 +241,12 @@ if __name__ == "__main__":
     sections = (("Operating points, default bandwidth 8ω", operating_points),
                 ("Tracking RMS / energy against inverse dynamics, by bandwidth", bandwidth_trend),
                 ("SEA energy and tracking against the bandwidth ω_c / ω", sweep_tables),
+                ("The low-bandwidth deficit without a reversal step", deficit_without_reversal),
                 ("SEA k_s = 4, 0°, 7 rad/s: energy balance", sea_balance),
                 ("Smoothing width w [rad/s]: energy_elec_J (relative to w = 1e-5, wall)", smoothing),
                 ("Sensors", sensors), ("Run time", run_time))
     for title, fn in sections:
-        if args.only == "sweep" and fn is not sweep_tables:
+        if args.only == "sweep" and fn not in (sweep_tables, deficit_without_reversal):
             continue
         print(f"\n### {title}\n")
         fn()

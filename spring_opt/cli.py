@@ -902,7 +902,8 @@ def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, plot_fil
         click.echo(f"Inverse dynamics: {_format(sweep.inverse_J[readings[0]])} J.")
     vs = [f"vs {r}" for r in readings] if series else ["vs inverse"]
     rows = [("ω_c/ω", "ω_c [rad/s]", "tracking RMS [deg]", "tracking peak [deg]", "amplitude [deg]",
-             "closed loop [J]", *vs, "quasi_static at amplitude [J]", "motor speed peak [rad/s]", "voltage peak [V]")]
+             "closed loop [J]", *vs, f"{'quasi_static' if series else 'inverse'} at amplitude [J]",
+             "motor speed peak [rad/s]", "voltage peak [V]")]
     for row in sweep.rows():
         rows.append((f"{row['ratio']:g}", f"{row['bandwidth_rad_s']:g}", _format(row["tracking_rms_deg"], 3),
                      _format(row["tracking_peak_deg"], 3), _format(row["amplitude_deg"]),
@@ -913,8 +914,8 @@ def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, plot_fil
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
         click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
-    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; quasi_static at amplitude: "
-               "the inverse energy of a sinusoid with that mean and amplitude.")
+    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; at amplitude: the "
+               "inverse energy of the task scaled to that range (a sinusoid: that mean and amplitude).")
     if plot_file:
         click.echo(f"Plot written to {plot_file}")
 

@@ -47,7 +47,7 @@ from .errors import SpringOptError
 from .model import Evaluation, evaluate, metrics_dict
 from .problem import SEA_REVERSALS, Problem, load_problem
 from .topology import Design
-from .trajectory import Trajectory
+from .trajectory import Trajectory, sample_numeric
 
 #: Default error-dynamics pole ω_c (all poles at −ω_c) as a multiple of the task frequency ω: the
 #: loop's rejection of the periodic disturbances (friction, gearbox losses) goes with (ω/ω_c)^r, so a fixed
@@ -666,8 +666,9 @@ class BandwidthSweep:
 
     Per bandwidth (arrays in the order of ``ratios``): the closed loop's ``energy_elec_J``, tracking
     error RMS and peak, ``amplitude_rad`` (half the peak-to-peak of the link angle the loop actually
-    moved), ``moved_inverse_J`` (the quasi_static inverse energy of the sinusoid with the mean and
-    amplitude the loop moved; NaN for a task of several harmonics), and peaks of motor speed and voltage.
+    moved), ``moved_inverse_J`` (the quasi_static inverse energy of the task scaled to the range the
+    loop moved: for a sinusoid, the sinusoid with the loop's mean and amplitude), and peaks of motor
+    speed and voltage.
     """
 
     design: Design
@@ -714,6 +715,21 @@ class BandwidthSweep:
                 "bandwidths": self.rows()}
 
 
+def scaled_to_range(task: Trajectory, low_rad: float, high_rad: float, n_samples: int = 4096) -> Trajectory:
+    """``task`` scaled about its mid-range so that it spans [low_rad, high_rad]: θ' = mid' + s (θ − mid),
+    s the ratio of the ranges. For a sinusoid, the sinusoid of mean (low + high)/2 and amplitude
+    (high − low)/2."""
+    angle = sample_numeric(task, n_samples)[0]
+    task_low, task_high = float(np.min(angle)), float(np.max(angle))
+    if task.harmonics == 1 and task.cos_rad[0] == 0.0:   # the paper's sinusoid: its turning points exactly
+        task_low, task_high = task.mean_rad - abs(task.sin_rad[0]), task.mean_rad + abs(task.sin_rad[0])
+    span = task_high - task_low
+    scale = (high_rad - low_rad) / span if span > 0 else 0.0
+    mean = 0.5 * (low_rad + high_rad) + scale * (task.mean_rad - 0.5 * (task_low + task_high))
+    return Trajectory(task.freq_rad_s, mean, tuple(scale * c for c in task.cos_rad),
+                      tuple(scale * c for c in task.sin_rad))
+
+
 def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP_RATIOS,
                     **options) -> BandwidthSweep:
     """simulate() at ω_c = ratio × the task frequency for each of ``ratios``; ``options`` are passed on
@@ -730,12 +746,8 @@ def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP
         theta = s.series["theta_rad"]
         low, high = float(np.min(theta)), float(np.max(theta))
         amplitude.append(0.5 * (high - low))
-        if task.harmonics == 1:
-            sinusoid = Trajectory.sinusoid(0.5 * (high + low), 0.5 * (high - low), task.freq_rad_s)
-            moved.append(evaluate(design, sinusoid, problem.replace(sea_reversal="quasi_static"))
-                         .metrics["energy_elec_J"])
-        else:
-            moved.append(math.nan)
+        moved.append(evaluate(design, scaled_to_range(task, low, high), problem.replace(sea_reversal="quasi_static"))
+                     .metrics["energy_elec_J"])
     readings = runs[0].inverse_readings
     return BandwidthSweep(
         design=design, task=task, problem=problem, ratios=ratios,

@@ -20,11 +20,13 @@ from spring_opt.cli import cli
 from spring_opt.controllers import pole_placement_gains
 from spring_opt.natural import no_load_angle
 from spring_opt.plots import bandwidth_sweep_panels, plot_bandwidth_sweep
-from spring_opt.simulate import Sensors, bandwidth_sweep, open_loop, simulate
+from spring_opt.simulate import Sensors, bandwidth_sweep, open_loop, scaled_to_range, simulate
+from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 from spring_opt.trajectory import sample_numeric
 
 deg = math.radians
 PROBLEM = so.load_problem()
+TWO_HARMONICS = load_trajectory_file(builtin_trajectory_path("two_harmonics")).trajectory
 #: The default problem without the link's Coulomb friction T_c,l2: the inverse model then has no
 #: neglected Coulomb step in the SEA spring deflection (docs/model.md, departure 5).
 NO_LINK_COULOMB = PROBLEM.replace(T_c_l2_Nm=0.0)
@@ -279,6 +281,60 @@ def test_bandwidth_sweep_plot_file(tmp_path, sweep_sea_30deg):
     path = tmp_path / "sweep.png"
     plot_bandwidth_sweep(sweep_sea_30deg, str(path))
     assert path.stat().st_size > 10_000
+
+
+def test_scaled_to_range():
+    sinusoid = scaled_to_range(task(30, 5), deg(18), deg(40))
+    expected = task(29, 5, 11)
+    assert sinusoid.mean_rad == pytest.approx(expected.mean_rad, rel=1e-14)
+    assert sinusoid.sin_rad[0] == pytest.approx(expected.sin_rad[0], rel=1e-14) and sinusoid.cos_rad == (0.0,)
+    scaled = scaled_to_range(TWO_HARMONICS, deg(0), deg(30))
+    angle, original = sample_numeric(scaled, 4096)[0], sample_numeric(TWO_HARMONICS, 4096)[0]
+    assert [angle.min(), angle.max()] == pytest.approx([0.0, deg(30)], abs=1e-12)   # the same samples
+    shape = (original - original.min()) / np.ptp(original)
+    np.testing.assert_allclose((angle - angle.min()) / np.ptp(angle), shape, atol=1e-12)
+
+
+def test_two_harmonics_break_the_bound_at_six_times_the_frequency():
+    """The one case that falls below the bound with a small tracking error (docs/simulate.md): a hard
+    task whose uncompensated losses leave a larger lag. At the default 8ω it keeps the bound."""
+    sweep = bandwidth_sweep(SEA_PAPER, TWO_HARMONICS, PROBLEM, ratios=(6.0, 8.0), periods=2, startup_periods=3)
+    relative = sweep.relative_to("quasi_static")
+    assert relative[0] < -0.03 < relative[1]                    # measured −5.3 %, +2.1 %
+    assert math.degrees(sweep.tracking_rms_rad[0]) < 0.3        # measured 0.29 deg
+    # against the task scaled to the range it moved (18.51 of 18.82 deg) the deficit is within the 3 %
+    # lag allowance of the bound: measured −2.8 %
+    assert sweep.energy_elec_J[0] > (1 - 0.03) * sweep.moved_inverse_J[0]
+
+
+#: The sweeps of docs/simulate.md (2ω .. 16ω, default periods), and the stiff SEA on two harmonics.
+SWEEP_CASES = {
+    "sea-paper-0deg-7": ("sea-paper", task(0, 7)),
+    "sea-paper-30deg-5": ("sea-paper", task(30, 5)),
+    "sea-3.18-50deg-6": ("sea-3.18", task(50, 6)),
+    "spea-30deg-5": ("spea", task(30, 5)),
+    "sea-paper-two-harmonics": ("sea-paper", TWO_HARMONICS),
+    "sea-stiff-two-harmonics": ("sea-stiff", TWO_HARMONICS),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "trajectory"), list(SWEEP_CASES.values()), ids=list(SWEEP_CASES))
+def test_bound_across_the_bandwidths(name, trajectory):
+    sweep = bandwidth_sweep(DESIGNS[name], trajectory, PROBLEM)
+    relative = sweep.relative_to("quasi_static")
+    # From the default 8ω on every case keeps the bound, with the 3 % tracking-lag allowance of the
+    # bound tests above (measured ≥ −1.6 %, the stiff SEA on two harmonics at 8ω)
+    assert np.all(relative[sweep.ratios >= 8] > -0.03)
+    # A faster loop tracks better and costs more: measured monotonic from 2ω on in every case
+    assert np.all(np.diff(sweep.tracking_rms_rad) < 0)
+    assert np.all(np.diff(sweep.energy_elec_J) > 0)
+    moved = sweep.energy_elec_J / sweep.moved_inverse_J - 1
+    # Against the task scaled to the range it moved: within 5 % from 3ω on (measured ≥ −4.8 %, two
+    # harmonics at 4ω) and 8 % at 2ω (measured ≥ −7.3 %, SEA 30° at 2ω), the remainder being a slow
+    # loop's late, rounded turn at the reversals (docs/simulate.md)
+    assert np.all(moved[sweep.ratios >= 3] > -0.05)
+    assert np.all(moved > -0.08)
 
 
 @pytest.mark.parametrize("ratios", [(), (0.0,), (float("nan"),), (-2.0, 4.0)],
