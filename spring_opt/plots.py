@@ -370,8 +370,8 @@ _READING_STYLES = {"quasi_static": ("k", "--"), "paper": ("0.5", ":")}
 def bandwidth_sweep_panels(sweep, axes=None):
     """A simulate.BandwidthSweep against ω_c/ω: the closed loop's electrical energy per period with the
     inverse model's in both readings of the link reversals (horizontal lines) and the quasi_static
-    energy of the amplitude the loop moved (top), and the tracking error RMS and peak (bottom). Two
-    axes (made if None); returns them."""
+    energy of the task scaled to the range the loop moved (top), and the tracking error RMS and peak
+    (bottom). Two axes (made if None); returns them."""
     if axes is None:
         _, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
     energy, tracking = axes
@@ -381,7 +381,7 @@ def bandwidth_sweep_panels(sweep, axes=None):
         colour, style = _READING_STYLES.get(reading, ("k", "-."))
         energy.axhline(value, color=colour, ls=style, lw=1.2, label=f"inverse, {reading}: {value:.3g} J")
     if np.all(np.isfinite(sweep.moved_inverse_J)):
-        energy.plot(r, sweep.moved_inverse_J, "k.:", lw=0.8, label="quasi_static, amplitude moved")
+        energy.plot(r, sweep.moved_inverse_J, "k.:", lw=0.8, label="quasi_static, range moved")
     energy.set_yscale("log")
     energy.set_ylabel("electrical energy per period [J]")
     energy.legend(loc="upper left", fontsize=8)
