@@ -8,6 +8,7 @@ smooth Function come from the same expressions (actuators.py, drive.py, metrics.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -55,6 +56,23 @@ class SymbolicPeriod:
     widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
     series: dict        # SERIES_NAMES -> 1×N expressions
     metrics: dict       # METRIC_NAMES -> scalar expressions
+    drive: ca.SX        # DRIVE_FIELDS values when the motor and gearbox are inputs; else empty
+
+
+#: Problem fields of the motor and the gearbox, in the order of the ``drive`` input of a model built
+#: with ``drive_inputs`` (a catalogue's motor–gearhead pairs share one build).
+DRIVE_FIELDS = ("gear_ratio", "eta_tr", "J_tr_kg_m2", "J_m_kg_m2", "k_t_Nm_A", "R_ohm", "L_H", "I_nl_A",
+                "omega_nl_rpm")
+
+
+def drive_values(problem: Problem) -> np.ndarray:
+    """The DRIVE_FIELDS values of a problem."""
+    return np.array([getattr(problem, name) for name in DRIVE_FIELDS], float)
+
+
+def _with_drive(problem: Problem, drive):
+    """The problem with its DRIVE_FIELDS replaced by the entries of a symbol (no checks: symbols)."""
+    return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
 
 
 #: Which of (k_p, m_p, c_s) a topology has; the others are the constant 0, which CasADi folds away.
@@ -70,14 +88,19 @@ def variable_structure(topology: str, gear: bool = False) -> tuple[bool, ...]:
 
 @functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                    structure: tuple[bool, ...] = FULL_STRUCTURE) -> SymbolicPeriod:
+                    structure: tuple[bool, ...] = FULL_STRUCTURE, drive_inputs: bool = False) -> SymbolicPeriod:
     """The whole-period model as SX expressions of (trajectory, variables, widths).
 
     ``structure`` marks which of the variables (k_p, m_p, c_s) are present; absent ones are held at
     zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs. A fourth entry
-    makes the gear ratio n a fourth variable (the problem's n is then not used). Cached: the
-    metrics Functions, the NLPs and the polish's derivatives share one construction.
+    makes the gear ratio n a fourth variable (the problem's n is then not used). ``drive_inputs``:
+    the motor and gearbox values (DRIVE_FIELDS) are the symbol ``drive`` instead of the problem's.
+    Cached: the metrics Functions, the NLPs and the polish's derivatives share one construction.
     """
+    drive = ca.SX.sym("drive", len(DRIVE_FIELDS) if drive_inputs else 0)
+    point_drive = ca.SX.sym("point_drive", drive.numel())
+    point_problem = _with_drive(problem, point_drive) if drive_inputs else problem
+    period_problem = _with_drive(problem, drive) if drive_inputs else problem
     traj = symbolic_parameters(harmonics)
     variables = ca.SX.sym("variables", len(structure))
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
@@ -88,12 +111,12 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     point_widths = ca.SX.sym("point_widths", widths.numel())
     point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
     present = ca.vertcat(*[point_variables[i] if on else 0 for i, on in enumerate(structure)])
-    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths],
-                          [instant_quantities(problem, point_derivatives, present, point_ops)])
+    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths, point_drive],
+                          [instant_quantities(point_problem, point_derivatives, present, point_ops)])
 
     samples = ca.vertcat(*sample(traj, harmonics, n_samples))            # 6 × N
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
-                                         ca.repmat(widths, 1, n_samples))
+                                         ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
     series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
     period_s = 2 * math.pi / traj[0]
     reversal = None
@@ -101,17 +124,19 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
         link_speed = series["link_speed_rad_s"]
         work = reversal_work(problem, link_speed, series["link_load_Nm"], series["link_load_rate_Nm_s"],
                              variables[2], period_s / n_samples)
-        reversal = (work, reversal_energy(problem, work, period_s, ops))
+        reversal = (work, reversal_energy(period_problem, work, period_s, ops))
     metrics = period_metrics(series, period_s, ops, reversal)
-    return SymbolicPeriod(traj, variables, widths, series, metrics)
+    return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
 
 
 @functools.lru_cache(maxsize=64)
-def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
-    """(metrics Function, series Function) with inputs (trajectory, variables[, widths])."""
-    sym = symbolic_period(problem, harmonics, n_samples, smooth)
-    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else [])
-    names = ["trajectory", "variables"] + (["widths"] if smooth else [])
+def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
+                     drive_inputs: bool = False):
+    """(metrics Function, series Function) with inputs (trajectory, variables[, widths][, drive])."""
+    sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
+        [sym.drive] if drive_inputs else [])
+    names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
     metrics = ca.Function("metrics", inputs, [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES])],
                           names, ["metrics"])
     series = ca.Function("series", inputs, [ca.vertcat(*[sym.series[s] for s in SERIES_NAMES])],
