@@ -13,10 +13,11 @@ from .model import Evaluation, evaluate, time_series
 from .natural import natural_frequencies
 from .objectives import OBJECTIVES, Limits
 from .problem import Problem, load_problem
+from .selection import Selection, select
 from .taskset import TaskSet, load_task_set
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
 __all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
            "design", "Problem", "SpringOptError", "TOPOLOGIES", "TaskSet", "Trajectory", "load_task_set",
-           "evaluate", "load_problem", "natural_frequencies", "time_series"]
+           "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series"]

@@ -850,6 +850,150 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
         click.echo(f"Plot written to {plot_file}")
 
 
+# --- select ------------------------------------------------------------------------------------------
+
+@cli.command("select")
+@_task_options
+@click.option("--catalogue", default="maxon2019", show_default=True, metavar="NAME|DIR",
+              help="A built-in catalogue, or a folder with motors.csv, gears.csv and combos.txt "
+                   "(docs/select.md).")
+@click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
+              help="A comma list of pea, sea, rigid.")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What each design minimises per period, and what the ranking sorts by.")
+@click.option("--supply", "supply_V", type=float, help="Supply voltage [V]  [default: the problem's].")
+@click.option("--max-winding-temp", "max_winding_temp_C", type=float, default=125.0, show_default=True,
+              help="Highest steady winding temperature [°C].")
+@click.option("--ambient", "ambient_C", type=float, default=25.0, show_default=True,
+              help="Ambient temperature [°C].")
+@click.option("--max-mass", "max_mass_kg", type=float, help="Only pairs of at most this mass [kg].")
+@click.option("--max-price", "max_price", type=float, help="Only pairs of at most this list price [USD].")
+@click.option("--family", metavar="TEXT", help="Only motors whose description contains TEXT (e.g. 'RE 40').")
+@click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Entries ranked.")
+@click.option("--show-infeasible", is_flag=True, help="Also list the designed pairs that break a rating.")
+@click.option("--csv", "csv_file", metavar="FILE", help="Write the ranking as CSV.")
+@click.option("--plot", "plot_file", metavar="FILE", help="Write the energy-against-mass plot (PNG/PDF/SVG).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes for the screening [default: the number of cores].")
+@click.option("--scheduler", metavar="ADDRESS", help="Screen on this Dask distributed scheduler instead.")
+@_problem_option
+@_json_option
+def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
+                   max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
+                   scheduler, problem, as_json):
+    """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
+    spring per topology, rated for supply voltage, speed, winding temperature and torques."""
+    from .selection import select
+    from .sweep import default_workers
+
+    task = _need_task(task)
+    for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+    for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
+        if not math.isfinite(value) or not -273.15 < value < 1000:
+            raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")
+    if ambient_C >= max_winding_temp_C:
+        raise SpringOptError(f"--ambient {ambient_C:g} must lie below --max-winding-temp {max_winding_temp_C:g}")
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    if csv_file is not None:
+        _check_csv_path(csv_file)
+    interactive = sys.stderr.isatty() and not as_json
+    with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
+        warnings.simplefilter("ignore", RuntimeWarning)
+        selection = select(task, catalogue, _parse_topologies(topology_text), objective, supply_V=supply_V,
+                           top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
+                           max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
+                           show_infeasible=show_infeasible, workers=workers or default_workers(),
+                           scheduler=scheduler,
+                           progress=(lambda message: click.echo(f"  {message}", err=True)) if interactive else None)
+    if csv_file is not None:
+        _write_selection_csv(selection, csv_file)
+    if plot_file is not None:
+        from .plots import plot_selection
+
+        plot_selection(selection, plot_file)
+    if as_json:
+        _print_json(_task_json(selection.to_dict(), fit))
+        return
+    _print_selection(selection, fit, csv_file, plot_file)
+
+
+#: Columns of the selection table and CSV: header -> value of a ranked entry (and the Selection).
+def _selection_rows(selection) -> list[dict]:
+    rows = []
+    for rank, entry in enumerate(selection.ranked, start=1):
+        relative = selection.relative_to_rigid(entry)
+        rows.append({
+            "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
+            "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
+            "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
+            OBJECTIVES[selection.objective]: entry.result.fun,
+            "percent_of_best_rigid": None if relative is None else 100 * relative,
+            "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
+            "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+        })
+    return rows
+
+
+def _write_selection_csv(selection, path: str) -> None:
+    import csv
+
+    rows = _selection_rows(selection)
+    columns = list(rows[0]) if rows else ["rank"]
+    try:
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, fieldnames=columns)
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    except OSError as exc:
+        raise SpringOptError(f"--csv {path}: cannot write ({exc.strerror or exc})") from None
+
+
+def _check_csv_path(path: str) -> None:
+    from pathlib import Path
+
+    p = Path(path)
+    if p.suffix.lower() != ".csv":
+        raise SpringOptError(f"--csv {path}: use a .csv file name")
+    if p.is_dir():
+        raise SpringOptError(f"--csv {path}: is a folder")
+    if not p.parent.exists():
+        raise SpringOptError(f"--csv {path}: folder {p.parent} does not exist")
+
+
+def _print_selection(selection, fit, csv_file, plot_file) -> None:
+    c = selection.counts
+    metric = OBJECTIVES[selection.objective]
+    click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
+               f"{_task_text(selection.task, fit)}; minimising {metric}")
+    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    lines = [header]
+    for row in _selection_rows(selection):
+        lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
+                      f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
+                      row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
+                      row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
+                      _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    for line in lines:
+        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip())
+    if not selection.ranked:
+        click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    if selection.best_rigid is not None:
+        b = selection.best_rigid
+        click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")
+    click.echo(f"{c['pairs_filtered']} of {c['pairs_total']} pairs considered; {c['pairs_evaluated']} screened "
+               f"(pair × topology), {c['pairs_pruned']} pruned by the lower bound, {c['pairs_prefiltered']} over "
+               f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
+    if csv_file:
+        click.echo(f"Ranking written to {csv_file}")
+    if plot_file:
+        click.echo(f"Plot written to {plot_file}")
+
+
 # --- reproduce (issue 5): self-contained -----------------------------------------------------------------
 
 @cli.command()

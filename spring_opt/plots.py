@@ -710,3 +710,51 @@ def plot_off_design(result, paths, band_rel: float | None = None):
         fig.savefig(path, dpi=110)
     plt.close(fig)
     return fig
+
+
+# --- catalogue selection (selection.Selection) -----------------------------------------------------------
+
+def selection_pareto(selection, ax=None):
+    """Energy per period against motor + gearhead mass: every screened pair (dots by topology; crosses
+    where a rating may be broken), the ranked designs (rings) and the Pareto front of the screened
+    pairs that meet every rating (line); returns the axes."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.8))
+    front_mass, front_energy = [], []
+    for topology in selection.topologies:
+        energy, mass, surely = selection.screened_arrays(topology)
+        ok = np.isfinite(mass) & np.isfinite(energy)
+        rated = ok & surely
+        ax.scatter(mass[rated], energy[rated], s=6, alpha=0.4, color=TOPOLOGY_COLOURS[topology],
+                   label=f"{topology.upper()} (screened)")
+        ax.scatter(mass[ok & ~rated], energy[ok & ~rated], s=6, alpha=0.15, marker="x",
+                   color=TOPOLOGY_COLOURS[topology])
+        front_mass += list(mass[rated])
+        front_energy += list(energy[rated])
+    for entry in selection.ranked:
+        if entry.mass_kg is not None:
+            ax.scatter([entry.mass_kg], [entry.result.fun], s=60, facecolors="none",
+                       edgecolors=TOPOLOGY_COLOURS[entry.topology], linewidths=1.5)
+    if front_mass:
+        order = np.argsort(front_mass)
+        mass, energy = np.array(front_mass)[order], np.array(front_energy)[order]
+        best = np.minimum.accumulate(energy)
+        keep = np.r_[True, best[1:] < best[:-1]]
+        ax.step(mass[keep], best[keep], where="post", color="black", lw=1, label="Pareto front")
+    metric = OBJECTIVES[selection.objective]
+    ax.set_xlabel("motor + gearhead mass [kg]")
+    ax.set_ylabel("electrical energy per period [J]" if metric == "energy_elec_J" else metric)
+    ax.set_yscale("log")
+    ax.set_title(f"{selection.catalogue}: ranked designs ringed, x = may break a rating")
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def plot_selection(selection, path: str):
+    """The Pareto plot written to ``path``; returns the figure."""
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    selection_pareto(selection, ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
