@@ -859,7 +859,9 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
 @_problem_option
 def reproduce(out_dir, quick, problem):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
-    every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
+    every number the paper reports beside this model's, with a verdict each (progress on stderr).
+    Everything with an SEA is computed in both readings of the link reversals, whatever
+    --sea-reversal says: the table in paper, quasi_static beside it (docs/model.md)."""
     from .reproduce import run
 
     with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback

@@ -270,9 +270,10 @@ def energy_heatmap(tmap, topology: str, amplitude_index: int = 0, ax=None, norm=
     return mesh
 
 
-def plot_topology_map(tmap, paths, references: dict | None = None):
+def plot_topology_map(tmap, paths, references: dict | None = None, title: str | None = None):
     """The selection map and one heat map per topology, for each amplitude (a block of panels each),
-    written to every file in ``paths`` (e.g. map.png and map.pdf). Returns the figure."""
+    written to every file in ``paths`` (e.g. map.png and map.pdf), under ``title`` (default: the
+    problem and the task). Returns the figure."""
     from matplotlib.colors import LogNorm, Normalize
 
     panels = 1 + len(tmap.topologies)
@@ -297,7 +298,7 @@ def plot_topology_map(tmap, paths, references: dict | None = None):
             ax.set_visible(False)
     task = ("the task θ_o + θ_a sin(ωt)" if tmap.task_shape is None else
             f"a {tmap.task_shape.harmonics}-harmonic trajectory at mean θ_o, half range θ_a, fundamental ω")
-    fig.suptitle(f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
+    fig.suptitle(title or f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
     fig.tight_layout()
     for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
         fig.savefig(path, dpi=110)
@@ -430,15 +431,17 @@ def fig2_pea(data, path, tuned_offset_deg: float):
     return _three_surfaces(data, title, path, tuned_offset_deg, marks)
 
 
-def fig3_sea(data, path):
-    """Fig. 3 equivalent (reproduce.sea_study), written to ``path``."""
+def fig3_sea(data, path, reading: str = ""):
+    """Fig. 3 equivalent (reproduce.sea_study), written to ``path``; ``reading`` of the link reversals
+    named in the title."""
     def marks(key):
         o = data["minima_offsets_deg"]
         pick = [i for i, x in enumerate(o) if x in (0.0, 10.0, 25.0)]
         return [(o[i], data["minima"][key][i], f"{data['minima'][key][i]:.2f}") for i in pick] \
             if key in data["minima"] else ()
 
-    title = (f"SEA, k_s = {data['k_s']:g} N·m/rad: ω_r1 = {data['omega_r1']:.2f}, ω_r2 = {data['omega_r2']:.2f}, "
+    title = (f"{reading + ' reading of the link reversals. ' if reading else ''}"
+             f"SEA, k_s = {data['k_s']:g} N·m/rad: ω_r1 = {data['omega_r1']:.2f}, ω_r2 = {data['omega_r2']:.2f}, "
              f"ω_a = {data['omega_a0']:.2f} rad/s at 0°; stars: minima near ω_a")
     return _three_surfaces(data, title, path, None, marks)
 
@@ -468,55 +471,65 @@ def offsets_panel(offsets_deg, pea, sea, fit_offsets, points, fits, crossing, ax
     return ax
 
 
-def fig4_offsets(offsets_data, path, threshold_deg: float):
-    """Fig. 4 equivalent (reproduce.offsets_study): (F) fixed springs, then (R) and (O) per frequency."""
-    freqs = list(offsets_data["rules"])
-    fig, axes = plt.subplots(1, 1 + len(freqs), figsize=(6 * (1 + len(freqs)), 4.8), squeeze=False)
-    axes = axes[0]
-    o = offsets_data["offsets_deg"]
-    fo = offsets_data["fit_offsets_deg"]
-    ks = list(offsets_data["fixed"])
-    d = offsets_data["fixed"][ks[0]]
-    offsets_panel(o, d["pea"], d["sea"], fo, d["points"], (d["fit_pea"], d["fit_sea"]), d["fit_crossing"],
-                  axes[0], f"(F) PEA k_p = {ks[0]:g} at ω_rs(θ_o), SEA k_s = 4 at ω_a(θ_o)",
-                  (f"PEA k_p = {ks[0]:g}", "SEA k_s = 4"), threshold_deg)
-    for k in ks[1:]:
-        e = offsets_data["fixed"][k]
-        axes[0].plot(o, e["pea"], color=TOPOLOGY_COLOURS["pea"], ls="-.", lw=1.0, label=f"PEA k_p = {k:g}")
-    axes[0].legend(fontsize=7, loc="upper left")
-    for ax, f in zip(axes[1:], freqs):
-        r, opt = offsets_data["rules"][f], offsets_data["optimal"][f]
-        offsets_panel(o, r["pea"], r["sea"], fo, r["points"], (r["fit_pea"], r["fit_sea"]), r["fit_crossing"], ax,
-                      f"task at {f:g} rad/s: (R) rules (thin) and (O) optimal (thick)", ("PEA rule", "SEA rule"),
-                      threshold_deg)
-        for curve, colour, label in ((opt["pea"], TOPOLOGY_COLOURS["pea"], "PEA optimal"),
-                                     (opt["sea"], TOPOLOGY_COLOURS["sea"], "SEA optimal")):
-            ax.plot(opt["offsets_deg"], curve, "-", color=colour, lw=2.4, label=label)
-        if opt["crossing"].threshold_deg is not None:
-            ax.axvline(opt["crossing"].threshold_deg, color="k", ls="-", lw=1.0,
-                       label=f"optimal cross {opt['crossing'].threshold_deg:.1f}°")
-        ax.legend(fontsize=7, loc="upper left")
+def fig4_offsets(by_reading: dict, path, threshold_deg: float):
+    """Fig. 4 equivalent, one row per reading of the link reversals ({reading: reproduce.offsets_study}):
+    (F) fixed springs, then (R) and (O) per frequency."""
+    readings = list(by_reading)
+    freqs = list(by_reading[readings[0]]["rules"])
+    fig, axes = plt.subplots(len(readings), 1 + len(freqs), figsize=(6 * (1 + len(freqs)), 4.8 * len(readings)),
+                             squeeze=False)
+    for row, reading in zip(axes, readings):
+        offsets_data = by_reading[reading]
+        o = offsets_data["offsets_deg"]
+        fo = offsets_data["fit_offsets_deg"]
+        ks = list(offsets_data["fixed"])
+        d = offsets_data["fixed"][ks[0]]
+        offsets_panel(o, d["pea"], d["sea"], fo, d["points"], (d["fit_pea"], d["fit_sea"]), d["fit_crossing"],
+                      row[0], f"{reading} reading: (F) PEA k_p = {ks[0]:g} at ω_rs(θ_o), SEA k_s = 4 at ω_a(θ_o)",
+                      (f"PEA k_p = {ks[0]:g}", "SEA k_s = 4"), threshold_deg)
+        for k in ks[1:]:
+            e = offsets_data["fixed"][k]
+            row[0].plot(o, e["pea"], color=TOPOLOGY_COLOURS["pea"], ls="-.", lw=1.0, label=f"PEA k_p = {k:g}")
+        row[0].legend(fontsize=7, loc="upper left")
+        for ax, f in zip(row[1:], freqs):
+            r, opt = offsets_data["rules"][f], offsets_data["optimal"][f]
+            offsets_panel(o, r["pea"], r["sea"], fo, r["points"], (r["fit_pea"], r["fit_sea"]), r["fit_crossing"],
+                          ax, f"{reading} reading: task at {f:g} rad/s, (R) rules (thin) and (O) optimal (thick)",
+                          ("PEA rule", "SEA rule"), threshold_deg)
+            for curve, colour, label in ((opt["pea"], TOPOLOGY_COLOURS["pea"], "PEA optimal"),
+                                         (opt["sea"], TOPOLOGY_COLOURS["sea"], "SEA optimal")):
+                ax.plot(opt["offsets_deg"], curve, "-", color=colour, lw=2.4, label=label)
+            if opt["crossing"].threshold_deg is not None:
+                ax.axvline(opt["crossing"].threshold_deg, color="k", ls="-", lw=1.0,
+                           label=f"optimal cross {opt['crossing'].threshold_deg:.1f}°")
+            ax.legend(fontsize=7, loc="upper left")
+    top = max(ax.get_ylim()[1] for ax in axes.ravel())  # one energy scale: the readings compare
+    for ax in axes.ravel():
+        ax.set_ylim(0, top)
     fig.suptitle("Minimum electrical energy against offset (θ_a = 15°); points at 0/15/30/45° with the paper's "
-                 "second-order fits", fontsize=10)
+                 "second-order fits; one row per reading of the link reversals (docs/model.md)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
-def threshold_frequency(data, path, threshold_deg: float, hi: float = 90.0):
-    """Threshold offset against task frequency (reproduce.threshold_against_frequency)."""
-    fig, ax = plt.subplots(figsize=(7, 4.4))
-    for freqs, crossings, style, label in ((data["rule_freqs"], data["rules"], "-", "(R) paper's rules"),
-                                           (data["optimal_freqs"], data["optimal"], "o-", "(O) optimal designs")):
-        y = [c.value_for_frequency_search(hi) for c in crossings]
-        ax.plot(freqs, y, style, label=label, lw=1.5, ms=4)
+def threshold_frequency(by_reading: dict, path, threshold_deg: float, hi: float = 90.0):
+    """Threshold offset against task frequency, one pair of curves per reading of the link reversals
+    ({reading: reproduce.threshold_against_frequency})."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    for (reading, data), ls in zip(by_reading.items(), ("-", "--", ":")):
+        for freqs, crossings, marker, colour, label in (
+                (data["rule_freqs"], data["rules"], "", "C0", "(R) paper's rules"),
+                (data["optimal_freqs"], data["optimal"], "o", "C1", "(O) optimal designs")):
+            y = [c.value_for_frequency_search(hi) for c in crossings]
+            ax.plot(freqs, y, marker=marker, ls=ls, color=colour, label=f"{label}, {reading} reading", lw=1.5, ms=4)
     ax.axhline(threshold_deg, color="r", lw=0.8, label=f"paper {threshold_deg:g}°")
     ax.set_ylim(-2, hi + 2)
     ax.set_xlabel("task frequency ω [rad/s]")
     ax.set_ylabel("PEA better above θ_o [deg]")
-    ax.set_title(f"PEA/SEA threshold against frequency (0: PEA better everywhere, {hi:g}: SEA better up to {hi:g}°)",
-                 fontsize=9)
+    ax.set_title(f"PEA/SEA threshold against frequency (0: PEA better everywhere, {hi:g}: SEA better up to {hi:g}°),\n"
+                 "in each reading of the link reversals (docs/model.md)", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -524,17 +537,21 @@ def threshold_frequency(data, path, threshold_deg: float, hi: float = 90.0):
     return path
 
 
-def experiment_grid(data, quotes, path, pea_k_p: float):
+def experiment_grid(data, quotes, path, pea_k_p: float, sea_other: tuple | None = None):
     """Figs. 6/7 equivalent: model energy against frequency per offset (lines), the quoted experimental
-    values as markers. ``quotes``: {"pea": [(offset, ω, J)], "sea": [...]}."""
+    values as markers. ``quotes``: {"pea": [(offset, ω, J)], "sea": [...]}. ``sea_other``: (label, SEA
+    grid) of another reading, dashed in the SEA panel (``data`` solid, labelled by ``data["reading"]``)."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.4))
     cmap = plt.get_cmap("viridis")
     o, w = data["offsets_deg"], data["freqs"]
     for ax, values, key, title in ((axes[0], data["pea"][pea_k_p], "pea",
                                     f"PEA k_p = {pea_k_p:g}, tuned for 10° (Fig. 6)"),
-                                   (axes[1], data["sea"], "sea", "SEA k_s = 4 (Fig. 7)")):
+                                   (axes[1], data["sea"], "sea", "SEA k_s = 4 (Fig. 7)" + (
+                                       f": {data.get('reading')} solid, {sea_other[0]} dashed" if sea_other else ""))):
         for i, off in enumerate(o):
             ax.plot(w, values[i], "o-", color=cmap(i / max(len(o) - 1, 1)), ms=3, lw=1, label=f"model {off:g}°")
+            if key == "sea" and sea_other:
+                ax.plot(w, sea_other[1][i], "s--", color=cmap(i / max(len(o) - 1, 1)), ms=3, lw=1)
         for off, freq, energy in quotes[key]:
             i = int(np.argmin(np.abs(o - off)))
             ax.plot(freq, energy, "D", ms=9, color=cmap(i / max(len(o) - 1, 1)), mec="r", mew=1.5)
@@ -603,12 +620,18 @@ def reproduction_figures(rep, out_dir) -> dict:
     threshold = rep.quotes["threshold_deg"]
     for k_p, data in r["pea"].items():
         figures[f"fig2_{k_p:g}"] = fig2_pea(data, out / f"fig2_pea_kp{k_p:g}.png", tuned)
-    figures["fig3"] = fig3_sea(r["sea"], out / "fig3_sea_ks4.png")
-    figures["fig4"] = fig4_offsets(r["offsets"], out / "fig4_offsets.png", threshold)
-    figures["threshold_freq"] = threshold_frequency(r["threshold_freq"], out / "threshold_frequency.png", threshold)
+    rr = r["readings"]
+    first, *others = rr
+    for reading, d in rr.items():
+        figures[f"fig3_{reading}"] = fig3_sea(d["sea"], out / f"fig3_sea_ks4_{reading}.png", reading)
+    figures["fig4"] = fig4_offsets({x: d["offsets"] for x, d in rr.items()}, out / "fig4_offsets.png", threshold)
+    figures["threshold_freq"] = threshold_frequency({x: d["threshold_freq"] for x, d in rr.items()},
+                                                    out / "threshold_frequency.png", threshold)
     quotes = {"pea": rep.quotes["pea"], "sea": rep.quotes["sea"]}
     k_pea = list(r["experiment"]["pea"])[-1]
-    figures["experiment"] = experiment_grid(r["experiment"], quotes, out / "fig6_7_experiment.png", k_pea)
+    figures["experiment"] = experiment_grid(
+        dict(rr[first]["experiment"], reading=first), quotes, out / "fig6_7_experiment.png", k_pea,
+        (others[0], rr[others[0]]["experiment"]["sea"]) if others else None)
     sens = r["sensitivity"]["rows"]
     def value(c):  # PEA better everywhere: 0; SEA better everywhere: None ('none')
         return None if c.regime == "sea_everywhere" else c.value_for_frequency_search(90.0)
@@ -618,19 +641,22 @@ def reproduction_figures(rep, out_dir) -> dict:
         series[f"(O) optimal designs, {key.split('_')[1]} rad/s"] = [value(row[key]) for row in sens]
     figures["sensitivity"] = sensitivity_bars([row["label"] for row in sens], series, out / "sensitivity.png",
                                               threshold, "PEA/SEA threshold, one assumption changed at a time")
-    m = r.get("map")
-    if m is not None:
-        path = out / "map.png"
+    for reading, d in rr.items():
+        m = d.get("map")
+        if m is None:
+            continue
+        path = out / f"map_{reading}.png"
+        title = f"{reading} reading of the link reversals: which actuator, minimising energy_elec"
         if m["source"] == "sweep":
-            plot_topology_map(m["tmap"], [path])
+            plot_topology_map(m["tmap"], [path], title=f"{m['tmap'].problem.name}, {title}")
         else:
             fig, ax = plt.subplots(figsize=(7, 5))
             selection_grid(m["offsets_deg"], m["freqs"], m["best"], ax)
-            ax.set_title("best topology (optimal designs, elec. energy), θ_a = 15°", fontsize=9)
+            ax.set_title(f"{title}, θ_a = 15°", fontsize=9)
             fig.tight_layout()
             fig.savefig(path, dpi=100)
             plt.close(fig)
-        figures["map"] = path
+        figures[f"map_{reading}"] = path
     return figures
 
 

@@ -17,6 +17,11 @@ Readings this module has to choose, each shown, none hidden:
     (θ_nl by eq. 7), the paper's procedure as printed; and (R) one task frequency, both springs sized by
     the paper's rules (``design.tuning_rule_designs``); and (O) the same task, both truly optimal
     (``design.design``), which the paper does not have.
+  * The SEA's link reversals (docs/model.md, "Reversals of the link"): the table of the paper's
+    numbers uses the reading ``paper`` (the printed approximation, which the paper's numbers come from)
+    and shows the default ``quasi_static`` beside it (``READINGS``); everything with an SEA in it
+    (Figs. 3, 4, the threshold, the experiment, the map) is computed in both. The PEA has no series
+    spring and no reversal term: its results are one.
   * "Mechanical power": MODEL.md's P_mech = T_g·q̇ at the gearbox output (the torque sensor); the
     motor-shaft power T_m·θ̇_m (eq. 1) is computed beside it where the paper's statements fit it better.
 """
@@ -39,7 +44,7 @@ from .design import design, tuning_rule_designs
 from .errors import SpringOptError
 from .metrics import METRIC_NAMES, SERIES_NAMES
 from .model import DEFAULT_SAMPLES, period_functions
-from .problem import Problem, load_problem
+from .problem import SEA_REVERSALS, Problem, load_problem
 from .trajectory import Trajectory
 
 # --- the paper's quoted values: the only numbers typed in -----------------------------------------------
@@ -85,6 +90,11 @@ def paper(key: str):
     return PAPER[key].value
 
 
+#: The readings of the SEA's link reversals, the table's first: the paper's numbers come from its own
+#: approximation; the default (docs/model.md) is shown beside them.
+TABLE_READING = "paper"
+READINGS = (TABLE_READING,) + tuple(r for r in SEA_REVERSALS if r != TABLE_READING)
+
 #: Fig. 2 is drawn for both readings of its stiffness: what its numbers imply, and the caption's.
 FIG2_STIFFNESSES = (6.0, paper("k_p_caption"))
 #: Fig. 4's fixed-task reading at these frequencies: the paper's ω_rs,PEA of Fig. 2 and its electrical
@@ -112,7 +122,7 @@ class Settings:
     rule_threshold_freq_step: float
     map_offset_step_deg: float
     map_freq_step: float
-    sensitivity_optimal: bool        # optimal designs for every variant (else for the base only)
+    sensitivity_optimal: bool        # optimal designs for every variant (else for the two readings only)
     freq_range: tuple = (2.0, 10.0)
     map_offsets: tuple = (0.0, 60.0)
     curve_offsets: tuple = (0.0, 90.0)
@@ -155,19 +165,6 @@ def motor_power_peak(problem: Problem, freqs, offset_rad: float, variables, ampl
     speed = rows[SERIES_NAMES.index("motor_speed_rad_s")].reshape(m, -1)
     torque = problem.k_t_Nm_A * current - problem.nu_m_Nms_rad * speed
     return np.abs(torque * speed).max(axis=1)
-
-
-def sea_coulomb_step_energy(problem: Problem, freq, offset_rad, c_s, amplitude_rad: float):
-    """The term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt that the paper's derivative approximation adds to an
-    SEA's net electrical energy (docs/model.md, departure 5), for the sinusoid θ_o + θ_a sin ωt.
-
-    The step-free spring torque "load" changes by load(top) − load(bottom) on each half period, so the
-    term is 2 c_s T_c,l2 (load(top) − load(bottom)) = 4 c_s T_c,l2 (Mgl cos θ_o sin θ_a − J_l2 θ_a ω²).
-    The net energy minus this term is the sum of the SEA's own losses ("loss-consistent").
-    """
-    return 4 * np.asarray(c_s) * problem.T_c_l2_Nm * (
-        problem.Mgl_Nm * np.cos(offset_rad) * math.sin(amplitude_rad)
-        - problem.J_l2_kg_m2 * amplitude_rad * np.asarray(freq, float) ** 2)
 
 
 def pea_variables(k_p: float, theta_nl_rad) -> tuple:
@@ -410,14 +407,10 @@ def _natural_frequency_metrics(problem_pea: Problem, problem_sea: Problem, offse
 
 
 def _natural_frequency_energies(problem_pea: Problem, problem_sea: Problem, offsets_deg, k_p: float, k_s: float,
-                                metric: str, corrected: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(F) energies (``metric``), the SEA's minus its Coulomb-step term if ``corrected``."""
-    m_p, m_s, _, w_s = _natural_frequency_metrics(problem_pea, problem_sea, offsets_deg, k_p, k_s)
-    e_s = m_s[metric]
-    if corrected:
-        e_s = e_s - sea_coulomb_step_energy(problem_sea, w_s, np.radians(np.asarray(offsets_deg, float)),
-                                            1.0 / k_s, math.radians(paper("amplitude_deg")))
-    return m_p[metric], e_s
+                                metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """(F) energies (``metric``) of the PEA and the SEA."""
+    m_p, m_s, _, _ = _natural_frequency_metrics(problem_pea, problem_sea, offsets_deg, k_p, k_s)
+    return m_p[metric], m_s[metric]
 
 
 def copper_losses(problem: Problem, offsets_deg, k_p: float, k_s: float) -> dict:
@@ -428,8 +421,8 @@ def copper_losses(problem: Problem, offsets_deg, k_p: float, k_s: float) -> dict
             "sea": problem.R_ohm * m_s["current_rms_A"] ** 2 * 2 * np.pi / w_s, "sea_energy": m_s["energy_elec_J"]}
 
 
-def _rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offsets_deg, metric: str,
-                   corrected: bool) -> tuple[np.ndarray, np.ndarray]:
+def _rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offsets_deg,
+                   metric: str) -> tuple[np.ndarray, np.ndarray]:
     """(R): the paper's rules at one task frequency (design.tuning_rule_designs), NaN where a rule asks
     for a non-positive stiffness."""
     amp = math.radians(paper("amplitude_deg"))
@@ -446,37 +439,13 @@ def _rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offs
     pv, sv = np.array(pv).T, np.array(sv).T
     e_p = metrics_grid(problem_pea, freq, rad, pv, amp)[metric]
     e_s = metrics_grid(problem_sea, freq, rad, sv, amp)[metric]
-    if corrected:
-        e_s = e_s - sea_coulomb_step_energy(problem_sea, freq, rad, sv[2], amp)
     return np.where(ok_p, e_p, np.nan), np.where(ok_s, e_s, np.nan)
-
-
-def sea_scan_optimum(problem: Problem, freq: float, offset_rad: float, metric: str, corrected: bool,
-                     k_s_range=(0.1, 1000.0), points: int = 321, zooms: int = 3) -> tuple[float, float]:
-    """(k_s, value) minimising the SEA's ``metric`` (minus the Coulomb-step term if ``corrected``) by a
-    log scan and zooms. Used for the loss-consistent variant, which design() cannot optimise; on the
-    plain metric it agrees with design() (tests)."""
-    amp = math.radians(paper("amplitude_deg"))
-    lo, hi = math.log(k_s_range[0]), math.log(k_s_range[1])
-    best = (math.nan, math.inf)
-    for _ in range(zooms + 1):
-        k_s = np.exp(np.linspace(lo, hi, points))
-        e = metrics_grid(problem, freq, offset_rad, sea_variables(k_s), amp)[metric]
-        if corrected:
-            e = e - sea_coulomb_step_energy(problem, freq, offset_rad, 1.0 / k_s, amp)
-        i = int(np.argmin(e))
-        if e[i] < best[1]:
-            best = (float(k_s[i]), float(e[i]))
-        step = (hi - lo) / (points - 1)
-        lo, hi = math.log(k_s[i]) - 2 * step, math.log(k_s[i]) + 2 * step
-        points = 41
-    return best
 
 
 @dataclass(frozen=True)
 class Variant:
-    """One assumption changed: the problems the PEA and the SEA are evaluated on, the metric compared
-    (and minimised by the optimal designs), and whether the SEA's Coulomb-step term is removed."""
+    """One assumption changed: the problems the PEA and the SEA are evaluated on, and the metric
+    compared (and minimised by the optimal designs)."""
 
     key: str
     label: str
@@ -484,7 +453,6 @@ class Variant:
     pea: Problem
     sea: Problem
     objective: str = "energy_elec"
-    corrected: bool = False
 
     @property
     def metric(self) -> str:
@@ -493,16 +461,13 @@ class Variant:
 
 @functools.lru_cache(maxsize=None)
 def _optimal_energies(variant: Variant, freq: float, offset_deg: float) -> tuple[float, float]:
-    """(O): design() of the PEA and the SEA for one task (the SEA by sea_scan_optimum if corrected)."""
+    """(O): design() of the PEA and the SEA for one task."""
     amp = math.radians(paper("amplitude_deg"))
     task = Trajectory.sinusoid(math.radians(offset_deg), amp, freq)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         e_p = design(task, variant.pea, ("pea",), variant.objective).designs["pea"].fun
-        if variant.corrected:
-            e_s = sea_scan_optimum(variant.sea, freq, task.offset_rad, variant.metric, True)[1]
-        else:
-            e_s = design(task, variant.sea, ("sea",), variant.objective).designs["sea"].fun
+        e_s = design(task, variant.sea, ("sea",), variant.objective).designs["sea"].fun
     return float(e_p), float(e_s)
 
 
@@ -528,6 +493,20 @@ def optimal_offsets(variant: Variant, freq: float, s: Settings, offsets=None) ->
     return {"offsets_deg": offsets, "pea": pairs[:, 0], "sea": pairs[:, 1], "crossing": crossing}
 
 
+def sea_optima(variant: Variant, freqs=FIG4_FREQS) -> dict:
+    """{ω: [(k_s, value)] at the paper's fit offsets}: design() of the SEA (the (O) curves' points, with
+    their stiffness)."""
+    amp = math.radians(paper("amplitude_deg"))
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for f in freqs:
+            sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), variant.sea, ("sea",),
+                          variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]
+            out[f] = [(float(d.design.k_s), float(d.fun)) for d in sea]
+    return out
+
+
 def fit_points(curve_offsets, e_pea, e_sea):
     """Values at the paper's fit offsets (0°, 15°, 30°, 45°), taken from curves that contain them."""
     idx = [int(np.argmin(np.abs(np.asarray(curve_offsets) - o))) for o in paper("fit_offsets_deg")]
@@ -542,13 +521,13 @@ def offsets_study(base: Variant, s: Settings, progress) -> dict:
     out = {"offsets_deg": offsets, "fit_offsets_deg": fit_o, "fixed": {}, "rules": {}, "optimal": {}}
     k_s = paper("k_s_fig3")
     for k_p in FIG2_STIFFNESSES:
-        e_p, e_s = _natural_frequency_energies(base.pea, base.sea, offsets, k_p, k_s, base.metric, False)
+        e_p, e_s = _natural_frequency_energies(base.pea, base.sea, offsets, k_p, k_s, base.metric)
         fp, fs = fit_points(offsets, e_p, e_s)
         cp, cs, fit = quadratic_fit_crossing(fit_o, fp, fs)
         out["fixed"][k_p] = {"pea": e_p, "sea": e_s, "fit_pea": cp, "fit_sea": cs, "fit_crossing": fit,
                              "crossing": crossing_from_curves(offsets, e_p, e_s), "points": (fp, fs)}
     for freq in FIG4_FREQS:
-        e_p, e_s = _rule_energies(base.pea, base.sea, freq, offsets, base.metric, False)
+        e_p, e_s = _rule_energies(base.pea, base.sea, freq, offsets, base.metric)
         fp, fs = fit_points(offsets, e_p, e_s)
         cp, cs, fit = quadratic_fit_crossing(fit_o, fp, fs)
         out["rules"][freq] = {"pea": e_p, "sea": e_s, "fit_pea": cp, "fit_sea": cs, "fit_crossing": fit,
@@ -570,7 +549,7 @@ def threshold_against_frequency(base: Variant, s: Settings, progress) -> dict:
     target = paper("threshold_deg")
     offsets = _curve_offsets(s, s.curve_offset_step_deg)
     rule_freqs = _axis(4.0, 9.0, s.rule_threshold_freq_step)
-    rules = [crossing_from_curves(offsets, *_rule_energies(base.pea, base.sea, f, offsets, base.metric, False))
+    rules = [crossing_from_curves(offsets, *_rule_energies(base.pea, base.sea, f, offsets, base.metric))
              for f in rule_freqs]
     progress(f"threshold against frequency: optimal designs at {len(s.threshold_freqs)} frequencies")
     optimal = [optimal_offsets(base, f, s)["crossing"] for f in s.threshold_freqs]
@@ -624,8 +603,9 @@ def experiment_study(problem: Problem) -> dict:
                               amp)["energy_elec_J"]
     o, w, _ = paper("exp_sea")
     out["points"]["exp_sea"] = float(metrics_grid(problem, w, math.radians(o), sea_variables(k_s), amp)["energy_elec_J"])
-    out["points"]["exp_sea_corrected"] = out["points"]["exp_sea"] - float(
-        sea_coulomb_step_energy(problem, w, math.radians(o), 1.0 / k_s, amp))
+    # the reversal energy of the quasi_static reading there (docs/model.md), in either reading
+    out["points"]["exp_sea_reversal"] = float(metrics_grid(problem.replace(sea_reversal="quasi_static"), w,
+                                                           math.radians(o), sea_variables(k_s), amp)["energy_reversal_J"])
     return out
 
 
@@ -637,8 +617,9 @@ def _grid_min(values: np.ndarray, offsets, freqs) -> tuple[float, float, float]:
 # --- sensitivity of the threshold -------------------------------------------------------------------------
 
 def variants(problem: Problem) -> list[Variant]:
-    """The assumptions the issue names, one changed at a time (Problem.replace copies; defaults untouched)."""
-    p = problem
+    """The assumptions the issue names, one changed at a time (Problem.replace copies; defaults untouched),
+    on the table's reading of the link reversals; the other reading is one of them."""
+    p = problem.replace(sea_reversal=TABLE_READING)
     r = p.R_ohm
 
     def motor(factor):
@@ -647,7 +628,7 @@ def variants(problem: Problem) -> list[Variant]:
     printed_eq9 = p.replace(J_m_kg_m2=p.J_m_kg_m2 + p.J_l1_kg_m2 / p.gear_ratio, J_l1_kg_m2=1e-12)
     friction = dict(T_c_l1_Nm=p.T_c_l1_Nm, T_c_l2_Nm=p.T_c_l2_Nm, nu_l1_Nms_rad=p.nu_l1_Nms_rad,
                     nu_l2_Nms_rad=p.nu_l2_Nms_rad)
-    out = [Variant("base", "the project's model (MODEL.md)", "", p, p)]
+    out = [Variant("base", f"the project's model, {TABLE_READING} reading (MODEL.md)", "", p, p)]
     for factor in (0.25, 0.5, 2.0, 4.0):
         pf = motor(factor)
         out.append(Variant(f"R_x{factor:g}", f"R × {factor:g} (k_t/√R × {1 / math.sqrt(factor):.2f})",
@@ -659,8 +640,12 @@ def variants(problem: Problem) -> list[Variant]:
     out.append(Variant("printed_eq9", "J_l1 as printed in eq. (9) (SEA)",
                        "J_l1 outside C/n on the motor side: J_m + J_l1/n, J_l1 → 0 (exactly the printed motor line)",
                        p, printed_eq9))
-    out.append(Variant("coulomb_consistent", "SEA loss-consistent (Coulomb step of eq. 8 restored in the energy)",
-                       "net energy minus c_s T_c,l2 ∫sign(θ̇) d(load)/dt", p, p, corrected=True))
+    for reading in READINGS[1:]:
+        pr = p.replace(sea_reversal=reading)
+        out.append(Variant(reading, f"{reading} reading of the link reversals (the default)"
+                           if reading == SEA_REVERSALS[0] else f"{reading} reading of the link reversals",
+                           "the gearbox output pays for the link's Coulomb step at each reversal (docs/model.md)",
+                           pr, pr))
     out.append(Variant("T_c_l2_0", "T_c,l2 = 0", "the link's Coulomb friction (and the SEA's step) removed",
                        p.replace(T_c_l2_Nm=0.0), p.replace(T_c_l2_Nm=0.0)))
     pc = p.replace(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0)
@@ -681,50 +666,53 @@ def sensitivity_study(problem: Problem, s: Settings, progress) -> dict:
     fit_o = np.asarray(paper("fit_offsets_deg"))
     k_p, k_s = FIG2_STIFFNESSES[0], paper("k_s_fig3")
     rows = []
-    for v in variants(problem):
+    every = variants(problem)
+    for v in every:
         row = {"key": v.key, "label": v.label, "why": v.why}
-        e_p, e_s = _natural_frequency_energies(v.pea, v.sea, offsets, k_p, k_s, v.metric, v.corrected)
+        e_p, e_s = _natural_frequency_energies(v.pea, v.sea, offsets, k_p, k_s, v.metric)
         row["fixed_fit"] = quadratic_fit_crossing(fit_o, *fit_points(offsets, e_p, e_s))[2]
         row["fixed_curve"] = crossing_from_curves(offsets, e_p, e_s)
         row["fixed_at_0"] = (float(e_p[0]), float(e_s[0]))
         for freq in FIG4_FREQS:
             row[f"rules_{freq:g}"] = crossing_from_curves(
-                offsets, *_rule_energies(v.pea, v.sea, freq, offsets, v.metric, v.corrected))
-            if s.sensitivity_optimal or v.key == "base":
+                offsets, *_rule_energies(v.pea, v.sea, freq, offsets, v.metric))
+            if s.sensitivity_optimal or v.key in ("base",) + READINGS:  # the readings' are Fig. 4's (cached)
                 progress(f"sensitivity: {v.key}, optimal designs at {freq:g} rad/s")
                 row[f"optimal_{freq:g}"] = optimal_offsets(v, freq, s)["crossing"]
         rows.append(row)
     fit_ends = [paper("fit_offsets_deg")[0], paper("fit_offsets_deg")[-1]]
-    return {"rows": rows, "k_p": k_p, "k_s": k_s, "what_it_takes": what_it_takes(problem, offsets),
-            "copper": copper_losses(problem, fit_ends, k_p, k_s)}
+    by_reading = {v.sea.sea_reversal: v.sea for v in every if v.key in ("base",) + READINGS[1:]}
+    return {"rows": rows, "k_p": k_p, "k_s": k_s,
+            "what_it_takes": {reading: what_it_takes(pr, offsets) for reading, pr in by_reading.items()},
+            "copper": copper_losses(by_reading[TABLE_READING], fit_ends, k_p, k_s)}
 
 
 def what_it_takes(problem: Problem, offsets) -> dict:
-    """What would put the (F) fit threshold at 36°: the factor on R (k_t/√R), and the SEA energy that
-    would have to be added at 36° (beside the Coulomb-step term there)."""
+    """What would put the (F) fit threshold at 36° in ``problem``'s reading: the factor on R (k_t/√R),
+    and the SEA energy that would have to be added at 36° (beside the reversal energy there, which the
+    quasi_static reading adds and the paper's leaves out)."""
     from scipy.optimize import brentq
 
     fit_o = np.asarray(paper("fit_offsets_deg"))
     k_p, k_s = FIG2_STIFFNESSES[0], paper("k_s_fig3")
     target = paper("threshold_deg")
-    amp = math.radians(paper("amplitude_deg"))
 
     def threshold(factor):
         pr = problem.replace(R_ohm=problem.R_ohm * factor)
-        e = _natural_frequency_energies(pr, pr, offsets, k_p, k_s, "energy_elec_J", False)
+        e = _natural_frequency_energies(pr, pr, offsets, k_p, k_s, "energy_elec_J")
         c = quadratic_fit_crossing(fit_o, *fit_points(offsets, *e))[2]
         return c.value_for_frequency_search(offsets[-1]) - target
 
     try:
-        r_factor = brentq(threshold, 1.0, 16.0, xtol=1e-4)
+        r_factor = brentq(threshold, 0.25, 16.0, xtol=1e-4)
     except ValueError:
         r_factor = None
-    e_p, e_s = _natural_frequency_energies(problem, problem, [target], k_p, k_s, "energy_elec_J", False)
-    w_a = natural.sea_antiresonance(problem, k_s, math.radians(target))
-    step = -float(sea_coulomb_step_energy(problem, w_a, math.radians(target), 1.0 / k_s, amp))
+    m_p, m_s, _, _ = _natural_frequency_metrics(problem, problem, [target], k_p, k_s)
+    reversal = _natural_frequency_metrics(problem, problem.replace(sea_reversal="quasi_static"), [target],
+                                          k_p, k_s)[1]["energy_reversal_J"]
+    e_p, e_s = float(m_p["energy_elec_J"][0]), float(m_s["energy_elec_J"][0])
     return {"r_factor": r_factor, "k_m_factor": None if r_factor is None else 1 / math.sqrt(r_factor),
-            "sea_gap_J": float(e_p[0] - e_s[0]), "coulomb_step_J": step,
-            "e_pea_J": float(e_p[0]), "e_sea_J": float(e_s[0])}
+            "sea_gap_J": e_p - e_s, "reversal_J": float(reversal[0]), "e_pea_J": e_p, "e_sea_J": e_s}
 
 
 # --- topology map -------------------------------------------------------------------------------------------
@@ -772,7 +760,8 @@ def map_boundary(m: dict) -> list[tuple[float, Crossing]]:
 
 @dataclass
 class Row:
-    """One number of the paper beside the project's. ``project`` is numeric where it can be (the test
+    """One number of the paper beside the project's, in the table's reading (TABLE_READING); ``other``:
+    the same row in the other reading (READINGS[1]). ``value`` is numeric where it can be (the test
     compares a fresh --quick run with the committed report within ``quick_tol``)."""
 
     key: str
@@ -786,6 +775,7 @@ class Row:
     verdict: str          # agrees | partly | disagrees | paper inconsistent
     reason: str
     quick_tol: float | None = None
+    other: Row | None = None
 
 
 def _num(x, digits=3) -> str:
@@ -968,14 +958,14 @@ def table(problem: Problem, r: dict) -> list[Row]:
                                f"'in good accordance'); k_p = 6: {alt:.3f} J", "", 1e-9))
     o, w, ref = paper("exp_sea")
     proj = e["points"]["exp_sea"]
-    corr = e["points"]["exp_sea_corrected"]
+    rev = e["points"]["exp_sea_reversal"]
+    lo_e, hi_e = (proj, proj + rev) if problem.sea_reversal == "paper" else (proj - rev, proj)
     rows.append(_value_row("exp_sea", f"SEA experiment, {w:g} rad/s, {o:g}°", PAPER["exp_sea"].where, ref, proj,
                            "J", EXPERIMENT_TOL, "",
-                           f"model below the measurement; its SEA energy leaves out the Coulomb step of eq. (8) "
-                           f"(docs/model.md, departure 5): the sum of its own losses is {corr:.3f} J "
-                           f"({(corr - ref) / ref:+.0%}); the measurement lies between the two (docs/simulate.md "
-                           "follows the step in closed loop)" if proj < ref < corr else
-                           f"({(corr - ref) / ref:+.0%})", 1e-9))
+                           f"the paper reading gives {lo_e:.3f} J ({(lo_e - ref) / ref:+.0%}), below the sum of its "
+                           f"own losses; the quasi_static reading adds {rev:.3f} J for the link's reversals, "
+                           f"{hi_e:.3f} J ({(hi_e - ref) / ref:+.0%}) (docs/model.md, 'Reversals of the link')"
+                           + ("; the measurement lies between the two" if lo_e < ref < hi_e else ""), 1e-9))
     pea_min = _grid_min(e["pea"][b["k_p"]], e["offsets_deg"], e["freqs"])
     sea_min = _grid_min(e["sea"], e["offsets_deg"], e["freqs"])
     rows.append(_value_row("exp_pea_min", "PEA minimum on the experimental grid", PAPER["exp_pea_min_J"].where,
@@ -1074,27 +1064,41 @@ def compute(problem=None, quick: bool = False, progress=None, with_map: bool = T
         timings[name] = time.perf_counter() - t
         return out
 
-    base = variants(problem)[0]
-    results = {"pea": {}, "problem": problem, "quick": quick}
+    every = {v.key: v for v in variants(problem)}
+    base = {reading: every["base" if reading == TABLE_READING else reading] for reading in READINGS}
+    problem = base[TABLE_READING].sea
+    # the PEA has no series spring: its studies are the same in both readings
+    results = {"pea": {}, "problem": problem, "quick": quick, "readings": {}}
     for k_p in FIG2_STIFFNESSES:
         say(f"Fig. 2: PEA k_p = {k_p:g} N·m/rad")
         results["pea"][k_p] = timed(f"fig2_{k_p:g}", pea_study, problem, k_p, s)
     results["optima_variants"] = timed("optima_variants", optima_variants, problem, s)
-    say(f"Fig. 3: SEA k_s = {paper('k_s_fig3'):g} N·m/rad")
-    results["sea"] = timed("fig3", sea_study, problem, paper("k_s_fig3"), s)
-    say("Fig. 4: offsets")
-    results["offsets"] = timed("fig4", offsets_study, base, s, say)
-    results["threshold_freq"] = timed("threshold_freq", threshold_against_frequency, base, s, say)
-    say("Figs. 6, 7: the experimental grid")
-    results["experiment"] = timed("experiment", experiment_study, problem)
+    for reading, v in base.items():
+        say(f"{reading} reading: Fig. 3, SEA k_s = {paper('k_s_fig3'):g} N·m/rad")
+        r = results["readings"][reading] = {"problem": v.sea}
+        r["sea"] = timed(f"fig3 {reading}", sea_study, v.sea, paper("k_s_fig3"), s)
+        say(f"{reading} reading: Fig. 4, offsets")
+        r["offsets"] = timed(f"fig4 {reading}", offsets_study, v, s, say)
+        r["threshold_freq"] = timed(f"threshold_freq {reading}", threshold_against_frequency, v, s, say)
+        r["experiment"] = timed(f"experiment {reading}", experiment_study, v.sea)
+        r["sea_optima"] = timed(f"sea_optima {reading}", sea_optima, v)
+        if with_map:
+            r["map"] = timed(f"map {reading}", map_study, v.sea, s, say)
+    results.update(results["readings"][TABLE_READING])
     say("sensitivity of the threshold")
     results["sensitivity"] = timed("sensitivity", sensitivity_study, problem, s, say)
-    if with_map:
-        results["map"] = timed("map", map_study, problem, s, say)
     rows = table(problem, results)
+    for row, other in zip(rows, table(base[READINGS[1]].sea, reading_view(results, READINGS[1]))):
+        assert row.key == other.key
+        row.other = other
     timings["total"] = time.perf_counter() - t0
     say("computed")
     return Reproduction(s, rows, results, timings)
+
+
+def reading_view(results: dict, reading: str) -> dict:
+    """compute()'s results with the parts that depend on the reading taken from ``reading``'s."""
+    return {**results, **results["readings"][reading]}
 
 
 def run(out_dir="reports", problem=None, quick: bool = False, progress=_stderr_progress) -> Reproduction:
@@ -1124,10 +1128,16 @@ def to_json(rep: Reproduction) -> dict:
     def clean(v):
         return None if isinstance(v, float) and not math.isfinite(v) else v
 
-    rows = [{k: clean(v) for k, v in asdict(row).items()} for row in rep.rows]
+    def clean_row(row: Row, keys=None):
+        return {k: clean(v) for k, v in asdict(row).items() if k != "other" and (keys is None or k in keys)}
+
+    # the other reading's row: what differs from the table's (the rest is the same row)
+    rows = [{**clean_row(row), "other": clean_row(row.other, ("project", "value", "difference", "verdict", "reason"))
+             if row.other else None} for row in rep.rows]
     sens = [{"key": row["key"], **{k: c.threshold_deg for k, c in row.items() if isinstance(c, Crossing)}}
             for row in rep.results["sensitivity"]["rows"]]
-    return {"mode": "quick" if rep.settings.quick else "full", "rows": rows, "sensitivity": sens,
+    return {"mode": "quick" if rep.settings.quick else "full",
+            "model": {"sea_reversal": TABLE_READING, "other": READINGS[1]}, "rows": rows, "sensitivity": sens,
             "timings_s": {k: round(v, 1) for k, v in rep.timings.items()}}
 
 
@@ -1176,19 +1186,75 @@ def _sensitivity_table(sens: dict, s: Settings) -> list[str]:
     return lines
 
 
+def _verdict_counts(rows) -> dict:
+    counts = {}
+    for row in rows:
+        counts[row.verdict] = counts.get(row.verdict, 0) + 1
+    return counts
+
+
+def _map_text(c: Crossing) -> str:
+    """Where the PEA is better than the SEA at one map frequency."""
+    return f"above {c.text()}" if c.regime == "crossing" else c.text().replace("none: ", "")
+
+
+def _other_cell(row: Row) -> str:
+    """The table's cell for the other reading: 'same', or its number, difference and (if it changes) verdict."""
+    o = row.other
+    if o is None:
+        return "—"
+    if (o.project, o.verdict) == (row.project, row.verdict):
+        return "same"
+    return o.project + ("" if o.difference == "—" else f" ({o.difference})") + \
+        ("" if o.verdict == row.verdict else f", *{o.verdict}*")
+
+
+def _readings_summary(rep: Reproduction) -> list[str]:
+    """The conclusions that depend on the reading, side by side."""
+    rr = rep.results["readings"]
+    k_p = FIG2_STIFFNESSES[0]
+    lines = ["## The two readings side by side", "",
+             "| | " + " | ".join(f"`{x}`" for x in READINGS) + " |", "|---|" + "---:|" * len(READINGS)]
+
+    def line(label, fn):
+        lines.append(f"| {label} | " + " | ".join(fn(rr[x]) for x in READINGS) + " |")
+
+    line("PEA better above: (F) the paper's procedure, fits", lambda d: d["offsets"]["fixed"][k_p]["fit_crossing"].text())
+    for f in FIG4_FREQS:
+        line(f"PEA better above: (O) optimal designs, {f:g} rad/s",
+             lambda d, f=f: d["offsets"]["optimal"][f]["crossing"].text())
+        line(f"PEA better above: (R) the paper's rules, {f:g} rad/s",
+             lambda d, f=f: d["offsets"]["rules"][f]["crossing"].text())
+    line("task frequency of a 36° threshold: rules / optimal [rad/s]",
+         lambda d: f"{_num(d['threshold_freq']['rule_freq_for_target'])} / "
+                   f"{_num(d['threshold_freq']['optimal_freq_for_target'])}")
+    o, w, ref = paper("exp_sea")
+    line(f"SEA k_s = 4 at {w:g} rad/s, {o:g}° (measured {ref:g} J)", lambda d: f"{d['experiment']['points']['exp_sea']:.3f} J")
+    for f in FIG4_FREQS:
+        line(f"optimal SEA at {f:g} rad/s, 0/15/30/45°: k_s [N·m/rad], E [J]",
+             lambda d, f=f: "; ".join(f"{k:.2f}, {e:.3f}" for k, e in d["sea_optima"][f]))
+    if all("map" in d for d in rr.values()):
+        for f in FIG4_FREQS:
+            line(f"map at {f:g} rad/s: PEA better than SEA", lambda d, f=f: next(
+                (_map_text(c) for fm, c in map_boundary(d["map"]) if abs(fm - f) < 1e-9), "—"))
+    lines += ["", f"The paper: {paper('threshold_deg'):g}° (it gives no task frequency for Fig. 4). The PEA "
+              "is the same in both readings (no series spring); the SEA's energy includes its reversal energy in "
+              "`quasi_static` (metric `energy_reversal_J`).", ""]
+    return lines
+
+
 def markdown(rep: Reproduction) -> str:
     r, s = rep.results, rep.settings
     a, b = (r["pea"][k] for k in FIG2_STIFFNESSES)
     sea = r["sea"]
     fig = {k: Path(v).name for k, v in rep.figures.items()}
-    counts = {}
-    for row in rep.rows:
-        counts[row.verdict] = counts.get(row.verdict, 0) + 1
+    other = READINGS[1]
+    rr = r["readings"]
+    counts = _verdict_counts(rep.rows)
     sens = r["sensitivity"]
     wit = sens["what_it_takes"]
     cu = sens["copper"]
     rows_by_key = {row["key"]: row for row in sens["rows"]}
-    fixed6 = r["offsets"]["fixed"][a["k_p"]]
     t = r["threshold_freq"]
     L = []
     L += ["# Reproduction of Beckerle et al., sections III and IV", "",
@@ -1198,14 +1264,29 @@ def markdown(rep: Reproduction) -> str:
           f"by that command from the problem `{r['problem'].name}`"
           + (" (Table I plus the maxon DCX 35 L, docs/model.md)" if r["problem"].name == "beckerle2017" else "")
           + "; only the paper's quoted values are typed in. Nothing was tuned to match.", "",
-          "Verdicts: " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items())) + ".", ""]
+          f"Two readings of the SEA's link reversals (docs/model.md, 'Reversals of the link'): "
+          f"**`{TABLE_READING}`**, the printed approximation, from which the paper's own numbers come, and in "
+          "which an SEA's energy is not the sum of its own losses (near antiresonance it falls below them); "
+          "and **`quasi_static`**, this model's "
+          "default, in which the gearbox output makes the spring's Coulomb step at each reversal of the link "
+          f"and pays for it. The table is in `{TABLE_READING}`, with `{other}` beside every number ('same' "
+          "where the reading does not change it: the PEA has no series spring, and peak powers and natural "
+          "frequencies do not depend on it); the figures with an SEA are drawn in both.", "",
+          f"Verdicts (`{TABLE_READING}`): " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items())) +
+          f". In `{other}`: " + ", ".join(f"{n} {v}" for v, n in sorted(
+              _verdict_counts([row.other or row for row in rep.rows]).items())) + ".", ""]
+    L += _readings_summary(rep)
     L += ["## Every number the paper reports", "",
-          "| # | quantity | where | paper | project | unit | difference | verdict | reason |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          f"| # | quantity | where | paper | model, `{TABLE_READING}` | model, `{other}` | unit | difference | "
+          "verdict | reason |", "|---|---|---|---|---|---|---|---|---|---|"]
     for i, row in enumerate(rep.rows, 1):
         L.append(f"| {i} | {_md_escape(row.quantity)} | {_md_escape(row.where)} | {_md_escape(row.paper)} | "
-                 f"{_md_escape(row.project)} | {row.unit} | {_md_escape(row.difference)} | **{row.verdict}** | "
-                 f"{_md_escape(row.reason)} |")
+                 f"{_md_escape(row.project)} | {_md_escape(_other_cell(row))} | {row.unit} | "
+                 f"{_md_escape(row.difference)} | **{row.verdict}** | {_md_escape(row.reason)} |")
+    differ = [(i, row) for i, row in enumerate(rep.rows, 1) if row.other and row.other.reason != row.reason]
+    if differ:
+        L += ["", f"The reasons in `{other}`, where they differ:", ""]
+        L += [f"- {i} ({row.quantity}): {row.other.reason}" for i, row in differ]
     L += ["", f"Tolerances: natural frequencies and angles {NATURAL_TOL:.0%} (the paper rounds to 0.1), "
           f"frequencies of minima {MINIMUM_TOL:.0%}, the experiment {EXPERIMENT_TOL:.0%} (the paper calls its model "
           f"'in good accordance'), peak powers {POWER_TOL:.0%} ('about'), thresholds {THRESHOLD_TOL_DEG:g}°, "
@@ -1240,61 +1321,73 @@ def markdown(rep: Reproduction) -> str:
           "whose minimum sits near ω_rl.", ""]
     # Fig. 3
     weak = sea["weak_minima"]
-    L += ["## Fig. 3: SEA", "", f"![Fig. 3]({fig.get('fig3', '')})", "",
-          f"k_s = {sea['k_s']:g} N·m/rad: ω_r1 = {sea['omega_r1']:.3f}, ω_r2 = {sea['omega_r2']:.3f} rad/s "
+    L += ["## Fig. 3: SEA", ""]
+    L += [f"![Fig. 3, {x} reading]({fig.get(f'fig3_{x}', '')})" for x in READINGS]
+    L += ["", f"k_s = {sea['k_s']:g} N·m/rad: ω_r1 = {sea['omega_r1']:.3f}, ω_r2 = {sea['omega_r2']:.3f} rad/s "
           f"(two-inertia model; the printed eq. 11 gives {sea['omega_r_printed'][0]:.3f} and "
-          f"{sea['omega_r_printed'][1]:.3f}), ω_a = {sea['omega_a0']:.3f} rad/s at 0°.", "",
-          "| offset [deg] | ω_a,SEA | peak-power min | mech-energy min | elec-energy min |", "|---:|---:|---:|---:|---:|"]
+          f"{sea['omega_r_printed'][1]:.3f}), ω_a = {sea['omega_a0']:.3f} rad/s at 0°. Minima near ω_a "
+          "(the peak power is the same in both readings: the reversal move has no duration):", "",
+          "| offset [deg] | ω_a,SEA | peak-power min | " +
+          " | ".join(f"{q} min, `{x}`" for q in ("mech-energy", "elec-energy") for x in READINGS) + " |",
+          "|---:|---:|---:|" + "---:|" * 2 * len(READINGS)]
     for i, o in enumerate(sea["minima_offsets_deg"]):
         if o in (0.0, 5.0, 10.0, 15.0, 20.0, 25.0):
-            L.append(f"| {o:g} | {sea['minima_omega_a'][i]:.3f} | {sea['minima']['peak_mech_power_W'][i]:.3f} | "
-                     f"{sea['minima']['energy_mech_J'][i]:.3f} | {sea['minima']['energy_elec_J'][i]:.3f} |")
+            L.append(f"| {o:g} | {sea['minima_omega_a'][i]:.3f} | {sea['minima']['peak_mech_power_W'][i]:.3f} | " +
+                     " | ".join(f"{rr[x]['sea']['minima'][q][i]:.3f}" for q in ("energy_mech_J", "energy_elec_J")
+                                for x in READINGS) + " |")
     L += ["", f"The paper's 'less distinct minimum around zero offset and 3.7 rad/s' near ω_r1: searched "
           f"{sea['weak_window'][0]:.2f}–{sea['weak_window'][1]:.2f} rad/s at 0° for local minima (prominence "
           "above 0.2 % of the value, to skip sampling ripples of peak values):", ""]
-    for key, v in weak.items():
-        L.append(f"- {key}: {', '.join(f'{w:.3f} rad/s' for w in v) if v else 'none'}")
-    with_min = [k for k, v in weak.items() if v]
-    without = [k for k, v in weak.items() if not v]
-    L += ["", f"So near ω_r1 this model has a minimum in {', '.join(with_min) or 'nothing'} and none in "
-          f"{', '.join(without) or 'nothing'}: the paper's weaker peak-power minimum is not in the "
-          "gearbox-output power P_mech = T_g q̇ of MODEL.md; the motor-side quantities, whose resonance ω_r1 "
-          "is, show it.", ""]
+    for key in weak:
+        L.append(f"- {key}: " + "; ".join(
+            f"`{x}` " + (', '.join(f'{w:.3f} rad/s' for w in rr[x]['sea']['weak_minima'][key]) or 'none')
+            for x in READINGS))
+    have = {x: tuple(k for k, v in rr[x]["sea"]["weak_minima"].items() if v) for x in READINGS}
+    where = [("In both readings", have[TABLE_READING])] if len(set(have.values())) == 1 else \
+        [(f"In `{x}`", have[x]) for x in READINGS]
+    L += [""] + [f"{w}, near ω_r1 this model has a minimum in {', '.join(h) or 'nothing'} and none in "
+                 f"{', '.join(k for k in weak if k not in h) or 'nothing'}." for w, h in where]
+    L += ["The paper's weaker peak-power minimum is not in the gearbox-output power P_mech = T_g q̇ of "
+          "MODEL.md; the motor-side quantities, whose resonance ω_r1 is, show it.", ""]
     # Fig. 4
-    f4 = r["offsets"]
     L += ["## Fig. 4: electrical energy against offset, and the threshold", "",
           f"![Fig. 4]({fig.get('fig4', '')})", "",
-          "The paper gives no task frequency for Fig. 4. Three readings:", "",
+          "The paper gives no task frequency for Fig. 4. Three interpretations:", "",
           "- **(F)** the paper's procedure as printed: the Fig. 2 PEA (k_p = 6, and 4.5) run at its ω_rs,PEA(θ_o) "
           "with θ_nl by eq. (7) for each offset, and the Fig. 3 SEA (k_s = 4) at its ω_a,SEA(θ_o); each at its "
           "own frequency;",
           f"- **(R)** one task at {' and '.join(f'{x:g}' for x in FIG4_FREQS)} rad/s, both springs sized by the "
           "paper's rules (k_p at ω_rs with eq. 7, k_s at ω_a);",
           "- **(O)** the same tasks with both actuators truly optimal (`design`), which the paper does not have.", "",
-          "| reading | E_PEA at 0/15/30/45° [J] | E_SEA at 0/15/30/45° [J] | fits cross at | curves cross at |",
-          "|---|---|---|---|---|"]
-    for label, d in ([(f"(F) k_p = {k:g}, k_s = 4", f4["fixed"][k]) for k in FIG2_STIFFNESSES]
-                     + [(f"(R) {fq:g} rad/s", f4["rules"][fq]) for fq in FIG4_FREQS]
-                     + [(f"(O) {fq:g} rad/s", f4["optimal"][fq]) for fq in FIG4_FREQS]):
-        fp, fs = d["points"]
-        L.append(f"| {label} | {', '.join(f'{x:.3f}' for x in fp)} | {', '.join(f'{x:.3f}' for x in fs)} | "
-                 f"{d['fit_crossing'].text()} | {d['crossing'].text()} |")
+          "Each in both readings of the link reversals (the figure: one row each).", "",
+          "| interpretation | link reversals | E_PEA at 0/15/30/45° [J] | E_SEA at 0/15/30/45° [J] | fits cross at | "
+          "curves cross at |", "|---|---|---|---|---|---|"]
+    for x in READINGS:
+        f4 = rr[x]["offsets"]
+        for label, d in ([(f"(F) k_p = {k:g}, k_s = 4", f4["fixed"][k]) for k in FIG2_STIFFNESSES]
+                         + [(f"(R) {fq:g} rad/s", f4["rules"][fq]) for fq in FIG4_FREQS]
+                         + [(f"(O) {fq:g} rad/s", f4["optimal"][fq]) for fq in FIG4_FREQS]):
+            fp, fs = d["points"]
+            L.append(f"| {label} | `{x}` | {', '.join(f'{v:.3f}' for v in fp)} | {', '.join(f'{v:.3f}' for v in fs)} | "
+                     f"{d['fit_crossing'].text()} | {d['crossing'].text()} |")
     L += ["", f"![threshold against frequency]({fig.get('threshold_freq', '')})", "",
-          f"The threshold against the task frequency (readings R and O); optimal designs: "
-          f"{_frequency_span(t, 'optimal')}; rules: {_frequency_span(t, 'rule')}. The paper's 36° is reached at "
-          f"{_num(t['rule_freq_for_target'])} rad/s with the rules and at {_num(t['optimal_freq_for_target'])} "
-          "rad/s with the optimal designs.", ""]
+          "The threshold against the task frequency ((R) and (O)):", ""]
+    for x in READINGS:
+        tx = rr[x]["threshold_freq"]
+        L.append(f"- `{x}`: optimal designs: {_frequency_span(tx, 'optimal')}; rules: {_frequency_span(tx, 'rule')}. "
+                 f"The paper's 36° is reached at {_num(tx['rule_freq_for_target'])} rad/s with the rules and at "
+                 f"{_num(tx['optimal_freq_for_target'])} rad/s with the optimal designs.")
+    L.append("")
     # sensitivity
     L += ["## What moves the threshold", "",
-          "Each row changes one assumption (a `Problem.replace` copy, or a different metric); the default "
-          "problem is not changed. Differences to the base row in brackets [deg].", ""]
+          "Each row changes one assumption (a `Problem.replace` copy, or a different metric) of the "
+          f"`{TABLE_READING}` reading, the table's; the row `{other}` is the other reading of the link "
+          "reversals. The default problem is not changed. Differences to the base row in brackets [deg].", ""]
     L += _sensitivity_table(sens, s)
     L += ["", f"![sensitivity]({fig.get('sensitivity', '')})"]
-    base = rows_by_key["base"]["fixed_fit"].threshold_deg
-
     def shift(key, col="fixed_fit"):
-        c = rows_by_key[key][col].threshold_deg
-        return None if c is None or base is None else c - base
+        c, b_ = rows_by_key[key][col].threshold_deg, rows_by_key["base"][col].threshold_deg
+        return None if c is None or b_ is None else c - b_
 
     def fmt_shift(key, col="fixed_fit"):
         d = shift(key, col)
@@ -1313,20 +1406,29 @@ def markdown(rep: Reproduction) -> str:
           f"- **J_l1 as printed in eq. (9)**: {fmt_shift('printed_eq9')}. At antiresonance the motor hardly "
           "moves, so the motor-side inertia barely matters; the printed placement needs no model change: it is "
           "exactly the SEA with J_m + J_l1/n and J_l1 → 0.",
-          f"- **The SEA's neglected Coulomb step** (docs/model.md, departure 5): made loss-consistent, the SEA "
-          f"costs {wit['coulomb_step_J']:.3f} J more at 36° and the threshold moves {fmt_shift('coulomb_consistent')}.",
+          f"- **The reading of the link reversals** (docs/model.md, 'Reversals of the link' and departure 5): "
+          f"`{TABLE_READING}`, the printed approximation, leaves out the work the gearbox output does to make the "
+          "spring's Coulomb step at each reversal of the link, and its SEA's energy near antiresonance falls "
+          "below the sum of its own losses; "
+          f"`quasi_static`, the default, books it. With it the SEA costs {wit['quasi_static']['reversal_J']:.3f} J "
+          f"more at 36° and the threshold moves {fmt_shift(other)} ((O) at "
+          + ", ".join(f"{f:g} rad/s {fmt_shift(other, f'optimal_{f:g}')}" for f in FIG4_FREQS) + ").",
           f"- **Rules against optimum** at the same task: see the (R) and (O) columns; the optimal PEA is nearly "
           "independent of offset (its spring compensates gravity), the optimal SEA rises with offset.", ""]
     L += ["What it would take to get 36°:", ""]
-    if wit["r_factor"] is not None:
-        L.append(f"- (F): a winding resistance {wit['r_factor']:.2f} × the DCX 35 L's, i.e. a motor constant "
-                 f"k_t/√R {wit['k_m_factor']:.2f} × the value used (docs/model.md: the motor data are secondary "
-                 "sources, the paper prints none).")
-    L += [f"- (F): at 36° the SEA uses {wit['e_sea_J']:.3f} J and the PEA {wit['e_pea_J']:.3f} J; the SEA "
-          f"would need {wit['sea_gap_J']:.3f} J more — {wit['sea_gap_J'] / wit['coulomb_step_J']:.1f} × the "
-          "Coulomb-step term the paper's approximation leaves out there.",
-          f"- (R), (O): a task frequency of {_num(t['rule_freq_for_target'])} / "
-          f"{_num(t['optimal_freq_for_target'])} rad/s (the paper names none)."]
+    for x in READINGS:
+        w, tx = wit[x], rr[x]["threshold_freq"]
+        if w["r_factor"] is not None:
+            L.append(f"- (F), `{x}`: a winding resistance {w['r_factor']:.2f} × the DCX 35 L's, i.e. a motor "
+                     f"constant k_t/√R {w['k_m_factor']:.2f} × the value used (docs/model.md: the motor data are "
+                     "secondary sources, the paper prints none).")
+        gap = w["sea_gap_J"]
+        L.append(f"- (F), `{x}`: at 36° the SEA uses {w['e_sea_J']:.3f} J and the PEA {w['e_pea_J']:.3f} J; "
+                 + (f"the SEA would need {gap:.3f} J more, {gap / w['reversal_J']:.1f} × the reversal energy of "
+                    f"`quasi_static` there ({w['reversal_J']:.3f} J)." if gap > 0 else
+                    f"the SEA costs {-gap:.3f} J more already."))
+        L.append(f"- (R), (O), `{x}`: a task frequency of {_num(tx['rule_freq_for_target'])} / "
+                 f"{_num(tx['optimal_freq_for_target'])} rad/s (the paper names none).")
     columns = dict(_sensitivity_columns())
     near = []
     for row in sens["rows"]:
@@ -1339,36 +1441,43 @@ def markdown(rep: Reproduction) -> str:
                     key=lambda r_: -abs(shift(r_["key"])))
     if ranked:
         L += ["Ranked by how far they move (F): " + "; ".join(f"{r_['label']} {fmt_shift(r_['key'])}" for r_ in ranked)
-              + ". Across readings, the task frequency of Fig. 4, which the paper does not state, moves the "
-              f"threshold from 0° to beyond 90° (optimal designs: {_frequency_span(t, 'optimal')}; rules: "
-              f"{_frequency_span(t, 'rule')}).", ""]
+              + ". Across (R) and (O), the task frequency of Fig. 4, which the paper does not state, moves the "
+              f"threshold from 0° to beyond 90° (`{TABLE_READING}`, optimal designs: {_frequency_span(t, 'optimal')}; "
+              f"rules: {_frequency_span(t, 'rule')}).", ""]
     # experiment
-    e = r["experiment"]
     L += ["## Figs. 6 and 7: the experimental grid", "", f"![Figs. 6 and 7]({fig.get('experiment', '')})", "",
           f"The paper does not print its grid; the model is evaluated at offsets "
           f"{', '.join(f'{o:g}' for o in EXPERIMENT_OFFSETS_DEG)}° and {', '.join(f'{w:g}' for w in EXPERIMENT_FREQS)} "
-          f"rad/s, PEA tuned for 10° (k_p = 4.5, θ_nl = {b['theta_nl_deg']:.2f}°; and k_p = 6), SEA k_s = 4. "
-          "Markers: the experimental values the paper quotes.", ""]
+          f"rad/s, PEA tuned for 10° (k_p = 4.5, θ_nl = {b['theta_nl_deg']:.2f}°; and k_p = 6), SEA k_s = 4 in "
+          f"both readings (`{TABLE_READING}` solid, `{other}` dashed). Markers: the experimental values the paper "
+          "quotes.", ""]
+    ex = {x: rr[x]["experiment"] for x in READINGS}
+    below = [f"{ex[other]['freqs'][j]:g} rad/s, {ex[other]['offsets_deg'][i]:g}°"
+             for i, j in np.argwhere(ex[other]["sea"] < ex[TABLE_READING]["sea"])]
+    L += [f"The SEA's reversal energy is not always positive: `{other}` uses less than `{TABLE_READING}` at "
+          f"{'; '.join(below)}: there the paper's own term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt is positive and "
+          "larger than the reversal's friction (docs/model.md)." if below else f"`{other}` uses more than `{TABLE_READING}` everywhere "
+          "on this grid.", ""]
     # map
     m = r.get("map")
     if m is not None:
-        src = ("`sweep.topology_map` (the map issue's code)" if m["source"] == "sweep" else
+        src = ("`sweep.topology_map` (docs/map.md)" if m["source"] == "sweep" else
                "a small map of `design()` calls over a coarse grid (sweep.py was not available)")
-        L += ["## Topology-selection map", "", f"![map]({fig.get('map', '')})", "",
-              f"Optimal PEA, SEA and rigid actuator on every cell, from {src}, offsets "
+        L += ["## Topology-selection map", ""] + [f"![map, {x} reading]({fig.get(f'map_{x}', '')})" for x in READINGS]
+        L += ["", f"Optimal PEA, SEA and rigid actuator on every cell, from {src}, offsets "
               f"{m['offsets_deg'][0]:g}–{m['offsets_deg'][-1]:g}° × {m['freqs'][0]:g}–{m['freqs'][-1]:g} rad/s, "
-              "amplitude 15°. Where optimal PEA and SEA cross, per frequency (consecutive frequencies with the "
-              "same answer merged):", "",
-              f"| ω [rad/s] | PEA better than SEA (over {m['offsets_deg'][0]:g}–{m['offsets_deg'][-1]:g}°) |",
-              "|---|---|"]
+              "amplitude 15°, in both readings of the link reversals. Where optimal PEA and SEA cross, per "
+              "frequency (consecutive frequencies with the same answers merged):", "",
+              "| ω [rad/s] | " + " | ".join(f"PEA better than SEA, `{x}`" for x in READINGS) + " |",
+              "|---|" + "---|" * len(READINGS)]
         groups = []
-        for f, c in map_boundary(m):
-            text = c.text().replace("none: ", "")
-            if groups and groups[-1][2] == text and c.regime != "crossing":
+        for f, *cs in zip(m["freqs"], *[[c for _, c in map_boundary(rr[x]["map"])] for x in READINGS]):
+            texts = [_map_text(c) for c in cs]
+            if groups and groups[-1][2] == texts and all(c.regime != "crossing" for c in cs):
                 groups[-1][1] = f
             else:
-                groups.append([f, f, text if c.regime != "crossing" else f"above {text}"])
-        L += [f"| {lo:g}{'' if lo == hi else f'–{hi:g}'} | {text} |" for lo, hi, text in groups]
+                groups.append([f, f, texts])
+        L += [f"| {lo:g}{'' if lo == hi else f'–{hi:g}'} | " + " | ".join(texts) + " |" for lo, hi, texts in groups]
         L.append("")
     L += ["## Other inconsistencies of the paper", "",
           f"- ω_a,SEA = 7.4 rad/s in section IV; eq. (12) gives {sea['omega_a0']:.3f} (as the paper's own Fig. 3).",

@@ -1,6 +1,6 @@
 """The paper's numbers this model reproduces (each with its tolerance and the reason for it), the pieces
-of the reproduction (threshold search, the SEA's Coulomb-step term, the printed-eq.-9 variant), and the
-committed reports/ against a fresh --quick run.
+of the reproduction (threshold search, the two readings of the link reversals, the printed-eq.-9
+variant), and the committed reports/ against a fresh --quick run.
 
 What does not agree with the paper is not asserted here; reports/reproduction.md says so, with reasons.
 """
@@ -152,47 +152,19 @@ def test_crossing_of_known_curves():
     assert fit.threshold_deg == pytest.approx(math.sqrt(0.9 / 5e-4), rel=1e-6)
 
 
-def test_paper_procedure_sea_better_at_low_offsets_pea_at_high(problem):
-    """III-C's qualitative result: SEA better at low offsets, PEA above a threshold (here 55.6° with the
-    fits, not 36°: see the report)."""
+@pytest.mark.parametrize("reading", rp.READINGS)
+def test_paper_procedure_sea_better_at_low_offsets_pea_at_high(problem, reading):
+    """III-C's qualitative result, in both readings of the link reversals: SEA better at low offsets, PEA
+    above a threshold (here 55.6° with the fits in `paper`, 42.7° in `quasi_static`, not 36°: see the report)."""
+    problem = problem.replace(sea_reversal=reading)
     offsets = np.linspace(0, 90, 181)
-    e_p, e_s = rp._natural_frequency_energies(problem, problem, offsets, 6.0, K_S, "energy_elec_J", False)
+    e_p, e_s = rp._natural_frequency_energies(problem, problem, offsets, 6.0, K_S, "energy_elec_J")
     assert e_s[0] < e_p[0] and e_p[-1] < e_s[-1]
     c = rp.crossing_from_curves(offsets, e_p, e_s)
     assert c.regime == "crossing" and len(c.crossings) == 1
 
 
-# --- the SEA's Coulomb-step term (docs/model.md, departure 5) -------------------------------------------
-
-@pytest.mark.parametrize("offset_deg, freq, k_s", [(0.0, 7.0, 4.0), (30.0, 5.0, 4.0), (20.0, 8.0, 10.0)])
-def test_net_energy_minus_coulomb_step_is_the_sum_of_losses(problem, offset_deg, freq, k_s):
-    """Independently of the model's metrics: every loss from the time series in numpy (rectangle rule)
-    adds up to the net energy minus sea_coulomb_step_energy, to 1e-3 of the losses (the residual is the
-    inductance's jump term, ~1e-4, docs/model.md)."""
-    task = so.Trajectory.sinusoid(math.radians(offset_deg), AMP, freq)
-    ts = so.time_series(so.Design("sea", k_s=k_s), task, problem)
-    dt = ts["time_s"][1] - ts["time_s"][0]
-    p_mech = ts["mech_power_W"]
-    c = np.where(p_mech > 0, 1 / problem.eta_tr, problem.eta_tr)
-    q, th = ts["gearbox_speed_rad_s"], ts["link_speed_rad_s"]
-    losses = dt * np.sum(problem.R_ohm * ts["current_A"] ** 2 + problem.nu_m_Nms_rad * ts["motor_speed_rad_s"] ** 2
-                         + problem.T_c_l1_Nm * np.abs(q) + problem.nu_l1_Nms_rad * q ** 2
-                         + problem.T_c_l2_Nm * np.abs(th) + problem.nu_l2_Nms_rad * th ** 2 + (c - 1) * p_mech)
-    net = dt * np.sum(ts["elec_power_W"])
-    step = rp.sea_coulomb_step_energy(problem, freq, task.offset_rad, 1 / k_s, AMP)
-    assert net - step == pytest.approx(losses, rel=1e-3)
-    assert rp.sea_coulomb_step_energy(problem.replace(T_c_l2_Nm=0.0), freq, task.offset_rad, 1 / k_s, AMP) == 0
-
-
-@pytest.mark.parametrize("offset_deg, freq", [(0.0, 7.0), (30.0, 6.0)])
-def test_sea_scan_optimum_matches_design(problem, offset_deg, freq):
-    """The scan that optimises the loss-consistent SEA gives design()'s optimum on the plain metric, to
-    1e-3 (design's accuracy is ~1e-4, docs/design.md; the scan's zooms resolve k_s to ~1e-4)."""
-    task = so.Trajectory.sinusoid(math.radians(offset_deg), AMP, freq)
-    best = so.design(task, problem, ("sea",)).designs["sea"].fun
-    _, value = rp.sea_scan_optimum(problem, freq, task.offset_rad, "energy_elec_J", False)
-    assert value == pytest.approx(best, rel=1e-3)
-
+# --- the variants of the sensitivity study -------------------------------------------------------------
 
 def test_printed_eq9_variant_is_the_printed_motor_line(problem):
     """J_m + J_l1/n with J_l1 → 0 puts J_l1 θ̈_m/n on the motor side outside C/n, as printed; its
@@ -201,13 +173,23 @@ def test_printed_eq9_variant_is_the_printed_motor_line(problem):
     got = natural.sea_resonances(variant.sea, K_S, 0.0)
     want = natural.sea_resonances_printed(problem, K_S, 0.0)
     assert got == pytest.approx(want, rel=1e-9)
-    assert variant.pea == problem
+    assert variant.pea == problem.replace(sea_reversal=rp.TABLE_READING)
 
 
 def test_variants_leave_the_default_problem_alone(problem):
-    for v in rp.variants(problem):
-        assert v.key == "base" or (v.pea, v.sea, v.objective, v.corrected) != (problem, problem, "energy_elec", False)
+    every = rp.variants(problem)
+    base = every[0]
+    assert base.key == "base" and base.pea == base.sea == problem.replace(sea_reversal=rp.TABLE_READING)
+    for v in every[1:]:
+        assert (v.pea, v.sea, v.objective) != (base.pea, base.sea, base.objective), v.key
     assert so.load_problem() == problem
+
+
+def test_the_other_reading_is_a_variant_that_changes_only_the_reading(problem):
+    """The sensitivity study's row for the default reading is the base with sea_reversal changed, nothing else."""
+    other = next(v for v in rp.variants(problem) if v.key == rp.READINGS[1])
+    assert other.sea == other.pea == problem.replace(sea_reversal=rp.READINGS[1]) == problem
+    assert rp.READINGS == (rp.TABLE_READING, "quasi_static")
 
 
 # --- the committed report ------------------------------------------------------------------------------
@@ -227,8 +209,9 @@ def test_committed_report_is_a_full_run_and_its_markdown_shows_its_numbers(commi
         quantity, project = (row[k].replace("|", "\\|") for k in ("quantity", "project"))
         line = next(l for l in md.splitlines() if l.startswith("| ") and f"| {quantity} |" in l)
         assert f"| {project} |" in line and f"**{row['verdict']}**" in line
-    for name in ("fig2_pea_kp6.png", "fig2_pea_kp4.5.png", "fig3_sea_ks4.png", "fig4_offsets.png",
-                 "fig6_7_experiment.png", "threshold_frequency.png", "map.png", "sensitivity.png"):
+    for name in ("fig2_pea_kp6.png", "fig2_pea_kp4.5.png", "fig4_offsets.png", "fig6_7_experiment.png",
+                 "threshold_frequency.png", "sensitivity.png") + tuple(
+                     f"{fig}_{reading}.png" for fig in ("fig3_sea_ks4", "map") for reading in rp.READINGS):
         assert (REPORTS / name).is_file() and f"]({name})" in md
     assert sum(p.stat().st_size for p in REPORTS.iterdir()) < 3e6
 
@@ -239,12 +222,59 @@ def test_committed_table_matches_a_fresh_quick_run(committed, problem):
     fresh = {row.key: row for row in rp.compute(problem, quick=True, with_map=False).rows}
     assert set(fresh) == {row["key"] for row in committed["rows"]}
     for row in committed["rows"]:
-        new = fresh[row["key"]]
-        assert new.verdict == row["verdict"], row["key"]
-        if row["value"] is None or row["quick_tol"] is None:
-            assert new.value is None or row["quick_tol"] is None, row["key"]
-            continue
-        assert new.value == pytest.approx(row["value"], abs=row["quick_tol"] + 1e-12), row["key"]
+        # the table's reading, then the other one beside it: each within the row's quick_tol
+        for new, old in ((fresh[row["key"]], row), (fresh[row["key"]].other, row["other"])):
+            assert new.verdict == old["verdict"], row["key"]
+            if old["value"] is None or row["quick_tol"] is None:
+                assert new.value is None or row["quick_tol"] is None, row["key"]
+                continue
+            assert new.value == pytest.approx(old["value"], abs=row["quick_tol"] + 1e-12), row["key"]
+
+
+#: Rows that hold an SEA energy [J]: the other reading's value is beside them.
+SEA_ENERGY_ROWS = ("exp_sea", "exp_sea_min")
+#: Rows without an SEA in them: the same in both readings, to the bit (the PEA has no series spring).
+PEA_ROWS = ("theta_nl", "omega_rs", "omega_rl", "peak_power_rs_W", "mech_energy_opt", "elec_energy_opt",
+            "exp_pea_a", "exp_pea_b", "exp_pea_min")
+
+
+def test_committed_table_is_the_paper_reading_with_quasi_static_beside(committed, problem):
+    """The table's rows are the `paper` reading of the model; the `quasi_static` SEA energies are beside
+    them, larger (the reversal energy at 7 rad/s, 0° is positive), and in the Markdown row."""
+    assert committed["model"] == {"sea_reversal": "paper", "other": "quasi_static"}
+    rows = {row["key"]: row for row in committed["rows"]}
+    md = (REPORTS / "reproduction.md").read_text(encoding="utf-8")
+    offset_deg, freq, _ = rp.paper("exp_sea")
+    point = {reading: float(rp.metrics_grid(problem.replace(sea_reversal=reading), freq, math.radians(offset_deg),
+                                            rp.sea_variables(K_S), AMP)["energy_elec_J"]) for reading in rp.READINGS}
+    minimum = {reading: float(np.min(rp.experiment_study(problem.replace(sea_reversal=reading))["sea"]))
+               for reading in rp.READINGS}
+    # the same exact evaluation as the report's; 1e-9 leaves room for another machine's round-off
+    for key, model in (("exp_sea", point), ("exp_sea_min", minimum)):
+        row = rows[key]
+        assert row["value"] == pytest.approx(model["paper"], rel=1e-9), key
+        assert row["other"]["value"] == pytest.approx(model["quasi_static"], rel=1e-9), key
+        assert row["other"]["value"] >= row["value"], key
+        line = next(l for l in md.splitlines() if f"| {row['quantity']} |" in l)
+        assert f"| {row['project']} | {row['other']['project']} (" in line, key
+    # what the paper reading printed before the reversal term existed (docs/model.md pins 0.19803 J; 5e-6
+    # is half its last digit)
+    assert rows["exp_sea"]["value"] == pytest.approx(0.19803, abs=5e-6)
+    for key in PEA_ROWS:
+        assert rows[key]["other"]["value"] == rows[key]["value"] and rows[key]["other"]["project"] == \
+            rows[key]["project"], key
+        assert f"| {rows[key]['project']} | same |" in next(l for l in md.splitlines()
+                                                           if f"| {rows[key]['quantity']} |" in l), key
+
+
+def test_committed_thresholds_in_both_readings(committed):
+    """Every threshold row has the other reading's beside it; quasi_static's is lower wherever both exist
+    (measured: (F) fits 55.6° -> 42.7°, 6 rad/s optimal 53.2° -> about 31°, 7 rad/s 72.3° -> about 49°)."""
+    rows = {row["key"]: row for row in committed["rows"]}
+    for key in ("threshold",) + tuple(f"threshold_{f:g}" for f in rp.FIG4_FREQS):
+        paper_deg, qs_deg = rows[key]["value"], rows[key]["other"]["value"]
+        assert paper_deg is not None and qs_deg is not None and qs_deg < paper_deg, key
+    assert rows["threshold_6"]["other"]["value"] == pytest.approx(31.0, abs=1.0)  # measured; 1° the row's quick_tol
 
 
 # --- CLI ----------------------------------------------------------------------------------------------------
