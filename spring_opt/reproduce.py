@@ -21,8 +21,8 @@ Readings this module has to choose, each shown, none hidden:
     numbers uses the reading ``paper`` (the printed approximation, which the paper's numbers come from)
     and shows the default ``quasi_static`` beside it (``READINGS``); everything with an SEA in it
     (Figs. 3, 4, the threshold, the experiment, the map) is computed in both. The PEA has no series
-    spring and no reversal term: its results are one.
-  * "Mechanical power": MODEL.md's P_mech = T_g·q̇ at the gearbox output (the torque sensor); the
+    spring and no reversal term: its results are the same in both.
+  * "Mechanical power": docs/model.md's P_mech = T_g·q̇ at the gearbox output (the torque sensor); the
     motor-shaft power T_m·θ̇_m (eq. 1) is computed beside it where the paper's statements fit it better.
 """
 
@@ -617,7 +617,7 @@ def _grid_min(values: np.ndarray, offsets, freqs) -> tuple[float, float, float]:
 # --- sensitivity of the threshold -------------------------------------------------------------------------
 
 def variants(problem: Problem) -> list[Variant]:
-    """The assumptions the issue names, one changed at a time (Problem.replace copies; defaults untouched),
+    """The assumptions the study changes, one at a time (Problem.replace copies; defaults untouched),
     on the table's reading of the link reversals; the other reading is one of them."""
     p = problem.replace(sea_reversal=TABLE_READING)
     r = p.R_ohm
@@ -628,7 +628,7 @@ def variants(problem: Problem) -> list[Variant]:
     printed_eq9 = p.replace(J_m_kg_m2=p.J_m_kg_m2 + p.J_l1_kg_m2 / p.gear_ratio, J_l1_kg_m2=1e-12)
     friction = dict(T_c_l1_Nm=p.T_c_l1_Nm, T_c_l2_Nm=p.T_c_l2_Nm, nu_l1_Nms_rad=p.nu_l1_Nms_rad,
                     nu_l2_Nms_rad=p.nu_l2_Nms_rad)
-    out = [Variant("base", f"the project's model, {TABLE_READING} reading (MODEL.md)", "", p, p)]
+    out = [Variant("base", f"the project's model, {TABLE_READING} reading (docs/model.md)", "", p, p)]
     for factor in (0.25, 0.5, 2.0, 4.0):
         pf = motor(factor)
         out.append(Variant(f"R_x{factor:g}", f"R × {factor:g} (k_t/√R × {1 / math.sqrt(factor):.2f})",
@@ -863,7 +863,7 @@ def table(problem: Problem, r: dict) -> list[Row]:
         rows.append(Row(key, f"peak mech. power at ω_{line},PEA (10°)", PAPER[key].where, _num(ref),
                         _num(proj), proj, "W", _rel(proj, ref),
                         "agrees" if abs(proj / ref - 1) <= POWER_TOL else "disagrees",
-                        f"P_mech = T_g q̇ at the gearbox output (MODEL.md); least along the ω_{line} line "
+                        f"P_mech = T_g q̇ at the gearbox output (docs/model.md); least along the ω_{line} line "
                         f"{p_min:.3g} W at {o_min:g}°; k_p = 4.5: {alt:.3g} W; motor shaft T_m θ̇_m: "
                         f"{motor:.3g} W; the paper ('about') does not define its power", 1e-3 * proj))
     pm = a["peak_power_local_minima"]
@@ -1317,7 +1317,7 @@ def markdown(rep: Reproduction) -> str:
           for v in r["optima_variants"]]
     L += ["", "The paper's peak powers (0.6 W at ω_rs, 2.8 W at ω_rl) are not reproduced by either definition; "
           "its description of the minimum ('slightly above ω_rs, since the torque of the motor is minimal') fits "
-          "the motor-shaft power, whose minimum sits there, and not the gearbox-output power MODEL.md defines, "
+          "the motor-shaft power, whose minimum sits there, and not the gearbox-output power docs/model.md defines, "
           "whose minimum sits near ω_rl.", ""]
     # Fig. 3
     weak = sea["weak_minima"]
@@ -1348,7 +1348,7 @@ def markdown(rep: Reproduction) -> str:
     L += [""] + [f"{w}, near ω_r1 this model has a minimum in {', '.join(h) or 'nothing'} and none in "
                  f"{', '.join(k for k in weak if k not in h) or 'nothing'}." for w, h in where]
     L += ["The paper's weaker peak-power minimum is not in the gearbox-output power P_mech = T_g q̇ of "
-          "MODEL.md; the motor-side quantities, whose resonance ω_r1 is, show it.", ""]
+          "docs/model.md; the motor-side quantities, whose resonance ω_r1 is, show it.", ""]
     # Fig. 4
     L += ["## Fig. 4: electrical energy against offset, and the threshold", "",
           f"![Fig. 4]({fig.get('fig4', '')})", "",
