@@ -240,7 +240,8 @@ PEA_ROWS = ("theta_nl", "omega_rs", "omega_rl", "peak_power_rs_W", "mech_energy_
 
 def test_committed_table_is_the_paper_reading_with_quasi_static_beside(committed, problem):
     """The table's rows are the `paper` reading of the model; the `quasi_static` SEA energies are beside
-    them, larger (the reversal energy at 7 rad/s, 0° is positive), and in the Markdown row."""
+    them, in the Markdown row, and larger: at 7 rad/s, 0° the reversal energy is +0.174 J. (Not larger
+    everywhere: below antiresonance, e.g. 4 rad/s, 0°, quasi_static is 0.037 J below paper; the report says so.)"""
     assert committed["model"] == {"sea_reversal": "paper", "other": "quasi_static"}
     rows = {row["key"]: row for row in committed["rows"]}
     md = (REPORTS / "reproduction.md").read_text(encoding="utf-8")
@@ -274,7 +275,8 @@ def test_committed_thresholds_in_both_readings(committed):
     for key in ("threshold",) + tuple(f"threshold_{f:g}" for f in rp.FIG4_FREQS):
         paper_deg, qs_deg = rows[key]["value"], rows[key]["other"]["value"]
         assert paper_deg is not None and qs_deg is not None and qs_deg < paper_deg, key
-    assert rows["threshold_6"]["other"]["value"] == pytest.approx(31.0, abs=1.0)  # measured; 1° the row's quick_tol
+    # measured 30.8° (full and quick run); 1° is the row's quick_tol, what the grids of a run can move it
+    assert rows["threshold_6"]["other"]["value"] == pytest.approx(31.0, abs=1.0)
 
 
 # --- CLI ----------------------------------------------------------------------------------------------------
