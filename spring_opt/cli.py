@@ -20,7 +20,7 @@ from .model import evaluate as evaluate_design
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
-from .problem import load_problem
+from .problem import SEA_REVERSALS, load_problem
 from .streams import solver_output_to_stderr
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
@@ -157,8 +157,29 @@ def _task_json(out: dict, fit) -> dict:
 
 
 def _problem_option(f):
+    """--problem FILE and --sea-reversal READING; the command receives ``problem`` (a Problem)."""
+
+    @functools.wraps(f)
+    def wrapper(*args, problem_file, sea_reversal, **kwargs):
+        problem = load_problem(problem_file)
+        if sea_reversal is not None:
+            problem = problem.replace(sea_reversal=sea_reversal)
+        return f(*args, problem=problem, **kwargs)
+
+    wrapper = click.option(
+        "--sea-reversal", type=click.Choice(SEA_REVERSALS), default=None,
+        help="Reading of the SEA/SPEA link reversals: quasi_static (the gearbox output pays for the "
+             "spring's Coulomb step) or paper (the printed approximation)  [default: the problem "
+             "file's, else quasi_static]; docs/model.md.")(wrapper)
     return click.option("--problem", "problem_file", default=None, metavar="FILE",
-                        help="Problem TOML file (default: the built-in beckerle2017).")(f)
+                        help="Problem TOML file (default: the built-in beckerle2017).")(wrapper)
+
+
+def _problem_text(problem) -> str:
+    """The problem's name, and its model reading where that is not the default."""
+    if problem.sea_reversal == SEA_REVERSALS[0]:
+        return problem.name
+    return f"{problem.name} (sea_reversal = {problem.sea_reversal})"
 
 
 def _design_options(f):
@@ -252,10 +273,9 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 @_task_options
 @_problem_option
 @_json_option
-def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file, as_json):
+def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
     """Energy, power, current and voltage per period of one design on a task (a sinusoid or a periodic
     trajectory)."""
-    problem = load_problem(problem_file)
     task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
@@ -264,7 +284,7 @@ def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file, as_json)
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
-    click.echo(f"{topology.upper()} on {problem.name}: {_task_text(task, fit)}")
+    click.echo(f"{topology.upper()} on {_problem_text(problem)}: {_task_text(task, fit)}")
     _print_table(_metric_rows(result.metrics))
 
 
@@ -272,6 +292,7 @@ _METRIC_LABELS = {
     "energy_elec_J": ("electrical energy (net, regen.)", "J"),
     "energy_elec_noregen_J": ("electrical energy (no regen.)", "J"),
     "energy_mech_J": ("mechanical energy", "J"),
+    "energy_reversal_J": ("  of the net: link reversals", "J"),
     "peak_mech_power_W": ("peak mechanical power", "W"),
     "current_rms_A": ("current RMS", "A"),
     "current_peak_A": ("current peak", "A"),
@@ -287,8 +308,10 @@ _METRIC_LABELS = {
 
 def _metric_rows(metrics: dict) -> list:
     rows = []
-    for key, value in metrics.items():
-        label, unit = _METRIC_LABELS[key]
+    for key, (label, unit) in _METRIC_LABELS.items():
+        if key not in metrics:
+            continue
+        value = metrics[key]
         if unit == "deg" and value is not None:
             value = math.degrees(value)
         rows.append((label, value, unit))
@@ -307,9 +330,8 @@ def _metric_rows(metrics: dict) -> list:
               help="Also give the stiffnesses that put each resonance at this frequency [rad/s].")
 @_problem_option
 @_json_option
-def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_json):
+def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
     """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
-    problem = load_problem(problem_file)
     offset = _radians(offset_deg)
     if not math.isfinite(offset):
         raise SpringOptError("offset must be finite")
@@ -320,7 +342,7 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
     inputs.check_task(offset_deg, freq_rad_s)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
-    out = {"problem": problem.name, "offset_deg": offset_deg, "natural": nat.to_dict()}
+    out = {"problem": problem.name, "model": problem.model_dict(), "offset_deg": offset_deg, "natural": nat.to_dict()}
     if theta_nl_deg is not None:
         out["theta_nl_deg"] = theta_nl_deg
     if freq_rad_s is not None:
@@ -335,7 +357,7 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem_file, as_jso
         _print_json(out)
         return
     n = nat.to_dict()
-    click.echo(f"Natural dynamics on {problem.name} at offset {offset_deg:g} deg")
+    click.echo(f"Natural dynamics on {_problem_text(problem)} at offset {offset_deg:g} deg")
     rows = [("k_p", k_p, "N·m/rad"), ("k_s", k_s, "N·m/rad"),
             ("theta_nl, eq. (7)", n["theta_nl_eq7_deg"], "deg")]
     if theta_nl_deg is not None:
@@ -449,7 +471,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
         _print_json(study.to_dict())
         return
     metric = OBJECTIVES[objective]
-    click.echo(f"One spring per topology for the task set {task_set.name} on {problem.name}, minimising the "
+    click.echo(f"One spring per topology for the task set {task_set.name} on {_problem_text(problem)}, minimising the "
                f"weighted {metric}:")
     for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks):
         click.echo(f"  {name} (weight {weight:.3g}): {_task_text(task)}")
@@ -491,12 +513,11 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
 def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
-           gear_range, tasks_file, problem_file, as_json, plot_file, **limit_values):
+           gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
     from .design import Bounds, design as run_design  # the optimiser loads only when asked for
 
-    problem = load_problem(problem_file)
     if tasks_file is not None and task is not None:
         raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
     if tasks_file is None:
@@ -585,7 +606,7 @@ def _study_json(study) -> dict:
 
 def _print_study(study, fit=None) -> None:
     metric = OBJECTIVES[study.objective]
-    click.echo(f"Optimal designs on {study.problem.name}: {_task_text(study.task, fit)}; minimising {metric}")
+    click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
     rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
     for d in list(study.designs.values()) + rules:
@@ -638,7 +659,7 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
 @click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
 @_limit_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem_file, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -679,7 +700,6 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         from .sweep import scheduler_address
         scheduler_address(scheduler)
     topologies = _parse_topologies(topology_text)
-    problem = load_problem(problem_file)
     limits = _limits(problem, **limit_values)
     check_folder("--out", out_dir)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
@@ -720,7 +740,7 @@ def _kept_cells(out_dir, csv_name, read_map) -> str:
 
 def _print_map_summary(tmap, out_dir) -> None:
     cells = tmap.done.size
-    click.echo(f"Map of {cells} cells on {tmap.problem.name} ({len(tmap.offsets_deg)} offsets × "
+    click.echo(f"Map of {cells} cells on {_problem_text(tmap.problem)} ({len(tmap.offsets_deg)} offsets × "
                f"{len(tmap.amplitudes_deg)} amplitudes × {len(tmap.freqs_rad_s)} frequencies), minimising "
                f"{tmap.metric}; {tmap.wall_s:.1f} s wall in all.")
     wins = [(t.upper(), int((tmap.best == t).sum())) for t in tmap.topologies]
@@ -748,7 +768,7 @@ def _print_map_summary(tmap, out_dir) -> None:
               help="What is compared (and what the optimal designs minimise).")
 @_problem_option
 @_json_option
-def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, as_json):
+def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
     """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
     paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
     paper's 36°."""
@@ -760,11 +780,11 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
     inputs.OFFSET.check_span("--offset-range", (lo, hi))
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the scan
         warnings.simplefilter("ignore", RuntimeWarning)
-        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), load_problem(problem_file), objective)
+        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
     if as_json:
         _print_json(study.to_dict())
         return
-    click.echo(f"PEA against SEA on {study.problem}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
+    click.echo(f"PEA against SEA on {_problem_text(problem)}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
                f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective]}")
     rows = [("optimal designs", study.optimal), ("paper's tuning rules", study.rules)]
     for label, result in rows:
@@ -796,13 +816,12 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem_file, 
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
 def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
-                reoptimise, objective, problem_file, as_json, plot_file):
+                reoptimise, objective, problem, as_json, plot_file):
     """Off-design sensitivity: a fixed design's energy when the task's frequency and offset drift
     around the design point, as a table (the two cuts), a map and the +10 % band."""
     from .ranges import parse_range
     from .sensitivity import off_design
 
-    problem = load_problem(problem_file)
     task = _need_task(task)
     given = any(v is not None for v in (k_p, theta_nl_deg, k_s))
     if optimal and given:
@@ -826,8 +845,8 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
     else:
-        click.echo(f"{topology.upper()} ({_design_text(design)}) on {problem.name}: {_task_text(task, fit)}; "
-                   f"{result.metric} {result.design_value:.4g} at the design point")
+        click.echo(f"{topology.upper()} ({_design_text(design)}) on {_problem_text(problem)}: "
+                   f"{_task_text(task, fit)}; {result.metric} {result.design_value:.4g} at the design point")
         click.echo(result.format_table())
     if plot_file is not None:
         from .plots import plot_off_design
@@ -872,17 +891,19 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @click.option("--velocity-filter-ms", "velocity_filter_ms", type=float, default=0.0, show_default=True,
               help="Time constant of a first-order low-pass after the backward-difference speeds [ms].")
 @click.option("--no-feedforward", is_flag=True, help="Drop the model terms of eq. (16)/(17) (feedback only).")
+@click.option("--bandwidth-sweep", is_flag=True,
+              help="Run at every bandwidth of 2-16 × --freq instead of one, and print energy and tracking "
+                   "against it beside inverse dynamics (--plot draws them).")
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
-def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
+def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
-             no_feedforward, as_json, plot_file):
+             no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
     from .simulate import Sensors, simulate as run_simulation
 
-    problem = load_problem(problem_file)
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
@@ -894,6 +915,26 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem_file,
     inputs.GAINS_BANDWIDTH.check("--gains-bandwidth", bandwidth_rad_s)
     if plot_file is not None:
         _check_plot_path(plot_file)
+    if bandwidth_sweep:
+        if bandwidth_rad_s is not None:
+            raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
+        from .simulate import bandwidth_sweep as run_sweep
+
+        with solver_output_to_stderr():
+            sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
+                              sensors=sensors, feedforward=not no_feedforward)
+        if as_json:
+            _print_json(_task_json(sweep.to_dict() | {"sensors": sensors.to_dict(),
+                                                      "periods": {"startup": startup_periods, "averaged": periods},
+                                                      "feedforward": not no_feedforward}, fit))
+        else:
+            _print_sweep(sweep, sensors, periods, startup_periods, not no_feedforward, fit)
+        if plot_file is not None:
+            from .plots import plot_bandwidth_sweep
+            _write_plot(plot_file, plot_bandwidth_sweep, sweep)
+            if not as_json:
+                click.echo(f"Plot written to {plot_file}")
+        return
     with solver_output_to_stderr():
         sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                              startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
@@ -932,30 +973,219 @@ def _simulate_number(name: str, value: float) -> float:
 
 
 def _print_simulation(sim, fit=None) -> None:
+    from .simulate import LOWER_BOUND_TOLERANCE, has_series_spring
+
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
                 + (f", speed filter {1e3 * s.velocity_filter_s:g} ms" if s.velocity_filter_s else ""))
-    click.echo(f"{sim.design.topology.upper()} on {sim.problem.name} under eq. "
+    click.echo(f"{sim.design.topology.upper()} on {_problem_text(sim.problem)} under eq. "
                f"{'(17)' if len(sim.gains) == 4 else '(16)'}{'' if sim.feedforward else ' without its model terms'}: "
                f"{_task_text(sim.task, fit)}; "
                f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
-    rows = [("quantity", "closed loop", "inverse dyn.", "unit"),
-            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), "0", "deg"),
-            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), "0", "deg")]
+    # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
+    readings = SEA_REVERSALS if has_series_spring(sim.design.topology) else (sim.problem.sea_reversal,)
+    inverses = [sim.inverse_readings[r] for r in readings]
+    header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
+    rows = [("quantity", "closed loop", *header, "unit"),
+            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), *["0"] * len(inverses), "deg"),
+            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), *["0"] * len(inverses), "deg")]
     for key in _SIMULATE_ROWS:
         label, unit = _METRIC_LABELS[key]
-        rows.append((label, _format(sim.metrics[key]), _format(sim.inverse.metrics[key]), unit))
-    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        rows.append((label, _format(sim.metrics[key]), *[_format(e.metrics[key]) for e in inverses], unit))
+        if key == "energy_elec_J" and len(readings) > 1:
+            rows.append(("  of the net: link reversals", "-",
+                         *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        click.echo(f"{r[0]:<{widths[0]}}  {r[1]:>{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]}".rstrip())
-    click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
-    if sim.coulomb_step_term_J:
-        click.echo(f"The inverse model's energy includes {sim.coulomb_step_term_J:+.4g} J from the neglected "
-                   f"Coulomb step in the spring deflection (docs/model.md); its losses sum to "
-                   f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
+        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1])] + [r[-1]]
+        click.echo("  ".join(cells).rstrip())
+    if len(readings) == 1:
+        click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
+    else:
+        below = sim.energy_relative_to("quasi_static")
+        click.echo(f"Electrical energy {100 * below:+.2f} % against the quasi_static inverse (the lower bound "
+                   f"for exact tracking), {100 * sim.energy_relative_to('paper'):+.2f} % against paper.")
+        if below < -LOWER_BOUND_TOLERANCE:
+            click.echo(f"Below that bound by more than {100 * LOWER_BOUND_TOLERANCE:g} %: the loop does not "
+                       f"track exactly through the link's reversals (tracking error RMS "
+                       f"{math.degrees(sim.tracking_rms_rad):.2g} deg; docs/simulate.md).")
+
+
+def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, fit=None) -> None:
+    from .simulate import has_series_spring
+
+    feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
+    click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
+               f"{'(17)' if has_series_spring(sweep.design.topology) else '(16)'}"
+               f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
+               f"{periods} periods averaged after {startup_periods} start-up periods")
+    series = has_series_spring(sweep.design.topology)
+    readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
+    if series:
+        click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
+                   + "; quasi_static is the lower bound for exact tracking (docs/simulate.md).")
+    else:
+        click.echo(f"Inverse dynamics: {_format(sweep.inverse_J[readings[0]])} J.")
+    vs = [f"vs {r}" for r in readings] if series else ["vs inverse"]
+    rows = [("ω_c/ω", "ω_c [rad/s]", "tracking RMS [deg]", "tracking peak [deg]", "amplitude [deg]",
+             "closed loop [J]", *vs, f"{'quasi_static' if series else 'inverse'} at amplitude [J]",
+             "motor speed peak [rad/s]", "voltage peak [V]")]
+    for row in sweep.rows():
+        rows.append((f"{row['ratio']:g}", f"{row['bandwidth_rad_s']:g}", _format(row["tracking_rms_deg"], 3),
+                     _format(row["tracking_peak_deg"], 3), _format(row["amplitude_deg"]),
+                     _format(row["energy_elec_J"]),
+                     *[f"{100 * row[f'relative_to_{r}']:+.1f} %" for r in readings],
+                     _format(row["moved_inverse_J"]), _format(row["motor_speed_peak_rad_s"]),
+                     _format(row["voltage_peak_V"])))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
+    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; at amplitude: the "
+               "inverse energy of the task scaled to that range (a sinusoid: that mean and amplitude).")
+
+
+# --- select ------------------------------------------------------------------------------------------
+
+@cli.command("select", short_help="Motor, gearhead and spring from a catalogue, ranked.")
+@_task_options
+@click.option("--catalogue", default="maxon2019", show_default=True, metavar="NAME|DIR",
+              help="A built-in catalogue, or a folder with motors.csv, gears.csv and combos.txt "
+                   "(docs/select.md).")
+@click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
+              help="A comma list of pea, sea, rigid.")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What each design minimises per period, and what the ranking sorts by.")
+@click.option("--supply", "supply_V", type=float, help="Supply voltage [V]  [default: the problem's].")
+@click.option("--max-winding-temp", "max_winding_temp_C", type=float, default=125.0, show_default=True,
+              help="Highest steady winding temperature [°C].")
+@click.option("--ambient", "ambient_C", type=float, default=25.0, show_default=True,
+              help="Ambient temperature [°C].")
+@click.option("--max-mass", "max_mass_kg", type=float, help="Only pairs of at most this mass [kg].")
+@click.option("--max-price", "max_price", type=float, help="Only pairs of at most this list price [USD].")
+@click.option("--family", metavar="TEXT", help="Only motors whose description contains TEXT (e.g. 'RE 40').")
+@click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Entries ranked.")
+@click.option("--show-infeasible", is_flag=True, help="Also list the designed pairs that break a rating.")
+@click.option("--csv", "csv_file", metavar="FILE", help="Write the ranking as CSV.")
+@click.option("--plot", "plot_file", metavar="FILE", help="Write the energy-against-mass plot (PNG/PDF/SVG).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes for the screening [default: the number of cores].")
+@click.option("--scheduler", metavar="ADDRESS", help="Screen on this Dask distributed scheduler instead.")
+@_problem_option
+@_json_option
+def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
+                   max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
+                   scheduler, problem, as_json):
+    """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
+    spring per topology, rated for supply voltage, speed, winding temperature and torques."""
+    from .selection import select
+    from .sweep import default_workers
+
+    task = _need_task(task)
+    for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+    for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
+        if not math.isfinite(value) or not -273.15 < value < 1000:
+            raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")
+    if ambient_C >= max_winding_temp_C:
+        raise SpringOptError(f"--ambient {ambient_C:g} must lie below --max-winding-temp {max_winding_temp_C:g}")
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    if csv_file is not None:
+        _check_csv_path(csv_file)
+    if scheduler is not None:
+        from .sweep import scheduler_address
+        scheduler_address(scheduler)
+    interactive = sys.stderr.isatty() and not as_json
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
+        warnings.simplefilter("ignore", RuntimeWarning)
+        selection = select(task, catalogue, _parse_topologies(topology_text), objective, supply_V=supply_V,
+                           top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
+                           max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
+                           show_infeasible=show_infeasible, workers=workers or default_workers(),
+                           scheduler=scheduler,
+                           progress=(lambda message: click.echo(f"  {message}", err=True)) if interactive else None)
+    if as_json:
+        _print_json(_task_json(selection.to_dict(), fit))
+    else:
+        _print_selection(selection, fit)
+    if csv_file is not None:  # after the results: a failed write costs the file only
+        _write_selection_csv(selection, csv_file)
+        if not as_json:
+            click.echo(f"Ranking written to {csv_file}")
+    if plot_file is not None:
+        from .plots import plot_selection
+
+        _write_plot(plot_file, plot_selection, selection)
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
+
+
+#: Columns of the selection table and CSV: header -> value of a ranked entry (and the Selection).
+def _selection_rows(selection) -> list[dict]:
+    rows = []
+    for rank, entry in enumerate(selection.ranked, start=1):
+        relative = selection.relative_to_rigid(entry)
+        rows.append({
+            "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
+            "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
+            "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
+            OBJECTIVES[selection.objective]: entry.result.fun,
+            "percent_of_best_rigid": None if relative is None else 100 * relative,
+            "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
+            "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+        })
+    return rows
+
+
+def _write_selection_csv(selection, path: str) -> None:
+    import csv
+
+    from .outputs import writing
+
+    rows = _selection_rows(selection)
+    columns = list(rows[0]) if rows else ["rank"]
+    with writing("--csv", path), open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+
+
+def _check_csv_path(path: str) -> None:
+    """--csv: a .csv file that can be written, checked before any computing."""
+    from .outputs import check_file
+
+    check_file("--csv", path, (".csv",))
+
+
+def _print_selection(selection, fit) -> None:
+    c = selection.counts
+    metric = OBJECTIVES[selection.objective]
+    click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
+               f"{_task_text(selection.task, fit)}; minimising {metric}")
+    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    lines = [header]
+    for row in _selection_rows(selection):
+        lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
+                      f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
+                      row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
+                      row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
+                      _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    for line in lines:
+        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip())
+    if not selection.ranked:
+        click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    if selection.best_rigid is not None:
+        b = selection.best_rigid
+        click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")
+    click.echo(f"{c['pairs_filtered']} of {c['pairs_total']} pairs considered; {c['pairs_evaluated']} screened "
+               f"(pair × topology), {c['pairs_pruned']} pruned by the lower bound, {c['pairs_prefiltered']} over "
+               f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
 
 
 # --- reproduce (issue 5): self-contained -----------------------------------------------------------------
@@ -966,16 +1196,18 @@ def _print_simulation(sim, fit=None) -> None:
                    "directory (created if missing): run from a checkout's root to regenerate its reports/.")
 @click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
 @_problem_option
-def reproduce(out_dir, quick, problem_file):
+def reproduce(out_dir, quick, problem):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
-    every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
+    every number the paper reports beside this model's, with a verdict each (progress on stderr).
+    Everything with an SEA is computed in both readings of the link reversals, whatever
+    --sea-reversal says: the table in paper, quasi_static beside it (docs/model.md)."""
     from .outputs import check_folder, writing
     from .reproduce import run
 
     check_folder("--out", out_dir)
     with warnings.catch_warnings(), solver_output_to_stderr(), writing("--out", out_dir):
         warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the results
-        rep = run(out_dir, load_problem(problem_file), quick=quick,
+        rep = run(out_dir, problem, quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     counts = {}
     for row in rep.rows:

@@ -21,7 +21,8 @@ def check_file(flag: str, path, suffixes: tuple[str, ...]) -> Path:
     """``path`` for ``flag`` (e.g. --plot): a known suffix, not a folder, in an existing folder, writable."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
-        raise SpringOptError(f"{flag} {path}: use a {', '.join(suffixes[:-1])} or {suffixes[-1]} file name")
+        names = suffixes[0] if len(suffixes) == 1 else f"{', '.join(suffixes[:-1])} or {suffixes[-1]}"
+        raise SpringOptError(f"{flag} {path}: use a {names} file name")
     if p.is_dir():
         raise SpringOptError(f"{flag} {path}: is a folder, give a file name")
     if not p.parent.exists():

@@ -40,6 +40,13 @@ _SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
 }
 _TOP_LEVEL = {"name", "description"}
 
+#: Readings of the SEA/SPEA link reversals (docs/model.md, "Reversals of the link"): the first is the
+#: default. ``quasi_static``: the gearbox output makes the spring's Coulomb step while the link stands,
+#: and that work is paid; ``paper``: the printed approximation, without it.
+SEA_REVERSALS = ("quasi_static", "paper")
+#: Optional section [model]: key -> (field name, allowed values, default).
+_MODEL_KEYS = {"sea_reversal": ("sea_reversal", SEA_REVERSALS, SEA_REVERSALS[0])}
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -66,6 +73,7 @@ class Problem:
     I_nl_A: float
     omega_nl_rpm: float
     U_supply_V: float
+    sea_reversal: str = SEA_REVERSALS[0]  # [model] reading of the link reversals (SEA_REVERSALS)
 
     @property
     def Mgl_Nm(self) -> float:
@@ -92,7 +100,19 @@ class Problem:
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
         for field_name, rule in _SCHEMA.values():
             _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+        for field_name, allowed, _ in _MODEL_KEYS.values():
+            _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
         return Problem(**data)
+
+    def model_dict(self) -> dict:
+        """The model reading, for JSON output beside the problem's name."""
+        return {key: getattr(self, field_name) for key, (field_name, _, _) in _MODEL_KEYS.items()}
+
+
+def _check_choice(value, allowed: tuple[str, ...], where: str) -> str:
+    if value not in allowed:
+        raise SpringOptError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
+    return value
 
 
 def _check_value(value, rule: str, where: str) -> float:
@@ -114,9 +134,9 @@ def problem_from_dict(data: dict, source: str) -> Problem:
     """Validate a parsed problem file (``source`` names it in messages) and build a Problem."""
     sections = {s for s, _ in _SCHEMA}
     for key in data:
-        if key not in sections and key not in _TOP_LEVEL:
+        if key not in sections and key not in _TOP_LEVEL and key != "model":
             raise SpringOptError(f"{source}: unknown key '{key}'")
-    values: dict[str, float] = {}
+    values: dict[str, float | str] = {}
     for section in sorted(sections):
         table = data.get(section)
         if table is None:
@@ -132,12 +152,31 @@ def problem_from_dict(data: dict, source: str) -> Problem:
                 raise SpringOptError(f"{source}: missing key '{section}.{key}'")
             field_name, rule = _SCHEMA[(section, key)]
             values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise SpringOptError(f"{source}: 'model' must be a table [model]")
+    for key in model:
+        if key not in _MODEL_KEYS:
+            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
+    for key, (field_name, allowed, default) in _MODEL_KEYS.items():
+        values[field_name] = _check_choice(model.get(key, default), allowed, f"{source}: model.{key}")
     name = data.get("name", Path(source).stem)
     description = data.get("description", "")
     for key, text in (("name", name), ("description", description)):
         if not isinstance(text, str):
             raise SpringOptError(f"{source}: '{key}' must be a string")
     return Problem(name=name, description=description, **values)
+
+
+def shipped_file(name: str):
+    """A file shipped with spring_opt (the top-level folder ``problems/``): in an installed copy it is
+    the package ``spring_opt.problems``; in a source checkout, where that package is not built, the
+    folder beside ``spring_opt/``. The one place that finds the built-in problems, tasks and data."""
+    try:
+        folder = resources.files("spring_opt.problems")
+    except ModuleNotFoundError:  # running from a clone: ./spring_opt shadows any installed copy
+        folder = Path(__file__).resolve().parent.parent / "problems"
+    return folder / name
 
 
 def load_problem(problem: str | Path | Problem | None = None) -> Problem:
@@ -152,7 +191,7 @@ def load_problem(problem: str | Path | Problem | None = None) -> Problem:
         problem = DEFAULT_PROBLEM
     path = Path(problem)
     if path.suffix != ".toml" and not path.exists():
-        shipped = resources.files("spring_opt.problems") / f"{problem}.toml"
+        shipped = shipped_file(f"{problem}.toml")
         if not shipped.is_file():
             raise SpringOptError(f"no problem file or built-in problem named '{problem}'")
         text, source = shipped.read_text(encoding="utf-8"), f"{problem}.toml"

@@ -5,7 +5,7 @@ that a controller (controllers.py, eqs. 16-18) computes from measured states, in
 until the motion is periodic; the electrical energy per period is then measured as the experiment
 measured it: start-up periods dropped, the rest averaged (docs/simulate.md).
 
-Plant: the structure of MODEL.md, solved for the accelerations instead of the current.
+Plant: the structure of docs/model.md, solved for the accelerations instead of the current.
 
     PEA, rigid  state (θ, θ̇); the gearbox shaft turns with the link (q = θ), J_out = J_l1 + J_l2,
                 rest = T_c sign θ̇ + ν θ̇ + Mgl sin θ + k_p (θ − θ_nl)  (eq. 2 + spring, T_c, ν summed)
@@ -47,7 +47,7 @@ import numpy as np
 from .controllers import pea_current, pole_placement_gains, sea_current
 from .errors import SpringOptError
 from .model import Evaluation, evaluate, metrics_dict
-from .problem import Problem, load_problem
+from .problem import SEA_REVERSALS, Problem, load_problem
 from .topology import Design
 from .trajectory import Trajectory, sample_numeric
 
@@ -66,6 +66,12 @@ RAMP_PERIODS = 2
 SAMPLES_PER_PERIOD = 512
 #: Sampling intervals per mapaccum call in sampled mode (one Function, called block by block).
 CHUNK_STEPS = 2048
+#: With a series spring, exact tracking costs at least the quasi_static inverse energy (docs/model.md:
+#: the reversal move made quasi-statically is its cheapest). The closed loop may fall below it by the
+#: tracking lag of the uncompensated losses, which costs up to −1.6 % against the inverse model at the
+#: default bandwidth where nothing else separates them (PEA, rigid, no link Coulomb friction); further
+#: below, the loop does not track exactly through the reversals (docs/simulate.md).
+LOWER_BOUND_TOLERANCE = 0.03
 #: CVODES tolerances; the energy per period is converged to ~1e-5 relative at these (docs/simulate.md).
 ABS_TOL = 1e-10
 REL_TOL = 1e-8
@@ -498,8 +504,10 @@ def open_loop(design: Design, problem, period_s: float, time_s, current_A, initi
 class Simulation:
     """A design under its controller on a task, at periodic steady state.
 
-    ``metrics`` has evaluate's names, each the mean over the averaged periods; ``inverse`` is the
-    exact inverse-dynamics evaluation of the same design and task.
+    ``metrics`` has evaluate's names (without ``energy_reversal_J``: the plant makes that move itself),
+    each the mean over the averaged periods. ``inverse_readings`` holds the exact inverse-dynamics
+    evaluation of the same design and task in both readings of the link reversals (docs/model.md),
+    keyed by reading; ``inverse`` is the one of the problem's reading.
     """
 
     design: Design
@@ -517,9 +525,13 @@ class Simulation:
     period_energy_elec_J: np.ndarray = field(repr=False)   # every period, start-up included
     balance_J: dict = field(repr=False)                    # per-period means of BALANCE_TERMS, stored, residual
     series: dict = field(repr=False)                       # over the averaged periods
-    inverse: Evaluation = field(repr=False)
-    coulomb_step_term_J: float = 0.0
+    inverse_readings: dict = field(repr=False)             # {sea_reversal reading: Evaluation}
     wall_s: float = 0.0
+
+    @property
+    def inverse(self) -> Evaluation:
+        """The inverse-dynamics evaluation in the problem's reading of the link reversals."""
+        return self.inverse_readings[self.problem.sea_reversal]
 
     @property
     def energy_change(self) -> float:
@@ -529,27 +541,37 @@ class Simulation:
             return 0.0
         return float(np.max(np.abs(np.diff(e))) / max(abs(np.mean(e)), 1e-300))
 
-    @property
-    def energy_relative_to_inverse(self) -> float:
-        """(simulated − inverse-dynamics) / inverse-dynamics net electrical energy per period."""
-        inv = self.inverse.metrics["energy_elec_J"]
+    def energy_relative_to(self, reading: str) -> float:
+        """(simulated − inverse-dynamics) / inverse-dynamics net electrical energy per period, with the
+        inverse model in ``reading`` (quasi_static or paper)."""
+        inv = self.inverse_readings[reading].metrics["energy_elec_J"]
         return (self.metrics["energy_elec_J"] - inv) / abs(inv)
 
+    @property
+    def energy_relative_to_inverse(self) -> float:
+        """energy_relative_to the problem's reading."""
+        return self.energy_relative_to(self.problem.sea_reversal)
+
     def to_dict(self) -> dict:
-        inv = self.inverse.metrics["energy_elec_J"]
+        readings = {}
+        for reading, evaluation in self.inverse_readings.items():
+            readings[reading] = {"energy_elec_J": evaluation.metrics["energy_elec_J"],
+                                 "energy_reversal_J": evaluation.metrics.get("energy_reversal_J", 0.0),
+                                 "relative_difference": self.energy_relative_to(reading)}
         return {
             "topology": self.design.topology,
             "design": self.design.to_dict(),
             "task": self.task.to_dict(),
             "problem": self.problem.name,
+            "model": self.problem.model_dict(),
             "metrics": self.metrics,
             "tracking_rms_deg": math.degrees(self.tracking_rms_rad),
             "tracking_peak_deg": math.degrees(self.tracking_peak_rad),
             "inverse_dynamics": {
-                "energy_elec_J": inv,
+                "sea_reversal": self.problem.sea_reversal,
+                "energy_elec_J": self.inverse.metrics["energy_elec_J"],
                 "relative_difference": self.energy_relative_to_inverse,
-                "coulomb_step_term_J": self.coulomb_step_term_J,
-                "energy_elec_sum_of_losses_J": inv - self.coulomb_step_term_J,
+                "readings": readings,
             },
             "controller": {"bandwidth_rad_s": self.bandwidth_rad_s,
                            "gains": {f"R{k}": g for k, g in enumerate(self.gains)},
@@ -562,19 +584,13 @@ class Simulation:
         }
 
 
-def coulomb_step_term(design: Design, task: Trajectory, problem: Problem, n_samples: int = 4096) -> float:
-    """The term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt that the inverse model's energy per period contains
-    because it differentiates the SEA spring deflection without the Coulomb step (docs/model.md,
-    departure 5) [J]; 0 for PEA and rigid. inverse − this = the sum of the inverse model's losses."""
-    k_p, _, c_s = design.model_variables()
-    if c_s == 0 or problem.T_c_l2_Nm == 0:
-        return 0.0
-    d = sample_numeric(task, n_samples)
-    p = problem
-    # d(load)/dt, load = J_l2 θ̈ + ν_l2 θ̇ + Mgl sin θ + k_p θ − m_p; the rectangle rule on the midpoint
-    # grid is exact at the sign changes of a sinusoid's θ̇ (they fall on cell boundaries)
-    rate = p.J_l2_kg_m2 * d[3] + p.nu_l2_Nms_rad * d[2] + (p.Mgl_Nm * np.cos(d[0]) + k_p) * d[1]
-    return float(c_s * p.T_c_l2_Nm * np.sum(np.sign(d[1]) * rate) * task.period_s / n_samples)
+def inverse_readings(design: Design, task: Trajectory, problem: Problem) -> dict:
+    """evaluate() of ``design`` on ``task`` in every reading of the link reversals, {reading: Evaluation}.
+    Without a series spring the readings coincide and one evaluation serves both."""
+    if not has_series_spring(design.topology):
+        evaluation = evaluate(design, task, problem)
+        return {reading: evaluation for reading in SEA_REVERSALS}
+    return {reading: evaluate(design, task, problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
 
 
 def simulate(design: Design, task: Trajectory, problem=None, *,
@@ -628,14 +644,12 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     balance["residual_J"] = mean["energy_elec_J"] - sum(balance.values())
     error = rows["theta_ref_rad"] - rows["theta_rad"]
     series = {"time_s": times} | rows
-    inverse = evaluate(design, task, problem)
     return Simulation(
         design=design, task=task, problem=problem, sensors=sensors, bandwidth_rad_s=bandwidth,
         gains=gains, feedforward=feedforward, startup_periods=startup_periods, periods=periods,
         metrics=metrics, tracking_rms_rad=math.sqrt(max(mean["tracking_sq_rad2s"], 0.0) / period_s),
         tracking_peak_rad=float(np.max(np.abs(error))), period_energy_elec_J=per_period[0].copy(),
-        balance_J=balance, series=series, inverse=inverse,
-        coulomb_step_term_J=coulomb_step_term(design, task, problem),
+        balance_J=balance, series=series, inverse_readings=inverse_readings(design, task, problem),
         wall_s=time.perf_counter() - started)
 
 
@@ -647,3 +661,111 @@ def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, co
         per = [np.max(np.abs(row[index == k])) for k in range(count) if np.any(index == k)]
         peaks[name] = float(np.mean(per))
     return peaks
+
+
+# --- energy and tracking against the controller's bandwidth ------------------------------------------
+
+#: Default bandwidths of bandwidth_sweep, as multiples ω_c / ω of the task frequency.
+SWEEP_RATIOS = (2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
+
+
+@dataclass(frozen=True)
+class BandwidthSweep:
+    """Closed-loop energy and tracking of one design and task at several controller bandwidths, beside
+    the inverse model's energy in both readings of the link reversals (docs/simulate.md).
+
+    Per bandwidth (arrays in the order of ``ratios``): the closed loop's ``energy_elec_J``, tracking
+    error RMS and peak, ``amplitude_rad`` (half the peak-to-peak of the link angle the loop actually
+    moved), ``moved_inverse_J`` (the quasi_static inverse energy of the task scaled to the range the
+    loop moved: for a sinusoid, the sinusoid with the loop's mean and amplitude), and peaks of motor
+    speed and voltage.
+    """
+
+    design: Design
+    task: Trajectory
+    problem: Problem
+    ratios: np.ndarray
+    bandwidth_rad_s: np.ndarray
+    energy_elec_J: np.ndarray
+    tracking_rms_rad: np.ndarray
+    tracking_peak_rad: np.ndarray
+    amplitude_rad: np.ndarray
+    moved_inverse_J: np.ndarray
+    motor_speed_peak_rad_s: np.ndarray
+    voltage_peak_V: np.ndarray
+    inverse_J: dict            # {reading: inverse-dynamics energy_elec_J of the task}
+
+    def relative_to(self, reading: str) -> np.ndarray:
+        """(closed loop − inverse) / inverse energy at each bandwidth, inverse in ``reading``."""
+        inv = self.inverse_J[reading]
+        return (self.energy_elec_J - inv) / abs(inv)
+
+    def rows(self) -> list[dict]:
+        """One dict per bandwidth (the table of docs/simulate.md), angles in degrees."""
+        out = []
+        for i, ratio in enumerate(self.ratios):
+            row = {"ratio": float(ratio), "bandwidth_rad_s": float(self.bandwidth_rad_s[i]),
+                   "tracking_rms_deg": math.degrees(self.tracking_rms_rad[i]),
+                   "tracking_peak_deg": math.degrees(self.tracking_peak_rad[i]),
+                   "amplitude_deg": math.degrees(self.amplitude_rad[i]),
+                   "energy_elec_J": float(self.energy_elec_J[i])}
+            for reading in self.inverse_J:
+                row[f"relative_to_{reading}"] = float(self.relative_to(reading)[i])
+            moved = float(self.moved_inverse_J[i])
+            row["moved_inverse_J"] = moved if math.isfinite(moved) else None
+            row["motor_speed_peak_rad_s"] = float(self.motor_speed_peak_rad_s[i])
+            row["voltage_peak_V"] = float(self.voltage_peak_V[i])
+            out.append(row)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"topology": self.design.topology, "design": self.design.to_dict(), "task": self.task.to_dict(),
+                "problem": self.problem.name, "model": self.problem.model_dict(),
+                "inverse_dynamics": {reading: {"energy_elec_J": value} for reading, value in self.inverse_J.items()},
+                "bandwidths": self.rows()}
+
+
+def scaled_to_range(task: Trajectory, low_rad: float, high_rad: float, n_samples: int = 4096) -> Trajectory:
+    """``task`` scaled about its mid-range so that it spans [low_rad, high_rad]: θ' = mid' + s (θ − mid),
+    s the ratio of the ranges. For a sinusoid, the sinusoid of mean (low + high)/2 and amplitude
+    (high − low)/2."""
+    angle = sample_numeric(task, n_samples)[0]
+    task_low, task_high = float(np.min(angle)), float(np.max(angle))
+    if task.harmonics == 1 and task.cos_rad[0] == 0.0:   # the paper's sinusoid: its turning points exactly
+        task_low, task_high = task.mean_rad - abs(task.sin_rad[0]), task.mean_rad + abs(task.sin_rad[0])
+    span = task_high - task_low
+    scale = (high_rad - low_rad) / span if span > 0 else 0.0
+    mean = 0.5 * (low_rad + high_rad) + scale * (task.mean_rad - 0.5 * (task_low + task_high))
+    return Trajectory(task.freq_rad_s, mean, tuple(scale * c for c in task.cos_rad),
+                      tuple(scale * c for c in task.sin_rad))
+
+
+def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP_RATIOS,
+                    **options) -> BandwidthSweep:
+    """simulate() at ω_c = ratio × the task frequency for each of ``ratios``; ``options`` are passed on
+    (periods, startup_periods, sensors, feedforward, speed_width_rad_s)."""
+    problem = load_problem(problem)
+    if "bandwidth_rad_s" in options:
+        raise SpringOptError("bandwidth_sweep sets the bandwidth itself: give ratios, not bandwidth_rad_s")
+    ratios = np.array([_positive("bandwidth ratio", r, "× the task frequency") for r in ratios], dtype=float)
+    if ratios.size == 0:
+        raise SpringOptError("bandwidth_sweep needs at least one bandwidth ratio")
+    runs = [simulate(design, task, problem, bandwidth_rad_s=r * task.freq_rad_s, **options) for r in ratios]
+    amplitude, moved = [], []
+    for s in runs:
+        theta = s.series["theta_rad"]
+        low, high = float(np.min(theta)), float(np.max(theta))
+        amplitude.append(0.5 * (high - low))
+        moved.append(evaluate(design, scaled_to_range(task, low, high), problem.replace(sea_reversal="quasi_static"))
+                     .metrics["energy_elec_J"])
+    readings = runs[0].inverse_readings
+    return BandwidthSweep(
+        design=design, task=task, problem=problem, ratios=ratios,
+        bandwidth_rad_s=np.array([s.bandwidth_rad_s for s in runs]),
+        energy_elec_J=np.array([s.metrics["energy_elec_J"] for s in runs]),
+        tracking_rms_rad=np.array([s.tracking_rms_rad for s in runs]),
+        tracking_peak_rad=np.array([s.tracking_peak_rad for s in runs]),
+        amplitude_rad=np.array(amplitude), moved_inverse_J=np.array(moved),
+        motor_speed_peak_rad_s=np.array([s.metrics["motor_speed_peak_rad_s"] for s in runs]),
+        voltage_peak_V=np.array([s.metrics["voltage_peak_V"] for s in runs]),
+        inverse_J={reading: e.metrics["energy_elec_J"] for reading, e in readings.items()})

@@ -493,8 +493,10 @@ def test_zero_rms_current_optimum_reports_success(tmp_path):
 def test_top_level_help_gives_each_command_a_whole_sentence():
     result = run(["--help"])
     assert result.exit_code == 0
+    from spring_opt.cli import cli
+
     commands = result.stdout.split("Commands:\n", 1)[1].splitlines()
-    assert len(commands) == 8  # one line each: nothing wrapped
+    assert len(commands) == len(cli.commands)  # one line each: nothing wrapped
     for line in commands:
         name, text = line.split(None, 1)
         assert text.endswith(".") and not text.endswith(("...", "(eqs.", "Figs.")), line

@@ -97,10 +97,11 @@ def synthetic_offsets_data():
 
 
 def test_fig4_legends_are_readable(tmp_path):
-    fig = plots.fig4_figure(synthetic_offsets_data(), 36.0)
+    by_reading = {"quasi_static": synthetic_offsets_data(), "paper": synthetic_offsets_data()}
+    fig = plots.fig4_figure(by_reading, 36.0)
     sizes = [t.get_fontsize() for ax in fig.axes for t in ax.get_legend().get_texts()]
     matplotlib.pyplot.close(fig)
-    assert len(sizes) > 10 and min(sizes) >= plots.WIDE_LEGEND_FONTSIZE >= 10
-    path = plots.fig4_offsets(synthetic_offsets_data(), tmp_path / "fig4.png", 36.0)
+    assert len(sizes) > 20 and min(sizes) >= plots.WIDE_LEGEND_FONTSIZE >= 10
+    path = plots.fig4_offsets(by_reading, tmp_path / "fig4.png", 36.0)
     width, height = matplotlib.image.imread(path).shape[1::-1]
-    assert height >= 800 and width >= 2500  # 150 dpi: the 10-point legends are ~21 px high
+    assert height >= 1600 and width >= 2500  # 150 dpi: the 10-point legends are ~21 px high
