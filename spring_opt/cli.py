@@ -21,7 +21,7 @@ from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
 from .problem import SEA_REVERSALS, load_problem
-from .streams import solver_output_to_stderr
+from .streams import solver_output_to_stderr, still_running
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
@@ -464,8 +464,8 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     task_set = load_task_set(tasks_file)
     for name, task in zip(task_set.names, task_set.tasks):
         _check_shape(f"--tasks {tasks_file}: task '{name}':", task)
-    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
-        warnings.simplefilter("ignore", RuntimeWarning)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
         study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(study.to_dict())
@@ -543,8 +543,8 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     if tasks_file is not None:
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
-    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the status column
-        warnings.simplefilter("ignore", RuntimeWarning)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
         study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(_task_json(_study_json(study), fit))
@@ -778,8 +778,8 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
     lo, hi = parse_interval(offset_range, "--offset-range")
     inputs.check_task(None, freq_rad_s, amplitude_deg)
     inputs.OFFSET.check_span("--offset-range", (lo, hi))
-    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the scan
-        warnings.simplefilter("ignore", RuntimeWarning)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("threshold"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the scan
         study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
     if as_json:
         _print_json(study.to_dict())
@@ -832,8 +832,8 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     offset_drifts = parse_range(offset_drift_text, "--offset-drift")
     _check_drifts(task, freq_drift_text, freq_drifts, offset_drift_text, offset_drifts)
     offset_drifts = np.radians(offset_drifts)
-    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed re-optimisation shows in its values
-        warnings.simplefilter("ignore", RuntimeWarning)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed re-optimisation shows in its values
         if optimal:
             from .design import design as run_design
 
@@ -920,7 +920,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
             raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
         from .simulate import bandwidth_sweep as run_sweep
 
-        with solver_output_to_stderr():
+        with solver_output_to_stderr(), still_running("simulate"):
             sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
                               sensors=sensors, feedforward=not no_feedforward)
         if as_json:
@@ -935,7 +935,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
             if not as_json:
                 click.echo(f"Plot written to {plot_file}")
         return
-    with solver_output_to_stderr():
+    with solver_output_to_stderr(), still_running("simulate"):
         sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                              startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
     if as_json:

@@ -46,3 +46,30 @@ def _flush_c_stdout() -> None:
         ctypes.CDLL(None).fflush(None)
     except (AttributeError, OSError):  # no C library to ask (not POSIX)
         pass
+
+
+#: A long computation says it is alive on stderr this often [s].
+HEARTBEAT_S = 20.0
+
+
+@contextlib.contextmanager
+def still_running(what: str):
+    """While the block runs, one line on stderr every HEARTBEAT_S seconds ('  design: still running
+    after 40 s'), so that a computation of minutes shows it has not hung."""
+    import threading
+    import time
+
+    done, started, every = threading.Event(), time.perf_counter(), HEARTBEAT_S
+
+    def beat():
+        while not done.wait(every):
+            print(f"  {what}: still running after {time.perf_counter() - started:.0f} s", file=sys.stderr,
+                  flush=True)
+
+    thread = threading.Thread(target=beat, name="heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()

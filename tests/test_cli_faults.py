@@ -525,3 +525,19 @@ def test_reproduce_says_where_it_writes():
     assert "relative to the current directory" in help_text and "[default: reports]" in help_text
     readme = " ".join((Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8").split())
     assert "by default `reports/` in the current directory" in readme
+
+
+@pytest.mark.parametrize("command", [
+    [*DESIGN, "--topology", "pea"],
+    [*SIMULATE_SEA, "--periods", "1"],
+], ids=["design", "simulate"])
+def test_long_work_says_it_is_alive(command, monkeypatch):
+    import spring_opt.streams
+
+    monkeypatch.setattr(spring_opt.streams, "HEARTBEAT_S", 0.05)  # 20 s in use: every design here is faster
+    result = run([*command, "--json"])
+    assert_json_ok(result)
+    lines = result.stderr.splitlines()
+    assert lines, "no heartbeat"
+    name = command[0]
+    assert all(re.fullmatch(rf"  {name}: still running after \d+ s", line) for line in lines), lines
