@@ -382,7 +382,7 @@ def test_map_prints_an_estimate_after_the_first_cells(tmp_path):
 
 @pytest.mark.parametrize("after", [0, 3], ids=["before-any-cell", "after-three-cells"])
 def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
-    import spring_opt.sweep as sweep
+    from spring_opt import sweep
 
     real, calls = sweep.solve_cell, []
 
@@ -400,8 +400,8 @@ def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
         assert result.stderr.splitlines() == ["error: interrupted; no cell had finished, nothing was kept"]
         assert not out.exists()
     else:
-        assert result.stderr.splitlines() == [f"error: interrupted; 3 of 25 cells kept in {out / 'map.csv'}: "
-                                              f"continue with --resume"]
+        assert result.stderr.splitlines() == [(f"error: interrupted; 3 of 25 cells kept in {out / 'map.csv'}: "
+                                               f"continue with --resume")]
         assert len((out / "map.csv").read_text().splitlines()) == 1 + 3
 
 
@@ -441,8 +441,8 @@ def test_resume_drops_duplicated_rows_keeping_the_first(tmp_path):
     (out / "map.csv").write_text("\n".join([*lines, ",".join(fields)]) + "\n")
     result = run([*RIGID_MAP, "--out", str(out), "--resume"])
     assert result.exit_code == 0, result.stderr
-    assert result.stderr.splitlines() == [f"warning: --resume: {out / 'map.csv'} had 1 duplicated rows; kept the "
-                                          f"first of each cell and removed the others from the file"]
+    assert result.stderr.splitlines() == [(f"warning: --resume: {out / 'map.csv'} had 1 duplicated rows; kept the "
+                                           f"first of each cell and removed the others from the file")]
     assert (out / "map.csv").read_text().splitlines() == lines
 
 
@@ -498,7 +498,7 @@ def test_top_level_help_gives_each_command_a_whole_sentence():
     commands = result.stdout.split("Commands:\n", 1)[1].splitlines()
     assert len(commands) == len(cli.commands)  # one line each: nothing wrapped
     for line in commands:
-        name, text = line.split(None, 1)
+        text = line.split(None, 1)[1]
         assert text.endswith(".") and not text.endswith(("...", "(eqs.", "Figs.")), line
 
 
@@ -528,13 +528,13 @@ def test_reproduce_says_where_it_writes():
 
 
 @pytest.mark.parametrize("command", [
-    [*DESIGN, "--topology", "pea"],
+    ["design", "--offset", "20", "--freq", "5.5"],  # four topologies: a few tenths of a second even warm
     [*SIMULATE_SEA, "--periods", "1"],
 ], ids=["design", "simulate"])
 def test_long_work_says_it_is_alive(command, monkeypatch):
     import spring_opt.streams
 
-    monkeypatch.setattr(spring_opt.streams, "HEARTBEAT_S", 0.05)  # 20 s in use: every design here is faster
+    monkeypatch.setattr(spring_opt.streams, "HEARTBEAT_S", 0.01)  # 20 s in use: every design here is faster
     result = run([*command, "--json"])
     assert_json_ok(result)
     lines = result.stderr.splitlines()

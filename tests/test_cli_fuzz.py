@@ -8,7 +8,6 @@ import random
 import re
 
 import pytest
-
 from cli_runner import run
 
 CASES = 200
