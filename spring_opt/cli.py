@@ -246,7 +246,12 @@ def _radians(value_deg):
 
 
 def _print_json(obj) -> None:
-    click.echo(json.dumps(obj, allow_nan=False))
+    try:
+        text = json.dumps(obj, allow_nan=False)
+    except ValueError:  # a NaN or infinity: the accepted ranges (docs/inputs.md) should prevent it
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)") from None
+    click.echo(text)
 
 
 def _format(value, digits=4) -> str:
@@ -281,6 +286,9 @@ def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     with solver_output_to_stderr():
         result = evaluate_design(design, task, problem)
+    if not all(v is None or math.isfinite(v) for v in result.metrics.values()):
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)")
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
