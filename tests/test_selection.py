@@ -107,7 +107,8 @@ def test_lower_bound_is_below_the_exact_energy(problem):
             assert np.all(bound <= energy), (topology, np.min(energy - bound))
 
 
-@pytest.mark.parametrize("family", ["RE 40", "A-max 32"])
+@pytest.mark.parametrize("family", ["RE 40", pytest.param("A-max 32", marks=pytest.mark.slow),
+                                    pytest.param("EC 45 flat", marks=pytest.mark.slow)])
 def test_pruning_keeps_the_exhaustive_top(family):
     """Pruned and exhaustive selection on a sub-catalogue: the same top entries, the same energies."""
     pruned = select(TASK, family=family, top=5)
