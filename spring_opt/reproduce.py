@@ -45,6 +45,7 @@ from .errors import SpringOptError
 from .metrics import METRIC_NAMES, SERIES_NAMES
 from .model import DEFAULT_SAMPLES, period_functions
 from .problem import SEA_REVERSALS, Problem, load_problem
+from .threshold import Comparison, compare_curves, optimal_energies, scan
 from .trajectory import Trajectory
 
 # --- the paper's quoted values: the only numbers typed in -----------------------------------------------
@@ -202,51 +203,9 @@ def local_minima(x: np.ndarray, y: np.ndarray, rel_prominence: float = 2e-3) -> 
 
 # --- threshold: where E_PEA − E_SEA changes sign -------------------------------------------------------------
 
-@dataclass(frozen=True)
-class Crossing:
-    """Sign changes of E_PEA − E_SEA over offset [deg]; ``threshold_deg`` the last one if the PEA is
-    better above it (None otherwise); ``regime``: "crossing", "pea_everywhere", "sea_everywhere"."""
-
-    threshold_deg: float | None
-    crossings: tuple
-    regime: str
-
-    def text(self) -> str:
-        if self.regime == "crossing":
-            extra = f" (also {', '.join(f'{c:.1f}' for c in self.crossings[:-1])}°)" if len(self.crossings) > 1 else ""
-            return f"{self.threshold_deg:.1f}°{extra}"
-        return {"pea_everywhere": "none: PEA better throughout",
-                "sea_everywhere": "none: SEA better throughout"}.get(self.regime, self.regime)
-
-    def value_for_frequency_search(self, hi: float) -> float:
-        """0 where the PEA wins everywhere, ``hi`` where the SEA does: monotone surrogate in ω."""
-        if self.regime == "crossing":
-            return self.threshold_deg
-        return 0.0 if self.regime == "pea_everywhere" else hi
-
-
-def crossing_from_curves(offsets, e_pea, e_sea, refine=None) -> Crossing:
-    """Crossings of two sampled curves (linear interpolation, or ``refine(lo, hi)`` -> root)."""
-    offsets = np.asarray(offsets, float)
-    d = np.asarray(e_pea, float) - np.asarray(e_sea, float)
-    ok = np.isfinite(d)
-    o, d = offsets[ok], d[ok]
-    roots, pea_above = [], []
-    for i in range(len(d) - 1):
-        if d[i] == 0 or d[i] * d[i + 1] < 0:
-            root = o[i] if d[i] == 0 else (refine(o[i], o[i + 1]) if refine else
-                                            o[i] - d[i] * (o[i + 1] - o[i]) / (d[i + 1] - d[i]))
-            roots.append(float(root))
-            pea_above.append(bool(d[i + 1] < 0))
-    if not roots:
-        return Crossing(None, (), "pea_everywhere" if d.size and d[-1] < 0 else "sea_everywhere")
-    return Crossing(roots[-1] if pea_above[-1] else None, tuple(roots),
-                    "crossing" if pea_above[-1] else "sea_everywhere")
-
-
 def quadratic_fit_crossing(fit_offsets, e_pea, e_sea, hi: float = 90.0):
     """The paper's procedure (III-C): second-order fits through the values at ``fit_offsets`` and the
-    crossing of the fits in [0, hi]. Returns (pea coefficients, sea coefficients, Crossing)."""
+    crossing of the fits in [0, hi]. Returns (pea coefficients, sea coefficients, Comparison)."""
     cp = np.polyfit(fit_offsets, e_pea, 2)
     cs = np.polyfit(fit_offsets, e_sea, 2)
     grid = np.linspace(0.0, hi, 1801)
@@ -256,7 +215,7 @@ def quadratic_fit_crossing(fit_offsets, e_pea, e_sea, hi: float = 90.0):
 
         return brentq(lambda x: np.polyval(cp - cs, x), a, b, xtol=1e-9)
 
-    return cp, cs, crossing_from_curves(grid, np.polyval(cp, grid), np.polyval(cs, grid), refine)
+    return cp, cs, compare_curves(grid, np.polyval(cp, grid), np.polyval(cs, grid), refine)
 
 
 # --- Figs. 2 and 3 ------------------------------------------------------------------------------------------
@@ -461,35 +420,18 @@ class Variant:
 
 @functools.lru_cache(maxsize=None)
 def _optimal_energies(variant: Variant, freq: float, offset_deg: float) -> tuple[float, float]:
-    """(O): design() of the PEA and the SEA for one task."""
-    amp = math.radians(paper("amplitude_deg"))
-    task = Trajectory.sinusoid(math.radians(offset_deg), amp, freq)
+    """(O): threshold.optimal_energies of the PEA and the SEA for one task (kept for the run)."""
+    task = Trajectory.sinusoid(math.radians(offset_deg), math.radians(paper("amplitude_deg")), freq)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        e_p = design(task, variant.pea, ("pea",), variant.objective).designs["pea"].fun
-        e_s = design(task, variant.sea, ("sea",), variant.objective).designs["sea"].fun
-    return float(e_p), float(e_s)
+        return optimal_energies(task, variant.pea, variant.objective, sea_problem=variant.sea)
 
 
 def optimal_offsets(variant: Variant, freq: float, s: Settings, offsets=None) -> dict:
-    """Optimal PEA and SEA over the offsets (scan, then Brent's method on every sign change)."""
-    from scipy.optimize import brentq
-
+    """Optimal PEA and SEA over the offsets (threshold.scan: Brent's method on every sign change)."""
     offsets = _curve_offsets(s, s.optimal_offset_step_deg) if offsets is None else np.asarray(offsets)
-    cache = {}
-
-    def energies(o):
-        o = float(o)
-        if o not in cache:
-            cache[o] = _optimal_energies(variant, freq, o)
-        return cache[o]
-
-    pairs = np.array([energies(o) for o in offsets])
-
-    def refine(a, b):
-        return brentq(lambda o: np.subtract(*energies(o)), a, b, xtol=s.optimal_xtol_deg)
-
-    crossing = crossing_from_curves(offsets, pairs[:, 0], pairs[:, 1], refine)
+    pairs, crossing = scan(lambda o: _optimal_energies(variant, freq, o), offsets, s.optimal_xtol_deg)
+    pairs = np.array(pairs)
     return {"offsets_deg": offsets, "pea": pairs[:, 0], "sea": pairs[:, 1], "crossing": crossing}
 
 
@@ -525,13 +467,13 @@ def offsets_study(base: Variant, s: Settings, progress) -> dict:
         fp, fs = fit_points(offsets, e_p, e_s)
         cp, cs, fit = quadratic_fit_crossing(fit_o, fp, fs)
         out["fixed"][k_p] = {"pea": e_p, "sea": e_s, "fit_pea": cp, "fit_sea": cs, "fit_crossing": fit,
-                             "crossing": crossing_from_curves(offsets, e_p, e_s), "points": (fp, fs)}
+                             "crossing": compare_curves(offsets, e_p, e_s), "points": (fp, fs)}
     for freq in FIG4_FREQS:
         e_p, e_s = _rule_energies(base.pea, base.sea, freq, offsets, base.metric)
         fp, fs = fit_points(offsets, e_p, e_s)
         cp, cs, fit = quadratic_fit_crossing(fit_o, fp, fs)
         out["rules"][freq] = {"pea": e_p, "sea": e_s, "fit_pea": cp, "fit_sea": cs, "fit_crossing": fit,
-                              "crossing": crossing_from_curves(offsets, e_p, e_s), "points": (fp, fs)}
+                              "crossing": compare_curves(offsets, e_p, e_s), "points": (fp, fs)}
         progress(f"Fig. 4: optimal PEA and SEA over offsets at {freq:g} rad/s")
         opt = optimal_offsets(base, freq, s)
         fp, fs = fit_points(opt["offsets_deg"], opt["pea"], opt["sea"])
@@ -549,7 +491,7 @@ def threshold_against_frequency(base: Variant, s: Settings, progress) -> dict:
     target = paper("threshold_deg")
     offsets = _curve_offsets(s, s.curve_offset_step_deg)
     rule_freqs = _axis(4.0, 9.0, s.rule_threshold_freq_step)
-    rules = [crossing_from_curves(offsets, *_rule_energies(base.pea, base.sea, f, offsets, base.metric))
+    rules = [compare_curves(offsets, *_rule_energies(base.pea, base.sea, f, offsets, base.metric))
              for f in rule_freqs]
     progress(f"threshold against frequency: optimal designs at {len(s.threshold_freqs)} frequencies")
     optimal = [optimal_offsets(base, f, s)["crossing"] for f in s.threshold_freqs]
@@ -671,10 +613,10 @@ def sensitivity_study(problem: Problem, s: Settings, progress) -> dict:
         row = {"key": v.key, "label": v.label, "why": v.why}
         e_p, e_s = _natural_frequency_energies(v.pea, v.sea, offsets, k_p, k_s, v.metric)
         row["fixed_fit"] = quadratic_fit_crossing(fit_o, *fit_points(offsets, e_p, e_s))[2]
-        row["fixed_curve"] = crossing_from_curves(offsets, e_p, e_s)
+        row["fixed_curve"] = compare_curves(offsets, e_p, e_s)
         row["fixed_at_0"] = (float(e_p[0]), float(e_s[0]))
         for freq in FIG4_FREQS:
-            row[f"rules_{freq:g}"] = crossing_from_curves(
+            row[f"rules_{freq:g}"] = compare_curves(
                 offsets, *_rule_energies(v.pea, v.sea, freq, offsets, v.metric))
             if s.sensitivity_optimal or v.key in ("base",) + READINGS:  # the readings' are Fig. 4's (cached)
                 progress(f"sensitivity: {v.key}, optimal designs at {freq:g} rad/s")
@@ -750,9 +692,9 @@ def map_study(problem: Problem, s: Settings, progress) -> dict:
             "pea": values["pea"], "sea": values["sea"], "rigid": values["rigid"]}
 
 
-def map_boundary(m: dict) -> list[tuple[float, Crossing]]:
+def map_boundary(m: dict) -> list[tuple[float, Comparison]]:
     """Per map frequency, where optimal PEA and SEA cross over offset (the map's boundary)."""
-    return [(float(f), crossing_from_curves(m["offsets_deg"], m["pea"][:, j], m["sea"][:, j]))
+    return [(float(f), compare_curves(m["offsets_deg"], m["pea"][:, j], m["sea"][:, j]))
             for j, f in enumerate(m["freqs"])]
 
 
@@ -1134,7 +1076,7 @@ def to_json(rep: Reproduction) -> dict:
     # the other reading's row: what differs from the table's (the rest is the same row)
     rows = [{**clean_row(row), "other": clean_row(row.other, ("project", "value", "difference", "verdict", "reason"))
              if row.other else None} for row in rep.rows]
-    sens = [{"key": row["key"], **{k: c.threshold_deg for k, c in row.items() if isinstance(c, Crossing)}}
+    sens = [{"key": row["key"], **{k: c.threshold_deg for k, c in row.items() if isinstance(c, Comparison)}}
             for row in rep.results["sensitivity"]["rows"]]
     return {"mode": "quick" if rep.settings.quick else "full",
             "model": {"sea_reversal": TABLE_READING, "other": READINGS[1]}, "rows": rows, "sensitivity": sens,
@@ -1193,7 +1135,7 @@ def _verdict_counts(rows) -> dict:
     return counts
 
 
-def _map_text(c: Crossing) -> str:
+def _map_text(c: Comparison) -> str:
     """Where the PEA is better than the SEA at one map frequency."""
     return f"above {c.text()}" if c.regime == "crossing" else c.text().replace("none: ", "")
 
@@ -1433,7 +1375,7 @@ def markdown(rep: Reproduction) -> str:
     near = []
     for row in sens["rows"]:
         for key, value in row.items():
-            if isinstance(value, Crossing) and value.threshold_deg is not None \
+            if isinstance(value, Comparison) and value.threshold_deg is not None \
                     and abs(value.threshold_deg - paper("threshold_deg")) <= 5.0:
                 near.append(f"{row['label']}, {columns[key]}: {value.threshold_deg:.1f}°")
     L += [f"- Within 5° of 36° anywhere in the table: " + ("; ".join(near) or "none") + ".", ""]

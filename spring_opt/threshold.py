@@ -39,6 +39,89 @@ class Crossing:
 
 
 @dataclass(frozen=True)
+class Comparison:
+    """E_PEA against E_SEA over sampled offsets: every sign change of the difference, and whether the
+    PEA wins at the last offset compared (None: no offset could be compared)."""
+
+    crossings: tuple[Crossing, ...]
+    pea_at_top: bool | None
+
+    @property
+    def threshold_deg(self) -> float | None:
+        """The last crossing if the PEA is better above it, else None."""
+        last = self.crossings[-1] if self.crossings else None
+        return last.offset_deg if last is not None and last.pea_better_above else None
+
+    @property
+    def regime(self) -> str:
+        """"crossing" (the PEA better above the last crossing), "sea_everywhere" (the SEA better above
+        it, or throughout), "pea_everywhere", or "undefined" (nothing compared)."""
+        if self.crossings:
+            return "crossing" if self.crossings[-1].pea_better_above else "sea_everywhere"
+        if self.pea_at_top is None:
+            return "undefined"
+        return "pea_everywhere" if self.pea_at_top else "sea_everywhere"
+
+    def text(self) -> str:
+        if self.regime == "crossing":
+            extra = (f" (also {', '.join(f'{c.offset_deg:.1f}' for c in self.crossings[:-1])}°)"
+                     if len(self.crossings) > 1 else "")
+            return f"{self.threshold_deg:.1f}°{extra}"
+        return {"pea_everywhere": "none: PEA better throughout",
+                "sea_everywhere": "none: SEA better throughout"}.get(self.regime, self.regime)
+
+    def value_for_frequency_search(self, hi: float) -> float:
+        """0 where the PEA wins everywhere, ``hi`` where the SEA does: monotone surrogate in ω."""
+        if self.regime == "crossing":
+            return self.threshold_deg
+        return 0.0 if self.regime == "pea_everywhere" else hi
+
+
+def compare(offsets, diff, root=None) -> Comparison:
+    """The sign changes of ``diff`` = E_PEA − E_SEA sampled at ``offsets`` [deg], each located by
+    ``root(lo, hi)`` (e.g. Brent's method on the bracket) or, without it, by linear interpolation.
+    Pairs with a non-finite member are skipped; a zero on a sample counts where its neighbours differ
+    in sign. The one routine every threshold of the package goes through."""
+    offsets = np.asarray(offsets, float)
+    diff = np.asarray(diff, float)
+    crossings = []
+    for i in range(len(diff) - 1):
+        d0, d1 = diff[i], diff[i + 1]
+        if not (np.isfinite(d0) and np.isfinite(d1)):
+            continue
+        if d0 == 0.0 and i > 0 and diff[i - 1] * d1 < 0:  # a root on a scan point
+            crossings.append(Crossing(float(offsets[i]), bool(d1 < 0)))
+        elif d0 * d1 < 0:
+            lo, hi = offsets[i], offsets[i + 1]
+            at = root(lo, hi) if root is not None else lo - d0 * (hi - lo) / (d1 - d0)
+            crossings.append(Crossing(float(at), bool(d1 < 0)))
+    finite = diff[np.isfinite(diff)]
+    return Comparison(tuple(crossings), bool(finite[-1] < 0) if finite.size else None)
+
+
+def compare_curves(offsets, e_pea, e_sea, root=None) -> Comparison:
+    """``compare`` of two sampled curves."""
+    return compare(offsets, np.asarray(e_pea, float) - np.asarray(e_sea, float), root)
+
+
+def scan(energies, offsets, xtol: float) -> tuple[list, Comparison]:
+    """``energies(offset_deg)`` -> (E_PEA, E_SEA) (None where a design does not exist) at ``offsets``,
+    and their Comparison, every crossing refined by Brent's method to ``xtol`` [deg]."""
+    from scipy.optimize import brentq
+
+    pairs = [energies(float(o)) for o in offsets]
+    diff = np.array([np.nan if a is None or b is None else a - b for a, b in pairs])
+
+    def f(o):
+        a, b = energies(float(o))
+        if a is None or b is None:
+            raise SpringOptError(f"no design at offset {o:g} deg")  # not reached in a bracket
+        return a - b
+
+    return pairs, compare(offsets, diff, lambda lo, hi: brentq(f, lo, hi, xtol=xtol))
+
+
+@dataclass(frozen=True)
 class Threshold:
     """One answer (optimal designs or the paper's rules) over the offset range."""
 
@@ -78,9 +161,22 @@ class ThresholdStudy:
                 "rules": self.rules.to_dict(), "paper_threshold_deg": self.paper_deg}
 
 
+def optimal_energies(task, problem, objective: str = "energy_elec", bounds=None,
+                     sea_problem=None) -> tuple[float, float]:
+    """(E_PEA, E_SEA) of the optimal designs (``design.design``) for one task; the SEA on
+    ``sea_problem`` where it is another problem (an assumption changed for the SEA alone)."""
+    from .design import design
+
+    if sea_problem is None or sea_problem == problem:
+        study = design(task, problem, ("pea", "sea"), objective, bounds)
+        return float(study.designs["pea"].fun), float(study.designs["sea"].fun)
+    return (float(design(task, problem, ("pea",), objective, bounds).designs["pea"].fun),
+            float(design(task, sea_problem, ("sea",), objective, bounds).designs["sea"].fun))
+
+
 def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: float, bounds):
     """offset [deg] -> (E_PEA, E_SEA) of the optimal designs or of the paper's rules (None: no rule)."""
-    from .design import design, tuning_rule_designs
+    from .design import tuning_rule_designs
     from .model import evaluate
     from .trajectory import Trajectory
 
@@ -91,8 +187,7 @@ def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: fl
         if offset_deg not in cache:
             task = Trajectory.sinusoid(math.radians(offset_deg), math.radians(amplitude_deg), freq)
             if kind == "optimal":
-                study = design(task, problem, ("pea", "sea"), objective, bounds)
-                cache[offset_deg] = (study.designs["pea"].fun, study.designs["sea"].fun)
+                cache[offset_deg] = optimal_energies(task, problem, objective, bounds)
             else:
                 rules = tuning_rule_designs(task, problem)
                 cache[offset_deg] = tuple(None if rules[t] is None else
@@ -104,29 +199,11 @@ def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: fl
 
 
 def _solve(kind: str, energies, lo: float, hi: float, step: float, xtol: float) -> Threshold:
-    from scipy.optimize import brentq
-
     n = max(7, int(math.ceil((hi - lo) / step)) + 1)
     offsets = np.linspace(lo, hi, n)
-    pairs = [energies(float(o)) for o in offsets]
+    pairs, comparison = scan(energies, offsets, xtol)
+    crossings = list(comparison.crossings)
     diff = np.array([np.nan if a is None or b is None else a - b for a, b in pairs])
-
-    def f(o):
-        a, b = energies(float(o))
-        if a is None or b is None:
-            raise SpringOptError(f"no {kind} design at offset {o:g} deg")  # not reached in a bracket
-        return a - b
-
-    crossings = []
-    for i in range(n - 1):
-        d0, d1 = diff[i], diff[i + 1]
-        if not (np.isfinite(d0) and np.isfinite(d1)):
-            continue
-        if d0 == 0.0 and i > 0 and diff[i - 1] * d1 < 0:  # a root on a scan point
-            crossings.append(Crossing(float(offsets[i]), bool(d1 < 0)))
-        elif d0 * d1 < 0:
-            root = brentq(f, offsets[i], offsets[i + 1], xtol=xtol)
-            crossings.append(Crossing(float(root), bool(d1 < 0)))
     finite = diff[np.isfinite(diff)]
     label = "optimal PEA and SEA" if kind == "optimal" else "PEA and SEA tuned by the paper's rules"
     undefined = ""

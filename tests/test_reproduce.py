@@ -17,6 +17,7 @@ import spring_opt as so
 from spring_opt import natural
 from spring_opt import reproduce as rp
 from spring_opt.cli import cli
+from spring_opt.threshold import Crossing, compare, compare_curves
 
 REPORTS = Path(__file__).resolve().parent.parent / "reports"
 AMP = math.radians(rp.paper("amplitude_deg"))
@@ -144,12 +145,27 @@ def test_model_sea_minimum_below_pea_minimum_as_in_the_experiment(problem):
 
 def test_crossing_of_known_curves():
     o = np.linspace(0, 90, 91)
-    c = rp.crossing_from_curves(o, 1.0 + 0 * o, 0.2 + 0.02 * o)       # SEA line crosses at 40°
+    c = compare_curves(o, 1.0 + 0 * o, 0.2 + 0.02 * o)       # SEA line crosses at 40°
     assert c.regime == "crossing" and c.threshold_deg == pytest.approx(40.0)
-    assert rp.crossing_from_curves(o, 0 * o, 1 + 0 * o).regime == "pea_everywhere"
-    assert rp.crossing_from_curves(o, 1 + 0 * o, 0 * o).regime == "sea_everywhere"
+    assert compare_curves(o, 0 * o, 1 + 0 * o).regime == "pea_everywhere"
+    assert compare_curves(o, 1 + 0 * o, 0 * o).regime == "sea_everywhere"
     _, _, fit = rp.quadratic_fit_crossing([0, 15, 30, 45], [1, 1, 1, 1], [0.1 + 5e-4 * x * x for x in (0, 15, 30, 45)])
     assert fit.threshold_deg == pytest.approx(math.sqrt(0.9 / 5e-4), rel=1e-6)
+
+
+def test_compare_skips_undefined_pairs_and_counts_a_root_on_a_sample():
+    """threshold.compare, the one sign-change routine: a zero on a sample is a crossing where its
+    neighbours differ in sign, a pair with a NaN (no rule design there) is skipped."""
+    o = np.arange(6.0)
+    c = compare(o, [1.0, 0.0, -1.0, np.nan, -2.0, -3.0])
+    assert c.crossings == (Crossing(1.0, True),) and c.pea_at_top
+    assert (c.regime, c.threshold_deg, c.text()) == ("crossing", 1.0, "1.0°")
+    c = compare(o, [1.0, -1.0, -1.0, 1.0, 1.0, -1.0])  # three crossings, the last with the PEA better above
+    assert [x.offset_deg for x in c.crossings] == [0.5, 2.5, 4.5] and c.text() == "4.5° (also 0.5, 2.5°)"
+    c = compare(o, [-1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # the SEA better above the only crossing
+    assert (c.regime, c.threshold_deg, c.value_for_frequency_search(90.0)) == ("sea_everywhere", None, 90.0)
+    assert compare(o, [-1.0] * 6).value_for_frequency_search(90.0) == 0.0
+    assert compare(o, [np.nan] * 6).regime == "undefined"
 
 
 @pytest.mark.parametrize("reading", rp.READINGS)
@@ -160,7 +176,7 @@ def test_paper_procedure_sea_better_at_low_offsets_pea_at_high(problem, reading)
     offsets = np.linspace(0, 90, 181)
     e_p, e_s = rp._natural_frequency_energies(problem, problem, offsets, 6.0, K_S, "energy_elec_J")
     assert e_s[0] < e_p[0] and e_p[-1] < e_s[-1]
-    c = rp.crossing_from_curves(offsets, e_p, e_s)
+    c = compare_curves(offsets, e_p, e_s)
     assert c.regime == "crossing" and len(c.crossings) == 1
 
 
