@@ -1064,7 +1064,7 @@ def _print_selection(selection, fit, csv_file, plot_file) -> None:
         click.echo(f"Plot written to {plot_file}")
 
 
-# --- reproduce (issue 5): self-contained -----------------------------------------------------------------
+# --- reproduce: a thin shell over spring_opt.paper -------------------------------------------------------
 
 @cli.command()
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
@@ -1076,7 +1076,7 @@ def reproduce(out_dir, quick, problem):
     every number the paper reports beside this model's, with a verdict each (progress on stderr).
     Everything with an SEA is computed in both readings of the link reversals, whatever
     --sea-reversal says: the table in paper, quasi_static beside it (docs/model.md)."""
-    from .reproduce import run
+    from .paper import run
 
     with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
         warnings.simplefilter("ignore", RuntimeWarning)
