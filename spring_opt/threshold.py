@@ -5,6 +5,10 @@ system resonance, eq. 5, with the eq. (7) angle; SEA at antiresonance, eq. 12). 
 the difference d(θ_o) = E_PEA(θ_o) − E_SEA(θ_o): a scan over the offset range brackets the sign
 changes, and Brent's method (scipy.optimize.brentq) finds each root to ``xtol``. The paper reports
 PEA better above about 36° (its Fig. 5 experiment); the tool prints its answers beside that number.
+
+``compare`` is the one sign-change routine (a ``Comparison`` of ``Crossing``s): ``pea_sea_threshold``
+uses it through ``scan``, and so does the paper reproduction (spring_opt.paper), on its own offsets
+and on sampled curves.
 """
 
 from __future__ import annotations
