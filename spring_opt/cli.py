@@ -1196,7 +1196,7 @@ def _print_selection(selection, fit) -> None:
                f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
 
 
-# --- reproduce (issue 5): self-contained -----------------------------------------------------------------
+# --- reproduce: a thin shell over spring_opt.paper -------------------------------------------------------
 
 @cli.command(short_help="The paper's Figs. 2-7 and numbers, as a report.")
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
@@ -1210,7 +1210,7 @@ def reproduce(out_dir, quick, problem):
     Everything with an SEA is computed in both readings of the link reversals, whatever
     --sea-reversal says: the table in paper, quasi_static beside it (docs/model.md)."""
     from .outputs import check_folder, writing
-    from .reproduce import run
+    from .paper import run
 
     check_folder("--out", out_dir)
     with warnings.catch_warnings(), solver_output_to_stderr(), writing("--out", out_dir):

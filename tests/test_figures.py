@@ -10,6 +10,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt import plots
+from spring_opt.paper import figures
 from spring_opt.design import Bounds, design
 from spring_opt.sweep import TopologyMap
 
@@ -98,10 +99,10 @@ def synthetic_offsets_data():
 
 def test_fig4_legends_are_readable(tmp_path):
     by_reading = {"quasi_static": synthetic_offsets_data(), "paper": synthetic_offsets_data()}
-    fig = plots.fig4_figure(by_reading, 36.0)
+    fig = figures.fig4_figure(by_reading, 36.0)
     sizes = [t.get_fontsize() for ax in fig.axes for t in ax.get_legend().get_texts()]
     matplotlib.pyplot.close(fig)
-    assert len(sizes) > 20 and min(sizes) >= plots.WIDE_LEGEND_FONTSIZE >= 10
-    path = plots.fig4_offsets(by_reading, tmp_path / "fig4.png", 36.0)
+    assert len(sizes) > 20 and min(sizes) >= figures.WIDE_LEGEND_FONTSIZE >= 10
+    path = figures.fig4_offsets(by_reading, tmp_path / "fig4.png", 36.0)
     width, height = matplotlib.image.imread(path).shape[1::-1]
     assert height >= 1600 and width >= 2500  # 150 dpi: the 10-point legends are ~21 px high
