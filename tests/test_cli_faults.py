@@ -223,10 +223,17 @@ def unwritable_paths(tmp_path, name):
     [*DESIGN, "--topology", "rigid"],
     ["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7"],
     [*SIMULATE_SEA, "--periods", "1"],
-], ids=["design", "sensitivity", "simulate"])
+    ["select", "--offset", "30", "--freq", "6"],
+], ids=["design", "sensitivity", "simulate", "select"])
 def test_plot_path_checked_before_computing(command, where, tmp_path):
     path = unwritable_paths(tmp_path, "x.png")[where]
     assert_refused(run([*command, "--plot", path]), f"--plot {path}")
+
+
+@pytest.mark.parametrize("where", ["proc", "folder", "below-a-file"])
+def test_csv_path_checked_before_computing(where, tmp_path):
+    path = unwritable_paths(tmp_path, "x.csv")[where]
+    assert_refused(run(["select", "--offset", "30", "--freq", "6", "--csv", path]), f"--csv {path}")
 
 
 @pytest.mark.parametrize("where", ["proc", "below-a-file"])
