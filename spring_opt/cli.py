@@ -839,6 +839,13 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     freq_drifts = parse_range(freq_drift_text, "--freq-drift") / 100.0
     offset_drifts = parse_range(offset_drift_text, "--offset-drift")
     _check_drifts(task, freq_drift_text, freq_drifts, offset_drift_text, offset_drifts)
+    cells, cuts = freq_drifts.size * offset_drifts.size, freq_drifts.size + offset_drifts.size
+    if cells > inputs.SENSITIVITY_CELLS:
+        raise SpringOptError(f"--freq-drift × --offset-drift make {cells} drifted tasks, more than "
+                             f"{inputs.SENSITIVITY_CELLS} (docs/inputs.md): use larger steps")
+    if reoptimise and cuts > inputs.REOPTIMISED_TASKS:
+        raise SpringOptError(f"--reoptimise over {cuts} drifted tasks, more than {inputs.REOPTIMISED_TASKS} "
+                             f"(docs/inputs.md): use larger --freq-drift and --offset-drift steps")
     offset_drifts = np.radians(offset_drifts)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
         warnings.simplefilter("ignore", RuntimeWarning)  # a failed re-optimisation shows in its values

@@ -58,6 +58,10 @@ GAINS_BANDWIDTH = Accepted("the gains bandwidth", 0.01, 1000.0, "rad/s")
 SIMULATED_PERIODS = 1000
 #: Controller steps of a whole sampled simulation (about 50 s at 20 000 steps per second).
 SIMULATED_STEPS = 1_000_000
+#: Drifted tasks of one sensitivity map (about 90 s at 2700 evaluations per second).
+SENSITIVITY_CELLS = 250_000
+#: Tasks re-optimised by sensitivity --reoptimise (the two cuts; about a second per 25 for the SEA).
+REOPTIMISED_TASKS = 500
 #: Cells of a map that run without --yes.
 MAP_CELLS = 200_000
 

@@ -109,6 +109,11 @@ OUT_OF_RANGE = {
     "sensitivity-offset-drift": (["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "170",
                                   "--freq", "7", "--offset-drift", "0:20:10"], ["--offset-drift", "190 deg"]),
     "offset-nan": ([*SEA, "--offset", "nan", "--freq", "7"], ["--offset nan"]),
+    "sensitivity-cells": (["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7",
+                           "--freq-drift", "-30:30:0.01", "--offset-drift", "-15:15:0.5"],
+                          ["366061 drifted tasks", "more than 250000"]),
+    "sensitivity-reoptimise": (["sensitivity", "--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7",
+                                "--freq-drift", "-30:30:0.1", "--reoptimise"], ["--reoptimise over 614"]),
 }
 
 
