@@ -1096,7 +1096,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
     from .selection import select
-    from .sweep import default_workers
+    from .sweep import Progress, default_workers
 
     task = _need_task(task)
     for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
@@ -1114,15 +1114,20 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     if scheduler is not None:
         from .sweep import scheduler_address
         scheduler_address(scheduler)
-    interactive = sys.stderr.isatty() and not as_json
+    bar = Progress(0, sys.stderr.isatty(), unit="steps")  # pairs screened × topologies, then designs
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done)
+
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
         warnings.simplefilter("ignore", RuntimeWarning)
         selection = select(task, catalogue, _parse_topologies(topology_text), objective, supply_V=supply_V,
                            top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
                            max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
                            show_infeasible=show_infeasible, workers=workers or default_workers(),
-                           scheduler=scheduler,
-                           progress=(lambda message: click.echo(f"  {message}", err=True)) if interactive else None)
+                           scheduler=scheduler, progress=progress)
+    bar.close()
     if as_json:
         _print_json(_task_json(selection.to_dict(), fit))
     else:

@@ -49,6 +49,8 @@ SEA_LOCAL_POINTS = 9
 SEA_LOCAL_DEX = 0.25
 SEA_ZOOM_POINTS = 7
 PEA_NEWTON_STEPS = 5
+#: Pairs per screening job at most (more jobs than workers, so that progress shows as they finish).
+SCREEN_CHUNK = 1000
 #: Samples per period of the screening: half the exact model's (its energies converge as 1/N², so they
 #: are within ~3e-4 of the exact ones; the full designs use the exact model).
 SCREEN_MIN_SAMPLES = 128
@@ -417,7 +419,8 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     ``load``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
     load problem's); ``top``: how many feasible entries to rank; ``prune=False``: screen every pair
     (the exhaustive reference of the pruning); ``workers`` local processes or a Dask ``scheduler``
-    share the screening. ``progress(message)`` is told what is happening.
+    share the screening. ``progress(done, total)`` is told how far it is: the screening counts
+    pairs × topologies (a pruned or prefiltered pair counts as done), then each full design one.
     """
     t0 = time.perf_counter()
     bounds = bounds or Bounds()
@@ -434,7 +437,8 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
         if topology not in ("pea", "sea", "rigid"):
             raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")
     problem = load if supply_V is None else load.replace(U_supply_V=supply_V)
-    say = progress or (lambda message: None)
+    tick = _Ticker(progress, len(topologies) * len(_filtered_pairs(catalogue, max_mass_kg, max_price, family))
+                   + top + EXTRA_CANDIDATES + 1)
 
     pairs = [catalogue.pair(i) for i in _filtered_pairs(catalogue, max_mass_kg, max_price, family)]
     counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
@@ -442,7 +446,7 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     executor, slots, client = _executor(workers, scheduler)
     try:
         screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
-                                                    top, prune, max_winding_temp_C, ambient_C, executor, slots, say)
+                                                    top, prune, max_winding_temp_C, ambient_C, executor, slots, tick)
     finally:
         _stop(executor)
         if client is not None:
@@ -450,7 +454,7 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     counts |= screen_counts
     t_screened = time.perf_counter()
     rated = _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top,
-                               max_winding_temp_C, ambient_C, say)
+                               max_winding_temp_C, ambient_C, tick)
     counts |= {"screen_s": t_screened - t0, "design_s": time.perf_counter() - t_screened}
     feasible = [r for r in rated if r.feasible]
     ranked = feasible[:top] + ([r for r in rated if not r.feasible] if show_infeasible else [])
@@ -485,7 +489,7 @@ def _stop(executor) -> None:
 
 
 def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs, top, prune, max_winding_temp_C,
-                      ambient_C, executor, slots, say) -> tuple[list, dict]:
+                      ambient_C, executor, slots, tick) -> tuple[list, dict]:
     """Screened candidates [(value, topology, pair index, variables, surely feasible)] and counts: rigid
     first (cheap, and its values set the first cutoff), then the PEA, then the SEA, each pruned by the
     lower bound against the best values screened before it."""
@@ -507,18 +511,19 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
             survivors = [j for j, b in zip(keep, bound) if b <= cutoff]
             pruned += len(keep) - len(survivors)
             keep = survivors
+        tick(len(pairs) - len(keep))
         if not keep:
             continue
-        say(f"screening {len(keep)} pairs for {topology}")
         start = None if topology == "rigid" else optimise_topology(
             task, topology, problem, objective, bounds).design.model_variables()
-        chunks = np.array_split(np.array(keep), min(len(keep), slots))
+        chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
                                    [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
         for chunk, future in zip(chunks, futures):
             values, variables, surely = future.result()
             screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
-                         for k, (j, v) in enumerate(zip(chunk, values))]
+                         for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
+            tick(len(chunk))
         evaluated += len(keep)
     return screened, {"pairs_evaluated": evaluated, "pairs_prefiltered": prefiltered, "pairs_pruned": pruned}
 
@@ -550,7 +555,7 @@ def _cutoff(screened: list, count: int) -> float:
 
 
 def _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top, max_winding_temp_C,
-                       ambient_C, say) -> list:
+                       ambient_C, tick) -> list:
     """Design and rate the best screened candidates, best first, until ``top`` feasible ones (and the best
     rigid one) are found; each topology's design starts from its screened point too."""
     order = sorted(screened, key=lambda s: s[0])
@@ -564,14 +569,30 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
             break
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
-        say(f"designing {topology} on {motor.part} + {gear.part}")
         result = optimise_topology(task, topology, pair, objective, bounds, limits=limits,
                                    starts=None if topology == "rigid" else [variables])
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
         rated.append(entry)
+        tick(1)
         if entry.feasible:
             feasible += 1
             rigid_found = rigid_found or topology == "rigid"
     rated.sort(key=lambda r: r.result.fun)
+    tick.finish()
     return rated
+
+
+class _Ticker:
+    """Counts what is done and tells ``progress(done, total)`` (None: nobody listens)."""
+
+    def __init__(self, progress, total: int):
+        self.progress, self.total, self.done = progress, total, 0
+
+    def __call__(self, count: int) -> None:
+        self.done = min(self.done + count, self.total)
+        if self.progress is not None:
+            self.progress(self.done, self.total)
+
+    def finish(self) -> None:
+        self(self.total - self.done)

@@ -456,8 +456,8 @@ class Progress:
     counts from the first finished cell (worker start-up and NLP builds are not a per-cell cost)."""
 
     def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2,
-                 estimate_after: int | None = None):
-        self.total, self.enabled, self.stream = total, enabled, stream or sys.stderr
+                 estimate_after: int | None = None, unit: str = "cells"):
+        self.total, self.enabled, self.stream, self.unit = total, enabled, stream or sys.stderr, unit
         self.every_s, self.last, self.done = every_s, 0.0, 0
         self.first = None  # (time, cells) at the first finished cell
         self.estimate_after = estimate_after  # cells after which one estimate line is written (None: never)
@@ -469,7 +469,7 @@ class Progress:
         self.done = done
         if self.estimate_after is not None and done >= self.estimate_after and self._rate(now) > 0:
             rate, self.estimate_after = self._rate(now), None
-            self.stream.write(f"\r  estimate: {self.total} cells at {rate:.3g} cells/s (from the first "
+            self.stream.write(f"\r  estimate: {self.total} {self.unit} at {rate:.3g} {self.unit}/s (from the first "
                               f"{done}): {_duration(self.total / rate)} in all, "
                               f"{_duration((self.total - done) / rate)} left\n")
             self.stream.flush()
@@ -481,7 +481,7 @@ class Progress:
         width = 24
         filled = int(width * done / self.total) if self.total else width
         bar = "#" * filled + "." * (width - filled)
-        self.stream.write(f"\r  {done}/{self.total} cells  [{bar}]  {rate:.2f} cells/s  "
+        self.stream.write(f"\r  {done}/{self.total} {self.unit}  [{bar}]  {rate:.2f} {self.unit}/s  "
                           f"{_duration(left)} left ")
         self.stream.flush()
 
