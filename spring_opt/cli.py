@@ -16,7 +16,7 @@ import numpy as np
 
 from . import inputs
 from .errors import SpringOptError
-from .model import evaluate as evaluate_design
+from .model import evaluate
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
@@ -273,19 +273,19 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 
 # --- evaluate ----------------------------------------------------------------------------------------
 
-@cli.command(short_help="Energy, current and voltage per period of one design.")
+@cli.command("evaluate", short_help="Energy, current and voltage per period of one design.")
 @_design_options
 @_task_options
 @_problem_option
 @_json_option
-def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
+def evaluate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
     """Energy, power, current and voltage per period of one design on a task (a sinusoid or a periodic
     trajectory)."""
     task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     with solver_output_to_stderr():
-        result = evaluate_design(design, task, problem)
+        result = evaluate(design, task, problem)
     if not all(v is None or math.isfinite(v) for v in result.metrics.values()):
         raise SpringOptError("the result holds a number that is not finite; nothing printed "
                              "(please report the command line)")
@@ -328,7 +328,7 @@ def _metric_rows(metrics: dict) -> list:
 
 # --- natural -----------------------------------------------------------------------------------------
 
-@cli.command(short_help="Resonances and tuning stiffnesses, eqs. (5)-(12).")
+@cli.command("natural", short_help="Resonances and tuning stiffnesses, eqs. (5)-(12).")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float,
               help="No-load angle θ_nl [deg], shown beside the eq. (7) angle for the offset.")
@@ -338,7 +338,7 @@ def _metric_rows(metrics: dict) -> list:
               help="Also give the stiffnesses that put each resonance at this frequency [rad/s].")
 @_problem_option
 @_json_option
-def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
+def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
     """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
     offset = _radians(offset_deg)
     if not math.isfinite(offset):
@@ -498,7 +498,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     _print_best(study, metric, "Best over the set", "per period on average", "on every task")
 
 
-@cli.command(short_help="The optimal spring per topology for a task; the winner.")
+@cli.command("design", short_help="The optimal spring per topology for a task; the winner.")
 @_task_options
 @click.option("--topology", "topology_text", default="all", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
@@ -520,11 +520,11 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
-def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
+def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
            gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
-    from .design import Bounds, design as run_design  # the optimiser loads only when asked for
+    from .design import Bounds, design  # the optimiser loads only when asked for
 
     if tasks_file is not None and task is not None:
         raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
@@ -553,7 +553,7 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
-        study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
+        study = design(task, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(_task_json(_study_json(study), fit))
     else:
@@ -766,7 +766,7 @@ def _print_map_summary(tmap, out_dir) -> None:
     click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
 
 
-@cli.command(short_help="The offset above which a PEA beats an SEA.")
+@cli.command("threshold", short_help="The offset above which a PEA beats an SEA.")
 @click.option("--freq", "freq_rad_s", type=float, required=True, help="Frequency ω [rad/s] (not Hz).")
 @click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
               help="Amplitude θ_a [deg].")
@@ -776,7 +776,7 @@ def _print_map_summary(tmap, out_dir) -> None:
               help="What is compared (and what the optimal designs minimise).")
 @_problem_option
 @_json_option
-def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
+def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
     """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
     paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
     paper's 36°."""
@@ -804,7 +804,7 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
 
 # --- sensitivity (issue 7): self-contained ----------------------------------------------------------
 
-@cli.command(short_help="A design's energy as frequency and offset drift.")
+@cli.command("sensitivity", short_help="A design's energy as frequency and offset drift.")
 @click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
@@ -823,7 +823,7 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
-def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
+def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
                 reoptimise, objective, problem, as_json, plot_file):
     """Off-design sensitivity: a fixed design's energy when the task's frequency and offset drift
     around the design point, as a table (the two cuts), a map and the +10 % band."""
@@ -850,9 +850,9 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
         warnings.simplefilter("ignore", RuntimeWarning)  # a failed re-optimisation shows in its values
         if optimal:
-            from .design import design as run_design
+            from .design import design as optimal_design
 
-            design = run_design(task, problem, (topology,), objective).designs[topology].design
+            design = optimal_design(task, problem, (topology,), objective).designs[topology].design
         else:
             _check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
@@ -888,7 +888,7 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
                   "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
 
 
-@cli.command(short_help="Closed loop under the paper's controllers, eqs. (16)-(18).")
+@cli.command("simulate", short_help="Closed loop under the paper's controllers, eqs. (16)-(18).")
 @_design_options
 @_task_options
 @_problem_option
@@ -912,12 +912,12 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
-def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
+def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
              no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
-    from .simulate import Sensors, simulate as run_simulation
+    from .simulate import Sensors, simulate
 
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
@@ -951,7 +951,7 @@ def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
                 click.echo(f"Plot written to {plot_file}")
         return
     with solver_output_to_stderr(), still_running("simulate"):
-        sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
+        sim = simulate(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                              startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
     if as_json:
         _print_json(_task_json(sim.to_dict(), fit))
@@ -1210,13 +1210,13 @@ def _print_selection(selection, fit) -> None:
 
 # --- reproduce: a thin shell over spring_opt.paper -------------------------------------------------------
 
-@cli.command(short_help="The paper's Figs. 2-7 and numbers, as a report.")
+@cli.command("reproduce", short_help="The paper's Figs. 2-7 and numbers, as a report.")
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
               help="Folder for reproduction.md, reproduction.json and the figures, relative to the current "
                    "directory (created if missing): run from a checkout's root to regenerate its reports/.")
 @click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
 @_problem_option
-def reproduce(out_dir, quick, problem):
+def reproduce_command(out_dir, quick, problem):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
     every number the paper reports beside this model's, with a verdict each (progress on stderr).
     Everything with an SEA is computed in both readings of the link reversals, whatever

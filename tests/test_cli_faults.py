@@ -560,12 +560,12 @@ def test_a_non_finite_result_is_refused_not_printed(as_json, monkeypatch):
     # the accepted ranges keep the model finite; should it still give a NaN, nothing is printed
     import spring_opt.cli
 
-    real = spring_opt.cli.evaluate_design
+    real = spring_opt.cli.evaluate
 
     def with_a_nan(design, task, problem):
         result = real(design, task, problem)
         result.metrics["current_rms_A"] = float("nan")
         return result
 
-    monkeypatch.setattr(spring_opt.cli, "evaluate_design", with_a_nan)
+    monkeypatch.setattr(spring_opt.cli, "evaluate", with_a_nan)
     assert_refused(run([*SEA, "--offset", "0", "--freq", "7", *(["--json"] if as_json else [])]), "not finite")
