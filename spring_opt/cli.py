@@ -8,6 +8,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import sys
 import warnings
 
@@ -66,6 +67,9 @@ def cli():
 
 
 def main():
+    # figures go to files: matplotlib's file backend, chosen here and not by the library (a notebook
+    # that imports spring_opt keeps its own); the variable costs nothing until matplotlib is imported
+    os.environ.setdefault("MPLBACKEND", "Agg")
     cli(prog_name="spring-opt")
 
 

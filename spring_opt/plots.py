@@ -1,21 +1,19 @@
-"""Figures. The only module that imports matplotlib; computing stays elsewhere.
+"""Figures: computing stays elsewhere (the paper's own figures are in paper/figures.py).
 
-Each plot function takes ``ax=None`` (or writes a file) and returns what it drew.
+Each plot function takes ``ax=None`` (or writes a file) and returns what it drew. The backend is the
+caller's: a notebook keeps its own, and the command line chooses the file backend (cli.main).
 """
 
 from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .metrics import METRIC_NAMES  # noqa: E402
-from .model import exact_samples, period_functions  # noqa: E402
-from .objectives import OBJECTIVES  # noqa: E402
+from .metrics import METRIC_NAMES
+from .model import exact_samples, period_functions
+from .objectives import OBJECTIVES
 
 
 #: Axis and colour-bar labels of the objective metrics.

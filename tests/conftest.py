@@ -1,6 +1,10 @@
 """Shared fixtures: the built-in default problem and a loss-free variant of it."""
 
+import os
+
 import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # figures to files, as the command line draws them
 
 import spring_opt as so
 
