@@ -8,18 +8,21 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import sys
 import warnings
 
 import click
 import numpy as np
 
+from . import inputs
 from .errors import SpringOptError
-from .model import evaluate as evaluate_design
+from .model import evaluate
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
 from .problem import SEA_REVERSALS, load_problem
+from .streams import solver_output_to_stderr, still_running
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
@@ -31,7 +34,9 @@ class _OneLineErrors(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings():
+                warnings.showwarning = _one_line_warning
+                rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click.exceptions.Abort:
             click.echo("error: interrupted", err=True)
             sys.exit(130)
@@ -50,6 +55,11 @@ class _OneLineErrors(click.Group):
         return rv
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr: ``warning: ...``."""
+    click.echo(f"warning: {' '.join(str(message).split())}", err=True)
+
+
 @click.group(cls=_OneLineErrors)
 @click.version_option(package_name="spring_opt")
 def cli():
@@ -57,6 +67,9 @@ def cli():
 
 
 def main():
+    # figures go to files: matplotlib's file backend, chosen here and not by the library (a notebook
+    # that imports spring_opt keeps its own); the variable costs nothing until matplotlib is imported
+    os.environ.setdefault("MPLBACKEND", "Agg")
     cli(prog_name="spring-opt")
 
 
@@ -102,6 +115,7 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
             raise SpringOptError(f"a sinusoidal task needs {'--offset' if offset_deg is None else '--freq'} "
                                  "(or give --trajectory FILE)")
         amplitude = 15.0 if amplitude_deg is None else amplitude_deg
+        inputs.check_task(offset_deg, freq_rad_s, amplitude)
         return Trajectory.sinusoid(_radians(offset_deg), _radians(amplitude), freq_rad_s), None
     for flag, value in (("--offset", offset_deg), ("--freq", freq_rad_s), ("--amplitude", amplitude_deg)):
         if value is not None:
@@ -109,7 +123,15 @@ def _task(offset_deg, freq_rad_s, amplitude_deg, trajectory_file, period_s, harm
     from .trajectory_fit import load_trajectory_file
 
     fit = load_trajectory_file(trajectory_file, period_s, harmonics)
+    _check_shape(f"--trajectory {trajectory_file}:", fit.trajectory)
     return fit.trajectory, fit
+
+
+def _check_shape(where: str, task: Trajectory) -> None:
+    """A periodic task's frequency, mean and half range, each in its accepted range."""
+    inputs.FREQ.check(f"{where} its frequency", task.freq_rad_s)
+    inputs.OFFSET.check(f"{where} its mean", math.degrees(task.mean_rad))
+    inputs.AMPLITUDE.check(f"{where} its half range", math.degrees(task.amplitude_rad))
 
 
 def _need_task(task):
@@ -212,10 +234,11 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
 
 
 def _check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
-    """--kp, --ks, --theta-nl, where given, must be finite."""
+    """--kp, --ks, --theta-nl, where given, must be finite and in their accepted ranges."""
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
         if value is not None and not math.isfinite(value):
             raise SpringOptError(f"{name} must be finite, got {value}")
+    inputs.check_springs(k_p, k_s, theta_nl_deg)
 
 
 def _json_option(f):
@@ -227,7 +250,12 @@ def _radians(value_deg):
 
 
 def _print_json(obj) -> None:
-    click.echo(json.dumps(obj, allow_nan=False))
+    try:
+        text = json.dumps(obj, allow_nan=False)
+    except ValueError:  # a NaN or infinity: the accepted ranges (docs/inputs.md) should prevent it
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)") from None
+    click.echo(text)
 
 
 def _format(value, digits=4) -> str:
@@ -249,17 +277,22 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
 
 # --- evaluate ----------------------------------------------------------------------------------------
 
-@cli.command()
+@cli.command("evaluate", short_help="Energy, current and voltage per period of one design.")
 @_design_options
 @_task_options
 @_problem_option
 @_json_option
-def evaluate(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
+def evaluate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_json):
     """Energy, power, current and voltage per period of one design on a task (a sinusoid or a periodic
     trajectory)."""
     task = _need_task(task)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
-    result = evaluate_design(design, task, problem)
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
+    with solver_output_to_stderr():
+        result = evaluate(design, task, problem)
+    if not all(v is None or math.isfinite(v) for v in result.metrics.values()):
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)")
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
         return
@@ -299,7 +332,7 @@ def _metric_rows(metrics: dict) -> list:
 
 # --- natural -----------------------------------------------------------------------------------------
 
-@cli.command()
+@cli.command("natural", short_help="Resonances and tuning stiffnesses, eqs. (5)-(12).")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float,
               help="No-load angle θ_nl [deg], shown beside the eq. (7) angle for the offset.")
@@ -309,7 +342,7 @@ def _metric_rows(metrics: dict) -> list:
               help="Also give the stiffnesses that put each resonance at this frequency [rad/s].")
 @_problem_option
 @_json_option
-def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
+def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
     """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
     offset = _radians(offset_deg)
     if not math.isfinite(offset):
@@ -318,6 +351,8 @@ def natural(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_json):
         raise SpringOptError("theta_nl must be finite")
     if freq_rad_s is not None and not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
         raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
+    inputs.check_task(offset_deg, freq_rad_s)
+    _check_finite_springs(k_p, k_s, theta_nl_deg)
     nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
     out = {"problem": problem.name, "model": problem.model_dict(), "offset_deg": offset_deg, "natural": nat.to_dict()}
     if theta_nl_deg is not None:
@@ -424,7 +459,11 @@ def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> Non
     d = study.designs[best]
     others = [o for o in study.designs.values() if o.topology != best and o.feasible]
     runner = min(others, key=lambda o: o.fun) if others else None
-    margin = f", {runner.fun / d.fun:.2f}x less than {runner.topology.upper()}" if runner and d.fun > 0 else ""
+    margin = ""
+    if runner and d.fun > 0:
+        ratio = runner.fun / d.fun
+        margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
+                  else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
     click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
                f"{metric.rsplit('_', 1)[1]} {per}{margin}.")
 
@@ -435,8 +474,10 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     from .taskset_design import design_task_set
 
     task_set = load_task_set(tasks_file)
-    with warnings.catch_warnings():  # a failed solve shows in the status column
-        warnings.simplefilter("ignore", RuntimeWarning)
+    for name, task in zip(task_set.names, task_set.tasks):
+        _check_shape(f"--tasks {tasks_file}: task '{name}':", task)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
         study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(study.to_dict())
@@ -461,7 +502,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     _print_best(study, metric, "Best over the set", "per period on average", "on every task")
 
 
-@cli.command()
+@cli.command("design", short_help="The optimal spring per topology for a task; the winner.")
 @_task_options
 @click.option("--topology", "topology_text", default="all", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
@@ -472,6 +513,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
 @click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
 @click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
+@click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
 @click.option("--gear-range", metavar="LO:HI",
               help="Optimise the gear ratio n (motor turns per link turn) within LO:HI too "
                    "[default: the problem's n, fixed].")
@@ -482,11 +524,11 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
-def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, gear_range,
-           tasks_file, problem, as_json, plot_file, **limit_values):
+def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
+           gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
-    from .design import Bounds, design as run_design  # the optimiser loads only when asked for
+    from .design import Bounds, design  # the optimiser loads only when asked for
 
     if tasks_file is not None and task is not None:
         raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
@@ -498,10 +540,14 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     if gear is not None and gear[0] <= 0:
         raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
     bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
-                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s, gear_ratio=gear)
+                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s,
+                    theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
+    inputs.K_P.check_span("--kp-range", bounds.k_p)
+    inputs.K_S.check_span("--ks-range", bounds.k_s)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     limits = _limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": _radians(theta_nl_deg)}
+    _check_fixed_topologies(topologies, fixed)
     if plot_file is not None:
         if tasks_file is not None:
             raise SpringOptError("--plot draws one task's landscape: not with --tasks")
@@ -509,41 +555,73 @@ def design(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range
     if tasks_file is not None:
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
-    with warnings.catch_warnings():  # a failed solve shows in the status column
-        warnings.simplefilter("ignore", RuntimeWarning)
-        study = run_design(task, problem, topologies, objective, bounds, fixed, limits)
-    if plot_file is not None:
-        from .plots import plot_design_landscape
-        plot_design_landscape(study, plot_file)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
+        study = design(task, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(_task_json(_study_json(study), fit))
-        return
-    _print_study(study, plot_file, fit)
+    else:
+        _print_study(study, fit)
+    if plot_file is not None:
+        from .plots import plot_design_landscape
+        _write_plot(plot_file, plot_design_landscape, study)
+        if not as_json:
+            click.echo(f"Landscape written to {plot_file}")
+
+
+def _check_fixed_topologies(topologies, fixed: dict) -> None:
+    """Every topology designed takes each fixed value given, as ``evaluate`` asks of a design."""
+    from .topology import DESIGN_KEYS
+
+    for key, flag in (("k_p", "--kp"), ("theta_nl_rad", "--theta-nl"), ("k_s", "--ks")):
+        if fixed.get(key) is None:
+            continue
+        cannot = [t for t in topologies if key not in DESIGN_KEYS[t]]
+        if cannot:
+            takers = ",".join(t for t in TOPOLOGIES if key in DESIGN_KEYS[t])
+            raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
+                                 f"(choose --topology among {takers})")
+
+
+def _theta_nl_range(text: str | None):
+    """--theta-nl-range LO:HI [deg] -> (lo, hi) [rad], each in the accepted θ_nl range, or None."""
+    interval = _parse_range(text, "--theta-nl-range")
+    if interval is None:
+        return None
+    inputs.THETA_NL.check_span("--theta-nl-range", interval)
+    return math.radians(interval[0]), math.radians(interval[1])
 
 
 def _check_plot_path(path: str) -> None:
-    from pathlib import Path
+    """--plot: a .png, .pdf or .svg file that can be written, checked before any computing."""
+    from .outputs import check_file
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise SpringOptError(f"--plot {path}: use a .png, .pdf or .svg file name")
-    if not p.parent.exists():
-        raise SpringOptError(f"--plot {path}: folder {p.parent} does not exist")
+    check_file("--plot", path, (".png", ".pdf", ".svg"))
+
+
+def _write_plot(plot_file, draw, *args, **kwargs) -> None:
+    """``draw(*args, plot_file, **kwargs)`` after the results are printed; a failure is one line."""
+    from .outputs import writing
+
+    with writing("--plot", plot_file):
+        draw(*args, plot_file, **kwargs)
 
 
 def _study_json(study) -> dict:
     out = study.to_dict()
+    out["rules"] = [r for r in out["rules"] if r["topology"] in study.designs]
     for d in out["designs"] + out["rules"]:
         d["solver"] = {k: d["solver"][k] for k in ("status", "iterations", "wall_s", "starts",
                                                     "polished", "message")}
     return out
 
 
-def _print_study(study, plot_file, fit=None) -> None:
+def _print_study(study, fit=None) -> None:
     metric = OBJECTIVES[study.objective]
     click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
-    for d in list(study.designs.values()) + list(study.rules.values()):
+    rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
+    for d in list(study.designs.values()) + rules:
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
         design_text, freq_text = _design_cells(d)
         percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
@@ -555,8 +633,6 @@ def _print_study(study, plot_file, fit=None) -> None:
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
     _print_best(study, metric, "Best", "per period")
-    if plot_file:
-        click.echo(f"Landscape written to {plot_file}")
 
 
 # --- map and threshold (issue 4): self-contained ---------------------------------------------------------
@@ -564,7 +640,7 @@ def _print_study(study, plot_file, fit=None) -> None:
 _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one number")
 
 
-@cli.command("map")
+@cli.command("map", short_help="Which topology wins where over a grid of tasks.")
 @click.option("--offset", "offset_text", required=True, metavar="RANGE",
               help=f"Offsets θ_o [deg]: {_RANGE_HELP}.")
 @click.option("--freq", "freq_text", required=True, metavar="RANGE",
@@ -592,9 +668,10 @@ _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one 
 @click.option("--scheduler", metavar="ADDRESS",
               help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
+@click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
 @_limit_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem, out_dir, workers, resume, scheduler, quiet, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -604,8 +681,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     """
     import signal
 
+    from .outputs import check_folder
     from .ranges import parse_range
-    from .sweep import MAP_CSV, read_map, topology_map
+    from .sweep import MAP_CSV, read_map, request_stop, topology_map
 
     shape = None
     if trajectory_file is not None:
@@ -623,30 +701,53 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         raise SpringOptError(f"--freq {freq_text}: frequencies must be positive")
     if amplitudes[0] < 0:
         raise SpringOptError(f"--amplitude {amplitude_text}: amplitudes must not be negative")
+    for flag, accepted, values in (("--offset", inputs.OFFSET, offsets), ("--freq", inputs.FREQ, freqs),
+                                   ("--amplitude", inputs.AMPLITUDE, amplitudes)):
+        accepted.check_span(flag, values)
+    cells = len(offsets) * len(freqs) * len(amplitudes)
+    if cells > inputs.MAP_CELLS and not yes:
+        raise SpringOptError(f"--offset × --freq × --amplitude make {cells} cells, more than {inputs.MAP_CELLS}: "
+                             f"add --yes to run them (an estimate of the time follows the first cells)")
+    if scheduler is not None:
+        from .sweep import scheduler_address
+        scheduler_address(scheduler)
     topologies = _parse_topologies(topology_text)
     limits = _limits(problem, **limit_values)
+    check_folder("--out", out_dir)
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
 
-    def terminate(signum, frame):  # a kill: stop like Ctrl-C, so map.json says where the map stands
+    def terminate(signum, frame):  # a kill or Ctrl-C: stop at once, so map.json says where the map stands
+        request_stop()  # in case a solver swallows the KeyboardInterrupt (IPOPT turns it into a status)
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, terminate)
+    previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
-        tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
-                            workers=workers, resume=resume, scheduler=scheduler,
-                            progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
+        with solver_output_to_stderr():
+            tmap = topology_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
+                                workers=workers, resume=resume, scheduler=scheduler,
+                                progress=False if quiet else None, specs=specs, limits=limits,
+                                task_shape=shape)
     except KeyboardInterrupt:
-        try:
-            done = read_map(out_dir)
-            kept = f"{done.cells_done} of {done.done.size} cells"
-        except SpringOptError:
-            kept = "the finished cells"
-        click.echo(f"error: interrupted; {kept} kept in {out_dir}/{MAP_CSV}: continue with --resume",
-                   err=True)
+        click.echo(f"error: interrupted; {_kept_cells(out_dir, MAP_CSV, read_map)}", err=True)
         sys.exit(130)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     _print_map_summary(tmap, out_dir)
+
+
+def _kept_cells(out_dir, csv_name, read_map) -> str:
+    """Where an interrupted map's finished cells are, as the files say (not as hoped)."""
+    from pathlib import Path
+
+    try:
+        done = read_map(out_dir)
+    except SpringOptError:
+        done = None
+    if done is None or done.cells_done == 0 or not (Path(out_dir) / csv_name).exists():
+        return "no cell had finished, nothing was kept"
+    return (f"{done.cells_done} of {done.done.size} cells kept in {Path(out_dir) / csv_name}: "
+            f"continue with --resume")
 
 
 def _print_map_summary(tmap, out_dir) -> None:
@@ -669,7 +770,7 @@ def _print_map_summary(tmap, out_dir) -> None:
     click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
 
 
-@cli.command()
+@cli.command("threshold", short_help="The offset above which a PEA beats an SEA.")
 @click.option("--freq", "freq_rad_s", type=float, required=True, help="Frequency ω [rad/s] (not Hz).")
 @click.option("--amplitude", "amplitude_deg", type=float, default=15.0, show_default=True,
               help="Amplitude θ_a [deg].")
@@ -679,7 +780,7 @@ def _print_map_summary(tmap, out_dir) -> None:
               help="What is compared (and what the optimal designs minimise).")
 @_problem_option
 @_json_option
-def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
+def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
     """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
     paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
     paper's 36°."""
@@ -687,8 +788,10 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
     from .threshold import pea_sea_threshold
 
     lo, hi = parse_interval(offset_range, "--offset-range")
-    with warnings.catch_warnings():  # a failed solve shows in the scan, not as a traceback
-        warnings.simplefilter("ignore", RuntimeWarning)
+    inputs.check_task(None, freq_rad_s, amplitude_deg)
+    inputs.OFFSET.check_span("--offset-range", (lo, hi))
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("threshold"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the scan
         study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
     if as_json:
         _print_json(study.to_dict())
@@ -705,7 +808,7 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
 
 # --- sensitivity (issue 7): self-contained ----------------------------------------------------------
 
-@cli.command()
+@cli.command("sensitivity", short_help="A design's energy as frequency and offset drift.")
 @click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
@@ -724,7 +827,7 @@ def threshold(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_js
 @_problem_option
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
-def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
+def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift_text, offset_drift_text,
                 reoptimise, objective, problem, as_json, plot_file):
     """Off-design sensitivity: a fixed design's energy when the task's frequency and offset drift
     around the design point, as a table (the two cuts), a map and the +10 % band."""
@@ -738,28 +841,49 @@ def sensitivity(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, freq_drift
     if plot_file is not None:
         _check_plot_path(plot_file)
     freq_drifts = parse_range(freq_drift_text, "--freq-drift") / 100.0
-    offset_drifts = np.radians(parse_range(offset_drift_text, "--offset-drift"))
-    with warnings.catch_warnings():  # a failed re-optimisation shows in its values
-        warnings.simplefilter("ignore", RuntimeWarning)
+    offset_drifts = parse_range(offset_drift_text, "--offset-drift")
+    _check_drifts(task, freq_drift_text, freq_drifts, offset_drift_text, offset_drifts)
+    cells, cuts = freq_drifts.size * offset_drifts.size, freq_drifts.size + offset_drifts.size
+    if cells > inputs.SENSITIVITY_CELLS:
+        raise SpringOptError(f"--freq-drift × --offset-drift make {cells} drifted tasks, more than "
+                             f"{inputs.SENSITIVITY_CELLS} (docs/inputs.md): use larger steps")
+    if reoptimise and cuts > inputs.REOPTIMISED_TASKS:
+        raise SpringOptError(f"--reoptimise over {cuts} drifted tasks, more than {inputs.REOPTIMISED_TASKS} "
+                             f"(docs/inputs.md): use larger --freq-drift and --offset-drift steps")
+    offset_drifts = np.radians(offset_drifts)
+    with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed re-optimisation shows in its values
         if optimal:
-            from .design import design as run_design
+            from .design import design as optimal_design
 
-            design = run_design(task, problem, (topology,), objective).designs[topology].design
+            design = optimal_design(task, problem, (topology,), objective).designs[topology].design
         else:
             _check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
         result = off_design(design, task, problem, freq_drifts, offset_drifts, objective, reoptimise)
-    if plot_file is not None:
-        from .plots import plot_off_design
-        plot_off_design(result, plot_file)
     if as_json:
         _print_json(_task_json(result.to_dict(), fit))
-        return
-    click.echo(f"{topology.upper()} ({_design_text(design)}) on {_problem_text(problem)}: {_task_text(task, fit)}; "
-               f"{result.metric} {result.design_value:.4g} at the design point")
-    click.echo(result.format_table())
-    if plot_file:
-        click.echo(f"Plot written to {plot_file}")
+    else:
+        click.echo(f"{topology.upper()} ({_design_text(design)}) on {_problem_text(problem)}: "
+                   f"{_task_text(task, fit)}; {result.metric} {result.design_value:.4g} at the design point")
+        click.echo(result.format_table())
+    if plot_file is not None:
+        from .plots import plot_off_design
+        _write_plot(plot_file, plot_off_design, result)
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
+
+
+def _check_drifts(task, freq_text, freq_drifts, offset_text, offset_drifts) -> None:
+    """The drifted tasks' frequencies and offsets stay in their accepted ranges."""
+    freqs = task.freq_rad_s * (1.0 + freq_drifts)
+    offsets = math.degrees(task.mean_rad) + offset_drifts
+    for flag, text, accepted, values, unit in (("--freq-drift", freq_text, inputs.FREQ, freqs, "rad/s"),
+                                               ("--offset-drift", offset_text, inputs.OFFSET, offsets, "deg")):
+        for value in (float(np.min(values)), float(np.max(values))):
+            if not accepted.low <= value <= accepted.high:
+                raise SpringOptError(f"{flag} {text} takes {accepted.what} to {value:g} {unit}, outside "
+                                     f"{accepted.text()} (docs/inputs.md)")
 
 
 # --- simulate (issue 6): self-contained --------------------------------------------------------------
@@ -768,7 +892,7 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
                   "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
 
 
-@cli.command()
+@cli.command("simulate", short_help="Closed loop under the paper's controllers, eqs. (16)-(18).")
 @_design_options
 @_task_options
 @_problem_option
@@ -786,33 +910,79 @@ _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "pe
 @click.option("--velocity-filter-ms", "velocity_filter_ms", type=float, default=0.0, show_default=True,
               help="Time constant of a first-order low-pass after the backward-difference speeds [ms].")
 @click.option("--no-feedforward", is_flag=True, help="Drop the model terms of eq. (16)/(17) (feedback only).")
+@click.option("--bandwidth-sweep", is_flag=True,
+              help="Run at every bandwidth of 2-16 × --freq instead of one, and print energy and tracking "
+                   "against it beside inverse dynamics (--plot draws them).")
 @_json_option
 @click.option("--plot", "plot_file", metavar="FILE",
               help="Write tracking, current, voltage and power over the last periods (PNG/PDF/SVG).")
-def simulate(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
+def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              bandwidth_rad_s, periods, startup_periods, sampling_hz, encoder_cpt, velocity_filter_ms,
-             no_feedforward, as_json, plot_file):
+             no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
-    from .simulate import Sensors, simulate as run_simulation
+    from .simulate import Sensors, simulate
 
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=_radians(theta_nl_deg), k_s=k_s)
+    if not velocity_filter_ms >= 0:  # said in ms, the unit of the flag
+        raise SpringOptError(f"--velocity-filter-ms must be finite and not negative, got {velocity_filter_ms:g} ms")
     sensors = Sensors(sampling_hz=sampling_hz, encoder_cpt=encoder_cpt,
                       velocity_filter_s=_simulate_number("--velocity-filter-ms", velocity_filter_ms) / 1e3)
+    _check_simulation_length(task, periods, startup_periods, sampling_hz)
+    inputs.GAINS_BANDWIDTH.check("--gains-bandwidth", bandwidth_rad_s)
     if plot_file is not None:
         _check_plot_path(plot_file)
-    sim = run_simulation(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
-                         startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
+    if bandwidth_sweep:
+        if bandwidth_rad_s is not None:
+            raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
+        from .simulate import bandwidth_sweep as run_sweep
+
+        with solver_output_to_stderr(), still_running("simulate"):
+            sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
+                              sensors=sensors, feedforward=not no_feedforward)
+        if as_json:
+            _print_json(_task_json(sweep.to_dict() | {"sensors": sensors.to_dict(),
+                                                      "periods": {"startup": startup_periods, "averaged": periods},
+                                                      "feedforward": not no_feedforward}, fit))
+        else:
+            _print_sweep(sweep, sensors, periods, startup_periods, not no_feedforward, fit)
+        if plot_file is not None:
+            from .plots import plot_bandwidth_sweep
+            _write_plot(plot_file, plot_bandwidth_sweep, sweep)
+            if not as_json:
+                click.echo(f"Plot written to {plot_file}")
+        return
+    with solver_output_to_stderr(), still_running("simulate"):
+        sim = simulate(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
+                             startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
+    if as_json:
+        _print_json(_task_json(sim.to_dict(), fit))
+    else:
+        _print_simulation(sim, fit)
     if plot_file is not None:
         from .model import time_series
         from .plots import plot_simulation
-        plot_simulation(sim, plot_file, inverse=time_series(design, task, problem))
-    if as_json:
-        _print_json(_task_json(sim.to_dict(), fit))
-        return
-    _print_simulation(sim, plot_file, fit)
+        _write_plot(plot_file, plot_simulation, sim, inverse=time_series(design, task, problem))
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
+
+
+def _check_simulation_length(task, periods: int, startup_periods: int, sampling_hz) -> None:
+    """Refuse simulations that would run for minutes or outrun the integrator (inputs.SIMULATED_FREQ,
+    SIMULATED_PERIODS, SIMULATED_STEPS)."""
+    inputs.SIMULATED_FREQ.check("--freq", task.freq_rad_s)
+    total = periods + startup_periods
+    if total > inputs.SIMULATED_PERIODS:
+        raise SpringOptError(f"--periods {periods} with --startup-periods {startup_periods}: at most "
+                             f"{inputs.SIMULATED_PERIODS} periods in all (docs/inputs.md)")
+    if sampling_hz is not None and math.isfinite(sampling_hz) and sampling_hz > 0:
+        steps = sampling_hz * task.period_s * total
+        if steps > inputs.SIMULATED_STEPS:
+            raise SpringOptError(f"--sampling-hz {sampling_hz:g} over {total} periods of {task.period_s:.3g} s is "
+                                 f"{steps:.3g} controller steps, more than {inputs.SIMULATED_STEPS:.0e} "
+                                 f"(docs/inputs.md): fewer periods or a lower rate")
 
 
 def _simulate_number(name: str, value: float) -> float:
@@ -821,7 +991,9 @@ def _simulate_number(name: str, value: float) -> float:
     return value
 
 
-def _print_simulation(sim, plot_file, fit=None) -> None:
+def _print_simulation(sim, fit=None) -> None:
+    from .simulate import LOWER_BOUND_TOLERANCE, has_series_spring
+
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
                 f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
@@ -832,38 +1004,233 @@ def _print_simulation(sim, plot_file, fit=None) -> None:
                f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
-    rows = [("quantity", "closed loop", "inverse dyn.", "unit"),
-            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), "0", "deg"),
-            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), "0", "deg")]
+    # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
+    readings = SEA_REVERSALS if has_series_spring(sim.design.topology) else (sim.problem.sea_reversal,)
+    inverses = [sim.inverse_readings[r] for r in readings]
+    header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
+    rows = [("quantity", "closed loop", *header, "unit"),
+            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), *["0"] * len(inverses), "deg"),
+            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), *["0"] * len(inverses), "deg")]
     for key in _SIMULATE_ROWS:
         label, unit = _METRIC_LABELS[key]
-        rows.append((label, _format(sim.metrics[key]), _format(sim.inverse.metrics[key]), unit))
-    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        rows.append((label, _format(sim.metrics[key]), *[_format(e.metrics[key]) for e in inverses], unit))
+        if key == "energy_elec_J" and len(readings) > 1:
+            rows.append(("  of the net: link reversals", "-",
+                         *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        click.echo(f"{r[0]:<{widths[0]}}  {r[1]:>{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]}".rstrip())
-    click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
-    if sim.coulomb_step_term_J:
-        click.echo(f"The inverse model's energy includes {sim.coulomb_step_term_J:+.4g} J from the neglected "
-                   f"Coulomb step in the spring deflection (docs/model.md); its losses sum to "
-                   f"{sim.inverse.metrics['energy_elec_J'] - sim.coulomb_step_term_J:.4g} J.")
-    if plot_file:
-        click.echo(f"Plot written to {plot_file}")
+        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1])] + [r[-1]]
+        click.echo("  ".join(cells).rstrip())
+    if len(readings) == 1:
+        click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
+    else:
+        below = sim.energy_relative_to("quasi_static")
+        click.echo(f"Electrical energy {100 * below:+.2f} % against the quasi_static inverse (the lower bound "
+                   f"for exact tracking), {100 * sim.energy_relative_to('paper'):+.2f} % against paper.")
+        if below < -LOWER_BOUND_TOLERANCE:
+            click.echo(f"Below that bound by more than {100 * LOWER_BOUND_TOLERANCE:g} %: the loop does not "
+                       f"track exactly through the link's reversals (tracking error RMS "
+                       f"{math.degrees(sim.tracking_rms_rad):.2g} deg; docs/simulate.md).")
 
 
-# --- reproduce (issue 5): self-contained -----------------------------------------------------------------
+def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, fit=None) -> None:
+    from .simulate import has_series_spring
 
-@cli.command()
+    feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
+    click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
+               f"{'(17)' if has_series_spring(sweep.design.topology) else '(16)'}"
+               f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
+               f"{periods} periods averaged after {startup_periods} start-up periods")
+    series = has_series_spring(sweep.design.topology)
+    readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
+    if series:
+        click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
+                   + "; quasi_static is the lower bound for exact tracking (docs/simulate.md).")
+    else:
+        click.echo(f"Inverse dynamics: {_format(sweep.inverse_J[readings[0]])} J.")
+    vs = [f"vs {r}" for r in readings] if series else ["vs inverse"]
+    rows = [("ω_c/ω", "ω_c [rad/s]", "tracking RMS [deg]", "tracking peak [deg]", "amplitude [deg]",
+             "closed loop [J]", *vs, f"{'quasi_static' if series else 'inverse'} at amplitude [J]",
+             "motor speed peak [rad/s]", "voltage peak [V]")]
+    for row in sweep.rows():
+        rows.append((f"{row['ratio']:g}", f"{row['bandwidth_rad_s']:g}", _format(row["tracking_rms_deg"], 3),
+                     _format(row["tracking_peak_deg"], 3), _format(row["amplitude_deg"]),
+                     _format(row["energy_elec_J"]),
+                     *[f"{100 * row[f'relative_to_{r}']:+.1f} %" for r in readings],
+                     _format(row["moved_inverse_J"]), _format(row["motor_speed_peak_rad_s"]),
+                     _format(row["voltage_peak_V"])))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
+    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; at amplitude: the "
+               "inverse energy of the task scaled to that range (a sinusoid: that mean and amplitude).")
+
+
+# --- select ------------------------------------------------------------------------------------------
+
+@cli.command("select", short_help="Motor, gearhead and spring from a catalogue, ranked.")
+@_task_options
+@click.option("--catalogue", default="maxon2019", show_default=True, metavar="NAME|DIR",
+              help="A built-in catalogue, or a folder with motors.csv, gears.csv and combos.txt "
+                   "(docs/select.md).")
+@click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
+              help="A comma list of pea, sea, rigid.")
+@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+              help="What each design minimises per period, and what the ranking sorts by.")
+@click.option("--supply", "supply_V", type=float, help="Supply voltage [V]  [default: the problem's].")
+@click.option("--max-winding-temp", "max_winding_temp_C", type=float, default=125.0, show_default=True,
+              help="Highest steady winding temperature [°C].")
+@click.option("--ambient", "ambient_C", type=float, default=25.0, show_default=True,
+              help="Ambient temperature [°C].")
+@click.option("--max-mass", "max_mass_kg", type=float, help="Only pairs of at most this mass [kg].")
+@click.option("--max-price", "max_price", type=float, help="Only pairs of at most this list price [USD].")
+@click.option("--family", metavar="TEXT", help="Only motors whose description contains TEXT (e.g. 'RE 40').")
+@click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Entries ranked.")
+@click.option("--show-infeasible", is_flag=True, help="Also list the designed pairs that break a rating.")
+@click.option("--csv", "csv_file", metavar="FILE", help="Write the ranking as CSV.")
+@click.option("--plot", "plot_file", metavar="FILE", help="Write the energy-against-mass plot (PNG/PDF/SVG).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes for the screening [default: the number of cores].")
+@click.option("--scheduler", metavar="ADDRESS", help="Screen on this Dask distributed scheduler instead.")
+@_problem_option
+@_json_option
+def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
+                   max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
+                   scheduler, problem, as_json):
+    """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
+    spring per topology, rated for supply voltage, speed, winding temperature and torques."""
+    from .selection import select
+    from .sweep import Progress, default_workers
+
+    task = _need_task(task)
+    for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+    for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
+        if not math.isfinite(value) or not -273.15 < value < 1000:
+            raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")
+    if ambient_C >= max_winding_temp_C:
+        raise SpringOptError(f"--ambient {ambient_C:g} must lie below --max-winding-temp {max_winding_temp_C:g}")
+    if plot_file is not None:
+        _check_plot_path(plot_file)
+    if csv_file is not None:
+        _check_csv_path(csv_file)
+    if scheduler is not None:
+        from .sweep import scheduler_address
+        scheduler_address(scheduler)
+    bar = Progress(0, sys.stderr.isatty(), unit="steps")  # pairs screened × topologies, then designs
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done)
+
+    with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
+        warnings.simplefilter("ignore", RuntimeWarning)
+        selection = select(task, catalogue, _parse_topologies(topology_text), objective, supply_V=supply_V,
+                           top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
+                           max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
+                           show_infeasible=show_infeasible, workers=workers or default_workers(),
+                           scheduler=scheduler, progress=progress)
+    bar.close()
+    if as_json:
+        _print_json(_task_json(selection.to_dict(), fit))
+    else:
+        _print_selection(selection, fit)
+    if csv_file is not None:  # after the results: a failed write costs the file only
+        _write_selection_csv(selection, csv_file)
+        if not as_json:
+            click.echo(f"Ranking written to {csv_file}")
+    if plot_file is not None:
+        from .plots import plot_selection
+
+        _write_plot(plot_file, plot_selection, selection)
+        if not as_json:
+            click.echo(f"Plot written to {plot_file}")
+
+
+#: Columns of the selection table and CSV: header -> value of a ranked entry (and the Selection).
+def _selection_rows(selection) -> list[dict]:
+    rows = []
+    for rank, entry in enumerate(selection.ranked, start=1):
+        relative = selection.relative_to_rigid(entry)
+        rows.append({
+            "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
+            "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
+            "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
+            OBJECTIVES[selection.objective]: entry.result.fun,
+            "percent_of_best_rigid": None if relative is None else 100 * relative,
+            "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
+            "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+        })
+    return rows
+
+
+def _write_selection_csv(selection, path: str) -> None:
+    import csv
+
+    from .outputs import writing
+
+    rows = _selection_rows(selection)
+    columns = list(rows[0]) if rows else ["rank"]
+    with writing("--csv", path), open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+
+
+def _check_csv_path(path: str) -> None:
+    """--csv: a .csv file that can be written, checked before any computing."""
+    from .outputs import check_file
+
+    check_file("--csv", path, (".csv",))
+
+
+def _print_selection(selection, fit) -> None:
+    c = selection.counts
+    metric = OBJECTIVES[selection.objective]
+    click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
+               f"{_task_text(selection.task, fit)}; minimising {metric}")
+    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    lines = [header]
+    for row in _selection_rows(selection):
+        lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
+                      f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
+                      row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
+                      row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
+                      _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    for line in lines:
+        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip())
+    if not selection.ranked:
+        click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    if selection.best_rigid is not None:
+        b = selection.best_rigid
+        click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")
+    click.echo(f"{c['pairs_filtered']} of {c['pairs_total']} pairs considered; {c['pairs_evaluated']} screened "
+               f"(pair × topology), {c['pairs_pruned']} pruned by the lower bound, {c['pairs_prefiltered']} over "
+               f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
+
+
+# --- reproduce: a thin shell over spring_opt.paper -------------------------------------------------------
+
+@cli.command("reproduce", short_help="The paper's Figs. 2-7 and numbers, as a report.")
 @click.option("--out", "out_dir", default="reports", show_default=True, metavar="DIR",
-              help="Folder for reproduction.md, reproduction.json and the figures (created if missing).")
+              help="Folder for reproduction.md, reproduction.json and the figures, relative to the current "
+                   "directory (created if missing): run from a checkout's root to regenerate its reports/.")
 @click.option("--quick", is_flag=True, help="Coarser grids: the same report in a fraction of the time.")
 @_problem_option
-def reproduce(out_dir, quick, problem):
+def reproduce_command(out_dir, quick, problem):
     """Reproduce the paper's sections III and IV: Figs. 2, 3, 4, 6/7, the topology map, and a table of
-    every number the paper reports beside this model's, with a verdict each (progress on stderr)."""
-    from .reproduce import run
+    every number the paper reports beside this model's, with a verdict each (progress on stderr).
+    Everything with an SEA is computed in both readings of the link reversals, whatever
+    --sea-reversal says: the table in paper, quasi_static beside it (docs/model.md)."""
+    from .outputs import check_folder, writing
+    from .paper import run
 
-    with warnings.catch_warnings():  # a failed solve shows in the results, not as a traceback
-        warnings.simplefilter("ignore", RuntimeWarning)
+    check_folder("--out", out_dir)
+    with warnings.catch_warnings(), solver_output_to_stderr(), writing("--out", out_dir):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the results
         rep = run(out_dir, problem, quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     counts = {}

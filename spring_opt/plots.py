@@ -1,21 +1,27 @@
-"""Figures. The only module that imports matplotlib; computing stays elsewhere.
+"""Figures: computing stays elsewhere (the paper's own figures are in paper/figures.py).
 
-Each plot function takes ``ax=None`` (or writes a file) and returns what it drew.
+Each plot function takes ``ax=None`` (or writes a file) and returns what it drew. The backend is the
+caller's: a notebook keeps its own, and the command line chooses the file backend (cli.main).
 """
 
 from __future__ import annotations
 
 import math
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .metrics import METRIC_NAMES
+from .model import exact_samples, period_functions
+from .objectives import OBJECTIVES
 
-from .metrics import METRIC_NAMES  # noqa: E402
-from .model import exact_samples, period_functions  # noqa: E402
-from .objectives import OBJECTIVES  # noqa: E402
+
+#: Axis and colour-bar labels of the objective metrics.
+METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
+                 "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",
+                 "energy_mech_J": "mechanical energy per period [J]",
+                 "peak_mech_power_W": "peak mechanical power [W]",
+                 "current_rms_A": "RMS current [A]"}
 
 
 def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray:
@@ -31,16 +37,17 @@ def pea_landscape(study, ax=None, points: int = 61):
     metric = OBJECTIVES[study.objective]
     best = study.designs.get("pea")
     rule = study.rules.get("pea_rule")
-    k_hi = max(20.0, 2 * (best.design.k_p if best else 0), 1.3 * (rule.design.k_p if rule else 0))
+    k_hi, theta_lo, theta_hi = _pea_window(study, best, rule)
     k_p = np.linspace(0.0, k_hi, points)
-    theta_c = math.degrees(study.task.offset_rad)
-    theta = np.linspace(theta_c - 90, theta_c + 90, points)
+    theta = np.linspace(theta_lo, theta_hi, points)
     kk, tt = np.meshgrid(k_p, np.radians(theta))
     values = _exact_grid(study.problem, study.task,
                          np.vstack([kk.ravel(), (kk * tt).ravel(), 0 * kk.ravel()]), metric).reshape(kk.shape)
-    levels = np.quantile(values, np.linspace(0, 0.9, 15))
-    cs = ax.contourf(k_p, theta, values, levels=np.unique(levels), cmap="viridis", extend="max")
-    plt.colorbar(cs, ax=ax, label=metric)
+    from matplotlib.ticker import MaxNLocator
+
+    levels = MaxNLocator(14).tick_values(np.nanmin(values), np.nanquantile(values, 0.9))  # even steps
+    cs = ax.contourf(k_p, theta, values, levels=levels, cmap="viridis", extend="both")
+    plt.colorbar(cs, ax=ax, label=METRIC_LABELS.get(metric, metric), ticks=levels[::2])
     if best is not None and best.design.theta_nl_rad is not None:
         ax.plot(best.design.k_p, math.degrees(best.design.theta_nl_rad), "r*", ms=14, label="optimum")
     if rule is not None:
@@ -57,14 +64,30 @@ def pea_landscape(study, ax=None, points: int = 61):
     return cs
 
 
+def _pea_window(study, best, rule) -> tuple[float, float, float]:
+    """(k_p high [N·m/rad], θ_nl low, high [deg]) of the PEA panel: the ±90° band around the offset
+    and 0-20 N·m/rad, widened to hold the optimum and the rule with a margin, within θ_nl ±180°."""
+    k_hi, theta_c = 20.0, math.degrees(study.task.offset_rad)
+    theta_lo, theta_hi = theta_c - 90.0, theta_c + 90.0
+    for d in (best, rule):
+        if d is None:
+            continue
+        k_hi = max(k_hi, 1.3 * d.design.k_p)
+        if d.design.theta_nl_rad is not None:
+            theta = math.degrees(d.design.theta_nl_rad)
+            theta_lo, theta_hi = min(theta_lo, theta - 20.0), max(theta_hi, theta + 20.0)
+    return k_hi, max(theta_lo, -180.0), min(theta_hi, 180.0)
+
+
 def sea_landscape(study, ax=None, points: int = 400):
     """Exact objective against k_s (log axis) for the SEA, optimum and antiresonance rule marked."""
     ax = ax or plt.gca()
     metric = OBJECTIVES[study.objective]
-    k_s = np.geomspace(0.1, 1000, points)
-    values = _exact_grid(study.problem, study.task, np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), metric)
-    (line,) = ax.loglog(k_s, values, "b-", label=metric)
     best, rule = study.designs.get("sea"), study.rules.get("sea_rule")
+    reach = [d.design.k_s for d in (best, rule) if d is not None]
+    k_s = np.geomspace(min([0.1] + [k / 2 for k in reach]), max([1000.0] + [2 * k for k in reach]), points)
+    values = _exact_grid(study.problem, study.task, np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), metric)
+    (line,) = ax.loglog(k_s, values, "b-", label="SEA")
     if best is not None:
         ax.plot(best.design.k_s, best.fun, "r*", ms=14, label="optimum")
     if rule is not None:
@@ -73,7 +96,7 @@ def sea_landscape(study, ax=None, points: int = 400):
     if rigid is not None:
         ax.axhline(rigid.fun, color="k", ls=":", label="rigid")
     ax.set_xlabel("k_s [N·m/rad]")
-    ax.set_ylabel(metric)
+    ax.set_ylabel(METRIC_LABELS.get(metric, metric))
     ax.set_title("SEA")
     ax.legend(loc="best", fontsize=8)
     return line
@@ -85,8 +108,12 @@ def plot_design_landscape(study, path: str):
     pea_landscape(study, left)
     sea_landscape(study, right)
     t = study.task.to_dict()
-    fig.suptitle(f"{study.problem.name}: offset {t.get('offset_deg', 0):g} deg, "
-                 f"{t['freq_rad_s']:g} rad/s — best {study.best}")
+    best = study.best
+    drawn = "" if best in ("pea", "sea") else ", not drawn here"
+    winner = (f"best of the topologies designed: {best.upper()} at {study.designs[best].fun:.4g}{drawn}"
+              if best else "no topology meets the limits")
+    fig.suptitle(f"{study.problem.name}: offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s — "
+                 f"PEA and SEA landscapes; {winner}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -157,6 +184,20 @@ def _hatch_cells(ax, tmap, mask: np.ndarray, hatch: str = "xxx"):
     return True
 
 
+def _shown_best(tmap, amplitude_index: int) -> tuple[np.ndarray, bool]:
+    """The winners to colour (n_offset × n_freq): a PEA whose optimal k_p is zero is a rigid actuator
+    and is shown as one; and whether there are such cells."""
+    from .topology import K_P_NEGLIGIBLE
+
+    best = tmap.best[:, amplitude_index, :].copy()
+    if "pea" not in tmap.topologies:
+        return best, False
+    k_p = tmap.designs["pea"]["k_p"][:, amplitude_index, :]
+    springless = (best == "pea") & (np.nan_to_num(k_p, nan=np.inf) <= K_P_NEGLIGIBLE)
+    best[springless] = "rigid"
+    return best, bool(springless.any())
+
+
 def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict | None = None):
     """The winning topology per cell over offset × frequency (its colour, faded where the margin is
     small), the PEA/SEA boundary, and the natural-frequency lines at reference stiffnesses.
@@ -166,7 +207,7 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
     from matplotlib.patches import Patch
 
     ax = ax or plt.gca()
-    best = tmap.best[:, amplitude_index, :]
+    best, springless = _shown_best(tmap, amplitude_index)
     margin = tmap.margin[:, amplitude_index, :]
     strength = np.clip(np.log(np.nan_to_num(margin, nan=FULL_MARGIN)) / math.log(FULL_MARGIN), 0.0, 1.0)
     strength = 0.2 + 0.8 * strength  # the grey scale of _margin_colourbar
@@ -176,7 +217,9 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
         rgb[where] = 1 - strength[where][:, None] * (1 - np.array(to_rgb(colour)))
     image = ax.pcolormesh(_edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s), np.transpose(rgb, (1, 0, 2)),
                           shading="flat")
-    handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best") for t in tmap.topologies
+    handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best"
+                     + (" (or a PEA with k_p = 0)" if t == "rigid" and springless else ""))
+               for t in tuple(tmap.topologies) + (("rigid",) if "rigid" not in tmap.topologies else ())
                if np.any(best == t)]
     if _hatch_cells(ax, tmap, best == "none"):
         handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="xxx", label="no topology within the limits"))
@@ -270,9 +313,10 @@ def energy_heatmap(tmap, topology: str, amplitude_index: int = 0, ax=None, norm=
     return mesh
 
 
-def plot_topology_map(tmap, paths, references: dict | None = None):
+def plot_topology_map(tmap, paths, references: dict | None = None, title: str | None = None):
     """The selection map and one heat map per topology, for each amplitude (a block of panels each),
-    written to every file in ``paths`` (e.g. map.png and map.pdf). Returns the figure."""
+    written to every file in ``paths`` (e.g. map.png and map.pdf), under ``title`` (default: the
+    problem and the task). Returns the figure."""
     from matplotlib.colors import LogNorm, Normalize
 
     panels = 1 + len(tmap.topologies)
@@ -297,7 +341,7 @@ def plot_topology_map(tmap, paths, references: dict | None = None):
             ax.set_visible(False)
     task = ("the task θ_o + θ_a sin(ωt)" if tmap.task_shape is None else
             f"a {tmap.task_shape.harmonics}-harmonic trajectory at mean θ_o, half range θ_a, fundamental ω")
-    fig.suptitle(f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
+    fig.suptitle(title or f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
     fig.tight_layout()
     for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
         fig.savefig(path, dpi=110)
@@ -349,10 +393,14 @@ def plot_simulation(sim, path: str, periods: int = 2, inverse: dict | None = Non
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
     simulation_panels(sim, axes, periods, inverse)
     t = sim.task.to_dict()
+    inverses = {r: e.metrics["energy_elec_J"] for r, e in sim.inverse_readings.items()}
+    if len(set(inverses.values())) > 1:  # a series spring: both readings of the link reversals
+        inverse_text = "inverse dynamics " + ", ".join(f"{r} {e:.4g} J" for r, e in inverses.items())
+    else:
+        inverse_text = f"inverse dynamics {sim.inverse.metrics['energy_elec_J']:.4g} J"
     title = (f"{sim.design.topology.upper()} on {sim.problem.name}: offset {t.get('offset_deg', 0):g} deg, "
              f"{t['freq_rad_s']:g} rad/s, bandwidth {sim.bandwidth_rad_s:g} rad/s — "
-             f"{sim.metrics['energy_elec_J']:.4g} J per period "
-             f"(inverse dynamics {sim.inverse.metrics['energy_elec_J']:.4g} J)")
+             f"{sim.metrics['energy_elec_J']:.4g} J per period ({inverse_text})")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -360,278 +408,59 @@ def plot_simulation(sim, path: str, periods: int = 2, inverse: dict | None = Non
     return fig
 
 
-# --- paper reproduction (reproduce.py): self-contained ---------------------------------------------------
-
-#: Line styles of the natural frequencies in the Fig. 2/3 equivalents (the paper: grey, black, white).
-_NATURAL_STYLES = {"omega_rs": ("0.6", "-", "ω_rs,PEA"), "omega_rl": ("k", "-", "ω_rl,PEA"),
-                   "omega_r1": ("0.6", "-", "ω_r1,SEA"), "omega_r2": ("k", "-", "ω_r2,SEA"),
-                   "omega_a": ("w", "-", "ω_a,SEA")}
+_READING_STYLES = {"quasi_static": ("k", "--"), "paper": ("0.5", ":")}
 
 
-def metric_surface(offsets_deg, freqs, values, ax=None, label: str = "", log: bool = True, lines=None,
-                   tuned_offset_deg=None, marks=()):
-    """One metric over offset × frequency (x: offset, y: frequency), natural-frequency ``lines``
-    ({key: ω(offset)} with key in _NATURAL_STYLES, plus "offsets_deg"), a vertical line at the tuned
-    offset and ``marks`` [(offset, ω, text)]. Returns the mesh."""
-    from matplotlib.colors import LogNorm
+def bandwidth_sweep_panels(sweep, axes=None):
+    """A simulate.BandwidthSweep against ω_c/ω: the closed loop's electrical energy per period with the
+    inverse model's in both readings of the link reversals (horizontal lines) and the quasi_static
+    energy of the task scaled to the range the loop moved (top), and the tracking error RMS and peak
+    (bottom). Two axes (made if None); returns them."""
+    if axes is None:
+        _, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    energy, tracking = axes
+    r = sweep.ratios
+    energy.plot(r, sweep.energy_elec_J, "bo-", lw=1.2, label="closed loop")
+    for reading, value in sweep.inverse_J.items():
+        colour, style = _READING_STYLES.get(reading, ("k", "-."))
+        energy.axhline(value, color=colour, ls=style, lw=1.2, label=f"inverse, {reading}: {value:.3g} J")
+    if np.all(np.isfinite(sweep.moved_inverse_J)):
+        energy.plot(r, sweep.moved_inverse_J, "k.:", lw=0.8, label="quasi_static, range moved")
+    energy.set_yscale("log")
+    energy.set_ylabel("electrical energy per period [J]")
+    energy.legend(loc="upper left", fontsize=8)
+    tracking.plot(r, np.degrees(sweep.tracking_rms_rad), "ro-", lw=1.2, label="RMS")
+    tracking.plot(r, np.degrees(sweep.tracking_peak_rad), "r^--", lw=0.8, label="peak")
+    tracking.set_yscale("log")
+    tracking.set_xscale("log")
+    tracking.set_xticks(r)
+    tracking.set_xticklabels([f"{x:g}" for x in r])
+    tracking.minorticks_off()
+    tracking.set_ylabel("tracking error θ_d − θ [deg]")
+    tracking.set_xlabel("controller bandwidth ω_c / ω")
+    tracking.legend(loc="upper right", fontsize=8)
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    ax = ax or plt.gca()
-    v = np.asarray(values)
-    norm = LogNorm(np.nanmin(v[v > 0]), np.nanmax(v)) if log and np.nanmin(v) > 0 else None
-    mesh = ax.pcolormesh(_edges(offsets_deg), _edges(freqs), v.T, cmap="viridis", norm=norm, shading="flat")
-    plt.colorbar(mesh, ax=ax, label=label)
-    ax.contour(offsets_deg, freqs, v.T, levels=_nice_levels(v, log, 8), colors="w", linewidths=0.4, alpha=0.6)
-    if lines is not None:
-        for key, (colour, style, text) in _NATURAL_STYLES.items():
-            if key in lines:
-                ax.plot(lines["offsets_deg"], lines[key], color=colour, ls=style, lw=1.6, label=text)
-    if tuned_offset_deg is not None:
-        ax.axvline(tuned_offset_deg, color="w", ls="--", lw=1.4, label=f"tuned offset {tuned_offset_deg:g}°")
-    for o, w, text in marks:
-        ax.plot(o, w, "r*", ms=10, mec="k", mew=0.5)
-        ax.annotate(text, (o, w), xytext=(4, 4), textcoords="offset points", color="r", fontsize=7)
-    ax.set_xlim(_edges(offsets_deg)[[0, -1]])
-    ax.set_ylim(_edges(freqs)[[0, -1]])
-    ax.set_xlabel("offset θ_o [deg]")
-    ax.set_ylabel("frequency ω [rad/s]")
-    return mesh
+    for ax in axes:
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.grid(True, which="major", lw=0.3)
+    return axes
 
 
-_SURFACE_METRICS = (("peak_mech_power_W", "peak mech. power [W]"), ("energy_mech_J", "mech. energy [J]"),
-                    ("energy_elec_J", "elec. energy [J]"))
-
-
-def _three_surfaces(data, title, path, tuned_offset_deg=None, marks_at=None):
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
-    for ax, (key, label) in zip(axes, _SURFACE_METRICS):
-        marks = marks_at(key) if marks_at else ()
-        metric_surface(data["offsets_deg"], data["freqs"], data["grid"][key], ax, label, True, data["lines"],
-                       tuned_offset_deg, marks)
-        ax.set_title(label, fontsize=9)
-    axes[0].legend(loc="upper left", fontsize=7, framealpha=0.6)
-    fig.suptitle(title, fontsize=10)
+def plot_bandwidth_sweep(sweep, path: str):
+    """``bandwidth_sweep_panels`` written to ``path``; returns the figure."""
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    bandwidth_sweep_panels(sweep, axes)
+    t = sweep.task.to_dict()
+    design = ", ".join(f"{k} = {v:g}" for k, v in sweep.design.to_dict().items())
+    fig.suptitle(f"{sweep.design.topology.upper()} ({design}) on {sweep.problem.name}: "
+                 f"offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path
-
-
-def fig2_pea(data, path, tuned_offset_deg: float):
-    """Fig. 2 equivalent for one PEA stiffness (reproduce.pea_study), written to ``path``."""
-    def marks(key):
-        if key == "peak_mech_power_W":
-            return [(tuned_offset_deg, w, f"{w:.2f}") for w in data["peak_power_local_minima"]]
-        w, _ = data["argmin"][key]
-        return [(tuned_offset_deg, w, f"{w:.2f}")]
-
-    title = (f"PEA, k_p = {data['k_p']:g} N·m/rad, θ_nl = {data['theta_nl_deg']:.2f}° (eq. 7 for "
-             f"{tuned_offset_deg:g}°): ω_rs = {data['omega_rs']:.2f}, ω_rl = {data['omega_rl']:.2f} rad/s at "
-             f"{tuned_offset_deg:g}°; stars: minima over frequency at the tuned offset")
-    return _three_surfaces(data, title, path, tuned_offset_deg, marks)
-
-
-def fig3_sea(data, path):
-    """Fig. 3 equivalent (reproduce.sea_study), written to ``path``."""
-    def marks(key):
-        o = data["minima_offsets_deg"]
-        pick = [i for i, x in enumerate(o) if x in (0.0, 10.0, 25.0)]
-        return [(o[i], data["minima"][key][i], f"{data['minima'][key][i]:.2f}") for i in pick] \
-            if key in data["minima"] else ()
-
-    title = (f"SEA, k_s = {data['k_s']:g} N·m/rad: ω_r1 = {data['omega_r1']:.2f}, ω_r2 = {data['omega_r2']:.2f}, "
-             f"ω_a = {data['omega_a0']:.2f} rad/s at 0°; stars: minima near ω_a")
-    return _three_surfaces(data, title, path, None, marks)
-
-
-def offsets_panel(offsets_deg, pea, sea, fit_offsets, points, fits, crossing, ax=None, title="", labels=("PEA", "SEA"),
-                  threshold_deg=None):
-    """Electrical energy against offset: curves, the points at the fit offsets, second-order fits and
-    their crossing (a Crossing-like object with ``threshold_deg``). Returns the axes."""
-    ax = ax or plt.gca()
-    grid = np.linspace(0, max(offsets_deg), 400)
-    for curve, pts, fit, colour, label in zip((pea, sea), points, fits, (TOPOLOGY_COLOURS["pea"],
-                                                                        TOPOLOGY_COLOURS["sea"]), labels):
-        if curve is not None:
-            ax.plot(offsets_deg, curve, color=colour, lw=1.0, alpha=0.7, label=f"{label}")
-        ax.plot(fit_offsets, pts, "o", color=colour, mec="k")
-        ax.plot(grid, np.polyval(fit, grid), "--", color=colour, lw=1.2, label=f"{label}: 2nd-order fit")
-    if crossing is not None and crossing.threshold_deg is not None:
-        ax.axvline(crossing.threshold_deg, color="k", ls=":", lw=1.2,
-                   label=f"fits cross {crossing.threshold_deg:.1f}°")
-    if threshold_deg is not None:
-        ax.axvline(threshold_deg, color="r", ls="-", lw=0.8, alpha=0.6, label=f"paper {threshold_deg:g}°")
-    ax.set_xlabel("offset θ_o [deg]")
-    ax.set_ylabel("electrical energy per period [J]")
-    ax.set_title(title, fontsize=9)
-    ax.set_xlim(0, max(offsets_deg))
-    ax.legend(fontsize=7, loc="upper left")
-    return ax
-
-
-def fig4_offsets(offsets_data, path, threshold_deg: float):
-    """Fig. 4 equivalent (reproduce.offsets_study): (F) fixed springs, then (R) and (O) per frequency."""
-    freqs = list(offsets_data["rules"])
-    fig, axes = plt.subplots(1, 1 + len(freqs), figsize=(6 * (1 + len(freqs)), 4.8), squeeze=False)
-    axes = axes[0]
-    o = offsets_data["offsets_deg"]
-    fo = offsets_data["fit_offsets_deg"]
-    ks = list(offsets_data["fixed"])
-    d = offsets_data["fixed"][ks[0]]
-    offsets_panel(o, d["pea"], d["sea"], fo, d["points"], (d["fit_pea"], d["fit_sea"]), d["fit_crossing"],
-                  axes[0], f"(F) PEA k_p = {ks[0]:g} at ω_rs(θ_o), SEA k_s = 4 at ω_a(θ_o)",
-                  (f"PEA k_p = {ks[0]:g}", "SEA k_s = 4"), threshold_deg)
-    for k in ks[1:]:
-        e = offsets_data["fixed"][k]
-        axes[0].plot(o, e["pea"], color=TOPOLOGY_COLOURS["pea"], ls="-.", lw=1.0, label=f"PEA k_p = {k:g}")
-    axes[0].legend(fontsize=7, loc="upper left")
-    for ax, f in zip(axes[1:], freqs):
-        r, opt = offsets_data["rules"][f], offsets_data["optimal"][f]
-        offsets_panel(o, r["pea"], r["sea"], fo, r["points"], (r["fit_pea"], r["fit_sea"]), r["fit_crossing"], ax,
-                      f"task at {f:g} rad/s: (R) rules (thin) and (O) optimal (thick)", ("PEA rule", "SEA rule"),
-                      threshold_deg)
-        for curve, colour, label in ((opt["pea"], TOPOLOGY_COLOURS["pea"], "PEA optimal"),
-                                     (opt["sea"], TOPOLOGY_COLOURS["sea"], "SEA optimal")):
-            ax.plot(opt["offsets_deg"], curve, "-", color=colour, lw=2.4, label=label)
-        if opt["crossing"].threshold_deg is not None:
-            ax.axvline(opt["crossing"].threshold_deg, color="k", ls="-", lw=1.0,
-                       label=f"optimal cross {opt['crossing'].threshold_deg:.1f}°")
-        ax.legend(fontsize=7, loc="upper left")
-    fig.suptitle("Minimum electrical energy against offset (θ_a = 15°); points at 0/15/30/45° with the paper's "
-                 "second-order fits", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def threshold_frequency(data, path, threshold_deg: float, hi: float = 90.0):
-    """Threshold offset against task frequency (reproduce.threshold_against_frequency)."""
-    fig, ax = plt.subplots(figsize=(7, 4.4))
-    for freqs, crossings, style, label in ((data["rule_freqs"], data["rules"], "-", "(R) paper's rules"),
-                                           (data["optimal_freqs"], data["optimal"], "o-", "(O) optimal designs")):
-        y = [c.value_for_frequency_search(hi) for c in crossings]
-        ax.plot(freqs, y, style, label=label, lw=1.5, ms=4)
-    ax.axhline(threshold_deg, color="r", lw=0.8, label=f"paper {threshold_deg:g}°")
-    ax.set_ylim(-2, hi + 2)
-    ax.set_xlabel("task frequency ω [rad/s]")
-    ax.set_ylabel("PEA better above θ_o [deg]")
-    ax.set_title(f"PEA/SEA threshold against frequency (0: PEA better everywhere, {hi:g}: SEA better up to {hi:g}°)",
-                 fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def experiment_grid(data, quotes, path, pea_k_p: float):
-    """Figs. 6/7 equivalent: model energy against frequency per offset (lines), the quoted experimental
-    values as markers. ``quotes``: {"pea": [(offset, ω, J)], "sea": [...]}."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4))
-    cmap = plt.get_cmap("viridis")
-    o, w = data["offsets_deg"], data["freqs"]
-    for ax, values, key, title in ((axes[0], data["pea"][pea_k_p], "pea",
-                                    f"PEA k_p = {pea_k_p:g}, tuned for 10° (Fig. 6)"),
-                                   (axes[1], data["sea"], "sea", "SEA k_s = 4 (Fig. 7)")):
-        for i, off in enumerate(o):
-            ax.plot(w, values[i], "o-", color=cmap(i / max(len(o) - 1, 1)), ms=3, lw=1, label=f"model {off:g}°")
-        for off, freq, energy in quotes[key]:
-            i = int(np.argmin(np.abs(o - off)))
-            ax.plot(freq, energy, "D", ms=9, color=cmap(i / max(len(o) - 1, 1)), mec="r", mew=1.5)
-            ax.annotate(f"exp. {energy:g} J ({off:g}°)", (freq, energy), xytext=(6, -10), textcoords="offset points",
-                        fontsize=7, color="r")
-        ax.set_xlabel("frequency ω [rad/s]")
-        ax.set_ylabel("electrical energy per period [J]")
-        ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def sensitivity_bars(labels, series: dict, path, threshold_deg: float, title: str, hi: float = 90.0):
-    """Grouped horizontal bars: the threshold under each variant, one bar per series ({name: values});
-    None (no crossing, or not computed) drawn as a pale stub marked 'none'."""
-    fig, ax = plt.subplots(figsize=(9, 0.45 * len(labels) + 1.6))
-    y = np.arange(len(labels))[::-1].astype(float)
-    height = 0.8 / max(len(series), 1)
-    colours = (TOPOLOGY_COLOURS["sea"], TOPOLOGY_COLOURS["pea"], TOPOLOGY_COLOURS["spea"], "#7f7f7f")
-    for k, ((name, values), colour) in enumerate(zip(series.items(), colours)):
-        yk = y + 0.4 - (k + 0.5) * height
-        v = np.array([hi if x is None else x for x in values], float)
-        ax.barh(yk, v, height=height * 0.95, color=[colour if x is not None else "#dddddd" for x in values],
-                label=name)
-        for yi, x in zip(yk, values):
-            ax.text((hi if x is None else x) + 0.5, yi, "none" if x is None else f"{x:.1f}°", va="center", fontsize=6)
-    ax.axvline(threshold_deg, color="r", lw=1.0, label=f"paper {threshold_deg:g}°")
-    ax.set_yticks(y, labels, fontsize=7)
-    ax.set_xlim(0, hi + 10)
-    ax.set_xlabel("PEA better than SEA above θ_o [deg] ('none': SEA better up to 90°)")
-    ax.set_title(title, fontsize=9, loc="left")
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.4, -0.09), ncol=2, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def selection_grid(offsets_deg, freqs, best, ax=None):
-    """The winning topology per cell (strings) over offset × frequency: the fallback map of reproduce.py."""
-    from matplotlib.colors import to_rgb
-    from matplotlib.patches import Patch
-
-    ax = ax or plt.gca()
-    rgb = np.array([[to_rgb(TOPOLOGY_COLOURS.get(b or "none", "#000000")) for b in row] for row in best])
-    image = ax.pcolormesh(_edges(offsets_deg), _edges(freqs), np.transpose(rgb, (1, 0, 2)), shading="flat")
-    present = sorted({b for row in best for b in row if b})
-    ax.legend(handles=[Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best") for t in present], fontsize=7)
-    ax.set_xlabel("offset θ_o [deg]")
-    ax.set_ylabel("frequency ω [rad/s]")
-    return image
-
-
-def reproduction_figures(rep, out_dir) -> dict:
-    """Every figure of the reproduction report (reproduce.Reproduction) as PNG in ``out_dir``; returns
-    {name: path}."""
-    from pathlib import Path
-
-    out = Path(out_dir)
-    r = rep.results
-    figures = {}
-    tuned = rep.quotes["tuned_offset_deg"]
-    threshold = rep.quotes["threshold_deg"]
-    for k_p, data in r["pea"].items():
-        figures[f"fig2_{k_p:g}"] = fig2_pea(data, out / f"fig2_pea_kp{k_p:g}.png", tuned)
-    figures["fig3"] = fig3_sea(r["sea"], out / "fig3_sea_ks4.png")
-    figures["fig4"] = fig4_offsets(r["offsets"], out / "fig4_offsets.png", threshold)
-    figures["threshold_freq"] = threshold_frequency(r["threshold_freq"], out / "threshold_frequency.png", threshold)
-    quotes = {"pea": rep.quotes["pea"], "sea": rep.quotes["sea"]}
-    k_pea = list(r["experiment"]["pea"])[-1]
-    figures["experiment"] = experiment_grid(r["experiment"], quotes, out / "fig6_7_experiment.png", k_pea)
-    sens = r["sensitivity"]["rows"]
-    def value(c):  # PEA better everywhere: 0; SEA better everywhere: None ('none')
-        return None if c.regime == "sea_everywhere" else c.value_for_frequency_search(90.0)
-
-    series = {"(F) fixed springs, the paper's fits": [value(row["fixed_fit"]) for row in sens]}
-    for key in [k for k in sens[0] if k.startswith("optimal_") and all(k in row for row in sens)]:
-        series[f"(O) optimal designs, {key.split('_')[1]} rad/s"] = [value(row[key]) for row in sens]
-    figures["sensitivity"] = sensitivity_bars([row["label"] for row in sens], series, out / "sensitivity.png",
-                                              threshold, "PEA/SEA threshold, one assumption changed at a time")
-    m = r.get("map")
-    if m is not None:
-        path = out / "map.png"
-        if m["source"] == "sweep":
-            plot_topology_map(m["tmap"], [path])
-        else:
-            fig, ax = plt.subplots(figsize=(7, 5))
-            selection_grid(m["offsets_deg"], m["freqs"], m["best"], ax)
-            ax.set_title("best topology (optimal designs, elec. energy), θ_a = 15°", fontsize=9)
-            fig.tight_layout()
-            fig.savefig(path, dpi=100)
-            plt.close(fig)
-        figures["map"] = path
-    return figures
+    return fig
 
 
 # --- off-design sensitivity (sensitivity.OffDesign) ------------------------------------------------------
@@ -708,5 +537,53 @@ def plot_off_design(result, paths, band_rel: float | None = None):
     fig.tight_layout()
     for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
         fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
+
+
+# --- catalogue selection (selection.Selection) -----------------------------------------------------------
+
+def selection_pareto(selection, ax=None):
+    """Energy per period against motor + gearhead mass: every screened pair (dots by topology; crosses
+    where a rating may be broken), the ranked designs (rings) and the Pareto front of the screened
+    pairs that meet every rating (line); returns the axes."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.8))
+    front_mass, front_energy = [], []
+    for topology in selection.topologies:
+        energy, mass, surely = selection.screened_arrays(topology)
+        ok = np.isfinite(mass) & np.isfinite(energy)
+        rated = ok & surely
+        ax.scatter(mass[rated], energy[rated], s=6, alpha=0.4, color=TOPOLOGY_COLOURS[topology],
+                   label=f"{topology.upper()} (screened)")
+        ax.scatter(mass[ok & ~rated], energy[ok & ~rated], s=6, alpha=0.15, marker="x",
+                   color=TOPOLOGY_COLOURS[topology])
+        front_mass += list(mass[rated])
+        front_energy += list(energy[rated])
+    for entry in selection.ranked:
+        if entry.mass_kg is not None:
+            ax.scatter([entry.mass_kg], [entry.result.fun], s=60, facecolors="none",
+                       edgecolors=TOPOLOGY_COLOURS[entry.topology], linewidths=1.5)
+    if front_mass:
+        order = np.argsort(front_mass)
+        mass, energy = np.array(front_mass)[order], np.array(front_energy)[order]
+        best = np.minimum.accumulate(energy)
+        keep = np.r_[True, best[1:] < best[:-1]]
+        ax.step(mass[keep], best[keep], where="post", color="black", lw=1, label="Pareto front")
+    metric = OBJECTIVES[selection.objective]
+    ax.set_xlabel("motor + gearhead mass [kg]")
+    ax.set_ylabel("electrical energy per period [J]" if metric == "energy_elec_J" else metric)
+    ax.set_yscale("log")
+    ax.set_title(f"{selection.catalogue}: ranked designs ringed, x = may break a rating")
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def plot_selection(selection, path: str):
+    """The Pareto plot written to ``path``; returns the figure."""
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    selection_pareto(selection, ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return fig

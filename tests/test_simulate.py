@@ -1,10 +1,11 @@
-"""Forward simulation under the paper's controllers (issue 6), checked against the inverse model.
+"""Forward simulation under the paper's controllers, checked against the inverse model.
 
 The independent checks: the plant driven open loop by the inverse model's current follows the task;
 on a loss-free plant feedback linearisation is exact, so the closed loop reproduces inverse dynamics;
-with losses the controller's steady-state energy is compared with ``evaluate``. Where the two part
-for a physical reason (the SEA link's Coulomb step, docs/simulate.md) the tests pin the reason, and
-the 3 % comparison is an expected failure, not a loosened tolerance.
+with losses the controller's steady-state energy is compared with ``evaluate``. With a series spring
+and link Coulomb friction the quasi_static inverse energy is a lower bound for exact tracking
+(docs/model.md, reversals of the link): the closed loop must not fall below it by more than 3 %, and
+where it does (a loop too slow to track through the reversals) the tests pin the reason.
 """
 
 import json
@@ -18,11 +19,14 @@ import spring_opt as so
 from spring_opt.cli import cli
 from spring_opt.controllers import pole_placement_gains
 from spring_opt.natural import no_load_angle
-from spring_opt.simulate import Sensors, coulomb_step_term, open_loop, simulate
+from spring_opt.plots import bandwidth_sweep_panels, plot_bandwidth_sweep
+from spring_opt.simulate import Sensors, bandwidth_sweep, open_loop, scaled_to_range, simulate
+from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 from spring_opt.trajectory import sample_numeric
 
 deg = math.radians
 PROBLEM = so.load_problem()
+TWO_HARMONICS = load_trajectory_file(builtin_trajectory_path("two_harmonics")).trajectory
 #: The default problem without the link's Coulomb friction T_c,l2: the inverse model then has no
 #: neglected Coulomb step in the SEA spring deflection (docs/model.md, departure 5).
 NO_LINK_COULOMB = PROBLEM.replace(T_c_l2_Nm=0.0)
@@ -44,6 +48,10 @@ DESIGNS = {
     "sea-paper": SEA_PAPER,
     "sea-stiff": so.Design.from_values("sea", k_s=25.0),
     "spea": so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)),
+    # the quasi_static optima at 6 rad/s, 15 deg (docs/model.md, reversals of the link)
+    "sea-1.37": so.Design.from_values("sea", k_s=1.37),
+    "sea-2.04": so.Design.from_values("sea", k_s=2.04),
+    "sea-3.18": so.Design.from_values("sea", k_s=3.18),
 }
 
 _CACHE = {}
@@ -148,7 +156,7 @@ AGREEING = {
                          ids=list(AGREEING))
 def test_closed_loop_energy_matches_inverse_dynamics(name, offset, freq, amplitude, problem):
     s = run(name, offset, freq, amplitude, problem)
-    # The issue's bounds. Measured at the default bandwidth 8ω: tracking 0.03-0.32 deg, energy
+    # The agreement asked of the closed loop. Measured at the default bandwidth 8ω: tracking 0.03-0.32 deg, energy
     # −1.6 % .. −0.04 %; the closed loop is below inverse dynamics because the uncompensated losses
     # leave a small lag and amplitude loss (docs/simulate.md has the trend with the bandwidth).
     assert math.degrees(s.tracking_rms_rad) < 0.5
@@ -159,7 +167,7 @@ def test_closed_loop_energy_matches_inverse_dynamics(name, offset, freq, amplitu
                          ids=["pea-paper", "sea-paper"])
 def test_periodic_steady_state(name, offset, freq):
     s = run(name, offset, freq)
-    assert s.energy_change < 1e-3  # the issue's 0.1 %; measured 3e-7 (PEA), 5e-7 (SEA)
+    assert s.energy_change < 1e-3  # 0.1 %; measured 3e-7 (PEA), 5e-7 (SEA)
     assert s.period_energy_elec_J.size == s.startup_periods + s.periods == 15
 
 
@@ -171,29 +179,170 @@ def test_energy_balance_closes():
 
 
 def test_sea_paper_tracks_but_its_energy_parts_from_inverse_dynamics():
-    """The paper's SEA at antiresonance tracks within 0.5 deg, but needs several times the inverse model's
-    energy: at each link reversal the Coulomb step 2 T_c,l2 must pass the spring, so the gearbox shaft
-    moves 2 T_c,l2 / k_s = 3.7 deg quickly; the inverse model books none of that motion and subtracts
-    0.115 J besides (its neglected Coulomb step). The excess grows with the loop's bandwidth."""
+    """The paper's SEA at antiresonance tracks within 0.5 deg, but needs more than either inverse reading:
+    at each link reversal the Coulomb step 2 T_c,l2 must pass the spring, so the gearbox shaft moves
+    2 T_c,l2 / k_s = 3.7 deg; quasi_static books that move at its cheapest (slowly, while the link
+    stands), paper not at all, and a loop that tracks makes it quickly. The excess grows with the
+    loop's bandwidth."""
     s = run("sea-paper", 0, 7)
     assert math.degrees(s.tracking_rms_rad) < 0.5                  # measured 0.12 deg
-    losses_booked = s.inverse.metrics["energy_elec_J"] - s.coulomb_step_term_J
-    assert s.coulomb_step_term_J == pytest.approx(-0.1147, abs=1e-4)  # docs/model.md's energy balance
-    assert s.metrics["energy_elec_J"] > losses_booked             # 0.84 J against 0.31 J
+    quasi_static, paper = (s.inverse_readings[r].metrics for r in ("quasi_static", "paper"))
+    assert s.inverse is s.inverse_readings["quasi_static"]         # the default problem's reading
+    assert quasi_static["energy_elec_J"] == pytest.approx(0.3721, abs=1e-4)  # docs/model.md's table
+    assert paper["energy_elec_J"] == pytest.approx(0.19803, abs=1e-5)
+    # the readings differ by the reversal term alone (round-off of two evaluations)
+    assert quasi_static["energy_elec_J"] - paper["energy_elec_J"] == pytest.approx(
+        quasi_static["energy_reversal_J"], abs=1e-12)
+    assert s.metrics["energy_elec_J"] > quasi_static["energy_elec_J"]  # 0.84 J against 0.37 J
     energies = [run("sea-paper", 0, 7, bandwidth_rad_s=w).metrics["energy_elec_J"] for w in (20.0, 30.0, 56.0)]
     assert energies[0] < energies[1] < energies[2]                # measured 0.376, 0.451, 0.841 J
     # Without the link's Coulomb friction the same loop agrees (test above: −0.3 %).
 
 
-@pytest.mark.xfail(strict=True, reason="SEA with link Coulomb friction: the closed loop pays for moving "
-                                       "the gearbox shaft through the spring's Coulomb step at every "
-                                       "reversal, which inverse dynamics neglects (docs/simulate.md)")
-@pytest.mark.parametrize(("name", "offset", "freq", "amplitude"),
-                         [("sea-paper", 0, 7, 15), ("sea-paper", 30, 5, 15), ("spea", 30, 5, 15)],
-                         ids=["sea-paper-0deg-7", "sea-paper-30deg-5", "spea-30deg-5"])
-def test_sea_with_link_coulomb_within_3_percent(name, offset, freq, amplitude):
+#: Series-spring cases with the link's Coulomb friction, at the default bandwidth 8ω:
+#: (design, offset, freq, amplitude) and the measured closed loop against the quasi_static inverse.
+BOUND_CASES = {
+    "sea-paper-0deg-7": ("sea-paper", 0, 7, 15),       # +126 %
+    "sea-paper-30deg-5": ("sea-paper", 30, 5, 15),     # +10.1 %
+    "sea-stiff-10deg-12": ("sea-stiff", 10, 12, 20),   # +3.4 %
+    "spea-30deg-5": ("spea", 30, 5, 15),               # +4.8 %
+    "sea-1.37-0deg-6": ("sea-1.37", 0, 6, 15),         # +765 %
+    "sea-2.04-30deg-6": ("sea-2.04", 30, 6, 15),       # +155 %
+    "sea-3.18-50deg-6": ("sea-3.18", 50, 6, 15),       # +50 %
+}
+
+
+@pytest.mark.parametrize(("name", "offset", "freq", "amplitude"), list(BOUND_CASES.values()), ids=list(BOUND_CASES))
+def test_series_spring_closed_loop_is_not_below_the_quasi_static_inverse(name, offset, freq, amplitude):
+    """Exact tracking through a link reversal costs at least the quasi_static inverse energy (the move
+    of the gearbox output made quasi-statically is its cheapest); a loop that tracks well pays more."""
     s = run(name, offset, freq, amplitude)
-    assert abs(s.energy_relative_to_inverse) < 0.03  # measured +325 %, +18 %, +5 %
+    assert math.degrees(s.tracking_rms_rad) < 0.25   # it tracks: measured 0.06 .. 0.22 deg
+    # 3 %: the tracking lag of the uncompensated losses lowers the closed loop's energy by up to 1.6 %
+    # where nothing else separates it from inverse dynamics (PEA, rigid, no link Coulomb friction, above)
+    assert s.energy_relative_to("quasi_static") > -0.03
+    # paper books no reversal move at all, so it lies further below (exactly: it is the same loop)
+    assert s.energy_relative_to("paper") >= s.energy_relative_to("quasi_static")
+
+
+@pytest.fixture(scope="module")
+def sweep_sea_30deg():
+    # 2 averaged periods after 3: the loop settles within the 2-period ramp (energy change 5e-7)
+    return bandwidth_sweep(SEA_PAPER, task(30, 5), PROBLEM, ratios=(2.0, 4.0, 8.0), periods=2, startup_periods=3)
+
+
+def test_bandwidth_sweep_is_simulate(sweep_sea_30deg):
+    sweep = sweep_sea_30deg
+    s = simulate(SEA_PAPER, task(30, 5), PROBLEM, bandwidth_rad_s=20.0, periods=2, startup_periods=3)
+    assert sweep.bandwidth_rad_s.tolist() == [10.0, 20.0, 40.0]
+    assert sweep.energy_elec_J[1] == s.metrics["energy_elec_J"]            # the same run
+    assert sweep.tracking_rms_rad[1] == s.tracking_rms_rad
+    assert sweep.inverse_J == {r: e.metrics["energy_elec_J"] for r, e in s.inverse_readings.items()}
+    rows = json.loads(json.dumps(sweep.to_dict()))["bandwidths"]
+    assert [r["ratio"] for r in rows] == [2.0, 4.0, 8.0]
+    assert rows[1]["relative_to_quasi_static"] == s.energy_relative_to("quasi_static")
+
+
+def test_a_slow_loop_falls_below_the_bound_by_not_tracking_the_task(sweep_sea_30deg):
+    """Below about 6ω the loop no longer tracks through the reversals: it lags and moves less than the
+    task's amplitude (11.3 deg of 15 at 2ω), and with less motion it needs less than the quasi_static
+    inverse of the task. Against the quasi_static inverse of the sinusoid it actually moved (its mean
+    and amplitude) the deficit nearly vanishes: the bound is one for exact tracking."""
+    sweep = sweep_sea_30deg
+    relative = sweep.relative_to("quasi_static")
+    tracking = np.degrees(sweep.tracking_rms_rad)
+    assert relative[0] < relative[1] < -0.03 < relative[2]       # measured −28.4 %, −6.1 %, +10.1 %
+    assert tracking[0] > tracking[1] > 0.5 > tracking[2]         # measured 2.6, 0.81, 0.22 deg
+    amplitude = np.degrees(sweep.amplitude_rad)
+    assert amplitude[0] < amplitude[1] < amplitude[2] < 15.0     # measured 11.3, 14.0, 14.8 deg
+    # The amplitude it moved explains the deficit: measured 80 % of it at 2ω, 99.5 % at 4ω (the rest
+    # at 2ω is the shape: a 2.6 deg RMS error leaves the motion no sinusoid).
+    quasi_static = sweep.inverse_J["quasi_static"]
+    explained = (quasi_static - sweep.moved_inverse_J[:2]) / (quasi_static - sweep.energy_elec_J[:2])
+    assert explained[0] > 0.7 and explained[1] > 0.9
+    # 3 %: the same tracking-lag allowance as the bound itself (measured −0.0 % at 4ω)
+    assert sweep.energy_elec_J[1] > (1 - 0.03) * sweep.moved_inverse_J[1]
+
+
+def test_forcing_exact_tracking_through_the_reversals_costs_energy():
+    """The paper's SEA at 0 deg, 7 rad/s, 2ω .. 16ω: tracking improves as (ω/ω_c)^1, the energy rises
+    from about the quasi_static inverse to ten times it."""
+    sweep = bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=(2.0, 4.0, 16.0), periods=2,
+                            startup_periods=3)
+    assert np.all(np.diff(sweep.energy_elec_J) > 0)              # measured 0.339, 0.434, 3.80 J
+    assert np.all(np.diff(sweep.tracking_rms_rad) < 0)           # measured 1.23, 0.43, 0.031 deg
+    assert sweep.relative_to("quasi_static")[-1] > 5             # measured +920 %
+    assert np.all(sweep.relative_to("paper") > sweep.relative_to("quasi_static"))
+    axes = bandwidth_sweep_panels(sweep)
+    assert len(axes) == 2 and len(axes[0].lines) == 4 and len(axes[1].lines) == 2  # loop, 2 readings, moved
+
+
+def test_bandwidth_sweep_plot_file(tmp_path, sweep_sea_30deg):
+    path = tmp_path / "sweep.png"
+    plot_bandwidth_sweep(sweep_sea_30deg, str(path))
+    assert path.stat().st_size > 10_000
+
+
+def test_scaled_to_range():
+    sinusoid = scaled_to_range(task(30, 5), deg(18), deg(40))
+    expected = task(29, 5, 11)
+    assert sinusoid.mean_rad == pytest.approx(expected.mean_rad, rel=1e-14)
+    assert sinusoid.sin_rad[0] == pytest.approx(expected.sin_rad[0], rel=1e-14) and sinusoid.cos_rad == (0.0,)
+    scaled = scaled_to_range(TWO_HARMONICS, deg(0), deg(30))
+    angle, original = sample_numeric(scaled, 4096)[0], sample_numeric(TWO_HARMONICS, 4096)[0]
+    assert [angle.min(), angle.max()] == pytest.approx([0.0, deg(30)], abs=1e-12)   # the same samples
+    shape = (original - original.min()) / np.ptp(original)
+    np.testing.assert_allclose((angle - angle.min()) / np.ptp(angle), shape, atol=1e-12)
+
+
+def test_two_harmonics_break_the_bound_at_six_times_the_frequency():
+    """The one case that falls below the bound with a small tracking error (docs/simulate.md): a hard
+    task whose uncompensated losses leave a larger lag. At the default 8ω it keeps the bound."""
+    sweep = bandwidth_sweep(SEA_PAPER, TWO_HARMONICS, PROBLEM, ratios=(6.0, 8.0), periods=2, startup_periods=3)
+    relative = sweep.relative_to("quasi_static")
+    assert relative[0] < -0.03 < relative[1]                    # measured −5.3 %, +2.1 %
+    assert math.degrees(sweep.tracking_rms_rad[0]) < 0.3        # measured 0.29 deg
+    # against the task scaled to the range it moved (18.51 of 18.82 deg) the deficit is within the 3 %
+    # lag allowance of the bound: measured −2.8 %
+    assert sweep.energy_elec_J[0] > (1 - 0.03) * sweep.moved_inverse_J[0]
+
+
+#: The sweeps of docs/simulate.md (2ω .. 16ω, default periods), and the stiff SEA on two harmonics.
+SWEEP_CASES = {
+    "sea-paper-0deg-7": ("sea-paper", task(0, 7)),
+    "sea-paper-30deg-5": ("sea-paper", task(30, 5)),
+    "sea-3.18-50deg-6": ("sea-3.18", task(50, 6)),
+    "spea-30deg-5": ("spea", task(30, 5)),
+    "sea-paper-two-harmonics": ("sea-paper", TWO_HARMONICS),
+    "sea-stiff-two-harmonics": ("sea-stiff", TWO_HARMONICS),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "trajectory"), list(SWEEP_CASES.values()), ids=list(SWEEP_CASES))
+def test_bound_across_the_bandwidths(name, trajectory):
+    sweep = bandwidth_sweep(DESIGNS[name], trajectory, PROBLEM)
+    relative = sweep.relative_to("quasi_static")
+    # From the default 8ω on every case keeps the bound, with the 3 % tracking-lag allowance of the
+    # bound tests above (measured ≥ −1.6 %, the stiff SEA on two harmonics at 8ω)
+    assert np.all(relative[sweep.ratios >= 8] > -0.03)
+    # A faster loop tracks better and costs more: measured monotonic from 2ω on in every case
+    assert np.all(np.diff(sweep.tracking_rms_rad) < 0)
+    assert np.all(np.diff(sweep.energy_elec_J) > 0)
+    moved = sweep.energy_elec_J / sweep.moved_inverse_J - 1
+    # Against the task scaled to the range it moved: within 5 % from 3ω on (measured ≥ −4.8 %, two
+    # harmonics at 4ω) and 8 % at 2ω (measured ≥ −7.3 %, SEA 30° at 2ω), the remainder being a slow
+    # loop's late, rounded turn at the reversals (docs/simulate.md)
+    assert np.all(moved[sweep.ratios >= 3] > -0.05)
+    assert np.all(moved > -0.08)
+
+
+@pytest.mark.parametrize("ratios", [(), (0.0,), (float("nan"),), (-2.0, 4.0)],
+                         ids=["empty", "zero", "nan", "negative"])
+def test_bandwidth_sweep_bad_ratios(ratios):
+    with pytest.raises(so.SpringOptError) as info:
+        bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=ratios)
+    assert "\n" not in str(info.value)
 
 
 # --- the feed-forward ---------------------------------------------------------------------------------
@@ -267,20 +416,6 @@ def test_general_periodic_trajectory():
     assert abs(s.energy_relative_to_inverse) < 0.03   # measured −0.6 %, tracking 0.07 deg
 
 
-def test_coulomb_step_term_is_the_turning_point_formula():
-    """For a sinusoid the term is 2 c_s T_c,l2 [load(top) − load(bottom)] (docs/model.md)."""
-    trajectory = task(0, 7)
-    p = PROBLEM
-    a, w = deg(15), 7.0
-
-    def load(theta, accel):
-        return p.J_l2_kg_m2 * accel + p.Mgl_Nm * math.sin(theta)
-
-    expected = 2 / 4.0 * p.T_c_l2_Nm * (load(a, -a * w**2) - load(-a, a * w**2))
-    assert coulomb_step_term(SEA_PAPER, trajectory, p) == pytest.approx(expected, rel=1e-6)
-    assert coulomb_step_term(PEA_PAPER, trajectory, p) == 0.0
-
-
 # --- bad input ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("options", [
@@ -332,6 +467,55 @@ def test_cli_json_is_the_api_result():
     assert out["tracking_rms_deg"] == pytest.approx(math.degrees(api.tracking_rms_rad), rel=1e-9)
     assert out["inverse_dynamics"]["energy_elec_J"] == so.evaluate(SEA_PAPER, task(0, 7)).metrics["energy_elec_J"]
     assert out["controller"]["bandwidth_rad_s"] == 56.0  # default 8 × --freq
+    inverse = out["inverse_dynamics"]
+    assert inverse["sea_reversal"] == out["model"]["sea_reversal"] == "quasi_static"
+    for reading in ("quasi_static", "paper"):
+        evaluation = so.evaluate(SEA_PAPER, task(0, 7), PROBLEM.replace(sea_reversal=reading)).metrics
+        assert inverse["readings"][reading]["energy_elec_J"] == evaluation["energy_elec_J"]
+        assert inverse["readings"][reading]["relative_difference"] == pytest.approx(
+            api.energy_relative_to(reading), rel=1e-9)
+    assert inverse["readings"]["paper"]["energy_reversal_J"] == 0.0
+    assert inverse["readings"]["quasi_static"]["energy_reversal_J"] == pytest.approx(0.1741, abs=1e-4)
+
+
+def test_cli_sea_text_shows_both_readings():
+    result = invoke([*SEA_ARGS, "--periods", "2", "--sea-reversal", "paper"])
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert "(sea_reversal = paper)" in lines[0]
+    header = next(line for line in lines if line.startswith("quantity"))
+    assert "inverse, quasi_static" in header and "inverse, paper" in header
+    reversals = next(line for line in lines if "link reversals" in line).split()
+    assert reversals[-4:] == ["-", "0.1741", "0", "J"]
+    assert any(line.startswith("Electrical energy +") and "against the quasi_static inverse" in line
+               and "against paper" in line for line in lines)
+    assert "Below that bound" not in result.stdout  # measured +126 %
+
+
+def test_cli_says_when_the_loop_is_below_the_bound():
+    # 2ω: tracking 2.6 deg RMS, −28 % against the quasi_static inverse
+    result = invoke(["simulate", "--topology", "sea", "--ks", "4", "--offset", "30", "--freq", "5", "--periods", "2",
+                     "--gains-bandwidth", "10"])
+    assert result.exit_code == 0, result.stderr
+    assert "Below that bound by more than 3 %: the loop does not track exactly" in result.stdout
+
+
+def test_cli_bandwidth_sweep(tmp_path):
+    path = tmp_path / "sweep.png"
+    args = ["simulate", "--topology", "sea", "--ks", "4", "--offset", "30", "--freq", "5", "--periods", "2",
+            "--startup-periods", "3", "--bandwidth-sweep"]
+    result = invoke([*args, "--plot", str(path)])
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[1].startswith("Inverse dynamics: quasi_static 1.633 J, paper 1.523 J")
+    assert lines[2].split()[:2] == ["ω_c/ω", "ω_c"]
+    assert [line.split()[0] for line in lines[3:10]] == ["2", "3", "4", "6", "8", "12", "16"]
+    assert path.stat().st_size > 10_000
+    out = json.loads(invoke([*args, "--json"]).stdout)
+    assert [row["ratio"] for row in out["bandwidths"]] == [2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0]
+    assert set(out["inverse_dynamics"]) == {"quasi_static", "paper"}
+    assert out["model"] == {"sea_reversal": "quasi_static"}
+    assert out["bandwidths"][4]["relative_to_quasi_static"] == pytest.approx(0.10, abs=0.01)  # measured +10.1 %
 
 
 def test_cli_text_and_plot(tmp_path):
@@ -359,9 +543,10 @@ def test_cli_sampled_options():
     ["--encoder-cpt", "1000"], ["--sampling-hz", "-2000"], ["--velocity-filter-ms", "nan"],
     ["--velocity-filter-ms", "-1", "--sampling-hz", "2000"], ["--plot", "out.txt"],
     ["--plot", "/nonexistent/dir/p.png"], ["--freq", "0"], ["--kp", "3"], ["--ks", "inf"],
+    ["--bandwidth-sweep", "--gains-bandwidth", "20"],
 ], ids=["zero-bandwidth", "nan-bandwidth", "zero-periods", "short-startup", "encoder-without-rate",
         "negative-rate", "nan-filter", "negative-filter", "plot-suffix", "plot-folder", "zero-freq",
-        "unwanted-kp", "inf-ks"])
+        "unwanted-kp", "inf-ks", "sweep-with-bandwidth"])
 def test_cli_bad_input_one_error_line(extra):
     result = invoke([*SEA_ARGS, *extra])
     assert result.exit_code != 0
