@@ -59,6 +59,11 @@ MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
 #: An objective within this fraction of the rigid actuator's of zero is a (degenerate) optimum, whatever
 #: IPOPT's status: every objective is ≥ 0.
 DEGENERATE_REL = 1e-6
+#: An objective below this fraction of the rigid actuator's is polished again with NEAR_ZERO_EFFORT
+#: (as POLISH_EFFORT), whatever the topology: near zero it is a cone (e.g. the RMS current of a
+#: loss-free SEA at resonance, ∝ |k_s − k_s*|), whose value falls with the step all the way down.
+NEAR_ZERO_REL = 1e-3
+NEAR_ZERO_EFFORT = (4, 1e-8, None)
 #: (relative spread, exact points) of the two local scans that follow the reversal kinks in the polish
 #: of a one-variable design (1 % and 0.2 % apart): the SEA's minima can lie 12–15 % apart in k_s (30°,
 #: 15°, 10.25 rad/s; 60°, 15°, 5 rad/s) and its micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). Its
@@ -394,6 +399,7 @@ class _Run:
     polished: bool = False
     continued: bool = False  # the polish started from a predictor, without the smooth NLP
     capped: bool = False     # the last compass search stopped at its iteration cap, still moving
+    full_polish: bool = False  # NEAR_ZERO_EFFORT whatever the topology (near-zero objectives)
 
 
 def _limit_values(limits: Limits) -> list:
@@ -464,7 +470,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
     value = _exact_objective(problem, task, topology, objective, x, limits)
     if free.size == 1:  # one variable: local exact scans first (LOCAL_SCANS): kinked minima lie close
         i = free[0]      # together
-        if i == 2:  # c_s alone: the motor-reversal kinks first, wherever they are in the box
+        if i == 2 and problem.T_c_l1_Nm > 0:  # c_s alone: the motor-reversal kinks first, wherever they are
             kinks = reversal_compliances(problem, task, x, lower[2], upper[2])
             if kinks.size:
                 grid = np.repeat(x[:, None], kinks.size, axis=1)
@@ -480,7 +486,8 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
             if values.min() < value:
                 x, value = grid[:, int(np.argmin(values))].copy(), float(values.min())
                 run.polished = True
-    newton_steps, step_rtol, max_iterations = POLISH_EFFORT["spea" if limits.active else topology]
+    newton_steps, step_rtol, max_iterations = (NEAR_ZERO_EFFORT if run.full_polish else
+                                               POLISH_EFFORT["spea" if limits.active else topology])
     x, value, hess = _newton_steps(problem, task, topology, objective, limits, lower, upper,
                                    theta_range, x, value, run, newton_steps)
     # directions: the free axes, the Hessian's eigenvectors (valleys along a kink are often oblique)
@@ -513,7 +520,7 @@ def _polish_exact(problem, task, topology, objective, limits, lower, upper, thet
         else:
             step = step / 4
     run.capped = max_iterations is not None and iterations == max_iterations
-    if list(free) == [2] and not limits.active:
+    if list(free) == [2] and not limits.active and problem.T_c_l1_Nm > 0:  # the kinks are the shaft's Coulomb term's
         x = _to_continuous_kink(problem, task, x, lower, upper)
     return x
 
@@ -642,6 +649,13 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
     result = _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
                      bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
                      opt.gear_scan)
+    if rigid_value and abs(result.fun) <= NEAR_ZERO_REL * abs(rigid_value) and POLISH_EFFORT[topology][2]:
+        # an objective near zero is a cone there (e.g. the RMS current of a loss-free actuator at
+        # resonance): the capped polish leaves it relative steps of 1e-3 away, so walk on
+        opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts, predictors, True)
+        result = _result(problem, task, topology, opt.design, objective, limits, rigid_value, opt.solver,
+                         bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
+                         opt.gear_scan)
     if not result.solver.success and rigid_value and abs(result.fun) <= DEGENERATE_REL * abs(rigid_value):
         # every objective is ≥ 0, so a zero one is the optimum; IPOPT stalls there (e.g. the RMS
         # current's square root has no derivative at zero) and reports a failure
@@ -665,7 +679,8 @@ class Optimum:
 
 def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
                     bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                    starts: list | None = None, predictors: list | None = None) -> Optimum:
+                    starts: list | None = None, predictors: list | None = None,
+                    full_polish: bool = False) -> Optimum:
     """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
     for the weighted objective of a TaskSet, limits held on every task (see ``optimise_topology`` and
     taskset_design for the results around it). With ``bounds.gear_ratio`` the gear ratio is optimised
@@ -691,7 +706,7 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
     candidates = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (starts or [])]
     candidates += _default_starts(problem, task, topology, objective, lower, upper, theta_range)
     predicted = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (predictors or [])]
-    run = _Run()
+    run = _Run(full_polish=full_polish)
     x = _optimise_box(problem, task, topology, objective, limits, lower, upper, theta_range, candidates, run,
                       predicted)
     return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, run, t0), x, gear_ratio)
