@@ -89,7 +89,8 @@ def _local_minima(values: np.ndarray) -> list[tuple]:
     return sorted(indices, key=lambda i: values[i])
 
 
-#: Samples per period of the dense comparison issue 12 asks for (at least 4096).
+#: Samples per period of the dense comparison (at least 4096, so that the 256-sample model's own steps
+#: cannot decide it).
 DENSE_SAMPLES = 4096
 
 

@@ -25,13 +25,13 @@ from spring_opt.topology import K_P_NEGLIGIBLE
 PROBLEM = so.load_problem()
 SPRINGS = ("pea", "sea", "spea")
 
-#: The accuracy designs promise (issue 12): no worse than a dense brute force's energy by more than 1e-3
+#: The accuracy designs promise: no worse than a dense brute force's energy by more than 1e-3
 #: relative, both evaluated at DENSE_SAMPLES. (1e-4 cannot be certified: the 256-sample exact model has
 #: steps of its own of ~1.5e-4; the smallest basin error seen, the SEA's narrow minima, was 4.9 %, far
 #: above 1e-3.) The comparisons of a design with another point of its box (a rule, a fixed value, the
 #: SEA inside the SPEA) are bounded by the same accuracy.
 GLOBAL_RTOL = 1e-3
-#: Samples per period at which the brute-force comparison is made (issue 12: at least 4096, so that the
+#: Samples per period at which the brute-force comparison is made (at least 4096, so that the
 #: 256-sample model's own steps cannot decide it).
 DENSE_SAMPLES = 4096
 
@@ -56,7 +56,7 @@ DEFAULT_TASKS = [CLI_TASK, (0.0, 30.0, 12.0), (60.0, 5.0, 1.0), (45.76, 12.17, 3
 #: (task, topology) -> what goes wrong. Strict xfail: a fix makes them pass and the marker must go.
 KNOWN_MISSES = {}
 # (50.18°, 24.86°, 7.54 rad/s, SPEA) was one at 1e-4: 1.3e-4 above the reference at 256 samples, across
-# one of that model's small steps; the 1e-3 at DENSE_SAMPLES of issue 12 does not see it.
+# one of that model's small steps; the 1e-3 at DENSE_SAMPLES does not see it.
 
 
 def sinusoid(offset_deg, amplitude_deg, freq_rad_s) -> so.Trajectory:

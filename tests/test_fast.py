@@ -1,4 +1,4 @@
-"""The pieces of issue 12's fast optimiser, each against something independent: the compiled exact
+"""The pieces of the fast optimiser, each against something independent: the compiled exact
 model against the interpreted one, the motor-reversal kinks against the sampled motor speed, and the
 SEA's narrow notches against a dense scan at 4096 samples."""
 
@@ -108,7 +108,7 @@ NOTCH_TASKS = [(54.0, 15.0, 8.25), (30.0, 15.0, 6.75), (60.0, 15.0, 5.0), (60.0,
 def test_sea_finds_narrow_notches(task):
     """design()'s SEA against tests/bruteforce.py's dense reference (a 4001-point log scan of k_s, its
     best local minima zoomed, and the brute-force grid, then Nelder–Mead at 4096 samples), both at
-    4096 samples. Issue 12's accuracy: within 1e-3."""
+    4096 samples. The accuracy designs promise: within 1e-3."""
     from bruteforce import DENSE_SAMPLES, dense_reference
 
     trajectory = sinusoid(*task)

@@ -26,7 +26,7 @@ from cli_runner import run
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
 #: design.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative
-#: (issue 12; measured ≤ 3.5e-4 on 11 × 41 cells), either way.
+#: (measured ≤ 3.5e-4 on 11 × 41 cells), either way.
 MAP_RTOL = 1e-3
 
 
@@ -200,7 +200,7 @@ def test_small_map_equals_design_cell_by_cell(small_map, problem):
 
 
 def test_small_map_against_dense_brute_force(small_map, problem):
-    """Issue 12's accuracy: every cell's PEA and SEA within 1e-3 of a dense brute force, both at 4096
+    """The accuracy designs promise: every cell's PEA and SEA within 1e-3 of a dense brute force, both at 4096
     samples (tests/bruteforce.py)."""
     from bruteforce import DENSE_SAMPLES, dense_reference
 
