@@ -24,7 +24,7 @@ from pathlib import Path
 
 import spring_opt as so
 from spring_opt.natural import no_load_angle
-from spring_opt.simulate import Sensors, bandwidth_sweep, simulate
+from spring_opt.closed_loop import Sensors, bandwidth_sweep, simulate
 from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians

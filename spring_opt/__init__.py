@@ -18,6 +18,23 @@ from .taskset import TaskSet, load_task_set
 from .topology import TOPOLOGIES, Design
 from .trajectory import Trajectory
 
+#: Entry points loaded on first use (their modules pull in scipy, CVODES or the map machinery, which
+#: ``import spring_opt`` need not pay for): name -> module.
+_LAZY = {
+    "topology_map": "sweep", "read_map": "sweep", "simulate": "closed_loop", "off_design": "sensitivity",
+    "pea_sea_threshold": "threshold", "design_task_set": "taskset_design",
+    "load_trajectory_file": "trajectory_fit", "load_catalogue": "catalogue",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'spring_opt' has no attribute '{name}'")
+
+
 __all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
            "design", "Problem", "SpringOptError", "TOPOLOGIES", "TaskSet", "Trajectory", "load_task_set",
-           "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series"]
+           "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series", *_LAZY]

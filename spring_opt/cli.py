@@ -921,7 +921,7 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
-    from .simulate import Sensors, simulate
+    from .closed_loop import Sensors, simulate
 
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
@@ -937,7 +937,7 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
     if bandwidth_sweep:
         if bandwidth_rad_s is not None:
             raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
-        from .simulate import bandwidth_sweep as run_sweep
+        from .closed_loop import bandwidth_sweep as run_sweep
 
         with solver_output_to_stderr(), still_running("simulate"):
             sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
@@ -992,7 +992,7 @@ def _simulate_number(name: str, value: float) -> float:
 
 
 def _print_simulation(sim, fit=None) -> None:
-    from .simulate import LOWER_BOUND_TOLERANCE, has_series_spring
+    from .closed_loop import LOWER_BOUND_TOLERANCE, has_series_spring
 
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
@@ -1034,7 +1034,7 @@ def _print_simulation(sim, fit=None) -> None:
 
 
 def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, fit=None) -> None:
-    from .simulate import has_series_spring
+    from .closed_loop import has_series_spring
 
     feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
     click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
