@@ -23,7 +23,7 @@ from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_
                       k_s_for_resonance, natural_frequencies)
 from .problem import SEA_REVERSALS, load_problem
 from .streams import solver_output_to_stderr, still_running
-from .topology import TOPOLOGIES, Design
+from .topology import TOPOLOGIES, TOPOLOGY, Design
 from .trajectory import Trajectory
 
 EXIT_BAD_INPUT = 2
@@ -571,14 +571,13 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
 
 def _check_fixed_topologies(topologies, fixed: dict) -> None:
     """Every topology designed takes each fixed value given, as ``evaluate`` asks of a design."""
-    from .topology import DESIGN_KEYS
 
     for key, flag in (("k_p", "--kp"), ("theta_nl_rad", "--theta-nl"), ("k_s", "--ks")):
         if fixed.get(key) is None:
             continue
-        cannot = [t for t in topologies if key not in DESIGN_KEYS[t]]
+        cannot = [t for t in topologies if key not in TOPOLOGY[t].design_keys]
         if cannot:
-            takers = ",".join(t for t in TOPOLOGIES if key in DESIGN_KEYS[t])
+            takers = ",".join(t for t in TOPOLOGIES if key in TOPOLOGY[t].design_keys)
             raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
                                  f"(choose --topology among {takers})")
 
@@ -992,7 +991,7 @@ def _simulate_number(name: str, value: float) -> float:
 
 
 def _print_simulation(sim, fit=None) -> None:
-    from .closed_loop import LOWER_BOUND_TOLERANCE, has_series_spring
+    from .closed_loop import LOWER_BOUND_TOLERANCE
 
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
@@ -1005,7 +1004,7 @@ def _print_simulation(sim, fit=None) -> None:
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
     # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
-    readings = SEA_REVERSALS if has_series_spring(sim.design.topology) else (sim.problem.sea_reversal,)
+    readings = SEA_REVERSALS if TOPOLOGY[sim.design.topology].series_spring else (sim.problem.sea_reversal,)
     inverses = [sim.inverse_readings[r] for r in readings]
     header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
     rows = [("quantity", "closed loop", *header, "unit"),
@@ -1034,14 +1033,13 @@ def _print_simulation(sim, fit=None) -> None:
 
 
 def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, fit=None) -> None:
-    from .closed_loop import has_series_spring
 
     feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
     click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
-               f"{'(17)' if has_series_spring(sweep.design.topology) else '(16)'}"
+               f"{'(17)' if TOPOLOGY[sweep.design.topology].series_spring else '(16)'}"
                f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
                f"{periods} periods averaged after {startup_periods} start-up periods")
-    series = has_series_spring(sweep.design.topology)
+    series = TOPOLOGY[sweep.design.topology].series_spring
     readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
     if series:
         click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)

@@ -48,7 +48,7 @@ from .controllers import pea_current, pole_placement_gains, sea_current
 from .errors import SpringOptError
 from .model import Evaluation, evaluate, metrics_dict
 from .problem import SEA_REVERSALS, Problem, load_problem
-from .topology import Design
+from .topology import TOPOLOGY, Design
 from .trajectory import Trajectory, sample_numeric
 
 #: Default error-dynamics pole ω_c (all poles at −ω_c) as a multiple of the task frequency ω: the
@@ -148,8 +148,6 @@ def _positive(name, value, unit):
 
 # --- the plant ---------------------------------------------------------------------------------------
 
-def has_series_spring(topology: str) -> bool:
-    return topology in ("sea", "spea")
 
 
 @dataclass(frozen=True)
@@ -180,7 +178,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
     n = p.gear_ratio
     parallel = k_p * state[0] - m_p
     gravity = p.Mgl_Nm * ca.sin(state[0])
-    if has_series_spring(topology):
+    if TOPOLOGY[topology].series_spring:
         theta, theta_d, q, v = state[0], state[1], state[2], state[3]
         series = k_s * (q - theta)
         link_coulomb = p.T_c_l2_Nm * _smooth_sign(theta_d, width)
@@ -208,7 +206,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
     torque = t_star / (1 + c * j_out / j_motor)
     acc = (force - c * torque) / j_motor
 
-    if has_series_spring(topology):
+    if TOPOLOGY[topology].series_spring:
         rate = ca.vertcat(theta_d, theta_dd, v, acc)
     else:
         rate = ca.vertcat(v, acc)
@@ -221,7 +219,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
 
 def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s) -> list[float]:
     """The plant at rest at θ (SEA: the spring holds gravity and the parallel spring)."""
-    if not has_series_spring(topology):
+    if not TOPOLOGY[topology].series_spring:
         return [theta_rad, 0.0]
     hold = problem.Mgl_Nm * math.sin(theta_rad) + k_p * theta_rad - m_p
     return [theta_rad, 0.0, theta_rad + hold / k_s, 0.0]
@@ -268,7 +266,7 @@ def _design_values(design: Design):
 
 
 def _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward):
-    if has_series_spring(topology):
+    if TOPOLOGY[topology].series_spring:
         return sea_current(problem, k_s, k_p, m_p, desired, *measured, gains, feedforward)
     return pea_current(problem, k_p, m_p, desired, *measured, gains, feedforward)
 
@@ -308,7 +306,7 @@ def _stored_energy(problem: Problem, topology: str, k_p, m_p, k_s, states: np.nd
     j_motor = p.gear_ratio**2 * p.J_mt_kg_m2
     parallel = 0.5 * k_p * theta**2 - m_p * theta
     gravity = -p.Mgl_Nm * np.cos(theta)
-    if has_series_spring(topology):
+    if TOPOLOGY[topology].series_spring:
         theta_d, q, v = states[1], states[2], states[3]
         kinetic = 0.5 * p.J_l2_kg_m2 * theta_d**2 + 0.5 * (p.J_l1_kg_m2 + j_motor) * v**2
         return kinetic + 0.5 * k_s * (q - theta) ** 2 + parallel + gravity
@@ -319,7 +317,7 @@ def _stored_energy(problem: Problem, topology: str, k_p, m_p, k_s, states: np.nd
 def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _Run:
     topology = design.topology
     k_p, m_p, k_s = _design_values(design)
-    nx = 4 if has_series_spring(topology) else 2
+    nx = 4 if TOPOLOGY[topology].series_spring else 2
     order = len(gains)
     x = ca.SX.sym("x", nx)
     t = ca.SX.sym("t")
@@ -367,7 +365,7 @@ def _quantise(angle, cpt):
 def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _Run:
     topology = design.topology
     k_p, m_p, k_s = _design_values(design)
-    series = has_series_spring(topology)
+    series = TOPOLOGY[topology].series_spring
     nx = 4 if series else 2
     na = nx // 2        # measured angles: θ (PEA: from θ_m); SEA: θ and q = θ_m / n
     order = len(gains)
@@ -478,7 +476,7 @@ def open_loop(design: Design, problem, period_s: float, time_s, current_A, initi
     """
     problem = load_problem(problem)
     k_p, m_p, k_s = _design_values(design)
-    nx = 4 if has_series_spring(design.topology) else 2
+    nx = 4 if TOPOLOGY[design.topology].series_spring else 2
     samples_t = np.asarray(time_s, dtype=float)
     samples_i = np.asarray(current_A, dtype=float)
     if len(initial_state) != nx:
@@ -587,7 +585,7 @@ class Simulation:
 def inverse_readings(design: Design, task: Trajectory, problem: Problem) -> dict:
     """evaluate() of ``design`` on ``task`` in every reading of the link reversals, {reading: Evaluation}.
     Without a series spring the readings coincide and one evaluation serves both."""
-    if not has_series_spring(design.topology):
+    if not TOPOLOGY[design.topology].series_spring:
         evaluation = evaluate(design, task, problem)
         return {reading: evaluation for reading in SEA_REVERSALS}
     return {reading: evaluate(design, task, problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
@@ -614,7 +612,7 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     for name, value, low in (("periods", periods, 1), ("start-up periods", startup_periods, RAMP_PERIODS)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise SpringOptError(f"{name} must be an integer >= {low}, got {value!r}")
-    order = 4 if has_series_spring(design.topology) else 2
+    order = 4 if TOPOLOGY[design.topology].series_spring else 2
     gains = pole_placement_gains(order, bandwidth)
     ramp_s = RAMP_PERIODS * task.period_s
     total = startup_periods + periods

@@ -21,7 +21,7 @@ from .drive import drive, reversal_energy
 from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
-from .topology import Design
+from .topology import TOPOLOGY, Design
 from .trajectory import N_DERIVATIVES, Trajectory, phases, sample, symbolic_parameters
 
 #: Samples per period for a trajectory of one or two harmonics. Exact metrics converge to ~1e-4
@@ -75,15 +75,13 @@ def _with_drive(problem: Problem, drive):
     return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
 
 
-#: Which of (k_p, m_p, c_s) a topology has; the others are the constant 0, which CasADi folds away.
-STRUCTURE = {"pea": (True, True, False), "sea": (False, False, True),
-             "spea": (True, True, True), "rigid": (False, False, False)}
 FULL_STRUCTURE = (True, True, True)
 
 
 def variable_structure(topology: str, gear: bool = False) -> tuple[bool, ...]:
-    """The topology's STRUCTURE, with a fourth entry (the gear ratio n) when n is a design variable."""
-    return STRUCTURE[topology] + ((True,) if gear else ())
+    """Which of (k_p, m_p, c_s) a topology has (topology.Topology.structure; the others are the constant
+    0, which CasADi folds away), with a fourth entry (the gear ratio n) when n is a design variable."""
+    return TOPOLOGY[topology].structure + ((True,) if gear else ())
 
 
 @functools.lru_cache(maxsize=64)
@@ -162,12 +160,12 @@ def metrics_dict(design: Design, values) -> dict:
     """Named metrics from a metrics vector, without the springs a topology does not have, plus the
     parallel spring's peak deflection (peak torque / k_p) where it has one."""
     metrics = {name: float(v) for name, v in zip(METRIC_NAMES, np.asarray(values).ravel())}
-    if design.topology in ("sea", "spea"):
+    if TOPOLOGY[design.topology].series_spring:
         metrics["series_spring_deflection_peak_rad"] = metrics["series_spring_torque_peak_Nm"] / design.k_s
     else:
         del metrics["series_spring_torque_peak_Nm"]
         metrics.pop("energy_reversal_J", None)  # absent from the closed loop's own metrics
-    if design.topology in ("pea", "spea"):
+    if TOPOLOGY[design.topology].parallel_spring:
         metrics["parallel_spring_deflection_peak_rad"] = (
             metrics["parallel_spring_torque_peak_Nm"] / design.k_p if design.k_p > 0 else None)
     else:

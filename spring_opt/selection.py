@@ -32,7 +32,7 @@ from .metrics import METRIC_NAMES
 from .model import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
-from .topology import Design
+from .topology import TOPOLOGY, Design
 from .trajectory import Trajectory
 
 #: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.
@@ -343,7 +343,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
     n = np.array([g.ratio for g in gears])
     k_t = np.array([m.k_t_Nm_A for m in motors])
     nu_m = k_t * np.array([m.I_nl_A / m.omega_nl_rad_s for m in motors])           # eq. (14)
-    if topology in ("pea", "rigid"):
+    if not TOPOLOGY[topology].series_spring:  # q̇ = θ̇
         shaft = float(np.sum(load.T_c_l1_Nm * np.abs(speed) + load.nu_l1_Nms_rad * speed**2) * dt)
         viscous = nu_m * n**2 * speed_sq
         delivered = link + shaft + viscous
@@ -501,7 +501,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
     evaluated = pruned = prefiltered = 0
     for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
         keep = list(range(len(pairs)))
-        if topology in ("pea", "rigid"):  # the motor turns n θ̇ whatever the spring
+        if not TOPOLOGY[topology].series_spring:  # the motor turns n θ̇ whatever the spring
             keep = [j for j in keep if pairs[j][1].ratio * speed_peak <= pairs[j][0].omega_max_rad_s]
             prefiltered += len(pairs) - len(keep)
         if prunable and screened:
@@ -514,7 +514,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         tick(len(pairs) - len(keep))
         if not keep:
             continue
-        start = None if topology == "rigid" else optimise_topology(
+        start = None if not TOPOLOGY[topology].springs else optimise_topology(
             task, topology, problem, objective, bounds).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
@@ -570,7 +570,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(task, topology, pair, objective, bounds, limits=limits,
-                                   starts=None if topology == "rigid" else [variables])
+                                   starts=[variables] if TOPOLOGY[topology].springs else None)
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
         rated.append(entry)

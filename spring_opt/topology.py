@@ -13,15 +13,38 @@ import numpy as np
 
 from .errors import SpringOptError
 
-TOPOLOGIES = ("pea", "sea", "spea", "rigid")
+@dataclass(frozen=True)
+class Topology:
+    """What a topology is made of: a parallel spring (frame to link: k_p, θ_nl) and/or a series spring
+    (gearbox output to link: k_s). Everything else that differs between topologies follows from these."""
 
-#: Design values each topology needs.
-DESIGN_KEYS = {
-    "pea": ("k_p", "theta_nl_rad"),
-    "sea": ("k_s",),
-    "spea": ("k_s", "k_p", "theta_nl_rad"),
-    "rigid": (),
-}
+    name: str
+    parallel_spring: bool
+    series_spring: bool
+
+    @property
+    def design_keys(self) -> tuple[str, ...]:
+        """The design values a user gives (SI names; θ_nl in rad)."""
+        return (("k_s",) if self.series_spring else ()) + (("k_p", "theta_nl_rad") if self.parallel_spring else ())
+
+    @property
+    def structure(self) -> tuple[bool, bool, bool]:
+        """Which of the model variables (k_p, m_p, c_s) it has (model.variable_structure)."""
+        return (self.parallel_spring, self.parallel_spring, self.series_spring)
+
+    @property
+    def springs(self) -> bool:
+        return self.parallel_spring or self.series_spring
+
+
+#: The topologies, in the order outputs list them: PEA and SEA (Fig. 1 of the paper), SPEA (both
+#: springs, beyond the paper) and the rigid drive (no spring, the baseline).
+TOPOLOGY = {t.name: t for t in (Topology("pea", True, False), Topology("sea", False, True),
+                                Topology("spea", True, True), Topology("rigid", False, False))}
+TOPOLOGIES = tuple(TOPOLOGY)
+
+#: Design values each topology needs (derived from TOPOLOGY).
+DESIGN_KEYS = {name: t.design_keys for name, t in TOPOLOGY.items()}
 
 #: Below this k_p [N·m/rad] a parallel spring's no-load angle is not meaningful (it acts as a
 #: constant torque m_p = k_p θ_nl).
@@ -62,8 +85,8 @@ class Design:
             raise SpringOptError("k_s must be positive (k_s = 0 disconnects the link)")
         if self.theta_nl_rad is not None and not math.isfinite(self.theta_nl_rad):
             raise SpringOptError(f"theta_nl must be finite, got {self.theta_nl_rad}")
-        has_parallel = self.topology in ("pea", "spea")
-        has_series = self.topology in ("sea", "spea")
+        has_parallel = TOPOLOGY[self.topology].parallel_spring
+        has_series = TOPOLOGY[self.topology].series_spring
         if not has_parallel and self.k_p != 0:
             raise SpringOptError(f"a {self.topology} design has no parallel spring (k_p given)")
         if not has_series and not math.isinf(self.k_s):
@@ -93,10 +116,10 @@ class Design:
     def from_model_variables(cls, topology: str, k_p: float, m_p: float, c_s: float) -> "Design":
         """Back from the model variables (k_p, m_p, c_s); θ_nl is None where k_p is negligible."""
         k_p = max(float(k_p), 0.0)
-        has_parallel = topology in ("pea", "spea")
+        has_parallel = TOPOLOGY[topology].parallel_spring
         theta_nl = m_p / k_p if has_parallel and k_p > K_P_NEGLIGIBLE else None
         preload = float(m_p) if has_parallel else None
-        k_s = 1.0 / c_s if topology in ("sea", "spea") else math.inf
+        k_s = 1.0 / c_s if TOPOLOGY[topology].series_spring else math.inf
         return cls(topology, k_p=k_p if has_parallel else 0.0, theta_nl_rad=theta_nl, k_s=k_s,
                    preload_Nm=preload)
 
@@ -116,6 +139,6 @@ class Design:
                 out["theta_nl_deg"] = None if self.theta_nl_rad is None else math.degrees(self.theta_nl_rad)
             else:
                 out[key] = float(getattr(self, key))
-        if self.topology in ("pea", "spea") and self.theta_nl_rad is None:
+        if TOPOLOGY[self.topology].parallel_spring and self.theta_nl_rad is None:
             out["preload_Nm"] = self.preload_Nm or 0.0
         return out
