@@ -393,17 +393,10 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
 # --- design ------------------------------------------------------------------------------------------
 
 def _parse_range(text: str | None, name: str):
-    """'LO:HI' -> (lo, hi) floats, or None."""
-    if text is None:
-        return None
-    parts = text.split(":")
-    try:
-        lo, hi = (float(p) for p in parts)
-    except ValueError:
-        raise SpringOptError(f"{name} must be LO:HI with two numbers, got '{text}'") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise SpringOptError(f"{name} must be finite with LO <= HI, got '{text}'")
-    return lo, hi
+    """'LO:HI' with LO <= HI -> (lo, hi) floats, or None (ranges.parse_interval)."""
+    from .ranges import parse_interval
+
+    return None if text is None else parse_interval(text, name, allow_equal=True)
 
 
 def _parse_topologies(text: str) -> tuple[str, ...]:

@@ -65,13 +65,14 @@ def parse_range(text: str, option: str = "RANGE") -> np.ndarray:
     return np.array(values)
 
 
-def parse_interval(text: str, option: str = "LO:HI") -> tuple[float, float]:
-    """``LO:HI`` with LO < HI -> (lo, hi)."""
+def parse_interval(text: str, option: str = "LO:HI", allow_equal: bool = False) -> tuple[float, float]:
+    """``LO:HI`` with LO < HI (``allow_equal``: LO <= HI, a bound that fixes a value) -> (lo, hi)."""
     whole = f"'{text}'"
     parts = text.strip().split(":")
     if len(parts) != 2:
         raise SpringOptError(f"{option} {whole}: give LO:HI (two numbers)")
     lo, hi = (_number(p.strip(), option, whole, name) for p, name in zip(parts, ("LO", "HI")))
-    if not lo < hi:
-        raise SpringOptError(f"{option} {whole}: empty interval, LO must be below HI")
+    if hi < lo or (hi == lo and not allow_equal):
+        raise SpringOptError(f"{option} {whole}: empty interval, LO must be below HI"
+                             + (" (or equal to it)" if allow_equal else ""))
     return lo, hi

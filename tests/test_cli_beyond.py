@@ -147,7 +147,7 @@ def test_sensitivity_optimal_text(tmp_path):
     (["design", "--tasks", "knee_tasks", "--plot", "x.png"], "--plot draws one task's landscape"),
     (["design", "--tasks", "nosuch"], "no task-set file or built-in task set named 'nosuch'"),
     (["design", *SINE, "--gear-range", "0:10"], "--gear-range must be positive"),
-    (["design", *SINE, "--gear-range", "10"], "--gear-range must be LO:HI"),
+    (["design", *SINE, "--gear-range", "10"], "--gear-range '10': give LO:HI"),
     (["design", *SINE, "--max-spring-deflection", "-3"], "--max-spring-deflection must be positive and finite"),
     (["design", *SINE, "--max-motor-speed", "nan"], "--max-motor-speed must be positive and finite"),
     (["sensitivity", "--topology", "pea", "--optimal", "--kp", "3", *SINE], "give either --optimal or the design values"),

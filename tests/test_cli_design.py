@@ -229,7 +229,7 @@ def test_bad_input_one_error_line(extra, tmp_path):
 
 
 @pytest.mark.parametrize("extra, words", [
-    (["--kp-range", "a:b"], ["--kp-range", "LO:HI", "'a:b'"]),
+    (["--kp-range", "a:b"], ["--kp-range", "'a:b'", "LO 'a' is not a number"]),
     (["--ks-range", "5:1"], ["--ks-range", "'5:1'"]),
     (["--topology", "pea,vsa"], ["'vsa'"]),
     (["--plot", "/nonexistent-folder/landscape.png"], ["does not exist"]),
