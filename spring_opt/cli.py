@@ -16,7 +16,7 @@ import click
 import numpy as np
 
 from . import inputs
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 from .model import evaluate
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
@@ -225,8 +225,8 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
                         ("--max-current-rms", max_current_rms_A), ("--max-motor-speed", max_motor_speed_rad_s),
                         ("--max-spring-torque", max_spring_torque_Nm),
                         ("--max-spring-deflection", max_spring_deflection_deg)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+        if value is not None:
+            check_number(value, flag, "positive")
     return Limits(voltage_V=problem.U_supply_V if within_supply else max_voltage_V,
                   current_peak_A=max_current_A, current_rms_A=max_current_rms_A,
                   motor_speed_rad_s=max_motor_speed_rad_s, spring_torque_Nm=max_spring_torque_Nm,
@@ -236,8 +236,8 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
 def _check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
     """--kp, --ks, --theta-nl, where given, must be finite and in their accepted ranges."""
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
-        if value is not None and not math.isfinite(value):
-            raise SpringOptError(f"{name} must be finite, got {value}")
+        if value is not None:
+            check_number(value, name)
     inputs.check_springs(k_p, k_s, theta_nl_deg)
 
 
@@ -1095,8 +1095,8 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
 
     task = _need_task(task)
     for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+        if value is not None:
+            check_number(value, flag, "positive")
     for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
         if not math.isfinite(value) or not -273.15 < value < 1000:
             raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")

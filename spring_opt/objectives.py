@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 
 #: objective name -> the metric it minimises (metrics.METRIC_NAMES).
 OBJECTIVES = {
@@ -56,9 +56,8 @@ class Limits:
     def __post_init__(self):
         for name in LIMIT_KINDS:
             value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                      or not (math.isfinite(value) and value > 0)):
-                raise SpringOptError(f"limit {name} must be positive and finite, got {value}")
+            if value is not None:
+                check_number(value, f"limit {name}", "positive")
 
     @property
     def active(self) -> tuple[str, ...]:

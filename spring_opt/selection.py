@@ -27,7 +27,7 @@ import numpy as np
 
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
 from .design import Bounds, TopologyDesign, check_topologies, optimise_topology
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 from .metrics import METRIC_NAMES
 from .model import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
 from .objectives import OBJECTIVES, Limits, check_objective
@@ -431,8 +431,8 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     limits = limits or Limits()
     if not isinstance(top, int) or isinstance(top, bool) or top < 1:
         raise SpringOptError(f"top must be a whole number >= 1, got {top!r}")
-    if supply_V is not None and not (math.isfinite(supply_V) and supply_V > 0):
-        raise SpringOptError(f"supply voltage must be positive and finite, got {supply_V:g} V")
+    if supply_V is not None:
+        check_number(supply_V, "supply voltage [V]", "positive")
     for topology in topologies:
         if topology not in ("pea", "sea", "rigid"):
             raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 from .objectives import OBJECTIVES, check_objective
 from .problem import load_problem
 
@@ -243,10 +243,8 @@ def pea_sea_threshold(freq_rad_s: float, amplitude_deg: float = 15.0, offset_ran
     paper's rules, over ``offset_range_deg`` [deg]."""
     problem = load_problem(problem)
     check_objective(objective)
-    if not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
-        raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
-    if not (math.isfinite(amplitude_deg) and amplitude_deg >= 0):
-        raise SpringOptError(f"amplitude must be finite and not negative, got {amplitude_deg}")
+    check_number(freq_rad_s, "frequency", "positive")
+    check_number(amplitude_deg, "amplitude", "nonneg")
     lo, hi = (float(v) for v in offset_range_deg)
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise SpringOptError(f"offset range must be finite with LO < HI, got {lo:g}:{hi:g}")

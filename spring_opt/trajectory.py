@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 
 #: Time derivatives sampled per point: θ, θ̇, …, θ⁽⁵⁾. The SEA motor angle needs θ⁗ (eq. 8 differentiated
 #: twice); the inductive voltage L·dI/dt needs one order more.
@@ -23,12 +23,7 @@ N_DERIVATIVES = 6
 
 
 def _check_finite(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise SpringOptError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise SpringOptError(f"{name} must be finite, got {value}")
-    return value
+    return check_number(value, name)
 
 
 @dataclass(frozen=True)
