@@ -1,4 +1,4 @@
-"""Speed of one exact evaluation (issue 2): in-process and as a cold command-line call.
+"""Speed of one exact evaluation: in-process and as a cold command-line call.
 
     python benchmarks/bench_evaluate.py [--repeat 300] [--runs 5]
 

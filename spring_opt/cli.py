@@ -627,7 +627,7 @@ def _print_study(study, fit=None) -> None:
     _print_best(study, metric, "Best", "per period")
 
 
-# --- map and threshold (issue 4): self-contained ---------------------------------------------------------
+# --- map and threshold ---------------------------------------------------------
 
 _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one number")
 
@@ -798,7 +798,7 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
     click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
 
 
-# --- sensitivity (issue 7): self-contained ----------------------------------------------------------
+# --- sensitivity ----------------------------------------------------------
 
 @cli.command("sensitivity", short_help="A design's energy as frequency and offset drift.")
 @click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
@@ -878,7 +878,7 @@ def _check_drifts(task, freq_text, freq_drifts, offset_text, offset_drifts) -> N
                                      f"{accepted.text()} (docs/inputs.md)")
 
 
-# --- simulate (issue 6): self-contained --------------------------------------------------------------
+# --- simulate --------------------------------------------------------------
 
 _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
                   "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")

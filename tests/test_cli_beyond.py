@@ -1,4 +1,4 @@
-"""The issue-7 options of the CLI: --trajectory, --tasks, --gear-range, the new limits, `sensitivity`.
+"""The options beyond the paper's sinusoid: --trajectory, --tasks, --gear-range, the new limits, `sensitivity`.
 
 Each compares the command with the Python API or with an independent way to the same answer (a sampled
 sinusoid against the analytic one), and checks that bad input is one error line.
@@ -42,7 +42,7 @@ def sampled_sine(tmp_path_factory):
 
 
 def test_sampled_sinusoid_designs_as_the_sinusoid(sampled_sine):
-    # the issue's check: a sampled sinusoid in CSV gives the same result as the flags, to 0.5 %
+    # a sampled sinusoid in CSV gives the same result as the flags, to 0.5 %
     # (the fit recovers ω from the samples, its residual is the 1e-4° rounding)
     from_csv = run_json(["design", "--trajectory", str(sampled_sine), "--topology", "pea,sea,rigid"])
     from_flags = run_json(["design", *SINE, "--topology", "pea,sea,rigid"])

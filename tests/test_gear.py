@@ -1,4 +1,4 @@
-"""The gear ratio as a design variable (issue 7, part 4).
+"""The gear ratio as a design variable.
 
 Checked against separate builds of the model: design() on a problem whose gear ratio is fixed at the
 found optimum gives the same energy (the n-as-variable model is the same physics), and no fixed gear

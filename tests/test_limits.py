@@ -1,4 +1,4 @@
-"""Actuator limits beyond voltage and current (issue 7): motor speed, spring torque, spring deflection.
+"""Actuator limits beyond voltage and current: motor speed, spring torque, spring deflection.
 
 Each limit is checked against an independent filtered search of the exact model (the model's metrics
 Function on a grid, never the optimiser's limit expressions): the design must be feasible and no worse

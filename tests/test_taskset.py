@@ -1,4 +1,4 @@
-"""Task sets (issue 7): one spring per topology for several tasks with duty fractions.
+"""Task sets: one spring per topology for several tasks with duty fractions.
 
 Checked against independent facts: a one-task set is design(); the shared design is no worse than a
 brute-force search of the weighted exact objective; and for global optima of w·f_1 + (1 − w)·f_2 each
