@@ -57,6 +57,8 @@ SCREEN_MIN_SAMPLES = 128
 #: The bound's margin for what the sum of dissipations leaves out: the inductance term L∫I İ (measured
 #: ≤ 6.1e-4 of the net energy, docs/model.md) and the quadrature's jump correction.
 LOWER_BOUND_MARGIN = 1e-2
+#: Log-spaced cells of c_s = 1/k_s over the bounds on which the SEA's bound is taken.
+LOWER_BOUND_CELLS = 400
 #: Candidates designed in full beyond ``top``: screened values are within about 1e-3 of the optimum.
 EXTRA_CANDIDATES = 5
 #: At most this many candidates are designed in full (each builds the pair's own model).
@@ -322,39 +324,54 @@ def _clip_pea(x: np.ndarray, bounds: Bounds) -> np.ndarray:
 
 # --- the lower bound ---------------------------------------------------------------------------------
 
-def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, gears) -> np.ndarray:
-    """A lower bound [J] on the net electrical energy per period of every spring of ``topology`` driven
-    by each motor–gearhead pair, valid where the net energy is the sum of the dissipations (the
-    ``quasi_static`` reading; docs/select.md):
+def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, gears,
+                       bounds: Bounds | None = None) -> np.ndarray:
+    """A lower bound [J] on the net electrical energy per period of every spring of ``topology`` within
+    ``bounds`` driven by each motor–gearhead pair, valid where the net energy is the sum of the
+    dissipations (the ``quasi_static`` reading; docs/select.md). With q̇ = θ̇ + c_s d(load)/dt the
+    gearbox speed (c_s = 0 without a series spring) and Q(c_s) = ∫q̇² dt:
 
-    * the link's friction ∫(T_c,l2 |θ̇| + ν_l2 θ̇²), the same for every design;
-    * PEA and rigid (q̇ = θ̇): the gearbox shaft's friction ∫(T_c,l1 |θ̇| + ν_l1 θ̇²), the motor's viscous
-      loss ν_m n² ∫θ̇² (eq. 14), and the copper loss R ∫I² ≥ R S² / (k_t² n² ∫θ̇²) by Cauchy–Schwarz,
-      since the motor shaft must deliver S = ∫k_t I θ̇_m ≥ all of the above;
-    * SEA (q̇ = θ̇ + c_s d(load)/dt): the motor's viscous loss at the best c_s ≥ 0,
-      ν_m n² min_c ∫(θ̇ + c d(load)/dt)².
+    * the link's friction D_l = ∫(T_c,l2 |θ̇| + ν_l2 θ̇²), the same for every design;
+    * the gearbox shaft's viscous loss ν_l1 Q and the motor's ν_m n² Q (eq. 14); without a series
+      spring also the shaft's Coulomb loss T_c,l1 ∫|θ̇|, with one the shaft's Coulomb friction at the
+      reversals, 2 T_c,l1 T_c,l2 c_s per reversal;
+    * the copper loss R ∫I² ≥ R S² / (k_t² n² Q) by Cauchy–Schwarz, since the motor shaft delivers
+      S = ∫k_t I θ̇_m ≥ ∫P_mech + ν_m n² Q, and ∫P_mech is the shaft's and the link's friction plus
+      c_s T_c,l2 ∫sign(θ̇) d(load)/dt (docs/model.md, energy balance).
 
-    The link speed and the load's rate come from the model's own rows (c_s = 0)."""
+    With a series spring the bound is minimised over c_s in the bounds, cell by cell of a log grid:
+    in each cell every term is bounded from below by its value at the cell's worst end (Q, a convex
+    quadratic in c_s, by its least value on the cell where it is a sum and its largest where it
+    divides), so the minimum over the cells is a bound for every c_s. The link speed and the load's
+    rate come from the model's own rows (c_s = 0)."""
+    bounds = bounds or Bounds()
     rows = time_series(Design("rigid"), task, load)
     dt = task.period_s / rows["time_s"].size
     speed, rate = rows["link_speed_rad_s"], rows["link_load_rate_Nm_s"]
-    speed_sq = float(np.sum(speed**2) * dt)
     link = float(np.sum(load.T_c_l2_Nm * np.abs(speed) + load.nu_l2_Nms_rad * speed**2) * dt)
-    n = np.array([g.ratio for g in gears])
-    k_t = np.array([m.k_t_Nm_A for m in motors])
-    nu_m = k_t * np.array([m.I_nl_A / m.omega_nl_rad_s for m in motors])           # eq. (14)
-    if not TOPOLOGY[topology].series_spring:  # q̇ = θ̇
-        shaft = float(np.sum(load.T_c_l1_Nm * np.abs(speed) + load.nu_l1_Nms_rad * speed**2) * dt)
-        viscous = nu_m * n**2 * speed_sq
-        delivered = link + shaft + viscous
-        copper = np.array([m.R_ohm for m in motors]) * delivered**2 / (k_t**2 * n**2 * speed_sq)
-        bound = delivered + copper
-    else:
-        cross, rate_sq = float(np.sum(speed * rate) * dt), float(np.sum(rate**2) * dt)
-        c = max(-cross / rate_sq, 0.0) if rate_sq > 0 else 0.0
-        least = float(np.sum((speed + c * rate) ** 2) * dt)
-        bound = link + nu_m * n**2 * least
-    return bound * (1.0 - LOWER_BOUND_MARGIN)
+    n = np.array([g.ratio for g in gears])[:, None]
+    k_t = np.array([m.k_t_Nm_A for m in motors])[:, None]
+    r = np.array([m.R_ohm for m in motors])[:, None]
+    nu_m = k_t * np.array([m.I_nl_A / m.omega_nl_rad_s for m in motors])[:, None]   # eq. (14)
+    viscous = nu_m * n**2 + load.nu_l1_Nms_rad                    # per unit of Q = ∫q̇²
+    q0, q1, q2 = (float(np.sum(x) * dt) for x in (speed**2, speed * rate, rate**2))  # Q = q0 + 2 q1 c + q2 c²
+    if not TOPOLOGY[topology].series_spring:  # Q = q0 whatever the spring
+        delivered = link + load.T_c_l1_Nm * float(np.sum(np.abs(speed)) * dt) + viscous * q0
+        bound = delivered + r * delivered**2 / (k_t**2 * n**2 * q0)
+        return bound[:, 0] * (1.0 - LOWER_BOUND_MARGIN)
+    reversals = int(np.count_nonzero(np.sign(np.roll(speed, -1)) != np.sign(speed)))
+    step_term = load.T_c_l2_Nm * float(np.sum(np.sign(speed) * rate) * dt)   # ∫P_mech gains c_s · this
+    c = np.concatenate([[0.0], np.geomspace(1.0 / bounds.k_s[1], 1.0 / bounds.k_s[0], LOWER_BOUND_CELLS)])
+    lo, hi = c[None, :-1], c[None, 1:]
+    q_lo, q_hi = q0 + 2 * q1 * lo + q2 * lo**2, q0 + 2 * q1 * hi + q2 * hi**2
+    vertex = np.clip(-q1 / q2, lo, hi) if q2 > 0 else lo
+    q_least = np.minimum(np.minimum(q_lo, q_hi), q0 + 2 * q1 * vertex + q2 * vertex**2)
+    q_most = np.maximum(q_lo, q_hi)
+    friction = 2 * reversals * load.T_c_l1_Nm * load.T_c_l2_Nm * lo
+    delivered = link + viscous * q_least + np.minimum(step_term * lo, step_term * hi)
+    copper = r * np.maximum(delivered, 0.0) ** 2 / (k_t**2 * n**2 * np.maximum(q_most, 1e-300))
+    bound = link + viscous * q_least + friction + copper
+    return bound.min(axis=1) * (1.0 - LOWER_BOUND_MARGIN)
 
 
 # --- ratings -------------------------------------------------------------------------------------------
@@ -506,7 +523,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
             prefiltered += len(pairs) - len(keep)
         if prunable and screened:
             bound = energy_lower_bound(problem, task, topology, [pairs[j][0] for j in keep],
-                                       [pairs[j][1] for j in keep])
+                                       [pairs[j][1] for j in keep], bounds)
             cutoff = _cutoff([s for s in screened if s[4]], top + EXTRA_CANDIDATES)
             survivors = [j for j, b in zip(keep, bound) if b <= cutoff]
             pruned += len(keep) - len(survivors)

@@ -97,10 +97,13 @@ def test_lower_bound_is_below_the_exact_energy(problem):
     drive = drive_matrix(problem, pairs)
     for topology in ("rigid", "pea", "sea"):
         bound = energy_lower_bound(problem, TASK, topology, [m for m, _ in pairs], [g for _, g in pairs])
-        for _ in range(4):
+        for k in range(8):
             k_p = rng.uniform(0, 10) if topology == "pea" else 0.0
             theta = rng.uniform(-1, 2)
-            c_s = 10 ** rng.uniform(-1.5, 1) if topology == "sea" else 0.0
+            # over the default k_s bounds (0.1-1000 N·m/rad), and near the SEA optimum (k_s ≈ 2), where
+            # the bound is tightest
+            log_c = rng.uniform(-3, 1) if k % 2 else rng.uniform(-0.5, -0.1)
+            c_s = 10**log_c if topology == "sea" else 0.0
             variables = np.tile(np.array([k_p, k_p * theta, c_s])[:, None], (1, len(pairs)))
             energy = np.asarray(fn.map(len(pairs))(np.tile(TASK.parameters()[:, None], (1, len(pairs))),
                                                    variables, drive))[0]
