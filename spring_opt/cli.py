@@ -16,14 +16,14 @@ import click
 import numpy as np
 
 from . import inputs
-from .errors import SpringOptError
+from .errors import SpringOptError, check_number
 from .model import evaluate
 from .objectives import OBJECTIVES
 from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
                       k_s_for_resonance, natural_frequencies)
 from .problem import SEA_REVERSALS, load_problem
 from .streams import solver_output_to_stderr, still_running
-from .topology import TOPOLOGIES, Design
+from .topology import TOPOLOGIES, TOPOLOGY, Design
 from .trajectory import Trajectory
 
 EXIT_BAD_INPUT = 2
@@ -225,8 +225,8 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
                         ("--max-current-rms", max_current_rms_A), ("--max-motor-speed", max_motor_speed_rad_s),
                         ("--max-spring-torque", max_spring_torque_Nm),
                         ("--max-spring-deflection", max_spring_deflection_deg)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+        if value is not None:
+            check_number(value, flag, "positive")
     return Limits(voltage_V=problem.U_supply_V if within_supply else max_voltage_V,
                   current_peak_A=max_current_A, current_rms_A=max_current_rms_A,
                   motor_speed_rad_s=max_motor_speed_rad_s, spring_torque_Nm=max_spring_torque_Nm,
@@ -236,8 +236,8 @@ def _limits(problem, max_voltage_V=None, within_supply=False, max_current_A=None
 def _check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
     """--kp, --ks, --theta-nl, where given, must be finite and in their accepted ranges."""
     for name, value in (("--kp", k_p), ("--ks", k_s), ("--theta-nl", theta_nl_deg)):
-        if value is not None and not math.isfinite(value):
-            raise SpringOptError(f"{name} must be finite, got {value}")
+        if value is not None:
+            check_number(value, name)
     inputs.check_springs(k_p, k_s, theta_nl_deg)
 
 
@@ -393,17 +393,10 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
 # --- design ------------------------------------------------------------------------------------------
 
 def _parse_range(text: str | None, name: str):
-    """'LO:HI' -> (lo, hi) floats, or None."""
-    if text is None:
-        return None
-    parts = text.split(":")
-    try:
-        lo, hi = (float(p) for p in parts)
-    except ValueError:
-        raise SpringOptError(f"{name} must be LO:HI with two numbers, got '{text}'") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise SpringOptError(f"{name} must be finite with LO <= HI, got '{text}'")
-    return lo, hi
+    """'LO:HI' with LO <= HI -> (lo, hi) floats, or None (ranges.parse_interval)."""
+    from .ranges import parse_interval
+
+    return None if text is None else parse_interval(text, name, allow_equal=True)
 
 
 def _parse_topologies(text: str) -> tuple[str, ...]:
@@ -571,14 +564,13 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
 
 def _check_fixed_topologies(topologies, fixed: dict) -> None:
     """Every topology designed takes each fixed value given, as ``evaluate`` asks of a design."""
-    from .topology import DESIGN_KEYS
 
     for key, flag in (("k_p", "--kp"), ("theta_nl_rad", "--theta-nl"), ("k_s", "--ks")):
         if fixed.get(key) is None:
             continue
-        cannot = [t for t in topologies if key not in DESIGN_KEYS[t]]
+        cannot = [t for t in topologies if key not in TOPOLOGY[t].design_keys]
         if cannot:
-            takers = ",".join(t for t in TOPOLOGIES if key in DESIGN_KEYS[t])
+            takers = ",".join(t for t in TOPOLOGIES if key in TOPOLOGY[t].design_keys)
             raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
                                  f"(choose --topology among {takers})")
 
@@ -635,7 +627,7 @@ def _print_study(study, fit=None) -> None:
     _print_best(study, metric, "Best", "per period")
 
 
-# --- map and threshold (issue 4): self-contained ---------------------------------------------------------
+# --- map and threshold ---------------------------------------------------------
 
 _RANGE_HELP = ("START:STOP:STEP (STOP included when it lies on the step) or one number")
 
@@ -806,7 +798,7 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
     click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
 
 
-# --- sensitivity (issue 7): self-contained ----------------------------------------------------------
+# --- sensitivity ----------------------------------------------------------
 
 @cli.command("sensitivity", short_help="A design's energy as frequency and offset drift.")
 @click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
@@ -886,7 +878,7 @@ def _check_drifts(task, freq_text, freq_drifts, offset_text, offset_drifts) -> N
                                      f"{accepted.text()} (docs/inputs.md)")
 
 
-# --- simulate (issue 6): self-contained --------------------------------------------------------------
+# --- simulate --------------------------------------------------------------
 
 _SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
                   "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
@@ -921,7 +913,7 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
              no_feedforward, bandwidth_sweep, as_json, plot_file):
     """Closed loop: the design under the paper's controller (eqs. 16-18), from rest to periodic steady
     state; energy per period measured as the experiment does, beside inverse dynamics."""
-    from .simulate import Sensors, simulate
+    from .closed_loop import Sensors, simulate
 
     task = _need_task(task)
     _check_finite_springs(k_p, k_s, theta_nl_deg)
@@ -937,7 +929,7 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
     if bandwidth_sweep:
         if bandwidth_rad_s is not None:
             raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
-        from .simulate import bandwidth_sweep as run_sweep
+        from .closed_loop import bandwidth_sweep as run_sweep
 
         with solver_output_to_stderr(), still_running("simulate"):
             sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
@@ -992,7 +984,7 @@ def _simulate_number(name: str, value: float) -> float:
 
 
 def _print_simulation(sim, fit=None) -> None:
-    from .simulate import LOWER_BOUND_TOLERANCE, has_series_spring
+    from .closed_loop import LOWER_BOUND_TOLERANCE
 
     s = sim.sensors
     feedback = ("ideal continuous feedback" if s.ideal else
@@ -1005,7 +997,7 @@ def _print_simulation(sim, fit=None) -> None:
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
     # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
-    readings = SEA_REVERSALS if has_series_spring(sim.design.topology) else (sim.problem.sea_reversal,)
+    readings = SEA_REVERSALS if TOPOLOGY[sim.design.topology].series_spring else (sim.problem.sea_reversal,)
     inverses = [sim.inverse_readings[r] for r in readings]
     header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
     rows = [("quantity", "closed loop", *header, "unit"),
@@ -1034,14 +1026,13 @@ def _print_simulation(sim, fit=None) -> None:
 
 
 def _print_sweep(sweep, sensors, periods, startup_periods, feedforward, fit=None) -> None:
-    from .simulate import has_series_spring
 
     feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
     click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
-               f"{'(17)' if has_series_spring(sweep.design.topology) else '(16)'}"
+               f"{'(17)' if TOPOLOGY[sweep.design.topology].series_spring else '(16)'}"
                f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
                f"{periods} periods averaged after {startup_periods} start-up periods")
-    series = has_series_spring(sweep.design.topology)
+    series = TOPOLOGY[sweep.design.topology].series_spring
     readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
     if series:
         click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
@@ -1104,8 +1095,8 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
 
     task = _need_task(task)
     for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise SpringOptError(f"{flag} must be positive and finite, got {value:g}")
+        if value is not None:
+            check_number(value, flag, "positive")
     for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
         if not math.isfinite(value) or not -273.15 < value < 1000:
             raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")
