@@ -41,9 +41,8 @@ import warnings
 from importlib.metadata import version
 from pathlib import Path
 
-from _common import console_script
-
 import numpy as np
+from _common import console_script
 
 TARGET_IN_PROCESS_S = 30e-3
 TARGET_CLI_S = 1.5

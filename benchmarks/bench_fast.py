@@ -47,7 +47,6 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-
 from _common import console_script
 
 HERE = Path(__file__).resolve().parent
@@ -371,7 +370,8 @@ def floors(args, results: dict) -> None:
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
               f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled")
     hessian = module._exact_derivatives(problem, "energy_elec", 1)
-    print(f"   exact gradient + Hessian (Newton step) {timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1] * 1e3:.2f}"
+    newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
+    print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
           f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")
     from spring_opt.ranges import parse_range
 
@@ -410,9 +410,10 @@ def main() -> None:
     parts = set(args.parts.split(","))
     grid = QUICK if args.quick else FULL
     args.accuracy_cells = args.accuracy_cells or (12 if args.quick else 40)
-    warnings.simplefilter("ignore", RuntimeWarning)
-
     import spring_opt as so
+    from spring_opt.errors import SolverWarning
+
+    warnings.simplefilter("ignore", SolverWarning)
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_fast_"))
     os.environ["SPRING_OPT_CACHE"] = str(tmp / "cache")  # this run's own, empty at the start

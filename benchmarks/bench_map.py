@@ -37,9 +37,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from _common import console_script
-
 import numpy as np
+from _common import console_script
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 import spring_opt as so
-from spring_opt.natural import no_load_angle
 from spring_opt.closed_loop import Sensors, bandwidth_sweep, simulate
+from spring_opt.natural import no_load_angle
 from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians
@@ -44,19 +44,22 @@ TWO_HARMONICS = load_trajectory_file(builtin_trajectory_path("two_harmonics")).t
 CASES = [
     ("PEA k_p=4.5, θ_nl=19.67° (eq. 7), 10°, 5 rad/s", PEA_PAPER, task(10, 5), P),
     ("PEA k_p=6, θ_nl=17.3°, 10°, 7 rad/s", so.Design.from_values("pea", k_p=6.0, theta_nl_rad=deg(17.3)), task(10, 7), P),
-    ("PEA k_p=4.5, θ_nl=10° (detuned), 30°, 4 rad/s", so.Design.from_values("pea", k_p=4.5, theta_nl_rad=deg(10)), task(30, 4), P),
+    ("PEA k_p=4.5, θ_nl=10° (detuned), 30°, 4 rad/s", so.Design.from_values("pea", k_p=4.5, theta_nl_rad=deg(10)),
+     task(30, 4), P),
     ("rigid, 20°, 9 rad/s, θ_a=10°", so.Design.from_values("rigid"), task(20, 9, 10), P),
     ("SEA k_s=4, 0°, 7 rad/s", SEA_PAPER, task(0, 7), P),
     ("SEA k_s=4, 30°, 5 rad/s", SEA_PAPER, task(30, 5), P),
     ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), P),
-    ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s", so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), P),
+    ("SPEA k_s=4, k_p=3, θ_nl=28.6°, 30°, 5 rad/s",
+     so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), P),
     ("SEA k_s=1.37, 0°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=1.37), task(0, 6), P),
     ("SEA k_s=2.04, 30°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=2.04), task(30, 6), P),
     ("SEA k_s=3.18, 50°, 6 rad/s (quasi_static optimum)", so.Design.from_values("sea", k_s=3.18), task(50, 6), P),
     ("SEA k_s=4, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB),
     ("SEA k_s=4, 30°, 5 rad/s, T_c,l2 = 0", SEA_PAPER, task(30, 5), NO_LINK_COULOMB),
     ("SEA k_s=25, 10°, 12 rad/s, θ_a=20°, T_c,l2 = 0", so.Design.from_values("sea", k_s=25.0), task(10, 12, 20), NO_LINK_COULOMB),
-    ("SPEA (as above), 30°, 5 rad/s, T_c,l2 = 0", so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), NO_LINK_COULOMB),
+    ("SPEA (as above), 30°, 5 rad/s, T_c,l2 = 0",
+     so.Design.from_values("spea", k_s=4.0, k_p=3.0, theta_nl_rad=deg(28.6)), task(30, 5), NO_LINK_COULOMB),
 ]
 
 
@@ -186,7 +189,8 @@ def sensors():
                ("2 kHz, 1000 cpt", Sensors(2000.0, 1000)), ("2 kHz, 1000 cpt, 1 ms filter", Sensors(2000.0, 1000, 1e-3)),
                ("2 kHz, 2000 cpt", Sensors(2000.0, 2000)), ("2 kHz, 2000 cpt, 3 ms filter", Sensors(2000.0, 2000, 3e-3)),
                ("2 kHz, 2^20 cpt", Sensors(2000.0, 2**20))]
-    print("| sensors | PEA paper (ω_c 40): tracking, energy vs inverse, current RMS | SEA paper (ω_c 30): tracking, energy vs inverse, current RMS |")
+    print("| sensors | PEA paper (ω_c 40): tracking, energy vs inverse, current RMS "
+          "| SEA paper (ω_c 30): tracking, energy vs inverse, current RMS |")
     print("|---|---|---|")
     for label, sensor in options:
         cells = []

@@ -16,11 +16,16 @@ import click
 import numpy as np
 
 from . import inputs
-from .errors import SpringOptError, check_number
+from .errors import SolverWarning, SpringOptError, check_number
 from .model import evaluate
+from .natural import (
+    k_p_for_link_resonance,
+    k_p_for_system_resonance,
+    k_s_for_antiresonance,
+    k_s_for_resonance,
+    natural_frequencies,
+)
 from .objectives import OBJECTIVES
-from .natural import (k_p_for_link_resonance, k_p_for_system_resonance, k_s_for_antiresonance,
-                      k_s_for_resonance, natural_frequencies)
 from .problem import SEA_REVERSALS, load_problem
 from .streams import solver_output_to_stderr, still_running
 from .topology import TOPOLOGIES, TOPOLOGY, Design
@@ -470,7 +475,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     for name, task in zip(task_set.names, task_set.tasks):
         _check_shape(f"--tasks {tasks_file}: task '{name}':", task)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
         study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(study.to_dict())
@@ -549,7 +554,7 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
         study = design(task, problem, topologies, objective, bounds, fixed, limits)
     if as_json:
         _print_json(_task_json(_study_json(study), fit))
@@ -783,7 +788,7 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
     inputs.check_task(None, freq_rad_s, amplitude_deg)
     inputs.OFFSET.check_span("--offset-range", (lo, hi))
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("threshold"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the scan
+        warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the scan
         study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
     if as_json:
         _print_json(study.to_dict())
@@ -844,7 +849,7 @@ def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, fr
                              f"(docs/inputs.md): use larger --freq-drift and --offset-drift steps")
     offset_drifts = np.radians(offset_drifts)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # a failed re-optimisation shows in its values
+        warnings.simplefilter("ignore", SolverWarning)  # a failed re-optimisation shows in its values
         if optimal:
             from .design import design as optimal_design
 
@@ -1116,7 +1121,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
         bar.update(done)
 
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", SolverWarning)
         selection = select(task, catalogue, _parse_topologies(topology_text), objective, supply_V=supply_V,
                            top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
                            max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
@@ -1221,7 +1226,7 @@ def reproduce_command(out_dir, quick, problem):
 
     check_folder("--out", out_dir)
     with warnings.catch_warnings(), solver_output_to_stderr(), writing("--out", out_dir):
-        warnings.simplefilter("ignore", RuntimeWarning)  # a failed solve shows in the results
+        warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the results
         rep = run(out_dir, problem, quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     counts = {}

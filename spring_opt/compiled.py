@@ -13,7 +13,8 @@ changes.
 ``identity`` is what the caller built ``fn`` from (the problem's values, topology, objective, ...).
 The cache key hashes it with the source of the package's model modules, CasADi's version and the
 compiler flags, so another problem or another model gets its own entry (hashing the Function's own
-serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is ``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
+serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is
+``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
 the whole mechanism off (everything interpreted). Without a C compiler, or when a compile fails,
 everything stays interpreted, silently: results are the same either way to round-off (tested).
 """

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from . import compiled, natural
-from .errors import SpringOptError
+from .errors import SolverWarning, SpringOptError
 from .metrics import SERIES_NAMES
 from .model import DEFAULT_SAMPLES, evaluate, exact_samples, period_functions, symbolic_period, variable_structure
 from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
@@ -727,7 +727,7 @@ def _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limit
     iterations = 0
     for n in sorted(ratios):
         with warnings.catch_warnings():  # a failed scan point is only a start
-            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.simplefilter("ignore", SolverWarning)
             opt = optimise_design(task, topology, problem, objective, replace(bounds, gear_ratio=(n, n)),
                                   fixed, limits, list(starts or []) + previous)
         iterations += opt.solver.iterations
@@ -785,7 +785,7 @@ def _solver_info(topology: str, run: _Run, t0: float) -> SolverInfo:
     status = "optimal" if run.success else run.status
     message = "" if run.success else f"IPOPT: {run.status}; the last iterate is kept"
     if not run.success:
-        warnings.warn(f"{topology}: {message}", RuntimeWarning, stacklevel=4)
+        warnings.warn(f"{topology}: {message}", SolverWarning, stacklevel=4)
     return SolverInfo(status, run.success, run.iterations, time.perf_counter() - t0, run.starts,
                       run.polished, message, run.continued)
 

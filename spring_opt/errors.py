@@ -8,6 +8,11 @@ class SpringOptError(ValueError):
     """Invalid input (problem file, task, design or option); the message is one line for the user."""
 
 
+class SolverWarning(RuntimeWarning):
+    """A solve that did not report success (IPOPT's status in the message); its result is kept, and
+    says so in its own status. Filter this class, not RuntimeWarning as a whole."""
+
+
 #: check_number's rules: name -> (test, what the message says the value must be).
 _RULES = {
     "finite": (lambda v: True, "finite"),

@@ -153,7 +153,8 @@ class Evaluation:
 
     def to_dict(self) -> dict:
         return {"topology": self.design.topology, "design": self.design.to_dict(),
-                "task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(), "metrics": self.metrics}
+                "task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(),
+                "metrics": self.metrics}
 
 
 def metrics_dict(design: Design, values) -> dict:

@@ -73,7 +73,7 @@ class Limits:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Limits":
+    def from_dict(cls, data: dict) -> Limits:
         """Back from ``to_dict``."""
         values = dict(data)
         if "spring_deflection_deg" in values:

@@ -15,7 +15,6 @@ from .metrics import METRIC_NAMES
 from .model import exact_samples, period_functions
 from .objectives import OBJECTIVES
 
-
 #: Axis and colour-bar labels of the objective metrics.
 METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
                  "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",

@@ -95,7 +95,7 @@ class Problem:
         """Motor viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14)."""
         return self.k_t_Nm_A * self.I_nl_A / (self.omega_nl_rpm * 2.0 * math.pi / 60.0)
 
-    def replace(self, **changes) -> "Problem":
+    def replace(self, **changes) -> Problem:
         """A copy with some values changed (same checks as a file)."""
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
         for field_name, rule in _SCHEMA.values():

@@ -577,7 +577,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
     rigid one) are found; each topology's design starts from its screened point too."""
     order = sorted(screened, key=lambda s: s[0])
     rated, feasible, rigid_found = [], 0, False
-    for value, topology, j, variables, _ in order:
+    for _, topology, j, variables, _ in order:
         if feasible >= top + EXTRA_CANDIDATES and rigid_found:
             break
         if feasible >= top + EXTRA_CANDIDATES and topology != "rigid":

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpringOptError
+from .errors import SolverWarning, SpringOptError
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .topology import DESIGN_KEYS, check_topology
@@ -245,7 +245,7 @@ def solve_cell(job: CellJob) -> dict:
     warm = job.warm or {}
     out, variables, done = {}, {}, {}
     with warnings.catch_warnings():  # a failed solve shows in the status column
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", SolverWarning)
         rigid_value = evaluate(Design("rigid"), task, job.problem).metrics[metric]
         for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
             starts = _design_starts(t, done, job.bounds)
@@ -304,9 +304,9 @@ def serpentine_order(shape) -> list[tuple[int, int, int]]:
     order, row = [], 0
     for ia in range(n_amp):
         offsets = range(n_off) if ia % 2 == 0 else range(n_off - 1, -1, -1)
-        for io in offsets:
+        for i_off in offsets:
             freqs = range(n_freq) if row % 2 == 0 else range(n_freq - 1, -1, -1)
-            order += [(io, ia, jf) for jf in freqs]
+            order += [(i_off, ia, jf) for jf in freqs]
             row += 1
     return order
 

@@ -12,8 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .design import (Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design,
-                     spea_starts)
+from .design import Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design, spea_starts
 from .errors import SpringOptError
 from .model import evaluate
 from .objectives import OBJECTIVES, Limits

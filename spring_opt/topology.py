@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import SpringOptError
 
+
 @dataclass(frozen=True)
 class Topology:
     """What a topology is made of: a parallel spring (frame to link: k_p, θ_nl) and/or a series spring
@@ -97,7 +98,7 @@ class Design:
             raise SpringOptError(f"a {self.topology} design needs theta_nl with k_p")
 
     @classmethod
-    def from_values(cls, topology: str, k_p=None, theta_nl_rad=None, k_s=None) -> "Design":
+    def from_values(cls, topology: str, k_p=None, theta_nl_rad=None, k_s=None) -> Design:
         """A design from the values a user gives; says which one is missing or not wanted."""
         check_topology(topology)
         given = {"k_p": k_p, "theta_nl_rad": theta_nl_rad, "k_s": k_s}
@@ -113,7 +114,7 @@ class Design:
                    k_s=math.inf if k_s is None else k_s)
 
     @classmethod
-    def from_model_variables(cls, topology: str, k_p: float, m_p: float, c_s: float) -> "Design":
+    def from_model_variables(cls, topology: str, k_p: float, m_p: float, c_s: float) -> Design:
         """Back from the model variables (k_p, m_p, c_s); θ_nl is None where k_p is negligible."""
         k_p = max(float(k_p), 0.0)
         has_parallel = TOPOLOGY[topology].parallel_spring

@@ -46,7 +46,7 @@ class Trajectory:
             _check_finite("Fourier coefficient", c)
 
     @classmethod
-    def sinusoid(cls, offset_rad: float, amplitude_rad: float, freq_rad_s: float) -> "Trajectory":
+    def sinusoid(cls, offset_rad: float, amplitude_rad: float, freq_rad_s: float) -> Trajectory:
         """The paper's task, eq. (15): θ = θ_a sin(ωt) + θ_o (angles in rad, ω in rad/s)."""
         amplitude = _check_finite("amplitude", amplitude_rad)
         if amplitude < 0:
@@ -79,7 +79,7 @@ class Trajectory:
         return 0.5 * float(theta.max() - theta.min())
 
     def reshaped(self, offset_rad: float | None = None, amplitude_rad: float | None = None,
-                 freq_rad_s: float | None = None) -> "Trajectory":
+                 freq_rad_s: float | None = None) -> Trajectory:
         """The same shape moved to another mean angle [rad], scaled to another half peak-to-peak range
         [rad] and played at another fundamental frequency [rad/s] (None keeps each as it is)."""
         scale = 1.0

@@ -10,13 +10,13 @@ import re
 
 import numpy as np
 import pytest
+from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
 from spring_opt.design import Bounds
 from spring_opt.sensitivity import off_design
 from spring_opt.taskset import load_task_set
 from spring_opt.taskset_design import design_task_set
-from cli_runner import assert_one_error_line, run
 
 PROBLEM = so.load_problem()
 SINE = ["--offset", "30", "--amplitude", "15", "--freq", "6"]
@@ -73,8 +73,10 @@ def test_evaluate_trajectory_text_names_the_file():
 def test_design_tasks_equals_the_api(tmp_path):
     path = tmp_path / "two.toml"
     path.write_text('name = "two"\n'
-                    '[[task]]\nname = "walk"\nweight = 3\n[task.trajectory]\noffset_deg = 30\namplitude_deg = 15\nfreq_rad_s = 6\n'
-                    '[[task]]\nname = "run"\nweight = 1\n[task.trajectory]\noffset_deg = 10\namplitude_deg = 15\nfreq_rad_s = 9\n')
+                    '[[task]]\nname = "walk"\nweight = 3\n'
+                    '[task.trajectory]\noffset_deg = 30\namplitude_deg = 15\nfreq_rad_s = 6\n'
+                    '[[task]]\nname = "run"\nweight = 1\n'
+                    '[task.trajectory]\noffset_deg = 10\namplitude_deg = 15\nfreq_rad_s = 9\n')
     out = run_json(["design", "--tasks", str(path), "--topology", "pea,sea"])
     api = design_task_set(load_task_set(path), PROBLEM, ("pea", "sea"))
     assert out["best"] == api.best
@@ -157,7 +159,8 @@ def test_sensitivity_optimal_text(tmp_path):
     (["design", *SINE, "--max-motor-speed", "nan"], "--max-motor-speed must be positive and finite"),
     (["sensitivity", "--topology", "pea", "--optimal", "--kp", "3", *SINE], "give either --optimal or the design values"),
     (["sensitivity", "--topology", "pea", "--kp", "3", *SINE], "topology pea needs theta_nl"),
-    (["sensitivity", "--topology", "sea", "--ks", "3", *SINE, "--freq-drift", "-120:0:10"], "--freq-drift -120:0:10 takes the frequency to -1.2 rad/s"),
+    (["sensitivity", "--topology", "sea", "--ks", "3", *SINE, "--freq-drift", "-120:0:10"],
+     "--freq-drift -120:0:10 takes the frequency to -1.2 rad/s"),
     (["map", "--offset", "0", "--freq", "6", "--out", "x", "--period", "1"], "--period and --harmonics apply to --trajectory"),
 ])
 def test_bad_input_one_error_line(args, phrase):

@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
 from spring_opt.design import design
 from spring_opt.objectives import OBJECTIVES
-from cli_runner import assert_one_error_line, run
 
 TASK_ARGS = ["design", "--offset", "30", "--freq", "6"]
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)

@@ -4,9 +4,9 @@ import json
 import math
 
 import pytest
+from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from cli_runner import assert_one_error_line, run
 from spring_opt.cli import cli
 from spring_opt.problem import shipped_file
 

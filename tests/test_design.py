@@ -11,12 +11,13 @@ import warnings
 
 import numpy as np
 import pytest
+from bruteforce import brute_force, exact_values
 from scipy.optimize import minimize
 
 import spring_opt as so
-from bruteforce import brute_force, exact_values
 from spring_opt import natural
 from spring_opt.design import Bounds, design
+from spring_opt.errors import SolverWarning
 from spring_opt.metrics import METRIC_NAMES
 from spring_opt.model import DEFAULT_SAMPLES, period_functions
 from spring_opt.objectives import OBJECTIVES, Limits
@@ -67,7 +68,7 @@ def task_id(task) -> str:
     return "{:g}-{:g}-{:g}".format(*task)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def study(task, topologies=SPRINGS + ("rigid",), objective="energy_elec"):
     """design() of one task, computed once per test session."""
     return design(sinusoid(*task), PROBLEM, topologies, objective)
@@ -147,7 +148,7 @@ def nelder_mead(task, topology, start, samples=DEFAULT_SAMPLES, maxfev=4000):
     return robust_energy(task, topology, x, samples), x
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference(task_key, topology, dense=False) -> float:
     """Lowest exact energy at DENSE_SAMPLES the brute force finds for one task and topology: the
     basins are found on the 256-sample model (grids and Nelder–Mead above), and the best three of
@@ -447,7 +448,7 @@ def test_objective_no_worse_in_its_own_metric(task, objective, topology):
     (Limits(voltage_V=0.5), "voltage_peak_V"),
 ], ids=["current-peak", "current-rms", "voltage"])
 def test_infeasible_limit_is_reported(limits, metric):
-    with pytest.warns(RuntimeWarning, match="IPOPT"):  # a failed solve never passes silently
+    with pytest.warns(SolverWarning, match="IPOPT"):  # a failed solve never passes silently
         s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS + ("rigid",), limits=limits)
     for d in s.designs.values():
         assert not d.feasible and not d.success

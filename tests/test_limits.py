@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import spring_opt as so
+from spring_opt.errors import SolverWarning
 from spring_opt.metrics import METRIC_NAMES
 from spring_opt.model import DEFAULT_SAMPLES, period_functions
 from spring_opt.objectives import Limits
@@ -120,7 +121,7 @@ def test_spea_deflection_limit_holds_for_both_springs(free):
     # is then the only feasible PEA and it is the rigid actuator
 ], ids=["pea-speed", "rigid-speed", "sea-torque"])
 def test_infeasible_limit_says_which(topology, limits, phrase):
-    with pytest.warns(RuntimeWarning, match="IPOPT") if topology != "rigid" else _no_warning():
+    with pytest.warns(SolverWarning, match="IPOPT") if topology != "rigid" else _no_warning():
         d = designed(topology, limits)
     assert not d.feasible
     assert d.violations == (phrase,)

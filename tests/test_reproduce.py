@@ -225,7 +225,7 @@ def test_committed_report_is_a_full_run_and_its_markdown_shows_its_numbers(commi
     md = (REPORTS / "reproduction.md").read_text(encoding="utf-8")
     for row in committed["rows"]:
         quantity, project = (row[k].replace("|", "\\|") for k in ("quantity", "project"))
-        line = next(l for l in md.splitlines() if l.startswith("| ") and f"| {quantity} |" in l)
+        line = next(t for t in md.splitlines() if t.startswith("| ") and f"| {quantity} |" in t)
         assert f"| {project} |" in line and f"**{row['verdict']}**" in line
     for name in ("fig2_pea_kp6.png", "fig2_pea_kp4.5.png", "fig4_offsets.png", "fig6_7_experiment.png",
                  "threshold_frequency.png", "sensitivity.png") + tuple(
@@ -280,7 +280,7 @@ def test_committed_table_is_the_paper_reading_with_quasi_static_beside(committed
         assert row["value"] == pytest.approx(model["paper"], rel=1e-9), key
         assert row["other"]["value"] == pytest.approx(model["quasi_static"], rel=1e-9), key
         assert row["other"]["value"] >= row["value"], key
-        line = next(l for l in md.splitlines() if f"| {row['quantity']} |" in l)
+        line = next(t for t in md.splitlines() if f"| {row['quantity']} |" in t)
         assert f"| {row['project']} | {row['other']['project']} (" in line, key
     # what the paper reading printed before the reversal term existed (docs/model.md pins 0.19803 J; 5e-6
     # is half its last digit)
@@ -288,8 +288,8 @@ def test_committed_table_is_the_paper_reading_with_quasi_static_beside(committed
     for key in PEA_ROWS:
         assert rows[key]["other"]["value"] == rows[key]["value"] and rows[key]["other"]["project"] == \
             rows[key]["project"], key
-        assert f"| {rows[key]['project']} | same |" in next(l for l in md.splitlines()
-                                                           if f"| {rows[key]['quantity']} |" in l), key
+        assert f"| {rows[key]['project']} | same |" in next(t for t in md.splitlines()
+                                                           if f"| {rows[key]['quantity']} |" in t), key
 
 
 def test_committed_thresholds_in_both_readings(committed):
@@ -360,6 +360,6 @@ def test_cli_reproduce_quick_writes_the_report(tmp_path):
     assert result.exit_code == 0, result.output
     md = (tmp_path / "reproduction.md").read_text(encoding="utf-8")
     assert "--quick" in md
-    for link in [l.split("](")[1].split(")")[0] for l in md.splitlines() if l.startswith("![")]:
+    for link in [t.split("](")[1].split(")")[0] for t in md.splitlines() if t.startswith("![")]:
         assert (tmp_path / link).is_file(), link
     assert json.loads((tmp_path / "reproduction.json").read_text())["mode"] == "quick"

@@ -17,12 +17,12 @@ from click.testing import CliRunner
 
 import spring_opt as so
 from spring_opt.cli import cli
+from spring_opt.closed_loop import Sensors, bandwidth_sweep, open_loop, scaled_to_range, simulate
 from spring_opt.controllers import pole_placement_gains
 from spring_opt.natural import no_load_angle
 from spring_opt.plots import bandwidth_sweep_panels, plot_bandwidth_sweep
-from spring_opt.closed_loop import Sensors, bandwidth_sweep, open_loop, scaled_to_range, simulate
-from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 from spring_opt.trajectory import sample_numeric
+from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians
 PROBLEM = so.load_problem()

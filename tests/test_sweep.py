@@ -15,14 +15,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_runner import run
 
 import spring_opt as so
 from spring_opt.design import design
 from spring_opt.ranges import parse_interval, parse_range
-from spring_opt.sweep import (MAP_CSV, MAP_JSON, Progress, TopologyMap, chains, map_columns, read_map,
-                              serpentine_order, topology_map)
+from spring_opt.sweep import (
+    MAP_CSV,
+    MAP_JSON,
+    Progress,
+    TopologyMap,
+    chains,
+    map_columns,
+    read_map,
+    serpentine_order,
+    topology_map,
+)
 from spring_opt.threshold import pea_sea_threshold
-from cli_runner import run
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
 #: design.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative

@@ -15,8 +15,16 @@ import numpy as np
 from ..problem import SEA_REVERSALS, Problem
 from ..threshold import compare_curves
 from .data import FIG2_STIFFNESSES, FIG4_FREQS, READINGS, TABLE_READING, Settings, paper
-from .offsets import (Variant, copper_losses, fit_points, natural_frequency_energies, natural_frequency_metrics,
-                      optimal_offsets, quadratic_fit_crossing, rule_energies)
+from .offsets import (
+    Variant,
+    copper_losses,
+    fit_points,
+    natural_frequency_energies,
+    natural_frequency_metrics,
+    optimal_offsets,
+    quadratic_fit_crossing,
+    rule_energies,
+)
 from .studies import curve_offsets
 
 

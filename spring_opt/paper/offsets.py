@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import natural
 from ..design import design, tuning_rule_designs
+from ..errors import SolverWarning
 from ..problem import Problem
 from ..threshold import compare_curves, optimal_energies, scan
 from ..trajectory import Trajectory
@@ -96,7 +97,7 @@ def _optimal_energies(variant: Variant, freq: float, offset_deg: float) -> tuple
     """(O): threshold.optimal_energies of the PEA and the SEA for one task (kept for the run)."""
     task = Trajectory.sinusoid(math.radians(offset_deg), math.radians(paper("amplitude_deg")), freq)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", SolverWarning)
         return optimal_energies(task, variant.pea, variant.objective, sea_problem=variant.sea)
 
 
@@ -114,7 +115,7 @@ def sea_optima(variant: Variant, freqs=FIG4_FREQS) -> dict:
     amp = math.radians(paper("amplitude_deg"))
     out = {}
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", SolverWarning)
         for f in freqs:
             sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), variant.sea, ("sea",),
                           variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]

@@ -13,8 +13,22 @@ from pathlib import Path
 import numpy as np
 
 from ..threshold import Comparison
-from .data import (EXPERIMENT_FREQS, EXPERIMENT_OFFSETS_DEG, EXPERIMENT_TOL, FIG2_STIFFNESSES, FIG4_FREQS, FLAT_TOL,
-                   MINIMUM_TOL, NATURAL_TOL, POWER_TOL, READINGS, TABLE_READING, THRESHOLD_TOL_DEG, Settings, paper)
+from .data import (
+    EXPERIMENT_FREQS,
+    EXPERIMENT_OFFSETS_DEG,
+    EXPERIMENT_TOL,
+    FIG2_STIFFNESSES,
+    FIG4_FREQS,
+    FLAT_TOL,
+    MINIMUM_TOL,
+    NATURAL_TOL,
+    POWER_TOL,
+    READINGS,
+    TABLE_READING,
+    THRESHOLD_TOL_DEG,
+    Settings,
+    paper,
+)
 from .reproduction import Reproduction
 from .rows import Row, num, optimum_text
 from .studies import map_boundary, scan_freqs
@@ -387,8 +401,8 @@ def _experiment(rep: Reproduction) -> list[str]:
              for i, j in np.argwhere(ex[other]["sea"] < ex[TABLE_READING]["sea"])]
     L += [f"The SEA's reversal energy is not always positive: `{other}` uses less than `{TABLE_READING}` at "
           f"{'; '.join(below)}: there the paper's own term c_s T_c,l2 ∫ sign(θ̇) d(load)/dt is positive and "
-          "larger than the reversal's friction (docs/model.md)." if below else f"`{other}` uses more than `{TABLE_READING}` everywhere "
-          "on this grid.", ""]
+          "larger than the reversal's friction (docs/model.md)." if below
+          else f"`{other}` uses more than `{TABLE_READING}` everywhere on this grid.", ""]
     return L
 
 

@@ -4,8 +4,7 @@ them into rows. A row added to the paper's comparison is one entry here.
 
 from __future__ import annotations
 
-from .data import (EXPERIMENT_TOL, FIG4_FREQS, FLAT_TOL, MINIMUM_TOL, NATURAL_TOL, PAPER, POWER_TOL, THRESHOLD_TOL_DEG,
-                   paper)
+from .data import EXPERIMENT_TOL, FIG4_FREQS, FLAT_TOL, MINIMUM_TOL, NATURAL_TOL, PAPER, POWER_TOL, THRESHOLD_TOL_DEG, paper
 from .grid import grid_min
 from .rows import Cells, Facts, Row, Statement, Value, num, optimum_text, rel
 

@@ -14,11 +14,19 @@ import warnings
 import numpy as np
 
 from .. import natural
+from ..errors import SolverWarning
 from ..problem import Problem
 from ..sweep import topology_map
 from ..threshold import Comparison, compare_curves
-from .data import (EXPERIMENT_FREQS, EXPERIMENT_OFFSETS_DEG, FIG2_STIFFNESSES, FLAT_MINIMUM_REL, WEAK_MINIMUM_METRICS,
-                   Settings, paper)
+from .data import (
+    EXPERIMENT_FREQS,
+    EXPERIMENT_OFFSETS_DEG,
+    FIG2_STIFFNESSES,
+    FLAT_MINIMUM_REL,
+    WEAK_MINIMUM_METRICS,
+    Settings,
+    paper,
+)
 from .grid import axis, local_minima, metrics_grid, motor_power_peak, pea_variables, refined_argmin, sea_variables
 
 
@@ -172,7 +180,7 @@ def map_study(problem: Problem, s: Settings, progress) -> dict:
     freqs = axis(*s.freq_range, s.map_freq_step)
     progress(f"map: {offsets.size} × {freqs.size} cells with sweep.topology_map")
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", SolverWarning)
         tmap = topology_map(offsets, freqs, (paper("amplitude_deg"),), ("pea", "sea", "rigid"),
                             "energy_elec", problem, progress=False)
     return {"tmap": tmap, "offsets_deg": offsets, "freqs": freqs, "best": tmap.best[:, 0, :],
