@@ -37,7 +37,7 @@ from .nlp import VARIABLE_SCALES, NLPSolution, design_nlp, limit_metric
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
 from .taskset import TaskSet, members
-from .topology import TOPOLOGIES, Design, check_topology
+from .topology import TOPOLOGIES, TOPOLOGY, Design, check_topology
 from .trajectory import Trajectory
 
 #: Samples per period in the smooth NLP for a task of up to four harmonics (``_smooth_samples``); the exact
@@ -204,7 +204,7 @@ def _speed_scale(task: Trajectory) -> float:
 def _variable_box(topology: str, bounds: Bounds, fixed: dict):
     """Bounds on (k_p, m_p, c_s[, n]) and the θ_nl range for one topology, with fixed values as
     lbx = ubx; the gear ratio n is a fourth variable when ``bounds.gear_ratio`` is set."""
-    parallel, series = topology in ("pea", "spea"), topology in ("sea", "spea")
+    parallel, series = TOPOLOGY[topology].parallel_spring, TOPOLOGY[topology].series_spring
     k_lo, k_hi = bounds.k_p if fixed.get("k_p") is None else (fixed["k_p"],) * 2
     th_lo, th_hi = bounds.theta_nl_rad if fixed.get("theta_nl_rad") is None else (fixed["theta_nl_rad"],) * 2
     ks_lo, ks_hi = bounds.k_s if fixed.get("k_s") is None else (fixed["k_s"],) * 2
@@ -609,13 +609,14 @@ def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_rati
         flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
                      if near(value, bound))
 
-    if topology in ("pea", "spea") and fixed.get("k_p") is None:
+    spec = TOPOLOGY[topology]
+    if spec.parallel_spring and fixed.get("k_p") is None:
         at_bounds("k_p", design.k_p, bounds.k_p)
-    if topology in ("pea", "spea") and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
+    if spec.parallel_spring and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
         lo, hi = bounds.theta_nl_rad
         if near(design.theta_nl_rad, lo) or near(design.theta_nl_rad, hi):
             flags.append("theta_nl at a bound")
-    if topology in ("sea", "spea") and fixed.get("k_s") is None:
+    if spec.series_spring and fixed.get("k_s") is None:
         at_bounds("k_s", design.k_s, bounds.k_s)
     if gear_ratio is not None and bounds.gear_ratio is not None and bounds.gear_ratio[0] < bounds.gear_ratio[1]:
         at_bounds("gear ratio", gear_ratio, bounds.gear_ratio)
@@ -630,8 +631,8 @@ def _result(problem, task, topology, design, objective, limits, rigid_value, sol
     value = ev.metrics[OBJECTIVES[objective]]
     nat = natural.natural_frequencies(
         problem, task.offset_rad,
-        k_p=design.k_p if topology in ("pea", "spea", "rigid") else None,
-        k_s=design.k_s if topology in ("sea", "spea") else None)
+        k_p=None if TOPOLOGY[topology].series_spring and not TOPOLOGY[topology].parallel_spring else design.k_p,
+        k_s=design.k_s if TOPOLOGY[topology].series_spring else None)
     ratio = value / rigid_value if rigid_value else None
     return TopologyDesign(topology, design, objective, value, ev.metrics, ratio, nat, solver_info,
                           tuple(on_bound), tuple(limits.violations(ev.metrics)), gear_ratio, tuple(gear_scan))
@@ -699,7 +700,7 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
         return _optimise_with_gear(task, topology, problem, objective, bounds, fixed, limits,
                                    list(starts or []) + list(predictors or []), t0, (lower, upper, theta_range))
     gear_ratio = float(lower[3]) if lower.size == 4 else None
-    if topology == "rigid":
+    if not TOPOLOGY[topology].springs:
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
                                                    message="nothing to optimise"), lower, gear_ratio)
     tail = [] if gear_ratio is None else [gear_ratio]  # the fixed n of every start
@@ -801,15 +802,16 @@ def _default_starts(problem, task, topology, objective, lower, upper, theta_rang
         tail, rule_problem = [], problem
     rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, rule_problem)
     starts = []
-    if topology in ("pea", "spea"):
+    spec = TOPOLOGY[topology]
+    if spec.parallel_spring:
         starts.append(_pea_surrogate_start(problem, task, lower, upper, theta_range))
         if rules["pea"] is not None:
             starts.append(rules["pea"].model_variables())
-    if topology in ("sea", "spea"):
+    if spec.series_spring:
         seeds = _scan_starts(problem, task, objective, lower, upper, keep=1)
         c_anti = rules["sea"].model_variables()[2] if rules["sea"] is not None else seeds[0][2]
         seeds.append(_sea_surrogate_start(problem, task, float(np.clip(c_anti, lower[2], upper[2])), tail))
-        if topology == "sea":
+        if not spec.parallel_spring:
             starts += seeds
         else:  # each parallel start with the best series seed, and the series seeds alone
             starts = [np.array([c[0], c[1], seeds[0][2]]) for c in starts] + seeds

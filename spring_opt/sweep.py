@@ -46,7 +46,7 @@ import numpy as np
 from .errors import SolverWarning, SpringOptError
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
-from .topology import DESIGN_KEYS, check_topology
+from .topology import TOPOLOGY, check_topology
 from .trajectory import Trajectory
 
 MAP_CSV = "map.csv"
@@ -72,7 +72,7 @@ _stop_requested = threading.Event()  # set by request_stop, cleared when a map s
 
 def design_columns(topology: str) -> tuple[str, ...]:
     """Design value columns of one topology, without its prefix: k_p, theta_nl_deg, k_s as it has them."""
-    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in DESIGN_KEYS[topology])
+    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY[topology].design_keys)
 
 
 def map_columns(topologies, objective: str) -> list[str]:
@@ -518,7 +518,8 @@ def _duration(seconds: float) -> str:
 
 # --- files -----------------------------------------------------------------------------------------------
 
-def _format(value) -> str:
+def _csv_cell(value) -> str:
+    """A value as map.csv writes it: empty for None or NaN, repr for a float (reads back the same)."""
     if value is None:
         return ""
     if isinstance(value, str):
@@ -881,7 +882,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 if emit:
                     tmap.set_cell(cell, result["topologies"])
                     if csv_file is not None:
-                        writer.writerow([_format(v) for v in tmap.cell_values(cell)])
+                        writer.writerow([_csv_cell(v) for v in tmap.cell_values(cell)])
                         csv_file.flush()
                     written += 1
                 if position + 1 < len(chain):

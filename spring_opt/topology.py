@@ -44,9 +44,6 @@ TOPOLOGY = {t.name: t for t in (Topology("pea", True, False), Topology("sea", Fa
                                 Topology("spea", True, True), Topology("rigid", False, False))}
 TOPOLOGIES = tuple(TOPOLOGY)
 
-#: Design values each topology needs (derived from TOPOLOGY).
-DESIGN_KEYS = {name: t.design_keys for name, t in TOPOLOGY.items()}
-
 #: Below this k_p [N·m/rad] a parallel spring's no-load angle is not meaningful (it acts as a
 #: constant torque m_p = k_p θ_nl).
 K_P_NEGLIGIBLE = 1e-6
@@ -102,12 +99,12 @@ class Design:
         """A design from the values a user gives; says which one is missing or not wanted."""
         check_topology(topology)
         given = {"k_p": k_p, "theta_nl_rad": theta_nl_rad, "k_s": k_s}
-        for key in DESIGN_KEYS[topology]:
+        for key in TOPOLOGY[topology].design_keys:
             if given[key] is None:
                 label = "theta_nl" if key == "theta_nl_rad" else key
                 raise SpringOptError(f"topology {topology} needs {label}")
         for key, value in given.items():
-            if value is not None and key not in DESIGN_KEYS[topology]:
+            if value is not None and key not in TOPOLOGY[topology].design_keys:
                 label = "theta_nl" if key == "theta_nl_rad" else key
                 raise SpringOptError(f"topology {topology} takes no {label}")
         return cls(topology, k_p=0.0 if k_p is None else k_p, theta_nl_rad=theta_nl_rad,
@@ -135,7 +132,7 @@ class Design:
     def to_dict(self) -> dict:
         """JSON form with the keys of the topology (θ_nl in degrees, null when not meaningful)."""
         out = {}
-        for key in DESIGN_KEYS[self.topology]:
+        for key in TOPOLOGY[self.topology].design_keys:
             if key == "theta_nl_rad":
                 out["theta_nl_deg"] = None if self.theta_nl_rad is None else math.degrees(self.theta_nl_rad)
             else:
