@@ -1,11 +1,11 @@
-"""Speed and accuracy of the optimal design (issue 3), printed side by side in one run.
+"""Speed and accuracy of the optimal design, printed side by side in one run.
 
     python benchmarks/bench_design.py [--repeat 11] [--runs 5] [--reps 3]
 
 Prints, each next to its target with PASS or MISS:
   1. in-process ``spring_opt.design.design(task)``, all four topologies: the first call of the process
      (it builds the NLPs), then the median and interquartile range of repeated calls after it, for the
-     issue's task (offset 30°, amplitude 15°, 6 rad/s) and a few others; target ≤ 30 ms;
+     paper's task (offset 30°, amplitude 15°, 6 rad/s) and a few others; target ≤ 30 ms;
   2. ``spring-opt design --offset 30 --freq 6`` as a fresh subprocess (interpreter start, imports and
      NLP builds included), median of ``--runs``; target ≤ 1.5 s;
   3. against the baseline a competent user would write with the exact model and scipy (below), PEA +
@@ -50,7 +50,7 @@ TARGET_SPEEDUP = 10.0
 TARGET_REL_ACCURACY = 1e-4
 CLI_ARGS = ["design", "--offset", "30", "--freq", "6"]
 
-#: (offset °, amplitude °, frequency rad/s). The first is the issue's task.
+#: (offset °, amplitude °, frequency rad/s). The first is the paper's task.
 MAIN_TASK = (30.0, 15.0, 6.0)
 OTHER_TASKS = ((0.0, 15.0, 7.0), (60.0, 30.0, 6.0), (10.0, 5.0, 2.0), (20.0, 25.0, 12.0))
 BASELINE_TASKS = (MAIN_TASK, (0.0, 15.0, 7.0), (60.0, 15.0, 4.0), (10.0, 5.0, 2.0), (45.0, 30.0, 10.0),

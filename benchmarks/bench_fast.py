@@ -1,4 +1,4 @@
-"""The fast optimiser's targets (issue 12), each beside the baseline measured in the same run (2 cores, shared).
+"""The fast optimiser's speed targets, each beside the baseline measured in the same run (2 cores, shared).
 
     python benchmarks/bench_fast.py [--quick] [--workers 2] [--accuracy-cells 40] [--baseline-cells 60]
 

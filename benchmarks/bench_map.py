@@ -1,4 +1,4 @@
-"""Speed of a topology-selection map (issue 4), against the baselines of the design issue, in one run.
+"""Speed of a topology-selection map, against the baselines of bench_design.py, in one run.
 
     python benchmarks/bench_map.py [--quick] [--workers 2] [--brute-sample 16] [--grid-sample 120]
 

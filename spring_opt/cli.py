@@ -264,6 +264,7 @@ def _print_json(obj) -> None:
 
 
 def _format(value, digits=4) -> str:
+    """A value for a text table: "-" for None, a float to ``digits`` significant digits."""
     if value is None:
         return "-"
     if isinstance(value, float):

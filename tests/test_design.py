@@ -220,7 +220,7 @@ def test_static_limit_theta_nl_is_eq7(problem, coulomb, k_p, offset_deg):
     d = design(task, problem, ("pea",), fixed={"k_p": k_p}).designs["pea"]
     assert d.design.k_p == k_p
     expected = natural.no_load_angle(problem, k_p, offset)
-    # the 0.01°; measured 5e-7° (the gravity torque's mean is Mgl sin θ_o J_0(θ_a))
+    # 0.01° asked; measured 5e-7° (the gravity torque's mean is Mgl sin θ_o J_0(θ_a))
     assert math.degrees(d.design.theta_nl_rad) == pytest.approx(math.degrees(expected), abs=0.01)
 
 
