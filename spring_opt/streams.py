@@ -1,6 +1,6 @@
 """Keeping solver chatter off stdout, so that the CLI's stdout is its output alone (``--json`` parses).
 
-IPOPT, OSQP (through cvxpy) and CasADi's plug-ins print from C, to file descriptor 1, whatever Python's
+IPOPT, other C solvers and CasADi's plug-ins print from C, to file descriptor 1, whatever Python's
 ``sys.stdout`` is; CasADi's own messages go through Python's ``sys.stdout``. ``solver_output_to_stderr``
 sends both to stderr while a computation runs; the command prints its results after the block.
 """

@@ -67,7 +67,8 @@ def test_c_level_and_python_output_go_to_stderr_inside_the_block(capfd):
      "--freq-drift", "0", "--offset-drift", "0", "--json"],
 ], ids=["design", "threshold", "sensitivity"])
 def test_osqp_polish_message_does_not_reach_stdout_of_json(args):
-    # amplitude 0: the PEA surrogate start goes through cvxpy/OSQP, which prints from C on fd 1
+    # amplitude 0, a degenerate task (it once sent the PEA start through cvxpy/OSQP, which printed from C
+    # on fd 1): whatever a solver prints must stay off stdout
     completed = subprocess.run([console_script(), *args], capture_output=True, text=True, timeout=120,
                                check=False)
     assert completed.returncode == 0, completed.stderr
