@@ -31,7 +31,6 @@ A benchmark, not a test: it reports and never fails.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import math
 import os
@@ -47,7 +46,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from _common import console_script
+from _common import console_script, load_module
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -59,15 +58,6 @@ DESIGN_TASKS = ((30.0, 15.0, 6.0), (0.0, 15.0, 7.0), (60.0, 30.0, 6.0), (10.0, 5
                 (45.0, 30.0, 10.0), (50.0, 10.0, 1.0), (5.0, 20.0, 8.0), (40.0, 5.0, 11.0), (15.0, 30.0, 3.0))
 SPEA_TASKS = ((30.0, 15.0, 6.0), (10.0, 5.0, 12.0), (45.0, 12.0, 3.8), (6.7, 29.5, 8.0), (60.0, 30.0, 6.0),
               (25.0, 20.0, 8.2))
-
-
-def load(name: str, path: Path):
-    """A module from a file of this repository (tests/ and benchmarks/ are not packages)."""
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def verdict(ok) -> str:
@@ -110,7 +100,7 @@ def grid_cell(offset_deg: float, freq: float) -> tuple[float, float]:
     import spring_opt as so
 
     if "grid" not in _STATE:  # built once per worker and warmed, as a user would keep it; not timed
-        _STATE["grid"] = load("bench_design", HERE / "bench_design.py").GridPolishBaseline(so.load_problem())
+        _STATE["grid"] = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(so.load_problem())
         _STATE["grid"](sinusoid(so, (25.0, 12.0, 5.0)))
     task = sinusoid(so, (offset_deg, 15.0, freq))
     t0, cpu0 = time.perf_counter(), time.process_time()
@@ -122,7 +112,7 @@ def dense_cell(offset_deg: float, freq: float, designs: dict) -> dict:
     """For one cell: topology -> (ours at 4096 samples, dense brute force at 4096 samples)."""
     import spring_opt as so
 
-    brute = _STATE.setdefault("brute", load("bruteforce", ROOT / "tests" / "bruteforce.py"))
+    brute = _STATE.setdefault("brute", load_module("bruteforce", ROOT / "tests" / "bruteforce.py"))
     problem = so.load_problem()
     task = sinusoid(so, (offset_deg, 15.0, freq))
     out = {}
@@ -252,7 +242,7 @@ def in_process(args, results: dict) -> None:
 
     module = sys.modules["spring_opt.design"]
     problem = so.load_problem()
-    baseline = load("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
+    baseline = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
     t0 = time.perf_counter()
     compiled_now = module.precompile(problem)
     print(f"\n5. In-process design(), warm, on {len(DESIGN_TASKS)} tasks (median over the tasks of each task's "

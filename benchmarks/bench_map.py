@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import math
 import os
 import shutil
@@ -38,7 +37,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from _common import console_script
+from _common import console_script, load_module
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -48,15 +47,6 @@ TARGET_WALL_S = 15.0
 TARGET_SPEEDUP = 10.0
 TARGET_REL = 1e-4
 AMPLITUDE_DEG = 15.0
-
-
-def _load(name: str, path: Path):
-    """A module from a file of this repository (tests/ and benchmarks/ are not packages)."""
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 _BASELINES = {}
@@ -69,9 +59,9 @@ def baseline_cell(kind: str, offset_deg: float, freq: float) -> tuple[float, flo
     problem = so.load_problem()
     if kind not in _BASELINES:  # built once per worker, as a user would keep them; not timed
         if kind == "brute":
-            _BASELINES[kind] = _load("bruteforce", ROOT / "tests" / "bruteforce.py")
+            _BASELINES[kind] = load_module("bruteforce", ROOT / "tests" / "bruteforce.py")
         else:
-            _BASELINES[kind] = _load("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
+            _BASELINES[kind] = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
         warm = so.Trajectory.sinusoid(math.radians(25.0), math.radians(12.0), 5.0)
         _run_baseline(kind, problem, warm)
     task = so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(AMPLITUDE_DEG), freq)
