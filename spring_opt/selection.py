@@ -7,10 +7,12 @@ the spring that minimises the objective, and the pair is rated at that design on
 1. **Screen** every pair in one batched CasADi call per step, on one model build whose motor and
    gearbox values are inputs (``model.period_functions(..., drive_inputs=True)``): the rigid drive
    directly; the PEA by exact Newton steps in (k_p, m_p) from the load problem's optimum; the SEA by a
-   log-spaced scan of k_s and two zooms. Each screened value is the exact energy of a real design.
+   log-spaced scan of k_s and two zooms, at half the exact model's samples. Each screened value is the
+   energy of a real design.
 2. **Prune safely** (energy objectives, ``quasi_static`` reading, where the net energy is the sum of
-   the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the ``top``-th best
-   feasible screened value cannot enter the ranking and is not screened.
+   the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the (``top`` + 5)-th
+   best screened value of a design that surely meets every rating cannot enter the ranking and is not
+   screened.
 3. **Design** the best screened candidates with ``design.optimise_topology`` on the pair's own problem
    (the screened design as one more start, so never worse), and **rate** them: supply voltage, motor
    speed, winding temperature, gearhead continuous and intermittent torque, stall torque.
