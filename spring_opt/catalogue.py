@@ -63,6 +63,11 @@ class Motor:
     stall_torque_Nm: float
     price_usd: float | None
 
+    @property
+    def nu_m_Nms_rad(self) -> float:
+        """Viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14) (as Problem.nu_m_Nms_rad)."""
+        return self.k_t_Nm_A * self.I_nl_A / self.omega_nl_rad_s
+
     def to_dict(self) -> dict:
         return {"part": self.part, "description": self.description, "voltage_V": self.voltage_V,
                 "R_ohm": self.R_ohm, "k_t_Nm_A": self.k_t_Nm_A, "mass_kg": self.mass_kg,

@@ -76,27 +76,28 @@ RATINGS = {
 }
 
 
+def drive_fields(motor: Motor, gear: Gearhead) -> dict:
+    """The Problem fields (model.DRIVE_FIELDS) a motor and a gearhead give; the no-load speed in rpm, as
+    the problem file has it."""
+    return {"gear_ratio": gear.ratio, "eta_tr": gear.efficiency, "J_tr_kg_m2": gear.J_tr_kg_m2,
+            "J_m_kg_m2": motor.J_m_kg_m2, "k_t_Nm_A": motor.k_t_Nm_A, "R_ohm": motor.R_ohm, "L_H": motor.L_H,
+            "I_nl_A": motor.I_nl_A, "omega_nl_rpm": motor.omega_nl_rad_s * 60.0 / (2.0 * math.pi)}
+
+
 def pair_problem(load: Problem, motor: Motor, gear: Gearhead, supply_V: float | None = None) -> Problem:
-    """The load's link side (mass, lever, shafts, friction) driven by this motor and gearhead; the no-load
-    speed in rpm as the problem file has it; the supply voltage given or the load's."""
-    return load.replace(
-        name=f"{load.name}+{motor.part}+{gear.part}",
-        description=f"{motor.description} / {gear.description}",
-        gear_ratio=gear.ratio, eta_tr=gear.efficiency, J_tr_kg_m2=max(gear.J_tr_kg_m2, 1e-300),
-        J_m_kg_m2=motor.J_m_kg_m2, k_t_Nm_A=motor.k_t_Nm_A, R_ohm=motor.R_ohm, L_H=motor.L_H,
-        I_nl_A=motor.I_nl_A, omega_nl_rpm=motor.omega_nl_rad_s * 60.0 / (2.0 * math.pi),
-        U_supply_V=load.U_supply_V if supply_V is None else supply_V)
+    """The load's link side (mass, lever, shafts, friction) driven by this motor and gearhead, with the
+    supply voltage given or the load's (a gearhead inertia listed as 0 becomes the tiny positive value a
+    problem needs)."""
+    fields = drive_fields(motor, gear)
+    fields["J_tr_kg_m2"] = max(fields["J_tr_kg_m2"], 1e-300)
+    return load.replace(name=f"{load.name}+{motor.part}+{gear.part}",
+                        description=f"{motor.description} / {gear.description}",
+                        U_supply_V=load.U_supply_V if supply_V is None else supply_V, **fields)
 
 
 def drive_matrix(load: Problem, pairs: list) -> np.ndarray:
     """DRIVE_FIELDS (rows) of each (Motor, Gearhead) pair (columns)."""
-    columns = []
-    for motor, gear in pairs:
-        values = {"gear_ratio": gear.ratio, "eta_tr": gear.efficiency, "J_tr_kg_m2": gear.J_tr_kg_m2,
-                  "J_m_kg_m2": motor.J_m_kg_m2, "k_t_Nm_A": motor.k_t_Nm_A, "R_ohm": motor.R_ohm,
-                  "L_H": motor.L_H, "I_nl_A": motor.I_nl_A,
-                  "omega_nl_rpm": motor.omega_nl_rad_s * 60.0 / (2.0 * math.pi)}
-        columns.append([values[name] for name in DRIVE_FIELDS])
+    columns = [[drive_fields(motor, gear)[name] for name in DRIVE_FIELDS] for motor, gear in pairs]
     return np.array(columns, float).T.reshape(len(DRIVE_FIELDS), len(pairs))
 
 
@@ -354,7 +355,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
     n = np.array([g.ratio for g in gears])[:, None]
     k_t = np.array([m.k_t_Nm_A for m in motors])[:, None]
     r = np.array([m.R_ohm for m in motors])[:, None]
-    nu_m = k_t * np.array([m.I_nl_A / m.omega_nl_rad_s for m in motors])[:, None]   # eq. (14)
+    nu_m = np.array([m.nu_m_Nms_rad for m in motors])[:, None]                      # eq. (14)
     viscous = nu_m * n**2 + load.nu_l1_Nms_rad                    # per unit of Q = ∫q̇²
     q0, q1, q2 = (float(np.sum(x) * dt) for x in (speed**2, speed * rate, rate**2))  # Q = q0 + 2 q1 c + q2 c²
     if not TOPOLOGY[topology].series_spring:  # Q = q0 whatever the spring
@@ -462,12 +463,14 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     pairs = [catalogue.pair(i) for i in _filtered_pairs(catalogue, max_mass_kg, max_price, family)]
     counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
               "catalogue_skipped": catalogue.skipped}
+    from .sweep import _stop as stop_executor
+
     executor, slots, client = _executor(workers, scheduler)
     try:
         screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
                                                     top, prune, max_winding_temp_C, ambient_C, executor, slots, tick)
     finally:
-        _stop(executor)
+        stop_executor(executor)
         if client is not None:
             client.close()
     counts |= screen_counts
@@ -499,12 +502,6 @@ def _executor(workers: int, scheduler):
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise SpringOptError(f"workers must be a whole number >= 1, got {workers!r}")
     return _local_executor(workers), workers, None
-
-
-def _stop(executor) -> None:
-    from .sweep import _stop as stop
-
-    stop(executor)
 
 
 def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs, top, prune, max_winding_temp_C,
@@ -556,8 +553,8 @@ def _surely_feasible(screen, variables, drive, pairs, supply_V, max_winding_temp
            ("voltage_peak_V", "motor_speed_peak_rad_s", "current_rms_A", "current_peak_A", "gearbox_torque_peak_Nm")}
     out = np.zeros(len(pairs), bool)
     for k, (motor, gear) in enumerate(pairs):
-        nu_m = motor.k_t_Nm_A * motor.I_nl_A / motor.omega_nl_rad_s
-        motor_torque = motor.k_t_Nm_A * row["current_peak_A"][k] + nu_m * row["motor_speed_peak_rad_s"][k]
+        motor_torque = (motor.k_t_Nm_A * row["current_peak_A"][k]
+                        + motor.nu_m_Nms_rad * row["motor_speed_peak_rad_s"][k])
         temperature = winding_temperature_C(motor.R_ohm, row["current_rms_A"][k], motor.R_wh_K_W + motor.R_ha_K_W,
                                             ambient_C)
         out[k] = (row["voltage_peak_V"][k] <= supply_V and row["motor_speed_peak_rad_s"][k] <= motor.omega_max_rad_s
