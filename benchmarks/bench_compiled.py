@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 import spring_opt as so
-from spring_opt.design import _objective_function
+from spring_opt.case import objective_function
 
 POINTS = 20
 REPEATS = 30
@@ -44,7 +44,7 @@ def main() -> None:
     problem = so.load_problem()
     task = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
     points = np.vstack([np.linspace(1, 5, POINTS), np.linspace(1, 3, POINTS), np.zeros(POINTS)])
-    exact = _objective_function(problem, "pea", "energy_elec", 1)
+    exact = objective_function(problem, "pea", "energy_elec", 1)
     interpreted = per_point_us(exact.map(POINTS), task.parameters(), points)
     print(f"exact PEA energy, 256 samples, batches of {POINTS} points (median of {REPEATS}):")
     print(f"  interpreted (CasADi SX VM)   {interpreted:8.1f} us per point")
@@ -70,8 +70,8 @@ def main() -> None:
         so.design(task, topologies=("pea",))
     profile.disable()
     stats = pstats.Stats(profile).stats
-    total = sum(v[3] for k, v in stats.items() if k[2] == "design" and k[0].endswith("design.py")) / runs
-    polish = sum(v[3] for k, v in stats.items() if k[2] == "_polish_exact") / runs
+    total = sum(v[3] for k, v in stats.items() if k[2] == "design" and k[0].endswith("optimise.py")) / runs
+    polish = sum(v[3] for k, v in stats.items() if k[2] == "polish_exact") / runs
     smooth = sum(v[3] for k, v in stats.items() if k[2] == "_solve_smooth") / runs
     print(f"one warm PEA design() (mean of {runs}, under the profiler): {1e3 * total:.1f} ms, of which IPOPT "
           f"stages {1e3 * smooth:.1f} ms and the exact polish {1e3 * polish:.1f} ms")
@@ -79,8 +79,9 @@ def main() -> None:
 
 
 def ipopt_instead_of_polish() -> None:
-    from spring_opt.design import Bounds, _exact_objective, _speed_scale, _variable_box
+    from spring_opt.case import Bounds, Case
     from spring_opt.nlp import design_nlp
+    from spring_opt.optimise import _speed_scale
 
     problem = so.load_problem()
     print("IPOPT on the smoothed 256-sample model instead of the exact polish (widths 1e-2, 2e-3, 5e-4 "
@@ -90,7 +91,8 @@ def ipopt_instead_of_polish() -> None:
         reference = so.design(task, problem, ("pea", "sea"))
         rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
         for topology in ("pea", "sea"):
-            lower, upper, theta = _variable_box(topology, Bounds(), {})
+            case = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
+            lower, upper, theta = case.lower, case.upper, case.theta_range
             nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 256, True)
             x = reference.designs[topology].design.model_variables() * np.array([1.03, 1.02, 1.03])
             t0, iterations = time.perf_counter(), 0
@@ -99,7 +101,7 @@ def ipopt_instead_of_polish() -> None:
                                 [1.0], theta, rigid["energy_elec_J"], [], lower, upper, x)
                 x, iterations = sol.variables, iterations + sol.iterations
             wall = time.perf_counter() - t0
-            exact = _exact_objective(problem, task, topology, "energy_elec", x)
+            exact = case.value(x)
             best = reference.designs[topology].fun
             print(f"  {offset:>2}°±{amplitude}° {freq:>2} rad/s {topology}: {1e3 * wall:6.1f} ms, {iterations:3d} "
                   f"iterations, exact energy {(exact - best) / best:+.1e} against design()")

@@ -3,7 +3,7 @@
     python benchmarks/bench_design.py [--repeat 11] [--runs 5] [--reps 3]
 
 Prints, each next to its target with PASS or MISS:
-  1. in-process ``spring_opt.design.design(task)``, all four topologies: the first call of the process
+  1. in-process ``spring_opt.design(task)``, all four topologies: the first call of the process
      (it builds the NLPs), then the median and interquartile range of repeated calls after it, for the
      paper's task (offset 30°, amplitude 15°, 6 rad/s) and a few others; target ≤ 30 ms;
   2. ``spring-opt design --offset 30 --freq 6`` as a fresh subprocess (interpreter start, imports and
@@ -189,7 +189,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     import spring_opt as so
-    from spring_opt.design import design
+    from spring_opt.optimise import design
     import_s = time.perf_counter() - t0
 
     verdicts: dict[str, bool] = {}
@@ -197,7 +197,7 @@ def main() -> None:
     package_dir = Path(so.__file__).parent
     print(f"spring_opt {version('spring_opt')} from {package_dir} (commit {source_revision(package_dir)});"
           f" python {sys.version.split()[0]}")
-    print(f"import spring_opt + spring_opt.design: {import_s * 1e3:.0f} ms")
+    print(f"import spring_opt + spring_opt.optimise: {import_s * 1e3:.0f} ms")
 
     # --- 1. in-process, all four topologies ------------------------------------------------------------
     print(f"\n1. In-process design(task), all four topologies (problem {problem.name}, energy_elec):")

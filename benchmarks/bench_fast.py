@@ -238,9 +238,9 @@ def timed(fn, repeat: int) -> tuple[float, float]:
 
 def in_process(args, results: dict) -> None:
     import spring_opt as so
-    import spring_opt.design  # noqa: F401 - the module, for its caches (spring_opt.design is the function)
+    from spring_opt import case
+    from spring_opt import optimise as module
 
-    module = sys.modules["spring_opt.design"]
     problem = so.load_problem()
     baseline = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
     t0 = time.perf_counter()
@@ -250,7 +250,7 @@ def in_process(args, results: dict) -> None:
     rows = {}
     for mode in ("compiled", "interpreted"):
         os.environ["SPRING_OPT_COMPILE"] = "1" if mode == "compiled" else "0"
-        module._objective_function.cache_clear()
+        case.objective_function.cache_clear()
         module.design(sinusoid(so, (25.0, 12.0, 5.0)), problem)  # warm: builds, lookups
         four, two = [], []
         for spec in DESIGN_TASKS:
@@ -260,7 +260,7 @@ def in_process(args, results: dict) -> None:
         rows[mode] = [statistics.median(x[i] for x in four) for i in (0, 1)] + \
                      [statistics.median(x[i] for x in two) for i in (0, 1)]
     os.environ["SPRING_OPT_COMPILE"] = "1"
-    module._objective_function.cache_clear()
+    case.objective_function.cache_clear()
     base = [timed(lambda: baseline(sinusoid(so, spec)), args.repeat) for spec in DESIGN_TASKS]
     base_wall, base_cpu = statistics.median(b[0] for b in base), statistics.median(b[1] for b in base)
     for mode, (w4, c4, w2, c2) in rows.items():
@@ -335,31 +335,33 @@ def floors(args, results: dict) -> None:
     import pstats
 
     import spring_opt as so
-    import spring_opt.design  # noqa: F401 - the module (spring_opt.design is the function)
+    from spring_opt import optimise as module
+    from spring_opt.case import Bounds, Case, objective_expressions, objective_function
     from spring_opt.nlp import design_nlp
+    from spring_opt.polish import _exact_derivatives
     from spring_opt.sweep import topology_map
 
-    module = sys.modules["spring_opt.design"]
     problem = so.load_problem()
     module.precompile(problem, ("pea", "sea"))
     task = sinusoid(so, (30.0, 15.0, 6.0))
     print("\n7. Floors (unit costs, median of 50; CPU):")
     for topology in ("pea", "sea"):
         x = module.optimise_design(task, topology, problem).variables
-        lower, upper, theta = module._variable_box(topology, module.Bounds(), {})
+        box = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
+        lower, upper, theta = box.lower, box.upper, box.theta_range
         nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 64, True)
         rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
         widths = [[0.02 * module._speed_scale(task), 0.02 * rigid["peak_mech_power_W"]]]
         solve = timed(lambda: nlp.solve([task.parameters()], widths, [1.0], theta, rigid["energy_elec_J"], [], lower,
                                         upper, x * 1.01), 50)[1]
-        fast = module._objective_function(problem, topology, "energy_elec", 1, (), 20)
-        slow = module._objective_expressions(problem, topology, "energy_elec", 1).map(20)
+        fast = objective_function(problem, topology, "energy_elec", 1, (), 20)
+        slow = objective_expressions(problem, topology, "energy_elec", 1).map(20)
         points = np.repeat(x[:, None], 20, axis=1)
         per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
         per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
               f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled")
-    hessian = module._exact_derivatives(problem, "energy_elec", 1)
+    hessian = _exact_derivatives(problem, "energy_elec", 1)
     newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
     print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
           f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")
@@ -372,15 +374,15 @@ def floors(args, results: dict) -> None:
     profile.disable()
     stats = pstats.Stats(profile).stats
     total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("sweep.py"))
-    where = {"solve": "nlp.py", "_exact_objective_batch": "design.py", "_weighted_derivatives": "design.py",
-             "evaluate": "model.py", "_default_starts": "design.py"}
+    where = {"solve": "nlp.py", "exact_objective_batch": "case.py", "weighted_derivatives": "case.py",
+             "evaluate": "model.py", "default_starts": "starts.py"}
     parts = {name: sum(v[3] for k, v in stats.items() if k[2] == name and k[0].endswith(module_file))
              for name, module_file in where.items()}
     n = int(np.prod(cells.shape))
     print(f"   a map row pair ({n} cells, one process, under the profiler): {total / n * 1e3:.1f} ms a cell, of which "
-          f"IPOPT {parts['solve'] / total:.0%}, exact batches {parts['_exact_objective_batch'] / total:.0%}, "
-          f"Newton derivatives {parts['_weighted_derivatives'] / total:.0%}, full evaluations {parts['evaluate'] / total:.0%}, "
-          f"default starts {parts['_default_starts'] / total:.0%}, the rest Python")
+          f"IPOPT {parts['solve'] / total:.0%}, exact batches {parts['exact_objective_batch'] / total:.0%}, "
+          f"Newton derivatives {parts['weighted_derivatives'] / total:.0%}, full evaluations {parts['evaluate'] / total:.0%}, "
+          f"default starts {parts['default_starts'] / total:.0%}, the rest Python")
 
 
 def main() -> None:

@@ -7,11 +7,11 @@ The three-line path::
     so.evaluate(so.Design.from_values("sea", k_s=4.0), task).metrics["energy_elec_J"]
 """
 
-from .design import Bounds, DesignStudy, TopologyDesign, design
 from .errors import SpringOptError
 from .model import Evaluation, evaluate, time_series
 from .natural import natural_frequencies
 from .objectives import OBJECTIVES, Limits
+from .optimise import Bounds, DesignStudy, TopologyDesign, design
 from .problem import Problem, load_problem
 from .selection import Selection, select
 from .taskset import TaskSet, load_task_set

@@ -527,7 +527,7 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
            gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
-    from .design import Bounds, design  # the optimiser loads only when asked for
+    from .optimise import Bounds, design  # the optimiser loads only when asked for
 
     if tasks_file is not None and task is not None:
         raise SpringOptError("give either --tasks or one task (--offset/--freq or --trajectory)")
@@ -852,7 +852,7 @@ def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, fr
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("sensitivity"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed re-optimisation shows in its values
         if optimal:
-            from .design import design as optimal_design
+            from .optimise import design as optimal_design
 
             design = optimal_design(task, problem, (topology,), objective).designs[topology].design
         else:

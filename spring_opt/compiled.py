@@ -51,7 +51,7 @@ def cache_dir() -> Path:
 
 #: The modules whose source the expressions come from (model.py and what it builds on).
 MODEL_SOURCES = ("actuators.py", "drive.py", "metrics.py", "model.py", "nonsmooth.py", "trajectory.py",
-                 "nlp.py", "design.py", "problem.py", "topology.py", "compiled.py")
+                 "nlp.py", "case.py", "problem.py", "topology.py", "compiled.py")
 
 
 @functools.lru_cache(maxsize=1)

@@ -49,7 +49,7 @@ def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
 
 @dataclass(frozen=True)
 class SymbolicPeriod:
-    """Symbols and expressions of one period: for building NLPs on top (design.py)."""
+    """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py, case.py)."""
 
     trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
     variables: ca.SX    # (k_p, m_p, c_s), and the gear ratio n when it is a design variable

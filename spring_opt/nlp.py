@@ -5,7 +5,7 @@ Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each wit
 (lbx = ubx), and the θ_nl range is the pair of linear constraints
 θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
 kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
-are folded to zero in the expressions (model.STRUCTURE), which keeps the PEA and SEA NLPs small.
+are folded to zero in the expressions (topology.TOPOLOGY[name].structure), which keeps the PEA and SEA NLPs small.
 """
 
 from __future__ import annotations
@@ -24,6 +24,18 @@ from .problem import Problem
 #: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]) and of the gear ratio n when it is a
 #: design variable.
 VARIABLE_SCALES = np.array([10.0, 1.0, 0.1, 100.0])
+
+#: Samples per period in the smooth NLP for a task of up to four harmonics (``smooth_samples``); the exact
+#: polish and all reported metrics use model.exact_samples.
+OPT_SAMPLES = 64
+
+
+def smooth_samples(harmonics: int) -> int:
+    """Samples per period of the smooth NLP for a K-harmonic task: OPT_SAMPLES up to 4 harmonics, then
+    16 per harmonic. The NLP only has to land in the right basin for the exact polish, and its build
+    time grows with the samples (7 harmonics: 3 s cold at 64, 10 s at 256)."""
+    return max(OPT_SAMPLES, 16 * harmonics)
+
 
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,

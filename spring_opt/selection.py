@@ -13,7 +13,7 @@ the spring that minimises the objective, and the pair is rated at that design on
    the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the (``top`` + 5)-th
    best screened value of a design that surely meets every rating cannot enter the ranking and is not
    screened.
-3. **Design** the best screened candidates with ``design.optimise_topology`` on the pair's own problem
+3. **Design** the best screened candidates with ``optimise.optimise_topology`` on the pair's own problem
    (the screened design as one more start, so never worse), and **rate** them: supply voltage, motor
    speed, winding temperature, gearhead continuous and intermittent torque, stall torque.
 """
@@ -28,13 +28,13 @@ import casadi as ca
 import numpy as np
 
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
-from .design import Bounds, TopologyDesign, check_topologies, optimise_topology
 from .errors import SpringOptError, check_number
 from .metrics import METRIC_NAMES
 from .model import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
 from .objectives import OBJECTIVES, Limits, check_objective
+from .optimise import Bounds, TopologyDesign, optimise_topology
 from .problem import Problem, load_problem
-from .topology import TOPOLOGY, Design
+from .topology import TOPOLOGY, Design, check_topologies
 from .trajectory import Trajectory
 
 #: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.

@@ -4,7 +4,7 @@ The design is held fixed; the task is drifted in frequency (ω → ω(1 + δ), e
 fundamental) and in offset (the mean c_0 → c_0 + Δ, the rest of the Fourier series unchanged). On the
 full grid δ × Δ the exact model (model.py) gives the fixed design's metrics and the rigid actuator's,
 each grid in one mapped call. Optionally, along the two cuts through the design point, the same
-topology is re-optimised at every drifted task (design.optimise_topology), so that the loss of keeping
+topology is re-optimised at every drifted task (optimise.optimise_topology), so that the loss of keeping
 the spring against re-tuning it is seen.
 
 Arrays are indexed [frequency, offset]. Angles in rad inside, degrees in ``to_dict`` and the table.
@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .design import Bounds, optimise_topology
 from .errors import SpringOptError
 from .metrics import METRIC_NAMES
 from .model import exact_samples, metrics_dict, period_functions
 from .objectives import OBJECTIVES, check_objective
+from .optimise import Bounds, optimise_topology
 from .problem import load_problem
 from .topology import Design
 from .trajectory import Trajectory

@@ -235,8 +235,8 @@ def solve_cell(job: CellJob) -> dict:
     the default starts). Returns {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies":
     {topology: {value, design values, status}}, "warm": {topology: [model variables of this cell, of
     the previous one]}}. An exception in one topology is that topology's status."""
-    from .design import optimise_topology
     from .model import evaluate
+    from .optimise import optimise_topology
     from .topology import Design
 
     t0, cpu0 = time.perf_counter(), time.process_time()
@@ -279,7 +279,7 @@ def cell_task(shape, offset_deg: float, amplitude_deg: float, freq_rad_s: float)
 
 def _design_starts(topology, done: dict, bounds) -> list | None:
     """The starts design.design() gives SPEA from the PEA and SEA optima (None for the others)."""
-    from .design import spea_starts
+    from .optimise import spea_starts
 
     return spea_starts(done, bounds) if topology == "spea" else None
 
@@ -729,7 +729,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
-    from .design import Bounds
+    from .optimise import Bounds
 
     offsets = _axis(offsets_deg, "offsets")
     freqs = _axis(freqs_rad_s, "frequencies", positive=True)
@@ -833,7 +833,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     try:
         if work:
             if pending >= PRECOMPILE_CELLS:  # before the workers start, so that every worker loads them
-                from .design import precompile
+                from .optimise import precompile
 
                 precompile(problem, topologies, objective, task_shape.harmonics if task_shape else 1,
                            tmap.limits)

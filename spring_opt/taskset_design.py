@@ -1,7 +1,7 @@
 """One spring per topology for a whole task set, and what each task pays for sharing it.
 
 For every topology the design minimises the weighted objective Σ_i w_i f_i over the set's tasks
-(design.optimise_design with a TaskSet, limits held on every task), started from each task's own
+(optimise.optimise_design with a TaskSet, limits held on every task), started from each task's own
 optimum among the usual starts. Each task's own optimum (design.design on that task alone) is kept,
 so the result shows the penalty f_i(shared design) / f_i(own optimum) − 1 of every task, and the
 topology decision is made on the weighted objective of the whole set.
@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .design import Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design, spea_starts
 from .errors import SpringOptError
 from .model import evaluate
 from .objectives import OBJECTIVES, Limits
+from .optimise import Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design, spea_starts
 from .problem import Problem
 from .taskset import TaskSet
 from .topology import TOPOLOGIES, Design

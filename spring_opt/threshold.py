@@ -1,6 +1,6 @@
 """The offset above which a PEA uses less energy than an SEA, for one frequency and amplitude.
 
-Two answers: both actuators optimal (``design.design``), and both tuned by the paper's rules (PEA at
+Two answers: both actuators optimal (``optimise.design``), and both tuned by the paper's rules (PEA at
 system resonance, eq. 5, with the eq. (7) angle; SEA at antiresonance, eq. 12). Each is a root of
 the difference d(θ_o) = E_PEA(θ_o) − E_SEA(θ_o): a scan over the offset range brackets the sign
 changes, and Brent's method (scipy.optimize.brentq) finds each root to ``xtol``. The paper reports
@@ -167,9 +167,9 @@ class ThresholdStudy:
 
 def optimal_energies(task, problem, objective: str = "energy_elec", bounds=None,
                      sea_problem=None) -> tuple[float, float]:
-    """(E_PEA, E_SEA) of the optimal designs (``design.design``) for one task; the SEA on
+    """(E_PEA, E_SEA) of the optimal designs (``optimise.design``) for one task; the SEA on
     ``sea_problem`` where it is another problem (an assumption changed for the SEA alone)."""
-    from .design import design
+    from .optimise import design
 
     if sea_problem is None or sea_problem == problem:
         study = design(task, problem, ("pea", "sea"), objective, bounds)
@@ -180,8 +180,8 @@ def optimal_energies(task, problem, objective: str = "energy_elec", bounds=None,
 
 def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: float, bounds):
     """offset [deg] -> (E_PEA, E_SEA) of the optimal designs or of the paper's rules (None: no rule)."""
-    from .design import tuning_rule_designs
     from .model import evaluate
+    from .starts import tuning_rule_designs
     from .trajectory import Trajectory
 
     metric = OBJECTIVES[objective]

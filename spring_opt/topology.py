@@ -55,6 +55,16 @@ def check_topology(topology: str) -> str:
     return topology
 
 
+def check_topologies(topologies) -> tuple[str, ...]:
+    """A topology name or a sequence of them, checked; at least one."""
+    if isinstance(topologies, str):
+        topologies = (topologies,)
+    topologies = tuple(check_topology(t) for t in topologies)
+    if not topologies:
+        raise SpringOptError("no topology to design")
+    return topologies
+
+
 @dataclass(frozen=True)
 class Design:
     """One actuator design: topology and spring values (SI; θ_nl in rad).

@@ -1,4 +1,4 @@
-"""Dense brute-force search of the exact model, vectorised: the independent check of design.py.
+"""Dense brute-force search of the exact model, vectorised: the independent check of the optimiser (optimise.py).
 
 Grid over the user's design values (k_p × θ_nl, log k_s, or all three), each level zooming on the best
 cell of the previous one. It calls only the exact model Function (mapped over the grid), never the

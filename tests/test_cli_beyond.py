@@ -13,7 +13,7 @@ import pytest
 from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from spring_opt.design import Bounds
+from spring_opt.optimise import Bounds
 from spring_opt.sensitivity import off_design
 from spring_opt.taskset import load_task_set
 from spring_opt.taskset_design import design_task_set

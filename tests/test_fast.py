@@ -9,9 +9,11 @@ import pytest
 
 import spring_opt as so
 from spring_opt import compiled
-from spring_opt.design import _objective_expressions, _objective_identity, design, reversal_compliances
+from spring_opt.case import objective_expressions, objective_identity
 from spring_opt.metrics import SERIES_NAMES
 from spring_opt.model import exact_samples, period_functions
+from spring_opt.optimise import design
+from spring_opt.polish import reversal_compliances
 
 PROBLEM = so.load_problem()
 
@@ -24,8 +26,8 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
     monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
     if not compiled.enabled():
         pytest.skip("no C compiler")
-    fn = _objective_expressions(PROBLEM, "sea", "energy_elec", 1)
-    identity = _objective_identity(PROBLEM, "sea", "energy_elec", 1, ())
+    fn = objective_expressions(PROBLEM, "sea", "energy_elec", 1)
+    identity = objective_identity(PROBLEM, "sea", "energy_elec", 1, ())
     assert compiled.lookup(fn, identity) is fn  # not in this empty cache: interpreted, nothing compiled
     assert compiled.ensure_compiled([(fn, identity)]) == 1
     assert compiled.ensure_compiled([(fn, identity)]) == 0  # cached
@@ -42,8 +44,8 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
 def test_compiling_can_be_turned_off(tmp_path, monkeypatch):
     monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
     monkeypatch.setenv("SPRING_OPT_COMPILE", "0")
-    fn = _objective_expressions(PROBLEM, "pea", "energy_elec", 1)
-    identity = _objective_identity(PROBLEM, "pea", "energy_elec", 1, ())
+    fn = objective_expressions(PROBLEM, "pea", "energy_elec", 1)
+    identity = objective_identity(PROBLEM, "pea", "energy_elec", 1, ())
     assert compiled.ensure_compiled([(fn, identity)]) == 0 and compiled.lookup(fn, identity) is fn
     assert not list(tmp_path.iterdir())
 
@@ -80,7 +82,7 @@ def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
     """The parabola's vertex through the 256-sample extremum and its neighbours against the extremum
     itself on 16384 samples: the kink in continuous time, to 5e-6 relative (measured ≤ 3e-6), and
     closer than the 256-sample extremum itself (up to 6e-5 off)."""
-    from spring_opt.design import _reversal_kinks
+    from spring_opt.polish import _reversal_kinks
 
     trajectory = sinusoid(*task)
     kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])

@@ -10,7 +10,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt import plots
-from spring_opt.design import Bounds, design
+from spring_opt.optimise import Bounds, design
 from spring_opt.paper import figures
 from spring_opt.sweep import TopologyMap
 

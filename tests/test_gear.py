@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt.design import Bounds
+from spring_opt.optimise import Bounds
 
 PROBLEM = so.load_problem()
 TASK = so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), 6.0)

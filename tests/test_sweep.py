@@ -18,7 +18,7 @@ import pytest
 from cli_runner import run
 
 import spring_opt as so
-from spring_opt.design import design
+from spring_opt.optimise import design
 from spring_opt.ranges import parse_interval, parse_range
 from spring_opt.sweep import (
     MAP_CSV,
@@ -34,7 +34,7 @@ from spring_opt.sweep import (
 from spring_opt.threshold import pea_sea_threshold
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
-#: design.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative
+#: optimise.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative
 #: (measured ≤ 3.5e-4 on 11 × 41 cells), either way.
 MAP_RTOL = 1e-3
 
@@ -419,7 +419,7 @@ def test_threshold_root_agrees_with_a_scan_of_design(threshold_6, problem):
 
 
 def test_threshold_of_the_rules(threshold_6, problem):
-    from spring_opt.design import tuning_rule_designs
+    from spring_opt.starts import tuning_rule_designs
 
     root = threshold_6.rules.threshold_deg
     assert threshold_6.rules.verdict == "crossing"

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import natural
-from ..design import design, tuning_rule_designs
 from ..errors import SolverWarning
+from ..optimise import design
 from ..problem import Problem
+from ..starts import tuning_rule_designs
 from ..threshold import compare_curves, optimal_energies, scan
 from ..trajectory import Trajectory
 from .data import FIG2_STIFFNESSES, FIG4_FREQS, RULE_THRESHOLD_FREQS, Settings, paper
@@ -56,7 +57,7 @@ def copper_losses(problem: Problem, offsets_deg, k_p: float, k_s: float) -> dict
 
 def rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offsets_deg,
                    metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """(R): the paper's rules at one task frequency (design.tuning_rule_designs), NaN where a rule asks
+    """(R): the paper's rules at one task frequency (starts.tuning_rule_designs), NaN where a rule asks
     for a non-positive stiffness."""
     amp = math.radians(paper("amplitude_deg"))
     pv, sv, ok_p, ok_s = [], [], [], []

@@ -7,8 +7,8 @@ Readings the reproduction has to choose, each shown, none hidden:
   * Fig. 4 has no frequency in the paper. "PEA tuned to ω_rs,PEA, SEA operating at antiresonance"
     is read as (F) the Fig. 2/3 springs, each run at its own natural frequency at every offset
     (θ_nl by eq. 7), the paper's procedure as printed; and (R) one task frequency, both springs sized by
-    the paper's rules (``design.tuning_rule_designs``); and (O) the same task, both truly optimal
-    (``design.design``), which the paper does not have.
+    the paper's rules (``starts.tuning_rule_designs``); and (O) the same task, both truly optimal
+    (``optimise.design``), which the paper does not have.
   * The SEA's link reversals (docs/model.md, "Reversals of the link"): the table of the paper's
     numbers uses the reading ``paper`` (the printed approximation, which the paper's numbers come from)
     and shows the default ``quasi_static`` beside it (``READINGS``); everything with an SEA in it
