@@ -4,7 +4,7 @@
 
 Prints markdown: the operating points at the default bandwidth (closed loop beside the inverse model
 in both readings of the link reversals), the trend with the bandwidth, the SEA's energy and tracking
-against the bandwidth (simulate.bandwidth_sweep), the SEA's energy balance, the smoothing width, the
+against the bandwidth (bandwidth.bandwidth_sweep), the SEA's energy balance, the smoothing width, the
 sensor options, and the run time of one call.
 
     python benchmarks/simulate_tables.py --only sweep [--plot sweep.png]
@@ -23,7 +23,8 @@ import time
 from pathlib import Path
 
 import spring_opt as so
-from spring_opt.closed_loop import Sensors, bandwidth_sweep, simulate
+from spring_opt.bandwidth import bandwidth_sweep
+from spring_opt.closed_loop import Sensors, simulate
 from spring_opt.natural import no_load_angle
 from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 

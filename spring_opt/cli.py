@@ -935,7 +935,7 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
     if bandwidth_sweep:
         if bandwidth_rad_s is not None:
             raise SpringOptError("--bandwidth-sweep sets the bandwidth itself: leave out --gains-bandwidth")
-        from .closed_loop import bandwidth_sweep as run_sweep
+        from .bandwidth import bandwidth_sweep as run_sweep
 
         with solver_output_to_stderr(), still_running("simulate"):
             sweep = run_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,

@@ -411,7 +411,7 @@ _READING_STYLES = {"quasi_static": ("k", "--"), "paper": ("0.5", ":")}
 
 
 def bandwidth_sweep_panels(sweep, axes=None):
-    """A simulate.BandwidthSweep against ω_c/ω: the closed loop's electrical energy per period with the
+    """A bandwidth.BandwidthSweep against ω_c/ω: the closed loop's electrical energy per period with the
     inverse model's in both readings of the link reversals (horizontal lines) and the quasi_static
     energy of the task scaled to the range the loop moved (top), and the tracking error RMS and peak
     (bottom). Two axes (made if None); returns them."""
