@@ -192,8 +192,9 @@ def _quadrature_rates(problem, out: PlantOutput, current, voltage, inductive_pow
 
 
 @dataclass(frozen=True)
-class _Run:
-    """Raw output of one closed-loop run."""
+class _ClosedLoopRecord:
+    """What one closed-loop run (continuous or sampled) records, before simulate() averages it into a
+    Simulation."""
 
     boundaries: np.ndarray    # cumulative quadratures at the period boundaries, (n_quad, periods + 1)
     time_s: np.ndarray        # output times
@@ -201,7 +202,7 @@ class _Run:
     stored_J: np.ndarray      # stored energy (kinetic, springs, gravity) at the period boundaries
 
 
-def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _Run:
+def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _ClosedLoopRecord:
     topology = design.topology
     k_p, m_p, k_s = plant_springs(design)
     nx = 4 if TOPOLOGY[topology].series_spring else 2
@@ -238,8 +239,8 @@ def _run_continuous(problem, design, task, gains, feedforward, width, n_periods,
     values = np.asarray(rows.map(grid.size)(states, grid[None, :], np.tile(task.parameters()[:, None],
                                                                           (1, grid.size))))
     at = np.arange(0, grid.size, SAMPLES_PER_PERIOD)
-    return _Run(quads[:, at], grid, values,
-                stored_energy(problem, topology, k_p, m_p, k_s, states[:, at]))
+    return _ClosedLoopRecord(quads[:, at], grid, values,
+                             stored_energy(problem, topology, k_p, m_p, k_s, states[:, at]))
 
 
 def _quantise(angle, cpt):
@@ -249,7 +250,7 @@ def _quantise(angle, cpt):
     return ca.floor(angle / step + 0.5) * step
 
 
-def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _Run:
+def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _ClosedLoopRecord:
     topology = design.topology
     k_p, m_p, k_s = plant_springs(design)
     series = TOPOLOGY[topology].series_spring
@@ -347,7 +348,7 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     at_bounds[_QUADRATURES.index("energy_elec_J")] += inductance
     at_bounds[_QUADRATURES.index("inductance_J")] += inductance
     states_at = np.vstack([np.interp(bounds, edges, memories[i]) for i in range(nx)])
-    return _Run(at_bounds, times, rows, stored_energy(problem, topology, k_p, m_p, k_s, states_at))
+    return _ClosedLoopRecord(at_bounds, times, rows, stored_energy(problem, topology, k_p, m_p, k_s, states_at))
 
 
 # --- the result ------------------------------------------------------------------------------------
