@@ -250,9 +250,30 @@ def _quantise(angle, cpt):
     return ca.floor(angle / step + 0.5) * step
 
 
+def _held_current_interval(problem, topology, springs, width, harmonics, n_par, ramp_s, dt):
+    """The plant over one sampling interval with the current held, local time τ ∈ [0, dt]: one Radau
+    IIA collocation step, parameters (I, t_k, trajectory), with the quadratures of _QUADRATURES."""
+    k_p, m_p, k_s = springs
+    x = ca.SX.sym("x", 4 if TOPOLOGY[topology].series_spring else 2)
+    held = ca.SX.sym("I")
+    t_k = ca.SX.sym("t_k")
+    tau = ca.SX.sym("tau")
+    traj = ca.SX.sym("trajectory", n_par)
+    out = plant(problem, topology, x, held, k_p, m_p, k_s, width)
+    voltage = problem.R_ohm * held + problem.k_t_Nm_A * problem.gear_ratio * out.gearbox_speed  # L dI/dt = 0 between samples
+    theta_ref = reference(traj, harmonics, t_k + tau, 0, ramp_s)[0]
+    quad = _quadrature_rates(problem, out, held, voltage, 0, x[0], theta_ref)
+    return ca.integrator("hold", "collocation",
+                         {"x": x, "p": ca.vertcat(held, t_k, traj), "t": tau, "ode": out.state_rate,
+                          "quad": quad}, 0.0, dt,
+                         {"number_of_finite_elements": 1, "interpolation_order": 2,
+                          "collocation_scheme": "radau", "rootfinder": "fast_newton",
+                          "simplify": True})
+
+
 def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _ClosedLoopRecord:
     topology = design.topology
-    k_p, m_p, k_s = plant_springs(design)
+    springs = k_p, m_p, k_s = plant_springs(design)
     series = TOPOLOGY[topology].series_spring
     nx = 4 if series else 2
     na = nx // 2        # measured angles: θ (PEA: from θ_m); SEA: θ and q = θ_m / n
@@ -260,26 +281,12 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     n = problem.gear_ratio
     dt = 1.0 / sensors.sampling_hz
     n_par = task.parameters().size
-
-    # The plant over one sampling interval with the current held; local time τ ∈ [0, dt].
-    x = ca.SX.sym("x", nx)
-    held = ca.SX.sym("I")
-    t_k = ca.SX.sym("t_k")
-    tau = ca.SX.sym("tau")
-    traj = ca.SX.sym("trajectory", n_par)
-    out = plant(problem, topology, x, held, k_p, m_p, k_s, width)
-    voltage = problem.R_ohm * held + problem.k_t_Nm_A * n * out.gearbox_speed  # L dI/dt = 0 between samples
-    theta_ref = reference(traj, task.harmonics, t_k + tau, 0, ramp_s)[0]
-    quad = _quadrature_rates(problem, out, held, voltage, 0, x[0], theta_ref)
-    interval = ca.integrator("hold", "collocation",
-                             {"x": x, "p": ca.vertcat(held, t_k, traj), "t": tau, "ode": out.state_rate,
-                              "quad": quad}, 0.0, dt,
-                             {"number_of_finite_elements": 1, "interpolation_order": 2,
-                              "collocation_scheme": "radau", "rootfinder": "fast_newton",
-                              "simplify": True})
+    interval = _held_current_interval(problem, topology, springs, width, task.harmonics, n_par, ramp_s, dt)
 
     # The controller at the sample instant t_k: sensors, differentiation, eq. (16) or (17).
     memory = ca.SX.sym("memory", nx + 2 * na)   # plant state, previous measured angles, filtered speeds
+    t_k = ca.SX.sym("t_k")
+    traj = ca.SX.sym("trajectory", n_par)
     xs, previous, speeds = memory[:nx], memory[nx:nx + na], memory[nx + na:]
     if series:
         angles = ca.vertcat(_quantise(xs[0], sensors.encoder_cpt),
@@ -298,6 +305,7 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     controller = ca.Function("controller", [memory, t_k, traj],
                              [law.current, ca.vertcat(angles, speeds_next), rows_k])
 
+    # One sampling interval: the controller at t_k, then the plant with its current held.
     mem = ca.MX.sym("memory", nx + 2 * na)
     tk = ca.MX.sym("t_k")
     par = ca.MX.sym("trajectory", n_par)
@@ -306,23 +314,30 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     step = ca.Function("step", [mem, tk, par],
                        [ca.vertcat(step_out["xf"], sensed), ca.vertcat(rows_mx, step_out["qf"])])
 
-    period = task.period_s
-    n_steps = math.ceil(n_periods * period / dt) + 1
-    times = np.arange(n_steps) * dt
+    n_steps = math.ceil(n_periods * task.period_s / dt) + 1
     x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
     angles0 = [x0[0], x0[2]] if series else [x0[0]]
+    start = np.array(x0 + angles0 + [0.0] * na)
+    memories, outputs = _chain_steps(step, start, n_steps, dt, task.parameters(), sensors.sampling_hz)
+    return _sampled_record(problem, topology, springs, memories, outputs, np.arange(n_steps) * dt, dt,
+                           n_periods, task.period_s)
+
+
+def _chain_steps(step, start: np.ndarray, n_steps: int, dt: float, parameters: np.ndarray, sampling_hz: float):
+    """``step`` chained ``n_steps`` times from the memory ``start``, CHUNK_STEPS intervals per mapaccum
+    call: (memories at the n_steps + 1 sample instants, outputs over each interval: SERIES_ROWS at its
+    start, then its quadrature increments)."""
     chunk = min(n_steps, CHUNK_STEPS)
     run = step.mapaccum("run", chunk)
-    start = np.array(x0 + angles0 + [0.0] * na)
     memory_parts, output_parts = [start[:, None]], []
-    par_block = np.tile(task.parameters()[:, None], (1, chunk))
+    par_block = np.tile(parameters[:, None], (1, chunk))
     for first in range(0, n_steps, chunk):
         block_times = first * dt + np.arange(chunk) * dt
         try:  # on a failure CasADi prints the inputs of every call on the stack; the message below says it
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
                 mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
         except RuntimeError:  # the implicit step over dt did not converge: one line, not CasADi's trace
-            raise SpringOptError(f"the sampled closed loop failed at {sensors.sampling_hz:g} Hz: one step of "
+            raise SpringOptError(f"the sampled closed loop failed at {sampling_hz:g} Hz: one step of "
                                  f"{1e3 * dt:.3g} ms does not converge on this stiff plant; use a higher "
                                  f"--sampling-hz (the paper's 2000 Hz, more for stiff springs at high "
                                  f"frequency)") from None
@@ -330,15 +345,20 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
         output_parts.append(np.asarray(out_block))
     memories = np.hstack(memory_parts)[:, :n_steps + 1]
     outputs = np.hstack(output_parts)[:, :n_steps]
-    rows = outputs[:len(SERIES_ROWS)]
-    increments = outputs[len(SERIES_ROWS):]
     if not np.all(np.isfinite(outputs)):
         raise SpringOptError("the sampled closed loop diverged (try a lower --gains-bandwidth)")
+    return memories, outputs
 
+
+def _sampled_record(problem, topology, springs, memories, outputs, times, dt, n_periods, period_s) -> _ClosedLoopRecord:
+    """The record of a sampled run from its chained steps (``times``: the sample instants)."""
+    n_steps = times.size
+    rows = outputs[:len(SERIES_ROWS)]
+    increments = outputs[len(SERIES_ROWS):]
     # Cumulative quadratures at the sample instants, then at the period boundaries (linear between).
     cumulative = np.hstack([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)])
     edges = np.append(times, n_steps * dt)
-    bounds = np.arange(n_periods + 1) * period
+    bounds = np.arange(n_periods + 1) * period_s
     at_bounds = np.vstack([np.interp(bounds, edges, c) for c in cumulative])
     # The held current jumps at every sample: each jump puts L Δ(I²)/2 into the inductance. Their sum
     # over a period telescopes to L (I_end² − I_start²)/2 (docs/simulate.md).
@@ -347,8 +367,9 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     inductance = problem.L_H * 0.5 * (held_at**2 - held_at[0] ** 2)
     at_bounds[_QUADRATURES.index("energy_elec_J")] += inductance
     at_bounds[_QUADRATURES.index("inductance_J")] += inductance
+    nx = 4 if TOPOLOGY[topology].series_spring else 2
     states_at = np.vstack([np.interp(bounds, edges, memories[i]) for i in range(nx)])
-    return _ClosedLoopRecord(at_bounds, times, rows, stored_energy(problem, topology, k_p, m_p, k_s, states_at))
+    return _ClosedLoopRecord(at_bounds, times, rows, stored_energy(problem, topology, *springs, states_at))
 
 
 # --- the result ------------------------------------------------------------------------------------
