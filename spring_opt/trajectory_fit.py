@@ -1,8 +1,8 @@
 """Periodic trajectories from data: a truncated Fourier least-squares fit, and the task files.
 
 ``fit_trajectory`` fits θ(t) = c_0 + Σ_h [a_h cos(hωt) + b_h sin(hωt)], h = 1..K, to samples
-(time [s], angle [rad]); it detects the period and chooses K when they are not given, and refuses,
-in one line, data it cannot turn into a periodic trajectory. ``load_trajectory_csv`` reads
+(time [s], angle [rad]); it detects the period and chooses K when they are not given (the numerics are
+in fourier_fit.py), and refuses, in one line, data it cannot turn into a periodic trajectory. ``load_trajectory_csv`` reads
 ``time_s,angle_deg`` files, ``load_trajectory_file`` those and TOML task files (a sinusoid, Fourier
 coefficients, or a CSV file), or a built-in task by name (``"gait_knee"``). SI inside, degrees only in
 files and in ``FittedTrajectory.to_dict``. docs/trajectories.md gives the rules and their reasons.
@@ -19,39 +19,31 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize, stats
 
 from .errors import SpringOptError
+from .fourier_fit import (
+    MAX_HARMONICS,
+    MIN_SAMPLES,
+    choose_harmonics,
+    coverage_harmonics,
+    detect_period,
+    least_squares,
+    nyquist_harmonics,
+    peak_speed,
+    phase_gap,
+    wrap_jump,
+)
 from .problem import shipped_file
 from .trajectory import Trajectory
 
-#: Fewest samples accepted, and fewest samples per period (a period shorter than this is not detected).
-MIN_SAMPLES = 8
-#: Most harmonics a fit uses (automatic or given): the model samples derivatives up to θ⁽⁵⁾, which
-#: weigh harmonic h by h⁵, and builds one model function per K.
-MAX_HARMONICS = 20
 #: Data are refused as not periodic when the RMS residual, or the spread of the residual's mean between
 #: whole periods, exceeds this fraction of the peak-to-peak range, or the peak residual PEAK_LIMIT.
 PERIODIC_LIMIT = 0.05
 PEAK_LIMIT = 0.25
-#: Harmonic selection: a residual below this fraction of the range is good enough (noise-free data).
-HARMONIC_TOL_REL = 1e-3
-#: ... or the harmonics above K lower the residual standard error by less than this factor ...
-NOISE_FLOOR_FACTOR = 1.05
-#: ... or, together, are not significant at this level (F-test against the largest K).
-HARMONIC_SIGNIFICANCE = 1e-3
-#: Period detection: the shortest candidate period whose residual standard error is within this
-#: fraction of the range of the best candidate's is taken (a multiple of the period fits as well).
-PERIOD_PREFERENCE = 0.01
-#: An autocorrelation peak this high means the data repeat at that lag; at most MAX_CANDIDATES peaks
-#: (the shortest) are refined.
-CONVINCING_CORRELATION = 0.8
-MAX_CANDIDATES = 3
 #: Records of fewer than two periods must continue from the end of the first period into their start:
-#: angle within PERIODIC_LIMIT of the range and speed within WRAP_SLOPE_LIMIT of the peak speed, from
-#: quadratics over WRAP_WINDOW of a period on each side; checked from WRAP_MIN_SAMPLES per period.
+#: angle within PERIODIC_LIMIT of the range and speed within WRAP_SLOPE_LIMIT of the peak speed
+#: (fourier_fit.wrap_jump); checked from WRAP_MIN_SAMPLES per period.
 WRAP_SLOPE_LIMIT = 0.5
-WRAP_WINDOW = 1 / 16
 WRAP_MIN_SAMPLES = 32
 #: A step between samples longer than this many median steps is a gap that is refused.
 MAX_GAP_STEPS = 10.0
@@ -95,268 +87,6 @@ class FittedTrajectory:
                 "periods_covered": self.periods_covered, "samples": self.samples,
                 "period_detected": self.period_detected, "uneven": self.uneven,
                 "trajectory": self.trajectory.to_dict()}
-
-
-# --- least squares at a fixed fundamental ------------------------------------------------------------
-
-def _basis(t: np.ndarray, omega: float, harmonics: int) -> np.ndarray:
-    """Columns [1, cos(hωt)..., sin(hωt)...], h = 1..K (t from the first sample) [N × (2K+1)]."""
-    phase = omega * t[:, None] * np.arange(1, harmonics + 1)
-    return np.hstack([np.ones((t.size, 1)), np.cos(phase), np.sin(phase)])
-
-
-def _solve(matrix, y, exact=False):
-    """Least-squares solution of matrix · x ≈ y. The scans use the normal equations (Cholesky, several
-    times faster than an SVD on small problems; the sampling limits keep the Fourier basis well
-    conditioned); the final coefficients, and any ill-conditioned case, use the SVD."""
-    if not exact:
-        gram = np.einsum("ij,ik->jk", matrix, matrix)       # einsum: no threaded BLAS for small sizes
-        try:
-            lower = np.linalg.cholesky(gram)
-        except np.linalg.LinAlgError:
-            pass
-        else:
-            diag = np.diag(lower)
-            if diag.min() > 1e-6 * diag.max():
-                return np.linalg.solve(lower.T, np.linalg.solve(lower, np.einsum("ij,i->j", matrix, y)))
-    return np.linalg.lstsq(matrix, y, rcond=None)[0]
-
-
-def _lstsq(t, y, omega, harmonics, exact=False):
-    """(coefficients [c_0, a_1..a_K, b_1..b_K], residual y − fit) at fixed ω."""
-    basis = _basis(t, omega, harmonics)
-    coef = _solve(basis, y, exact)
-    return coef, y - basis @ coef
-
-
-def _ssr(t, y, omega, harmonics) -> float:
-    """Sum of squared residuals of the fit at fixed ω, from the normal equations assembled in
-    O(N·K): the Gram matrix of the Fourier basis needs only Σ cos(mωt), Σ sin(mωt), m = 0..2K
-    (product formulas), computed as powers of exp(iωt); no N × (2K+1) matrix products, which
-    are slow on a shared machine. SSR = yᵀy − bᵀc, accurate to ~1e-14 yᵀy (enough to locate
-    minima; the final fit solves the full system)."""
-    k = harmonics
-    z = np.exp(1j * omega * t)
-    powers = np.empty((2 * k + 1, t.size), dtype=complex)
-    powers[0] = 1.0
-    for m in range(1, 2 * k + 1):
-        powers[m] = powers[m - 1] * z
-    sums = powers.sum(axis=1)
-    c, s = sums.real, sums.imag
-    h = np.arange(1, k + 1)
-    diff, total = np.abs(h[:, None] - h[None, :]), h[:, None] + h[None, :]
-    sign = np.sign(h[None, :] - h[:, None])
-    gram = np.empty((2 * k + 1, 2 * k + 1))
-    gram[0, 0] = t.size
-    gram[0, 1:k + 1] = gram[1:k + 1, 0] = c[h]
-    gram[0, k + 1:] = gram[k + 1:, 0] = s[h]
-    gram[1:k + 1, 1:k + 1] = 0.5 * (c[diff] + c[total])                 # cos h · cos j
-    gram[k + 1:, k + 1:] = 0.5 * (c[diff] - c[total])                   # sin h · sin j
-    gram[1:k + 1, k + 1:] = 0.5 * (s[total] + sign * s[diff])           # cos h · sin j
-    gram[k + 1:, 1:k + 1] = gram[1:k + 1, k + 1:].T
-    projections = powers[1:k + 1] @ y
-    rhs = np.concatenate([[y.sum()], projections.real, projections.imag])
-    try:
-        lower = np.linalg.cholesky(gram)
-    except np.linalg.LinAlgError:
-        lower = None
-    if lower is None or np.diag(lower).min() <= 1e-6 * np.diag(lower).max():
-        return float(np.sum(_lstsq(t, y, omega, harmonics, exact=True)[1] ** 2))
-    coef = np.linalg.solve(lower.T, np.linalg.solve(lower, rhs))
-    return max(float(y @ y - rhs @ coef), 0.0)
-
-
-def _polish(t, y, omega, harmonics, lo, hi, ssr):
-    """Gauss-Newton steps in ω on the variable-projection residual (coefficients re-solved each step),
-    kept within [lo, hi] [rad/s] and only while the residual falls: brings Brent's answer to round-off."""
-    scale = np.arange(1, harmonics + 1)
-    for _ in range(8):
-        coef, resid = _lstsq(t, y, omega, harmonics)
-        a, b = coef[1:1 + harmonics], coef[1 + harmonics:]
-        phase = omega * t[:, None] * scale
-        d_omega = (t[:, None] * scale * (-np.sin(phase) * a + np.cos(phase) * b)).sum(axis=1)
-        norm = float(np.linalg.norm(d_omega)) / math.sqrt(t.size) or 1.0
-        jac = np.hstack([d_omega[:, None] / norm, _basis(t, omega, harmonics)])
-        step = _solve(jac, resid)[0] / norm
-        trial = min(max(omega + step, lo), hi)
-        trial_ssr = float(np.sum(_lstsq(t, y, trial, harmonics)[1] ** 2))
-        if not trial_ssr < ssr:
-            break
-        converged = abs(trial - omega) <= 1e-14 * omega
-        omega, ssr = trial, trial_ssr
-        if converged:
-            break
-    return omega, ssr
-
-
-def _refine(t, y, harmonics, lo, hi, span):
-    """Best ω in [lo, hi] [rad/s] by least squares: a scan fine enough to land in the basin of the
-    minimum (the K-th harmonic's phase drifts by π/2 over the span per step), then bounded Brent
-    (scipy.optimize.minimize_scalar) between the best point's neighbours. Returns (ω, ssr)."""
-    step = math.pi / (2.0 * harmonics * span)
-    grid = np.linspace(lo, hi, max(5, math.ceil((hi - lo) / step) + 1))
-    values = np.array([_ssr(t, y, w, harmonics) for w in grid])
-    i = int(np.argmin(values))
-    a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    res = optimize.minimize_scalar(lambda w: _ssr(t, y, w, harmonics), bounds=(a, b), method="bounded",
-                                   options={"xatol": 1e-12 * b})
-    return (float(res.x), float(res.fun)) if res.fun < values[i] else (float(grid[i]), float(values[i]))
-
-
-# --- sampling, period detection and harmonics ---------------------------------------------------------
-
-def _nyquist_harmonics(samples_per_period: float) -> int:
-    """Largest K with 2K + 1 ≤ half the samples per period (well below the Nyquist limit), capped."""
-    return max(0, min(MAX_HARMONICS, int((samples_per_period / 2.0 - 1.0) // 2)))
-
-
-def _phase_gap(t, period) -> float:
-    """Largest gap [s] between the sample times folded into one period (cyclically)."""
-    folded = np.sort(np.mod(t, period))
-    return float(max(np.max(np.diff(folded), initial=0.0), folded[0] + period - folded[-1]))
-
-
-def _coverage_harmonics(t, period) -> int:
-    """Largest K the folded samples determine: a phase gap δ < T/(2K) (Gröchenig's bound for
-    trigonometric polynomials of degree K)."""
-    gap = _phase_gap(t, period)
-    return MAX_HARMONICS if gap <= 0 else int(math.ceil(period / (2.0 * gap)) - 1)
-
-
-def _autocorrelation_peaks(y_uniform: np.ndarray) -> list[tuple[float, float]]:
-    """Candidate period lags [grid steps, interpolated] of uniformly resampled data, with their
-    correlation: local maxima of the Pearson correlation between the data and their copy shifted by the
-    lag, of at least 0.5, at lags of at least MIN_SAMPLES and at most half the record (so that at least
-    one whole lag overlaps: shorter overlaps correlate by chance)."""
-    m = y_uniform.size
-    max_lag = (m - 1) // 2
-    if max_lag < MIN_SAMPLES + 1:
-        return []
-    x = y_uniform - y_uniform.mean()
-    size = 1 << math.ceil(math.log2(2 * m))
-    spectrum = np.fft.rfft(x, size)
-    cross = np.fft.irfft(spectrum * np.conj(spectrum), size)[:max_lag + 2]      # Σ x_i x_{i+L}
-    lags = np.arange(max_lag + 2)
-    n = m - lags
-    c1, c2 = np.concatenate([[0.0], np.cumsum(x)]), np.concatenate([[0.0], np.cumsum(x * x)])
-    sum_a, sum_b = c1[m - lags], c1[m] - c1[lags]                               # x[:m-L], x[L:]
-    sq_a, sq_b = c2[m - lags], c2[m] - c2[lags]
-    var_a, var_b = sq_a - sum_a**2 / n, sq_b - sum_b**2 / n
-    with np.errstate(invalid="ignore", divide="ignore"):
-        r = (cross - sum_a * sum_b / n) / np.sqrt(var_a * var_b)
-    r = np.nan_to_num(r, nan=-1.0)
-    peaks = []
-    for lag in range(MIN_SAMPLES, max_lag + 1):
-        if r[lag] > r[lag - 1] and r[lag] >= r[lag + 1] and r[lag] >= 0.5:
-            curvature = r[lag - 1] - 2 * r[lag] + r[lag + 1]                     # parabola through 3 lags
-            offset = 0.5 * (r[lag - 1] - r[lag + 1]) / curvature if curvature < 0 else 0.0
-            peaks.append((lag + offset, float(r[lag])))
-    return peaks
-
-
-def _standard_error(ssr, samples, harmonics) -> float:
-    """Residual standard error sqrt(SSR / (N − 2K − 1)) [rad]: a noise estimate that does not fall
-    just because parameters are added."""
-    return math.sqrt(ssr / max(samples - 2 * harmonics - 1, 1))
-
-
-def _detect_period(t, y, step, harmonics, ptp):
-    """Fundamental ω [rad/s] of the samples (t from 0).
-
-    Candidates: the peaks of the autocorrelation of the data resampled on the median step. If one
-    correlates by at least CONVINCING_CORRELATION the data repeat, and only such peaks are candidates
-    (a drift or a step then fails the periodicity checks instead of passing as one long period);
-    otherwise the weaker peaks and the range of periods from half the span to the span plus one step
-    (data of one to two periods, where the autocorrelation has too little overlap). Each candidate is
-    refined by least squares; the shortest whose residual standard error is within PERIOD_PREFERENCE
-    of the range of the best one's is taken (a multiple of the period fits as well).
-    """
-    span = float(t[-1])
-    longest = span + step
-    grid = np.arange(math.floor(span / step + 1e-9) + 1) * step
-    peaks = _autocorrelation_peaks(np.interp(grid, t, y))
-    convincing = [lag for lag, r in peaks if r >= CONVINCING_CORRELATION][:MAX_CANDIDATES]
-    regions = [((lag - 1) * step, (lag + 1) * step) for lag in convincing]
-    if not regions:
-        weak = sorted(peaks, key=lambda p: -p[1])[:MAX_CANDIDATES]
-        regions = [((lag - 1) * step, (lag + 1) * step) for lag, _ in weak]
-        regions.append((span / 2.0, longest))
-    found = []
-    for short, long in regions:
-        short, long = max(short, MIN_SAMPLES * step), min(long, longest)
-        if short > long * (1 + 1e-9):
-            continue
-        k = max(1, min(harmonics or MAX_HARMONICS, _nyquist_harmonics(short / step)))
-        if short >= long:                       # a single period: MIN_SAMPLES samples of one period
-            omega = 2 * math.pi / long
-            ssr = _ssr(t, y, omega, k)
-        else:
-            omega, ssr = _refine(t, y, k, 2 * math.pi / long, 2 * math.pi / short, span)
-        found.append((2 * math.pi / omega, _standard_error(ssr, t.size, k), omega, k, short, long))
-    if not found:
-        return None
-    best = min(f[1] for f in found)
-    _, _, omega, k, short, long = min((f for f in found if f[1] <= best + PERIOD_PREFERENCE * ptp),
-                                      key=lambda f: f[0])
-    lo, hi = 2 * math.pi / long, 2 * math.pi / short
-    omega = _polish(t, y, omega, k, lo, hi, float(np.sum(_lstsq(t, y, omega, k)[1] ** 2)))[0]
-    return _fundamental(t, y, omega, k, ptp)
-
-
-def _fundamental(t, y, omega, harmonics, ptp) -> float:
-    """The fundamental behind a fitted ω: a period found as a whole multiple m of the true one (e.g. a
-    record of exactly two periods, whose lag of one period lies just beyond the autocorrelation's
-    reach) fits with only every m-th harmonic. The largest m ≤ ``harmonics`` whose fit at m ω, with
-    harmonics // m harmonics, is as good (residual standard error within PERIOD_PREFERENCE of the
-    range) gives the fundamental m ω."""
-    base = _standard_error(_ssr(t, y, omega, harmonics), t.size, harmonics)
-    for m in range(harmonics, 1, -1):
-        k = harmonics // m
-        if _standard_error(_ssr(t, y, m * omega, k), t.size, k) <= base + PERIOD_PREFERENCE * ptp:
-            return m * omega
-    return omega
-
-
-def _choose_harmonics(t, y, omega, limit, ptp) -> int:
-    """Smallest K (1..limit) that leaves only noise: its RMS residual is below HARMONIC_TOL_REL of the
-    range, or the harmonics K+1..limit lower the residual standard error by less than 5 %, or an F-test
-    finds them, together, not significant at the 0.1 % level."""
-    n = t.size
-    ssr = [_ssr(t, y, omega, k) for k in range(1, limit + 1)]
-    ssr_max, dof_max = ssr[-1], n - 2 * limit - 1
-    floor = _standard_error(ssr_max, n, limit)
-    for k in range(1, limit):
-        value = ssr[k - 1]
-        if math.sqrt(value / n) <= HARMONIC_TOL_REL * ptp:
-            return k
-        if _standard_error(value, n, k) <= NOISE_FLOOR_FACTOR * floor:
-            return k
-        dof_extra = 2 * (limit - k)
-        if ssr_max > 0 and dof_max > 0:
-            f_value = ((value - ssr_max) / dof_extra) / (ssr_max / dof_max)
-            if f_value <= stats.f.ppf(1.0 - HARMONIC_SIGNIFICANCE, dof_extra, dof_max):
-                return k
-    return limit
-
-
-def _peak_speed(coef, omega, harmonics) -> float:
-    """max |θ̇| [rad/s] of a fitted series, on 512 phases of its period."""
-    h = np.arange(1, harmonics + 1)
-    phase = 2 * np.pi * np.arange(512)[:, None] / 512 * h
-    a, b = coef[1:1 + harmonics], coef[1 + harmonics:]
-    speed = (h * omega * (np.cos(phase) * b - np.sin(phase) * a)).sum(axis=1)
-    return float(np.max(np.abs(speed)))
-
-
-def _wrap_jump(t, y, period, step):
-    """(angle [rad], speed [rad/s]) of the data at the start (t = 0) minus those a period later, each
-    from a quadratic through the WRAP_WINDOW-th of a period (at least 4 samples) next to that point,
-    inside the record: zero, to noise and curvature, for a whole period."""
-    m = max(4, round(WRAP_WINDOW * period / step))
-    before = t < period * (1 - 1e-9)
-    end = np.polyfit(t[before][-m:] - period, y[before][-m:], 2)
-    start = np.polyfit(t[:m], y[:m], 2)
-    return float(start[2] - end[2]), float(start[1] - end[1])
 
 
 # --- the fit ----------------------------------------------------------------------------------------
@@ -436,21 +166,21 @@ def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: 
         harmonics = int(harmonics)
 
     detected = period is None
-    omega = _detect_period(t, y, step, harmonics, ptp) if detected else 2 * math.pi / period
+    omega = detect_period(t, y, step, harmonics, ptp) if detected else 2 * math.pi / period
     if omega is None:
         fail(f"cannot detect a period in {t.size} samples (at least {MIN_SAMPLES} per period); give period_s")
     period = 2 * math.pi / omega
-    limit = min(_nyquist_harmonics(period / step), _coverage_harmonics(t, period))
+    limit = min(nyquist_harmonics(period / step), coverage_harmonics(t, period))
     if harmonics is not None and harmonics > limit:
         fail(f"harmonics={harmonics} is more than the sampling determines at a period of {period:g} s "
              f"(at most {limit}: 4K + 2 samples per period and no phase gap beyond T/(2K))")
     if limit < 1:
         fail(f"the samples do not determine even one harmonic at a period of {period:g} s "
-             f"({period / step:.1f} samples per period, largest phase gap {_phase_gap(t, period):g} s)")
+             f"({period / step:.1f} samples per period, largest phase gap {phase_gap(t, period):g} s)")
     # The period stays the one found with all the harmonics the sampling allows: with fewer, content
     # left out could pull it (data of one period determine it only through the wrap).
-    k = harmonics or _choose_harmonics(t, y, omega, limit, ptp)
-    coef, resid = _lstsq(t, y, omega, k, exact=True)
+    k = harmonics or choose_harmonics(t, y, omega, limit, ptp)
+    coef, resid = least_squares(t, y, omega, k, exact=True)
     rms, peak = float(np.sqrt(np.mean(resid**2))), float(np.max(np.abs(resid)))
     covered = (span + step) / period
 
@@ -476,8 +206,8 @@ def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: 
     trajectory = Trajectory(float(omega), float(coef[0]), tuple(float(c) for c in coef[1:1 + k]),
                             tuple(float(c) for c in coef[1 + k:]))
     if covered < 2 and period / step >= WRAP_MIN_SAMPLES:
-        jump = _wrap_jump(t, y, period, step)
-        speed = _peak_speed(coef, omega, k)
+        jump = wrap_jump(t, y, period, step)
+        speed = peak_speed(coef, omega, k)
         if abs(jump[0]) > PERIODIC_LIMIT * ptp or abs(jump[1]) > WRAP_SLOPE_LIMIT * speed:
             fail(f"shorter than one period? the record does not close: at its start the angle differs by "
                  f"{math.degrees(jump[0]):+.3g} deg and the speed by {math.degrees(jump[1]):+.3g} deg/s from "
