@@ -99,6 +99,21 @@ def _number(value, name: str) -> float | None:
     return float(value)
 
 
+@dataclass(frozen=True)
+class _Refusal:
+    """How fit_trajectory refuses data in one line: prefixed with their source (a file name), samples
+    named by their CSV line (``rows``) or else by their array index."""
+
+    source: str | None
+    rows: object = None
+
+    def fail(self, message: str):
+        raise SpringOptError((f"{self.source}: " if self.source else "") + message)
+
+    def row(self, i: int, column: str = "time_s") -> str:
+        return f"line {self.rows[i]}" if self.rows is not None else f"{column}[{i}]"
+
+
 def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: int | None = None, *,
                    source: str | None = None, rows=None) -> FittedTrajectory:
     """Fit a truncated Fourier series to samples of a periodic motion.
@@ -110,73 +125,24 @@ def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: 
     names the samples in messages (CSV line numbers) instead of array indices.
     Raises SpringOptError (one line) for data that are not a periodic motion.
     """
-    prefix = f"{source}: " if source else ""
-
-    def fail(message):
-        raise SpringOptError(prefix + message)
-
-    def row(i: int, column: str = "time_s") -> str:
-        return f"line {rows[i]}" if rows is not None else f"{column}[{i}]"
-
-    try:
-        t = np.asarray(time_s, dtype=float).ravel()
-        y = np.asarray(angle_rad, dtype=float).ravel()
-    except (TypeError, ValueError):
-        fail("time and angle must be arrays of numbers")
-    if t.size != y.size:
-        fail(f"{t.size} times but {y.size} angles")
-    for values, column in ((t, "time_s"), (y, "angle_rad")):
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            fail(f"{row(int(bad[0]), column)}: {column.split('_')[0]} is not finite ({values[bad[0]]})")
-    if t.size < MIN_SAMPLES:
-        fail(f"too short: {t.size} samples, at least {MIN_SAMPLES} needed")
-    steps = np.diff(t)
-    bad = np.flatnonzero(steps <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        fail(f"{row(i)}: time {t[i]:g} s is not after {t[i - 1]:g} s ({row(i - 1)}): "
-             "time must increase strictly")
-    ptp = float(np.ptp(y))
-    if ptp <= 1e-9 * max(1.0, float(np.max(np.abs(y)))):
-        fail("no motion: the angle is constant, nothing periodic to fit")
-    step = float(np.median(steps))
-    i = int(np.argmax(steps))
-    if steps[i] > MAX_GAP_STEPS * step:
-        fail(f"gap of {steps[i]:g} s ({steps[i] / step:.0f} median steps of {step:g} s) between "
-             f"{row(i)} and {row(i + 1)}: more than {MAX_GAP_STEPS:g} steps missing; fill or resample it")
-    uneven = bool(np.max(np.abs(steps - step)) > UNEVEN_TOL * step)
-    t0, t = t[0], t - t[0]
+    refuse = _Refusal(source, rows)
+    t, y, t0, step, ptp, uneven = _checked_samples(time_s, angle_rad, refuse)
     span = float(t[-1])
-
-    period = _number(period_s, "period_s")
-    if period is not None:
-        if not math.isfinite(period) or period <= 0:
-            fail(f"period_s must be positive and finite, got {period}")
-        if period > (span + step) * (1 + 1e-9):
-            fail(f"too short: the data cover {span + step:g} s (span plus one step), less than one "
-                 f"period of {period:g} s")
-        if period < MIN_SAMPLES * step:
-            fail(f"period {period:g} s has only {period / step:.1f} samples, at least {MIN_SAMPLES} needed")
-    if harmonics is not None:
-        if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)):
-            fail(f"harmonics must be a whole number, got {harmonics!r}")
-        if not 1 <= harmonics <= MAX_HARMONICS:
-            fail(f"harmonics must lie in 1..{MAX_HARMONICS}, got {harmonics}")
-        harmonics = int(harmonics)
+    period = _checked_period(period_s, span, step, refuse)
+    harmonics = _checked_harmonics(harmonics, refuse)
 
     detected = period is None
     omega = detect_period(t, y, step, harmonics, ptp) if detected else 2 * math.pi / period
     if omega is None:
-        fail(f"cannot detect a period in {t.size} samples (at least {MIN_SAMPLES} per period); give period_s")
+        refuse.fail(f"cannot detect a period in {t.size} samples (at least {MIN_SAMPLES} per period); give period_s")
     period = 2 * math.pi / omega
     limit = min(nyquist_harmonics(period / step), coverage_harmonics(t, period))
     if harmonics is not None and harmonics > limit:
-        fail(f"harmonics={harmonics} is more than the sampling determines at a period of {period:g} s "
-             f"(at most {limit}: 4K + 2 samples per period and no phase gap beyond T/(2K))")
+        refuse.fail(f"harmonics={harmonics} is more than the sampling determines at a period of {period:g} s "
+                    f"(at most {limit}: 4K + 2 samples per period and no phase gap beyond T/(2K))")
     if limit < 1:
-        fail(f"the samples do not determine even one harmonic at a period of {period:g} s "
-             f"({period / step:.1f} samples per period, largest phase gap {phase_gap(t, period):g} s)")
+        refuse.fail(f"the samples do not determine even one harmonic at a period of {period:g} s "
+                    f"({period / step:.1f} samples per period, largest phase gap {phase_gap(t, period):g} s)")
     # The period stays the one found with all the harmonics the sampling allows: with fewer, content
     # left out could pull it (data of one period determine it only through the wrap).
     k = harmonics or choose_harmonics(t, y, omega, limit, ptp)
@@ -185,36 +151,112 @@ def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: 
     covered = (span + step) / period
 
     hint = f" (detected period {period:g} s; give period_s if it is known)" if detected else ""
+    _check_residual(t, t0, resid, rms, peak, ptp, period, covered, hint, refuse)
+    trajectory = Trajectory(float(omega), float(coef[0]), tuple(float(c) for c in coef[1:1 + k]),
+                            tuple(float(c) for c in coef[1 + k:]))
+    if covered < 2 and period / step >= WRAP_MIN_SAMPLES:
+        _check_record_closes(t, y, t0, coef, omega, k, period, step, ptp, hint, refuse)
+    return FittedTrajectory(trajectory, float(period), k, rms, peak, float(covered), int(t.size), detected,
+                            uneven, source or "data")
+
+
+def _checked_samples(time_s, angle_rad, refuse: _Refusal):
+    """(t from the first sample [s], angle y [rad], first time t_0 [s], median step [s], peak-to-peak
+    range [rad], whether the sampling is uneven) of samples a periodic fit can use: equally many finite
+    times and angles, at least MIN_SAMPLES, time strictly increasing with no gap of more than
+    MAX_GAP_STEPS median steps, and the angle not constant."""
+    try:
+        t = np.asarray(time_s, dtype=float).ravel()
+        y = np.asarray(angle_rad, dtype=float).ravel()
+    except (TypeError, ValueError):
+        refuse.fail("time and angle must be arrays of numbers")
+    if t.size != y.size:
+        refuse.fail(f"{t.size} times but {y.size} angles")
+    for values, column in ((t, "time_s"), (y, "angle_rad")):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            refuse.fail(f"{refuse.row(int(bad[0]), column)}: {column.split('_')[0]} is not finite ({values[bad[0]]})")
+    if t.size < MIN_SAMPLES:
+        refuse.fail(f"too short: {t.size} samples, at least {MIN_SAMPLES} needed")
+    steps = np.diff(t)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        refuse.fail(f"{refuse.row(i)}: time {t[i]:g} s is not after {t[i - 1]:g} s ({refuse.row(i - 1)}): "
+                    "time must increase strictly")
+    ptp = float(np.ptp(y))
+    if ptp <= 1e-9 * max(1.0, float(np.max(np.abs(y)))):
+        refuse.fail("no motion: the angle is constant, nothing periodic to fit")
+    step = float(np.median(steps))
+    i = int(np.argmax(steps))
+    if steps[i] > MAX_GAP_STEPS * step:
+        refuse.fail(f"gap of {steps[i]:g} s ({steps[i] / step:.0f} median steps of {step:g} s) between "
+                    f"{refuse.row(i)} and {refuse.row(i + 1)}: more than {MAX_GAP_STEPS:g} steps missing; "
+                    "fill or resample it")
+    uneven = bool(np.max(np.abs(steps - step)) > UNEVEN_TOL * step)
+    return t - t[0], y, t[0], step, ptp, uneven
+
+
+def _checked_period(period_s, span: float, step: float, refuse: _Refusal) -> float | None:
+    """A given period [s] as a float, refused unless the record covers it with at least MIN_SAMPLES
+    samples; None (to be detected) if not given."""
+    period = _number(period_s, "period_s")
+    if period is not None:
+        if not math.isfinite(period) or period <= 0:
+            refuse.fail(f"period_s must be positive and finite, got {period}")
+        if period > (span + step) * (1 + 1e-9):
+            refuse.fail(f"too short: the data cover {span + step:g} s (span plus one step), less than one "
+                        f"period of {period:g} s")
+        if period < MIN_SAMPLES * step:
+            refuse.fail(f"period {period:g} s has only {period / step:.1f} samples, at least {MIN_SAMPLES} needed")
+    return period
+
+
+def _checked_harmonics(harmonics, refuse: _Refusal) -> int | None:
+    """A given number of harmonics as an int in 1..MAX_HARMONICS; None (to be chosen) if not given."""
+    if harmonics is not None:
+        if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)):
+            refuse.fail(f"harmonics must be a whole number, got {harmonics!r}")
+        if not 1 <= harmonics <= MAX_HARMONICS:
+            refuse.fail(f"harmonics must lie in 1..{MAX_HARMONICS}, got {harmonics}")
+        harmonics = int(harmonics)
+    return harmonics
+
+
+def _check_residual(t, t0, resid, rms, peak, ptp, period, covered, hint, refuse: _Refusal) -> None:
+    """Refuse a fit whose residual is more than noise, against the range ``ptp``: RMS above
+    PERIODIC_LIMIT, whole periods whose mean residuals differ by more than PERIODIC_LIMIT (a drift or a
+    step), a peak above PEAK_LIMIT (a jump)."""
     if rms > PERIODIC_LIMIT * ptp:
-        fail(f"not periodic: the RMS residual of the periodic fit is {math.degrees(rms):.3g} deg, "
-             f"{100 * rms / ptp:.1f} % of the range (limit {100 * PERIODIC_LIMIT:g} %){hint}")
+        refuse.fail(f"not periodic: the RMS residual of the periodic fit is {math.degrees(rms):.3g} deg, "
+                    f"{100 * rms / ptp:.1f} % of the range (limit {100 * PERIODIC_LIMIT:g} %){hint}")
     whole = math.floor(covered + 0.05)         # periods in the record, the last one 95 % complete
     if whole >= 2:
         index = np.minimum((t / period).astype(int), whole)
         means = np.array([resid[index == j].mean() for j in range(whole)])
         j_hi, j_lo = int(np.argmax(means)), int(np.argmin(means))
         if means[j_hi] - means[j_lo] > PERIODIC_LIMIT * ptp:
-            fail(f"not periodic: period {j_hi + 1} lies {math.degrees(means[j_hi] - means[j_lo]):.3g} deg "
-                 f"above period {j_lo + 1} on average, {100 * (means[j_hi] - means[j_lo]) / ptp:.1f} % "
-                 f"of the range (limit {100 * PERIODIC_LIMIT:g} %): a drift or a step{hint}")
+            refuse.fail(f"not periodic: period {j_hi + 1} lies {math.degrees(means[j_hi] - means[j_lo]):.3g} deg "
+                        f"above period {j_lo + 1} on average, {100 * (means[j_hi] - means[j_lo]) / ptp:.1f} % "
+                        f"of the range (limit {100 * PERIODIC_LIMIT:g} %): a drift or a step{hint}")
     if peak > PEAK_LIMIT * ptp:
         i = int(np.argmax(np.abs(resid)))
-        fail(f"not periodic: at t = {t[i] + t0:g} s ({row(i)}) the data depart {math.degrees(peak):.3g} deg "
-             f"from the periodic fit, {100 * peak / ptp:.0f} % of the range (limit {100 * PEAK_LIMIT:g} %): "
-             f"a jump or a step{hint}")
+        refuse.fail(f"not periodic: at t = {t[i] + t0:g} s ({refuse.row(i)}) the data depart "
+                    f"{math.degrees(peak):.3g} deg from the periodic fit, {100 * peak / ptp:.0f} % of the range "
+                    f"(limit {100 * PEAK_LIMIT:g} %): a jump or a step{hint}")
 
-    trajectory = Trajectory(float(omega), float(coef[0]), tuple(float(c) for c in coef[1:1 + k]),
-                            tuple(float(c) for c in coef[1 + k:]))
-    if covered < 2 and period / step >= WRAP_MIN_SAMPLES:
-        jump = wrap_jump(t, y, period, step)
-        speed = peak_speed(coef, omega, k)
-        if abs(jump[0]) > PERIODIC_LIMIT * ptp or abs(jump[1]) > WRAP_SLOPE_LIMIT * speed:
-            fail(f"shorter than one period? the record does not close: at its start the angle differs by "
-                 f"{math.degrees(jump[0]):+.3g} deg and the speed by {math.degrees(jump[1]):+.3g} deg/s from "
-                 f"a period later, t = {t0 + period:g} s (limits {100 * PERIODIC_LIMIT:g} % of the range, "
-                 f"{100 * WRAP_SLOPE_LIMIT:g} % of the peak speed {math.degrees(speed):.3g} deg/s){hint}")
-    return FittedTrajectory(trajectory, float(period), k, rms, peak, float(covered), int(t.size), detected,
-                            uneven, source or "data")
+
+def _check_record_closes(t, y, t0, coef, omega, harmonics, period, step, ptp, hint, refuse: _Refusal) -> None:
+    """Refuse a record shorter than two periods that does not continue from the end of its first period
+    into its start: angle within PERIODIC_LIMIT of the range, speed within WRAP_SLOPE_LIMIT of the fit's
+    peak speed."""
+    jump = wrap_jump(t, y, period, step)
+    speed = peak_speed(coef, omega, harmonics)
+    if abs(jump[0]) > PERIODIC_LIMIT * ptp or abs(jump[1]) > WRAP_SLOPE_LIMIT * speed:
+        refuse.fail(f"shorter than one period? the record does not close: at its start the angle differs by "
+                    f"{math.degrees(jump[0]):+.3g} deg and the speed by {math.degrees(jump[1]):+.3g} deg/s from "
+                    f"a period later, t = {t0 + period:g} s (limits {100 * PERIODIC_LIMIT:g} % of the range, "
+                    f"{100 * WRAP_SLOPE_LIMIT:g} % of the peak speed {math.degrees(speed):.3g} deg/s){hint}")
 
 
 # --- files --------------------------------------------------------------------------------------------
