@@ -378,6 +378,17 @@ _TIMING = {"freq_rad_s", "period_s"}
 def _task_from_dict(data: dict, source: str, path: Path | None, period_s, harmonics) -> FittedTrajectory:
     """The trajectory of a parsed task file; ``path`` is the file (None for a built-in task), against
     which a data file is resolved."""
+    table, form = _trajectory_table(data, source)
+    if form == "file":
+        return _data_file_task(table, source, path, period_s, harmonics)
+    if period_s is not None or harmonics is not None:
+        raise SpringOptError(f"{source}: period_s and harmonics apply to data files, not to the {form} form")
+    return _given_task(table, form, source)
+
+
+def _trajectory_table(data: dict, source: str) -> tuple[dict, str]:
+    """(the [trajectory] table of a parsed task file, its form in _FORMS), refused unless the file has
+    only TASK_KEYS and the table the keys of exactly one form."""
     if "trajectory" not in data:
         raise SpringOptError(f"{source}: no [trajectory] table (not a task file?)")
     for key in data:
@@ -406,47 +417,54 @@ def _task_from_dict(data: dict, source: str, path: Path | None, period_s, harmon
     for key in sorted(required):
         if key not in table:
             raise SpringOptError(f"{source}: missing key 'trajectory.{key}'")
+    return table, form
 
-    def number(key):
-        value = table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise SpringOptError(f"{source}: trajectory.{key} must be a finite number, got {value!r}")
-        return float(value)
 
-    if form == "file":
-        name = table["file"]
-        if not isinstance(name, str) or not name.endswith(".csv"):
-            raise SpringOptError(f"{source}: trajectory.file must name a .csv file, got {name!r}")
-        if period_s is None and "period_s" in table:
-            period_s = number("period_s")
-            if period_s <= 0:
-                raise SpringOptError(f"{source}: trajectory.period_s must be positive, got {period_s}")
-        if harmonics is None and "harmonics" in table:
-            harmonics = table["harmonics"]
-            if isinstance(harmonics, bool) or not isinstance(harmonics, int):
-                raise SpringOptError(f"{source}: trajectory.harmonics must be a whole number, "
-                                     f"got {harmonics!r}")
-        if path is not None:                              # relative to the task file
-            csv_resource = path.parent / name
-            csv_source = str(csv_resource)
-        else:                                             # a built-in task: a shipped file
-            csv_resource, csv_source = shipped_file(name), name
-        if not csv_resource.is_file():
-            raise SpringOptError(f"{source}: trajectory.file: no file {csv_source}")
-        return _load_csv(csv_resource, csv_source, period_s, harmonics)
+def _table_number(table: dict, key: str, source: str) -> float:
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpringOptError(f"{source}: trajectory.{key} must be a finite number, got {value!r}")
+    return float(value)
 
-    if period_s is not None or harmonics is not None:
-        raise SpringOptError(f"{source}: period_s and harmonics apply to data files, not to the {form} form")
+
+def _data_file_task(table: dict, source: str, path: Path | None, period_s, harmonics) -> FittedTrajectory:
+    """The fit of the CSV file a task file names (``file = "data.csv"``, relative to the task file at
+    ``path``, or a shipped file if None); the table's period_s and harmonics apply unless given."""
+    name = table["file"]
+    if not isinstance(name, str) or not name.endswith(".csv"):
+        raise SpringOptError(f"{source}: trajectory.file must name a .csv file, got {name!r}")
+    if period_s is None and "period_s" in table:
+        period_s = _table_number(table, "period_s", source)
+        if period_s <= 0:
+            raise SpringOptError(f"{source}: trajectory.period_s must be positive, got {period_s}")
+    if harmonics is None and "harmonics" in table:
+        harmonics = table["harmonics"]
+        if isinstance(harmonics, bool) or not isinstance(harmonics, int):
+            raise SpringOptError(f"{source}: trajectory.harmonics must be a whole number, "
+                                 f"got {harmonics!r}")
+    if path is not None:                              # relative to the task file
+        csv_resource = path.parent / name
+        csv_source = str(csv_resource)
+    else:                                             # a built-in task: a shipped file
+        csv_resource, csv_source = shipped_file(name), name
+    if not csv_resource.is_file():
+        raise SpringOptError(f"{source}: trajectory.file: no file {csv_source}")
+    return _load_csv(csv_resource, csv_source, period_s, harmonics)
+
+
+def _given_task(table: dict, form: str, source: str) -> FittedTrajectory:
+    """The trajectory a task file gives: a sinusoid (offset, amplitude) or Fourier coefficients (mean,
+    cos, sin), all in degrees, with one of freq_rad_s or period_s."""
     timing = sorted(_TIMING & table.keys())
     if len(timing) != 1:
         raise SpringOptError(f"{source}: [trajectory] needs one of freq_rad_s or period_s"
                              + (", not both" if timing else ""))
-    value = number(timing[0])
+    value = _table_number(table, timing[0], source)
     if value <= 0:
         raise SpringOptError(f"{source}: trajectory.{timing[0]} must be positive, got {value}")
     freq = value if timing[0] == "freq_rad_s" else 2 * math.pi / value
     if form == "sinusoid":
-        offset, amplitude = number("offset_deg"), number("amplitude_deg")
+        offset, amplitude = _table_number(table, "offset_deg", source), _table_number(table, "amplitude_deg", source)
         if amplitude < 0:
             raise SpringOptError(f"{source}: trajectory.amplitude_deg must not be negative, "
                                  f"got {amplitude:g}")
@@ -462,7 +480,7 @@ def _task_from_dict(data: dict, source: str, path: Path | None, period_s, harmon
         if len(cos) != len(sin):
             raise SpringOptError(f"{source}: trajectory.cos_deg has {len(cos)} values but sin_deg "
                                  f"{len(sin)}: give as many, one per harmonic")
-        trajectory = Trajectory(freq, math.radians(number("mean_deg")),
+        trajectory = Trajectory(freq, math.radians(_table_number(table, "mean_deg", source)),
                                 tuple(math.radians(c) for c in cos), tuple(math.radians(s) for s in sin))
     return FittedTrajectory(trajectory, trajectory.period_s, trajectory.harmonics, 0.0, 0.0, None, 0,
                             False, False, source, form)
