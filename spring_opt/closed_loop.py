@@ -1,31 +1,11 @@
-"""Forward dynamics of the actuators under the paper's controllers, to periodic steady state.
+"""The actuators under the paper's controllers, run from rest to periodic steady state.
 
-The inverse model (model.py) assumes perfect tracking. Here the plant is driven by a motor current
-that a controller (controllers.py, eqs. 16-18) computes from measured states, integrated from rest
-until the motion is periodic; the electrical energy per period is then measured as the experiment
-measured it: start-up periods dropped, the rest averaged (docs/simulate.md).
-
-Plant: the structure of docs/model.md, solved for the accelerations instead of the current.
-
-    PEA, rigid  state (θ, θ̇); the gearbox shaft turns with the link (q = θ), J_out = J_l1 + J_l2,
-                rest = T_c sign θ̇ + ν θ̇ + Mgl sin θ + k_p (θ − θ_nl)  (eq. 2 + spring, T_c, ν summed)
-    SEA, SPEA   state (θ, θ̇, q, q̇); spring torque T_s = k_s (q − θ),
-                J_l2 θ̈ = T_s − T_c,l2 sign θ̇ − ν_l2 θ̇ − Mgl sin θ − k_p (θ − θ_nl)   (eq. 9, first line)
-                J_out = J_l1, rest = T_s + T_c,l1 sign q̇ + ν_l1 q̇
-
-and for both, at the gearbox output (speed v = q̇, acceleration a = q̈):
-
-    T_g = J_out a + rest,   J_mt n a + C T_g / n = k_t I − ν_m n v        (eqs. 1, 13)
-
-C of eq. (3) depends on the sign of T_g v, and T_g on a. Eliminating a gives
-T_g (1 + C J_out / (n² J_mt)) = T*, T* = J_out n (k_t I − ν_m n v) / (n² J_mt) + rest, so T_g has the
-sign of T* whatever C is: C = 1/η_tr if T* v > 0, else η_tr, and then T_g and a follow in closed form.
-
-Smoothing. sign(v) of the Coulomb terms becomes tanh(v / w); the gearbox switch is written
-C = (1/η + η)/2 + (1/η − η)/2 · sign(T*) · tanh(v / w), which is eq. (3) for w → 0 and makes C·T_g a
-smooth function of v (it stays continuous, with a kink, where T* crosses zero, so sign(T*) needs no
-smoothing). One width w, in rad/s, DEFAULT_SPEED_WIDTH_RAD_S = 1e-3; docs/simulate.md shows the energy
-converged to < 1e-4 at this width.
+The inverse model (model.py) assumes perfect tracking. Here the plant (forward_dynamics.py) is driven
+by a motor current that a controller (controllers.py, eqs. 16-18) computes from measured states,
+integrated from rest until the motion is periodic; the electrical energy per period is then measured as
+the experiment measured it: start-up periods dropped, the rest averaged (docs/simulate.md). This module
+owns the sensors, the reference, the two integrations of the loop and the Simulation result;
+bandwidth.py repeats the run at several controller bandwidths.
 
 Integrators. Continuous (ideal) feedback: CVODES (BDF, stiff-capable: the smoothing makes the plant
 stiff near every reversal) over the whole run, energies as quadratures. Sampled feedback (2 kHz, zero
@@ -46,17 +26,25 @@ import numpy as np
 
 from .controllers import pea_current, pole_placement_gains, sea_current
 from .errors import SpringOptError
+from .forward_dynamics import (
+    ABS_TOL,
+    DEFAULT_SPEED_WIDTH_RAD_S,
+    REL_TOL,
+    PlantOutput,
+    plant,
+    plant_springs,
+    rest_state,
+    stored_energy,
+)
 from .model import Evaluation, evaluate, metrics_dict
 from .problem import SEA_REVERSALS, Problem, load_problem
 from .topology import TOPOLOGY, Design
-from .trajectory import Trajectory, sample_numeric
+from .trajectory import Trajectory
 
 #: Default error-dynamics pole ω_c (all poles at −ω_c) as a multiple of the task frequency ω: the
 #: loop's rejection of the periodic disturbances (friction, gearbox losses) goes with (ω/ω_c)^r, so a fixed
 #: ratio tracks every task about equally well (docs/simulate.md: tracking and energy against ω_c).
 DEFAULT_BANDWIDTH_PER_FREQ = 8.0
-#: Width w of tanh(v / w) for sign(v) and the gearbox switch [rad/s].
-DEFAULT_SPEED_WIDTH_RAD_S = 1e-3
 #: Periods averaged, as the experiment (at least ten), and start-up periods dropped before them.
 DEFAULT_PERIODS = 10
 DEFAULT_STARTUP_PERIODS = 5
@@ -72,9 +60,6 @@ CHUNK_STEPS = 2048
 #: default bandwidth where nothing else separates them (PEA, rigid, no link Coulomb friction); further
 #: below, the loop does not track exactly through the reversals (docs/simulate.md).
 LOWER_BOUND_TOLERANCE = 0.03
-#: CVODES tolerances; the energy per period is converged to ~1e-5 relative at these (docs/simulate.md).
-ABS_TOL = 1e-10
-REL_TOL = 1e-8
 
 #: Rows of ``Simulation.series`` besides time_s (the first ten named as model.SERIES_NAMES).
 SERIES_ROWS = (
@@ -112,7 +97,7 @@ class Sensors:
 
     def __post_init__(self):
         if self.sampling_hz is not None:
-            _positive("sampling rate", self.sampling_hz, "Hz")
+            positive_number("sampling rate", self.sampling_hz, "Hz")
         cpt = self.encoder_cpt
         if cpt is not None and (isinstance(cpt, bool) or not isinstance(cpt, (int, np.integer)) or cpt < 1):
             raise SpringOptError(f"encoder counts per turn must be a positive integer, got {self.encoder_cpt!r}")
@@ -139,90 +124,12 @@ def _finite(name, value):
     return float(value)
 
 
-def _positive(name, value, unit):
+def positive_number(name, value, unit):
+    """``value`` as a float, or SpringOptError unless it is a finite number > 0 (``unit`` in the message)."""
     value = _finite(name, value)
     if value <= 0:
         raise SpringOptError(f"{name} must be positive, got {value:g} {unit}")
     return value
-
-
-# --- the plant ---------------------------------------------------------------------------------------
-
-
-
-@dataclass(frozen=True)
-class PlantOutput:
-    """State derivative and instantaneous quantities of the forward model (symbols)."""
-
-    state_rate: object
-    gearbox_torque: object           # T_g [N·m]
-    gearbox_speed: object            # v = q̇ [rad/s]
-    link_speed: object               # θ̇ [rad/s]
-    series_spring_torque: object     # T_s [N·m] (PEA: the torque the link takes, as in the inverse model)
-    parallel_spring_torque: object   # k_p (θ − θ_nl) [N·m]
-    efficiency_factor: object        # C of eq. (3), smoothed
-    losses: dict                     # motor_viscous, gearbox_loss, gearbox_shaft_friction, link_friction [W]
-
-
-def _smooth_sign(speed, width):
-    return ca.tanh(speed / width)
-
-
-def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width) -> PlantOutput:
-    """Forward dynamics: state derivative for the motor current ``current`` [A] (see the module text).
-
-    ``state`` is (θ, θ̇) for PEA and rigid, (θ, θ̇, q, q̇) for SEA and SPEA; m_p = k_p θ_nl [N·m];
-    ``width`` [rad/s] smooths sign(v) and the gearbox switch.
-    """
-    p = problem
-    n = p.gear_ratio
-    parallel = k_p * state[0] - m_p
-    gravity = p.Mgl_Nm * ca.sin(state[0])
-    if TOPOLOGY[topology].series_spring:
-        theta, theta_d, q, v = state[0], state[1], state[2], state[3]
-        series = k_s * (q - theta)
-        link_coulomb = p.T_c_l2_Nm * _smooth_sign(theta_d, width)
-        theta_dd = (series - link_coulomb - p.nu_l2_Nms_rad * theta_d - gravity - parallel) / p.J_l2_kg_m2
-        shaft_coulomb = p.T_c_l1_Nm * _smooth_sign(v, width)
-        rest = series + shaft_coulomb + p.nu_l1_Nms_rad * v
-        j_out = p.J_l1_kg_m2
-        link_loss = (link_coulomb + p.nu_l2_Nms_rad * theta_d) * theta_d
-        shaft_loss = (shaft_coulomb + p.nu_l1_Nms_rad * v) * v
-    else:
-        theta, v = state[0], state[1]
-        theta_d = v
-        sign_v = _smooth_sign(v, width)
-        rest = ((p.T_c_l1_Nm + p.T_c_l2_Nm) * sign_v + (p.nu_l1_Nms_rad + p.nu_l2_Nms_rad) * v
-                + gravity + parallel)
-        j_out = p.J_l_kg_m2
-        link_loss = (p.T_c_l2_Nm * sign_v + p.nu_l2_Nms_rad * v) * v
-        shaft_loss = (p.T_c_l1_Nm * sign_v + p.nu_l1_Nms_rad * v) * v
-
-    j_motor = n**2 * p.J_mt_kg_m2                              # motor + gearbox inertia at the output
-    force = n * (p.k_t_Nm_A * current - p.nu_m_Nms_rad * n * v)  # n (k_t I − ν_m θ̇_m)
-    t_star = j_out * force / j_motor + rest
-    mid, half = 0.5 * (1 / p.eta_tr + p.eta_tr), 0.5 * (1 / p.eta_tr - p.eta_tr)
-    c = mid + half * ca.sign(t_star) * _smooth_sign(v, width)
-    torque = t_star / (1 + c * j_out / j_motor)
-    acc = (force - c * torque) / j_motor
-
-    if TOPOLOGY[topology].series_spring:
-        rate = ca.vertcat(theta_d, theta_dd, v, acc)
-    else:
-        rate = ca.vertcat(v, acc)
-        series = (p.J_l2_kg_m2 * acc + p.T_c_l2_Nm * _smooth_sign(v, width)
-                  + p.nu_l2_Nms_rad * v + gravity + parallel)
-    losses = {"motor_viscous": p.nu_m_Nms_rad * (n * v) ** 2, "gearbox_loss": (c - 1) * torque * v,
-              "gearbox_shaft_friction": shaft_loss, "link_friction": link_loss}
-    return PlantOutput(rate, torque, v, theta_d, series, parallel, c, losses)
-
-
-def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s) -> list[float]:
-    """The plant at rest at θ (SEA: the spring holds gravity and the parallel spring)."""
-    if not TOPOLOGY[topology].series_spring:
-        return [theta_rad, 0.0]
-    hold = problem.Mgl_Nm * math.sin(theta_rad) + k_p * theta_rad - m_p
-    return [theta_rad, 0.0, theta_rad + hold / k_s, 0.0]
 
 
 # --- the reference ---------------------------------------------------------------------------------
@@ -260,11 +167,6 @@ def reference(trajectory_params, harmonics: int, t, order: int, ramp_s: float) -
 
 # --- the closed loop ------------------------------------------------------------------------------
 
-def _design_values(design: Design):
-    k_p, m_p, c_s = (float(v) for v in design.model_variables())
-    return k_p, m_p, (1.0 / c_s if c_s > 0 else 0.0)
-
-
 def _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward):
     if TOPOLOGY[topology].series_spring:
         return sea_current(problem, k_s, k_p, m_p, desired, *measured, gains, feedforward)
@@ -290,8 +192,9 @@ def _quadrature_rates(problem, out: PlantOutput, current, voltage, inductive_pow
 
 
 @dataclass(frozen=True)
-class _Run:
-    """Raw output of one closed-loop run."""
+class _ClosedLoopRecord:
+    """What one closed-loop run (continuous or sampled) records, before simulate() averages it into a
+    Simulation."""
 
     boundaries: np.ndarray    # cumulative quadratures at the period boundaries, (n_quad, periods + 1)
     time_s: np.ndarray        # output times
@@ -299,24 +202,9 @@ class _Run:
     stored_J: np.ndarray      # stored energy (kinetic, springs, gravity) at the period boundaries
 
 
-def _stored_energy(problem: Problem, topology: str, k_p, m_p, k_s, states: np.ndarray) -> np.ndarray:
-    """Kinetic + spring + gravity energy of plant states (columns) [J], for the energy balance."""
-    p = problem
-    theta = states[0]
-    j_motor = p.gear_ratio**2 * p.J_mt_kg_m2
-    parallel = 0.5 * k_p * theta**2 - m_p * theta
-    gravity = -p.Mgl_Nm * np.cos(theta)
-    if TOPOLOGY[topology].series_spring:
-        theta_d, q, v = states[1], states[2], states[3]
-        kinetic = 0.5 * p.J_l2_kg_m2 * theta_d**2 + 0.5 * (p.J_l1_kg_m2 + j_motor) * v**2
-        return kinetic + 0.5 * k_s * (q - theta) ** 2 + parallel + gravity
-    v = states[1]
-    return 0.5 * (p.J_l_kg_m2 + j_motor) * v**2 + parallel + gravity
-
-
-def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _Run:
+def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _ClosedLoopRecord:
     topology = design.topology
-    k_p, m_p, k_s = _design_values(design)
+    k_p, m_p, k_s = plant_springs(design)
     nx = 4 if TOPOLOGY[topology].series_spring else 2
     order = len(gains)
     x = ca.SX.sym("x", nx)
@@ -351,8 +239,8 @@ def _run_continuous(problem, design, task, gains, feedforward, width, n_periods,
     values = np.asarray(rows.map(grid.size)(states, grid[None, :], np.tile(task.parameters()[:, None],
                                                                           (1, grid.size))))
     at = np.arange(0, grid.size, SAMPLES_PER_PERIOD)
-    return _Run(quads[:, at], grid, values,
-                _stored_energy(problem, topology, k_p, m_p, k_s, states[:, at]))
+    return _ClosedLoopRecord(quads[:, at], grid, values,
+                             stored_energy(problem, topology, k_p, m_p, k_s, states[:, at]))
 
 
 def _quantise(angle, cpt):
@@ -362,9 +250,30 @@ def _quantise(angle, cpt):
     return ca.floor(angle / step + 0.5) * step
 
 
-def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _Run:
+def _held_current_interval(problem, topology, springs, width, harmonics, n_par, ramp_s, dt):
+    """The plant over one sampling interval with the current held, local time τ ∈ [0, dt]: one Radau
+    IIA collocation step, parameters (I, t_k, trajectory), with the quadratures of _QUADRATURES."""
+    k_p, m_p, k_s = springs
+    x = ca.SX.sym("x", 4 if TOPOLOGY[topology].series_spring else 2)
+    held = ca.SX.sym("I")
+    t_k = ca.SX.sym("t_k")
+    tau = ca.SX.sym("tau")
+    traj = ca.SX.sym("trajectory", n_par)
+    out = plant(problem, topology, x, held, k_p, m_p, k_s, width)
+    voltage = problem.R_ohm * held + problem.k_t_Nm_A * problem.gear_ratio * out.gearbox_speed  # L dI/dt = 0 between samples
+    theta_ref = reference(traj, harmonics, t_k + tau, 0, ramp_s)[0]
+    quad = _quadrature_rates(problem, out, held, voltage, 0, x[0], theta_ref)
+    return ca.integrator("hold", "collocation",
+                         {"x": x, "p": ca.vertcat(held, t_k, traj), "t": tau, "ode": out.state_rate,
+                          "quad": quad}, 0.0, dt,
+                         {"number_of_finite_elements": 1, "interpolation_order": 2,
+                          "collocation_scheme": "radau", "rootfinder": "fast_newton",
+                          "simplify": True})
+
+
+def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _ClosedLoopRecord:
     topology = design.topology
-    k_p, m_p, k_s = _design_values(design)
+    springs = k_p, m_p, k_s = plant_springs(design)
     series = TOPOLOGY[topology].series_spring
     nx = 4 if series else 2
     na = nx // 2        # measured angles: θ (PEA: from θ_m); SEA: θ and q = θ_m / n
@@ -372,26 +281,12 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     n = problem.gear_ratio
     dt = 1.0 / sensors.sampling_hz
     n_par = task.parameters().size
-
-    # The plant over one sampling interval with the current held; local time τ ∈ [0, dt].
-    x = ca.SX.sym("x", nx)
-    held = ca.SX.sym("I")
-    t_k = ca.SX.sym("t_k")
-    tau = ca.SX.sym("tau")
-    traj = ca.SX.sym("trajectory", n_par)
-    out = plant(problem, topology, x, held, k_p, m_p, k_s, width)
-    voltage = problem.R_ohm * held + problem.k_t_Nm_A * n * out.gearbox_speed  # L dI/dt = 0 between samples
-    theta_ref = reference(traj, task.harmonics, t_k + tau, 0, ramp_s)[0]
-    quad = _quadrature_rates(problem, out, held, voltage, 0, x[0], theta_ref)
-    interval = ca.integrator("hold", "collocation",
-                             {"x": x, "p": ca.vertcat(held, t_k, traj), "t": tau, "ode": out.state_rate,
-                              "quad": quad}, 0.0, dt,
-                             {"number_of_finite_elements": 1, "interpolation_order": 2,
-                              "collocation_scheme": "radau", "rootfinder": "fast_newton",
-                              "simplify": True})
+    interval = _held_current_interval(problem, topology, springs, width, task.harmonics, n_par, ramp_s, dt)
 
     # The controller at the sample instant t_k: sensors, differentiation, eq. (16) or (17).
     memory = ca.SX.sym("memory", nx + 2 * na)   # plant state, previous measured angles, filtered speeds
+    t_k = ca.SX.sym("t_k")
+    traj = ca.SX.sym("trajectory", n_par)
     xs, previous, speeds = memory[:nx], memory[nx:nx + na], memory[nx + na:]
     if series:
         angles = ca.vertcat(_quantise(xs[0], sensors.encoder_cpt),
@@ -410,6 +305,7 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     controller = ca.Function("controller", [memory, t_k, traj],
                              [law.current, ca.vertcat(angles, speeds_next), rows_k])
 
+    # One sampling interval: the controller at t_k, then the plant with its current held.
     mem = ca.MX.sym("memory", nx + 2 * na)
     tk = ca.MX.sym("t_k")
     par = ca.MX.sym("trajectory", n_par)
@@ -418,23 +314,30 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     step = ca.Function("step", [mem, tk, par],
                        [ca.vertcat(step_out["xf"], sensed), ca.vertcat(rows_mx, step_out["qf"])])
 
-    period = task.period_s
-    n_steps = math.ceil(n_periods * period / dt) + 1
-    times = np.arange(n_steps) * dt
+    n_steps = math.ceil(n_periods * task.period_s / dt) + 1
     x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
     angles0 = [x0[0], x0[2]] if series else [x0[0]]
+    start = np.array(x0 + angles0 + [0.0] * na)
+    memories, outputs = _chain_steps(step, start, n_steps, dt, task.parameters(), sensors.sampling_hz)
+    return _sampled_record(problem, topology, springs, memories, outputs, np.arange(n_steps) * dt, dt,
+                           n_periods, task.period_s)
+
+
+def _chain_steps(step, start: np.ndarray, n_steps: int, dt: float, parameters: np.ndarray, sampling_hz: float):
+    """``step`` chained ``n_steps`` times from the memory ``start``, CHUNK_STEPS intervals per mapaccum
+    call: (memories at the n_steps + 1 sample instants, outputs over each interval: SERIES_ROWS at its
+    start, then its quadrature increments)."""
     chunk = min(n_steps, CHUNK_STEPS)
     run = step.mapaccum("run", chunk)
-    start = np.array(x0 + angles0 + [0.0] * na)
     memory_parts, output_parts = [start[:, None]], []
-    par_block = np.tile(task.parameters()[:, None], (1, chunk))
+    par_block = np.tile(parameters[:, None], (1, chunk))
     for first in range(0, n_steps, chunk):
         block_times = first * dt + np.arange(chunk) * dt
         try:  # on a failure CasADi prints the inputs of every call on the stack; the message below says it
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
                 mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
         except RuntimeError:  # the implicit step over dt did not converge: one line, not CasADi's trace
-            raise SpringOptError(f"the sampled closed loop failed at {sensors.sampling_hz:g} Hz: one step of "
+            raise SpringOptError(f"the sampled closed loop failed at {sampling_hz:g} Hz: one step of "
                                  f"{1e3 * dt:.3g} ms does not converge on this stiff plant; use a higher "
                                  f"--sampling-hz (the paper's 2000 Hz, more for stiff springs at high "
                                  f"frequency)") from None
@@ -442,15 +345,20 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
         output_parts.append(np.asarray(out_block))
     memories = np.hstack(memory_parts)[:, :n_steps + 1]
     outputs = np.hstack(output_parts)[:, :n_steps]
-    rows = outputs[:len(SERIES_ROWS)]
-    increments = outputs[len(SERIES_ROWS):]
     if not np.all(np.isfinite(outputs)):
         raise SpringOptError("the sampled closed loop diverged (try a lower --gains-bandwidth)")
+    return memories, outputs
 
+
+def _sampled_record(problem, topology, springs, memories, outputs, times, dt, n_periods, period_s) -> _ClosedLoopRecord:
+    """The record of a sampled run from its chained steps (``times``: the sample instants)."""
+    n_steps = times.size
+    rows = outputs[:len(SERIES_ROWS)]
+    increments = outputs[len(SERIES_ROWS):]
     # Cumulative quadratures at the sample instants, then at the period boundaries (linear between).
     cumulative = np.hstack([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)])
     edges = np.append(times, n_steps * dt)
-    bounds = np.arange(n_periods + 1) * period
+    bounds = np.arange(n_periods + 1) * period_s
     at_bounds = np.vstack([np.interp(bounds, edges, c) for c in cumulative])
     # The held current jumps at every sample: each jump puts L Δ(I²)/2 into the inductance. Their sum
     # over a period telescopes to L (I_end² − I_start²)/2 (docs/simulate.md).
@@ -459,41 +367,9 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     inductance = problem.L_H * 0.5 * (held_at**2 - held_at[0] ** 2)
     at_bounds[_QUADRATURES.index("energy_elec_J")] += inductance
     at_bounds[_QUADRATURES.index("inductance_J")] += inductance
+    nx = 4 if TOPOLOGY[topology].series_spring else 2
     states_at = np.vstack([np.interp(bounds, edges, memories[i]) for i in range(nx)])
-    return _Run(at_bounds, times, rows, _stored_energy(problem, topology, k_p, m_p, k_s, states_at))
-
-
-# --- open loop -------------------------------------------------------------------------------------
-
-def open_loop(design: Design, problem, period_s: float, time_s, current_A, initial_state, duration_s: float,
-              n_out: int = 257, speed_width_rad_s: float = DEFAULT_SPEED_WIDTH_RAD_S) -> dict:
-    """The plant driven by a prescribed periodic current, no controller.
-
-    ``current_A`` samples one period at ``time_s`` (in [0, period_s)); it is extended periodically and
-    interpolated linearly. Integrates from ``initial_state`` at t = time_s[0] for ``duration_s`` and
-    returns ``time_s`` and the plant ``states`` (rows θ, θ̇ [, q, q̇]) at ``n_out`` uniform times.
-    Feeding it model.time_series' current checks forward against inverse dynamics without a controller.
-    """
-    problem = load_problem(problem)
-    k_p, m_p, k_s = _design_values(design)
-    nx = 4 if TOPOLOGY[design.topology].series_spring else 2
-    samples_t = np.asarray(time_s, dtype=float)
-    samples_i = np.asarray(current_A, dtype=float)
-    if len(initial_state) != nx:
-        raise SpringOptError(f"a {design.topology} plant has {nx} states, got {len(initial_state)}")
-    grid = np.concatenate([samples_t[-1:] - period_s, samples_t, samples_t[:1] + period_s])
-    values = np.concatenate([samples_i[-1:], samples_i, samples_i[:1]])
-    table = ca.interpolant("current", "linear", [grid], values)
-    x = ca.SX.sym("x", nx)
-    t = ca.SX.sym("t")
-    current = table(ca.fmod(t, period_s))
-    out = plant(problem, design.topology, x, current, k_p, m_p, k_s, speed_width_rad_s)
-    t0 = float(samples_t[0])
-    times = t0 + np.linspace(0.0, duration_s, n_out)
-    integrator = ca.integrator("open_loop", "cvodes", {"x": x, "t": t, "ode": out.state_rate}, t0, times[1:],
-                               {"abstol": ABS_TOL, "reltol": REL_TOL, "max_num_steps": 200000})
-    states = np.asarray(integrator(x0=list(initial_state))["xf"])
-    return {"time_s": times, "states": np.hstack([np.asarray(initial_state, dtype=float)[:, None], states])}
+    return _ClosedLoopRecord(at_bounds, times, rows, stored_energy(problem, topology, *springs, states_at))
 
 
 # --- the result ------------------------------------------------------------------------------------
@@ -607,8 +483,8 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     sensors = Sensors() if sensors is None else sensors
     if bandwidth_rad_s is None:
         bandwidth_rad_s = DEFAULT_BANDWIDTH_PER_FREQ * task.freq_rad_s
-    bandwidth = _positive("gains bandwidth", bandwidth_rad_s, "rad/s")
-    width = _positive("speed width", speed_width_rad_s, "rad/s")
+    bandwidth = positive_number("gains bandwidth", bandwidth_rad_s, "rad/s")
+    width = positive_number("speed width", speed_width_rad_s, "rad/s")
     for name, value, low in (("periods", periods, 1), ("start-up periods", startup_periods, RAMP_PERIODS)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise SpringOptError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -659,111 +535,3 @@ def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, co
         per = [np.max(np.abs(row[index == k])) for k in range(count) if np.any(index == k)]
         peaks[name] = float(np.mean(per))
     return peaks
-
-
-# --- energy and tracking against the controller's bandwidth ------------------------------------------
-
-#: Default bandwidths of bandwidth_sweep, as multiples ω_c / ω of the task frequency.
-SWEEP_RATIOS = (2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
-
-
-@dataclass(frozen=True)
-class BandwidthSweep:
-    """Closed-loop energy and tracking of one design and task at several controller bandwidths, beside
-    the inverse model's energy in both readings of the link reversals (docs/simulate.md).
-
-    Per bandwidth (arrays in the order of ``ratios``): the closed loop's ``energy_elec_J``, tracking
-    error RMS and peak, ``amplitude_rad`` (half the peak-to-peak of the link angle the loop actually
-    moved), ``moved_inverse_J`` (the quasi_static inverse energy of the task scaled to the range the
-    loop moved: for a sinusoid, the sinusoid with the loop's mean and amplitude), and peaks of motor
-    speed and voltage.
-    """
-
-    design: Design
-    task: Trajectory
-    problem: Problem
-    ratios: np.ndarray
-    bandwidth_rad_s: np.ndarray
-    energy_elec_J: np.ndarray
-    tracking_rms_rad: np.ndarray
-    tracking_peak_rad: np.ndarray
-    amplitude_rad: np.ndarray
-    moved_inverse_J: np.ndarray
-    motor_speed_peak_rad_s: np.ndarray
-    voltage_peak_V: np.ndarray
-    inverse_J: dict            # {reading: inverse-dynamics energy_elec_J of the task}
-
-    def relative_to(self, reading: str) -> np.ndarray:
-        """(closed loop − inverse) / inverse energy at each bandwidth, inverse in ``reading``."""
-        inv = self.inverse_J[reading]
-        return (self.energy_elec_J - inv) / abs(inv)
-
-    def rows(self) -> list[dict]:
-        """One dict per bandwidth (the table of docs/simulate.md), angles in degrees."""
-        out = []
-        for i, ratio in enumerate(self.ratios):
-            row = {"ratio": float(ratio), "bandwidth_rad_s": float(self.bandwidth_rad_s[i]),
-                   "tracking_rms_deg": math.degrees(self.tracking_rms_rad[i]),
-                   "tracking_peak_deg": math.degrees(self.tracking_peak_rad[i]),
-                   "amplitude_deg": math.degrees(self.amplitude_rad[i]),
-                   "energy_elec_J": float(self.energy_elec_J[i])}
-            for reading in self.inverse_J:
-                row[f"relative_to_{reading}"] = float(self.relative_to(reading)[i])
-            moved = float(self.moved_inverse_J[i])
-            row["moved_inverse_J"] = moved if math.isfinite(moved) else None
-            row["motor_speed_peak_rad_s"] = float(self.motor_speed_peak_rad_s[i])
-            row["voltage_peak_V"] = float(self.voltage_peak_V[i])
-            out.append(row)
-        return out
-
-    def to_dict(self) -> dict:
-        return {"topology": self.design.topology, "design": self.design.to_dict(), "task": self.task.to_dict(),
-                "problem": self.problem.name, "model": self.problem.model_dict(),
-                "inverse_dynamics": {reading: {"energy_elec_J": value} for reading, value in self.inverse_J.items()},
-                "bandwidths": self.rows()}
-
-
-def scaled_to_range(task: Trajectory, low_rad: float, high_rad: float, n_samples: int = 4096) -> Trajectory:
-    """``task`` scaled about its mid-range so that it spans [low_rad, high_rad]: θ' = mid' + s (θ − mid),
-    s the ratio of the ranges. For a sinusoid, the sinusoid of mean (low + high)/2 and amplitude
-    (high − low)/2."""
-    angle = sample_numeric(task, n_samples)[0]
-    task_low, task_high = float(np.min(angle)), float(np.max(angle))
-    if task.harmonics == 1 and task.cos_rad[0] == 0.0:   # the paper's sinusoid: its turning points exactly
-        task_low, task_high = task.mean_rad - abs(task.sin_rad[0]), task.mean_rad + abs(task.sin_rad[0])
-    span = task_high - task_low
-    scale = (high_rad - low_rad) / span if span > 0 else 0.0
-    mean = 0.5 * (low_rad + high_rad) + scale * (task.mean_rad - 0.5 * (task_low + task_high))
-    return Trajectory(task.freq_rad_s, mean, tuple(scale * c for c in task.cos_rad),
-                      tuple(scale * c for c in task.sin_rad))
-
-
-def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP_RATIOS,
-                    **options) -> BandwidthSweep:
-    """simulate() at ω_c = ratio × the task frequency for each of ``ratios``; ``options`` are passed on
-    (periods, startup_periods, sensors, feedforward, speed_width_rad_s)."""
-    problem = load_problem(problem)
-    if "bandwidth_rad_s" in options:
-        raise SpringOptError("bandwidth_sweep sets the bandwidth itself: give ratios, not bandwidth_rad_s")
-    ratios = np.array([_positive("bandwidth ratio", r, "× the task frequency") for r in ratios], dtype=float)
-    if ratios.size == 0:
-        raise SpringOptError("bandwidth_sweep needs at least one bandwidth ratio")
-    runs = [simulate(design, task, problem, bandwidth_rad_s=r * task.freq_rad_s, **options) for r in ratios]
-    amplitude, moved = [], []
-    for s in runs:
-        theta = s.series["theta_rad"]
-        low, high = float(np.min(theta)), float(np.max(theta))
-        amplitude.append(0.5 * (high - low))
-        moved.append(evaluate(design, scaled_to_range(task, low, high), problem.replace(sea_reversal="quasi_static"))
-                     .metrics["energy_elec_J"])
-    readings = runs[0].inverse_readings
-    return BandwidthSweep(
-        design=design, task=task, problem=problem, ratios=ratios,
-        bandwidth_rad_s=np.array([s.bandwidth_rad_s for s in runs]),
-        energy_elec_J=np.array([s.metrics["energy_elec_J"] for s in runs]),
-        tracking_rms_rad=np.array([s.tracking_rms_rad for s in runs]),
-        tracking_peak_rad=np.array([s.tracking_peak_rad for s in runs]),
-        amplitude_rad=np.array(amplitude), moved_inverse_J=np.array(moved),
-        motor_speed_peak_rad_s=np.array([s.metrics["motor_speed_peak_rad_s"] for s in runs]),
-        voltage_peak_V=np.array([s.metrics["voltage_peak_V"] for s in runs]),
-        inverse_J={reading: e.metrics["energy_elec_J"] for reading, e in readings.items()})
