@@ -707,7 +707,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         raise SpringOptError(f"--offset × --freq × --amplitude make {cells} cells, more than {inputs.MAP_CELLS}: "
                              f"add --yes to run them (an estimate of the time follows the first cells)")
     if scheduler is not None:
-        from .sweep import scheduler_address
+        from .executors import scheduler_address
         scheduler_address(scheduler)
     topologies = _parse_topologies(topology_text)
     limits = _limits(problem, **limit_values)
@@ -1096,8 +1096,9 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
                    scheduler, problem, as_json):
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
+    from .executors import default_workers
     from .selection import select
-    from .sweep import Progress, default_workers
+    from .sweep import Progress
 
     task = _need_task(task)
     for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
@@ -1113,7 +1114,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     if csv_file is not None:
         _check_csv_path(csv_file)
     if scheduler is not None:
-        from .sweep import scheduler_address
+        from .executors import scheduler_address
         scheduler_address(scheduler)
     bar = Progress(0, sys.stderr.isatty(), unit="steps")  # pairs screened × topologies, then designs
 

@@ -463,7 +463,7 @@ def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "r
     pairs = [catalogue.pair(i) for i in _filtered_pairs(catalogue, max_mass_kg, max_price, family)]
     counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
               "catalogue_skipped": catalogue.skipped}
-    from .sweep import _stop as stop_executor
+    from .executors import stop_executor
 
     executor, slots, client = _executor(workers, scheduler)
     try:
@@ -495,13 +495,13 @@ def _pair_mass(pair) -> float:
 
 def _executor(workers: int, scheduler):
     """(executor, slots, Dask client or None) as the maps use them."""
-    from .sweep import _dask_executor, _local_executor
+    from .executors import dask_executor, local_executor
 
     if scheduler is not None:
-        return _dask_executor(scheduler, workers if workers > 1 else None)
+        return dask_executor(scheduler, workers if workers > 1 else None)
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise SpringOptError(f"workers must be a whole number >= 1, got {workers!r}")
-    return _local_executor(workers), workers, None
+    return local_executor(workers), workers, None
 
 
 def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs, top, prune, max_winding_temp_C,
