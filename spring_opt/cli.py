@@ -679,9 +679,10 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     """
     import signal
 
+    from .map_store import MAP_CSV, read_map
     from .outputs import check_folder
     from .ranges import parse_range
-    from .sweep import MAP_CSV, read_map, request_stop, topology_map
+    from .sweep import request_stop, topology_map
 
     shape = None
     if trajectory_file is not None:

@@ -119,7 +119,7 @@ def plot_design_landscape(study, path: str):
     return fig
 
 
-# --- topology-selection maps (sweep.TopologyMap) ------------------------------------------------------
+# --- topology-selection maps (map_store.TopologyMap) --------------------------------------------------
 
 #: Colour of each topology in the maps.
 #: "none": no topology solved, or none meets the limits: white under the cross-hatching.

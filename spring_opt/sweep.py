@@ -25,32 +25,26 @@ missing cells only.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
-import os
 import sys
 import threading
 import time
 import warnings
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass, field, fields
-from importlib.metadata import PackageNotFoundError, version
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import SolverWarning, SpringOptError
 from .executors import check_reachable, dask_executor, default_workers, local_executor, stop_executor
+from .map_store import MapStore, TopologyMap, design_columns, map_settings
 from .objectives import OBJECTIVES, Limits, check_objective
 from .problem import Problem, load_problem
-from .topology import TOPOLOGY, check_topology
+from .topology import check_topology
 from .trajectory import Trajectory
 
-MAP_CSV = "map.csv"
-MAP_JSON = "map.json"
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
 CHAIN_CELLS = 16
 DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
@@ -62,149 +56,7 @@ PRECOMPILE_CELLS = 200
 ESTIMATE_AFTER_CELLS = 8
 #: map.json is rewritten at most this often while a map runs [s].
 JSON_EVERY_S = 10.0
-_AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
 _stop_requested = threading.Event()  # set by request_stop, cleared when a map starts
-
-
-# --- columns -------------------------------------------------------------------------------------------
-
-def design_columns(topology: str) -> tuple[str, ...]:
-    """Design value columns of one topology, without its prefix: k_p, theta_nl_deg, k_s as it has them."""
-    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY[topology].design_keys)
-
-
-def map_columns(topologies, objective: str) -> list[str]:
-    """map.csv's header: the task, then per topology its objective metric, design values and status,
-    then best and margin (second best ÷ best)."""
-    metric = OBJECTIVES[objective]
-    columns = list(_AXES)
-    for t in topologies:
-        columns += [f"{t}_{metric}"] + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
-    return columns + ["best", "margin"]
-
-
-# --- the result ------------------------------------------------------------------------------------------
-
-@dataclass
-class TopologyMap:
-    """Optimal designs over a grid of tasks; arrays shaped (n_offset, n_amplitude, n_freq), NaN (and
-    '' in the string arrays) where a cell is not done."""
-
-    offsets_deg: np.ndarray
-    amplitudes_deg: np.ndarray
-    freqs_rad_s: np.ndarray
-    topologies: tuple[str, ...]
-    objective: str
-    problem: Problem
-    values: dict = field(repr=False)     # topology -> objective metric
-    designs: dict = field(repr=False)    # topology -> {"k_p" | "theta_nl_deg" | "k_s": array}
-    status: dict = field(repr=False)     # topology -> str array ("optimal", IPOPT's status, "error: …",
-    #                                      with " (infeasible: …)" where the design breaks a limit)
-    best: np.ndarray = field(repr=False)    # str array: the winning feasible topology, "none" if none is
-    margin: np.ndarray = field(repr=False)  # second best ÷ best (NaN with one topology)
-    wall_s: float = 0.0
-    limits: Limits = Limits()
-    task_shape: Trajectory | None = None  # the periodic shape each cell scales (None: the sinusoid, eq. 15)
-
-    @classmethod
-    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem, limits=Limits(),
-              task_shape=None):
-        shape = (len(offsets_deg), len(amplitudes_deg), len(freqs_rad_s))
-
-        def nan():
-            return np.full(shape, np.nan)
-
-        return cls(np.asarray(offsets_deg, float), np.asarray(amplitudes_deg, float),
-                   np.asarray(freqs_rad_s, float), tuple(topologies), objective, problem,
-                   values={t: nan() for t in topologies},
-                   designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
-                   status={t: np.full(shape, "", dtype=object) for t in topologies},
-                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape)
-
-    @property
-    def metric(self) -> str:
-        return OBJECTIVES[self.objective]
-
-    @property
-    def shape(self) -> tuple[int, int, int]:
-        return self.margin.shape
-
-    @property
-    def done(self) -> np.ndarray:
-        """Boolean array: the cells computed."""
-        return self.best != ""
-
-    def feasible(self, topology: str) -> np.ndarray:
-        """Boolean array: the cells where ``topology``'s design meets the limits (False where not done)."""
-        return np.vectorize(_feasible_status, otypes=[bool])(self.status[topology])
-
-    @property
-    def cells_done(self) -> int:
-        return int(self.done.sum())
-
-    @property
-    def complete(self) -> bool:
-        return bool(self.done.all())
-
-    def cell_values(self, index) -> list:
-        """One map.csv row (floats, strings, None for empty) of the cell at ``index``."""
-        row = [self.offsets_deg[index[0]], self.amplitudes_deg[index[1]], self.freqs_rad_s[index[2]]]
-        for t in self.topologies:
-            row.append(self.values[t][index])
-            row += [self.designs[t][c][index] for c in design_columns(t)]
-            row.append(self.status[t][index])
-        return row + [self.best[index], self.margin[index]]
-
-    def set_cell(self, index, per_topology: dict) -> None:
-        """Store one cell's results (``per_topology``: topology -> {value, design values, status})
-        and derive best and margin from them."""
-        for t in self.topologies:
-            r = per_topology[t]
-            self.values[t][index] = _float(r["value"])
-            for c in design_columns(t):
-                self.designs[t][c][index] = _float(r[c])
-            self.status[t][index] = r["status"]
-        ranked = sorted((self.values[t][index], i, t) for i, t in enumerate(self.topologies)
-                        if math.isfinite(self.values[t][index]) and _feasible_status(self.status[t][index]))
-        self.best[index] = ranked[0][2] if ranked else "none"
-        self.margin[index] = (ranked[1][0] / ranked[0][0] if len(ranked) > 1 and ranked[0][0] > 0
-                              else np.nan)
-
-    def reference_stiffnesses(self) -> dict:
-        """k_p and k_s for the natural-frequency lines: the median optimal PEA k_p and SEA k_s over the
-        map (2 significant digits), else the paper's Fig. 2 values (k_p 6 N·m/rad, k_s 4 N·m/rad)."""
-        out = {"k_p": 6.0, "k_s": 4.0}
-        for key, topo in (("k_p", "pea"), ("k_s", "sea")):
-            if topo in self.topologies:
-                v = self.designs[topo][key]
-                v = v[np.isfinite(v) & (v > 1e-6)]
-                if v.size:
-                    out[key] = float(f"{np.median(v):.2g}")
-        return out
-
-    def natural_lines(self, k_p: float, k_s: float, points: int = 200) -> dict:
-        """ω_rs,PEA and ω_rl,PEA (eqs. 5, 6) at ``k_p`` and ω_a,SEA (eq. 12) at ``k_s`` against the
-        offset [deg] over the map's range: label -> (offsets_deg, ω [rad/s], NaN where none)."""
-        from . import natural
-
-        offsets = np.linspace(self.offsets_deg[0], self.offsets_deg[-1], points)
-        lines = {}
-        for label, fn, k in (
-                (f"ω_rs,PEA (k_p = {k_p:g})", natural.pea_system_resonance, k_p),
-                (f"ω_rl,PEA (k_p = {k_p:g})", natural.pea_link_resonance, k_p),
-                (f"ω_a,SEA (k_s = {k_s:g})", natural.sea_antiresonance, k_s)):
-            w = [fn(self.problem, k, math.radians(o)) for o in offsets]
-            lines[label] = (offsets, np.array([np.nan if x is None else x for x in w]))
-        return lines
-
-
-def _float(value) -> float:
-    return np.nan if value is None else float(value)
-
-
-def _feasible_status(status: str) -> bool:
-    """A done cell whose design solved without error and meets the limits (see ``_cell_entry``)."""
-    return bool(status) and not status.startswith("error") and "(infeasible:" not in status
 
 
 # --- one cell (runs in a worker) -------------------------------------------------------------------------
@@ -254,7 +106,7 @@ def solve_cell(job: CellJob) -> dict:
             try:
                 d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, job.limits,
                                       rigid_value, starts, predictors)
-            except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long sweep
+            except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long map
                 out[t] = {"value": None, **{c: None for c in design_columns(t)},
                           "status": " ".join(f"error: {type(exc).__name__}: {exc}".split())}
                 continue
@@ -373,184 +225,7 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
 
 
-# --- files -----------------------------------------------------------------------------------------------
-
-def _csv_cell(value) -> str:
-    """A value as map.csv writes it: empty for None or NaN, repr for a float (reads back the same)."""
-    if value is None:
-        return ""
-    if isinstance(value, str):
-        return value
-    value = float(value)
-    return "" if math.isnan(value) else repr(value)  # repr: reads back to the same float
-
-
-def _package_version() -> str:
-    try:
-        return version("spring_opt")
-    except PackageNotFoundError:
-        return "unknown"
-
-
-def _settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
-    """What a resumed run must share with the first (map.json)."""
-    return {
-        "problem": {"name": tmap.problem.name, "parameters": asdict(tmap.problem)},
-        "model": tmap.problem.model_dict(),
-        "objective": tmap.objective,
-        "metric": tmap.metric,
-        "topologies": list(tmap.topologies),
-        "bounds": {"k_p": list(bounds.k_p), "theta_nl_deg": [math.degrees(b) for b in bounds.theta_nl_rad],
-                   "k_s": list(bounds.k_s)},
-        "ranges": {axis: {"spec": specs.get(axis), "values": [float(v) for v in values]}
-                   for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s))},
-        "chain_cells": chain_cells,
-        "limits": tmap.limits.to_dict(),
-        "task_shape": None if tmap.task_shape is None else tmap.task_shape.to_dict(),
-        "columns": map_columns(tmap.topologies, tmap.objective),
-    }
-
-
-def _check_same(previous: dict, settings: dict, path: Path) -> None:
-    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits", "task_shape"):
-        if previous.get(key, {} if key == "limits" else None) != settings[key]:
-            raise SpringOptError(f"--resume: {path} was made with another {key.replace('_', ' ')}; "
-                                 f"use the same options or another output folder")
-    for axis in _AXES:
-        old = previous.get("ranges", {}).get(axis, {}).get("values")
-        new = settings["ranges"][axis]["values"]
-        if old is None or len(old) != len(new) or not np.allclose(old, new, rtol=1e-12, atol=1e-12):
-            raise SpringOptError(f"--resume: {path} was made with another {axis} range; "
-                                 f"use the same ranges or another output folder")
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
-    """The rows of map.csv (header checked); a last row cut by a kill is dropped from the file."""
-    raw = path.read_bytes()
-    if raw and not raw.endswith(b"\n"):
-        cut = raw.rfind(b"\n") + 1
-        with open(path, "r+b") as f:
-            f.truncate(cut)
-        raw = raw[:cut]
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise SpringOptError(f"{path}, line {line}: not UTF-8 text (byte {exc.start}); remove that row, "
-                             f"or start the map in another folder") from None
-    reader = csv.reader(io.StringIO(text))
-    header = next(reader, None)
-    if header is None:
-        return []
-    if header != columns:
-        raise SpringOptError(f"--resume: {path} has other columns than this map "
-                             f"(another objective or topologies?)")
-    rows = []
-    for line, row in enumerate(reader, 2):
-        if len(row) != len(columns):
-            raise SpringOptError(f"{path}, line {line}: {len(row)} fields, expected {len(columns)}")
-        rows.append(row)
-    return rows
-
-
-def _rewrite_csv(path: Path, columns: list[str], rows: list[list[str]]) -> None:
-    """map.csv with exactly these rows (replaced at once: a kill leaves the old file or the new)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(columns)
-        writer.writerows(rows)
-    os.replace(tmp, path)
-
-
-def _remove_created(paths) -> None:
-    """Remove the files and (empty) folders of ``paths`` that exist, files first."""
-    for p in paths:
-        try:
-            if p.is_dir():
-                p.rmdir()
-            else:
-                p.unlink()
-        except OSError:
-            pass  # not there, or not empty: nothing of ours to remove
-
-
-def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str) -> int:
-    try:
-        x = float(text)
-    except ValueError:
-        raise SpringOptError(f"{path}, line {line}: {axis} '{text}' is not a number") from None
-    hits = np.flatnonzero(np.isclose(values, x, rtol=1e-9, atol=1e-12))
-    if hits.size != 1:
-        raise SpringOptError(f"{path}, line {line}: {axis} {x:g} is not on this map's grid")
-    return int(hits[0])
-
-
-def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[list[str]]:
-    """Fill ``tmap`` from map.csv rows; the rows used (the first of duplicated cells wins)."""
-    columns = map_columns(tmap.topologies, tmap.objective)
-    position = {c: i for i, c in enumerate(columns)}
-    axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
-    kept = []
-    for line, row in enumerate(rows, 2):
-        index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES)))
-        if tmap.done[index]:
-            continue
-        kept.append(row)
-        per_topology = {}
-        try:
-            for t in tmap.topologies:
-                entry = {"value": _parse(row[position[f"{t}_{tmap.metric}"]]),
-                         "status": row[position[f"{t}_status"]]}
-                for c in design_columns(t):
-                    entry[c] = _parse(row[position[f"{t}_{c}"]])
-                per_topology[t] = entry
-        except ValueError as exc:
-            raise SpringOptError(f"{path}, line {line}: {exc}") from None
-        tmap.set_cell(index, per_topology)
-    return kept
-
-
-def _parse(text: str) -> float | None:
-    return None if text == "" else float(text)
-
-
-def read_map(out_dir) -> TopologyMap:
-    """The map in ``out_dir`` (map.json and map.csv), complete or not."""
-    out = Path(out_dir)
-    try:
-        meta = json.loads((out / MAP_JSON).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SpringOptError(f"{out / MAP_JSON}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise SpringOptError(f"{out / MAP_JSON}: not a text file (UTF-8)") from None
-    except json.JSONDecodeError as exc:
-        raise SpringOptError(f"{out / MAP_JSON}: not valid JSON ({exc})") from None
-    parameters = meta["problem"]["parameters"]
-    # a map made before the reversal term existed has no sea_reversal: it was the paper's reading
-    problem = Problem(**{f.name: parameters.get(f.name, "paper" if f.name == "sea_reversal" else None)
-                         for f in fields(Problem)})
-    axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
-    shape = meta.get("task_shape")
-    if shape is not None:  # Trajectory.to_dict is a task file's sinusoid or coefficient form
-        from .trajectory_fit import trajectory_from_table
-
-        shape = trajectory_from_table(shape, f"{out / MAP_JSON}: task_shape", None).trajectory
-    tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem,
-                             Limits.from_dict(meta.get("limits", {})), shape)
-    tmap.wall_s = float(meta.get("wall_s", 0.0))
-    if (out / MAP_CSV).exists():
-        _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
-    return tmap
-
-
-# --- the sweep -------------------------------------------------------------------------------------------
+# --- the map ---------------------------------------------------------------------------------------------
 
 def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
     a = np.atleast_1d(np.asarray(values, dtype=float))
@@ -612,44 +287,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
                              task_shape)
-    settings = _settings(tmap, bounds, chain_cells, specs or {})
-    columns = settings["columns"]
-
-    out = csv_path = json_path = None
-    previous_wall, previous_cpu, sessions, new_file = 0.0, 0.0, 1, True
-    created = []  # what this session creates: removed again if it ends before any cell is done
-    if out_dir is not None:
-        out = Path(out_dir)
-        if out.exists() and not out.is_dir():
-            raise SpringOptError(f"{out} exists and is not a folder")
-        csv_path, json_path = out / MAP_CSV, out / MAP_JSON
-        created = [p for p in (csv_path, json_path, out) if not p.exists()]
-        if csv_path.exists() and not resume:
-            raise SpringOptError(f"{csv_path} exists: continue it with --resume, or choose another folder")
-        if resume and csv_path.exists():
-            if not json_path.exists():
-                raise SpringOptError(f"--resume: {json_path} is missing, cannot check {csv_path}")
-            try:
-                previous = json.loads(json_path.read_text(encoding="utf-8"))
-            except UnicodeDecodeError:
-                raise SpringOptError(f"{json_path}: not a text file (UTF-8)") from None
-            except json.JSONDecodeError as exc:
-                raise SpringOptError(f"{json_path}: not valid JSON ({exc})") from None
-            _check_same(previous, settings, json_path)
-            rows = _read_csv(csv_path, columns)
-            kept = _load_rows(tmap, rows, csv_path)
-            if len(kept) < len(rows):
-                _rewrite_csv(csv_path, columns, kept)
-                warnings.warn(f"--resume: {csv_path} had {len(rows) - len(kept)} duplicated rows; kept the "
-                              f"first of each cell and removed the others from the file", stacklevel=2)
-                rows = kept
-            previous_wall, sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
-            previous_cpu = float(previous.get("cell_cpu_s", 0.0))
-            new_file = not rows and csv_path.stat().st_size == 0
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise SpringOptError(f"{out}: cannot create the folder ({exc.strerror})") from None
+    store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
 
     # the work: per chain, the cells up to its last missing one; only the missing ones are written
     work = []
@@ -661,21 +299,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     pending = sum(m for chain in work for _, m in chain)
 
     _stop_requested.clear()
-    t_start = time.perf_counter()
-    cpu = [0.0]  # CPU seconds of the workers in the cells of this session (recomputed ones included)
-    meta = dict(settings, version=_package_version(), cells_total=int(np.prod(tmap.shape)),
-                cells_done=tmap.cells_done, complete=tmap.complete, state="running",
-                wall_s=previous_wall, cell_cpu_s=previous_cpu, sessions=sessions,
-                workers=workers, scheduler=scheduler if isinstance(scheduler, str) else None)
-
-    def save_json(state):
-        if json_path is not None:
-            meta.update(state=state, cells_done=tmap.cells_done, complete=tmap.complete,
-                        wall_s=round(previous_wall + time.perf_counter() - t_start, 3),
-                        cell_cpu_s=round(previous_cpu + cpu[0], 3))
-            _write_json(json_path, meta)
-
-    save_json("running")
+    store.start(tmap, workers, scheduler)
     estimate = ESTIMATE_AFTER_CELLS if progress is not False and pending > 2 * ESTIMATE_AFTER_CELLS else None
     if progress is None:
         progress = sys.stderr.isatty()
@@ -685,7 +309,6 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
 
     client = None
     executor = None
-    csv_file = None
     state = "failed"
     try:
         if work:
@@ -699,13 +322,8 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
             else:
                 slots = min(workers or default_workers(), len(work))
                 executor = local_executor(slots)
-            meta["workers"] = slots
-        if csv_path is not None:
-            csv_file = open(csv_path, "a", newline="", encoding="utf-8")
-            writer = csv.writer(csv_file, lineterminator="\n")
-            if new_file:
-                writer.writerow(columns)
-                csv_file.flush()
+            store.meta["workers"] = slots
+        store.open_rows()
         written, last_json = 0, time.perf_counter()
         queue = iter(work)
         active = {}  # future -> (chain, position in chain)
@@ -734,13 +352,11 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 except BrokenProcessPool:
                     raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                          "are kept: continue with --resume") from None
-                cpu[0] += result.get("cpu_s", 0.0)
+                store.cpu_s += result.get("cpu_s", 0.0)
                 cell, emit = chain[position]
                 if emit:
                     tmap.set_cell(cell, result["topologies"])
-                    if csv_file is not None:
-                        writer.writerow([_csv_cell(v) for v in tmap.cell_values(cell)])
-                        csv_file.flush()
+                    store.append(tmap, cell)
                     written += 1
                 if position + 1 < len(chain):
                     submit(chain, position + 1, result["warm"])
@@ -748,7 +364,7 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                     start_next_chain()
             bar.update(written)
             if time.perf_counter() - last_json > JSON_EVERY_S:
-                save_json("running")
+                store.save(tmap, "running")
                 last_json = time.perf_counter()
         state = "complete" if tmap.complete else "incomplete"
     except KeyboardInterrupt:
@@ -763,14 +379,9 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
                 stop_executor(executor)
         if client is not None:
             client.close()
-        if csv_file is not None:
-            csv_file.close()
-        tmap.wall_s = previous_wall + time.perf_counter() - t_start
-        save_json(state)
-        if state in ("failed", "interrupted") and tmap.cells_done == 0:
-            _remove_created(created)  # a failed start leaves nothing behind
-    if out is not None and plots and tmap.complete:
-        write_map_plots(tmap, out)
+        store.close(tmap, state)
+    if store.folder is not None and plots and tmap.complete:
+        write_map_plots(tmap, store.folder)
     return tmap
 
 

@@ -11,8 +11,8 @@ import pytest
 import spring_opt as so
 from spring_opt import plots
 from spring_opt.design import Bounds, design
+from spring_opt.map_store import TopologyMap
 from spring_opt.paper import figures
-from spring_opt.sweep import TopologyMap
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 

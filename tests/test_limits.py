@@ -169,7 +169,8 @@ class _no_warning:
 # --- limits in maps ----------------------------------------------------------------------------------
 
 def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
-    from spring_opt.sweep import read_map, topology_map
+    from spring_opt.map_store import read_map
+    from spring_opt.sweep import topology_map
 
     # 100 rad/s at the motor: the PEA and the rigid actuator follow the link (n·θ̇ = 177 rad/s peak at
     # 6 rad/s) and break it everywhere at ω = 6, but not at ω = 3 (88 rad/s); the SEA can stay below it

@@ -19,18 +19,9 @@ from cli_runner import run
 
 import spring_opt as so
 from spring_opt.design import design
+from spring_opt.map_store import MAP_CSV, MAP_JSON, TopologyMap, map_columns, read_map
 from spring_opt.ranges import parse_interval, parse_range
-from spring_opt.sweep import (
-    MAP_CSV,
-    MAP_JSON,
-    Progress,
-    TopologyMap,
-    chains,
-    map_columns,
-    read_map,
-    serpentine_order,
-    topology_map,
-)
+from spring_opt.sweep import Progress, chains, serpentine_order, topology_map
 from spring_opt.threshold import pea_sea_threshold
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
