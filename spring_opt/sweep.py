@@ -1,9 +1,10 @@
 """Topology-selection maps: the optimal design of each topology over a grid of tasks, in parallel,
 written row by row as cells finish, and resumable.
 
-The grid is offsets θ_o [deg] × amplitudes θ_a [deg] × frequencies ω [rad/s]; every array of a
-:class:`TopologyMap` is shaped ``(n_offset, n_amplitude, n_freq)``, the order of map.csv's first
-three columns.
+This module owns the map's computation: :func:`topology_map` (check the arguments, open or resume the
+files, run the chains of cells on an executor, finish), one cell (:class:`CellJob`, :func:`solve_cell`),
+the order of the cells and its chains, the progress line, and the map's figures. The result and its
+files (map.csv, map.json, resuming) are ``map_store.py``'s; where the cells run is ``executors.py``'s.
 
 Each cell is what ``design.design`` gives for that task (the same optimiser, ``optimise_topology``,
 with the same starts), plus one warm start per topology: the optimum of a neighbouring cell.
@@ -145,6 +146,13 @@ def _cell_entry(topology: str, d) -> dict:
             "status": status}
 
 
+def _cell_job(tmap: TopologyMap, bounds, index, warm) -> CellJob:
+    """The job of the cell at ``index`` of ``tmap``, warm-started from ``warm`` (None: the chain's first)."""
+    return CellJob(tmap.problem, tmap.objective, tmap.topologies, bounds, index,
+                   float(tmap.offsets_deg[index[0]]), float(tmap.amplitudes_deg[index[1]]),
+                   float(tmap.freqs_rad_s[index[2]]), warm, tmap.limits, tmap.task_shape)
+
+
 # --- order and chains ------------------------------------------------------------------------------------
 
 def serpentine_order(shape) -> list[tuple[int, int, int]]:
@@ -165,6 +173,18 @@ def chains(shape, chain_cells: int = CHAIN_CELLS) -> list[list[tuple[int, int, i
     """The serpentine order cut into chains of ``chain_cells`` cells (the last may be shorter)."""
     order = serpentine_order(shape)
     return [order[i:i + chain_cells] for i in range(0, len(order), chain_cells)]
+
+
+def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple, bool]]]:
+    """Per chain with a missing cell, its cells up to the last missing one, each with whether it is
+    missing: only the missing ones are written, the others are recomputed for their warm starts."""
+    work = []
+    for chain in chains(tmap.shape, chain_cells):
+        missing = [not tmap.done[c] for c in chain]
+        if any(missing):
+            last = max(i for i, m in enumerate(missing) if m)
+            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
+    return work
 
 
 # --- progress --------------------------------------------------------------------------------------------
@@ -242,6 +262,37 @@ def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
     return a
 
 
+def _checked_design_options(problem, objective: str, topologies, bounds) -> tuple:
+    """(problem, topologies without repeats, bounds) checked for a map; one-line errors."""
+    from .design import Bounds
+
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = tuple(dict.fromkeys(check_topology(t) for t in topologies))
+    if not topologies:
+        raise SpringOptError("no topology to map")
+    bounds = bounds or Bounds()
+    if bounds.gear_ratio is not None:
+        raise SpringOptError("maps keep the problem's gear ratio (map.csv has no column for it): "
+                             "give bounds without gear_ratio, or a problem with the ratio you want")
+    return problem, topologies, bounds
+
+
+def _check_run_options(chain_cells, workers, resume: bool, out_dir, scheduler, task_shape) -> None:
+    """One-line errors for the options of the run, before any file is touched (a scheduler address is
+    tried: nothing listening there is an error within seconds)."""
+    if not (isinstance(chain_cells, int) and chain_cells >= 1):
+        raise SpringOptError(f"chain_cells must be a positive whole number, got {chain_cells!r}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise SpringOptError(f"workers must be a positive whole number, got {workers!r}")
+    if resume and out_dir is None:
+        raise SpringOptError("resume needs an output folder")
+    if isinstance(scheduler, str):
+        check_reachable(scheduler)
+    if task_shape is not None and not isinstance(task_shape, Trajectory):
+        raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
+
+
 def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DEFAULT_TOPOLOGIES,
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
@@ -261,111 +312,49 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
-    from .design import Bounds
-
     offsets = _axis(offsets_deg, "offsets")
     freqs = _axis(freqs_rad_s, "frequencies", positive=True)
     amplitudes = _axis(amplitudes_deg, "amplitudes", nonnegative=True)
-    problem = load_problem(problem)
-    check_objective(objective)
-    topologies = tuple(dict.fromkeys(check_topology(t) for t in topologies))
-    if not topologies:
-        raise SpringOptError("no topology to map")
-    bounds = bounds or Bounds()
-    if bounds.gear_ratio is not None:
-        raise SpringOptError("maps keep the problem's gear ratio (map.csv has no column for it): "
-                             "give bounds without gear_ratio, or a problem with the ratio you want")
-    if not (isinstance(chain_cells, int) and chain_cells >= 1):
-        raise SpringOptError(f"chain_cells must be a positive whole number, got {chain_cells!r}")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise SpringOptError(f"workers must be a positive whole number, got {workers!r}")
-    if resume and out_dir is None:
-        raise SpringOptError("resume needs an output folder")
-    if isinstance(scheduler, str):
-        check_reachable(scheduler)  # before any file is touched
-    if task_shape is not None and not isinstance(task_shape, Trajectory):
-        raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
+    problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds)
+    _check_run_options(chain_cells, workers, resume, out_dir, scheduler, task_shape)
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
                              task_shape)
     store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
-
-    # the work: per chain, the cells up to its last missing one; only the missing ones are written
-    work = []
-    for chain in chains(tmap.shape, chain_cells):
-        missing = [not tmap.done[c] for c in chain]
-        if any(missing):
-            last = max(i for i, m in enumerate(missing) if m)
-            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
+    work = _missing_work(tmap, chain_cells)
     pending = sum(m for chain in work for _, m in chain)
-
     _stop_requested.clear()
     store.start(tmap, workers, scheduler)
+    bar = _progress_bar(progress, pending)
+    if on_start is not None:
+        on_start(pending)
+    _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    if store.folder is not None and plots and tmap.complete:
+        write_map_plots(tmap, store.folder)
+    return tmap
+
+
+def _progress_bar(progress, pending: int) -> Progress:
+    """The bar of ``pending`` cells (``progress`` None: when stderr is a terminal; False: neither bar
+    nor the one estimate line)."""
     estimate = ESTIMATE_AFTER_CELLS if progress is not False and pending > 2 * ESTIMATE_AFTER_CELLS else None
     if progress is None:
         progress = sys.stderr.isatty()
-    bar = Progress(pending, bool(progress) and pending > 0, estimate_after=estimate)
-    if on_start is not None:
-        on_start(pending)
+    return Progress(pending, bool(progress) and pending > 0, estimate_after=estimate)
 
-    client = None
-    executor = None
+
+def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStore, bar: Progress, workers,
+             scheduler) -> None:
+    """Run ``work`` on workers started for it, then, however the run ends, stop them and close the
+    files with the run's state: complete, incomplete, interrupted (re-raised) or failed (raised)."""
+    executor = client = None
     state = "failed"
     try:
         if work:
-            if pending >= PRECOMPILE_CELLS:  # before the workers start, so that every worker loads them
-                from .design import precompile
-
-                precompile(problem, topologies, objective, task_shape.harmonics if task_shape else 1,
-                           tmap.limits)
-            if scheduler is not None:
-                executor, slots, client = dask_executor(scheduler, workers)
-            else:
-                slots = min(workers or default_workers(), len(work))
-                executor = local_executor(slots)
+            executor, slots, client = _start_workers(tmap, pending, len(work), workers, scheduler)
             store.meta["workers"] = slots
         store.open_rows()
-        written, last_json = 0, time.perf_counter()
-        queue = iter(work)
-        active = {}  # future -> (chain, position in chain)
-
-        def submit(chain, position, warm):
-            cell = chain[position][0]
-            job = CellJob(problem, objective, topologies, bounds, cell, float(offsets[cell[0]]),
-                          float(amplitudes[cell[1]]), float(freqs[cell[2]]), warm, tmap.limits, task_shape)
-            active[executor.submit(solve_cell, job)] = (chain, position)
-
-        def start_next_chain():
-            chain = next(queue, None)
-            if chain is not None:
-                submit(chain, 0, None)
-
-        for _ in range(slots if work else 0):
-            start_next_chain()
-        while active:
-            finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
-            for future in finished:
-                if _stop_requested.is_set():  # before writing: this cell may hold a swallowed interrupt
-                    raise KeyboardInterrupt
-                chain, position = active.pop(future)
-                try:
-                    result = future.result()
-                except BrokenProcessPool:
-                    raise SpringOptError("a worker process died (out of memory?); the finished cells "
-                                         "are kept: continue with --resume") from None
-                store.cpu_s += result.get("cpu_s", 0.0)
-                cell, emit = chain[position]
-                if emit:
-                    tmap.set_cell(cell, result["topologies"])
-                    store.append(tmap, cell)
-                    written += 1
-                if position + 1 < len(chain):
-                    submit(chain, position + 1, result["warm"])
-                else:
-                    start_next_chain()
-            bar.update(written)
-            if time.perf_counter() - last_json > JSON_EVERY_S:
-                store.save(tmap, "running")
-                last_json = time.perf_counter()
+        if work:
+            _run_chains(tmap, bounds, work, executor, slots, store, bar)
         state = "complete" if tmap.complete else "incomplete"
     except KeyboardInterrupt:
         state = "interrupted"
@@ -380,9 +369,68 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
         if client is not None:
             client.close()
         store.close(tmap, state)
-    if store.folder is not None and plots and tmap.complete:
-        write_map_plots(tmap, store.folder)
-    return tmap
+
+
+def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, scheduler) -> tuple:
+    """(executor, slots, Dask client to close or None): on the scheduler, else at most one local
+    process per chain; a large map first compiles the exact objectives, so that every worker loads them."""
+    if pending >= PRECOMPILE_CELLS:
+        from .design import precompile
+
+        precompile(tmap.problem, tmap.topologies, tmap.objective,
+                   tmap.task_shape.harmonics if tmap.task_shape else 1, tmap.limits)
+    if scheduler is not None:
+        return dask_executor(scheduler, workers)
+    slots = min(workers or default_workers(), n_chains)
+    return local_executor(slots), slots, None
+
+
+def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, store: MapStore,
+                bar: Progress) -> None:
+    """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time and one cell in flight per
+    chain, each cell warm-started from its predecessor; every missing cell goes into ``tmap`` and
+    map.csv as it finishes. A stop request (``request_stop``) raises KeyboardInterrupt before the
+    next cell is written."""
+    queue = iter(work)
+    active = {}  # future -> (chain, position in chain)
+
+    def submit(chain, position, warm):
+        job = _cell_job(tmap, bounds, chain[position][0], warm)
+        active[executor.submit(solve_cell, job)] = (chain, position)
+
+    def start_next_chain():
+        chain = next(queue, None)
+        if chain is not None:
+            submit(chain, 0, None)
+
+    written, last_json = 0, time.perf_counter()
+    for _ in range(slots):
+        start_next_chain()
+    while active:
+        finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
+        for future in finished:
+            if _stop_requested.is_set():  # before writing: this cell may hold a swallowed interrupt
+                raise KeyboardInterrupt
+            chain, position = active.pop(future)
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                raise SpringOptError("a worker process died (out of memory?); the finished cells "
+                                     "are kept: continue with --resume") from None
+            store.cpu_s += result.get("cpu_s", 0.0)
+            cell, emit = chain[position]
+            if emit:
+                tmap.set_cell(cell, result["topologies"])
+                store.append(tmap, cell)
+                written += 1
+            if position + 1 < len(chain):
+                submit(chain, position + 1, result["warm"])
+            else:
+                start_next_chain()
+        bar.update(written)
+        if time.perf_counter() - last_json > JSON_EVERY_S:
+            store.save(tmap, "running")
+            last_json = time.perf_counter()
 
 
 def request_stop() -> None:
