@@ -336,8 +336,8 @@ def floors(args, results: dict) -> None:
 
     import spring_opt as so
     import spring_opt.design  # noqa: F401 - the module (spring_opt.design is the function)
+    from spring_opt.maps import topology_map
     from spring_opt.nlp import design_nlp
-    from spring_opt.sweep import topology_map
 
     module = sys.modules["spring_opt.design"]
     problem = so.load_problem()
@@ -371,7 +371,7 @@ def floors(args, results: dict) -> None:
     cells = topology_map([28.5, 30.0], parse_range("2:12:0.25"), workers=1, progress=False)
     profile.disable()
     stats = pstats.Stats(profile).stats
-    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("sweep.py"))
+    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("maps.py"))
     where = {"solve": "nlp.py", "_exact_objective_batch": "design.py", "_weighted_derivatives": "design.py",
              "evaluate": "model.py", "_default_starts": "design.py"}
     parts = {name: sum(v[3] for k, v in stats.items() if k[2] == name and k[0].endswith(module_file))

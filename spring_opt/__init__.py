@@ -21,7 +21,7 @@ from .trajectory import Trajectory
 #: Entry points loaded on first use (their modules pull in scipy, CVODES or the map machinery, which
 #: ``import spring_opt`` need not pay for): name -> module.
 _LAZY = {
-    "topology_map": "sweep", "read_map": "map_store", "simulate": "closed_loop", "off_design": "sensitivity",
+    "topology_map": "maps", "read_map": "map_store", "simulate": "closed_loop", "off_design": "sensitivity",
     "pea_sea_threshold": "threshold", "design_task_set": "taskset_design",
     "load_trajectory_file": "trajectory_fit", "load_catalogue": "catalogue",
 }

@@ -680,9 +680,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     import signal
 
     from .map_store import MAP_CSV, read_map
+    from .maps import request_stop, topology_map
     from .outputs import check_folder
     from .ranges import parse_range
-    from .sweep import request_stop, topology_map
 
     shape = None
     if trajectory_file is not None:
@@ -1098,8 +1098,8 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
     from .executors import default_workers
+    from .maps import Progress
     from .selection import select
-    from .sweep import Progress
 
     task = _need_task(task)
     for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):

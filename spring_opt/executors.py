@@ -1,6 +1,6 @@
 """Where cells run: in this process, in local worker processes, or on a Dask cluster.
 
-This module owns the executors the maps (``sweep.topology_map``) and the catalogue screening
+This module owns the executors the maps (``maps.topology_map``) and the catalogue screening
 (``selection.select``) submit their jobs to: the inline one-worker executor, the spawned local process
 pool with its worker set-up (Ctrl-C left to the parent, exit when the parent is gone), the Dask client
 and executor, the checks of a scheduler address (its form, and that something listens there), and

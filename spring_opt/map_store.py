@@ -9,7 +9,7 @@ map.json's settings (what a resumed run must share with the first) and its runni
 cells done, wall and CPU time over the sessions), and resuming: the settings check, dropping a last
 row cut by a kill, keeping the first row of a cell written twice, parsing the rows back into a map.
 :class:`MapStore` is one run's view of a folder; :func:`read_map` reads a folder back. What is
-computed, and in which order, is ``sweep.py``'s.
+computed, and in which order, is ``maps.py``'s.
 """
 
 from __future__ import annotations
@@ -175,7 +175,7 @@ def _float(value) -> float:
 
 
 def _feasible_status(status: str) -> bool:
-    """A done cell whose design solved without error and meets the limits (see ``sweep._cell_entry``)."""
+    """A done cell whose design solved without error and meets the limits (see ``maps._cell_entry``)."""
     return bool(status) and not status.startswith("error") and "(infeasible:" not in status
 
 
@@ -237,7 +237,7 @@ class MapStore:
             _rewrite_csv(csv_path, self.columns, kept)
             warnings.warn(f"--resume: {csv_path} had {len(rows) - len(kept)} duplicated rows; kept the "
                           f"first of each cell and removed the others from the file",
-                          stacklevel=4)  # the caller of sweep.topology_map (through open)
+                          stacklevel=4)  # the caller of maps.topology_map (through open)
             rows = kept
         self.previous_wall_s, self.sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
         self.previous_cpu_s = float(previous.get("cell_cpu_s", 0.0))

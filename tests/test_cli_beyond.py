@@ -104,7 +104,7 @@ def test_design_new_limits_text():
 
 
 def test_map_trajectory_cells_are_the_scaled_shape(tmp_path):
-    from spring_opt.sweep import cell_task
+    from spring_opt.maps import cell_task
     from spring_opt.trajectory_fit import load_trajectory_file
 
     result = run(["map", "--offset", "10:20:10", "--freq", "6", "--amplitude", "12", "--trajectory", "two_harmonics",

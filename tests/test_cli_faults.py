@@ -395,9 +395,9 @@ def test_map_prints_an_estimate_after_the_first_cells(tmp_path):
 
 @pytest.mark.parametrize("after", [0, 3], ids=["before-any-cell", "after-three-cells"])
 def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
-    from spring_opt import sweep
+    from spring_opt import maps
 
-    real, calls = sweep.solve_cell, []
+    real, calls = maps.solve_cell, []
 
     def interrupted(job):
         if len(calls) == after:
@@ -405,7 +405,7 @@ def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
         calls.append(job.index)
         return real(job)
 
-    monkeypatch.setattr(sweep, "solve_cell", interrupted)
+    monkeypatch.setattr(maps, "solve_cell", interrupted)
     out = tmp_path / "m"
     result = run([*RIGID_MAP, "--out", str(out)])
     assert result.exit_code == 130 and result.stdout == ""

@@ -15,8 +15,8 @@ import numpy as np
 
 from .. import natural
 from ..errors import SolverWarning
+from ..maps import topology_map
 from ..problem import Problem
-from ..sweep import topology_map
 from ..threshold import Comparison, compare_curves
 from .data import (
     EXPERIMENT_FREQS,

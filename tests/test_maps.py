@@ -1,4 +1,4 @@
-"""Topology-selection maps (sweep.py), ranges, the PEA/SEA threshold, and their commands."""
+"""Topology-selection maps (maps.py, map_store.py), ranges, the PEA/SEA threshold, and their commands."""
 
 import csv
 import io
@@ -20,8 +20,8 @@ from cli_runner import run
 import spring_opt as so
 from spring_opt.design import design
 from spring_opt.map_store import MAP_CSV, MAP_JSON, TopologyMap, map_columns, read_map
+from spring_opt.maps import Progress, chains, serpentine_order, topology_map
 from spring_opt.ranges import parse_interval, parse_range
-from spring_opt.sweep import Progress, chains, serpentine_order, topology_map
 from spring_opt.threshold import pea_sea_threshold
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
@@ -310,10 +310,10 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
 
 def test_interrupt_keeps_finished_cells(tmp_path, monkeypatch):
     """KeyboardInterrupt (Ctrl-C) after two cells: both are in map.csv, map.json says interrupted."""
-    import spring_opt.sweep as sweep
+    import spring_opt.maps as maps
 
     calls = []
-    real = sweep.solve_cell
+    real = maps.solve_cell
 
     def interrupted_after_two(job):
         if len(calls) == 2:
@@ -321,14 +321,14 @@ def test_interrupt_keeps_finished_cells(tmp_path, monkeypatch):
         calls.append(job.index)
         return real(job)
 
-    monkeypatch.setattr(sweep, "solve_cell", interrupted_after_two)
+    monkeypatch.setattr(maps, "solve_cell", interrupted_after_two)
     out = tmp_path / "m"
     with pytest.raises(KeyboardInterrupt):
         topology_map([0.0, 20.0], [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, progress=False)
     assert len(csv_rows(out / MAP_CSV)) == 1 + 2
     meta = json.loads((out / MAP_JSON).read_text())
     assert meta["state"] == "interrupted" and meta["cells_done"] == 2 and not meta["complete"]
-    monkeypatch.setattr(sweep, "solve_cell", real)
+    monkeypatch.setattr(maps, "solve_cell", real)
     done = topology_map([0.0, 20.0], [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, resume=True,
                         progress=False, plots=False)
     assert done.complete and len(csv_rows(out / MAP_CSV)) == 1 + 4
