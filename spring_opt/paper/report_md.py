@@ -414,7 +414,7 @@ def _map(rep: Reproduction) -> list[str]:
     L = []
     m = r.get("map")
     if m is not None:
-        src = "`sweep.topology_map` (docs/map.md)"
+        src = "`maps.topology_map` (docs/map.md)"
         L += ["## Topology-selection map", ""] + [f"![map, {x} reading]({fig.get(f'map_{x}', '')})" for x in READINGS]
         L += ["", f"Optimal PEA, SEA and rigid actuator on every cell, from {src}, offsets "
               f"{m['offsets_deg'][0]:g}–{m['offsets_deg'][-1]:g}° × {m['freqs'][0]:g}–{m['freqs'][-1]:g} rad/s, "

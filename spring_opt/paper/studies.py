@@ -175,10 +175,10 @@ def experiment_study(problem: Problem) -> dict:
 
 def map_study(problem: Problem, s: Settings, progress) -> dict:
     """The topology-selection map (PEA, SEA, rigid) over 0–60° × the frequency range, by
-    sweep.topology_map."""
+    maps.topology_map."""
     offsets = axis(*s.map_offsets, s.map_offset_step_deg)
     freqs = axis(*s.freq_range, s.map_freq_step)
-    progress(f"map: {offsets.size} × {freqs.size} cells with sweep.topology_map")
+    progress(f"map: {offsets.size} × {freqs.size} cells with maps.topology_map")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         tmap = topology_map(offsets, freqs, (paper("amplitude_deg"),), ("pea", "sea", "rigid"),
