@@ -337,9 +337,9 @@ def floors(args, results: dict) -> None:
     import spring_opt as so
     from spring_opt import optimise as module
     from spring_opt.case import Bounds, Case, objective_expressions, objective_function
+    from spring_opt.maps import topology_map
     from spring_opt.nlp import design_nlp
     from spring_opt.polish import _exact_derivatives
-    from spring_opt.sweep import topology_map
 
     problem = so.load_problem()
     module.precompile(problem, ("pea", "sea"))
@@ -373,7 +373,7 @@ def floors(args, results: dict) -> None:
     cells = topology_map([28.5, 30.0], parse_range("2:12:0.25"), workers=1, progress=False)
     profile.disable()
     stats = pstats.Stats(profile).stats
-    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("sweep.py"))
+    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("maps.py"))
     where = {"solve": "nlp.py", "exact_objective_batch": "case.py", "weighted_derivatives": "case.py",
              "evaluate": "model.py", "default_starts": "starts.py"}
     parts = {name: sum(v[3] for k, v in stats.items() if k[2] == name and k[0].endswith(module_file))

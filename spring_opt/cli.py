@@ -274,12 +274,13 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     flight; --resume continues it with the same values as an uninterrupted run. With limits, a design
     that breaks one is marked infeasible (hatched in map.png) and cannot win its cell.
     """
+
     from .outputs import check_folder
 
     shape = map_shape(trajectory_file, period_s, harmonics)
     offsets, freqs, amplitudes, specs = map_axes(offset_text, freq_text, amplitude_text, shape, yes)
     if scheduler is not None:
-        from .sweep import scheduler_address
+        from .executors import scheduler_address
         scheduler_address(scheduler)
     topologies = parse_topologies(topology_text)
     limits = parse_limits(problem, **limit_values)
@@ -291,11 +292,12 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
 
 
 def _run_map(*args, out_dir, **kwargs):
-    """sweep.topology_map(*args, out_dir=out_dir, **kwargs); a kill or Ctrl-C stops it at once and
+    """maps.topology_map(*args, out_dir=out_dir, **kwargs); a kill or Ctrl-C stops it at once and
     says which cells were kept, exit code 130."""
     import signal
 
-    from .sweep import MAP_CSV, read_map, request_stop, topology_map
+    from .map_store import MAP_CSV, read_map
+    from .maps import request_stop, topology_map
 
     def terminate(signum, frame):  # a kill or Ctrl-C: stop at once, so map.json says where the map stands
         request_stop()  # in case a solver swallows the KeyboardInterrupt (IPOPT turns it into a status)
@@ -493,8 +495,9 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
                    scheduler, problem, as_json):
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
+    from .executors import default_workers
+    from .maps import Progress
     from .selection import select
-    from .sweep import Progress, default_workers
 
     task = need_task(task)
     check_select_numbers(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C)
@@ -503,7 +506,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     if csv_file is not None:
         check_csv_path(csv_file)
     if scheduler is not None:
-        from .sweep import scheduler_address
+        from .executors import scheduler_address
         scheduler_address(scheduler)
     bar = Progress(0, sys.stderr.isatty(), unit="steps")  # pairs screened × topologies, then designs
 
