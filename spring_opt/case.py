@@ -87,9 +87,10 @@ class Case:
         return self.lower.size == 4
 
     def clip(self, x) -> np.ndarray:
-        """``x`` moved into the box, m_p into the θ_nl cone of its k_p."""
+        """``x`` moved into the box, m_p into the θ_nl cone of its k_p; ``x`` may be one point or rows
+        of points."""
         x = np.clip(np.asarray(x, float), self.lower, self.upper)
-        x[1] = np.clip(x[1], self.theta_range[0] * x[0], self.theta_range[1] * x[0])
+        x[..., 1] = np.clip(x[..., 1], self.theta_range[0] * x[..., 0], self.theta_range[1] * x[..., 0])
         return x
 
     def values(self, variables: np.ndarray) -> np.ndarray:

@@ -41,6 +41,12 @@ LOCAL_SCANS = ((1.15, 29), (1.012, 13))
 #: With limits every topology takes the SPEA's: the walk along a binding limit is long (a capped one
 #: ended 2.6e-3 below a voltage limit, test_design.py::test_binding_voltage_limit).
 POLISH_EFFORT = {"pea": (2, 1e-3, 8), "sea": (0, 1e-3, 8), "spea": (4, 1e-5, None), "rigid": (2, 1e-3, 8)}
+#: The compass search stops when its last STALL_ITERATIONS iterations gained less than STALL_RTOL of the
+#: value: along a kinked valley it can otherwise crawl for thousands of iterations at 1e-9 each
+#: (0°, 15°, 7 rad/s, SPEA: 1813 iterations, 0.58 s, for 1e-5 after its first 10; with the stop, 2.7e-6
+#: above that walk's end, and no change on 17 other tasks, 2026-12-15).
+STALL_ITERATIONS = 20
+STALL_RTOL = 1e-6
 #: The effort for an objective near zero, whatever the topology (optimise.NEAR_ZERO_REL): there it is a
 #: cone (e.g. the RMS current of a loss-free SEA at resonance, ∝ |k_s − k_s*|), whose value falls with
 #: the step all the way down.
@@ -147,14 +153,18 @@ def _compass_search(case: Case, x, value: float, hess, log: SearchLog, step_rtol
             directions.append(d / np.abs(d).max())
     if case.lower[0] < case.upper[0] and x[0] > 0:  # k_p at constant θ_nl: along the θ_nl bounds' edges
         directions.append(np.concatenate([[1.0, x[1] / x[0]], np.zeros(size - 2)]))
+    moves = np.array([sign * d for d in directions for sign in (1.0, -1.0)])
     first_step = 4e-3 * np.maximum(np.abs(x), scales * 1e-2)
     step = first_step
     iterations = 0
+    history = [value]
     while np.any(step[free] > step_rtol * np.maximum(np.abs(x[free]), scales[free] * 1e-3)) \
             and (max_iterations is None or iterations < max_iterations):
+        if len(history) > STALL_ITERATIONS and history[-STALL_ITERATIONS - 1] - value <= STALL_RTOL * abs(value):
+            break  # crawling: the last STALL_ITERATIONS gained less than STALL_RTOL
         iterations += 1
-        trials = [case.clip(x + sign * step * d) for d in directions for sign in (1.0, -1.0)]
-        values = case.values(np.array(trials).T)
+        trials = case.clip(x + moves * step)
+        values = case.values(trials.T)
         best = int(np.argmin(values))
         if values[best] < value:
             x, value = trials[best], float(values[best])
@@ -162,6 +172,7 @@ def _compass_search(case: Case, x, value: float, hess, log: SearchLog, step_rtol
             step = np.minimum(2 * step, first_step)  # moving: lengthen the stride again
         else:
             step = step / 4
+        history.append(value)
     log.capped = max_iterations is not None and iterations == max_iterations
     return x
 

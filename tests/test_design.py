@@ -187,7 +187,9 @@ def reference_params(tasks, topologies=SPRINGS):
 
 
 @pytest.mark.parametrize("task, topology", reference_params(DEFAULT_TASKS) + reference_params(
-    [(60.0, 30.0, 12.0)], ["sea"]))
+    [(60.0, 30.0, 12.0)], ["sea"]) + reference_params([(0.0, 15.0, 7.0)], ["spea"]))
+# (0°, 15°, 7 rad/s) SPEA: the compass search along its kinked valley stops on a stall
+# (polish.STALL_RTOL): 34 exact batches in all where its walk alone took 1813
 def test_no_worse_than_brute_force(task, topology, record_property):
     check_against_reference(task, topology, False, record_property)
 
