@@ -20,8 +20,8 @@ import numpy as np
 
 from .case import Case, SearchLog, weighted_derivatives
 from .metrics import SERIES_NAMES
-from .model import DEFAULT_SAMPLES, exact_samples, period_functions, symbolic_period, variable_structure
-from .nlp import VARIABLE_SCALES
+from .model import exact_samples, period_functions, symbolic_period, variable_structure
+from .nlp import VARIABLE_SCALES, smooth_samples
 from .objectives import OBJECTIVES
 from .problem import Problem
 from .taskset import members
@@ -99,12 +99,13 @@ def _best_along(case: Case, x, value: float, i: int, line: np.ndarray, log: Sear
 @functools.lru_cache(maxsize=32)
 def _exact_derivatives(problem: Problem, objective: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
-    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On at most
-    DEFAULT_SAMPLES samples: they only choose the Newton steps, whose value the polish checks on the
-    full exact model (and an SX Hessian of 1024 samples takes seconds to build). One Function for all
-    topologies (the SPEA's: the others are its points with absent springs at zero), as the symbolic
-    Hessian is the costliest build of a cold design (about 0.1 s per topology)."""
-    sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
+    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On the smooth
+    NLP's samples (nlp.smooth_samples, 64 for up to four harmonics): they only choose the Newton steps,
+    whose value the polish checks on the full exact model. The symbolic Hessian is the costliest build of
+    a cold design: at 256 samples 0.21 s of 0.6 s, at 64 0.04 s, and the designs of
+    benchmarks/snapshot.py moved by −7.5e-6 to +3.0e-5 (2026-12-15). One Function for all topologies
+    (the SPEA's: the others are its points with absent springs at zero)."""
+    sym = symbolic_period(problem, harmonics, smooth_samples(harmonics), smooth=False,
                           structure=variable_structure("spea", gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
