@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import optimize, special
 
 #: Fewest samples accepted, and fewest samples per period (a period shorter than this is not detected).
 MIN_SAMPLES = 8
@@ -273,7 +273,7 @@ def choose_harmonics(t, y, omega, limit, ptp) -> int:
         dof_extra = 2 * (limit - k)
         if ssr_max > 0 and dof_max > 0:
             f_value = ((value - ssr_max) / dof_extra) / (ssr_max / dof_max)
-            if f_value <= stats.f.ppf(1.0 - HARMONIC_SIGNIFICANCE, dof_extra, dof_max):
+            if f_value <= special.fdtri(dof_extra, dof_max, 1.0 - HARMONIC_SIGNIFICANCE):  # the F quantile
                 return k
     return limit
 
