@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from . import compiled
 from .actuators import gearbox_output, reversal_work
 from .drive import drive, reversal_energy
 from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
@@ -128,9 +129,10 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
 
 
 @functools.lru_cache(maxsize=64)
-def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                     drive_inputs: bool = False):
-    """(metrics Function, series Function) with inputs (trajectory, variables[, widths][, drive])."""
+def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
+                       drive_inputs: bool = False):
+    """(metrics Function, series Function) with inputs (trajectory, variables[, widths][, drive]), as
+    SX Functions (interpreted)."""
     sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
         [sym.drive] if drive_inputs else [])
@@ -140,6 +142,24 @@ def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: b
     series = ca.Function("series", inputs, [ca.vertcat(*[sym.series[s] for s in SERIES_NAMES])],
                          names, ["series"])
     return metrics, series
+
+
+def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str) -> str:
+    """What the exact ``which`` ("metrics" or "series") Function of ``period_expressions`` is built
+    from, as text: its compile cache key (compiled.py)."""
+    return repr(("period", which, problem, harmonics, n_samples))
+
+
+@functools.lru_cache(maxsize=64)
+def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
+                     drive_inputs: bool = False):
+    """``period_expressions``, the exact ones compiled where the cache holds them (compiled.py;
+    ``optimise.precompile`` compiles them): the same values, several times faster."""
+    metrics, series = period_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
+    if smooth or drive_inputs:
+        return metrics, series
+    return (compiled.lookup(metrics, period_identity(problem, harmonics, n_samples, "metrics")),
+            compiled.lookup(series, period_identity(problem, harmonics, n_samples, "series")))
 
 
 @dataclass(frozen=True)

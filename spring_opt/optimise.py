@@ -23,7 +23,7 @@ import numpy as np
 from . import compiled, natural
 from .case import Bounds, Case, SearchLog, dedupe, objective_expressions, objective_function, objective_identity
 from .errors import SolverWarning, SpringOptError
-from .model import evaluate
+from .model import evaluate, exact_samples, period_expressions, period_functions, period_identity
 from .nlp import NLPSolution, design_nlp, smooth_samples
 from .objectives import OBJECTIVES, Limits, check_objective
 from .polish import POLISH_EFFORT, polish_exact
@@ -424,16 +424,21 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
 
 def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
-    """Compile the exact objective Functions the optimiser calls most (compiled.py) for these
-    topologies, once per machine and problem: about 4 s each, in parallel, for a 5-8× faster exact
-    evaluation afterwards in every process. Returns how many were compiled (0: all cached, or no C
-    compiler, in which case everything stays interpreted)."""
+    """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
+    these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
+    parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
+    compiled (0: all cached, or no C compiler, in which case everything stays interpreted)."""
     problem = load_problem(problem)
     kinds = (limits or Limits()).active
     check_objective(objective)
-    done = compiled.ensure_compiled([(objective_expressions(problem, t, objective, harmonics, kinds),
-                                      objective_identity(problem, t, objective, harmonics, kinds))
-                                     for t in check_topologies(topologies) if t != "rigid"])
-    if done:
-        objective_function.cache_clear()  # lookups made before now found no library
+    samples = exact_samples(harmonics)
+    functions = [(objective_expressions(problem, t, objective, harmonics, kinds),
+                  objective_identity(problem, t, objective, harmonics, kinds))
+                 for t in check_topologies(topologies) if t != "rigid"]
+    functions += [(fn, period_identity(problem, harmonics, samples, which))
+                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"))]
+    done = compiled.ensure_compiled(functions)
+    if done:  # lookups made before now found no library
+        objective_function.cache_clear()
+        period_functions.cache_clear()
     return done

@@ -60,25 +60,27 @@ def polish_exact(case: Case, x0, log: SearchLog) -> np.ndarray:
     if free.size == 0:
         return x
     value = case.value(x)
+    # c_s alone: the motor-reversal kinks, at the fixed k_p, m_p (one series evaluation per task)
+    kinks = _reversal_kinks(case.problem, case.task, x) if list(free) == [2] and case.problem.T_c_l1_Nm > 0 else []
     if free.size == 1:
-        x, value = _local_scans(case, x, value, log)
+        x, value = _local_scans(case, x, value, log, kinks)
     newton_steps, step_rtol, max_iterations = (NEAR_ZERO_EFFORT if log.full_polish else
                                                POLISH_EFFORT["spea" if case.limits.active else case.topology])
     x, value, hess = _newton_steps(case, x, value, log, newton_steps)
     x = _compass_search(case, x, value, hess, log, step_rtol, max_iterations)
-    if list(free) == [2] and not case.limits.active and case.problem.T_c_l1_Nm > 0:
-        x = _to_continuous_kink(case, x)  # the kinks are the shaft's Coulomb term's
+    if kinks and not case.limits.active:
+        x = _to_continuous_kink(case, x, kinks)  # the kinks are the shaft's Coulomb term's
     return x
 
 
-def _local_scans(case: Case, x, value: float, log: SearchLog) -> tuple[np.ndarray, float]:
-    """One free variable: the motor-reversal kinks (c_s alone), then LOCAL_SCANS around the best."""
+def _local_scans(case: Case, x, value: float, log: SearchLog, kinks: list) -> tuple[np.ndarray, float]:
+    """One free variable: the motor-reversal ``kinks`` (c_s alone: ``_reversal_kinks``) first, wherever
+    they are, then LOCAL_SCANS around the best."""
     i = case.free[0]
     lower, upper = case.lower, case.upper
-    if i == 2 and case.problem.T_c_l1_Nm > 0:  # c_s alone: the motor-reversal kinks first, wherever they are
-        kinks = reversal_compliances(case.problem, case.task, x, lower[2], upper[2])
-        if kinks.size:
-            x, value = _best_along(case, x, value, i, kinks, log)
+    compliances = _kink_compliances(kinks, lower[2], upper[2])
+    if compliances.size:
+        x, value = _best_along(case, x, value, i, compliances, log)
     for spread, points in LOCAL_SCANS:
         line = np.clip(x[i] * np.geomspace(1 / spread, spread, points), lower[i], upper[i])
         x, value = _best_along(case, x, value, i, line, log)
@@ -186,7 +188,12 @@ def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarr
     V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439 N·m/rad), which
     no affordable scan resolves; found this way, each costs one exact point. Each side of a kink
     (relative 1e-9) is returned, for every task of a task set."""
-    out = [k * f for k, _ in _reversal_kinks(problem, task, x) if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
+    return _kink_compliances(_reversal_kinks(problem, task, x), c_lo, c_hi)
+
+
+def _kink_compliances(kinks: list, c_lo: float, c_hi: float) -> np.ndarray:
+    """Each side (relative 1e-9) of each sampled kink of ``_reversal_kinks`` within [c_lo, c_hi]."""
+    out = [k * f for k, _ in kinks if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
     return np.clip(np.array(sorted(out)), c_lo, c_hi)
 
 
@@ -212,13 +219,13 @@ def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
     return out
 
 
-def _to_continuous_kink(case: Case, x) -> np.ndarray:
+def _to_continuous_kink(case: Case, x, kinks: list) -> np.ndarray:
     """An SEA design at a sampled motor-reversal kink (within 1e-3 relative), moved with the kink to
     where it lies in continuous time. The sampled model puts the kink where a sample's q̇ changes sign,
     up to ~1e-4 relative in c_s from the continuous one, and the energy there can fall by 1e-3 across
     that gap (57°, 15°, 5.5 rad/s: k_s 2.85208 against 2.85223 N·m/rad, 1.1e-3 at 4096 samples); the
     sampled model's own value there is within its discretisation error of the sampled kink's."""
-    for sampled, continuous in _reversal_kinks(case.problem, case.task, x):
+    for sampled, continuous in kinks:
         if sampled > 0 and abs(x[2] / sampled - 1) <= 1e-3:
             x = x.copy()
             x[2] = float(np.clip(x[2] * continuous / sampled, case.lower[2], case.upper[2]))
