@@ -12,14 +12,17 @@ first map pays the compiler and the cold commands run as on a new machine.
 2. ``spring-opt map --offset 0:60:1.5 --freq 2:12:0.25 --topology pea,sea,rigid --workers 2``: once with
    the empty cache (it compiles), once with it warm (≤ 8 s); against GridPolishBaseline
    (bench_design.py, grid + scipy polish of the same exact model) on a sample of cells on as many
-   worker processes, extrapolated to the whole map (≥ 5×, aim 10×).
+   worker processes, extrapolated to the whole map (≥ 5×, aim 10×): on the interpreted exact model, the
+   baseline as the target was set, and on the same model compiled (compiled.py), which the package's
+   own exact Functions use after ``precompile``.
 3. Accuracy of the map: on ``--accuracy-cells`` sampled cells (≥ 40), the PEA and SEA of map.csv at
    4096 samples against tests/bruteforce.py's dense_reference (its grids and notch scan, then
    Nelder–Mead at 4096 samples): every cell within 1e-3.
 4. The 3-D map 41 × 41 × 6 (amplitude 5:30:5), warm cache: ≤ 60 s.
 5. In-process design(), warm: all four topologies ≤ 40 ms median, PEA + SEA ≤ 10 ms; beside the
    baseline on the same tasks, and interpreted (SPRING_OPT_COMPILE=0) beside compiled.
-6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy).
+6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy), the
+   baseline interpreted and compiled as in 2.
 7. Floors: one IPOPT solve, one exact point interpreted and compiled, one Newton step, and how a map
    cell's time splits between them (the evidence for the targets this does not meet).
 
@@ -95,16 +98,19 @@ def sinusoid(so, spec):
 _STATE = {}
 
 
-def grid_cell(offset_deg: float, freq: float) -> tuple[float, float]:
-    """(wall, CPU) of GridPolishBaseline (PEA + SEA) on one map cell."""
+def grid_cell(offset_deg: float, freq: float, compiled: bool) -> tuple[float, float]:
+    """(wall, CPU) of GridPolishBaseline (PEA + SEA) on one map cell, on the interpreted or the
+    compiled exact model."""
     import spring_opt as so
 
-    if "grid" not in _STATE:  # built once per worker and warmed, as a user would keep it; not timed
-        _STATE["grid"] = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(so.load_problem())
-        _STATE["grid"](sinusoid(so, (25.0, 12.0, 5.0)))
+    key = ("grid", compiled)
+    if key not in _STATE:  # built once per worker and warmed, as a user would keep it; not timed
+        bench = load_module("bench_design", HERE / "bench_design.py")
+        _STATE[key] = bench.GridPolishBaseline(so.load_problem(), compiled=compiled)
+        _STATE[key](sinusoid(so, (25.0, 12.0, 5.0)))
     task = sinusoid(so, (offset_deg, 15.0, freq))
     t0, cpu0 = time.perf_counter(), time.process_time()
-    _STATE["grid"](task)
+    _STATE[key](task)
     return time.perf_counter() - t0, time.process_time() - cpu0
 
 
@@ -185,17 +191,22 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     rng = np.random.default_rng(12)
     cells = [(float(o), float(f)) for o in offsets for f in freqs]
     sample = [cells[i] for i in sorted(rng.choice(len(cells), min(args.baseline_cells, len(cells)), replace=False))]
-    with pool(args.workers) as executor:
-        timed = list(executor.map(grid_cell, *zip(*sample)))
-    base_wall = statistics.mean(t[0] for t in timed) * n_cells / args.workers
-    base_cpu = statistics.mean(t[1] for t in timed) * n_cells
-    ratio, cpu_ratio = base_wall / wall, base_cpu / meta["cell_cpu_s"]
+    ratios = {}
+    for compiled in (False, True):
+        with pool(args.workers) as executor:
+            timed = list(executor.map(grid_cell, *zip(*sample), [compiled] * len(sample)))
+        base_wall = statistics.mean(t[0] for t in timed) * n_cells / args.workers
+        base_cpu = statistics.mean(t[1] for t in timed) * n_cells
+        ratios[compiled] = base_wall / wall, base_cpu / meta["cell_cpu_s"]
+        print(f"   baseline (grid + scipy polish, bench_design.py) on the {'compiled' if compiled else 'interpreted'} "
+              f"exact model, {len(sample)} sampled cells on {args.workers} workers: "
+              f"{statistics.mean(t[0] for t in timed) * 1e3:.0f} ms wall, {statistics.mean(t[1] for t in timed) * 1e3:.0f} ms "
+              f"CPU a cell; for the map {base_wall:.1f} s on {args.workers} cores: ratio {ratios[compiled][0]:.1f}x wall "
+              f"(whole command), {ratios[compiled][1]:.1f}x CPU (in the cells)")
+    ratio, cpu_ratio = ratios[False]
     ok_ratio = ratio >= TARGETS["map_ratio"]
-    print(f"   baseline (grid + scipy polish, bench_design.py), {len(sample)} sampled cells on {args.workers} workers: "
-          f"{statistics.mean(t[0] for t in timed) * 1e3:.0f} ms wall, {statistics.mean(t[1] for t in timed) * 1e3:.0f} ms "
-          f"CPU a cell; for the map {base_wall:.1f} s on {args.workers} cores")
-    print(f"   ratio baseline / map: {ratio:.1f}x wall (whole command), {cpu_ratio:.1f}x CPU (in the cells); "
-          f"target >= {TARGETS['map_ratio']:g}x (aim 10x): {verdict(ok_ratio)}")
+    print(f"   target >= {TARGETS['map_ratio']:g}x (aim 10x) against the interpreted baseline, as the target was set: "
+          f"{verdict(ok_ratio)}; against the same model compiled {ratios[True][0]:.1f}x wall, {ratios[True][1]:.1f}x CPU")
     results[f"map vs grid + scipy: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU >= {TARGETS['map_ratio']:g}x"] = ok_ratio
 
     designs = read_map_designs(tmp / "map2_0" / "map.csv")
@@ -297,34 +308,39 @@ def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
 
 def spea(args, results: dict) -> None:
     import spring_opt as so
-    from spring_opt.model import DEFAULT_SAMPLES, period_functions
+    from spring_opt.model import DEFAULT_SAMPLES, period_expressions, period_functions
 
     problem = so.load_problem()
-    fn, _ = period_functions(problem, 1, DEFAULT_SAMPLES, False)
+    models = {compiled: (period_functions if compiled else period_expressions)(problem, 1, DEFAULT_SAMPLES, False)[0]
+              for compiled in (False, True)}
     axes = np.meshgrid(np.linspace(0, 10, 9) ** 2, np.linspace(-math.pi, math.pi, 13), np.linspace(-1, 3, 17),
                        indexing="ij")
     points = [a.ravel() for a in axes]
-    fn_map = fn.map(points[0].size)
+    maps = {compiled: fn.map(points[0].size) for compiled, fn in models.items()}
     print(f"\n6. SPEA alone: design(task, topologies=('spea',)) against a {points[0].size}-point 3-D grid + "
           f"Nelder–Mead polish of the same exact model, {len(SPEA_TASKS)} tasks:")
     so.design(sinusoid(so, (25.0, 12.0, 5.0)), problem, ("spea",))
-    ratios, gaps = [], []
+    ratios, compiled_ratios, gaps = [], [], []
     for spec in SPEA_TASKS:
         task = sinusoid(so, spec)
         found = {}
         ours = timed(lambda: found.update(d=so.design(task, problem, ("spea",)).designs["spea"]), args.spea_repeat)
-        base_value = []
-        base = timed(lambda: base_value.append(spea_grid_baseline(so, problem, task, fn_map, fn, points)), 1)
+        base, base_value = {}, []
+        for compiled in (False, True):
+            base[compiled] = timed(lambda: base_value.append(
+                spea_grid_baseline(so, problem, task, maps[compiled], models[compiled], points)), 1)
         gap = (found["d"].fun - base_value[-1]) / base_value[-1]
-        ratios.append(base[1] / ours[1])
+        ratios.append(base[False][1] / ours[1])
+        compiled_ratios.append(base[True][1] / ours[1])
         gaps.append(gap)
         print(f"   {spec[0]:g}°±{spec[1]:g}° {spec[2]:g} rad/s: ours {ours[0] * 1e3:6.1f} ms wall {ours[1] * 1e3:6.1f} ms "
-              f"CPU, baseline {base[0] * 1e3:7.1f} ms wall {base[1] * 1e3:7.1f} ms CPU ({ratios[-1]:.1f}x CPU); "
-              f"(ours − baseline) / baseline {gap:+.1e}")
+              f"CPU, baseline {base[False][1] * 1e3:7.1f} ms CPU interpreted ({ratios[-1]:.1f}x), "
+              f"{base[True][1] * 1e3:7.1f} ms compiled ({compiled_ratios[-1]:.1f}x); (ours − baseline) / baseline {gap:+.1e}")
     ratio = statistics.median(ratios)
     ok = ratio >= TARGETS["spea_ratio"] and max(gaps) <= TARGETS["rtol"]
-    print(f"   median ratio {ratio:.1f}x CPU, worst gap {max(gaps):+.1e}: target >= {TARGETS['spea_ratio']:g}x at equal "
-          f"accuracy: {verdict(ok)}")
+    print(f"   median ratio {ratio:.1f}x CPU against the interpreted baseline (as the target was set), "
+          f"{statistics.median(compiled_ratios):.1f}x against the compiled one; worst gap {max(gaps):+.1e}: "
+          f"target >= {TARGETS['spea_ratio']:g}x at equal accuracy: {verdict(ok)}")
     results[f"SPEA vs 3-D grid + scipy: {ratio:.1f}x, worst gap {max(gaps):+.1e}"] = ok
 
 
