@@ -197,7 +197,7 @@ def _parse_range(text: str | None, name: str):
 
 
 def design_bounds(kp_range, ks_range, theta_nl_range, gear_range):
-    """design.Bounds from --kp-range, --ks-range, --theta-nl-range [deg] and --gear-range (the
+    """optimise.Bounds from --kp-range, --ks-range, --theta-nl-range [deg] and --gear-range (the
     defaults where one is not given)."""
     from .optimise import Bounds
 

@@ -2,7 +2,7 @@
 
 For every topology the design minimises the weighted objective Σ_i w_i f_i over the set's tasks
 (optimise.optimise_design with a TaskSet, limits held on every task), started from each task's own
-optimum among the usual starts. Each task's own optimum (design.design on that task alone) is kept,
+optimum among the usual starts. Each task's own optimum (optimise.design on that task alone) is kept,
 so the result shows the penalty f_i(shared design) / f_i(own optimum) − 1 of every task, and the
 topology decision is made on the weighted objective of the whole set.
 """
@@ -80,7 +80,7 @@ class TaskSetStudy:
     problem: Problem
     objective: str
     designs: dict          # topology -> TaskSetDesign
-    own: tuple             # per task: design.DesignStudy of that task alone
+    own: tuple             # per task: optimise.DesignStudy of that task alone
     limits: Limits = Limits()
 
     @property
@@ -98,7 +98,7 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
                     bounds: Bounds | None = None, fixed: dict | None = None,
                     limits: Limits | None = None) -> TaskSetStudy:
     """One optimal spring per topology for the whole ``task_set`` (module doc); arguments as
-    design.design."""
+    optimise.design."""
     if not isinstance(task_set, TaskSet):
         raise SpringOptError(f"design_task_set needs a TaskSet, got {type(task_set).__name__}")
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
