@@ -215,7 +215,7 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
         where = best == topo
         rgb[where] = 1 - strength[where][:, None] * (1 - np.array(to_rgb(colour)))
     image = ax.pcolormesh(_edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s), np.transpose(rgb, (1, 0, 2)),
-                          shading="flat")
+                          shading="flat", rasterized=True)  # one image in a PDF, not a path per cell
     handles = [Patch(color=TOPOLOGY_COLOURS[t], label=f"{t.upper()} best"
                      + (" (or a PEA with k_p = 0)" if t == "rigid" and springless else ""))
                for t in tuple(tmap.topologies) + (("rigid",) if "rigid" not in tmap.topologies else ())
@@ -264,7 +264,7 @@ def energy_heatmap(tmap, topology: str, amplitude_index: int = 0, ax=None, norm=
     ax = ax or plt.gca()
     values = tmap.values[topology][:, amplitude_index, :]
     mesh = ax.pcolormesh(_edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s), values.T, cmap="viridis",
-                         norm=norm, shading="flat")
+                         norm=norm, shading="flat", rasterized=True)
     bar = plt.colorbar(mesh, ax=ax, label=tmap.metric)
     if norm is not None and norm.vmin and norm.vmax and norm.vmin > 0:  # plain 1-2-5 numbers, not 10^k
         from matplotlib.ticker import NullFormatter
