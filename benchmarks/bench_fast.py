@@ -173,7 +173,8 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
             "--workers", str(args.workers), "--quiet"]
     print(f"\n2. spring-opt {' '.join(base)} ({len(offsets)} × {len(freqs)} = {n_cells} cells)")
     first_wall, first_cpu = run_command([*base, "--out", str(tmp / "map1")], env)
-    print(f"   empty compile cache (compiles the PEA and SEA objectives first): wall {first_wall:.1f} s, "
+    print("   empty compile cache (compiles the PEA and SEA objectives, the exact metrics and series first): "
+          f"wall {first_wall:.1f} s, "
           f"CPU {first_cpu:.1f} s")
     walls, cpus = [], []
     for k in range(args.map_runs):
