@@ -20,8 +20,8 @@ import numpy as np
 
 from .case import Case, SearchLog, weighted_derivatives
 from .metrics import SERIES_NAMES
-from .model import exact_samples, period_functions, symbolic_period, variable_structure
-from .nlp import VARIABLE_SCALES, smooth_samples
+from .model import DEFAULT_SAMPLES, exact_samples, period_functions, symbolic_period, variable_structure
+from .nlp import VARIABLE_SCALES
 from .objectives import OBJECTIVES
 from .problem import Problem
 from .taskset import members
@@ -101,13 +101,14 @@ def _best_along(case: Case, x, value: float, i: int, line: np.ndarray, log: Sear
 @functools.lru_cache(maxsize=32)
 def _exact_derivatives(problem: Problem, objective: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
-    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On the smooth
-    NLP's samples (nlp.smooth_samples, 64 for up to four harmonics): they only choose the Newton steps,
-    whose value the polish checks on the full exact model. The symbolic Hessian is the costliest build of
-    a cold design: at 256 samples 0.21 s of 0.6 s, at 64 0.04 s, and the designs of
-    benchmarks/snapshot.py moved by −7.5e-6 to +3.0e-5 (2026-12-15). One Function for all topologies
-    (the SPEA's: the others are its points with absent springs at zero)."""
-    sym = symbolic_period(problem, harmonics, smooth_samples(harmonics), smooth=False,
+    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On at most
+    DEFAULT_SAMPLES samples: they choose the Newton steps and the compass search's oblique directions,
+    whose values the polish checks on the full exact model (an SX Hessian of 1024 samples takes seconds
+    to build). Not on fewer: at 64 or 128 samples (0.04 or 0.10 s to build instead of 0.21 s) the PEA of
+    a map cell at 60°, 15°, 6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³ above the dense brute force
+    (tests/test_maps.py), against 5.8·10⁻⁴ at 256. One Function for all topologies (the SPEA's: the
+    others are its points with absent springs at zero)."""
+    sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
                           structure=variable_structure("spea", gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
