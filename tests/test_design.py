@@ -346,11 +346,7 @@ def test_fixed_value_is_kept(fixed, topologies, key, value):
     s = design(sinusoid(*CLI_TASK), PROBLEM, topologies, fixed=fixed)
     for topology in topologies:
         d = s.designs[topology]
-        if key == "theta_nl_rad" and d.design.k_p == 0:
-            # no parallel spring is optimal (the SPEA here is its SEA): θ_nl then has no meaning
-            assert d.design.theta_nl_rad is None
-        else:
-            assert getattr(d.design, key) == pytest.approx(value, rel=1e-12)  # through 1/k_s or m_p/k_p
+        assert getattr(d.design, key) == pytest.approx(value, rel=1e-12)  # through 1/k_s or m_p/k_p
         assert not any(flag.startswith(key.split("_rad")[0]) for flag in d.on_bound)  # not a bound
         # fixing cannot beat the free optimum (both within the solver's accuracy)
         assert free(topology).fun <= d.fun * (1 + GLOBAL_RTOL)
