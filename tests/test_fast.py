@@ -11,7 +11,7 @@ import spring_opt as so
 from spring_opt import compiled
 from spring_opt.case import objective_expressions, objective_identity
 from spring_opt.metrics import SERIES_NAMES
-from spring_opt.model import exact_samples, period_functions
+from spring_opt.model import exact_samples, period_expressions, period_functions, period_identity
 from spring_opt.optimise import design
 from spring_opt.polish import reversal_compliances
 
@@ -39,6 +39,29 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
     ours, theirs = (np.asarray(f.map(50)(task, points)) for f in (fast, fn))
     # the same operations in the same order, compiled without -ffast-math: bit for bit
     np.testing.assert_array_equal(ours, theirs)
+
+
+def test_compiled_metrics_and_series_equal_interpreted(tmp_path, monkeypatch):
+    """What evaluate() and the reversal kinks call (model.period_functions) once precompile has run."""
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    samples = exact_samples(1)
+    pairs = [(fn, period_identity(PROBLEM, 1, samples, which))
+             for fn, which in zip(period_expressions(PROBLEM, 1, samples, False), ("metrics", "series"))]
+    period_functions.cache_clear()  # lookups made with another cache folder
+    try:
+        assert compiled.ensure_compiled(pairs) == 2
+        fast = period_functions(PROBLEM, 1, samples, False)
+        assert all(f.is_a("External") for f in fast)
+        rng = np.random.default_rng(5)
+        points = np.vstack([rng.uniform(0, 10, 20), rng.uniform(-5, 5, 20), 10.0 ** rng.uniform(-3, 1, 20)])
+        task = sinusoid(40.0, 20.0, 7.5).parameters()
+        for quick, (slow, _) in zip(fast, pairs):
+            # the same operations in the same order, compiled without -ffast-math: bit for bit
+            np.testing.assert_array_equal(np.asarray(quick.map(20)(task, points)), np.asarray(slow.map(20)(task, points)))
+    finally:
+        period_functions.cache_clear()
 
 
 def test_compiling_can_be_turned_off(tmp_path, monkeypatch):
