@@ -352,6 +352,7 @@ def floors(args, results: dict) -> None:
     import pstats
 
     import spring_opt as so
+    from spring_opt import buffered
     from spring_opt import optimise as module
     from spring_opt.case import Bounds, Case, objective_expressions, objective_function
     from spring_opt.maps import topology_map
@@ -376,8 +377,12 @@ def floors(args, results: dict) -> None:
         points = np.repeat(x[:, None], 20, axis=1)
         per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
         per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20
+        one = objective_function(problem, topology, "energy_elec", 1, (), 1)
+        plain_call = timed(lambda: one(task.parameters(), x), 50)[1]
+        buffer_call = timed(lambda: buffered.call(one, task.parameters(), x), 50)[1]
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
-              f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled")
+              f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled; "
+              f"one call of one point {plain_call * 1e6:.0f} µs from Python, {buffer_call * 1e6:.0f} µs buffered")
     hessian = _exact_derivatives(problem, "energy_elec", 1)
     newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
     print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"

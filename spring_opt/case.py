@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import compiled
+from . import buffered, compiled
 from .errors import SpringOptError
 from .model import exact_samples, symbolic_period, variable_structure
 from .nlp import limit_metric
@@ -171,7 +171,8 @@ def exact_objective_batch(problem, task, topology, objective, variables: np.ndar
     for trajectory, weight in members(task):
         fn = objective_function(problem, topology, objective, trajectory.harmonics, limits.active,
                                 variables.shape[1], variables.shape[0] == 4)
-        out = np.asarray(fn(trajectory.parameters(), variables)).reshape(1 + len(limits.active), -1)
+        (out,) = buffered.call(fn, trajectory.parameters(), variables)
+        out = out.reshape(1 + len(limits.active), -1)
         values += weight * out[0]
         for row, kind in zip(out[1:], limits.active):
             values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
@@ -184,9 +185,9 @@ def weighted_derivatives(function_for, task, x) -> tuple[np.ndarray, np.ndarray]
     size = len(x)
     g, h = np.zeros(size), np.zeros((size, size))
     for trajectory, weight in members(task):
-        _, grad, hess = function_for(trajectory.harmonics, size == 4)(trajectory.parameters(), x)
-        g += weight * np.asarray(grad, float).ravel()
-        h += weight * np.asarray(hess, float)
+        _, grad, hess = buffered.call(function_for(trajectory.harmonics, size == 4), trajectory.parameters(), x)
+        g += weight * grad.ravel()
+        h += weight * hess
     return g, h
 
 

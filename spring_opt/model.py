@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from . import compiled
+from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
 from .drive import drive, reversal_energy
 from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
@@ -200,7 +200,7 @@ def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | No
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)
     metrics_fn, _ = period_functions(problem, task.harmonics, n_samples, False)
-    values = metrics_fn(task.parameters(), design.model_variables())
+    (values,) = buffered.call(metrics_fn, task.parameters(), design.model_variables())
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 
@@ -209,7 +209,7 @@ def time_series(design: Design, task: Trajectory, problem=None, n_samples: int |
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
-    rows = np.asarray(series_fn(task.parameters(), design.model_variables()))
+    (rows,) = buffered.call(series_fn, task.parameters(), design.model_variables())
     out = {"time_s": phases(n_samples) / task.freq_rad_s}
     out.update({name: rows[i] for i, name in enumerate(SERIES_NAMES)})
     return out

@@ -18,6 +18,7 @@ import functools
 import casadi as ca
 import numpy as np
 
+from . import buffered
 from .case import Case, SearchLog, weighted_derivatives
 from .metrics import SERIES_NAMES
 from .model import DEFAULT_SAMPLES, exact_samples, period_functions, symbolic_period, variable_structure
@@ -206,7 +207,7 @@ def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
     out = []
     for trajectory, _ in members(task):
         _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
-        rows = np.asarray(series_fn(trajectory.parameters(), [x[0], x[1], 1.0]))
+        (rows,) = buffered.call(series_fn, trajectory.parameters(), [x[0], x[1], 1.0])
         theta_d = rows[SERIES_NAMES.index("link_speed_rad_s")]
         load_d = rows[SERIES_NAMES.index("link_load_rate_Nm_s")]
         with np.errstate(divide="ignore", invalid="ignore"):
