@@ -52,6 +52,13 @@ NEAR_ZERO_REL = 1e-3
 #: (``_optimise_box``). The SEA's guard against a notch that moved is its reversal kinks, tried in every
 #: polish: with local scans alone (2 % steps) continued cells missed by up to 1.5 % (11 × 41 cells).
 PREDICTOR_CORRECTOR = ("pea", "sea", "spea")
+#: Topologies whose predictor is polished before the guard compares it with the default starts. The
+#: SEA's: its optimum sits in a notch that moves from cell to cell, so the neighbour's optimum is often
+#: worse than the exact k_s scan's best point until polished (72 of 345 continued SEA cells, 9 × 41
+#: cells, 2026-12-15); polished, it won in 61 of them, each within 1e-4 of the full way (IPOPT then the
+#: polish), which the others took. Not the PEA's: there a polished predictor that beat every default
+#: start still missed a better basin by 12–27 % (4 of 16 cells).
+GUARD_AFTER_POLISH = ("sea",)
 #: Gear ratios of the scan that starts the joint optimisation of springs and n (log-spaced over the range).
 GEAR_SCAN_POINTS = 7
 
@@ -218,13 +225,15 @@ def _optimise_box(case: Case, candidates: list, log: SearchLog, predicted=()) ->
     if predicted:
         predicted = dedupe([case.clip(c) for c in predicted])
         values = case.values(np.array(predicted + [case.clip(c) for c in candidates]).T)
-        best = int(np.argmin(values))
-        if best < len(predicted) and math.isfinite(values[best]):
+        n = len(predicted)
+        best = int(np.argmin(values[:n]))
+        guard = values[n:].min(initial=math.inf)  # the best default start's value
+        if math.isfinite(values[best]) and (values[best] <= guard or case.topology in GUARD_AFTER_POLISH):
             x = polish_exact(case, predicted[best], log)
-            if not log.capped:  # converged near the predictor: the corrector is done
-                log.continued = True
+            if not log.capped and (values[best] <= guard or case.value(x) < guard):
+                log.continued = True  # converged near the predictor: the corrector is done
                 return x
-            predicted = [x] + predicted  # still moving (e.g. onto a bound): the full way, from here too
+            predicted = [x] + predicted  # still moving (e.g. onto a bound) or beaten: the full way, from here too
         candidates = predicted + list(candidates)
     candidates = dedupe([case.clip(c) for c in candidates])
     candidates, start_values = _best_starts(case, candidates, MAX_STARTS[case.topology])

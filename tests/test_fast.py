@@ -142,3 +142,28 @@ def test_sea_finds_narrow_notches(task):
                        n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
     assert ours <= reference * (1 + 1e-3)
     assert reference <= ours * (1 + 1e-3)  # the reference means something (a broken one would be far off)
+
+
+def test_continued_sea_row_against_dense_brute_force():
+    """A map row's SEA continued cell to cell (the predictor–corrector of optimise.optimise_design: the
+    previous optimum and the extrapolation of the last two), where the notches move between neighbours
+    (15°, 15°, 5–9 rad/s): most cells skip IPOPT, and every one is within 1e-3 of the dense brute force,
+    both at 4096 samples. There the raw predictor loses to the exact k_s scan in most cells (3 of 16
+    continued before optimise.GUARD_AFTER_POLISH, 2026-12-15), so this tests the polished predictor as
+    the guard compares it: the brute force says whether that guard holds."""
+    from bruteforce import DENSE_SAMPLES, dense_reference
+
+    from spring_opt.optimise import optimise_topology
+
+    history, continued = [], 0
+    for freq in np.arange(5.0, 9.01, 0.25):
+        task = sinusoid(15.0, 15.0, freq)
+        predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
+        d = optimise_topology(task, "sea", PROBLEM, predictors=predictors or None)
+        continued += d.solver.continued
+        history = [d.design.model_variables()] + history[:1]
+        ours = so.evaluate(d.design, task, PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+        reference = dense_reference(PROBLEM, task, "sea")
+        assert ours <= reference * (1 + 1e-3), freq
+        assert reference <= ours * (1 + 1e-3), freq  # the reference means something
+    assert continued >= 12  # of the 16 cells after the first: the corrector path is what is tested
