@@ -17,11 +17,11 @@ of workers, on the scheduler (local processes or Dask), on the order in which ch
 where a run was interrupted. A resumed run recomputes the finished part of an interrupted chain,
 without writing it again, to hand the next cell the same warm start.
 
-Nothing lost. One chain has at most one cell in flight, and there are as many chains in flight as
-workers; every finished cell is appended to map.csv and flushed at once. A kill loses at most the
-cells in flight; ``resume=True`` reads map.csv back (dropping a row cut by the kill), checks map.json
-for the same problem, objective, topologies, bounds, ranges and chain length, and computes the
-missing cells only.
+Nothing lost. A chain is one job (``solve_chain``), there are as many chains in flight as workers,
+and a finished chain's cells are appended to map.csv and flushed at once. A kill loses at most the
+chains in flight (``chain_cells`` cells each); Ctrl-C in a one-worker map keeps every finished cell.
+``resume=True`` reads map.csv back (dropping a row cut by the kill), checks map.json for the same
+problem, objective, topologies, bounds, ranges and chain length, and computes the missing cells only.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import time
 import warnings
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +117,26 @@ def solve_cell(job: CellJob) -> dict:
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
             "topologies": out, "warm": variables}
+
+
+def solve_chain(jobs: list[CellJob]) -> list[dict]:
+    """The cells of one chain in order (``solve_cell``), each warm-started from the one before, the
+    first from its own ``warm``: one job, so that a worker does not wait for the parent between cells
+    (a round trip per cell cost the 41 × 41 map about 1.4 s of its 8.4 s, 2026-12-15). Where the chain
+    runs in this process (one worker), Ctrl-C or a stop request (``request_stop``) ends it early: the
+    cells finished before are returned, the one in flight is dropped (a solver may have swallowed the
+    interrupt in it)."""
+    results, warm = [], jobs[0].warm if jobs else None
+    for job in jobs:
+        try:
+            result = solve_cell(replace(job, warm=warm))
+        except KeyboardInterrupt:
+            _stop_requested.set()
+        if _stop_requested.is_set():
+            break
+        results.append(result)
+        warm = result["warm"]
+    return results
 
 
 def cell_task(shape, offset_deg: float, amplitude_deg: float, freq_rad_s: float) -> Trajectory:
@@ -387,21 +407,18 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
 
 def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, store: MapStore,
                 bar: Progress) -> None:
-    """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time and one cell in flight per
-    chain, each cell warm-started from its predecessor; every missing cell goes into ``tmap`` and
-    map.csv as it finishes. A stop request (``request_stop``) raises KeyboardInterrupt before the
-    next cell is written."""
+    """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time, each chain one job
+    (``solve_chain``); every missing cell of a chain goes into ``tmap`` and map.csv as the chain
+    finishes. A stop request (``request_stop``) raises KeyboardInterrupt once the cells returned are
+    written."""
     queue = iter(work)
-    active = {}  # future -> (chain, position in chain)
-
-    def submit(chain, position, warm):
-        job = _cell_job(tmap, bounds, chain[position][0], warm)
-        active[executor.submit(solve_cell, job)] = (chain, position)
+    active = {}  # future -> chain
 
     def start_next_chain():
         chain = next(queue, None)
         if chain is not None:
-            submit(chain, 0, None)
+            jobs = [_cell_job(tmap, bounds, cell, None) for cell, _ in chain]
+            active[executor.submit(solve_chain, jobs)] = chain
 
     written, last_json = 0, time.perf_counter()
     for _ in range(slots):
@@ -409,24 +426,21 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
     while active:
         finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
         for future in finished:
-            if _stop_requested.is_set():  # before writing: this cell may hold a swallowed interrupt
-                raise KeyboardInterrupt
-            chain, position = active.pop(future)
+            chain = active.pop(future)
             try:
-                result = future.result()
+                results = future.result()
             except BrokenProcessPool:
                 raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                      "are kept: continue with --resume") from None
-            store.cpu_s += result.get("cpu_s", 0.0)
-            cell, emit = chain[position]
-            if emit:
-                tmap.set_cell(cell, result["topologies"])
-                store.append(tmap, cell)
-                written += 1
-            if position + 1 < len(chain):
-                submit(chain, position + 1, result["warm"])
-            else:
-                start_next_chain()
+            for (cell, emit), result in zip(chain, results):
+                store.cpu_s += result.get("cpu_s", 0.0)
+                if emit:
+                    tmap.set_cell(cell, result["topologies"])
+                    store.append(tmap, cell)
+                    written += 1
+            if _stop_requested.is_set():
+                raise KeyboardInterrupt
+            start_next_chain()
         bar.update(written)
         if time.perf_counter() - last_json > JSON_EVERY_S:
             store.save(tmap, "running")
