@@ -383,7 +383,7 @@ def floors(args, results: dict) -> None:
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
               f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled; "
               f"one call of one point {plain_call * 1e6:.0f} µs from Python, {buffer_call * 1e6:.0f} µs buffered")
-    hessian = _exact_derivatives(problem, "energy_elec", 1)
+    hessian = _exact_derivatives(problem, "energy_elec", "pea", 1)
     newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
     print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
           f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")

@@ -100,17 +100,18 @@ def _best_along(case: Case, x, value: float, i: int, line: np.ndarray, log: Sear
 
 
 @functools.lru_cache(maxsize=32)
-def _exact_derivatives(problem: Problem, objective: str, harmonics: int, gear: bool = False):
-    """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]): those of the active
-    branch of every switch (CasADi differentiates if_else branch-wise and sign() as 0). On at most
-    DEFAULT_SAMPLES samples: they choose the Newton steps and the compass search's oblique directions,
-    whose values the polish checks on the full exact model (an SX Hessian of 1024 samples takes seconds
-    to build). Not on fewer: at 64 or 128 samples (0.04 or 0.10 s to build instead of 0.21 s) the PEA of
-    a map cell at 60°, 15°, 6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³ above the dense brute force
-    (tests/test_maps.py), against 5.8·10⁻⁴ at 256. One Function for all topologies (the SPEA's: the
-    others are its points with absent springs at zero)."""
+def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonics: int, gear: bool = False):
+    """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]) for one topology
+    (its absent springs folded away): those of the active branch of every switch (CasADi
+    differentiates if_else branch-wise and sign() as 0). On at most DEFAULT_SAMPLES samples: they
+    choose the Newton steps and the compass search's oblique directions, whose values the polish checks
+    on the full exact model (an SX Hessian of 1024 samples takes seconds to build). Not on fewer: at 64
+    or 128 samples (0.04 or 0.10 s to build instead of 0.21 s) the PEA of a map cell at 60°, 15°,
+    6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³ above the dense brute force (tests/test_maps.py), against
+    5.8·10⁻⁴ at 256. The PEA's own Function takes 86 µs a call and 0.05 s to build, against 335 µs and
+    0.13 s for the SPEA's that served every topology until 2026-12-15."""
     sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
-                          structure=variable_structure("spea", gear))
+                          structure=variable_structure(topology, gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
@@ -122,7 +123,7 @@ def _newton_steps(case: Case, x, value: float, log: SearchLog, max_steps: int = 
     free = case.lower < case.upper
     size = x.size
     hess = np.eye(size)
-    derivatives = functools.partial(_exact_derivatives, case.problem, case.objective)
+    derivatives = functools.partial(_exact_derivatives, case.problem, case.objective, case.topology)
     for _ in range(max_steps):
         g, hess = weighted_derivatives(derivatives, case.task, x)
         g, h = g[free], hess[np.ix_(free, free)]

@@ -30,7 +30,7 @@ def test_exact_objective_batch_equals_the_plain_call():
 
 
 def test_sparse_hessian_equals_the_plain_call():
-    fn = _exact_derivatives(PROBLEM, "energy_elec", 1)
+    fn = _exact_derivatives(PROBLEM, "energy_elec", "spea", 1)
     x = [2.0, 1.0, 0.3]
     for mine, theirs in zip(buffered.call(fn, TASK.parameters(), x), plain(fn, TASK.parameters(), x)):
         np.testing.assert_array_equal(mine, theirs)
