@@ -7,6 +7,8 @@ caller's: a notebook keeps its own, and the command line chooses the file backen
 from __future__ import annotations
 
 import math
+import os
+import threading
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -21,6 +23,35 @@ METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
                  "energy_mech_J": "mechanical energy per period [J]",
                  "peak_mech_power_W": "peak mechanical power [W]",
                  "current_rms_A": "RMS current [A]"}
+
+
+def save_figure(fig, paths, dpi: int = 110) -> None:
+    """``fig`` written to each of ``paths`` (one path or several, e.g. map.png and map.pdf). Several are
+    written at once where the platform forks and this process runs no other thread: each file but the
+    first from a forked copy of the process, as rendering is single-threaded Python (the 41 × 41 map's
+    PNG takes 0.35 s and its PDF 0.45 s; the 3-D map's 4.1 s and 7.9 s, 2026-12-15)."""
+    paths = [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else list(paths)
+    if len(paths) < 2 or not hasattr(os, "fork") or threading.active_count() > 1:
+        for path in paths:
+            fig.savefig(path, dpi=dpi)
+        return
+    children = {}
+    try:
+        for path in paths[1:]:
+            pid = os.fork()
+            if pid == 0:  # the copy: write one file, then leave at once, whatever happens
+                code = 1
+                try:
+                    fig.savefig(path, dpi=dpi)
+                    code = 0
+                finally:
+                    os._exit(code)
+            children[pid] = path
+        fig.savefig(paths[0], dpi=dpi)
+    finally:
+        failed = [path for pid, path in children.items() if os.waitpid(pid, 0)[1] != 0]
+    if failed:
+        raise OSError(f"could not write {', '.join(map(str, failed))}")
 
 
 def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray:
@@ -254,6 +285,7 @@ def _margin_colourbar(ax):
     ticks = [t for t in (1.0, 1.1, 1.25, 1.5, 2.0, 3.0) if t <= FULL_MARGIN]
     bar = plt.colorbar(ScalarMappable(LogNorm(1.0, FULL_MARGIN), grey), ax=ax, ticks=ticks,
                        label="margin: second best ÷ best")
+    bar.solids.set_rasterized(False)  # see energy_heatmap
     bar.ax.set_yticklabels([f"{t:g}" + ("+" if t == FULL_MARGIN else "") for t in ticks])
     return bar
 
@@ -266,6 +298,9 @@ def energy_heatmap(tmap, topology: str, amplitude_index: int = 0, ax=None, norm=
     mesh = ax.pcolormesh(_edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s), values.T, cmap="viridis",
                          norm=norm, shading="flat", rasterized=True)
     bar = plt.colorbar(mesh, ax=ax, label=tmap.metric)
+    # a bar's few hundred quads stay vectors: every rasterized artist costs the PDF a buffer of the whole
+    # figure (the 3-D map's 57.6-inch figure: 48 rasterized meshes, 6 s of its PDF's 8 s, 2026-12-15)
+    bar.solids.set_rasterized(False)
     if norm is not None and norm.vmin and norm.vmax and norm.vmin > 0:  # plain 1-2-5 numbers, not 10^k
         from matplotlib.ticker import NullFormatter
 
@@ -342,8 +377,7 @@ def plot_topology_map(tmap, paths, references: dict | None = None, title: str | 
             f"a {tmap.task_shape.harmonics}-harmonic trajectory at mean θ_o, half range θ_a, fundamental ω")
     fig.suptitle(title or f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
     fig.tight_layout()
-    for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
-        fig.savefig(path, dpi=110)
+    save_figure(fig, paths)
     plt.close(fig)
     return fig
 
@@ -534,8 +568,7 @@ def plot_off_design(result, paths, band_rel: float | None = None):
                  f"offset {math.degrees(result.task.mean_rad):g} deg, {result.task.freq_rad_s:g} rad/s — "
                  f"{result.metric} when the task drifts", fontsize=10)
     fig.tight_layout()
-    for path in [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else paths:
-        fig.savefig(path, dpi=110)
+    save_figure(fig, paths)
     plt.close(fig)
     return fig
 

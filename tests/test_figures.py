@@ -106,3 +106,23 @@ def test_fig4_legends_are_readable(tmp_path):
     path = figures.fig4_offsets(by_reading, tmp_path / "fig4.png", 36.0)
     width, height = matplotlib.image.imread(path).shape[1::-1]
     assert height >= 1600 and width >= 2500  # 150 dpi: the 10-point legends are ~21 px high
+
+
+def test_save_figure_writes_every_file_and_reports_a_failed_one(tmp_path):
+    """plots.save_figure writes several files at once (from forked copies where it can): each file is
+    a complete image, and one that cannot be written is an error naming it."""
+    import matplotlib.pyplot as plt
+
+    from spring_opt.plots import save_figure
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    paths = [tmp_path / "a.png", tmp_path / "a.pdf", tmp_path / "b.png"]
+    save_figure(fig, paths)
+    assert paths[0].read_bytes()[:4] == b"\x89PNG" and paths[2].read_bytes()[:4] == b"\x89PNG"
+    assert paths[1].read_bytes()[:5] == b"%PDF-" and paths[1].read_bytes().rstrip().endswith(b"%%EOF")
+    missing = tmp_path / "no such folder" / "c.pdf"
+    with pytest.raises(OSError, match="c.pdf"):
+        save_figure(fig, [tmp_path / "d.png", missing])
+    assert (tmp_path / "d.png").exists()
+    plt.close(fig)

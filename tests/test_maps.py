@@ -257,7 +257,8 @@ def test_existing_map_needs_resume_and_the_same_settings(small_map):
 
 # --- kill and resume -------------------------------------------------------------------------------------
 
-KILL_ARGS = ["--offset", "0:45:15", "--freq", "3:10.5:1.5", "--topology", "pea,sea,rigid"]  # 4 × 6 cells
+KILL_ARGS = ["--offset", "0:45:15", "--freq", "3:10.5:0.75", "--topology", "pea,sea,rigid"]  # 4 × 11 cells
+KILL_CELLS = 44  # three chains (16, 16, 12): two run at once, the kill comes before the third is done
 
 
 def test_sigkill_then_resume_same_cells_same_values(tmp_path):
@@ -268,7 +269,7 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
 
     try:
         deadline = time.monotonic() + 180
-        while time.monotonic() < deadline:  # kill once a few cells are in, mid-chain
+        while time.monotonic() < deadline:  # kill once a chain is in, before the map is done
             if (out / MAP_CSV).exists() and len(csv_rows(out / MAP_CSV)) >= 1 + 3:
                 break
             assert proc.poll() is None, proc.stderr.read().decode()
@@ -284,7 +285,7 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
         except ProcessLookupError:
             pass
     killed_rows = csv_rows(out / MAP_CSV)[1:]
-    assert 3 <= len(killed_rows) < 24, "the map finished before the kill: make it larger"
+    assert 3 <= len(killed_rows) < KILL_CELLS, "the map finished before the kill: make it larger"
     with open(out / MAP_CSV, "a", encoding="utf-8") as f:
         f.write("45.0,15.0,3.0,0.9")  # a row cut by the kill in mid-write
 
@@ -295,15 +296,15 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
     rows = csv_rows(out / MAP_CSV)
     assert rows[0] == tuple(map_columns(("pea", "sea", "rigid"), "energy_elec"))
     cells = [r[:3] for r in rows[1:]]
-    assert len(cells) == 24 and len(set(cells)) == 24  # every cell once: none lost, none twice
+    assert len(cells) == KILL_CELLS and len(set(cells)) == KILL_CELLS  # every cell once: none lost, none twice
     assert rows[1:1 + len(killed_rows)] == killed_rows  # the rows before the kill are kept as they were
     meta = json.loads((out / MAP_JSON).read_text())
-    assert meta["complete"] and meta["cells_done"] == 24 and meta["sessions"] == 2
+    assert meta["complete"] and meta["cells_done"] == KILL_CELLS and meta["sessions"] == 2
 
     # an uninterrupted run, in this process with one worker: the same values to the last digit (a
     # cell's warm start comes from its chain, whatever the workers, the order or the interruption)
     reference = tmp_path / "reference"
-    topology_map(parse_range("0:45:15"), parse_range("3:10.5:1.5"), out_dir=reference, workers=1,
+    topology_map(parse_range("0:45:15"), parse_range("3:10.5:0.75"), out_dir=reference, workers=1,
                  progress=False, plots=False)
     assert sorted(rows[1:]) == sorted(csv_rows(reference / MAP_CSV)[1:])
 
