@@ -27,6 +27,7 @@ problem, objective, topologies, bounds, ranges and chain length, and computes th
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
@@ -116,7 +117,7 @@ def solve_cell(job: CellJob) -> dict:
                 tuple(x) for x in history[:1]]
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
-            "topologies": out, "warm": variables}
+            "worker": os.getpid(), "topologies": out, "warm": variables}
 
 
 def solve_chain(jobs: list[CellJob]) -> list[dict]:
@@ -210,21 +211,24 @@ def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple,
 # --- progress --------------------------------------------------------------------------------------------
 
 class Progress:
-    """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate
-    counts from the first finished cell (worker start-up and NLP builds are not a per-cell cost)."""
+    """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate is
+    the caller's (``update(done, rate=...)``), or counts from the first finished cell (worker start-up
+    and NLP builds are not a per-cell cost)."""
 
     def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2,
                  estimate_after: int | None = None, unit: str = "cells"):
         self.total, self.enabled, self.stream, self.unit = total, enabled, stream or sys.stderr, unit
         self.every_s, self.last, self.done = every_s, 0.0, 0
         self.first = None  # (time, cells) at the first finished cell
+        self.given_rate = None  # the caller's rate [unit/s], if any
         self.estimate_after = estimate_after  # cells after which one estimate line is written (None: never)
 
-    def update(self, done: int, force: bool = False) -> None:
+    def update(self, done: int, force: bool = False, rate: float | None = None) -> None:
         now = time.perf_counter()
         if self.first is None and done > 0:
             self.first = (now, done)
         self.done = done
+        self.given_rate = rate if rate is not None else self.given_rate
         if self.estimate_after is not None and done >= self.estimate_after and self._rate(now) > 0:
             rate, self.estimate_after = self._rate(now), None
             self.stream.write(f"\r  estimate: {self.total} {self.unit} at {rate:.3g} {self.unit}/s (from the first "
@@ -244,7 +248,9 @@ class Progress:
         self.stream.flush()
 
     def _rate(self, now: float) -> float:
-        """Cells per second since the first finished cell (0 before a second one)."""
+        """The caller's rate, else cells per second since the first finished cell (0 before a second one)."""
+        if self.given_rate is not None:
+            return self.given_rate
         if self.first is not None and now > self.first[0] and self.done > self.first[1]:
             return (self.done - self.first[1]) / (now - self.first[0])
         return 0.0
@@ -254,6 +260,26 @@ class Progress:
             self.update(self.done, force=True)
             self.stream.write("\n")
             self.stream.flush()
+
+
+class CellRate:
+    """Cells per second of ``slots`` workers, from the cells' own wall times: a chain's cells arrive
+    together, so their arrival times say little. The first cell of each worker process is left out
+    (it builds the NLPs and Functions that the others reuse)."""
+
+    def __init__(self, slots: int):
+        self.slots, self.workers, self.wall_s, self.cells = slots, set(), 0.0, 0
+
+    def add(self, result: dict) -> None:
+        worker = result.get("worker")
+        if worker not in self.workers:
+            self.workers.add(worker)
+            return
+        self.wall_s += result.get("wall_s", 0.0)
+        self.cells += 1
+
+    def cells_per_s(self) -> float | None:
+        return self.slots * self.cells / self.wall_s if self.wall_s > 0 else None
 
 
 def _duration(seconds: float) -> str:
@@ -421,6 +447,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             active[executor.submit(solve_chain, jobs)] = chain
 
     written, last_json = 0, time.perf_counter()
+    rate = CellRate(slots)
     for _ in range(slots):
         start_next_chain()
     while active:
@@ -434,6 +461,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
                                      "are kept: continue with --resume") from None
             for (cell, emit), result in zip(chain, results):
                 store.cpu_s += result.get("cpu_s", 0.0)
+                rate.add(result)
                 if emit:
                     tmap.set_cell(cell, result["topologies"])
                     store.append(tmap, cell)
@@ -441,7 +469,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             if _stop_requested.is_set():
                 raise KeyboardInterrupt
             start_next_chain()
-        bar.update(written)
+        bar.update(written, rate=rate.cells_per_s())
         if time.perf_counter() - last_json > JSON_EVERY_S:
             store.save(tmap, "running")
             last_json = time.perf_counter()
