@@ -54,7 +54,8 @@ DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
 #: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
 #: spend more on the compiler than they save. Compiled and interpreted values are identical.
 PRECOMPILE_CELLS = 200
-#: A map of more than twice this many cells to compute writes one estimate of its time after them.
+#: A map of more than twice this many cells to compute writes one estimate of its time once this many are
+#: in (in practice after its first chain: a chain is one job, maps.CellRate).
 ESTIMATE_AFTER_CELLS = 8
 #: map.json is rewritten at most this often while a map runs [s].
 JSON_EVERY_S = 10.0
