@@ -152,8 +152,9 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
     """``objective_expressions`` mapped over ``batch`` designs, compiled when the cache holds it
     (compiled.py): what the scan, the start selection and the polish call many times."""
-    if batch > 1:
-        return objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(batch)
+    if batch > 1:  # the trajectory (input 0) is shared by the batch's designs, not repeated
+        return objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(
+            f"map{batch}", "serial", batch, [0], [])
     return compiled.lookup(objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
                            objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -59,8 +60,9 @@ class Limits:
             if value is not None:
                 check_number(value, f"limit {name}", "positive")
 
-    @property
+    @functools.cached_property
     def active(self) -> tuple[str, ...]:
+        """The kinds of the limits set (looked up on every exact evaluation: computed once)."""
         return tuple(n for n in LIMIT_KINDS if getattr(self, n) is not None)
 
     def to_dict(self) -> dict:

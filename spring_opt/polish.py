@@ -32,6 +32,7 @@ from .taskset import members
 #: 15°, 10.25 rad/s; 60°, 15°, 5 rad/s) and its micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). Its
 #: notches, 0.2–0.7 % wide, no scan of this size resolves: ``reversal_compliances`` finds them.
 LOCAL_SCANS = ((1.15, 29), (1.012, 13))
+_LOCAL_SCAN_FACTORS = tuple(np.geomspace(1 / spread, spread, points) for spread, points in LOCAL_SCANS)
 #: Exact-polish effort per topology: (Newton steps on the active branch, relative step of the compass
 #: search at which it stops, its most batched iterations). PEA and SEA: at a kink the energy error is
 #: about the step times the slope, so steps of 1e-3 leave ≲ 1e-4 in energy, and the earlier 1e-5
@@ -82,8 +83,8 @@ def _local_scans(case: Case, x, value: float, log: SearchLog, kinks: list) -> tu
     compliances = _kink_compliances(kinks, lower[2], upper[2])
     if compliances.size:
         x, value = _best_along(case, x, value, i, compliances, log)
-    for spread, points in LOCAL_SCANS:
-        line = np.clip(x[i] * np.geomspace(1 / spread, spread, points), lower[i], upper[i])
+    for factors in _LOCAL_SCAN_FACTORS:
+        line = np.clip(x[i] * factors, lower[i], upper[i])
         x, value = _best_along(case, x, value, i, line, log)
     return x, value
 

@@ -24,9 +24,17 @@ def plain(fn, *args):
 def test_exact_objective_batch_equals_the_plain_call():
     fn = objective_function(PROBLEM, "spea", "energy_elec", 1, (), 5)
     x = np.array([[0.0, 1.0, 2.0, 3.0, 4.0], [0.0, 0.2, 0.5, 1.0, 1.5], [0.1, 0.2, 0.3, 0.4, 0.5]])
-    (out,) = buffered.call(fn, TASK.parameters(), x)  # one trajectory column repeated over the map
+    (out,) = buffered.call(fn, TASK.parameters(), x)  # one trajectory, shared by the batch
     np.testing.assert_array_equal(out, plain(fn, TASK.parameters(), x)[0])
     assert out.shape == (1, 5)
+
+
+def test_a_column_for_a_mapped_input_is_repeated():
+    sym = ca.SX.sym("x", 2)
+    fn = ca.Function("norm", [sym], [ca.sumsqr(sym)]).map(3)  # input 2 x 3
+    np.testing.assert_array_equal(buffered.call(fn, [1.0, 2.0])[0], [[5.0, 5.0, 5.0]])
+    np.testing.assert_array_equal(buffered.call(fn, np.array([[1.0, 0.0, 2.0], [0.0, 1.0, 2.0]]))[0],
+                                  [[1.0, 1.0, 8.0]])
 
 
 def test_sparse_hessian_equals_the_plain_call():
