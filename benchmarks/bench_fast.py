@@ -89,6 +89,23 @@ def load_average() -> str:
         return "unknown"
 
 
+def machine_speed_ms() -> float:
+    """CPU time of a fixed pure-Python and numpy workload, median of 5 [ms]: this shared machine's speed
+    changes by a third from hour to hour (steal, frequency), and so does every figure here; the
+    baselines measured in the same run share it, the absolute targets do not."""
+    a = np.random.default_rng(0).random(100_000)
+
+    def work():  # single-threaded: no BLAS
+        total = 0
+        for i in range(300_000):
+            total += i * i % 7
+        for _ in range(20):
+            np.sin(a).sum()
+        return total
+
+    return timed(work, 5)[1] * 1e3
+
+
 def sinusoid(so, spec):
     return so.Trajectory.sinusoid(math.radians(spec[0]), math.radians(spec[1]), spec[2])
 
@@ -433,7 +450,8 @@ def main() -> None:
     os.environ["SPRING_OPT_CACHE"] = str(tmp / "cache")  # this run's own, empty at the start
     env = dict(os.environ)
     print(f"spring_opt from {Path(so.__file__).parent}; python {sys.version.split()[0]}; {os.cpu_count()} cores; "
-          f"load average {load_average()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+          f"load average {load_average()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+          f"machine speed {machine_speed_ms():.0f} ms (a fixed workload: lower is faster)")
     results: dict[str, bool] = {}
     try:
         if "cold" in parts:
@@ -448,7 +466,7 @@ def main() -> None:
             floors(args, results)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"\nload average at the end: {load_average()}")
+    print(f"\nload average at the end: {load_average()}; machine speed {machine_speed_ms():.0f} ms")
     print("Summary:")
     for label, ok in results.items():
         print(f"  {verdict(ok)}  {label}")
