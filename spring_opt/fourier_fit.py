@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, special
 
 #: Fewest samples accepted, and fewest samples per period (a period shorter than this is not detected).
 MIN_SAMPLES = 8
@@ -130,16 +129,35 @@ def _polish(t, y, omega, harmonics, lo, hi, ssr):
 
 def _refine(t, y, harmonics, lo, hi, span):
     """Best ω in [lo, hi] [rad/s] by least squares: a scan fine enough to land in the basin of the
-    minimum (the K-th harmonic's phase drifts by π/2 over the span per step), then bounded Brent
-    (scipy.optimize.minimize_scalar) between the best point's neighbours. Returns (ω, ssr)."""
+    minimum (the K-th harmonic's phase drifts by π/2 over the span per step), then a golden-section
+    search between the best point's neighbours (``golden_minimum``). Returns (ω, ssr)."""
     step = math.pi / (2.0 * harmonics * span)
     grid = np.linspace(lo, hi, max(5, math.ceil((hi - lo) / step) + 1))
     values = np.array([_ssr(t, y, w, harmonics) for w in grid])
     i = int(np.argmin(values))
     a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    res = optimize.minimize_scalar(lambda w: _ssr(t, y, w, harmonics), bounds=(a, b), method="bounded",
-                                   options={"xatol": 1e-12 * b})
-    return (float(res.x), float(res.fun)) if res.fun < values[i] else (float(grid[i]), float(values[i]))
+    x, fun = golden_minimum(lambda w: _ssr(t, y, w, harmonics), a, b, 1e-12 * b)
+    return (x, fun) if fun < values[i] else (float(grid[i]), float(values[i]))
+
+
+def golden_minimum(f, a: float, b: float, xatol: float) -> tuple[float, float]:
+    """(x, f(x)) at the minimum of a unimodal ``f`` on [a, b], by golden-section search down to a
+    bracket of ``xatol``. Own code rather than scipy.optimize.minimize_scalar: importing scipy.optimize
+    was 0.3 s of a cold ``spring-opt design --trajectory`` (2026-12-15), a tenth of it; its
+    50-odd evaluations here cost milliseconds."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > xatol:
+        if fc <= fd:  # the minimum is in [a, d]
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = f(c)
+        else:  # in [c, b]
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = f(d)
+    return (float(c), float(fc)) if fc <= fd else (float(d), float(fd))
 
 
 # --- sampling, period detection and harmonics ---------------------------------------------------------
@@ -273,9 +291,27 @@ def choose_harmonics(t, y, omega, limit, ptp) -> int:
         dof_extra = 2 * (limit - k)
         if ssr_max > 0 and dof_max > 0:
             f_value = ((value - ssr_max) / dof_extra) / (ssr_max / dof_max)
-            if f_value <= special.fdtri(dof_extra, dof_max, 1.0 - HARMONIC_SIGNIFICANCE):  # the F quantile
+            if f_value <= f_quantile_bound(dof_max, HARMONIC_SIGNIFICANCE) and \
+                    f_value <= _f_quantile(dof_extra, dof_max, 1.0 - HARMONIC_SIGNIFICANCE):
                 return k
     return limit
+
+
+def f_quantile_bound(dof_denominator: int, alpha: float) -> float:
+    """An upper bound of the F distribution's (1 − α) quantile for every even numerator degree of
+    freedom ≥ 2 (the F-test's, 2 (limit − K)): with 3 or more denominator degrees of freedom, the
+    quantile at 2, in closed form, as there the upper quantile falls as the numerator's degrees of
+    freedom grow (tests/test_trajectory_fit.py checks it against scipy on a grid; at 1 or 2 it does
+    not, and the bound is +inf). An F value above it is significant without the exact quantile, whose
+    scipy.special import was 0.26 s of a cold trajectory design."""
+    d2 = dof_denominator
+    return d2 / 2.0 * (alpha ** (-2.0 / d2) - 1.0) if d2 >= 3 else math.inf
+
+
+def _f_quantile(dof_numerator: int, dof_denominator: int, p: float) -> float:
+    from scipy import special  # only where the bound cannot decide
+
+    return float(special.fdtri(dof_numerator, dof_denominator, p))
 
 
 # --- the wrap of a record shorter than two periods -----------------------------------------------------

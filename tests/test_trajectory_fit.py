@@ -489,3 +489,52 @@ def test_sinusoid_of_whole_periods_has_its_own_period(periods):
     fit = fit_trajectory(t, np.radians(np.round(30 + 15 * np.sin(6 * t), 4)))
     assert fit.harmonics == 1
     assert fit.period_s == pytest.approx(2 * math.pi / 6.0, rel=1e-6)  # rounding noise of 1e-4 deg
+
+
+# --- the fit's own numerics in place of scipy (its import was a third of a cold trajectory design) -------
+
+@pytest.mark.parametrize("alpha", [1e-3, 1e-2, 0.05])
+def test_f_quantile_bound_holds_for_every_even_numerator(alpha):
+    """fourier_fit.f_quantile_bound (the quantile at 2 numerator degrees of freedom, closed form) is
+    scipy's quantile at 2 and above it at every even numerator 4..200, on denominators 3..5000 (at 1
+    and 2 the quantile grows with the numerator, and the bound is +inf)."""
+    from scipy import special
+
+    from spring_opt.fourier_fit import f_quantile_bound
+
+    assert f_quantile_bound(1, alpha) == f_quantile_bound(2, alpha) == math.inf
+    assert special.fdtri(4, 2, 1 - alpha) > special.fdtri(2, 2, 1 - alpha)  # why: no bound there
+    for d2 in np.unique(np.geomspace(3, 5000, 40).astype(int)):
+        bound = f_quantile_bound(int(d2), alpha)
+        assert bound == pytest.approx(special.fdtri(2, d2, 1 - alpha), rel=1e-9)
+        for d1 in range(4, 201, 2):
+            assert special.fdtri(d1, d2, 1 - alpha) < bound, (d1, d2)
+
+
+def test_golden_minimum_against_scipy_bounded_brent():
+    from spring_opt.fourier_fit import golden_minimum
+
+    x, fun = golden_minimum(lambda v: (v - 0.3) ** 2 + 1.0, 0.0, 1.0, 1e-12)
+    # a quadratic's values tie within round-off √ε ≈ 1.5e-8 from its minimum: no search does better
+    assert x == pytest.approx(0.3, abs=3e-8) and fun == pytest.approx(1.0, abs=1e-15)
+
+    def wavy(v):
+        return math.cos(3.0 * v) + 0.1 * v * v
+
+    ours = golden_minimum(wavy, 0.5, 1.5, 1e-12)
+    theirs = optimize.minimize_scalar(wavy, bounds=(0.5, 1.5), method="bounded", options={"xatol": 1e-12})
+    assert ours[0] == pytest.approx(theirs.x, abs=3e-8) and ours[1] <= theirs.fun + 1e-14  # √ε apart at most
+
+
+def test_a_trajectory_design_imports_no_scipy():
+    """A cold ``spring-opt design --trajectory`` pays no scipy import (0.5 s before 2026-12-15): the
+    period search and the harmonic choice of the gait need neither scipy.optimize nor scipy.special."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from spring_opt.trajectory_fit import load_trajectory_file; "
+            "load_trajectory_file('gait_knee'); print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
