@@ -28,8 +28,8 @@ METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
 def save_figure(fig, paths, dpi: int = 110) -> None:
     """``fig`` written to each of ``paths`` (one path or several, e.g. map.png and map.pdf). Several are
     written at once where the platform forks and this process runs no other thread: each file but the
-    first from a forked copy of the process, as rendering is single-threaded Python (the 41 × 41 map's
-    PNG takes 0.35 s and its PDF 0.45 s; the 3-D map's 4.1 s and 7.9 s, 2026-12-15)."""
+    first from a forked copy of the process, as rendering is single-threaded Python (both files of the
+    41 × 41 map: 1.7 s one after the other, 1.0 s at once, 2026-12-15)."""
     paths = [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "suffix") else list(paths)
     if len(paths) < 2 or not hasattr(os, "fork") or threading.active_count() > 1:
         for path in paths:
