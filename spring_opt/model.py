@@ -23,7 +23,7 @@ from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import TOPOLOGY, Design
-from .trajectory import N_DERIVATIVES, Trajectory, phases, sample, symbolic_parameters
+from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
 
 #: Samples per period for a trajectory of one or two harmonics. Exact metrics converge to ~1e-4
 #: relative at this N (docs/model.md).
@@ -100,7 +100,7 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     point_drive = ca.SX.sym("point_drive", drive.numel())
     point_problem = _with_drive(problem, point_drive) if drive_inputs else problem
     period_problem = _with_drive(problem, drive) if drive_inputs else problem
-    traj = symbolic_parameters(harmonics)
+    traj, samples = symbolic_samples(harmonics, n_samples)                # 6 × N, shared
     variables = ca.SX.sym("variables", len(structure))
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
@@ -113,7 +113,6 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     instant = ca.Function("instant", [point_derivatives, point_variables, point_widths, point_drive],
                           [instant_quantities(point_problem, point_derivatives, present, point_ops)])
 
-    samples = ca.vertcat(*sample(traj, harmonics, n_samples))            # 6 × N
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
     series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}

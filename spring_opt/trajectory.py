@@ -9,6 +9,7 @@ model function (per number of harmonics K) serves every task: the coefficients a
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -147,3 +148,12 @@ def sample_numeric(trajectory: Trajectory, n_samples: int) -> np.ndarray:
 
 def symbolic_parameters(harmonics: int) -> ca.SX:
     return ca.SX.sym("trajectory", 2 + 2 * harmonics)
+
+
+@functools.lru_cache(maxsize=32)
+def symbolic_samples(harmonics: int, n_samples: int) -> tuple[ca.SX, ca.SX]:
+    """(the trajectory input symbol, its 6 × N sampled derivatives ``sample``), built once per (K, N)
+    and shared by every model of that size: building them is most of a model's construction (a cold
+    7-harmonic design sampled 1024 points four times, 0.7 s of its 3.4 s, 2026-12-15)."""
+    traj = symbolic_parameters(harmonics)
+    return traj, ca.vertcat(*sample(traj, harmonics, n_samples))
