@@ -282,6 +282,7 @@ def choose_harmonics(t, y, omega, limit, ptp) -> int:
     ssr = [_ssr(t, y, omega, k) for k in range(1, limit + 1)]
     ssr_max, dof_max = ssr[-1], n - 2 * limit - 1
     floor = _standard_error(ssr_max, n, limit)
+    f_bound = f_quantile_bound(dof_max, HARMONIC_SIGNIFICANCE)  # the same for every K
     for k in range(1, limit):
         value = ssr[k - 1]
         if math.sqrt(value / n) <= HARMONIC_TOL_REL * ptp:
@@ -291,8 +292,7 @@ def choose_harmonics(t, y, omega, limit, ptp) -> int:
         dof_extra = 2 * (limit - k)
         if ssr_max > 0 and dof_max > 0:
             f_value = ((value - ssr_max) / dof_extra) / (ssr_max / dof_max)
-            if f_value <= f_quantile_bound(dof_max, HARMONIC_SIGNIFICANCE) and \
-                    f_value <= _f_quantile(dof_extra, dof_max, 1.0 - HARMONIC_SIGNIFICANCE):
+            if f_value <= f_bound and f_value <= _f_quantile(dof_extra, dof_max, 1.0 - HARMONIC_SIGNIFICANCE):
                 return k
     return limit
 

@@ -168,11 +168,12 @@ def _cell_entry(topology: str, d) -> dict:
             "status": status}
 
 
-def _cell_job(tmap: TopologyMap, bounds, index, warm) -> CellJob:
-    """The job of the cell at ``index`` of ``tmap``, warm-started from ``warm`` (None: the chain's first)."""
+def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
+    """The job of the cell at ``index`` of ``tmap``, without a warm start (``solve_chain`` hands each
+    cell its predecessor's)."""
     return CellJob(tmap.problem, tmap.objective, tmap.topologies, bounds, index,
                    float(tmap.offsets_deg[index[0]]), float(tmap.amplitudes_deg[index[1]]),
-                   float(tmap.freqs_rad_s[index[2]]), warm, tmap.limits, tmap.task_shape)
+                   float(tmap.freqs_rad_s[index[2]]), None, tmap.limits, tmap.task_shape)
 
 
 # --- order and chains ------------------------------------------------------------------------------------
@@ -444,7 +445,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
     def start_next_chain():
         chain = next(queue, None)
         if chain is not None:
-            jobs = [_cell_job(tmap, bounds, cell, None) for cell, _ in chain]
+            jobs = [_cell_job(tmap, bounds, cell) for cell, _ in chain]
             active[executor.submit(solve_chain, jobs)] = chain
 
     written, last_json = 0, time.perf_counter()
