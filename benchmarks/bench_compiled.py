@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 import spring_opt as so
-from spring_opt.case import objective_function
+from spring_opt.optimise.case import objective_function
 
 POINTS = 20
 REPEATS = 30
@@ -79,9 +79,9 @@ def main() -> None:
 
 
 def ipopt_instead_of_polish() -> None:
-    from spring_opt.case import Bounds, Case
-    from spring_opt.nlp import design_nlp
-    from spring_opt.optimise import _speed_scale
+    from spring_opt.optimise.case import Bounds, Case
+    from spring_opt.optimise.design import _speed_scale
+    from spring_opt.optimise.nlp import design_nlp
 
     problem = so.load_problem()
     print("IPOPT on the smoothed 256-sample model instead of the exact polish (widths 1e-2, 2e-3, 5e-4 "

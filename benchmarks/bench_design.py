@@ -14,7 +14,7 @@ Prints, each next to its target with PASS or MISS:
      ours equal or better to 1e-4), and the speed ratio (target: ours ≥ 10× faster).
 
 The baseline (``GridPolishBaseline``), written here and not in the package on purpose, uses only the
-exact CasADi metrics Function of ``spring_opt.model.period_expressions`` (interpreted; ``compiled=True``:
+exact CasADi metrics Function of ``spring_opt.model.period.period_expressions`` (interpreted; ``compiled=True``:
 ``period_functions``, C where the compile cache holds it):
   * PEA: a 9 × 13 grid over k_p × θ_nl in the default bounds, k_p on a square-root scale (0, 1.56,
     6.25, …, 100 N·m/rad: soft springs are where the grid needs detail, and a log grid cannot hold
@@ -110,11 +110,11 @@ class GridPolishBaseline:
 
     def __init__(self, problem, kp_points: int = 9, theta_points: int = 13, ks_points: int = 41,
                  compiled: bool = False):
-        """``compiled``: the exact model as spring_opt.model.period_functions gives it after
+        """``compiled``: the exact model as spring_opt.model.period.period_functions gives it after
         ``optimise.precompile`` (C), else its SX Function as built (interpreted, the baseline as the
         speed targets were set)."""
-        from spring_opt.metrics import METRIC_NAMES
-        from spring_opt.model import DEFAULT_SAMPLES, period_expressions, period_functions
+        from spring_opt.model.metrics import METRIC_NAMES
+        from spring_opt.model.period import DEFAULT_SAMPLES, period_expressions, period_functions
 
         self.fn, _ = (period_functions if compiled else period_expressions)(problem, 1, DEFAULT_SAMPLES, False)
         self.energy = METRIC_NAMES.index("energy_elec_J")
@@ -194,7 +194,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     import spring_opt as so
-    from spring_opt.optimise import design
+    from spring_opt.optimise.design import design
     import_s = time.perf_counter() - t0
 
     verdicts: dict[str, bool] = {}
@@ -202,7 +202,7 @@ def main() -> None:
     package_dir = Path(so.__file__).parent
     print(f"spring_opt {version('spring_opt')} from {package_dir} (commit {source_revision(package_dir)});"
           f" python {sys.version.split()[0]}")
-    print(f"import spring_opt + spring_opt.optimise: {import_s * 1e3:.0f} ms")
+    print(f"import spring_opt + spring_opt.optimise.design: {import_s * 1e3:.0f} ms")
 
     # --- 1. in-process, all four topologies ------------------------------------------------------------
     print(f"\n1. In-process design(task), all four topologies (problem {problem.name}, energy_elec):")

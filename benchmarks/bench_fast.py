@@ -182,7 +182,7 @@ def read_map_designs(path: Path) -> dict:
 
 
 def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = True) -> None:
-    from spring_opt.ranges import parse_range
+    from spring_opt.cli.ranges import parse_range
 
     offsets, freqs = parse_range(grid["offset"]), parse_range(grid["freq"])
     n_cells = len(offsets) * len(freqs)
@@ -267,8 +267,8 @@ def timed(fn, repeat: int) -> tuple[float, float]:
 
 def in_process(args, results: dict) -> None:
     import spring_opt as so
-    from spring_opt import case
-    from spring_opt import optimise as module
+    from spring_opt.optimise import case
+    from spring_opt.optimise import design as module
 
     problem = so.load_problem()
     baseline = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
@@ -326,7 +326,7 @@ def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
 
 def spea(args, results: dict) -> None:
     import spring_opt as so
-    from spring_opt.model import DEFAULT_SAMPLES, period_expressions, period_functions
+    from spring_opt.model.period import DEFAULT_SAMPLES, period_expressions, period_functions
 
     problem = so.load_problem()
     models = {compiled: (period_functions if compiled else period_expressions)(problem, 1, DEFAULT_SAMPLES, False)[0]
@@ -369,12 +369,12 @@ def floors(args, results: dict) -> None:
     import pstats
 
     import spring_opt as so
-    from spring_opt import buffered
-    from spring_opt import optimise as module
-    from spring_opt.case import Bounds, Case, objective_expressions, objective_function
-    from spring_opt.maps import topology_map
-    from spring_opt.nlp import design_nlp
-    from spring_opt.polish import _exact_derivatives
+    from spring_opt.maps.topology_map import topology_map
+    from spring_opt.model import buffered
+    from spring_opt.optimise import design as module
+    from spring_opt.optimise.case import Bounds, Case, objective_expressions, objective_function
+    from spring_opt.optimise.nlp import design_nlp
+    from spring_opt.optimise.polish import _exact_derivatives
 
     problem = so.load_problem()
     module.precompile(problem, ("pea", "sea"))
@@ -404,7 +404,7 @@ def floors(args, results: dict) -> None:
     newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
     print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
           f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")
-    from spring_opt.ranges import parse_range
+    from spring_opt.cli.ranges import parse_range
 
     topology_map([30.0], [5.0], workers=1, progress=False)
     profile = cProfile.Profile()

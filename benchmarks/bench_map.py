@@ -150,7 +150,7 @@ def main() -> None:
     grid_n = args.grid_sample or (20 if args.quick else 120)
 
     import spring_opt as so
-    from spring_opt.ranges import parse_range
+    from spring_opt.cli.ranges import parse_range
 
     offsets, freqs = parse_range(grid["offset"]), parse_range(grid["freq"])
     n_cells = len(offsets) * len(freqs)

@@ -21,7 +21,7 @@ import sys
 import time
 
 import spring_opt as so
-from spring_opt.selection import select
+from spring_opt.selection.select import select
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 TARGET_S = 60.0

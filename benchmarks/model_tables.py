@@ -18,8 +18,8 @@ import math
 import numpy as np
 
 import spring_opt as so
-from spring_opt.model import period_functions
-from spring_opt.trajectory import sample_numeric
+from spring_opt.model.period import period_functions
+from spring_opt.model.trajectory import sample_numeric
 
 REFERENCE = 16384
 COUNTS = [64, 128, 256, 512, 1024, 2048, 4096]

@@ -23,10 +23,10 @@ import time
 from pathlib import Path
 
 import spring_opt as so
-from spring_opt.bandwidth import bandwidth_sweep
-from spring_opt.closed_loop import Sensors, simulate
-from spring_opt.natural import no_load_angle
-from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
+from spring_opt.closed_loop.bandwidth import bandwidth_sweep
+from spring_opt.closed_loop.simulate import Sensors, simulate
+from spring_opt.model.natural import no_load_angle
+from spring_opt.tasks.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians
 P = so.load_problem()

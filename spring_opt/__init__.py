@@ -8,22 +8,23 @@ The three-line path::
 """
 
 from .errors import SpringOptError
-from .model import Evaluation, evaluate, time_series
-from .natural import natural_frequencies
-from .objectives import OBJECTIVES, Limits
-from .optimise import Bounds, DesignStudy, TopologyDesign, design
-from .problem import Problem, load_problem
-from .selection import Selection, select
-from .taskset import TaskSet, load_task_set
-from .topology import TOPOLOGIES, Design
-from .trajectory import Trajectory
+from .model.natural import natural_frequencies
+from .model.period import Evaluation, evaluate, time_series
+from .model.problem import Problem, load_problem
+from .model.topology import TOPOLOGIES, Design
+from .model.trajectory import Trajectory
+from .optimise.design import Bounds, DesignStudy, TopologyDesign, design
+from .optimise.objectives import OBJECTIVES, Limits
+from .selection.select import Selection, select
+from .tasks.taskset import TaskSet, load_task_set
 
 #: Entry points loaded on first use (their modules pull in scipy, CVODES or the map machinery, which
 #: ``import spring_opt`` need not pay for): name -> module.
 _LAZY = {
-    "topology_map": "maps", "read_map": "map_store", "simulate": "closed_loop", "off_design": "sensitivity",
-    "pea_sea_threshold": "threshold", "design_task_set": "taskset_design",
-    "load_trajectory_file": "trajectory_fit", "load_catalogue": "catalogue",
+    "topology_map": "maps.topology_map", "read_map": "maps.map_store", "simulate": "closed_loop.simulate",
+    "off_design": "optimise.sensitivity", "pea_sea_threshold": "maps.threshold",
+    "design_task_set": "optimise.taskset_design", "load_trajectory_file": "tasks.trajectory_fit",
+    "load_catalogue": "selection.catalogue",
 }
 
 

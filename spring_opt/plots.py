@@ -13,9 +13,9 @@ import threading
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .metrics import METRIC_NAMES
-from .model import exact_samples, period_functions
-from .objectives import OBJECTIVES
+from .model.metrics import METRIC_NAMES
+from .model.period import exact_samples, period_functions
+from .optimise.objectives import OBJECTIVES
 
 #: Axis and colour-bar labels of the objective metrics.
 METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
@@ -217,7 +217,7 @@ def _hatch_cells(ax, tmap, mask: np.ndarray, hatch: str = "xxx"):
 def _shown_best(tmap, amplitude_index: int) -> tuple[np.ndarray, bool]:
     """The winners to colour (n_offset × n_freq): a PEA whose optimal k_p is zero is a rigid actuator
     and is shown as one; and whether there are such cells."""
-    from .topology import K_P_NEGLIGIBLE
+    from .model.topology import K_P_NEGLIGIBLE
 
     best = tmap.best[:, amplitude_index, :].copy()
     if "pea" not in tmap.topologies:
@@ -555,7 +555,7 @@ def plot_off_design(result, paths, band_rel: float | None = None):
     frequency, right the frequency and the offset cut through the design point (fixed, re-optimised,
     rigid). Written to every file in ``paths`` (one path or several, e.g. .png and .pdf); returns the
     figure."""
-    from .sensitivity import BAND_REL
+    from .optimise.sensitivity import BAND_REL
 
     band_rel = BAND_REL if band_rel is None else band_rel
     fig = plt.figure(figsize=(13, 5.6))

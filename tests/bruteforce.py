@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from spring_opt.metrics import METRIC_NAMES
-from spring_opt.model import DEFAULT_SAMPLES, period_functions
+from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
 
 
 def exact_values(problem, task, variables: np.ndarray, metric="energy_elec_J",

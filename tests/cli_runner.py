@@ -2,7 +2,7 @@
 
 from click.testing import CliRunner
 
-from spring_opt.cli import cli
+from spring_opt.cli.main import cli
 
 
 def runner() -> CliRunner:

@@ -6,11 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from spring_opt import buffered
-from spring_opt.case import objective_function
-from spring_opt.polish import _exact_derivatives
-from spring_opt.problem import load_problem
-from spring_opt.trajectory import Trajectory
+from spring_opt.model import buffered
+from spring_opt.model.problem import load_problem
+from spring_opt.model.trajectory import Trajectory
+from spring_opt.optimise.case import objective_function
+from spring_opt.optimise.polish import _exact_derivatives
 
 PROBLEM = load_problem(None)
 TASK = Trajectory.sinusoid(0.5, 0.26, 6.0)

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from spring_opt import SpringOptError
-from spring_opt.catalogue import load_catalogue
+from spring_opt.selection.catalogue import load_catalogue
 
 MOTOR_HEADER = ("Product_Number,Description,V,R,L,inertia,mass,k_t,k_e,I_nom,omega_nl,I_nl,R_wh,R_ha,"
                 "omega_max,Stall_torque,Price")

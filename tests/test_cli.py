@@ -12,7 +12,7 @@ import pytest
 from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from spring_opt.problem import shipped_file
+from spring_opt.model.problem import shipped_file
 
 SEVEN_METRICS = {"energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
                  "current_rms_A", "current_peak_A", "voltage_peak_V"}

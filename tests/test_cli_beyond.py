@@ -13,10 +13,10 @@ import pytest
 from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from spring_opt.optimise import Bounds
-from spring_opt.sensitivity import off_design
-from spring_opt.taskset import load_task_set
-from spring_opt.taskset_design import design_task_set
+from spring_opt.optimise.design import Bounds
+from spring_opt.optimise.sensitivity import off_design
+from spring_opt.optimise.taskset_design import design_task_set
+from spring_opt.tasks.taskset import load_task_set
 
 PROBLEM = so.load_problem()
 SINE = ["--offset", "30", "--amplitude", "15", "--freq", "6"]
@@ -56,7 +56,7 @@ def test_sampled_sinusoid_designs_as_the_sinusoid(sampled_sine):
 
 def test_evaluate_trajectory_equals_the_api():
     out = run_json(["evaluate", "--topology", "pea", "--kp", "4", "--theta-nl", "20", "--trajectory", "two_harmonics"])
-    from spring_opt.trajectory_fit import load_trajectory_file
+    from spring_opt.tasks.trajectory_fit import load_trajectory_file
 
     task = load_trajectory_file("two_harmonics").trajectory
     api = so.evaluate(so.Design("pea", k_p=4.0, theta_nl_rad=math.radians(20)), task, PROBLEM)
@@ -104,8 +104,8 @@ def test_design_new_limits_text():
 
 
 def test_map_trajectory_cells_are_the_scaled_shape(tmp_path):
-    from spring_opt.maps import cell_task
-    from spring_opt.trajectory_fit import load_trajectory_file
+    from spring_opt.maps.topology_map import cell_task
+    from spring_opt.tasks.trajectory_fit import load_trajectory_file
 
     result = run(["map", "--offset", "10:20:10", "--freq", "6", "--amplitude", "12", "--trajectory", "two_harmonics",
                   "--topology", "sea", "--out", str(tmp_path), "--workers", "1", "--quiet"])

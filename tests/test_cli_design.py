@@ -12,8 +12,8 @@ import pytest
 from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from spring_opt.objectives import OBJECTIVES
-from spring_opt.optimise import design
+from spring_opt.optimise.design import design
+from spring_opt.optimise.objectives import OBJECTIVES
 
 TASK_ARGS = ["design", "--offset", "30", "--freq", "6"]
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)

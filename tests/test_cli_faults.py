@@ -49,7 +49,7 @@ def assert_json_ok(result) -> dict:
 # --- solver output stays off stdout ---------------------------------------------------------------------
 
 def test_c_level_and_python_output_go_to_stderr_inside_the_block(capfd):
-    from spring_opt.streams import solver_output_to_stderr
+    from spring_opt.cli.streams import solver_output_to_stderr
 
     with solver_output_to_stderr():
         os.write(1, b"from C\n")
@@ -376,9 +376,9 @@ def test_map_over_the_cell_limit_needs_yes(tmp_path, monkeypatch):
     big = ["map", "--offset", "-180:180:1", "--freq", "1:100:0.1", "--out", str(out)]  # 361 × 991 cells
     assert_refused(run(big), "357751 cells", "more than 200000", "--yes")
     assert not out.exists()
-    import spring_opt.inputs
+    import spring_opt.cli.inputs
 
-    monkeypatch.setattr(spring_opt.inputs, "MAP_CELLS", 10)
+    monkeypatch.setattr(spring_opt.cli.inputs, "MAP_CELLS", 10)
     assert_refused(run([*RIGID_MAP, "--out", str(out)]), "25 cells", "more than 10")
     result = run([*RIGID_MAP, "--out", str(out), "--yes"])
     assert result.exit_code == 0, result.stderr
@@ -396,7 +396,7 @@ def test_map_prints_an_estimate_after_the_first_cells(tmp_path):
 
 @pytest.mark.parametrize("after", [0, 3], ids=["before-any-cell", "after-three-cells"])
 def test_interrupt_says_truthfully_what_was_kept(after, tmp_path, monkeypatch):
-    from spring_opt import maps
+    from spring_opt.maps import topology_map as maps
 
     real, calls = maps.solve_cell, []
 
@@ -483,7 +483,7 @@ def ideal_problem_file(tmp_path):
 
 def test_zero_rms_current_optimum_reports_success(tmp_path):
     import spring_opt as so
-    from spring_opt import natural
+    from spring_opt.model import natural
 
     path = ideal_problem_file(tmp_path)
     out = assert_json_ok(run(["design", "--offset", "0", "--freq", "6", "--objective", "current_rms",
@@ -507,7 +507,7 @@ def test_zero_rms_current_optimum_reports_success(tmp_path):
 def test_top_level_help_gives_each_command_a_whole_sentence():
     result = run(["--help"])
     assert result.exit_code == 0
-    from spring_opt.cli import cli
+    from spring_opt.cli.main import cli
 
     commands = result.stdout.split("Commands:\n", 1)[1].splitlines()
     assert len(commands) == len(cli.commands)  # one line each: nothing wrapped
@@ -546,9 +546,9 @@ def test_reproduce_says_where_it_writes():
     [*SIMULATE_SEA, "--periods", "1"],
 ], ids=["design", "simulate"])
 def test_long_work_says_it_is_alive(command, monkeypatch):
-    import spring_opt.streams
+    import spring_opt.cli.streams
 
-    monkeypatch.setattr(spring_opt.streams, "HEARTBEAT_S", 0.01)  # 20 s in use: every design here is faster
+    monkeypatch.setattr(spring_opt.cli.streams, "HEARTBEAT_S", 0.01)  # 20 s in use: every design here is faster
     result = run([*command, "--json"])
     assert_json_ok(result)
     lines = result.stderr.splitlines()
@@ -560,14 +560,14 @@ def test_long_work_says_it_is_alive(command, monkeypatch):
 @pytest.mark.parametrize("as_json", [False, True], ids=["text", "json"])
 def test_a_non_finite_result_is_refused_not_printed(as_json, monkeypatch):
     # the accepted ranges keep the model finite; should it still give a NaN, nothing is printed
-    import spring_opt.cli
+    import spring_opt.cli.main
 
-    real = spring_opt.cli.evaluate
+    real = spring_opt.cli.main.evaluate
 
     def with_a_nan(design, task, problem):
         result = real(design, task, problem)
         result.metrics["current_rms_A"] = float("nan")
         return result
 
-    monkeypatch.setattr(spring_opt.cli, "evaluate", with_a_nan)
+    monkeypatch.setattr(spring_opt.cli.main, "evaluate", with_a_nan)
     assert_refused(run([*SEA, "--offset", "0", "--freq", "7", *(["--json"] if as_json else [])]), "not finite")

@@ -7,8 +7,8 @@ import pytest
 from cli_runner import assert_one_error_line, run
 
 import spring_opt as so
-from spring_opt.cli import cli
-from spring_opt.problem import shipped_file
+from spring_opt.cli.main import cli
+from spring_opt.model.problem import shipped_file
 
 SEA_ARGS = ["--topology", "sea", "--ks", "4", "--offset", "0", "--freq", "7"]
 

@@ -15,13 +15,13 @@ from bruteforce import brute_force, exact_values
 from scipy.optimize import minimize
 
 import spring_opt as so
-from spring_opt import natural
 from spring_opt.errors import SolverWarning
-from spring_opt.metrics import METRIC_NAMES
-from spring_opt.model import DEFAULT_SAMPLES, period_functions
-from spring_opt.objectives import OBJECTIVES, Limits
-from spring_opt.optimise import Bounds, design
-from spring_opt.topology import K_P_NEGLIGIBLE
+from spring_opt.model import natural
+from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
+from spring_opt.model.topology import K_P_NEGLIGIBLE
+from spring_opt.optimise.design import Bounds, design
+from spring_opt.optimise.objectives import OBJECTIVES, Limits
 
 PROBLEM = so.load_problem()
 SPRINGS = ("pea", "sea", "spea")
@@ -505,7 +505,7 @@ def test_cone_qp_equals_cvxpy(seed):
     convex problems (about half with the unconstrained minimiser outside, some on a singular H)."""
     import cvxpy as cp
 
-    from spring_opt.starts import cone_qp
+    from spring_opt.optimise.starts import cone_qp
 
     rng = np.random.default_rng(seed)
     a = rng.normal(size=(2, 2))

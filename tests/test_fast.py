@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt import compiled
-from spring_opt.case import objective_expressions, objective_identity
-from spring_opt.metrics import SERIES_NAMES
-from spring_opt.model import exact_samples, period_expressions, period_functions, period_identity
-from spring_opt.optimise import design
-from spring_opt.polish import reversal_compliances
+from spring_opt.model import compiled
+from spring_opt.model.metrics import SERIES_NAMES
+from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity
+from spring_opt.optimise.case import objective_expressions, objective_identity
+from spring_opt.optimise.design import design
+from spring_opt.optimise.polish import reversal_compliances
 
 PROBLEM = so.load_problem()
 
@@ -105,7 +105,7 @@ def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
     """The parabola's vertex through the 256-sample extremum and its neighbours against the extremum
     itself on 16384 samples: the kink in continuous time, to 5e-6 relative (measured ≤ 3e-6), and
     closer than the 256-sample extremum itself (up to 6e-5 off)."""
-    from spring_opt.polish import _reversal_kinks
+    from spring_opt.optimise.polish import _reversal_kinks
 
     trajectory = sinusoid(*task)
     kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])
@@ -153,7 +153,7 @@ def test_continued_sea_row_against_dense_brute_force():
     the guard compares it: the brute force says whether that guard holds."""
     from bruteforce import DENSE_SAMPLES, dense_reference
 
-    from spring_opt.optimise import optimise_topology
+    from spring_opt.optimise.design import optimise_topology
 
     history, continued = [], 0
     for freq in np.arange(5.0, 9.01, 0.25):

@@ -10,8 +10,8 @@ import pytest
 
 import spring_opt as so
 from spring_opt import plots
-from spring_opt.map_store import TopologyMap
-from spring_opt.optimise import Bounds, design
+from spring_opt.maps.map_store import TopologyMap
+from spring_opt.optimise.design import Bounds, design
 from spring_opt.paper import figures
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)

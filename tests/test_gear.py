@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt.optimise import Bounds
+from spring_opt.optimise.design import Bounds
 
 PROBLEM = so.load_problem()
 TASK = so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), 6.0)
@@ -91,7 +91,7 @@ def test_bad_gear_range(gear, message):
 
 
 def test_map_refuses_a_gear_range(tmp_path):
-    from spring_opt.maps import topology_map
+    from spring_opt.maps.topology_map import topology_map
 
     with pytest.raises(so.SpringOptError, match="maps keep the problem's gear ratio"):
         topology_map([30.0], [6.0], bounds=Bounds(gear_ratio=RANGE), out_dir=tmp_path, progress=False)

@@ -15,9 +15,9 @@ import pytest
 
 import spring_opt as so
 from spring_opt.errors import SolverWarning
-from spring_opt.metrics import METRIC_NAMES
-from spring_opt.model import DEFAULT_SAMPLES, period_functions
-from spring_opt.objectives import Limits
+from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
+from spring_opt.optimise.objectives import Limits
 
 PROBLEM = so.load_problem()
 TASK = so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), 6.0)
@@ -169,8 +169,8 @@ class _no_warning:
 # --- limits in maps ----------------------------------------------------------------------------------
 
 def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
-    from spring_opt.map_store import read_map
-    from spring_opt.maps import topology_map
+    from spring_opt.maps.map_store import read_map
+    from spring_opt.maps.topology_map import topology_map
 
     # 100 rad/s at the motor: the PEA and the rigid actuator follow the link (n·θ̇ = 177 rad/s peak at
     # 6 rad/s) and break it everywhere at ω = 6, but not at ω = 3 (88 rad/s); the SEA can stay below it
@@ -196,7 +196,7 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
 
 
 def test_map_cell_without_feasible_topology_is_none(tmp_path):
-    from spring_opt.maps import topology_map
+    from spring_opt.maps.topology_map import topology_map
 
     tmap = topology_map([30.0], [6.0], [15.0], ("pea", "rigid"), problem=PROBLEM, workers=1,
                         out_dir=tmp_path, progress=False, limits=Limits(motor_speed_rad_s=100.0))
@@ -204,7 +204,7 @@ def test_map_cell_without_feasible_topology_is_none(tmp_path):
 
 
 def test_resume_with_other_limits_is_refused(tmp_path):
-    from spring_opt.maps import topology_map
+    from spring_opt.maps.topology_map import topology_map
 
     topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                  progress=False, limits=Limits(motor_speed_rad_s=100.0))

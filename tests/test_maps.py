@@ -18,11 +18,11 @@ import pytest
 from cli_runner import run
 
 import spring_opt as so
-from spring_opt.map_store import MAP_CSV, MAP_JSON, TopologyMap, map_columns, read_map
-from spring_opt.maps import Progress, chains, serpentine_order, topology_map
-from spring_opt.optimise import design
-from spring_opt.ranges import parse_interval, parse_range
-from spring_opt.threshold import pea_sea_threshold
+from spring_opt.cli.ranges import parse_interval, parse_range
+from spring_opt.maps.map_store import MAP_CSV, MAP_JSON, TopologyMap, map_columns, read_map
+from spring_opt.maps.threshold import pea_sea_threshold
+from spring_opt.maps.topology_map import Progress, chains, serpentine_order, topology_map
+from spring_opt.optimise.design import design
 
 #: Map values against design(): a cell continues from its chain neighbours' optima (predictor–corrector,
 #: optimise.optimise_design), so it agrees with design() within the accuracy both promise, 1e-3 relative
@@ -311,7 +311,7 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
 
 def test_interrupt_keeps_finished_cells(tmp_path, monkeypatch):
     """KeyboardInterrupt (Ctrl-C) after two cells: both are in map.csv, map.json says interrupted."""
-    import spring_opt.maps as maps
+    import spring_opt.maps.topology_map as maps
 
     calls = []
     real = maps.solve_cell
@@ -411,7 +411,7 @@ def test_threshold_root_agrees_with_a_scan_of_design(threshold_6, problem):
 
 
 def test_threshold_of_the_rules(threshold_6, problem):
-    from spring_opt.starts import tuning_rule_designs
+    from spring_opt.optimise.starts import tuning_rule_designs
 
     root = threshold_6.rules.threshold_deg
     assert threshold_6.rules.verdict == "crossing"

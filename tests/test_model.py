@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt import natural
-from spring_opt.metrics import SERIES_NAMES
-from spring_opt.model import period_functions
-from spring_opt.trajectory import sample_numeric
+from spring_opt.model import natural
+from spring_opt.model.metrics import SERIES_NAMES
+from spring_opt.model.period import period_functions
+from spring_opt.model.trajectory import sample_numeric
 
 deg = math.radians
 
@@ -132,7 +132,7 @@ def test_spea_without_parallel_spring_is_sea(problem, trajectory):
 def test_sea_approaches_rigid_as_1_over_ks(problem, trajectory):
     """The model is smooth in c_s = 1/k_s and c_s = 0 is the rigid drive: the difference is ~ c_s."""
     reference = so.evaluate(rigid(), trajectory, problem).metrics
-    keys = list(so.metrics.METRIC_NAMES[:7])  # the seven of docs/model.md's metrics table
+    keys = list(so.model.metrics.METRIC_NAMES[:7])  # the seven of docs/model.md's metrics table
     stiffnesses = [1e3, 1e4, 1e5, 1e6]
     differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem).metrics[k] - reference[k])
                              for k in keys] for k_s in stiffnesses])
@@ -503,7 +503,7 @@ def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory)
     params, variables = trajectory.parameters(), design.model_variables()
     exact = rectangle_metrics(so.time_series(design, trajectory, problem, SMOOTH_SAMPLES), trajectory.period_s)
     names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
-    index = [so.metrics.METRIC_NAMES.index(name) for name in names]
+    index = [so.model.metrics.METRIC_NAMES.index(name) for name in names]
     exact += reversal_terms(problem, design, trajectory, SMOOTH_SAMPLES)[index]
     errors = []
     for width in WIDTHS:

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt import natural
-from spring_opt.metrics import SERIES_NAMES
-from spring_opt.model import instant_quantities
-from spring_opt.nonsmooth import EXACT
-from spring_opt.trajectory import N_DERIVATIVES
+from spring_opt.model import natural
+from spring_opt.model.metrics import SERIES_NAMES
+from spring_opt.model.nonsmooth import EXACT
+from spring_opt.model.period import instant_quantities
+from spring_opt.model.trajectory import N_DERIVATIVES
 
 deg = math.radians
 

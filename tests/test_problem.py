@@ -7,7 +7,7 @@ import tomllib
 import pytest
 
 from spring_opt import SpringOptError, load_problem
-from spring_opt.problem import shipped_file
+from spring_opt.model.problem import shipped_file
 
 
 def shipped_text() -> str:

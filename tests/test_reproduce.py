@@ -15,11 +15,11 @@ import pytest
 from click.testing import CliRunner
 
 import spring_opt as so
-from spring_opt import natural
-from spring_opt.cli import cli
+from spring_opt.cli.main import cli
+from spring_opt.maps.threshold import Crossing, compare, compare_curves
+from spring_opt.model import natural
 from spring_opt.paper import SPECS, assumptions, compute, data, grid, offsets, studies, table
 from spring_opt.paper.rows import Cells, Statement, Value
-from spring_opt.threshold import Crossing, compare, compare_curves
 
 REPORTS = Path(__file__).resolve().parent.parent / "reports"
 AMP = math.radians(data.paper("amplitude_deg"))

@@ -9,9 +9,9 @@ from cli_runner import assert_one_error_line, run
 from test_catalogue import GEAR_ROW, MOTOR_ROW, write_catalogue
 
 import spring_opt as so
-from spring_opt.catalogue import load_catalogue
-from spring_opt.model import drive_values, period_functions
-from spring_opt.selection import drive_matrix, energy_lower_bound, pair_problem, select, winding_temperature_C
+from spring_opt.model.period import drive_values, period_functions
+from spring_opt.selection.catalogue import load_catalogue
+from spring_opt.selection.select import drive_matrix, energy_lower_bound, pair_problem, select, winding_temperature_C
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 TASK_ARGS = ["--offset", "30", "--freq", "6"]

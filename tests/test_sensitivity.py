@@ -13,10 +13,10 @@ import pytest
 from scipy.optimize import brentq
 
 import spring_opt as so
-from spring_opt import natural
-from spring_opt.metrics import METRIC_NAMES
+from spring_opt.model import natural
+from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.optimise.sensitivity import BAND_REL, drifted_task, off_design
 from spring_opt.plots import plot_off_design
-from spring_opt.sensitivity import BAND_REL, drifted_task, off_design
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 

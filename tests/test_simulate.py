@@ -16,15 +16,15 @@ import pytest
 from click.testing import CliRunner
 
 import spring_opt as so
-from spring_opt.bandwidth import bandwidth_sweep, scaled_to_range
-from spring_opt.cli import cli
-from spring_opt.closed_loop import Sensors, simulate
-from spring_opt.controllers import pole_placement_gains
-from spring_opt.forward_dynamics import open_loop
-from spring_opt.natural import no_load_angle
+from spring_opt.cli.main import cli
+from spring_opt.closed_loop.bandwidth import bandwidth_sweep, scaled_to_range
+from spring_opt.closed_loop.controllers import pole_placement_gains
+from spring_opt.closed_loop.forward_dynamics import open_loop
+from spring_opt.closed_loop.simulate import Sensors, simulate
+from spring_opt.model.natural import no_load_angle
+from spring_opt.model.trajectory import sample_numeric
 from spring_opt.plots import bandwidth_sweep_panels, plot_bandwidth_sweep
-from spring_opt.trajectory import sample_numeric
-from spring_opt.trajectory_fit import builtin_trajectory_path, load_trajectory_file
+from spring_opt.tasks.trajectory_fit import builtin_trajectory_path, load_trajectory_file
 
 deg = math.radians
 PROBLEM = so.load_problem()

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import spring_opt as so
-from spring_opt.metrics import METRIC_NAMES
-from spring_opt.model import DEFAULT_SAMPLES, period_functions
-from spring_opt.objectives import Limits
-from spring_opt.taskset import TaskSet
-from spring_opt.taskset_design import design_task_set
+from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
+from spring_opt.optimise.objectives import Limits
+from spring_opt.optimise.taskset_design import design_task_set
+from spring_opt.tasks.taskset import TaskSet
 
 PROBLEM = so.load_problem()
 

@@ -1,4 +1,4 @@
-"""Trajectories from data (spring_opt.trajectory_fit): the Fourier fit recovers known trajectories,
+"""Trajectories from data (spring_opt.tasks.trajectory_fit): the Fourier fit recovers known trajectories,
 the period and the number of harmonics are found, the energy on a fitted trajectory agrees with an
 independent numpy evaluation of docs/model.md, bad data and files are refused in one line, and the shipped
 gait example loads."""
@@ -14,7 +14,7 @@ from scipy import optimize
 
 import spring_opt as so
 from spring_opt import SpringOptError
-from spring_opt.trajectory_fit import (
+from spring_opt.tasks.trajectory_fit import (
     FittedTrajectory,
     builtin_trajectory_path,
     fit_trajectory,
@@ -500,7 +500,7 @@ def test_f_quantile_bound_holds_for_every_even_numerator(alpha):
     and 2 the quantile grows with the numerator, and the bound is +inf)."""
     from scipy import special
 
-    from spring_opt.fourier_fit import f_quantile_bound
+    from spring_opt.tasks.fourier_fit import f_quantile_bound
 
     assert f_quantile_bound(1, alpha) == f_quantile_bound(2, alpha) == math.inf
     assert special.fdtri(4, 2, 1 - alpha) > special.fdtri(2, 2, 1 - alpha)  # why: no bound there
@@ -512,7 +512,7 @@ def test_f_quantile_bound_holds_for_every_even_numerator(alpha):
 
 
 def test_golden_minimum_against_scipy_bounded_brent():
-    from spring_opt.fourier_fit import golden_minimum
+    from spring_opt.tasks.fourier_fit import golden_minimum
 
     x, fun = golden_minimum(lambda v: (v - 0.3) ** 2 + 1.0, 0.0, 1.0, 1e-12)
     # a quadratic's values tie within round-off √ε ≈ 1.5e-8 from its minimum: no search does better
@@ -532,7 +532,7 @@ def test_a_trajectory_design_imports_no_scipy():
     import subprocess
     import sys
 
-    code = ("import sys; from spring_opt.trajectory_fit import load_trajectory_file; "
+    code = ("import sys; from spring_opt.tasks.trajectory_fit import load_trajectory_file; "
             "load_trajectory_file('gait_knee'); print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                           cwd=Path(__file__).resolve().parents[1])

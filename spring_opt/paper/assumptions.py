@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from ..problem import SEA_REVERSALS, Problem
-from ..threshold import compare_curves
+from ..maps.threshold import compare_curves
+from ..model.problem import SEA_REVERSALS, Problem
 from .data import FIG2_STIFFNESSES, FIG4_FREQS, READINGS, TABLE_READING, Settings, paper
 from .offsets import (
     Variant,

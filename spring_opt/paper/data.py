@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..problem import SEA_REVERSALS
+from ..model.problem import SEA_REVERSALS
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import METRIC_NAMES, SERIES_NAMES
-from ..model import DEFAULT_SAMPLES, period_functions
-from ..problem import Problem
+from ..model.metrics import METRIC_NAMES, SERIES_NAMES
+from ..model.period import DEFAULT_SAMPLES, period_functions
+from ..model.problem import Problem
 
 
 def metrics_grid(problem: Problem, freqs, offsets_rad, variables, amplitude_rad: float) -> dict:

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import natural
 from ..errors import SolverWarning
-from ..optimise import design
-from ..problem import Problem
-from ..starts import tuning_rule_designs
-from ..threshold import compare_curves, optimal_energies, scan
-from ..trajectory import Trajectory
+from ..maps.threshold import compare_curves, optimal_energies, scan
+from ..model import natural
+from ..model.problem import Problem
+from ..model.trajectory import Trajectory
+from ..optimise.design import design
+from ..optimise.starts import tuning_rule_designs
 from .data import FIG2_STIFFNESSES, FIG4_FREQS, RULE_THRESHOLD_FREQS, Settings, paper
 from .grid import axis, metrics_grid, pea_variables, sea_variables
 from .studies import curve_offsets

@@ -10,7 +10,7 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from ..threshold import Comparison
+from ..maps.threshold import Comparison
 from .data import READINGS, TABLE_READING
 from .reproduction import Reproduction
 from .rows import Row

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..threshold import Comparison
+from ..maps.threshold import Comparison
 from .data import (
     EXPERIMENT_FREQS,
     EXPERIMENT_OFFSETS_DEG,

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpringOptError
-from ..problem import load_problem
+from ..model.problem import load_problem
 from .assumptions import threshold_sensitivity, variants
 from .data import FIG2_STIFFNESSES, READINGS, TABLE_READING, Settings, paper, settings
 from .offsets import offsets_study, sea_optima, threshold_against_frequency

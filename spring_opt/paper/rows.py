@@ -14,8 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from .. import natural
-from ..problem import Problem
+from ..model import natural
+from ..model.problem import Problem
 from .data import FIG2_STIFFNESSES, PAPER, paper, settings
 from .studies import scan_freqs
 

@@ -13,11 +13,11 @@ import warnings
 
 import numpy as np
 
-from .. import natural
 from ..errors import SolverWarning
-from ..maps import topology_map
-from ..problem import Problem
-from ..threshold import Comparison, compare_curves
+from ..maps.threshold import Comparison, compare_curves
+from ..maps.topology_map import topology_map
+from ..model import natural
+from ..model.problem import Problem
 from .data import (
     EXPERIMENT_FREQS,
     EXPERIMENT_OFFSETS_DEG,

@@ -1,0 +1,503 @@
+"""What the command line prints: each command's result as text tables and sentences, or as one JSON
+object (--json), and the files written after it (a figure, the selection CSV), each said in one line.
+
+The number formatter of the text tables, ``_format``, lives here and only here. Degrees at this edge:
+the results are SI, the text and JSON say degrees. Nothing here computes a result.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import click
+
+from ..errors import SpringOptError
+from ..model.problem import SEA_REVERSALS
+from ..model.topology import TOPOLOGY, Design
+from ..optimise.objectives import OBJECTIVES
+
+# --- shared pieces ------------------------------------------------------------------------------------
+
+def print_json(obj) -> None:
+    """``obj`` as one line of JSON on stdout; refused (a SpringOptError) when it holds a NaN or infinity."""
+    try:
+        text = json.dumps(obj, allow_nan=False)
+    except ValueError:  # a NaN or infinity: the accepted ranges (docs/inputs.md) should prevent it
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)") from None
+    click.echo(text)
+
+
+def task_json(out: dict, fit) -> dict:
+    """A result's JSON with the trajectory fit of a --trajectory file beside it."""
+    if fit is not None:
+        out["trajectory_fit"] = {k: v for k, v in fit.to_dict().items() if k != "trajectory"}
+    return out
+
+
+def _format(value, digits=4) -> str:
+    """A value for a text table: "-" for None, a float to ``digits`` significant digits."""
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _print_table(rows: list[tuple[str, object, str]]) -> None:
+    """Aligned 'name  value  unit' lines."""
+    width = max(len(r[0]) for r in rows)
+    values = [_format(r[1]) for r in rows]
+    vwidth = max(len(v) for v in values)
+    for (name, _, unit), value in zip(rows, values):
+        click.echo(f"{name:<{width}}  {value:>{vwidth}}  {unit}".rstrip())
+
+
+def _print_columns(rows: list[tuple[str, ...]]) -> None:
+    """Text rows as left-aligned columns."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+
+
+def _task_text(task, fit=None) -> str:
+    """One line describing the task, degrees at the edge."""
+    if task.is_sinusoid and (fit is None or fit.form == "sinusoid"):
+        t = task.to_dict()
+        return f"offset {t['offset_deg']:g} deg, amplitude {t['amplitude_deg']:g} deg, {t['freq_rad_s']:g} rad/s"
+    text = (f"trajectory{' ' + fit.source if fit else ''}: {task.harmonics} harmonic"
+            f"{'s' if task.harmonics > 1 else ''}, mean {math.degrees(task.mean_rad):.4g} deg, "
+            f"half range {math.degrees(task.amplitude_rad):.4g} deg, period {task.period_s:.4g} s "
+            f"({task.freq_rad_s:.4g} rad/s)")
+    if fit is not None and fit.form == "data":
+        text += f", fit residual {math.degrees(fit.residual_rms_rad):.2g} deg RMS"
+    return text
+
+
+def _problem_text(problem) -> str:
+    """The problem's name, and its model reading where that is not the default."""
+    if problem.sea_reversal == SEA_REVERSALS[0]:
+        return problem.name
+    return f"{problem.name} (sea_reversal = {problem.sea_reversal})"
+
+
+def _design_text(design: Design, gear_ratio: float | None = None) -> str:
+    """The design values (and an optimised gear ratio), with units."""
+    values = design.to_dict()
+    parts = [] if gear_ratio is None else [f"n {gear_ratio:.4g}"]
+    if "k_p" in values:
+        parts.append(f"k_p {values['k_p']:.4g} N·m/rad")
+        theta = values.get("theta_nl_deg")
+        parts.append("theta_nl -" if theta is None else f"theta_nl {theta:.4g} deg")
+    if "k_s" in values:
+        parts.append(f"k_s {values['k_s']:.4g} N·m/rad")
+    return ", ".join(parts) or "no spring"
+
+
+def write_plot(plot_file, draw, *args, as_json: bool, what: str = "Plot", **kwargs) -> None:
+    """``draw(*args, plot_file, **kwargs)`` after the results are printed, a failure in one line; then
+    '<what> written to FILE' unless the output is JSON."""
+    from .outputs import writing
+
+    with writing("--plot", plot_file):
+        draw(*args, plot_file, **kwargs)
+    if not as_json:
+        click.echo(f"{what} written to {plot_file}")
+
+
+# --- evaluate and natural -----------------------------------------------------------------------------
+
+_METRIC_LABELS = {
+    "energy_elec_J": ("electrical energy (net, regen.)", "J"),
+    "energy_elec_noregen_J": ("electrical energy (no regen.)", "J"),
+    "energy_mech_J": ("mechanical energy", "J"),
+    "energy_reversal_J": ("  of the net: link reversals", "J"),
+    "peak_mech_power_W": ("peak mechanical power", "W"),
+    "current_rms_A": ("current RMS", "A"),
+    "current_peak_A": ("current peak", "A"),
+    "voltage_peak_V": ("voltage peak", "V"),
+    "motor_speed_peak_rad_s": ("motor speed peak", "rad/s"),
+    "gearbox_torque_peak_Nm": ("gearbox torque peak", "N·m"),
+    "series_spring_torque_peak_Nm": ("series spring torque peak", "N·m"),
+    "series_spring_deflection_peak_rad": ("series spring deflection peak", "deg"),
+    "parallel_spring_torque_peak_Nm": ("parallel spring torque peak", "N·m"),
+    "parallel_spring_deflection_peak_rad": ("parallel spring deflection peak", "deg"),
+}
+
+
+def _metric_rows(metrics: dict) -> list:
+    rows = []
+    for key, (label, unit) in _METRIC_LABELS.items():
+        if key not in metrics:
+            continue
+        value = metrics[key]
+        if unit == "deg" and value is not None:
+            value = math.degrees(value)
+        rows.append((label, value, unit))
+    return rows
+
+
+def print_evaluation(result, topology, problem, task, fit, as_json: bool) -> None:
+    """evaluate: the metrics of one design, refused when one is not finite."""
+    if not all(v is None or math.isfinite(v) for v in result.metrics.values()):
+        raise SpringOptError("the result holds a number that is not finite; nothing printed "
+                             "(please report the command line)")
+    if as_json:
+        print_json(task_json(result.to_dict(), fit))
+        return
+    click.echo(f"{topology.upper()} on {_problem_text(problem)}: {_task_text(task, fit)}")
+    _print_table(_metric_rows(result.metrics))
+
+
+def print_natural(out: dict, problem, k_p, k_s, theta_nl_deg, freq_rad_s, as_json: bool) -> None:
+    """natural: the resonances of ``out["natural"]`` and the tuning stiffnesses of ``out["tuning"]``."""
+    if as_json:
+        print_json(out)
+        return
+    n = out["natural"]
+    click.echo(f"Natural dynamics on {_problem_text(problem)} at offset {out['offset_deg']:g} deg")
+    rows = [("k_p", k_p, "N·m/rad"), ("k_s", k_s, "N·m/rad"),
+            ("theta_nl, eq. (7)", n["theta_nl_eq7_deg"], "deg")]
+    if theta_nl_deg is not None:
+        rows.append(("theta_nl given", theta_nl_deg, "deg"))
+    rows += [("omega_rs,PEA, eq. (5)", n["pea_system_resonance_rad_s"], "rad/s"),
+             ("omega_rl,PEA, eq. (6)", n["pea_link_resonance_rad_s"], "rad/s"),
+             ("omega_a,SEA, eq. (12)", n["sea_antiresonance_rad_s"], "rad/s"),
+             ("omega_r1,SEA (two-inertia)", n["sea_resonance_1_rad_s"], "rad/s"),
+             ("omega_r2,SEA (two-inertia)", n["sea_resonance_2_rad_s"], "rad/s"),
+             ("omega_r1,SEA (eq. 11 as printed)", n["sea_resonance_1_printed_rad_s"], "rad/s"),
+             ("omega_r2,SEA (eq. 11 as printed)", n["sea_resonance_2_printed_rad_s"], "rad/s")]
+    if freq_rad_s is not None:
+        t = out["tuning"]
+        rows += [(f"k_p for omega_rs = {freq_rad_s:g}", t["k_p_system_resonance"], "N·m/rad"),
+                 (f"k_p for omega_rl = {freq_rad_s:g}", t["k_p_link_resonance"], "N·m/rad"),
+                 (f"k_s for omega_a = {freq_rad_s:g}", t["k_s_antiresonance"], "N·m/rad"),
+                 (f"k_s for a resonance at {freq_rad_s:g}", t["k_s_resonance"], "N·m/rad")]
+    _print_table([r for r in rows if r[1] is not None or r[0].startswith("k_")])
+
+
+# --- design -------------------------------------------------------------------------------------------
+
+def _design_cells(d) -> tuple[str, str]:
+    """(design values, natural frequencies) of one TopologyDesign, for the text table."""
+    n = d.natural
+    freqs = []
+    for label, value in (("w_rs", n.pea_system_resonance_rad_s), ("w_rl", n.pea_link_resonance_rad_s),
+                         ("w_a", n.sea_antiresonance_rad_s), ("w_r1", n.sea_resonance_1_rad_s),
+                         ("w_r2", n.sea_resonance_2_rad_s)):
+        if value is not None:
+            freqs.append(f"{label} {value:.3g}")
+    return _design_text(d.design, d.gear_ratio), " ".join(freqs)
+
+
+def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> None:
+    """The winner in one sentence, with its margin over the runner-up."""
+    best = study.best
+    if best is None:
+        click.echo(f"No topology meets the limits{' ' + where if where else ''}.")
+        return
+    d = study.designs[best]
+    others = [o for o in study.designs.values() if o.topology != best and o.feasible]
+    runner = min(others, key=lambda o: o.fun) if others else None
+    margin = ""
+    if runner and d.fun > 0:
+        ratio = runner.fun / d.fun
+        margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
+                  else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
+    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
+               f"{metric.rsplit('_', 1)[1]} {per}{margin}.")
+
+
+def _study_json(study) -> dict:
+    out = study.to_dict()
+    out["rules"] = [r for r in out["rules"] if r["topology"] in study.designs]
+    for d in out["designs"] + out["rules"]:
+        d["solver"] = {k: d["solver"][k] for k in ("status", "iterations", "wall_s", "starts",
+                                                    "polished", "message")}
+    return out
+
+
+def print_study(study, fit, as_json: bool) -> None:
+    """design: the optimal design per topology (and the paper's rules), and the winner."""
+    if as_json:
+        print_json(task_json(_study_json(study), fit))
+        return
+    metric = OBJECTIVES[study.objective]
+    click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
+    rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
+    rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
+    for d in list(study.designs.values()) + rules:
+        name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
+        design_text, freq_text = _design_cells(d)
+        percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
+        status = d.solver.status
+        if d.on_bound:
+            status += "; " + "; ".join(d.on_bound)
+        if d.violations:
+            status += "; INFEASIBLE: " + "; ".join(d.violations)
+        rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
+    _print_columns(rows)
+    _print_best(study, metric, "Best", "per period")
+
+
+def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> None:
+    """design --tasks: the shared design per topology, each task's value and penalty, and the winner."""
+    if as_json:
+        print_json(study.to_dict())
+        return
+    metric = OBJECTIVES[objective]
+    click.echo(f"One spring per topology for the task set {task_set.name} on {_problem_text(problem)}, minimising the "
+               f"weighted {metric}:")
+    for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks):
+        click.echo(f"  {name} (weight {weight:.3g}): {_task_text(task)}")
+    rows = [("topology", "design", f"weighted {metric}", "% rigid", "per task: value (own optimum, penalty)",
+             "status")]
+    for d in study.designs.values():
+        design_text = _design_text(d.design, d.gear_ratio)
+        shares = "; ".join(f"{s.name} {s.value:.4g} ({s.own_value:.4g}, "
+                           f"{'-' if s.penalty is None else f'{100 * s.penalty:+.1f} %'})" for s in d.shares)
+        percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
+        status = d.solver.status + "".join("; " + b for b in d.on_bound)
+        if d.violations:
+            status += "; INFEASIBLE: " + "; ".join(d.violations)
+        rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
+    _print_columns(rows)
+    _print_best(study, metric, "Best over the set", "per period on average", "on every task")
+
+
+# --- map and threshold --------------------------------------------------------------------------------
+
+def kept_cells(out_dir, csv_name, read_map) -> str:
+    """Where an interrupted map's finished cells are, as the files say (not as hoped)."""
+    from pathlib import Path
+
+    try:
+        done = read_map(out_dir)
+    except SpringOptError:
+        done = None
+    if done is None or done.cells_done == 0 or not (Path(out_dir) / csv_name).exists():
+        return "no cell had finished, nothing was kept"
+    return (f"{done.cells_done} of {done.done.size} cells kept in {Path(out_dir) / csv_name}: "
+            f"continue with --resume")
+
+
+def print_map_summary(tmap, out_dir) -> None:
+    """map: the grid, the wins per topology, the cells that failed or broke a limit, the files."""
+    cells = tmap.done.size
+    click.echo(f"Map of {cells} cells on {_problem_text(tmap.problem)} ({len(tmap.offsets_deg)} offsets × "
+               f"{len(tmap.amplitudes_deg)} amplitudes × {len(tmap.freqs_rad_s)} frequencies), minimising "
+               f"{tmap.metric}; {tmap.wall_s:.1f} s wall in all.")
+    wins = [(t.upper(), int((tmap.best == t).sum())) for t in tmap.topologies]
+    wins.append(("no topology within the limits", int((tmap.best == "none").sum())))
+    click.echo("Best: " + ", ".join(f"{t} in {n} cells" for t, n in wins if n) + ".")
+    for t in tmap.topologies:
+        status = tmap.status[t]
+        failed = int(sum(1 for s in status.ravel() if s not in ("fixed",) and not s.startswith("optimal")
+                         and "(infeasible:" not in s))
+        infeasible = int((~tmap.feasible(t) & tmap.done).sum())
+        if failed:
+            click.echo(f"{t.upper()}: the solver did not report optimal in {failed} cells (see {t}_status).")
+        if infeasible:
+            click.echo(f"{t.upper()}: breaks a limit in {infeasible} cells (see {t}_status).")
+    click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
+
+
+def print_threshold(study, problem, freq_rad_s, amplitude_deg, offsets_deg, objective, as_json: bool) -> None:
+    """threshold: the crossing offset of the optimal designs and of the paper's rules, beside the paper's."""
+    if as_json:
+        print_json(study.to_dict())
+        return
+    lo, hi = offsets_deg
+    click.echo(f"PEA against SEA on {_problem_text(problem)}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
+               f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective]}")
+    rows = [("optimal designs", study.optimal), ("paper's tuning rules", study.rules)]
+    for label, result in rows:
+        text = (f"PEA uses less above {result.threshold_deg:.2f} deg" if result.verdict == "crossing"
+                else result.message.split(": ", 1)[1])
+        click.echo(f"  {label:<22} {text}")
+    click.echo(f"  {'the paper':<22} PEA uses less above {study.paper_deg:g} deg")
+
+
+# --- sensitivity --------------------------------------------------------------------------------------
+
+def print_sensitivity(result, topology, design, problem, task, fit, as_json: bool) -> None:
+    """sensitivity: the design point, then the two cuts and the band (OffDesign.format_table)."""
+    if as_json:
+        print_json(task_json(result.to_dict(), fit))
+        return
+    click.echo(f"{topology.upper()} ({_design_text(design)}) on {_problem_text(problem)}: "
+               f"{_task_text(task, fit)}; {result.metric} {result.design_value:.4g} at the design point")
+    click.echo(result.format_table())
+
+
+# --- simulate -----------------------------------------------------------------------------------------
+
+_SIMULATE_ROWS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
+                  "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s")
+
+
+def print_simulation(sim, fit, as_json: bool) -> None:
+    """simulate: the closed loop's tracking and metrics beside inverse dynamics (both readings of the
+    link reversals with a series spring)."""
+    if as_json:
+        print_json(task_json(sim.to_dict(), fit))
+        return
+    from ..closed_loop.simulate import LOWER_BOUND_TOLERANCE
+
+    s = sim.sensors
+    feedback = ("ideal continuous feedback" if s.ideal else
+                f"sampled at {s.sampling_hz:g} Hz" + (f", {s.encoder_cpt} counts per turn" if s.encoder_cpt else "")
+                + (f", speed filter {1e3 * s.velocity_filter_s:g} ms" if s.velocity_filter_s else ""))
+    click.echo(f"{sim.design.topology.upper()} on {_problem_text(sim.problem)} under eq. "
+               f"{'(17)' if len(sim.gains) == 4 else '(16)'}{'' if sim.feedforward else ' without its model terms'}: "
+               f"{_task_text(sim.task, fit)}; "
+               f"bandwidth {sim.bandwidth_rad_s:g} rad/s, {feedback}")
+    click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
+               f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
+    # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
+    readings = SEA_REVERSALS if TOPOLOGY[sim.design.topology].series_spring else (sim.problem.sea_reversal,)
+    _print_simulation_table(sim, readings)
+    if len(readings) == 1:
+        click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
+    else:
+        below = sim.energy_relative_to("quasi_static")
+        click.echo(f"Electrical energy {100 * below:+.2f} % against the quasi_static inverse (the lower bound "
+                   f"for exact tracking), {100 * sim.energy_relative_to('paper'):+.2f} % against paper.")
+        if below < -LOWER_BOUND_TOLERANCE:
+            click.echo(f"Below that bound by more than {100 * LOWER_BOUND_TOLERANCE:g} %: the loop does not "
+                       f"track exactly through the link's reversals (tracking error RMS "
+                       f"{math.degrees(sim.tracking_rms_rad):.2g} deg; docs/simulate.md).")
+
+
+def _print_simulation_table(sim, readings) -> None:
+    """The closed loop's column beside one inverse-dynamics column per reading."""
+    inverses = [sim.inverse_readings[r] for r in readings]
+    header = [f"inverse, {r}" for r in readings] if len(readings) > 1 else ["inverse dyn."]
+    rows = [("quantity", "closed loop", *header, "unit"),
+            ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), *["0"] * len(inverses), "deg"),
+            ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), *["0"] * len(inverses), "deg")]
+    for key in _SIMULATE_ROWS:
+        label, unit = _METRIC_LABELS[key]
+        rows.append((label, _format(sim.metrics[key]), *[_format(e.metrics[key]) for e in inverses], unit))
+        if key == "energy_elec_J" and len(readings) > 1:
+            rows.append(("  of the net: link reversals", "-",
+                         *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1])] + [r[-1]]
+        click.echo("  ".join(cells).rstrip())
+
+
+def print_bandwidth_sweep(sweep, sensors, periods, startup_periods, feedforward, fit, as_json: bool) -> None:
+    """simulate --bandwidth-sweep: energy and tracking per bandwidth, beside inverse dynamics."""
+    if as_json:
+        print_json(task_json(sweep.to_dict() | {"sensors": sensors.to_dict(),
+                                                "periods": {"startup": startup_periods, "averaged": periods},
+                                                "feedforward": feedforward}, fit))
+        return
+    feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
+    click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
+               f"{'(17)' if TOPOLOGY[sweep.design.topology].series_spring else '(16)'}"
+               f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
+               f"{periods} periods averaged after {startup_periods} start-up periods")
+    series = TOPOLOGY[sweep.design.topology].series_spring
+    readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
+    if series:
+        click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
+                   + "; quasi_static is the lower bound for exact tracking (docs/simulate.md).")
+    else:
+        click.echo(f"Inverse dynamics: {_format(sweep.inverse_J[readings[0]])} J.")
+    vs = [f"vs {r}" for r in readings] if series else ["vs inverse"]
+    rows = [("ω_c/ω", "ω_c [rad/s]", "tracking RMS [deg]", "tracking peak [deg]", "amplitude [deg]",
+             "closed loop [J]", *vs, f"{'quasi_static' if series else 'inverse'} at amplitude [J]",
+             "motor speed peak [rad/s]", "voltage peak [V]")]
+    for row in sweep.rows():
+        rows.append((f"{row['ratio']:g}", f"{row['bandwidth_rad_s']:g}", _format(row["tracking_rms_deg"], 3),
+                     _format(row["tracking_peak_deg"], 3), _format(row["amplitude_deg"]),
+                     _format(row["energy_elec_J"]),
+                     *[f"{100 * row[f'relative_to_{r}']:+.1f} %" for r in readings],
+                     _format(row["moved_inverse_J"]), _format(row["motor_speed_peak_rad_s"]),
+                     _format(row["voltage_peak_V"])))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
+    click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; at amplitude: the "
+               "inverse energy of the task scaled to that range (a sinusoid: that mean and amplitude).")
+
+
+# --- select -------------------------------------------------------------------------------------------
+
+def _selection_rows(selection) -> list[dict]:
+    """Columns of the selection table and CSV: header -> value, one dict per ranked entry."""
+    rows = []
+    for rank, entry in enumerate(selection.ranked, start=1):
+        relative = selection.relative_to_rigid(entry)
+        rows.append({
+            "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
+            "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
+            "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
+            OBJECTIVES[selection.objective]: entry.result.fun,
+            "percent_of_best_rigid": None if relative is None else 100 * relative,
+            "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
+            "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+        })
+    return rows
+
+
+def write_selection_csv(selection, path: str, as_json: bool) -> None:
+    """The ranking as CSV at ``path``, a failure in one line; then 'Ranking written to' unless JSON."""
+    import csv
+
+    from .outputs import writing
+
+    rows = _selection_rows(selection)
+    columns = list(rows[0]) if rows else ["rank"]
+    with writing("--csv", path), open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
+    if not as_json:
+        click.echo(f"Ranking written to {path}")
+
+
+def print_selection(selection, fit, as_json: bool) -> None:
+    """select: the ranked motor–gearhead pairs, the best rigid pair, and what was screened."""
+    if as_json:
+        print_json(task_json(selection.to_dict(), fit))
+        return
+    c = selection.counts
+    metric = OBJECTIVES[selection.objective]
+    click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
+               f"{_task_text(selection.task, fit)}; minimising {metric}")
+    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    lines = [header]
+    for row in _selection_rows(selection):
+        lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
+                      f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
+                      row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
+                      row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
+                      _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    for line in lines:
+        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip())
+    if not selection.ranked:
+        click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    if selection.best_rigid is not None:
+        b = selection.best_rigid
+        click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")
+    click.echo(f"{c['pairs_filtered']} of {c['pairs_total']} pairs considered; {c['pairs_evaluated']} screened "
+               f"(pair × topology), {c['pairs_pruned']} pruned by the lower bound, {c['pairs_prefiltered']} over "
+               f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
+
+
+# --- reproduce ----------------------------------------------------------------------------------------
+
+def print_reproduction(rep, out_dir) -> None:
+    """reproduce: how many of the paper's numbers got each verdict, and where the report is."""
+    counts = {}
+    for row in rep.rows:
+        counts[row.verdict] = counts.get(row.verdict, 0) + 1
+    click.echo(f"{len(rep.rows)} numbers of the paper: " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
+               + f". Report: {out_dir}/reproduction.md ({rep.timings['wall']:.0f} s).")

@@ -1,0 +1,492 @@
+"""Topology-selection maps: the optimal design of each topology over a grid of tasks, in parallel,
+written row by row as cells finish, and resumable.
+
+This module owns the map's computation: :func:`topology_map` (check the arguments, open or resume the
+files, run the chains of cells on an executor, finish), one cell (:class:`CellJob`, :func:`solve_cell`),
+the order of the cells and its chains, the progress line, and the map's figures. The result and its
+files (map.csv, map.json, resuming) are ``map_store.py``'s; where the cells run is ``executors.py``'s.
+
+Each cell is what ``optimise.design`` gives for that task (the same optimiser, ``optimise_topology``,
+with the same starts), plus one warm start per topology: the optimum of a neighbouring cell.
+
+Reproducibility. The cells are visited in a serpentine order (frequency up at the first offset, down
+at the next, …; the offsets likewise turn at each amplitude), cut into chains of ``chain_cells``
+consecutive cells. The first cell of a chain has no warm start; each later one is warm-started from
+its predecessor in the chain. A cell's result therefore depends on its chain only: not on the number
+of workers, on the scheduler (local processes or Dask), on the order in which chains finish, nor on
+where a run was interrupted. A resumed run recomputes the finished part of an interrupted chain,
+without writing it again, to hand the next cell the same warm start.
+
+Nothing lost. A chain is one job (``solve_chain``), there are as many chains in flight as workers,
+and a finished chain's cells are appended to map.csv and flushed at once. A kill loses at most the
+chains in flight (``chain_cells`` cells each); Ctrl-C in a one-worker map keeps every finished cell.
+``resume=True`` reads map.csv back (dropping a row cut by the kill), checks map.json for the same
+problem, objective, topologies, bounds, ranges and chain length, and computes the missing cells only.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+import time
+import warnings
+from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SolverWarning, SpringOptError
+from ..executors import check_reachable, dask_executor, default_workers, local_executor, stop_executor
+from ..model.problem import Problem, load_problem
+from ..model.topology import check_topology
+from ..model.trajectory import Trajectory
+from ..optimise.objectives import OBJECTIVES, Limits, check_objective
+from .map_store import MapStore, TopologyMap, design_columns, map_settings
+
+#: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
+CHAIN_CELLS = 16
+DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: Maps with at least this many cells to compute first compile the exact objectives (optimise.precompile:
+#: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
+#: spend more on the compiler than they save. Compiled and interpreted values are identical.
+PRECOMPILE_CELLS = 200
+#: A map of more than twice this many cells to compute writes one estimate of its time once this many are
+#: in (in practice after its first chain: a chain is one job, maps.CellRate).
+ESTIMATE_AFTER_CELLS = 8
+#: map.json is rewritten at most this often while a map runs [s].
+JSON_EVERY_S = 10.0
+_stop_requested = threading.Event()  # set by request_stop, cleared when a map starts
+
+
+# --- one cell (runs in a worker) -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CellJob:
+    """Everything a worker needs for one cell; pickled to local processes or Dask workers."""
+
+    problem: Problem
+    objective: str
+    topologies: tuple[str, ...]
+    bounds: object            # optimise.Bounds
+    index: tuple[int, int, int]
+    offset_deg: float
+    amplitude_deg: float
+    freq_rad_s: float
+    warm: dict | None = None  # topology -> [(k_p, m_p, c_s) of the chain's previous cell, of the one before]
+    limits: Limits = Limits()
+    task_shape: Trajectory | None = None
+
+
+def solve_cell(job: CellJob) -> dict:
+    """The optimal design of each topology for one cell, as ``optimise.design`` computes it, continued
+    from the chain's previous cells: their optima, and the linear extrapolation of the last two, are
+    the predictors of ``optimise.optimise_design`` (a predictor–corrector step where one of them beats
+    the default starts). Returns {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies":
+    {topology: {value, design values, status}}, "warm": {topology: [model variables of this cell, of
+    the previous one]}}. An exception in one topology is that topology's status."""
+    from ..model.period import evaluate
+    from ..model.topology import Design
+    from ..optimise.design import optimise_topology
+
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    task = cell_task(job.task_shape, job.offset_deg, job.amplitude_deg, job.freq_rad_s)
+    metric = OBJECTIVES[job.objective]
+    warm = job.warm or {}
+    out, variables, done = {}, {}, {}
+    with warnings.catch_warnings():  # a failed solve shows in the status column
+        warnings.simplefilter("ignore", SolverWarning)
+        rigid_value = evaluate(Design("rigid"), task, job.problem).metrics[metric]
+        for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
+            starts = _design_starts(t, done, job.bounds)
+            history = [np.array(x, float) for x in warm.get(t) or []]
+            predictors = None
+            if history and (t != "spea" or starts):  # design() gives SPEA no default starts beside given ones
+                predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
+            try:
+                d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, job.limits,
+                                      rigid_value, starts, predictors)
+            except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long map
+                out[t] = {"value": None, **{c: None for c in design_columns(t)},
+                          "status": " ".join(f"error: {type(exc).__name__}: {exc}".split())}
+                continue
+            done[t] = d
+            variables[t] = [tuple(float(v) for v in d.design.model_variables())] + [
+                tuple(x) for x in history[:1]]
+            out[t] = _cell_entry(t, d)
+    return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
+            "worker": os.getpid(), "topologies": out, "warm": variables}
+
+
+def solve_chain(jobs: list[CellJob]) -> list[dict]:
+    """The cells of one chain in order (``solve_cell``), each warm-started from the one before, the
+    first from its own ``warm``: one job, so that a worker does not wait for the parent between cells
+    (a round trip per cell cost the 41 × 41 map about 1.4 s of its 8.4 s, 2026-12-15). Where the chain
+    runs in this process (one worker), Ctrl-C or a stop request (``request_stop``) ends it early: the
+    cells finished before are returned, the one in flight is dropped (a solver may have swallowed the
+    interrupt in it)."""
+    results, warm = [], jobs[0].warm if jobs else None
+    for job in jobs:
+        try:
+            result = solve_cell(replace(job, warm=warm))
+        except KeyboardInterrupt:
+            _stop_requested.set()
+        if _stop_requested.is_set():
+            break
+        results.append(result)
+        warm = result["warm"]
+    return results
+
+
+def cell_task(shape, offset_deg: float, amplitude_deg: float, freq_rad_s: float) -> Trajectory:
+    """A cell's task: the sinusoid of eq. (15), or ``shape`` moved to the offset (its mean), scaled to
+    the amplitude (its half peak-to-peak range) and played at the frequency (its fundamental)."""
+    offset, amplitude = math.radians(offset_deg), math.radians(amplitude_deg)
+    if shape is None:
+        return Trajectory.sinusoid(offset, amplitude, freq_rad_s)
+    return shape.reshaped(offset, amplitude, freq_rad_s)
+
+
+def _design_starts(topology, done: dict, bounds) -> list | None:
+    """The starts optimise.design() gives the SPEA from the PEA and SEA optima (None for the others)."""
+    from ..optimise.starts import spea_starts
+
+    return spea_starts(done, bounds) if topology == "spea" else None
+
+
+def _cell_entry(topology: str, d) -> dict:
+    values = d.design.to_dict()
+    status = d.solver.status
+    if d.on_bound:
+        status += " (" + "; ".join(d.on_bound) + ")"
+    if d.violations:
+        status += " (infeasible: " + "; ".join(d.violations) + ")"
+    return {"value": float(d.fun), **{c: values.get(c) for c in design_columns(topology)},
+            "status": status}
+
+
+def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
+    """The job of the cell at ``index`` of ``tmap``, without a warm start (``solve_chain`` hands each
+    cell its predecessor's)."""
+    return CellJob(tmap.problem, tmap.objective, tmap.topologies, bounds, index,
+                   float(tmap.offsets_deg[index[0]]), float(tmap.amplitudes_deg[index[1]]),
+                   float(tmap.freqs_rad_s[index[2]]), None, tmap.limits, tmap.task_shape)
+
+
+# --- order and chains ------------------------------------------------------------------------------------
+
+def serpentine_order(shape) -> list[tuple[int, int, int]]:
+    """All cells (i_offset, i_amplitude, i_freq), each a neighbour of the one before: frequency up and
+    down in turn along each offset, the offsets turning at each amplitude."""
+    n_off, n_amp, n_freq = shape
+    order, row = [], 0
+    for ia in range(n_amp):
+        offsets = range(n_off) if ia % 2 == 0 else range(n_off - 1, -1, -1)
+        for i_off in offsets:
+            freqs = range(n_freq) if row % 2 == 0 else range(n_freq - 1, -1, -1)
+            order += [(i_off, ia, jf) for jf in freqs]
+            row += 1
+    return order
+
+
+def chains(shape, chain_cells: int = CHAIN_CELLS) -> list[list[tuple[int, int, int]]]:
+    """The serpentine order cut into chains of ``chain_cells`` cells (the last may be shorter)."""
+    order = serpentine_order(shape)
+    return [order[i:i + chain_cells] for i in range(0, len(order), chain_cells)]
+
+
+def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple, bool]]]:
+    """Per chain with a missing cell, its cells up to the last missing one, each with whether it is
+    missing: only the missing ones are written, the others are recomputed for their warm starts."""
+    work = []
+    for chain in chains(tmap.shape, chain_cells):
+        missing = [not tmap.done[c] for c in chain]
+        if any(missing):
+            last = max(i for i, m in enumerate(missing) if m)
+            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
+    return work
+
+
+# --- progress --------------------------------------------------------------------------------------------
+
+class Progress:
+    """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate is
+    the caller's (``update(done, rate=...)``), or counts from the first finished cell (worker start-up
+    and NLP builds are not a per-cell cost)."""
+
+    def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2,
+                 estimate_after: int | None = None, unit: str = "cells"):
+        self.total, self.enabled, self.stream, self.unit = total, enabled, stream or sys.stderr, unit
+        self.every_s, self.last, self.done = every_s, 0.0, 0
+        self.first = None  # (time, cells) at the first finished cell
+        self.given_rate = None  # the caller's rate [unit/s], if any
+        self.estimate_after = estimate_after  # cells after which one estimate line is written (None: never)
+
+    def update(self, done: int, force: bool = False, rate: float | None = None) -> None:
+        now = time.perf_counter()
+        if self.first is None and done > 0:
+            self.first = (now, done)
+        self.done = done
+        self.given_rate = rate if rate is not None else self.given_rate
+        if self.estimate_after is not None and done >= self.estimate_after and self._rate(now) > 0:
+            rate, self.estimate_after = self._rate(now), None
+            self.stream.write(f"\r  estimate: {self.total} {self.unit} at {rate:.3g} {self.unit}/s (from the first "
+                              f"{done}): {_duration(self.total / rate)} in all, "
+                              f"{_duration((self.total - done) / rate)} left\n")
+            self.stream.flush()
+        if not self.enabled or (not force and now - self.last < self.every_s):
+            return
+        self.last = now
+        rate = self._rate(now)
+        left = (self.total - done) / rate if rate > 0 else math.nan
+        width = 24
+        filled = int(width * done / self.total) if self.total else width
+        bar = "#" * filled + "." * (width - filled)
+        self.stream.write(f"\r  {done}/{self.total} {self.unit}  [{bar}]  {rate:.2f} {self.unit}/s  "
+                          f"{_duration(left)} left ")
+        self.stream.flush()
+
+    def _rate(self, now: float) -> float:
+        """The caller's rate, else cells per second since the first finished cell (0 before a second one)."""
+        if self.given_rate is not None:
+            return self.given_rate
+        if self.first is not None and now > self.first[0] and self.done > self.first[1]:
+            return (self.done - self.first[1]) / (now - self.first[0])
+        return 0.0
+
+    def close(self) -> None:
+        if self.enabled:
+            self.update(self.done, force=True)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class CellRate:
+    """Cells per second of ``slots`` workers, from the cells' own wall times: a chain's cells arrive
+    together, so their arrival times say little. The first cell of each worker process is left out
+    (it builds the NLPs and Functions that the others reuse)."""
+
+    def __init__(self, slots: int):
+        self.slots, self.workers, self.wall_s, self.cells = slots, set(), 0.0, 0
+
+    def add(self, result: dict) -> None:
+        worker = result.get("worker")
+        if worker not in self.workers:
+            self.workers.add(worker)
+            return
+        self.wall_s += result.get("wall_s", 0.0)
+        self.cells += 1
+
+    def cells_per_s(self) -> float | None:
+        return self.slots * self.cells / self.wall_s if self.wall_s > 0 else None
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--"
+    seconds = int(round(seconds))
+    if seconds >= 3600:
+        return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+# --- the map ---------------------------------------------------------------------------------------------
+
+def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
+    a = np.atleast_1d(np.asarray(values, dtype=float))
+    if a.ndim != 1 or a.size == 0:
+        raise SpringOptError(f"{name}: give at least one value")
+    if not np.all(np.isfinite(a)):
+        raise SpringOptError(f"{name}: values must be finite")
+    if a.size > 1 and not np.all(np.diff(a) > 0):
+        raise SpringOptError(f"{name}: values must be strictly increasing")
+    if positive and a[0] <= 0:
+        raise SpringOptError(f"{name}: values must be positive, got {a[0]:g}")
+    if nonnegative and a[0] < 0:
+        raise SpringOptError(f"{name}: values must not be negative, got {a[0]:g}")
+    return a
+
+
+def _checked_design_options(problem, objective: str, topologies, bounds) -> tuple:
+    """(problem, topologies without repeats, bounds) checked for a map; one-line errors."""
+    from ..optimise.design import Bounds
+
+    problem = load_problem(problem)
+    check_objective(objective)
+    topologies = tuple(dict.fromkeys(check_topology(t) for t in topologies))
+    if not topologies:
+        raise SpringOptError("no topology to map")
+    bounds = bounds or Bounds()
+    if bounds.gear_ratio is not None:
+        raise SpringOptError("maps keep the problem's gear ratio (map.csv has no column for it): "
+                             "give bounds without gear_ratio, or a problem with the ratio you want")
+    return problem, topologies, bounds
+
+
+def _check_run_options(chain_cells, workers, resume: bool, out_dir, scheduler, task_shape) -> None:
+    """One-line errors for the options of the run, before any file is touched (a scheduler address is
+    tried: nothing listening there is an error within seconds)."""
+    if not (isinstance(chain_cells, int) and chain_cells >= 1):
+        raise SpringOptError(f"chain_cells must be a positive whole number, got {chain_cells!r}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise SpringOptError(f"workers must be a positive whole number, got {workers!r}")
+    if resume and out_dir is None:
+        raise SpringOptError("resume needs an output folder")
+    if isinstance(scheduler, str):
+        check_reachable(scheduler)
+    if task_shape is not None and not isinstance(task_shape, Trajectory):
+        raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
+
+
+def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DEFAULT_TOPOLOGIES,
+                 objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
+                 workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
+                 chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
+                 on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None) -> TopologyMap:
+    """The optimal design of each topology on every cell of offsets × amplitudes × frequencies.
+
+    ``out_dir``: write map.csv (row by row), map.json and, once complete and with ``plots``, map.png and
+    map.pdf there. ``resume``: continue the map in ``out_dir`` (an existing map.csv is an error
+    without it). ``workers``: local processes (default: the cores; 1 runs in this process).
+    ``scheduler``: a Dask scheduler address (or ``distributed.Client``) instead of local processes;
+    ``workers`` then caps the cells in flight (default: the cluster's threads). ``progress``: a bar
+    on stderr (default: when stderr is a terminal). ``specs``: the range texts for map.json
+    (e.g. {"offset_deg": "0:60:1.5"}). ``on_start(pending_cells)`` is called once the map is set up.
+    ``limits``: actuator limits (objectives.Limits) every design must meet; a design that cannot is
+    kept with "(infeasible: …)" in its status, and a cell without a feasible topology has best "none".
+    ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
+    Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
+    """
+    offsets = _axis(offsets_deg, "offsets")
+    freqs = _axis(freqs_rad_s, "frequencies", positive=True)
+    amplitudes = _axis(amplitudes_deg, "amplitudes", nonnegative=True)
+    problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds)
+    _check_run_options(chain_cells, workers, resume, out_dir, scheduler, task_shape)
+    tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
+                             task_shape)
+    store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
+    work = _missing_work(tmap, chain_cells)
+    pending = sum(m for chain in work for _, m in chain)
+    _stop_requested.clear()
+    store.start(tmap, workers, scheduler)
+    bar = _progress_bar(progress, pending)
+    if on_start is not None:
+        on_start(pending)
+    _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    if store.folder is not None and plots and tmap.complete:
+        write_map_plots(tmap, store.folder)
+    return tmap
+
+
+def _progress_bar(progress, pending: int) -> Progress:
+    """The bar of ``pending`` cells (``progress`` None: when stderr is a terminal; False: neither bar
+    nor the one estimate line)."""
+    estimate = ESTIMATE_AFTER_CELLS if progress is not False and pending > 2 * ESTIMATE_AFTER_CELLS else None
+    if progress is None:
+        progress = sys.stderr.isatty()
+    return Progress(pending, bool(progress) and pending > 0, estimate_after=estimate)
+
+
+def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStore, bar: Progress, workers,
+             scheduler) -> None:
+    """Run ``work`` on workers started for it, then, however the run ends, stop them and close the
+    files with the run's state: complete, incomplete, interrupted (re-raised) or failed (raised)."""
+    executor = client = None
+    state = "failed"
+    try:
+        if work:
+            executor, slots, client = _start_workers(tmap, pending, len(work), workers, scheduler)
+            store.meta["workers"] = slots
+        store.open_rows()
+        if work:
+            _run_chains(tmap, bounds, work, executor, slots, store, bar)
+        state = "complete" if tmap.complete else "incomplete"
+    except KeyboardInterrupt:
+        state = "interrupted"
+        raise
+    finally:
+        bar.close()
+        if executor is not None:
+            if state in ("complete", "incomplete"):
+                executor.shutdown(wait=True)
+            else:
+                stop_executor(executor)
+        if client is not None:
+            client.close()
+        store.close(tmap, state)
+
+
+def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, scheduler) -> tuple:
+    """(executor, slots, Dask client to close or None): on the scheduler, else at most one local
+    process per chain; a large map first compiles the exact objectives, so that every worker loads them."""
+    if pending >= PRECOMPILE_CELLS:
+        from ..optimise.design import precompile
+
+        precompile(tmap.problem, tmap.topologies, tmap.objective,
+                   tmap.task_shape.harmonics if tmap.task_shape else 1, tmap.limits)
+    if scheduler is not None:
+        return dask_executor(scheduler, workers)
+    slots = min(workers or default_workers(), n_chains)
+    return local_executor(slots), slots, None
+
+
+def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, store: MapStore,
+                bar: Progress) -> None:
+    """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time, each chain one job
+    (``solve_chain``); every missing cell of a chain goes into ``tmap`` and map.csv as the chain
+    finishes. A stop request (``request_stop``) raises KeyboardInterrupt once the cells returned are
+    written."""
+    queue = iter(work)
+    active = {}  # future -> chain
+
+    def start_next_chain():
+        chain = next(queue, None)
+        if chain is not None:
+            jobs = [_cell_job(tmap, bounds, cell) for cell, _ in chain]
+            active[executor.submit(solve_chain, jobs)] = chain
+
+    written, last_json = 0, time.perf_counter()
+    rate = CellRate(slots)
+    for _ in range(slots):
+        start_next_chain()
+    while active:
+        finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
+        for future in finished:
+            chain = active.pop(future)
+            try:
+                results = future.result()
+            except BrokenProcessPool:
+                raise SpringOptError("a worker process died (out of memory?); the finished cells "
+                                     "are kept: continue with --resume") from None
+            for (cell, emit), result in zip(chain, results):
+                store.cpu_s += result.get("cpu_s", 0.0)
+                rate.add(result)
+                if emit:
+                    tmap.set_cell(cell, result["topologies"])
+                    store.append(tmap, cell)
+                    written += 1
+            if _stop_requested.is_set():
+                raise KeyboardInterrupt
+            start_next_chain()
+        bar.update(written, rate=rate.cells_per_s())
+        if time.perf_counter() - last_json > JSON_EVERY_S:
+            store.save(tmap, "running")
+            last_json = time.perf_counter()
+
+
+def request_stop() -> None:
+    """Ask the running map to stop (e.g. from a signal handler): it raises KeyboardInterrupt before
+    the next cell is written, even where a solver swallowed the interrupt the handler raised."""
+    _stop_requested.set()
+
+
+def write_map_plots(tmap: TopologyMap, out_dir) -> list[Path]:
+    """map.png and map.pdf in ``out_dir`` (plots.plot_topology_map)."""
+    from ..plots import plot_topology_map
+
+    paths = [Path(out_dir) / "map.png", Path(out_dir) / "map.pdf"]
+    plot_topology_map(tmap, paths)
+    return paths

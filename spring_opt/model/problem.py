@@ -1,0 +1,209 @@
+"""Actuator, gearbox, motor and load data: load a TOML problem file into a frozen dataclass.
+
+Every quantity is SI and carries its unit in its name. The schema below is the single list of keys a
+problem file may (and must) have; validation names the file and the offending key in one line.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+
+from ..errors import SpringOptError
+
+DEFAULT_PROBLEM = "beckerle2017"
+
+# (section, key in file) -> (field name, rule). Rules: "pos" > 0, "nonneg" >= 0, "eff" in (0, 1].
+_SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
+    ("load", "mass_kg"): ("mass_kg", "pos"),
+    ("load", "com_distance_m"): ("com_distance_m", "nonneg"),
+    ("load", "gravity_m_s2"): ("gravity_m_s2", "nonneg"),
+    ("shafts", "gearbox_shaft_inertia_kg_m2"): ("J_l1_kg_m2", "pos"),
+    ("shafts", "output_shaft_inertia_kg_m2"): ("J_l2_kg_m2", "pos"),
+    ("shafts", "gearbox_shaft_coulomb_Nm"): ("T_c_l1_Nm", "nonneg"),
+    ("shafts", "output_shaft_coulomb_Nm"): ("T_c_l2_Nm", "nonneg"),
+    ("shafts", "gearbox_shaft_viscous_Nms_rad"): ("nu_l1_Nms_rad", "nonneg"),
+    ("shafts", "output_shaft_viscous_Nms_rad"): ("nu_l2_Nms_rad", "nonneg"),
+    ("gearbox", "ratio"): ("gear_ratio", "pos"),
+    ("gearbox", "inertia_kg_m2"): ("J_tr_kg_m2", "pos"),
+    ("gearbox", "efficiency"): ("eta_tr", "eff"),
+    ("motor", "rotor_inertia_kg_m2"): ("J_m_kg_m2", "pos"),
+    ("motor", "torque_constant_Nm_A"): ("k_t_Nm_A", "pos"),
+    ("motor", "resistance_ohm"): ("R_ohm", "pos"),
+    ("motor", "inductance_H"): ("L_H", "nonneg"),
+    ("motor", "no_load_current_A"): ("I_nl_A", "nonneg"),
+    ("motor", "no_load_speed_rpm"): ("omega_nl_rpm", "pos"),
+    ("supply", "voltage_V"): ("U_supply_V", "pos"),
+}
+_TOP_LEVEL = {"name", "description"}
+
+#: Readings of the SEA/SPEA link reversals (docs/model.md, "Reversals of the link"): the first is the
+#: default. ``quasi_static``: the gearbox output makes the spring's Coulomb step while the link stands,
+#: and that work is paid; ``paper``: the printed approximation, without it.
+SEA_REVERSALS = ("quasi_static", "paper")
+#: Optional section [model]: key -> (field name, allowed values, default).
+_MODEL_KEYS = {"sea_reversal": ("sea_reversal", SEA_REVERSALS, SEA_REVERSALS[0])}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Pendulum load, shafts, gearbox and DC motor of one actuator (SI units, names carry them)."""
+
+    name: str
+    description: str
+    mass_kg: float
+    com_distance_m: float
+    gravity_m_s2: float
+    J_l1_kg_m2: float  # gearbox (output) shaft inertia, turns at gearbox output speed
+    J_l2_kg_m2: float  # output shaft + link inertia, turns with the link
+    T_c_l1_Nm: float
+    T_c_l2_Nm: float
+    nu_l1_Nms_rad: float
+    nu_l2_Nms_rad: float
+    gear_ratio: float  # n, motor speed / gearbox output speed
+    J_tr_kg_m2: float
+    eta_tr: float
+    J_m_kg_m2: float
+    k_t_Nm_A: float
+    R_ohm: float
+    L_H: float
+    I_nl_A: float
+    omega_nl_rpm: float
+    U_supply_V: float
+    sea_reversal: str = SEA_REVERSALS[0]  # [model] reading of the link reversals (SEA_REVERSALS)
+
+    @property
+    def Mgl_Nm(self) -> float:
+        """Gravity torque amplitude M·g·l [N·m]."""
+        return self.mass_kg * self.gravity_m_s2 * self.com_distance_m
+
+    @property
+    def J_mt_kg_m2(self) -> float:
+        """Motor plus gearbox inertia J_mt = J_m + J_tr, on the motor side [kg·m²], eq. (1)."""
+        return self.J_m_kg_m2 + self.J_tr_kg_m2
+
+    @property
+    def J_l_kg_m2(self) -> float:
+        """PEA load inertia J_l = J_l1 + J_l2 [kg·m²] (both shafts turn with the link)."""
+        return self.J_l1_kg_m2 + self.J_l2_kg_m2
+
+    @property
+    def nu_m_Nms_rad(self) -> float:
+        """Motor viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14)."""
+        return self.k_t_Nm_A * self.I_nl_A / (self.omega_nl_rpm * 2.0 * math.pi / 60.0)
+
+    def replace(self, **changes) -> Problem:
+        """A copy with some values changed (same checks as a file)."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
+        for field_name, rule in _SCHEMA.values():
+            _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+        for field_name, allowed, _ in _MODEL_KEYS.values():
+            _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
+        return Problem(**data)
+
+    def model_dict(self) -> dict:
+        """The model reading, for JSON output beside the problem's name."""
+        return {key: getattr(self, field_name) for key, (field_name, _, _) in _MODEL_KEYS.items()}
+
+
+def _check_choice(value, allowed: tuple[str, ...], where: str) -> str:
+    if value not in allowed:
+        raise SpringOptError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
+    return value
+
+
+def _check_value(value, rule: str, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpringOptError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SpringOptError(f"{where}: must be finite, got {value}")
+    if rule == "pos" and value <= 0:
+        raise SpringOptError(f"{where}: must be positive, got {value}")
+    if rule == "nonneg" and value < 0:
+        raise SpringOptError(f"{where}: must not be negative, got {value}")
+    if rule == "eff" and not 0 < value <= 1:
+        raise SpringOptError(f"{where}: efficiency must lie in (0, 1], got {value}")
+    return value
+
+
+def problem_from_dict(data: dict, source: str) -> Problem:
+    """Validate a parsed problem file (``source`` names it in messages) and build a Problem."""
+    sections = {s for s, _ in _SCHEMA}
+    for key in data:
+        if key not in sections and key not in _TOP_LEVEL and key != "model":
+            raise SpringOptError(f"{source}: unknown key '{key}'")
+    values: dict[str, float | str] = {}
+    for section in sorted(sections):
+        table = data.get(section)
+        if table is None:
+            raise SpringOptError(f"{source}: missing section [{section}]")
+        if not isinstance(table, dict):
+            raise SpringOptError(f"{source}: '{section}' must be a table [{section}]")
+        known = {k for s, k in _SCHEMA if s == section}
+        for key in table:
+            if key not in known:
+                raise SpringOptError(f"{source}: unknown key '{section}.{key}'")
+        for key in sorted(known):
+            if key not in table:
+                raise SpringOptError(f"{source}: missing key '{section}.{key}'")
+            field_name, rule = _SCHEMA[(section, key)]
+            values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise SpringOptError(f"{source}: 'model' must be a table [model]")
+    for key in model:
+        if key not in _MODEL_KEYS:
+            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
+    for key, (field_name, allowed, default) in _MODEL_KEYS.items():
+        values[field_name] = _check_choice(model.get(key, default), allowed, f"{source}: model.{key}")
+    name = data.get("name", Path(source).stem)
+    description = data.get("description", "")
+    for key, text in (("name", name), ("description", description)):
+        if not isinstance(text, str):
+            raise SpringOptError(f"{source}: '{key}' must be a string")
+    return Problem(name=name, description=description, **values)
+
+
+def shipped_file(name: str):
+    """A file shipped with spring_opt (the top-level folder ``problems/``): in an installed copy it is
+    the package ``spring_opt.problems``; in a source checkout, where that package is not built, the
+    folder beside ``spring_opt/``. The one place that finds the built-in problems, tasks and data."""
+    try:
+        folder = resources.files("spring_opt.problems")
+    except ModuleNotFoundError:  # running from a clone: ./spring_opt shadows any installed copy
+        folder = Path(__file__).resolve().parents[2] / "problems"
+    return folder / name
+
+
+def load_problem(problem: str | Path | Problem | None = None) -> Problem:
+    """The problem named, read from a file path, or the built-in default (``None``).
+
+    ``problem`` may be a Problem (returned as is), a path to a TOML file, or the name of a problem
+    shipped with the package (``"beckerle2017"``).
+    """
+    if isinstance(problem, Problem):
+        return problem
+    if problem is None:
+        problem = DEFAULT_PROBLEM
+    path = Path(problem)
+    if path.suffix != ".toml" and not path.exists():
+        shipped = shipped_file(f"{problem}.toml")
+        if not shipped.is_file():
+            raise SpringOptError(f"no problem file or built-in problem named '{problem}'")
+        text, source = shipped.read_text(encoding="utf-8"), f"{problem}.toml"
+    else:
+        try:
+            text, source = path.read_text(encoding="utf-8"), str(path)
+        except OSError as exc:
+            raise SpringOptError(f"{path}: cannot read problem file ({exc.strerror})") from None
+        except UnicodeDecodeError:
+            raise SpringOptError(f"{path}: not a text file (UTF-8)") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpringOptError(f"{source}: not valid TOML ({exc})") from None
+    return problem_from_dict(data, source)

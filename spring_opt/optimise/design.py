@@ -1,0 +1,453 @@
+"""Optimal spring per topology for one task: the global strategy on top of the NLP (nlp.py).
+
+For each topology (one ``case.Case`` each) the springs are found by IPOPT on the smooth model from the
+best of several starts (starts.py), the width of the smoothing shrinking in stages (continuation),
+then polished on the exact model (polish.py); the reported metrics are always the exact model's at the
+reported design. A map cell continues from its neighbours' optima (``optimise_design``'s predictors):
+when one of them is better than every default start, only the exact polish runs.
+
+Why the answer is global within the bounds: docs/design.md has the argument and the tests. The
+degenerate PEA direction (k_p → 0, θ_nl → ±∞) is the finite point k_p = 0 in these variables; a design
+there reports θ_nl as None.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import SolverWarning, SpringOptError
+from ..model import compiled, natural
+from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
+from ..model.problem import Problem, load_problem
+from ..model.topology import TOPOLOGIES, TOPOLOGY, Design, check_topologies
+from ..model.trajectory import Trajectory
+from ..tasks.taskset import members
+from .case import Bounds, Case, SearchLog, dedupe, objective_expressions, objective_function, objective_identity
+from .nlp import NLPSolution, design_nlp, smooth_samples
+from .objectives import OBJECTIVES, Limits, check_objective
+from .polish import POLISH_EFFORT, polish_exact
+from .starts import default_starts, spea_starts, tuning_rule_designs
+
+#: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each, per topology.
+#: PEA and SEA: one stage at 0.02 from the best exact start; a 0.1 stage before it cost one more IPOPT
+#: solve (≈ 2.5 ms, IPOPT's floor per solve here) and changed no result by more than 6e-4 after the
+#: exact polish (50 tasks, 2026-12-15). The SPEA's starts all go through 0.1 first: it is what picks
+#: its basin (at 15.5°, 8.4°, 8.87 rad/s a lone 0.02 stage ended 8.7 % high).
+WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "rigid": (2e-2,)}  # rigid: n alone
+#: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
+#: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
+#: An objective within this fraction of the rigid actuator's of zero is a (degenerate) optimum, whatever
+#: IPOPT's status: every objective is ≥ 0.
+DEGENERATE_REL = 1e-6
+#: An objective below this fraction of the rigid actuator's is polished again with
+#: polish.NEAR_ZERO_EFFORT, whatever the topology.
+NEAR_ZERO_REL = 1e-3
+#: Topologies whose map cells skip the smooth NLP when a neighbour's optimum is their best start
+#: (``_optimise_box``). The SEA's guard against a notch that moved is its reversal kinks, tried in every
+#: polish: with local scans alone (2 % steps) continued cells missed by up to 1.5 % (11 × 41 cells).
+PREDICTOR_CORRECTOR = ("pea", "sea", "spea")
+#: Topologies whose predictor is polished before the guard compares it with the default starts. The
+#: SEA's: its optimum sits in a notch that moves from cell to cell, so the neighbour's optimum is often
+#: worse than the exact k_s scan's best point until polished (72 of 345 continued SEA cells, 9 × 41
+#: cells, 2026-12-15); polished, it won in 61 of them, each within 1e-4 of the full way (IPOPT then the
+#: polish), which the others took. Not the PEA's: there a polished predictor that beat every default
+#: start still missed a better basin by 12–27 % (4 of 16 cells).
+GUARD_AFTER_POLISH = ("sea",)
+#: Gear ratios of the scan that starts the joint optimisation of springs and n (log-spaced over the range).
+GEAR_SCAN_POINTS = 7
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What the optimiser did for one topology."""
+
+    status: str           # "optimal", "fixed" (nothing to optimise), or IPOPT's status of a failure
+    success: bool
+    iterations: int       # IPOPT iterations over all starts and stages
+    wall_s: float
+    starts: int = 0
+    polished: bool = False  # the exact-model polish improved on the smooth optimum
+    message: str = ""
+    continued: bool = False  # continued from a predictor (a neighbour's optimum): exact polish only
+
+    def to_dict(self) -> dict:
+        return {"status": self.status, "iterations": self.iterations, "wall_s": self.wall_s,
+                "starts": self.starts, "polished": self.polished, "continued": self.continued,
+                "message": self.message}
+
+
+@dataclass(frozen=True)
+class TopologyDesign:
+    """The best design of one topology for one task (exact metrics), like scipy's OptimizeResult."""
+
+    topology: str
+    design: Design
+    objective: str
+    fun: float                     # exact value of the objective's metric
+    metrics: dict = field(repr=False)
+    ratio_to_rigid: float | None
+    natural: natural.NaturalFrequencies = field(repr=False)
+    solver: SolverInfo
+    on_bound: tuple[str, ...] = ()
+    violations: tuple[str, ...] = ()
+    gear_ratio: float | None = None   # the optimal n when it is a design variable (metrics at this n)
+    gear_scan: tuple = ()             # ((n, objective at the best springs for that n), ...) over a scan
+
+    @property
+    def success(self) -> bool:
+        return self.solver.success and not self.violations
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    def to_dict(self) -> dict:
+        return {"topology": self.topology, "design": self.design.to_dict(), "metrics": self.metrics,
+                "ratio_to_rigid": self.ratio_to_rigid, "natural": self.natural.to_dict(),
+                "on_bound": list(self.on_bound), "feasible": self.feasible,
+                **({"gear_ratio": self.gear_ratio,
+                    "gear_scan": [{"gear_ratio": n, "value": v} for n, v in self.gear_scan]}
+                   if self.gear_ratio is not None else {}),
+                "violations": list(self.violations), "solver": self.solver.to_dict()}
+
+
+@dataclass(frozen=True)
+class DesignStudy:
+    """Optimal designs of several topologies for one task, the paper's tuning rules beside them."""
+
+    task: Trajectory
+    problem: Problem
+    objective: str
+    designs: dict          # topology -> TopologyDesign
+    rules: dict            # "pea_rule", "sea_rule" -> TopologyDesign (not optimised)
+    limits: Limits = Limits()
+
+    @property
+    def best(self) -> str | None:
+        """The feasible topology with the lowest objective (None if none is feasible)."""
+        return best_feasible(self.designs)
+
+    def to_dict(self) -> dict:
+        return {"task": self.task.to_dict(), "problem": self.problem.name,
+                "model": self.problem.model_dict(), "objective": self.objective,
+                "designs": [d.to_dict() for d in self.designs.values()],
+                "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
+                "best": self.best}
+
+
+def best_feasible(designs: dict) -> str | None:
+    """The topology whose design meets the limits with the lowest ``fun`` (None if none does)."""
+    feasible = [d for d in designs.values() if d.feasible]
+    return min(feasible, key=lambda d: d.fun).topology if feasible else None
+
+
+# --- one topology ---------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Optimum:
+    """What ``optimise_design`` finds (no metrics)."""
+
+    design: Design
+    solver: SolverInfo
+    variables: np.ndarray = field(repr=False)  # the model's (k_p, m_p, c_s[, n])
+    gear_ratio: float | None = None            # the optimal n when it is a design variable
+    gear_scan: tuple = ()                      # ((n, objective of the best springs at that n), ...)
+
+
+def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
+                    bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
+                    starts: list | None = None, predictors: list | None = None,
+                    full_polish: bool = False) -> Optimum:
+    """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
+    for the weighted objective of a TaskSet, limits held on every task (see ``optimise_topology`` and
+    taskset_design for the results around it). With ``bounds.gear_ratio`` the gear ratio is optimised
+    too: the best springs at each n of a log scan of the range, then all variables together from the
+    best of them.
+
+    ``predictors`` (model variables, e.g. the optima of a map's neighbouring cells, extrapolated):
+    continuation as predictor–corrector. They are evaluated with the default starts in one exact
+    batch; when one of them is the best, the smooth NLP is skipped and the exact polish starts from
+    it (the default starts are the guard: a better basin elsewhere shows in their exact values).
+    Otherwise they are starts like the others."""
+    t0 = time.perf_counter()
+    case = Case.in_bounds(problem, task, topology, objective, limits, bounds, fixed or {})
+    if case.gear and case.lower[3] < case.upper[3]:
+        return _optimise_with_gear(case, bounds, fixed or {}, list(starts or []) + list(predictors or []), t0)
+    gear_ratio = float(case.lower[3]) if case.gear else None
+    if not TOPOLOGY[topology].springs:
+        return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
+                                                   message="nothing to optimise"), case.lower, gear_ratio)
+    tail = list(case.lower[3:])  # the fixed n of every start
+    candidates = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (starts or [])]
+    candidates += default_starts(case)
+    predicted = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (predictors or [])]
+    log = SearchLog(full_polish=full_polish)
+    x = _optimise_box(case, candidates, log, predicted)
+    return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, log, t0), x, gear_ratio)
+
+
+def _optimise_with_gear(case: Case, bounds: Bounds, fixed: dict, starts: list, t0: float) -> Optimum:
+    """Springs and gear ratio together: the optimal springs at each n of a log scan over the range
+    (each scan point warm-started from the one before), then all variables from the best two."""
+    lo, hi = bounds.gear_ratio
+    ratios = set(np.geomspace(lo, hi, GEAR_SCAN_POINTS).tolist())
+    if lo <= case.problem.gear_ratio <= hi:
+        ratios.add(case.problem.gear_ratio)
+    scan, previous = [], []
+    iterations = 0
+    for n in sorted(ratios):
+        with warnings.catch_warnings():  # a failed scan point is only a start
+            warnings.simplefilter("ignore", SolverWarning)
+            opt = optimise_design(case.task, case.topology, case.problem, case.objective,
+                                  replace(bounds, gear_ratio=(n, n)), fixed, case.limits, starts + previous)
+        iterations += opt.solver.iterations
+        previous = [opt.variables[:3]]
+        scan.append((n, case.value(opt.variables), opt))
+    best = sorted(scan, key=lambda item: item[1])[:2]
+    log = SearchLog(iterations=iterations)
+    x = _optimise_box(case, [opt.variables for _, _, opt in best], log)
+    return Optimum(Design.from_model_variables(case.topology, *x[:3]), _solver_info(case.topology, log, t0), x,
+                   float(x[3]), tuple((n, value) for n, value, _ in scan))
+
+
+def _optimise_box(case: Case, candidates: list, log: SearchLog, predicted=()) -> np.ndarray:
+    """The best variables in the box from the candidate starts: the best starts by exact value through
+    the smooth continuation, then the exact polish; never worse than the best start. When one of the
+    ``predicted`` points is better than every candidate, only the exact polish runs, from it."""
+    if predicted and case.topology not in PREDICTOR_CORRECTOR:
+        candidates, predicted = list(predicted) + list(candidates), ()  # plain starts
+    if predicted:
+        predicted = dedupe([case.clip(c) for c in predicted])
+        values = case.values(np.array(predicted + [case.clip(c) for c in candidates]).T)
+        n = len(predicted)
+        best = int(np.argmin(values[:n]))
+        guard = values[n:].min(initial=math.inf)  # the best default start's value
+        if math.isfinite(values[best]) and (values[best] <= guard or case.topology in GUARD_AFTER_POLISH):
+            x = polish_exact(case, predicted[best], log)
+            if not log.capped and (values[best] <= guard or case.value(x) < guard):
+                log.continued = True  # converged near the predictor: the corrector is done
+                return x
+            predicted = [x] + predicted  # still moving (e.g. onto a bound) or beaten: the full way, from here too
+        candidates = predicted + list(candidates)
+    candidates = dedupe([case.clip(c) for c in candidates])
+    candidates, start_values = _best_starts(case, candidates, MAX_STARTS[case.topology])
+    smooth = _solve_smooth(case, candidates, log)
+    x = polish_exact(case, smooth.variables, log)
+    if case.value(x) > start_values[0]:
+        # IPOPT left the best start's basin for a worse one: polish the start itself instead, so the
+        # result is never worse than a start (the SPEA is then never worse than the SEA it started from)
+        x = polish_exact(case, candidates[0], log)
+    return x
+
+
+def _best_starts(case: Case, starts: list, keep: int):
+    """The ``keep`` starts with the lowest exact objective (one batched evaluation), best first, and
+    their values (+inf where a limit breaks)."""
+    values = case.values(np.array(starts).T)
+    order = np.argsort(values, kind="stable")[:keep]
+    return [starts[i] for i in order], values[order]
+
+
+def _speed_scale(task: Trajectory) -> float:
+    """Peak link speed bound Σ h ω (|a_h| + |b_h|) [rad/s]: the scale of the speed smoothing width."""
+    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad), 1))
+    return max(total * task.freq_rad_s, 1e-9)
+
+
+def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
+    """Continuation from several starts: all starts through the first width, the best on through the
+    rest. The objective is scaled by the rigid actuator's, the widths by each task's speed and power."""
+    tasks = members(case.task)
+    scale, power_scale = 0.0, []
+    for trajectory, weight in tasks:
+        rigid_metrics = evaluate(Design("rigid"), trajectory, case.problem).metrics
+        scale += weight * rigid_metrics[OBJECTIVES[case.objective]]
+        power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
+    nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
+                     tuple(t.harmonics for t, _ in tasks), max(smooth_samples(t.harmonics) for t, _ in tasks),
+                     True, case.gear)
+    params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
+                  theta_range=case.theta_range, scale=max(scale, 1e-9),
+                  limit_values=[getattr(case.limits, k) for k in case.limits.active],
+                  lower=case.lower, upper=case.upper)
+
+    def widths(w):
+        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale)]
+
+    schedule = WIDTH_SCHEDULE[case.topology]
+    best: NLPSolution | None = None
+    best_value = math.inf
+    for start in starts:
+        sol = nlp.solve(widths=widths(schedule[0]), start=start, peak_start=1.0, **params)
+        log.iterations += sol.iterations
+        log.starts += 1
+        value = case.value(sol.variables)
+        if sol.success and value < best_value or best is None:
+            best, best_value = sol, value
+    for w in schedule[1:]:
+        sol = nlp.solve(widths=widths(w), start=best.variables, warm=best, **params)
+        log.iterations += sol.iterations
+        if sol.success or not best.success:
+            best = sol
+    log.status, log.success = best.status, best.success
+    return best
+
+
+def _solver_info(topology: str, log: SearchLog, t0: float) -> SolverInfo:
+    status = "optimal" if log.success else log.status
+    message = "" if log.success else f"IPOPT: {log.status}; the last iterate is kept"
+    if not log.success:
+        warnings.warn(f"{topology}: {message}", SolverWarning, stacklevel=4)
+    return SolverInfo(status, log.success, log.iterations, time.perf_counter() - t0, log.starts,
+                      log.polished, message, log.continued)
+
+
+# --- results --------------------------------------------------------------------------------------------
+
+def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_ratio=None) -> tuple[str, ...]:
+    """Phrases for the free design values (and the optimised gear ratio) that sit on a bound."""
+    flags = []
+
+    def near(a, b):
+        return abs(a - b) <= 1e-6 * max(1.0, abs(b))
+
+    def at_bounds(label, value, box):
+        lo, hi = box
+        flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
+                     if near(value, bound))
+
+    spec = TOPOLOGY[topology]
+    if spec.parallel_spring and fixed.get("k_p") is None:
+        at_bounds("k_p", design.k_p, bounds.k_p)
+    if spec.parallel_spring and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
+        lo, hi = bounds.theta_nl_rad
+        if near(design.theta_nl_rad, lo) or near(design.theta_nl_rad, hi):
+            flags.append("theta_nl at a bound")
+    if spec.series_spring and fixed.get("k_s") is None:
+        at_bounds("k_s", design.k_s, bounds.k_s)
+    if gear_ratio is not None and bounds.gear_ratio is not None and bounds.gear_ratio[0] < bounds.gear_ratio[1]:
+        at_bounds("gear ratio", gear_ratio, bounds.gear_ratio)
+    return tuple(flags)
+
+
+def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on_bound=(), gear_ratio=None,
+            gear_scan=()) -> TopologyDesign:
+    """``design`` of the case's topology with its exact metrics (at ``gear_ratio`` if given)."""
+    problem = case.problem if gear_ratio is None else case.problem.replace(gear_ratio=gear_ratio)
+    task, spec = case.task, TOPOLOGY[case.topology]
+    ev = evaluate(design, task, problem)
+    value = ev.metrics[OBJECTIVES[case.objective]]
+    nat = natural.natural_frequencies(
+        problem, task.offset_rad,
+        k_p=None if spec.series_spring and not spec.parallel_spring else design.k_p,
+        k_s=design.k_s if spec.series_spring else None)
+    ratio = value / rigid_value if rigid_value else None
+    return TopologyDesign(case.topology, design, case.objective, value, ev.metrics, ratio, nat, solver_info,
+                          tuple(on_bound), tuple(case.limits.violations(ev.metrics)), gear_ratio, tuple(gear_scan))
+
+
+def optimise_topology(task: Trajectory, topology: str, problem: Problem, objective: str = "energy_elec",
+                      bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
+                      rigid_value: float | None = None, starts: list | None = None,
+                      predictors: list | None = None) -> TopologyDesign:
+    """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
+    model variables (k_p, m_p, c_s); ``predictors``: neighbouring tasks' optima to continue from
+    (``optimise_design``)."""
+    fixed = fixed or {}
+    case = Case.in_bounds(problem, task, topology, objective, limits, bounds, fixed)
+
+    def optimised(full_polish: bool) -> TopologyDesign:
+        opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts, predictors,
+                              full_polish)
+        return _result(case, opt.design, rigid_value, opt.solver,
+                       bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
+                       opt.gear_scan)
+
+    result = optimised(False)
+    if rigid_value and abs(result.fun) <= NEAR_ZERO_REL * abs(rigid_value) and POLISH_EFFORT[topology][2]:
+        # an objective near zero is a cone there (e.g. the RMS current of a loss-free actuator at
+        # resonance): the capped polish leaves it relative steps of 1e-3 away, so walk on
+        result = optimised(True)
+    if not result.solver.success and rigid_value and abs(result.fun) <= DEGENERATE_REL * abs(rigid_value):
+        # every objective is ≥ 0, so a zero one is the optimum; IPOPT stalls there (e.g. the RMS
+        # current's square root has no derivative at zero) and reports a failure
+        result = replace(result, solver=replace(
+            result.solver, status="optimal", success=True,
+            message=f"degenerate optimum: the objective is zero to {DEGENERATE_REL:g} of the rigid "
+                    f"actuator's (IPOPT stopped with {result.solver.status})"))
+    return result
+
+
+# --- all topologies -------------------------------------------------------------------------------------
+
+def validated_fixed(fixed: dict | None) -> dict:
+    """The fixed values given (None entries dropped), checked: k_p ≥ 0, θ_nl finite, k_s > 0."""
+    fixed = {k: v for k, v in (fixed or {}).items() if v is not None}
+    for key, value in fixed.items():
+        if key not in ("k_p", "theta_nl_rad", "k_s"):
+            raise SpringOptError(f"cannot fix '{key}' (k_p, theta_nl_rad or k_s)")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(value):
+            raise SpringOptError(f"a fixed {key} must be a finite number, got {value!r}")
+    if fixed.get("k_s") is not None and not fixed["k_s"] > 0:
+        raise SpringOptError("a fixed k_s must be positive")
+    if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:
+        raise SpringOptError("a fixed k_p must not be negative")
+    return fixed
+
+
+def design_arguments(problem, objective, topologies, bounds, fixed, limits):
+    """The arguments of design() (and of taskset_design.design_task_set) checked and with their
+    defaults: (problem, topologies, bounds, fixed, limits)."""
+    check_objective(objective)
+    return (load_problem(problem), check_topologies(topologies), bounds or Bounds(), validated_fixed(fixed),
+            limits or Limits())
+
+
+def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
+    """Optimal spring per topology for one task, and the paper's tuning rules beside them.
+
+    ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
+    have them). ``limits``: optional actuator limits (objectives.Limits).
+    """
+    problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
+                                                                  limits)
+    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
+    designs = {}
+    for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
+        starts = spea_starts(designs, bounds) if t == "spea" else None
+        designs[t] = optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value, starts)
+    designs = {t: designs[t] for t in topologies}
+    rules = {f"{t}_rule": _result(Case.in_bounds(problem, task, t, objective, limits, bounds, fixed), d,
+                                  rigid_value, SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
+             for t, d in tuning_rule_designs(task, problem).items() if d is not None}
+    return DesignStudy(task, problem, objective, designs, rules, limits)
+
+
+def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
+               limits: Limits | None = None) -> int:
+    """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
+    these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
+    parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
+    compiled (0: all cached, or no C compiler, in which case everything stays interpreted)."""
+    problem = load_problem(problem)
+    kinds = (limits or Limits()).active
+    check_objective(objective)
+    samples = exact_samples(harmonics)
+    functions = [(objective_expressions(problem, t, objective, harmonics, kinds),
+                  objective_identity(problem, t, objective, harmonics, kinds))
+                 for t in check_topologies(topologies) if t != "rigid"]
+    functions += [(fn, period_identity(problem, harmonics, samples, which))
+                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"))]
+    done = compiled.ensure_compiled(functions)
+    if done:  # lookups made before now found no library
+        objective_function.cache_clear()
+        period_functions.cache_clear()
+    return done

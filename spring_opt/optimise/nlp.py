@@ -1,0 +1,184 @@
+"""The design NLP on the smooth (or exact) model, built once and re-solved with the task as parameters.
+
+Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each with a nominal scale
+(rockit/do-mpc style), plus an epigraph variable for peak objectives. A fixed value is a bound only
+(lbx = ubx), and the θ_nl range is the pair of linear constraints
+θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
+kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
+are folded to zero in the expressions (topology.TOPOLOGY[name].structure), which keeps the PEA and SEA NLPs small.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..model.period import symbolic_period, variable_structure
+from ..model.problem import Problem
+from .objectives import OBJECTIVES, PEAK_OBJECTIVES
+
+#: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]) and of the gear ratio n when it is a
+#: design variable.
+VARIABLE_SCALES = np.array([10.0, 1.0, 0.1, 100.0])
+
+#: Samples per period in the smooth NLP for a task of up to four harmonics (``smooth_samples``); the exact
+#: polish and all reported metrics use model.exact_samples.
+OPT_SAMPLES = 64
+
+
+def smooth_samples(harmonics: int) -> int:
+    """Samples per period of the smooth NLP for a K-harmonic task: OPT_SAMPLES up to 4 harmonics, then
+    16 per harmonic. The NLP only has to land in the right basin for the exact polish, and its build
+    time grows with the samples (7 harmonics: 3 s cold at 64, 10 s at 256)."""
+    return max(OPT_SAMPLES, 16 * harmonics)
+
+
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+    "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 100,
+    "ipopt.mu_strategy": "adaptive",
+}
+
+
+@dataclass(frozen=True)
+class NLPSolution:
+    variables: np.ndarray   # (k_p, m_p, c_s[, n]), unscaled
+    objective: float        # smooth objective, unscaled
+    status: str
+    success: bool
+    iterations: int
+    wall_s: float
+    x_scaled: np.ndarray
+
+
+class DesignNLP:
+    """IPOPT for one (problem, objective, limit kinds, tasks' harmonics, samples), on the smooth model
+    or, for the final polish, on the exact one (whose derivatives are those of the active branch).
+
+    ``harmonics`` holds one entry per task: a single task is ``(K,)``; a task set minimises the
+    weighted sum of the tasks' objectives (weights are parameters) with the limits on every task.
+    ``gear``: the gear ratio n is a fourth variable.
+    """
+
+    def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
+                 harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
+        self.peak = objective in PEAK_OBJECTIVES
+        n_tasks = len(harmonics)
+        structure = variable_structure(topology, gear)
+        self.n_model = len(structure)
+        self.scales = VARIABLE_SCALES[:self.n_model]
+        n_var = self.n_model + (n_tasks if self.peak else 0)
+        x = ca.SX.sym("x", n_var)
+        variables = x[:self.n_model] * self.scales
+        theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
+        weights = ca.SX.sym("weights", n_tasks)
+        limit_values = ca.SX.sym("limits", len(limit_kinds))
+        k_p, m_p = variables[0], variables[1]
+        g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
+        f = 0
+        trajectories, widths = [], []
+        for i, k in enumerate(harmonics):
+            sym = symbolic_period(problem, k, n_samples, smooth=smooth, structure=structure)
+            trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
+                f"widths_{i}", sym.widths.numel())
+            trajectories.append(trajectory)
+            widths.append(width)
+            # this task's objective and constraints on the model's own symbols, then substituted once
+            if self.peak:
+                epigraph = x[self.n_model + i] * scale
+                power = sym.series["mech_power_W"]
+                task_f = weights[i] * x[self.n_model + i]
+                task_g = [ca.vec(epigraph - power), ca.vec(epigraph + power)]
+            else:
+                task_f = weights[i] * sym.metrics[OBJECTIVES[objective]] / scale
+                task_g = []
+            for j, kind in enumerate(limit_kinds):
+                if kind == "current_rms_A":
+                    task_g.append(limit_values[j] ** 2 - sym.metrics["current_rms_A"] ** 2)
+                    continue
+                for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+                    task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
+            task_f, *task_g = ca.substitute([task_f, *task_g],
+                                            [ca.vertcat(sym.variables, sym.trajectory, sym.widths)],
+                                            [ca.vertcat(variables, trajectory, width)])
+            f += task_f
+            g += task_g
+        g = ca.vertcat(*g)
+        p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values)
+        self.n_g = g.numel()
+        self.n_var = n_var
+        self.n_tasks = n_tasks
+        self.solver = ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+
+    def solve(self, trajectories: list, widths: list, weights, theta_range, scale: float, limit_values,
+              lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
+              warm: NLPSolution | None = None, peak_start: float | None = None) -> NLPSolution:
+        """Minimise from ``start`` (unscaled (k_p, m_p, c_s[, n])), or from ``warm``'s solution, within
+        [lower, upper]; one trajectory parameter vector and one pair of widths per task."""
+        n_peak = self.n_tasks if self.peak else 0
+        lbx = np.concatenate([lower / self.scales, np.zeros(n_peak)])
+        ubx = np.concatenate([upper / self.scales, np.full(n_peak, np.inf)])
+        if warm is not None:
+            x0 = warm.x_scaled
+        else:
+            x0 = np.concatenate([start / self.scales, np.full(n_peak, peak_start or 1.0)])
+        x0 = np.clip(x0, lbx, ubx)
+        p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values])
+        args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
+        t0 = time.perf_counter()
+        out = self.solver(**args)
+        wall = time.perf_counter() - t0
+        stats = self.solver.stats()
+        x_scaled = np.asarray(out["x"]).ravel()
+        return NLPSolution(
+            variables=x_scaled[:self.n_model] * self.scales, objective=float(out["f"]) * scale,
+            status=stats["return_status"], success=bool(stats["success"]),
+            iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
+
+
+def bounded_rows(kind: str, series: dict, variables, structure) -> list:
+    """(row, factor) pairs of a per-sample limit kind (objectives.LIMIT_KINDS): the limit holds when
+    |row| ≤ factor · limit at every sample. ``structure`` says which springs the topology has; the
+    parallel spring's deflection |θ − θ_nl| ≤ δ is written |k_p (θ − θ_nl)| ≤ k_p δ, so that it stays
+    smooth (and binds the constant-torque spring k_p → 0 as it should)."""
+    has_parallel, has_series = structure[0], structure[2]
+    k_p, c_s = variables[0], variables[2]
+    series_torque, parallel_torque = series["series_spring_torque_Nm"], series["parallel_spring_torque_Nm"]
+    if kind == "voltage_V":
+        return [(series["voltage_V"], 1.0)]
+    if kind == "current_peak_A":
+        return [(series["current_A"], 1.0)]
+    if kind == "motor_speed_rad_s":
+        return [(series["motor_speed_rad_s"], 1.0)]
+    if kind == "spring_torque_Nm":
+        return [(series_torque, 1.0)] * has_series + [(parallel_torque, 1.0)] * has_parallel
+    if kind == "spring_deflection_rad":
+        return [(series_torque * c_s, 1.0)] * has_series + [(parallel_torque, k_p)] * has_parallel
+    raise ValueError(f"no per-sample form for limit {kind}")
+
+
+def limit_metric(kind: str, sym, structure) -> ca.SX:
+    """The exact period metric a limit kind bounds (objectives.LIMIT_KINDS), on ``sym``'s variables:
+    the peak of |row| / factor over ``bounded_rows``, +inf for a deflection of a constant-torque
+    parallel spring (k_p = 0, m_p ≠ 0), 0 when the topology has no such spring."""
+    if kind == "current_rms_A":
+        return sym.metrics["current_rms_A"]
+    peaks = []
+    for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+        peak = ca.mmax(ca.fabs(row))
+        if isinstance(factor, float):
+            peaks.append(peak / factor)
+        else:
+            peaks.append(ca.if_else(factor > 0, peak / factor, ca.if_else(peak > 0, ca.inf, 0)))
+    return ca.mmax(ca.vertcat(*peaks)) if peaks else ca.SX(0)
+
+
+@functools.lru_cache(maxsize=64)
+def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
+               harmonics: tuple[int, ...], n_samples: int, smooth: bool = True, gear: bool = False) -> DesignNLP:
+    """The NLP, built on first use and cached."""
+    return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)

@@ -1,0 +1,223 @@
+"""Motor and gearhead catalogues: load and validate ``motors.csv``, ``gears.csv`` and ``combos.txt``.
+
+A catalogue is a folder with those three files (each may be gzip-compressed, ``.gz``); the built-in
+``maxon2019`` is the maxon catalogue of August 2019 shipped with the package (docs/select.md). Values
+are SI, as the columns below say. Validation is one line naming the file, the row and the column:
+
+* a missing column, a non-numeric value, or a negative value (an efficiency above 1) is an error;
+* a row whose required value is empty, NaN or zero is a catalogue placeholder (e.g. a drive listed
+  with R = 0): it is skipped and counted, never used;
+* a part in combos.txt that is in neither table is an error (a pair with a skipped placeholder part is
+  dropped and counted).
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import SpringOptError
+from ..model.problem import shipped_file
+
+BUILTIN_CATALOGUES = ("maxon2019",)
+
+#: motors.csv: column -> (Motor field, rule); "pos": > 0 (0 or empty marks a placeholder row),
+#: "nonneg": ≥ 0, "opt": optional positive (0, empty, NaN or Inf: unknown).
+MOTOR_COLUMNS = {
+    "V": ("voltage_V", "pos"), "R": ("R_ohm", "pos"), "L": ("L_H", "nonneg"),
+    "inertia": ("J_m_kg_m2", "pos"), "mass": ("mass_kg", "opt"), "k_t": ("k_t_Nm_A", "pos"),
+    "I_nl": ("I_nl_A", "nonneg"), "omega_nl": ("omega_nl_rad_s", "pos"),
+    "R_wh": ("R_wh_K_W", "pos"), "R_ha": ("R_ha_K_W", "pos"), "omega_max": ("omega_max_rad_s", "pos"),
+    "Stall_torque": ("stall_torque_Nm", "pos"), "Price": ("price_usd", "opt"),
+}
+#: gears.csv, as MOTOR_COLUMNS; "eff": in (0, 1].
+GEAR_COLUMNS = {
+    "alpha": ("ratio", "pos"), "eta": ("efficiency", "eff"), "inertia": ("J_tr_kg_m2", "nonneg"),
+    "Max_cont_torque": ("max_cont_torque_Nm", "pos"), "Max_int_torque": ("max_int_torque_Nm", "pos"),
+    "mass": ("mass_kg", "opt"), "Price": ("price_usd", "opt"),
+}
+TEXT_COLUMNS = ("Product_Number", "Description")
+
+
+@dataclass(frozen=True)
+class Motor:
+    """A DC motor from a catalogue (SI; the resistance at 25 °C)."""
+
+    part: str
+    description: str
+    voltage_V: float
+    R_ohm: float
+    L_H: float
+    J_m_kg_m2: float
+    mass_kg: float | None
+    k_t_Nm_A: float
+    I_nl_A: float
+    omega_nl_rad_s: float
+    R_wh_K_W: float          # thermal resistance winding–housing [K/W]
+    R_ha_K_W: float          # thermal resistance housing–ambient [K/W]
+    omega_max_rad_s: float
+    stall_torque_Nm: float
+    price_usd: float | None
+
+    @property
+    def nu_m_Nms_rad(self) -> float:
+        """Viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14) (as Problem.nu_m_Nms_rad)."""
+        return self.k_t_Nm_A * self.I_nl_A / self.omega_nl_rad_s
+
+    def to_dict(self) -> dict:
+        return {"part": self.part, "description": self.description, "voltage_V": self.voltage_V,
+                "R_ohm": self.R_ohm, "k_t_Nm_A": self.k_t_Nm_A, "mass_kg": self.mass_kg,
+                "price_usd": self.price_usd}
+
+
+@dataclass(frozen=True)
+class Gearhead:
+    """A gearhead from a catalogue: reduction n (motor turns per output turn), efficiency η_tr, inertia
+    referred to the input [kg·m²], output torque ratings [N·m]."""
+
+    part: str
+    description: str
+    ratio: float
+    efficiency: float
+    J_tr_kg_m2: float
+    max_cont_torque_Nm: float
+    max_int_torque_Nm: float
+    mass_kg: float | None
+    price_usd: float | None
+
+    def to_dict(self) -> dict:
+        return {"part": self.part, "description": self.description, "ratio": self.ratio,
+                "efficiency": self.efficiency, "mass_kg": self.mass_kg, "price_usd": self.price_usd}
+
+
+@dataclass(frozen=True)
+class Catalogue:
+    """Motors, gearheads and the compatible pairs (motor part, gearhead part) of one catalogue."""
+
+    name: str
+    motors: dict = field(repr=False)    # part -> Motor
+    gears: dict = field(repr=False)     # part -> Gearhead
+    pairs: tuple = field(repr=False)    # ((motor part, gear part), ...), in file order
+    skipped: dict = field(default_factory=dict)  # what was not used, counted: rows and pairs
+
+    def pair(self, index: int) -> tuple[Motor, Gearhead]:
+        motor, gear = self.pairs[index]
+        return self.motors[motor], self.gears[gear]
+
+
+def load_catalogue(catalogue: str | Path | Catalogue = "maxon2019") -> Catalogue:
+    """A built-in catalogue by name, or a folder with motors.csv, gears.csv and combos.txt."""
+    if isinstance(catalogue, Catalogue):
+        return catalogue
+    name = str(catalogue)
+    if name in BUILTIN_CATALOGUES:
+        folder, label = shipped_file(f"catalogues/{name}"), name
+    else:
+        folder, label = Path(catalogue), name
+        if not folder.is_dir():
+            raise SpringOptError(f"no catalogue folder or built-in catalogue named '{name}' "
+                                 f"(built-in: {', '.join(BUILTIN_CATALOGUES)})")
+    skipped = {"motor_rows": 0, "gear_rows": 0, "pairs": 0}
+    motors = _parts(folder, "motors.csv", MOTOR_COLUMNS, Motor, skipped, "motor_rows")
+    gears = _parts(folder, "gears.csv", GEAR_COLUMNS, Gearhead, skipped, "gear_rows")
+    pairs = _pairs(folder, motors, gears, skipped)
+    return Catalogue(Path(label).name if label not in BUILTIN_CATALOGUES else label,
+                     {k: v for k, v in motors.items() if v is not None},
+                     {k: v for k, v in gears.items() if v is not None}, tuple(pairs), skipped)
+
+
+def _open_text(folder, name: str) -> tuple[str, str]:
+    """(text, the file's name for messages) of ``name`` or ``name.gz`` in ``folder``."""
+    for candidate in (name, name + ".gz"):
+        path = folder / candidate
+        if path.is_file():
+            source = str(path)
+            try:
+                data = path.read_bytes()
+                if candidate.endswith(".gz"):
+                    data = gzip.decompress(data)
+                return data.decode("utf-8-sig"), source
+            except OSError as exc:
+                raise SpringOptError(f"{source}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+            except UnicodeDecodeError:
+                raise SpringOptError(f"{source}: not UTF-8 text") from None
+    raise SpringOptError(f"{folder / name}: missing (a catalogue needs motors.csv, gears.csv and combos.txt)")
+
+
+def _parts(folder, name, columns, kind, skipped, counter) -> dict:
+    """part -> record (None for a skipped placeholder row) from one CSV table."""
+    text, source = _open_text(folder, name)
+    reader = csv.DictReader(io.StringIO(text))
+    header = reader.fieldnames or []
+    for column in (*TEXT_COLUMNS, *columns):
+        if column not in header:
+            raise SpringOptError(f"{source}: missing column '{column}'")
+    out = {}
+    for row_number, row in enumerate(reader, start=2):  # row 1 is the header
+        part = (row["Product_Number"] or "").strip()
+        if not part:
+            raise SpringOptError(f"{source}: row {row_number}, column Product_Number: empty part number")
+        if part in out:
+            raise SpringOptError(f"{source}: row {row_number}, column Product_Number: '{part}' listed twice")
+        values, placeholder = {}, False
+        for column, (field_name, rule) in columns.items():
+            value = _number(row.get(column), rule, f"{source}: row {row_number}, column {column}")
+            if value is None and rule in ("pos", "eff"):
+                placeholder = True
+            values[field_name] = value
+        if placeholder:
+            skipped[counter] += 1
+            out[part] = None
+            continue
+        out[part] = kind(part=part, description=(row["Description"] or "").strip(), **values)
+    return out
+
+
+def _number(text, rule: str, where: str) -> float | None:
+    """The value of one cell; None for an empty, NaN or zero (placeholder or unknown) value."""
+    text = (text or "").strip()
+    if text == "":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise SpringOptError(f"{where}: not a number: {text!r}") from None
+    if math.isnan(value) or (math.isinf(value) and rule == "opt"):  # e.g. a price listed as Inf
+        return None
+    if math.isinf(value):
+        raise SpringOptError(f"{where}: must be finite, got {text}")
+    if value < 0:
+        raise SpringOptError(f"{where}: must not be negative, got {text}")
+    if rule == "eff" and value > 1:
+        raise SpringOptError(f"{where}: an efficiency must lie in (0, 1], got {text}")
+    if value == 0 and rule != "nonneg":
+        return None
+    return value
+
+
+def _pairs(folder, motors: dict, gears: dict, skipped: dict) -> list:
+    """(motor, gearhead) pairs of combos.txt whose parts both have data."""
+    text, source = _open_text(folder, "combos.txt")
+    pairs, seen = [], set()
+    for row_number, line in enumerate(text.splitlines(), start=1):
+        parts = [p.strip() for p in line.split(";")]
+        if not any(parts):
+            continue
+        for column, part in enumerate(parts, start=1):
+            known = motors if column == 1 else gears
+            if part not in known:
+                what = "motor" if column == 1 else "gearhead"
+                raise SpringOptError(f"{source}: row {row_number}, column {column}: unknown {what} '{part}'"
+                                     f" (not in {'motors' if column == 1 else 'gears'}.csv)")
+        motor = parts[0]
+        for gear in parts[1:]:
+            if motors[motor] is None or gears[gear] is None:
+                skipped["pairs"] += 1
+            elif (motor, gear) not in seen:
+                seen.add((motor, gear))
+                pairs.append((motor, gear))
+    return pairs

@@ -1,0 +1,614 @@
+"""Choose the motor and gearhead too: rank a catalogue's pairs, each with its optimal spring.
+
+For a task, every compatible motor–gearhead pair of a catalogue (catalogue.py) and every topology gets
+the spring that minimises the objective, and the pair is rated at that design on the exact model
+(docs/select.md):
+
+1. **Screen** every pair in one batched CasADi call per step, on one model build whose motor and
+   gearbox values are inputs (``model.period_functions(..., drive_inputs=True)``): the rigid drive
+   directly; the PEA by exact Newton steps in (k_p, m_p) from the load problem's optimum; the SEA by a
+   log-spaced scan of k_s and two zooms, at half the exact model's samples. Each screened value is the
+   energy of a real design.
+2. **Prune safely** (energy objectives, ``quasi_static`` reading, where the net energy is the sum of
+   the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the (``top`` + 5)-th
+   best screened value of a design that surely meets every rating cannot enter the ranking and is not
+   screened.
+3. **Design** the best screened candidates with ``optimise.optimise_topology`` on the pair's own problem
+   (the screened design as one more start, so never worse), and **rate** them: supply voltage, motor
+   speed, winding temperature, gearhead continuous and intermittent torque, stall torque.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..errors import SpringOptError, check_number
+from ..model.metrics import METRIC_NAMES
+from ..model.period import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
+from ..model.problem import Problem, load_problem
+from ..model.topology import TOPOLOGY, Design, check_topologies
+from ..model.trajectory import Trajectory
+from ..optimise.design import Bounds, TopologyDesign, optimise_topology
+from ..optimise.objectives import OBJECTIVES, Limits, check_objective
+from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
+
+#: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.
+ALPHA_CU_PER_K = 0.0039
+R_REFERENCE_C = 25.0
+DEFAULT_MAX_WINDING_C = 125.0
+DEFAULT_AMBIENT_C = 25.0
+#: Screening of the SEA: SEA_LOCAL_POINTS log-spaced k_s [N·m/rad] over ±SEA_LOCAL_DEX decades around
+#: the load problem's own optimum (the SEA's optimal spring is set mostly by the link side), and
+#: SEA_SCREEN_POINTS over the whole bounds where the best of those is on the window's edge; then two
+#: zooms of SEA_ZOOM_POINTS over ±1 cell around the best point.
+SEA_SCREEN_POINTS = 10
+SEA_LOCAL_POINTS = 9
+SEA_LOCAL_DEX = 0.25
+SEA_ZOOM_POINTS = 7
+PEA_NEWTON_STEPS = 5
+#: Pairs per screening job at most (more jobs than workers, so that progress shows as they finish).
+SCREEN_CHUNK = 1000
+#: Samples per period of the screening: half the exact model's (its energies converge as 1/N², so they
+#: are within ~3e-4 of the exact ones; the full designs use the exact model).
+SCREEN_MIN_SAMPLES = 128
+#: The bound's margin for what the sum of dissipations leaves out: the inductance term L∫I İ (measured
+#: ≤ 6.1e-4 of the net energy, docs/model.md) and the quadrature's jump correction.
+LOWER_BOUND_MARGIN = 1e-2
+#: Log-spaced cells of c_s = 1/k_s over the bounds on which the SEA's bound is taken.
+LOWER_BOUND_CELLS = 400
+#: Candidates designed in full beyond ``top``: screened values are within about 1e-3 of the optimum.
+EXTRA_CANDIDATES = 5
+#: At most this many candidates are designed in full (each builds the pair's own model).
+MAX_DESIGNED = 200
+#: Ratings: name -> what it bounds.
+RATINGS = {
+    "supply_voltage": "peak |U| <= supply voltage",
+    "motor_speed": "peak motor speed <= omega_max",
+    "winding_temperature": "winding temperature <= max",
+    "gear_continuous_torque": "RMS gearhead output torque <= Max_cont_torque",
+    "gear_intermittent_torque": "peak gearhead output torque <= Max_int_torque",
+    "stall_torque": "peak motor torque <= stall torque",
+}
+
+
+def drive_fields(motor: Motor, gear: Gearhead) -> dict:
+    """The Problem fields (model.DRIVE_FIELDS) a motor and a gearhead give; the no-load speed in rpm, as
+    the problem file has it."""
+    return {"gear_ratio": gear.ratio, "eta_tr": gear.efficiency, "J_tr_kg_m2": gear.J_tr_kg_m2,
+            "J_m_kg_m2": motor.J_m_kg_m2, "k_t_Nm_A": motor.k_t_Nm_A, "R_ohm": motor.R_ohm, "L_H": motor.L_H,
+            "I_nl_A": motor.I_nl_A, "omega_nl_rpm": motor.omega_nl_rad_s * 60.0 / (2.0 * math.pi)}
+
+
+def pair_problem(load: Problem, motor: Motor, gear: Gearhead, supply_V: float | None = None) -> Problem:
+    """The load's link side (mass, lever, shafts, friction) driven by this motor and gearhead, with the
+    supply voltage given or the load's (a gearhead inertia listed as 0 becomes the tiny positive value a
+    problem needs)."""
+    fields = drive_fields(motor, gear)
+    fields["J_tr_kg_m2"] = max(fields["J_tr_kg_m2"], 1e-300)
+    return load.replace(name=f"{load.name}+{motor.part}+{gear.part}",
+                        description=f"{motor.description} / {gear.description}",
+                        U_supply_V=load.U_supply_V if supply_V is None else supply_V, **fields)
+
+
+def drive_matrix(load: Problem, pairs: list) -> np.ndarray:
+    """DRIVE_FIELDS (rows) of each (Motor, Gearhead) pair (columns)."""
+    columns = [[drive_fields(motor, gear)[name] for name in DRIVE_FIELDS] for motor, gear in pairs]
+    return np.array(columns, float).T.reshape(len(DRIVE_FIELDS), len(pairs))
+
+
+def winding_temperature_C(R_25_ohm: float, current_rms_A: float, R_th_K_W: float,
+                          ambient_C: float = DEFAULT_AMBIENT_C) -> float:
+    """Steady winding temperature [°C]: T_w = T_a + R_th R(T_w) I², R(T) = R_25 (1 + α (T − 25 °C)),
+    solved in closed form; inf where the copper loss outgrows the cooling (thermal runaway)."""
+    loss = R_th_K_W * R_25_ohm * current_rms_A**2           # K per unit resistance ratio
+    denominator = 1.0 - ALPHA_CU_PER_K * loss
+    if denominator <= 0:
+        return math.inf
+    return (ambient_C + loss * (1.0 - ALPHA_CU_PER_K * R_REFERENCE_C)) / denominator
+
+
+# --- results ---------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Rated:
+    """One pair and topology at its optimal spring, with its ratings."""
+
+    motor: Motor
+    gear: Gearhead
+    result: TopologyDesign
+    ratings: dict                 # winding_temp_C and the rated quantities, SI
+    violations: tuple[str, ...]   # names of RATINGS broken, with the values
+
+    @property
+    def topology(self) -> str:
+        return self.result.topology
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations and self.result.feasible
+
+    @property
+    def mass_kg(self) -> float | None:
+        if self.motor.mass_kg is None or self.gear.mass_kg is None:
+            return None
+        return self.motor.mass_kg + self.gear.mass_kg
+
+    @property
+    def price_usd(self) -> float | None:
+        if self.motor.price_usd is None or self.gear.price_usd is None:
+            return None
+        return self.motor.price_usd + self.gear.price_usd
+
+    def to_dict(self) -> dict:
+        return {"motor": self.motor.to_dict(), "gearhead": self.gear.to_dict(), "topology": self.topology,
+                "design": self.result.design.to_dict(), "metrics": self.result.metrics,
+                "ratings": self.ratings, "violations": list(self.violations), "feasible": self.feasible,
+                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun}
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The ranked pairs of a catalogue for one task (``ranked``: feasible, best first; with
+    ``show_infeasible`` the infeasible designed candidates follow)."""
+
+    task: Trajectory
+    problem: Problem
+    catalogue: str
+    objective: str
+    topologies: tuple[str, ...]
+    ranked: tuple
+    best_rigid: Rated | None
+    counts: dict          # pairs_total, pairs_filtered, pairs_prefiltered, pairs_pruned, ..., screen_s, design_s
+    wall_s: float
+    #: every screened design: (objective value, topology, motor part, gearhead part, mass [kg] or nan,
+    #: surely feasible), best first
+    screened: tuple = field(repr=False, default=())
+
+    def screened_arrays(self, topology: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(values, masses [kg], surely feasible) of one topology's screened designs."""
+        rows = [(v, mass, surely) for v, t, _, _, mass, surely in self.screened if t == topology]
+        if not rows:
+            return np.array([]), np.array([]), np.array([], bool)
+        values, masses, surely = zip(*rows, strict=True)
+        return np.array(values), np.array(masses, float), np.array(surely, bool)
+
+    def relative_to_rigid(self, entry: Rated) -> float | None:
+        if self.best_rigid is None:
+            return None
+        return entry.result.fun / self.best_rigid.result.fun
+
+    def to_dict(self) -> dict:
+        ranked = []
+        for rank, entry in enumerate(self.ranked, start=1):
+            ranked.append(dict(entry.to_dict(), rank=rank, relative_to_best_rigid=self.relative_to_rigid(entry)))
+        return {"task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(),
+                "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective],
+                "topologies": list(self.topologies), **self.counts,
+                "best_rigid": None if self.best_rigid is None else self.best_rigid.to_dict(),
+                "ranked": ranked, "wall_s": self.wall_s}
+
+
+# --- screening -------------------------------------------------------------------------------------
+
+def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: str, bounds: Bounds, start,
+                 pairs: list, max_winding_temp_C: float, ambient_C: float):
+    """(values, model variables 3 × P, surely feasible) of the screened design of each pair: one job
+    (a worker process may run it; the parametric build is made once per process)."""
+    screen = _Screen(problem, task, objective)
+    drive = drive_matrix(problem, pairs)
+    if topology == "rigid":
+        values, variables = _screen_rigid(screen, drive)
+    elif topology == "sea":
+        values, variables = _screen_sea(screen, drive, bounds, start)
+    else:
+        values, variables = _screen_pea(screen, drive, start, bounds)
+    surely = _surely_feasible(screen, variables, drive, pairs, problem.U_supply_V, max_winding_temp_C, ambient_C)
+    return values, variables, surely
+
+
+def _metric_row(objective: str) -> int:
+    return METRIC_NAMES.index(OBJECTIVES[objective])
+
+
+class _Screen:
+    """Batched exact evaluation of designs × pairs on one parametric build."""
+
+    def __init__(self, problem: Problem, task: Trajectory, objective: str):
+        self.task = task
+        self.n_samples = max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
+        self.metrics, self.series = period_functions(problem, task.harmonics, self.n_samples, False, True)
+        self.row = _metric_row(objective)
+        self.problem = problem
+        self.objective = objective
+
+    def values(self, variables: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        """Metrics (rows) for designs (3 × M) and drives (9 × M), column by column."""
+        m = variables.shape[1]
+        traj = np.tile(self.task.parameters()[:, None], (1, m))
+        return np.asarray(self.metrics.map(m)(traj, variables, drive))
+
+    def objective_values(self, variables, drive) -> np.ndarray:
+        return self.values(variables, drive)[self.row]
+
+    def pea_newton(self):
+        """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
+        sym = symbolic_period(self.problem, self.task.harmonics, self.n_samples, False,
+                              variable_structure("pea"), drive_inputs=True)
+        f = sym.metrics[OBJECTIVES[self.objective]]
+        hess, grad = ca.hessian(f, sym.variables[:2])
+        return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
+
+
+def _screen_rigid(screen: _Screen, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    variables = np.zeros((3, drive.shape[1]))
+    return screen.objective_values(variables, drive), variables
+
+
+def _screen_sea(screen: _Screen, drive: np.ndarray, bounds: Bounds, start) -> tuple[np.ndarray, np.ndarray]:
+    """Best k_s per pair: a log scan around the load's optimum (model variables ``start``), over the
+    whole bounds where that one ends on its edge, then two zooms around the best point."""
+    pairs = drive.shape[1]
+    log_lo, log_hi = math.log10(bounds.k_s[0]), math.log10(bounds.k_s[1])
+    centre = -math.log10(start[2])
+    local = np.clip(np.linspace(centre - SEA_LOCAL_DEX, centre + SEA_LOCAL_DEX, SEA_LOCAL_POINTS), log_lo, log_hi)
+    best_log, best = _scan_log_ks(screen, drive, np.tile(local[:, None], (1, pairs)))
+    edge = (best_log <= local[0]) | (best_log >= local[-1])   # the optimum may lie outside the window
+    if np.any(edge):
+        wide = np.linspace(log_lo, log_hi, SEA_SCREEN_POINTS)
+        log_ks, value = _scan_log_ks(screen, drive[:, edge], np.tile(wide[:, None], (1, int(edge.sum()))))
+        better = value < best[edge]
+        best_log[edge] = np.where(better, log_ks, best_log[edge])
+        best[edge] = np.where(better, value, best[edge])
+    width = local[1] - local[0]
+    for _ in range(2):
+        offsets = np.linspace(-width, width, SEA_ZOOM_POINTS)
+        candidates = np.clip(best_log[None, :] + offsets[:, None], log_lo, log_hi)
+        log_ks, value = _scan_log_ks(screen, drive, candidates)
+        better = value < best
+        best_log, best = np.where(better, log_ks, best_log), np.where(better, value, best)
+        width = offsets[1] - offsets[0]
+    return best, np.vstack([0 * best, 0 * best, 10.0 ** -best_log])
+
+
+def _scan_log_ks(screen: _Screen, drive, log_ks: np.ndarray):
+    """(best log10 k_s, its value) per pair over the rows of ``log_ks`` (points × pairs)."""
+    points, pairs = log_ks.shape
+    c_s = 10.0 ** -log_ks.ravel()
+    variables = np.vstack([0 * c_s, 0 * c_s, c_s])
+    values = screen.objective_values(variables, np.tile(drive, (1, points))).reshape(points, pairs)
+    index = np.argmin(values, axis=0)
+    return log_ks[index, np.arange(pairs)], values[index, np.arange(pairs)]
+
+
+def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: Bounds):
+    """Exact Newton steps in (k_p, m_p) from ``start`` for every pair, a step kept only where it
+    lowers the exact value (halved once otherwise); k_p and θ_nl held in their bounds."""
+    pairs = drive.shape[1]
+    newton = screen.pea_newton().map(pairs)
+    traj = np.tile(screen.task.parameters()[:, None], (1, pairs))
+    x = np.tile(np.array([start[0], start[1], 0.0])[:, None], (1, pairs))
+    value = screen.objective_values(x, drive)
+    for _ in range(PEA_NEWTON_STEPS):
+        _, grad, hess = newton(traj, x, drive)
+        grad = np.asarray(grad).reshape(2, pairs)
+        hess = _hessians(hess, pairs)
+        step = np.zeros((2, pairs))
+        for j in range(pairs):
+            h = hess[:, :, j]
+            if np.all(np.isfinite(h)) and np.linalg.det(h) > 0 and h[0, 0] > 0:
+                step[:, j] = -np.linalg.solve(h, grad[:, j])
+        for scale in (1.0, 0.5):
+            trial = x.copy()
+            trial[:2] += scale * step
+            trial = _clip_pea(trial, bounds)
+            trial_value = screen.objective_values(trial, drive)
+            better = trial_value < value
+            x[:, better], value[better] = trial[:, better], trial_value[better]
+            step[:, better] = 0.0
+    return value, x
+
+
+def _hessians(hess, pairs: int) -> np.ndarray:
+    """The mapped 2×2 Hessians (2 × 2·pairs, pair after pair) as a 2 × 2 × pairs array."""
+    h = np.asarray(hess)
+    return np.stack([h[:, 2 * j:2 * j + 2] for j in range(pairs)], axis=2)
+
+
+def _clip_pea(x: np.ndarray, bounds: Bounds) -> np.ndarray:
+    k_p = np.clip(x[0], *bounds.k_p)
+    m_p = np.clip(x[1], bounds.theta_nl_rad[0] * k_p, bounds.theta_nl_rad[1] * k_p)
+    return np.vstack([k_p, m_p, x[2]])
+
+
+# --- the lower bound ---------------------------------------------------------------------------------
+
+def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, gears,
+                       bounds: Bounds | None = None) -> np.ndarray:
+    """A lower bound [J] on the net electrical energy per period of every spring of ``topology`` within
+    ``bounds`` driven by each motor–gearhead pair, valid where the net energy is the sum of the
+    dissipations (the ``quasi_static`` reading; docs/select.md). With q̇ = θ̇ + c_s d(load)/dt the
+    gearbox speed (c_s = 0 without a series spring) and Q(c_s) = ∫q̇² dt:
+
+    * the link's friction D_l = ∫(T_c,l2 |θ̇| + ν_l2 θ̇²), the same for every design;
+    * the gearbox shaft's viscous loss ν_l1 Q and the motor's ν_m n² Q (eq. 14); without a series
+      spring also the shaft's Coulomb loss T_c,l1 ∫|θ̇|, with one the shaft's Coulomb friction at the
+      reversals, 2 T_c,l1 T_c,l2 c_s per reversal;
+    * the copper loss R ∫I² ≥ R S² / (k_t² n² Q) by Cauchy–Schwarz, since the motor shaft delivers
+      S = ∫k_t I θ̇_m ≥ ∫P_mech + ν_m n² Q, and ∫P_mech is the shaft's and the link's friction plus
+      c_s T_c,l2 ∫sign(θ̇) d(load)/dt (docs/model.md, energy balance).
+
+    With a series spring the bound is minimised over c_s in the bounds, cell by cell of a log grid:
+    in each cell every term is bounded from below by its value at the cell's worst end (Q, a convex
+    quadratic in c_s, by its least value on the cell where it is a sum and its largest where it
+    divides), so the minimum over the cells is a bound for every c_s. The link speed and the load's
+    rate come from the model's own rows (c_s = 0)."""
+    bounds = bounds or Bounds()
+    rows = time_series(Design("rigid"), task, load)
+    dt = task.period_s / rows["time_s"].size
+    speed, rate = rows["link_speed_rad_s"], rows["link_load_rate_Nm_s"]
+    link = float(np.sum(load.T_c_l2_Nm * np.abs(speed) + load.nu_l2_Nms_rad * speed**2) * dt)
+    n = np.array([g.ratio for g in gears])[:, None]
+    k_t = np.array([m.k_t_Nm_A for m in motors])[:, None]
+    r = np.array([m.R_ohm for m in motors])[:, None]
+    nu_m = np.array([m.nu_m_Nms_rad for m in motors])[:, None]                      # eq. (14)
+    viscous = nu_m * n**2 + load.nu_l1_Nms_rad                    # per unit of Q = ∫q̇²
+    q0, q1, q2 = (float(np.sum(x) * dt) for x in (speed**2, speed * rate, rate**2))  # Q = q0 + 2 q1 c + q2 c²
+    if not TOPOLOGY[topology].series_spring:  # Q = q0 whatever the spring
+        delivered = link + load.T_c_l1_Nm * float(np.sum(np.abs(speed)) * dt) + viscous * q0
+        bound = delivered + r * delivered**2 / (k_t**2 * n**2 * q0)
+        return bound[:, 0] * (1.0 - LOWER_BOUND_MARGIN)
+    reversals = int(np.count_nonzero(np.sign(np.roll(speed, -1)) != np.sign(speed)))
+    step_term = load.T_c_l2_Nm * float(np.sum(np.sign(speed) * rate) * dt)   # ∫P_mech gains c_s · this
+    c = np.concatenate([[0.0], np.geomspace(1.0 / bounds.k_s[1], 1.0 / bounds.k_s[0], LOWER_BOUND_CELLS)])
+    lo, hi = c[None, :-1], c[None, 1:]
+    q_lo, q_hi = q0 + 2 * q1 * lo + q2 * lo**2, q0 + 2 * q1 * hi + q2 * hi**2
+    vertex = np.clip(-q1 / q2, lo, hi) if q2 > 0 else lo
+    q_least = np.minimum(np.minimum(q_lo, q_hi), q0 + 2 * q1 * vertex + q2 * vertex**2)
+    q_most = np.maximum(q_lo, q_hi)
+    friction = 2 * reversals * load.T_c_l1_Nm * load.T_c_l2_Nm * lo
+    delivered = link + viscous * q_least + np.minimum(step_term * lo, step_term * hi)
+    copper = r * np.maximum(delivered, 0.0) ** 2 / (k_t**2 * n**2 * np.maximum(q_most, 1e-300))
+    bound = link + viscous * q_least + friction + copper
+    return bound.min(axis=1) * (1.0 - LOWER_BOUND_MARGIN)
+
+
+# --- ratings -------------------------------------------------------------------------------------------
+
+def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign, task: Trajectory,
+         max_winding_temp_C: float = DEFAULT_MAX_WINDING_C, ambient_C: float = DEFAULT_AMBIENT_C):
+    """(ratings dict, violations) of a design on the pair's problem, from the exact model's rows."""
+    rows = time_series(result.design, task, problem)
+    metrics = result.metrics
+    gear_torque = rows["gearbox_torque_Nm"]
+    motor_torque = problem.k_t_Nm_A * rows["current_A"] - problem.nu_m_Nms_rad * rows["motor_speed_rad_s"]
+    temperature = winding_temperature_C(motor.R_ohm, metrics["current_rms_A"], motor.R_wh_K_W + motor.R_ha_K_W,
+                                        ambient_C)
+    ratings = {
+        "supply_voltage_V": problem.U_supply_V, "voltage_peak_V": metrics["voltage_peak_V"],
+        "motor_speed_peak_rad_s": metrics["motor_speed_peak_rad_s"], "omega_max_rad_s": motor.omega_max_rad_s,
+        "winding_temp_C": temperature, "max_winding_temp_C": max_winding_temp_C,
+        "gear_torque_rms_Nm": float(np.sqrt(np.mean(gear_torque**2))),
+        "max_cont_torque_Nm": gear.max_cont_torque_Nm,
+        "gear_torque_peak_Nm": float(np.max(np.abs(gear_torque))), "max_int_torque_Nm": gear.max_int_torque_Nm,
+        "motor_torque_peak_Nm": float(np.max(np.abs(motor_torque))), "stall_torque_Nm": motor.stall_torque_Nm,
+    }
+    checks = (
+        ("supply_voltage", ratings["voltage_peak_V"], problem.U_supply_V, "V"),
+        ("motor_speed", ratings["motor_speed_peak_rad_s"], motor.omega_max_rad_s, "rad/s"),
+        ("winding_temperature", temperature, max_winding_temp_C, "°C"),
+        ("gear_continuous_torque", ratings["gear_torque_rms_Nm"], gear.max_cont_torque_Nm, "N·m"),
+        ("gear_intermittent_torque", ratings["gear_torque_peak_Nm"], gear.max_int_torque_Nm, "N·m"),
+        ("stall_torque", ratings["motor_torque_peak_Nm"], motor.stall_torque_Nm, "N·m"),
+    )
+    violations = tuple(f"{name} {value:.4g} {unit} > {limit:.4g} {unit}"
+                       for name, value, limit, unit in checks if not value <= limit)
+    return ratings, violations
+
+
+# --- the whole selection ----------------------------------------------------------------------------
+
+def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family) -> list[int]:
+    keep = []
+    for i in range(len(catalogue.pairs)):
+        motor, gear = catalogue.pair(i)
+        if family is not None and family.lower() not in motor.description.lower():
+            continue
+        if max_mass_kg is not None and (motor.mass_kg is None or gear.mass_kg is None
+                                        or motor.mass_kg + gear.mass_kg > max_mass_kg):
+            continue
+        if max_price is not None and (motor.price_usd is None or gear.price_usd is None
+                                      or motor.price_usd + gear.price_usd > max_price):
+            continue
+        keep.append(i)
+    return keep
+
+
+def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "rigid"),
+           objective: str = "energy_elec", limits: Limits | None = None, supply_V: float | None = None,
+           top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
+           family: str | None = None, load=None, max_winding_temp_C: float = DEFAULT_MAX_WINDING_C,
+           ambient_C: float = DEFAULT_AMBIENT_C, show_infeasible: bool = False, prune: bool = True,
+           bounds: Bounds | None = None, workers: int = 1, scheduler=None, progress=None) -> Selection:
+    """Rank the catalogue's motor–gearhead pairs for ``task``, each with its optimal spring per topology.
+
+    ``load``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
+    load problem's); ``top``: how many feasible entries to rank; ``prune=False``: screen every pair
+    (the exhaustive reference of the pruning); ``workers`` local processes or a Dask ``scheduler``
+    share the screening. ``progress(done, total)`` is told how far it is: the screening counts
+    pairs × topologies (a pruned or prefiltered pair counts as done), then each full design one.
+    """
+    t0 = time.perf_counter()
+    bounds = bounds or Bounds()
+    load = load_problem(load)
+    catalogue = load_catalogue(catalogue)
+    topologies = check_topologies(topologies)
+    check_objective(objective)
+    limits = limits or Limits()
+    if not isinstance(top, int) or isinstance(top, bool) or top < 1:
+        raise SpringOptError(f"top must be a whole number >= 1, got {top!r}")
+    if supply_V is not None:
+        check_number(supply_V, "supply voltage [V]", "positive")
+    for topology in topologies:
+        if topology not in ("pea", "sea", "rigid"):
+            raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")
+    problem = load if supply_V is None else load.replace(U_supply_V=supply_V)
+    tick = _Ticker(progress, len(topologies) * len(_filtered_pairs(catalogue, max_mass_kg, max_price, family))
+                   + top + EXTRA_CANDIDATES + 1)
+
+    pairs = [catalogue.pair(i) for i in _filtered_pairs(catalogue, max_mass_kg, max_price, family)]
+    counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
+              "catalogue_skipped": catalogue.skipped}
+    from ..executors import stop_executor
+
+    executor, slots, client = _executor(workers, scheduler)
+    try:
+        screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
+                                                    top, prune, max_winding_temp_C, ambient_C, executor, slots, tick)
+    finally:
+        stop_executor(executor)
+        if client is not None:
+            client.close()
+    counts |= screen_counts
+    t_screened = time.perf_counter()
+    rated = _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top,
+                               max_winding_temp_C, ambient_C, tick)
+    counts |= {"screen_s": t_screened - t0, "design_s": time.perf_counter() - t_screened}
+    feasible = [r for r in rated if r.feasible]
+    ranked = feasible[:top] + ([r for r in rated if not r.feasible] if show_infeasible else [])
+    rigid = [r for r in feasible if r.topology == "rigid"]
+    counts["pairs_designed"] = len(rated)
+    cloud = tuple(sorted((v, topology, pairs[j][0].part, pairs[j][1].part, _pair_mass(pairs[j]), surely)
+                         for v, topology, j, _, surely in screened))
+    return Selection(task, problem, catalogue.name, objective, topologies, tuple(ranked),
+                     rigid[0] if rigid else None, counts, time.perf_counter() - t0, cloud)
+
+
+def _pair_mass(pair) -> float:
+    motor, gear = pair
+    return math.nan if motor.mass_kg is None or gear.mass_kg is None else motor.mass_kg + gear.mass_kg
+
+
+def _executor(workers: int, scheduler):
+    """(executor, slots, Dask client or None) as the maps use them."""
+    from ..executors import dask_executor, local_executor
+
+    if scheduler is not None:
+        return dask_executor(scheduler, workers if workers > 1 else None)
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise SpringOptError(f"workers must be a whole number >= 1, got {workers!r}")
+    return local_executor(workers), workers, None
+
+
+def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs, top, prune, max_winding_temp_C,
+                      ambient_C, executor, slots, tick) -> tuple[list, dict]:
+    """Screened candidates [(value, topology, pair index, variables, surely feasible)] and counts: rigid
+    first (cheap, and its values set the first cutoff), then the PEA, then the SEA, each pruned by the
+    lower bound against the best values screened before it."""
+    # the bound holds where the net energy is the sum of the dissipations; a limit changes the optimum
+    prunable = (prune and objective in ("energy_elec", "energy_elec_noregen") and limits == Limits()
+                and problem.sea_reversal == "quasi_static")
+    speed_peak = float(np.max(np.abs(time_series(Design("rigid"), task, problem)["link_speed_rad_s"])))
+    screened = []
+    evaluated = pruned = prefiltered = 0
+    for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
+        keep = list(range(len(pairs)))
+        if not TOPOLOGY[topology].series_spring:  # the motor turns n θ̇ whatever the spring
+            keep = [j for j in keep if pairs[j][1].ratio * speed_peak <= pairs[j][0].omega_max_rad_s]
+            prefiltered += len(pairs) - len(keep)
+        if prunable and screened:
+            bound = energy_lower_bound(problem, task, topology, [pairs[j][0] for j in keep],
+                                       [pairs[j][1] for j in keep], bounds)
+            cutoff = _cutoff([s for s in screened if s[4]], top + EXTRA_CANDIDATES)
+            survivors = [j for j, b in zip(keep, bound) if b <= cutoff]
+            pruned += len(keep) - len(survivors)
+            keep = survivors
+        tick(len(pairs) - len(keep))
+        if not keep:
+            continue
+        start = None if not TOPOLOGY[topology].springs else optimise_topology(
+            task, topology, problem, objective, bounds).design.model_variables()
+        chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
+        futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
+                                   [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
+        for chunk, future in zip(chunks, futures):
+            values, variables, surely = future.result()
+            screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
+                         for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
+            tick(len(chunk))
+        evaluated += len(keep)
+    return screened, {"pairs_evaluated": evaluated, "pairs_prefiltered": prefiltered, "pairs_pruned": pruned}
+
+
+def _surely_feasible(screen, variables, drive, pairs, supply_V, max_winding_temp_C, ambient_C) -> np.ndarray:
+    """Sufficient conditions for every rating at the screened designs, from the period metrics alone:
+    RMS gearhead torque ≤ its peak, and the motor torque's peak ≤ k_t |I|_peak + ν_m |θ̇_m|_peak. Only such
+    designs set the pruning's cutoff, so that it stays below the ``top``-th feasible value."""
+    metrics = screen.values(variables, drive)
+    row = {name: metrics[METRIC_NAMES.index(name)] for name in
+           ("voltage_peak_V", "motor_speed_peak_rad_s", "current_rms_A", "current_peak_A", "gearbox_torque_peak_Nm")}
+    out = np.zeros(len(pairs), bool)
+    for k, (motor, gear) in enumerate(pairs):
+        motor_torque = (motor.k_t_Nm_A * row["current_peak_A"][k]
+                        + motor.nu_m_Nms_rad * row["motor_speed_peak_rad_s"][k])
+        temperature = winding_temperature_C(motor.R_ohm, row["current_rms_A"][k], motor.R_wh_K_W + motor.R_ha_K_W,
+                                            ambient_C)
+        out[k] = (row["voltage_peak_V"][k] <= supply_V and row["motor_speed_peak_rad_s"][k] <= motor.omega_max_rad_s
+                  and temperature <= max_winding_temp_C and motor_torque <= motor.stall_torque_Nm
+                  and row["gearbox_torque_peak_Nm"][k] <= min(gear.max_cont_torque_Nm, gear.max_int_torque_Nm))
+    return out
+
+
+def _cutoff(screened: list, count: int) -> float:
+    """The ``count``-th best screened value (inf while fewer are screened)."""
+    if len(screened) < count:
+        return math.inf
+    return sorted(v for v, *_ in screened)[count - 1]
+
+
+def _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top, max_winding_temp_C,
+                       ambient_C, tick) -> list:
+    """Design and rate the best screened candidates, best first, until ``top`` feasible ones (and the best
+    rigid one) are found; each topology's design starts from its screened point too."""
+    order = sorted(screened, key=lambda s: s[0])
+    rated, feasible, rigid_found = [], 0, False
+    for _, topology, j, variables, _ in order:
+        if feasible >= top + EXTRA_CANDIDATES and rigid_found:
+            break
+        if feasible >= top + EXTRA_CANDIDATES and topology != "rigid":
+            continue
+        if len(rated) >= MAX_DESIGNED:
+            break
+        motor, gear = pairs[j]
+        pair = pair_problem(problem, motor, gear, problem.U_supply_V)
+        result = optimise_topology(task, topology, pair, objective, bounds, limits=limits,
+                                   starts=[variables] if TOPOLOGY[topology].springs else None)
+        ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
+        entry = Rated(motor, gear, result, ratings, violations)
+        rated.append(entry)
+        tick(1)
+        if entry.feasible:
+            feasible += 1
+            rigid_found = rigid_found or topology == "rigid"
+    rated.sort(key=lambda r: r.result.fun)
+    tick.finish()
+    return rated
+
+
+class _Ticker:
+    """Counts what is done and tells ``progress(done, total)`` (None: nobody listens)."""
+
+    def __init__(self, progress, total: int):
+        self.progress, self.total, self.done = progress, total, 0
+
+    def __call__(self, count: int) -> None:
+        self.done = min(self.done + count, self.total)
+        if self.progress is not None:
+            self.progress(self.done, self.total)
+
+    def finish(self) -> None:
+        self(self.total - self.done)
