@@ -79,7 +79,7 @@ def main() -> None:
 
 
 def ipopt_instead_of_polish() -> None:
-    from spring_opt.optimise.case import Bounds, Case
+    from spring_opt.optimise.case import Case
     from spring_opt.optimise.design import _speed_scale
     from spring_opt.optimise.nlp import design_nlp
 
@@ -91,7 +91,7 @@ def ipopt_instead_of_polish() -> None:
         reference = so.design(task, problem, ("pea", "sea"))
         rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
         for topology in ("pea", "sea"):
-            case = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
+            case = Case(problem, task, topology)
             lower, upper, theta = case.lower, case.upper, case.theta_range
             nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 256, True)
             x = reference.designs[topology].design.model_variables() * np.array([1.03, 1.02, 1.03])

@@ -372,7 +372,7 @@ def floors(args, results: dict) -> None:
     from spring_opt.maps.topology_map import topology_map
     from spring_opt.model import buffered
     from spring_opt.optimise import design as module
-    from spring_opt.optimise.case import Bounds, Case, objective_expressions, objective_function
+    from spring_opt.optimise.case import Case, objective_expressions, objective_function
     from spring_opt.optimise.nlp import design_nlp
     from spring_opt.optimise.polish import _exact_derivatives
 
@@ -381,8 +381,8 @@ def floors(args, results: dict) -> None:
     task = sinusoid(so, (30.0, 15.0, 6.0))
     print("\n7. Floors (unit costs, median of 50; CPU):")
     for topology in ("pea", "sea"):
-        x = module.optimise_design(task, topology, problem).variables
-        box = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
+        box = Case(problem, task, topology)
+        x = module.optimise_design(box).variables
         lower, upper, theta = box.lower, box.upper, box.theta_range
         nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 64, True)
         rigid = so.evaluate(so.Design("rigid"), task, problem).metrics

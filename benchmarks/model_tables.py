@@ -84,7 +84,7 @@ def reversal_terms(problem, design, task, n):
     energy = metrics["energy_reversal_J"]
     work = so.evaluate(design, task, problem.replace(eta_tr=1.0), n).metrics["energy_reversal_J"]
     reversals = 2  # a sinusoid's turning points
-    friction = problem.T_c_l1_Nm * reversals * 2 * problem.T_c_l2_Nm * design.model_variables()[2]
+    friction = problem.T_c_l1_Nm * reversals * 2 * problem.T_c_l2_Nm * design.model_values()["c_s"]
     return dict(zip(REVERSAL_ROWS, (work - friction, friction, energy - work)))
 
 

@@ -108,7 +108,7 @@ def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
     from spring_opt.optimise.polish import _reversal_kinks
 
     trajectory = sinusoid(*task)
-    kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])
+    kinks = sorted(_reversal_kinks(PROBLEM, trajectory, 0.0, 0.0), key=lambda k: k[1])
     coarse = [continuous for _, continuous in kinks]
     _, series = period_functions(PROBLEM, 1, 16384, False)
     rows = np.asarray(series(trajectory.parameters(), [0.0, 0.0, 1.0]))
@@ -153,13 +153,14 @@ def test_continued_sea_row_against_dense_brute_force():
     the guard compares it: the brute force says whether that guard holds."""
     from bruteforce import DENSE_SAMPLES, dense_reference
 
+    from spring_opt.optimise.case import Case
     from spring_opt.optimise.design import optimise_topology
 
     history, continued = [], 0
     for freq in np.arange(5.0, 9.01, 0.25):
         task = sinusoid(15.0, 15.0, freq)
         predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
-        d = optimise_topology(task, "sea", PROBLEM, predictors=predictors or None)
+        d = optimise_topology(Case(PROBLEM, task, "sea"), predictors=predictors or None)
         continued += d.solver.continued
         history = [d.design.model_variables()] + history[:1]
         ours = so.evaluate(d.design, task, PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]

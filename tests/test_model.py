@@ -69,7 +69,7 @@ def test_rows_match_equations_written_out(problem, design, trajectory):
     n_samples = 128
     rows = so.time_series(design, trajectory, problem, n_samples)
     d = sample_numeric(trajectory, n_samples)
-    c_s = design.model_variables()[2]
+    c_s = design.model_values()["c_s"]
     load, rate = link_load_and_rate(problem, design, d)
     rate2 = (problem.J_l2_kg_m2 * d[4] + problem.nu_l2_Nms_rad * d[3]
              + (problem.Mgl_Nm * np.cos(d[0]) + design.k_p) * d[2] - problem.Mgl_Nm * np.sin(d[0]) * d[1]**2)
@@ -188,7 +188,7 @@ def energy_terms(problem, design, trajectory, n_samples, corrected=False):
     rows = so.time_series(design, trajectory, problem, n_samples)
     d = sample_numeric(trajectory, n_samples)
     dt = trajectory.period_s / n_samples
-    c_s = design.model_variables()[2]
+    c_s = design.model_values()["c_s"]
     _, rate = link_load_and_rate(problem, design, d)
     link_speed, shaft_speed = d[1], d[1] + c_s * rate
     current, mech_power = rows["current_A"], rows["mech_power_W"]
@@ -234,7 +234,7 @@ def jump_energy(problem, design, trajectory, n_samples):
     _, rate = link_load_and_rate(problem, design, d)
     current = rows["current_A"]
     total, magnitude, done = 0.0, 0.0, set()
-    for s in (d[1], d[1] + design.model_variables()[2] * rate):
+    for s in (d[1], d[1] + design.model_values()["c_s"] * rate):
         for i in np.flatnonzero(np.sign(s) != np.sign(np.roll(s, -1))):
             if i in done:  # θ̇ and q̇ cross in the same interval (always in a PEA): one jump
                 continue
@@ -299,7 +299,7 @@ def reversal_work(problem, design, trajectory, n_samples):
     d(load)/dt at the cell boundary, put on the sampled load, and moved to the zero of θ̇."""
     d = sample_numeric(trajectory, n_samples)
     dt = trajectory.period_s / n_samples
-    c_s = design.model_variables()[2]
+    c_s = design.model_values()["c_s"]
     load, rate = link_load_and_rate(problem, design, d)
     speed, speed_next = d[1], np.roll(d[1], -1)
     s, s_next = np.sign(speed), np.sign(speed_next)
@@ -340,7 +340,7 @@ def reversal_balance(problem, design, trajectory, n_samples, corrected=False):
     t = energy_terms(problem, design, trajectory, n_samples, corrected)
     m = so.evaluate(design, trajectory, problem, n_samples).metrics
     work = reversal_work(problem, design, trajectory, n_samples)
-    c_s = design.model_variables()[2]
+    c_s = design.model_values()["c_s"]
     moves = c_s * problem.T_c_l2_Nm * np.abs(np.sign(np.roll(trajectory_speed(trajectory, n_samples), -1))
                                            - np.sign(trajectory_speed(trajectory, n_samples)))
     dissipations = (t["copper"] + t["motor_viscous"] + t["shaft_friction"] + t["link_friction"] + t["gearbox"]

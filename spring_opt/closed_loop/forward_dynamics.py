@@ -122,7 +122,7 @@ def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s)
 
 def plant_springs(design: Design):
     """(k_p, m_p, k_s) of ``design`` as floats: m_p = k_p θ_nl [N·m], k_s = 1/c_s (0 without a series spring)."""
-    k_p, m_p, c_s = (float(v) for v in design.model_variables())
+    k_p, m_p, c_s = (float(design.model_values()[name]) for name in ("k_p", "m_p", "c_s"))
     return k_p, m_p, (1.0 / c_s if c_s > 0 else 0.0)
 
 

@@ -90,6 +90,7 @@ def solve_cell(job: CellJob) -> dict:
     the previous one]}}. An exception in one topology is that topology's status."""
     from ..model.period import evaluate
     from ..model.topology import Design
+    from ..optimise.case import Case
     from ..optimise.design import optimise_topology
 
     t0, cpu0 = time.perf_counter(), time.process_time()
@@ -107,7 +108,7 @@ def solve_cell(job: CellJob) -> dict:
             if history and (t != "spea" or starts):  # design() gives SPEA no default starts beside given ones
                 predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
             try:
-                d = optimise_topology(task, t, job.problem, job.objective, job.bounds, {}, job.limits,
+                d = optimise_topology(Case(job.problem, task, t, job.objective, job.limits, job.bounds),
                                       rigid_value, starts, predictors)
             except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long map
                 out[t] = {"value": None, **{c: None for c in design_columns(t)},

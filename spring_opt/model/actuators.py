@@ -43,13 +43,15 @@ def time_derivative(expr, derivatives):
     return ca.jtimes(expr, derivatives[:N_DERIVATIVES - 1], derivatives[1:])
 
 
-def gearbox_output(problem: Problem, derivatives, k_p, m_p, c_s, ops) -> GearboxOutput:
+def gearbox_output(problem: Problem, derivatives, springs: dict, ops) -> GearboxOutput:
     """Inverse dynamics from the link motion θ⁽ᵏ⁾ (a 6-vector symbol) to the gearbox output shaft.
 
-    k_p [N·m/rad], m_p = k_p θ_nl [N·m], c_s = 1/k_s [rad/(N·m)]; ``ops`` chooses exact or smooth
-    discontinuities (nonsmooth.py).
+    ``springs`` by name (variables.VARIABLES, 0 where a topology has none): k_p [N·m/rad],
+    m_p = k_p θ_nl [N·m], c_s = 1/k_s [rad/(N·m)]; ``ops`` chooses exact or smooth discontinuities
+    (nonsmooth.py).
     """
     p = problem
+    k_p, m_p, c_s = springs["k_p"], springs["m_p"], springs["c_s"]
     theta, theta_d, theta_dd = derivatives[0], derivatives[1], derivatives[2]
 
     parallel_spring = k_p * theta - m_p                                        # k_p (θ − θ_nl)

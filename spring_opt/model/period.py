@@ -24,6 +24,10 @@ from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import TOPOLOGY, Design
 from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
+from .variables import Layout, layout
+
+#: Every model variable present, no gear ratio: the layout of the model Functions users call.
+FULL_LAYOUT = layout()
 
 #: Samples per period for a trajectory of one or two harmonics. Exact metrics converge to ~1e-4
 #: relative at this N (docs/model.md).
@@ -37,12 +41,11 @@ def exact_samples(harmonics: int) -> int:
     return DEFAULT_SAMPLES * max(1, math.ceil(harmonics / 2))
 
 
-def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
-    """The SERIES_NAMES quantities at one instant, stacked (variables = (k_p, m_p, c_s), or
-    (k_p, m_p, c_s, n) with the gear ratio n as a design variable)."""
-    k_p, m_p, c_s = variables[0], variables[1], variables[2]
-    out = gearbox_output(problem, derivatives, k_p, m_p, c_s, ops)
-    motor = drive(problem, out, ops, gear_ratio=variables[3] if variables.numel() == 4 else None)
+def instant_quantities(problem: Problem, derivatives, variables: dict, ops) -> ca.SX:
+    """The SERIES_NAMES quantities at one instant, stacked; ``variables`` by name (variables.VARIABLES:
+    k_p, m_p, c_s, and the gear ratio n where it is a design variable)."""
+    out = gearbox_output(problem, derivatives, variables, ops)
+    motor = drive(problem, out, ops, gear_ratio=variables.get("gear_ratio"))
     return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
                       out.torque, out.series_spring_torque, out.parallel_spring_torque,
                       derivatives[1], out.speed, out.link_load, out.link_load_rate)
@@ -53,7 +56,7 @@ class SymbolicPeriod:
     """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py, case.py)."""
 
     trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
-    variables: ca.SX    # (k_p, m_p, c_s), and the gear ratio n when it is a design variable
+    variables: ca.SX    # the design vector of ``layout``: (k_p, m_p, c_s), and the gear ratio n where it is one
     widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
     series: dict        # SERIES_NAMES -> 1×N expressions
     metrics: dict       # METRIC_NAMES -> scalar expressions
@@ -76,23 +79,14 @@ def _with_drive(problem: Problem, drive):
     return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
 
 
-FULL_STRUCTURE = (True, True, True)
-
-
-def variable_structure(topology: str, gear: bool = False) -> tuple[bool, ...]:
-    """Which of (k_p, m_p, c_s) a topology has (topology.Topology.structure; the others are the constant
-    0, which CasADi folds away), with a fourth entry (the gear ratio n) when n is a design variable."""
-    return TOPOLOGY[topology].structure + ((True,) if gear else ())
-
-
 @functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                    structure: tuple[bool, ...] = FULL_STRUCTURE, drive_inputs: bool = False) -> SymbolicPeriod:
+                    layout: Layout = FULL_LAYOUT, drive_inputs: bool = False) -> SymbolicPeriod:
     """The whole-period model as SX expressions of (trajectory, variables, widths).
 
-    ``structure`` marks which of the variables (k_p, m_p, c_s) are present; absent ones are held at
-    zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs. A fourth entry
-    makes the gear ratio n a fourth variable (the problem's n is then not used). ``drive_inputs``:
+    ``layout`` (variables.py) names the entries of ``variables``: the model variables a topology lacks
+    are held at zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs; with
+    the gear ratio in it, n is a design variable (the problem's n is then not used). ``drive_inputs``:
     the motor and gearbox values (DRIVE_FIELDS) are the symbol ``drive`` instead of the problem's.
     Cached: the metrics Functions, the NLPs and the polish's derivatives share one construction.
     """
@@ -101,27 +95,27 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     point_problem = _with_drive(problem, point_drive) if drive_inputs else problem
     period_problem = _with_drive(problem, drive) if drive_inputs else problem
     traj, samples = symbolic_samples(harmonics, n_samples)                # 6 × N, shared
-    variables = ca.SX.sym("variables", len(structure))
+    variables = ca.SX.sym("variables", layout.size)
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
 
     point_derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
-    point_variables = ca.SX.sym("point_variables", len(structure))
+    point_variables = ca.SX.sym("point_variables", layout.size)
     point_widths = ca.SX.sym("point_widths", widths.numel())
     point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
-    present = ca.vertcat(*[point_variables[i] if on else 0 for i, on in enumerate(structure)])
     instant = ca.Function("instant", [point_derivatives, point_variables, point_widths, point_drive],
-                          [instant_quantities(point_problem, point_derivatives, present, point_ops)])
+                          [instant_quantities(point_problem, point_derivatives, layout.symbols(point_variables),
+                                              point_ops)])
 
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
     series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
     period_s = 2 * math.pi / traj[0]
     reversal = None
-    if problem.sea_reversal == "quasi_static" and structure[2]:  # a series spring: docs/model.md
+    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
         link_speed = series["link_speed_rad_s"]
         work = reversal_work(problem, link_speed, series["link_load_Nm"], series["link_load_rate_Nm_s"],
-                             variables[2], period_s / n_samples)
+                             variables[layout.index("c_s")], period_s / n_samples)
         reversal = (work, reversal_energy(period_problem, work, period_s, ops))
     metrics = period_metrics(series, period_s, ops, reversal)
     return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
@@ -146,7 +140,7 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
 def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str) -> str:
     """What the exact ``which`` ("metrics" or "series") Function of ``period_expressions`` is built
     from, as text: its compile cache key (compiled.py)."""
-    return repr(("period", which, problem, harmonics, n_samples))
+    return repr(("period", which, problem, FULL_LAYOUT.key, harmonics, n_samples))
 
 
 @functools.lru_cache(maxsize=64)

@@ -12,36 +12,44 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SpringOptError
+from .variables import Layout, layout
 
 
 @dataclass(frozen=True)
 class Topology:
-    """What a topology is made of: a parallel spring (frame to link: k_p, θ_nl) and/or a series spring
-    (gearbox output to link: k_s). Everything else that differs between topologies follows from these."""
+    """What a topology is made of: the model variables (variables.VARIABLES) of its springs, a parallel
+    spring (frame to link: k_p, m_p = k_p θ_nl) and/or a series spring (gearbox output to link:
+    c_s = 1/k_s). Everything else that differs between topologies follows from these."""
 
     name: str
-    parallel_spring: bool
-    series_spring: bool
+    variables: tuple[str, ...]
+
+    @property
+    def parallel_spring(self) -> bool:
+        return "k_p" in self.variables
+
+    @property
+    def series_spring(self) -> bool:
+        return "c_s" in self.variables
 
     @property
     def design_keys(self) -> tuple[str, ...]:
         """The design values a user gives (SI names; θ_nl in rad)."""
         return (("k_s",) if self.series_spring else ()) + (("k_p", "theta_nl_rad") if self.parallel_spring else ())
 
-    @property
-    def structure(self) -> tuple[bool, bool, bool]:
-        """Which of the model variables (k_p, m_p, c_s) it has (model.variable_structure)."""
-        return (self.parallel_spring, self.parallel_spring, self.series_spring)
+    def layout(self, gear: bool = False) -> Layout:
+        """The design vector of a search of this topology (with the gear ratio as a variable: ``gear``)."""
+        return layout(self.variables, gear)
 
     @property
     def springs(self) -> bool:
-        return self.parallel_spring or self.series_spring
+        return bool(self.variables)
 
 
 #: The topologies, in the order outputs list them: PEA and SEA (Fig. 1 of the paper), SPEA (both
 #: springs, beyond the paper) and the rigid drive (no spring, the baseline).
-TOPOLOGY = {t.name: t for t in (Topology("pea", True, False), Topology("sea", False, True),
-                                Topology("spea", True, True), Topology("rigid", False, False))}
+TOPOLOGY = {t.name: t for t in (Topology("pea", ("k_p", "m_p")), Topology("sea", ("c_s",)),
+                                Topology("spea", ("k_p", "m_p", "c_s")), Topology("rigid", ()))}
 TOPOLOGIES = tuple(TOPOLOGY)
 
 #: Below this k_p [N·m/rad] a parallel spring's no-load angle is not meaningful (it acts as a
@@ -121,23 +129,27 @@ class Design:
                    k_s=math.inf if k_s is None else k_s)
 
     @classmethod
-    def from_model_variables(cls, topology: str, k_p: float, m_p: float, c_s: float) -> Design:
-        """Back from the model variables (k_p, m_p, c_s); θ_nl is None where k_p is negligible."""
-        k_p = max(float(k_p), 0.0)
-        has_parallel = TOPOLOGY[topology].parallel_spring
-        theta_nl = m_p / k_p if has_parallel and k_p > K_P_NEGLIGIBLE else None
-        preload = float(m_p) if has_parallel else None
-        k_s = 1.0 / c_s if TOPOLOGY[topology].series_spring else math.inf
-        return cls(topology, k_p=k_p if has_parallel else 0.0, theta_nl_rad=theta_nl, k_s=k_s,
-                   preload_Nm=preload)
+    def from_model_variables(cls, topology: str, variables: dict) -> Design:
+        """Back from the model variables by name (k_p, m_p, c_s; others, such as the gear ratio, are
+        not the springs'); θ_nl is None where k_p is negligible."""
+        spec = TOPOLOGY[topology]
+        k_p = max(float(variables["k_p"]), 0.0) if spec.parallel_spring else 0.0
+        theta_nl = variables["m_p"] / k_p if spec.parallel_spring and k_p > K_P_NEGLIGIBLE else None
+        preload = float(variables["m_p"]) if spec.parallel_spring else None
+        k_s = 1.0 / variables["c_s"] if spec.series_spring else math.inf
+        return cls(topology, k_p=k_p, theta_nl_rad=theta_nl, k_s=k_s, preload_Nm=preload)
 
-    def model_variables(self) -> np.ndarray:
-        """(k_p, m_p, c_s) for the model."""
+    def model_values(self) -> dict:
+        """The model's variables by name: k_p [N·m/rad], m_p = k_p θ_nl [N·m], c_s = 1/k_s [rad/(N·m)]."""
         if self.theta_nl_rad is not None:
             m_p = self.k_p * self.theta_nl_rad
         else:
             m_p = self.preload_Nm or 0.0
-        return np.array([self.k_p, m_p, 1.0 / self.k_s])
+        return {"k_p": self.k_p, "m_p": m_p, "c_s": 1.0 / self.k_s}
+
+    def model_variables(self) -> np.ndarray:
+        """The model's variables as the vector the model Functions take (variables.MODEL_VARIABLES)."""
+        return layout().vector(self.model_values())
 
     def to_dict(self) -> dict:
         """JSON form with the keys of the topology (θ_nl in degrees, null when not meaningful)."""

@@ -11,17 +11,18 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError
 from ..model import buffered, compiled
-from ..model.period import exact_samples, symbolic_period, variable_structure
+from ..model.period import exact_samples, symbolic_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY
 from ..model.trajectory import Trajectory
+from ..model.variables import MODEL_VARIABLES, Layout
 from ..tasks.taskset import TaskSet, members
 from .nlp import limit_metric
 from .objectives import OBJECTIVES, Limits
@@ -57,46 +58,71 @@ class Bounds:
 @dataclass(frozen=True, eq=False)
 class Case:
     """One topology's search: the exact ``objective`` of ``topology`` for ``task`` on ``problem``
-    under ``limits``, over the box ``lower`` ≤ (k_p, m_p, c_s[, n]) ≤ ``upper`` with
-    θ_lo k_p ≤ m_p ≤ θ_hi k_p, ``theta_range`` = (θ_lo, θ_hi) [rad]. Fixed values are lower = upper;
-    a fourth variable is the gear ratio."""
+    under ``limits``, over the box of ``bounds`` with the ``fixed`` values (by name k_p, theta_nl_rad,
+    k_s) held.
+
+    Derived: ``layout``, the design vector's names (variables.py: k_p, m_p = k_p θ_nl, c_s = 1/k_s, and
+    the gear ratio n where ``bounds.gear_ratio`` makes it a variable); ``lower`` ≤ x ≤ ``upper`` on it,
+    fixed values as lower = upper; and ``theta_range`` = (θ_lo, θ_hi) [rad], the cone
+    θ_lo k_p ≤ m_p ≤ θ_hi k_p."""
 
     problem: Problem
     task: Trajectory | TaskSet
     topology: str
-    objective: str
-    limits: Limits
-    lower: np.ndarray
-    upper: np.ndarray
-    theta_range: np.ndarray
+    objective: str = "energy_elec"
+    limits: Limits = Limits()
+    bounds: Bounds = Bounds()
+    fixed: dict = field(default_factory=dict)
+    layout: Layout = field(init=False)
+    lower: np.ndarray = field(init=False, repr=False)
+    upper: np.ndarray = field(init=False, repr=False)
+    theta_range: np.ndarray = field(init=False, repr=False)
 
-    @classmethod
-    def in_bounds(cls, problem, task, topology, objective, limits, bounds: Bounds, fixed: dict) -> Case:
-        """The case of ``bounds`` with the ``fixed`` values (by name k_p, theta_nl_rad, k_s) held."""
-        lower, upper, theta_range = _variable_box(topology, bounds, fixed)
-        return cls(problem, task, topology, objective, limits, lower, upper, theta_range)
+    def __post_init__(self):
+        layout = TOPOLOGY[self.topology].layout(gear=self.bounds.gear_ratio is not None)
+        lower, upper, theta_range = _variable_box(layout, self.bounds, self.fixed)
+        for name, value in (("layout", layout), ("lower", lower), ("upper", upper), ("theta_range", theta_range)):
+            object.__setattr__(self, name, value)
+
+    def with_gear_ratio(self, gear_ratio: float) -> Case:
+        """The same search at the fixed gear ratio ``gear_ratio`` (still a variable of the layout)."""
+        return replace(self, bounds=replace(self.bounds, gear_ratio=(gear_ratio, gear_ratio)))
 
     @property
     def free(self) -> np.ndarray:
         """Indices of the variables the search moves."""
         return np.flatnonzero(self.lower < self.upper)
 
+    def is_free(self, name: str) -> bool:
+        """Whether the search moves variable ``name``."""
+        return name in self.layout.names and self.lower[self.layout.index(name)] < self.upper[self.layout.index(name)]
+
     @property
-    def gear(self) -> bool:
-        """Whether the gear ratio is a (fourth) variable, fixed or free."""
-        return self.lower.size == 4
+    def gear_ratio(self) -> float | None:
+        """The gear ratio of the box's lower end where it is a variable (its value where fixed), else None."""
+        return float(self.lower[self.layout.index("gear_ratio")]) if self.layout.gear else None
+
+    def point(self, model_variables=None, **values) -> np.ndarray:
+        """A design vector from model variables (the MODEL_VARIABLES vector a Design gives, or by name),
+        the gear ratio at the box's lower end where it is a variable (its fixed value when fixed)."""
+        named = dict(zip(MODEL_VARIABLES, np.asarray(model_variables, float), strict=True)) if model_variables is not None else {}
+        named.update(values)
+        if self.layout.gear:
+            named.setdefault("gear_ratio", self.gear_ratio)
+        return self.layout.vector(named)
 
     def clip(self, x) -> np.ndarray:
         """``x`` moved into the box, m_p into the θ_nl cone of its k_p; ``x`` may be one point or rows
         of points."""
         x = np.clip(np.asarray(x, float), self.lower, self.upper)
-        x[..., 1] = np.clip(x[..., 1], self.theta_range[0] * x[..., 0], self.theta_range[1] * x[..., 0])
+        k, m = self.layout.index("k_p"), self.layout.index("m_p")
+        x[..., m] = np.clip(x[..., m], self.theta_range[0] * x[..., k], self.theta_range[1] * x[..., k])
         return x
 
     def values(self, variables: np.ndarray) -> np.ndarray:
-        """Exact objective of each column of a 3×M (4×M) array of model variables."""
+        """Exact objective of each column of a (layout size)×M array of design vectors."""
         return exact_objective_batch(self.problem, self.task, self.topology, self.objective, variables,
-                                     self.limits)
+                                     self.limits, self.layout.gear)
 
     def value(self, x) -> float:
         return float(self.values(np.asarray(x, float).reshape(-1, 1))[0])
@@ -116,23 +142,21 @@ class SearchLog:
     full_polish: bool = False  # polish.NEAR_ZERO_EFFORT whatever the topology (near-zero objectives)
 
 
-def _variable_box(topology: str, bounds: Bounds, fixed: dict):
-    """Bounds on (k_p, m_p, c_s[, n]) and the θ_nl range for one topology, with fixed values as
-    lbx = ubx; the gear ratio n is a fourth variable when ``bounds.gear_ratio`` is set."""
-    parallel, series = TOPOLOGY[topology].parallel_spring, TOPOLOGY[topology].series_spring
+def _variable_box(layout: Layout, bounds: Bounds, fixed: dict):
+    """Bounds on the design vector of ``layout`` and the θ_nl range, with fixed values as lbx = ubx;
+    the variables a topology lacks are held at 0."""
     k_lo, k_hi = bounds.k_p if fixed.get("k_p") is None else (fixed["k_p"],) * 2
     th_lo, th_hi = bounds.theta_nl_rad if fixed.get("theta_nl_rad") is None else (fixed["theta_nl_rad"],) * 2
     ks_lo, ks_hi = bounds.k_s if fixed.get("k_s") is None else (fixed["k_s"],) * 2
-    if not parallel:
+    if "k_p" not in layout:
         k_lo = k_hi = 0.0
-    m_lo = min(th_lo * k_lo, th_lo * k_hi)
-    m_hi = max(th_hi * k_lo, th_hi * k_hi)
-    c_lo, c_hi = (1.0 / ks_hi, 1.0 / ks_lo) if series else (0.0, 0.0)
-    lower, upper = [k_lo, m_lo, c_lo], [k_hi, m_hi, c_hi]
-    if bounds.gear_ratio is not None:
-        lower.append(bounds.gear_ratio[0])
-        upper.append(bounds.gear_ratio[1])
-    return np.array(lower), np.array(upper), np.array([th_lo, th_hi])
+    lower = {"k_p": k_lo, "m_p": min(th_lo * k_lo, th_lo * k_hi)}
+    upper = {"k_p": k_hi, "m_p": max(th_hi * k_lo, th_hi * k_hi)}
+    if "c_s" in layout:
+        lower["c_s"], upper["c_s"] = 1.0 / ks_hi, 1.0 / ks_lo
+    if layout.gear:
+        lower["gear_ratio"], upper["gear_ratio"] = bounds.gear_ratio
+    return layout.vector(lower), layout.vector(upper), np.array([th_lo, th_hi])
 
 
 @functools.lru_cache(maxsize=64)
@@ -141,9 +165,9 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
     variables folded away, for one design (an SX Function). ``gear``: the gear ratio is a fourth
     variable."""
-    structure = variable_structure(topology, gear)
-    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, structure=structure)
-    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, structure) for k in limit_kinds]
+    layout = TOPOLOGY[topology].layout(gear)
+    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
+    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, layout) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 
@@ -161,17 +185,19 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
     """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py)."""
-    return repr(("objective", problem, topology, objective, harmonics, tuple(limit_kinds), gear))
+    layout = TOPOLOGY[topology].layout(gear)
+    return repr(("objective", problem, topology, layout.key, objective, harmonics, tuple(limit_kinds)))
 
 
 def exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
-                          limits: Limits = Limits()) -> np.ndarray:
-    """Exact objective for a 3×M (or 4×M with the gear ratio) batch of model variables (one mapped call
-    per task; weighted over a task set's tasks); +inf where a limit breaks on any task."""
+                          limits: Limits = Limits(), gear: bool = False) -> np.ndarray:
+    """Exact objective for a batch of design vectors (columns; the topology's layout, with the gear
+    ratio where ``gear``): one mapped call per task, weighted over a task set's tasks; +inf where a
+    limit breaks on any task."""
     values = np.zeros(variables.shape[1])
     for trajectory, weight in members(task):
         fn = objective_function(problem, topology, objective, trajectory.harmonics, limits.active,
-                                variables.shape[1], variables.shape[0] == 4)
+                                variables.shape[1], gear)
         (out,) = buffered.call(fn, trajectory.parameters(), variables)
         out = out.reshape(1 + len(limits.active), -1)
         values += weight * out[0]
@@ -182,11 +208,11 @@ def exact_objective_batch(problem, task, topology, objective, variables: np.ndar
 
 def weighted_derivatives(function_for, task, x) -> tuple[np.ndarray, np.ndarray]:
     """Gradient and Hessian at ``x``, weighted over a task set's tasks, of the (value, gradient, Hessian)
-    Functions ``function_for(harmonics, gear)`` gives (one task: its own)."""
+    Functions ``function_for(harmonics)`` gives (one task: its own)."""
     size = len(x)
     g, h = np.zeros(size), np.zeros((size, size))
     for trajectory, weight in members(task):
-        _, grad, hess = buffered.call(function_for(trajectory.harmonics, size == 4), trajectory.parameters(), x)
+        _, grad, hess = buffered.call(function_for(trajectory.harmonics), trajectory.parameters(), x)
         g += weight * grad.ravel()
         h += weight * hess
     return g, h

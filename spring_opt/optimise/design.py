@@ -155,47 +155,47 @@ class Optimum:
 
     design: Design
     solver: SolverInfo
-    variables: np.ndarray = field(repr=False)  # the model's (k_p, m_p, c_s[, n])
+    variables: np.ndarray = field(repr=False)  # the design vector of the case's layout
     gear_ratio: float | None = None            # the optimal n when it is a design variable
     gear_scan: tuple = ()                      # ((n, objective of the best springs at that n), ...)
 
 
-def optimise_design(task, topology: str, problem: Problem, objective: str = "energy_elec",
-                    bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                    starts: list | None = None, predictors: list | None = None,
+def optimise_design(case: Case, starts: list | None = None, predictors: list | None = None,
                     full_polish: bool = False) -> Optimum:
-    """The optimal design of one topology and what the solver did: for one task (a Trajectory) or
-    for the weighted objective of a TaskSet, limits held on every task (see ``optimise_topology`` and
-    taskset_design for the results around it). With ``bounds.gear_ratio`` the gear ratio is optimised
-    too: the best springs at each n of a log scan of the range, then all variables together from the
-    best of them.
+    """The optimal design of one case (a topology for one task, a Trajectory, or for the weighted
+    objective of a TaskSet, limits held on every task) and what the solver did (see
+    ``optimise_topology`` and taskset_design for the results around it). With ``bounds.gear_ratio``
+    the gear ratio is optimised too: the best springs at each n of a log scan of the range, then all
+    variables together from the best of them.
 
-    ``predictors`` (model variables, e.g. the optima of a map's neighbouring cells, extrapolated):
-    continuation as predictor–corrector. They are evaluated with the default starts in one exact
-    batch; when one of them is the best, the smooth NLP is skipped and the exact polish starts from
-    it (the default starts are the guard: a better basin elsewhere shows in their exact values).
-    Otherwise they are starts like the others."""
+    ``starts``: extra starts, model variables (variables.MODEL_VARIABLES; what Design.model_variables
+    gives). ``predictors`` (model variables too, e.g. the optima of a map's neighbouring cells,
+    extrapolated): continuation as predictor–corrector. They are evaluated with the default starts in
+    one exact batch; when one of them is the best, the smooth NLP is skipped and the exact polish
+    starts from it (the default starts are the guard: a better basin elsewhere shows in their exact
+    values). Otherwise they are starts like the others."""
     t0 = time.perf_counter()
-    case = Case.in_bounds(problem, task, topology, objective, limits, bounds, fixed or {})
-    if case.gear and case.lower[3] < case.upper[3]:
-        return _optimise_with_gear(case, bounds, fixed or {}, list(starts or []) + list(predictors or []), t0)
-    gear_ratio = float(case.lower[3]) if case.gear else None
-    if not TOPOLOGY[topology].springs:
+    if case.is_free("gear_ratio"):
+        return _optimise_with_gear(case, list(starts or []) + list(predictors or []), t0)
+    if not TOPOLOGY[case.topology].springs:
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
-                                                   message="nothing to optimise"), case.lower, gear_ratio)
-    tail = list(case.lower[3:])  # the fixed n of every start
-    candidates = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (starts or [])]
-    candidates += default_starts(case)
-    predicted = [np.concatenate([np.asarray(c, float)[:3], tail]) for c in (predictors or [])]
+                                                   message="nothing to optimise"), case.lower, case.gear_ratio)
+    candidates = [case.point(c) for c in (starts or [])] + default_starts(case)
+    predicted = [case.point(c) for c in (predictors or [])]
     log = SearchLog(full_polish=full_polish)
     x = _optimise_box(case, candidates, log, predicted)
-    return Optimum(Design.from_model_variables(topology, *x[:3]), _solver_info(topology, log, t0), x, gear_ratio)
+    return Optimum(_design_of(case, x), _solver_info(case.topology, log, t0), x, case.gear_ratio)
 
 
-def _optimise_with_gear(case: Case, bounds: Bounds, fixed: dict, starts: list, t0: float) -> Optimum:
+def _design_of(case: Case, x) -> Design:
+    """The design of the case's topology at the design vector ``x``."""
+    return Design.from_model_variables(case.topology, case.layout.values(x))
+
+
+def _optimise_with_gear(case: Case, starts: list, t0: float) -> Optimum:
     """Springs and gear ratio together: the optimal springs at each n of a log scan over the range
     (each scan point warm-started from the one before), then all variables from the best two."""
-    lo, hi = bounds.gear_ratio
+    lo, hi = case.bounds.gear_ratio
     ratios = set(np.geomspace(lo, hi, GEAR_SCAN_POINTS).tolist())
     if lo <= case.problem.gear_ratio <= hi:
         ratios.add(case.problem.gear_ratio)
@@ -204,16 +204,15 @@ def _optimise_with_gear(case: Case, bounds: Bounds, fixed: dict, starts: list, t
     for n in sorted(ratios):
         with warnings.catch_warnings():  # a failed scan point is only a start
             warnings.simplefilter("ignore", SolverWarning)
-            opt = optimise_design(case.task, case.topology, case.problem, case.objective,
-                                  replace(bounds, gear_ratio=(n, n)), fixed, case.limits, starts + previous)
+            opt = optimise_design(case.with_gear_ratio(n), starts + previous)
         iterations += opt.solver.iterations
-        previous = [opt.variables[:3]]
+        previous = [case.layout.model_part(opt.variables)]
         scan.append((n, case.value(opt.variables), opt))
     best = sorted(scan, key=lambda item: item[1])[:2]
     log = SearchLog(iterations=iterations)
     x = _optimise_box(case, [opt.variables for _, _, opt in best], log)
-    return Optimum(Design.from_model_variables(case.topology, *x[:3]), _solver_info(case.topology, log, t0), x,
-                   float(x[3]), tuple((n, value) for n, value, _ in scan))
+    return Optimum(_design_of(case, x), _solver_info(case.topology, log, t0), x,
+                   float(x[case.layout.index("gear_ratio")]), tuple((n, value) for n, value, _ in scan))
 
 
 def _optimise_box(case: Case, candidates: list, log: SearchLog, predicted=()) -> np.ndarray:
@@ -271,7 +270,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
                      tuple(t.harmonics for t, _ in tasks), max(smooth_samples(t.harmonics) for t, _ in tasks),
-                     True, case.gear)
+                     True, case.layout.gear)
     params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
                   theta_range=case.theta_range, scale=max(scale, 1e-9),
                   limit_values=[getattr(case.limits, k) for k in case.limits.active],
@@ -310,8 +309,9 @@ def _solver_info(topology: str, log: SearchLog, t0: float) -> SolverInfo:
 
 # --- results --------------------------------------------------------------------------------------------
 
-def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_ratio=None) -> tuple[str, ...]:
-    """Phrases for the free design values (and the optimised gear ratio) that sit on a bound."""
+def bound_flags(case: Case, design: Design, gear_ratio=None) -> tuple[str, ...]:
+    """Phrases for the case's free design values (and the optimised gear ratio) that sit on a bound."""
+    bounds, fixed = case.bounds, case.fixed
     flags = []
 
     def near(a, b):
@@ -322,7 +322,7 @@ def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_rati
         flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
                      if near(value, bound))
 
-    spec = TOPOLOGY[topology]
+    spec = TOPOLOGY[case.topology]
     if spec.parallel_spring and fixed.get("k_p") is None:
         at_bounds("k_p", design.k_p, bounds.k_p)
     if spec.parallel_spring and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
@@ -352,25 +352,20 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
                           tuple(on_bound), tuple(case.limits.violations(ev.metrics)), gear_ratio, tuple(gear_scan))
 
 
-def optimise_topology(task: Trajectory, topology: str, problem: Problem, objective: str = "energy_elec",
-                      bounds: Bounds = Bounds(), fixed: dict | None = None, limits: Limits = Limits(),
-                      rigid_value: float | None = None, starts: list | None = None,
+def optimise_topology(case: Case, rigid_value: float | None = None, starts: list | None = None,
                       predictors: list | None = None) -> TopologyDesign:
-    """Best design of one topology (see the module doc for the strategy). ``starts``: extra starts in
-    model variables (k_p, m_p, c_s); ``predictors``: neighbouring tasks' optima to continue from
-    (``optimise_design``)."""
-    fixed = fixed or {}
-    case = Case.in_bounds(problem, task, topology, objective, limits, bounds, fixed)
+    """Best design of one case, a topology for one task (see the module doc for the strategy), with its
+    exact metrics; ``rigid_value``: the rigid actuator's objective, for the ratio and the near-zero
+    checks. ``starts``: extra starts in model variables (variables.MODEL_VARIABLES); ``predictors``:
+    neighbouring tasks' optima to continue from (``optimise_design``)."""
 
     def optimised(full_polish: bool) -> TopologyDesign:
-        opt = optimise_design(task, topology, problem, objective, bounds, fixed, limits, starts, predictors,
-                              full_polish)
-        return _result(case, opt.design, rigid_value, opt.solver,
-                       bound_flags(topology, opt.design, bounds, fixed, opt.gear_ratio), opt.gear_ratio,
-                       opt.gear_scan)
+        opt = optimise_design(case, starts, predictors, full_polish)
+        return _result(case, opt.design, rigid_value, opt.solver, bound_flags(case, opt.design, opt.gear_ratio),
+                       opt.gear_ratio, opt.gear_scan)
 
     result = optimised(False)
-    if rigid_value and abs(result.fun) <= NEAR_ZERO_REL * abs(rigid_value) and POLISH_EFFORT[topology][2]:
+    if rigid_value and abs(result.fun) <= NEAR_ZERO_REL * abs(rigid_value) and POLISH_EFFORT[case.topology][2]:
         # an objective near zero is a cone there (e.g. the RMS current of a loss-free actuator at
         # resonance): the capped polish leaves it relative steps of 1e-3 away, so walk on
         result = optimised(True)
@@ -423,9 +418,9 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = spea_starts(designs, bounds) if t == "spea" else None
-        designs[t] = optimise_topology(task, t, problem, objective, bounds, fixed, limits, rigid_value, starts)
+        designs[t] = optimise_topology(Case(problem, task, t, objective, limits, bounds, fixed), rigid_value, starts)
     designs = {t: designs[t] for t in topologies}
-    rules = {f"{t}_rule": _result(Case.in_bounds(problem, task, t, objective, limits, bounds, fixed), d,
+    rules = {f"{t}_rule": _result(Case(problem, task, t, objective, limits, bounds, fixed), d,
                                   rigid_value, SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
              for t, d in tuning_rule_designs(task, problem).items() if d is not None}
     return DesignStudy(task, problem, objective, designs, rules, limits)

@@ -5,7 +5,7 @@ Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each wit
 (lbx = ubx), and the θ_nl range is the pair of linear constraints
 θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
 kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
-are folded to zero in the expressions (topology.TOPOLOGY[name].structure), which keeps the PEA and SEA NLPs small.
+are folded to zero in the expressions (the topology's variables.Layout), which keeps the PEA and SEA NLPs small.
 """
 
 from __future__ import annotations
@@ -17,13 +17,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model.period import symbolic_period, variable_structure
+from ..model.period import symbolic_period
 from ..model.problem import Problem
+from ..model.topology import TOPOLOGY
+from ..model.variables import Layout
 from .objectives import OBJECTIVES, PEAK_OBJECTIVES
-
-#: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]) and of the gear ratio n when it is a
-#: design variable.
-VARIABLE_SCALES = np.array([10.0, 1.0, 0.1, 100.0])
 
 #: Samples per period in the smooth NLP for a task of up to four harmonics (``smooth_samples``); the exact
 #: polish and all reported metrics use model.exact_samples.
@@ -68,21 +66,21 @@ class DesignNLP:
                  harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
         self.peak = objective in PEAK_OBJECTIVES
         n_tasks = len(harmonics)
-        structure = variable_structure(topology, gear)
-        self.n_model = len(structure)
-        self.scales = VARIABLE_SCALES[:self.n_model]
+        layout = TOPOLOGY[topology].layout(gear)
+        self.n_model = layout.size
+        self.scales = layout.scales
         n_var = self.n_model + (n_tasks if self.peak else 0)
         x = ca.SX.sym("x", n_var)
         variables = x[:self.n_model] * self.scales
         theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
         weights = ca.SX.sym("weights", n_tasks)
         limit_values = ca.SX.sym("limits", len(limit_kinds))
-        k_p, m_p = variables[0], variables[1]
+        k_p, m_p = variables[layout.index("k_p")], variables[layout.index("m_p")]
         g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
         f = 0
         trajectories, widths = [], []
         for i, k in enumerate(harmonics):
-            sym = symbolic_period(problem, k, n_samples, smooth=smooth, structure=structure)
+            sym = symbolic_period(problem, k, n_samples, smooth=smooth, layout=layout)
             trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
                 f"widths_{i}", sym.widths.numel())
             trajectories.append(trajectory)
@@ -100,7 +98,7 @@ class DesignNLP:
                 if kind == "current_rms_A":
                     task_g.append(limit_values[j] ** 2 - sym.metrics["current_rms_A"] ** 2)
                     continue
-                for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+                for row, factor in bounded_rows(kind, sym.series, sym.variables, layout):
                     task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
             task_f, *task_g = ca.substitute([task_f, *task_g],
                                             [ca.vertcat(sym.variables, sym.trajectory, sym.widths)],
@@ -140,13 +138,14 @@ class DesignNLP:
             iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
 
 
-def bounded_rows(kind: str, series: dict, variables, structure) -> list:
+def bounded_rows(kind: str, series: dict, variables, layout: Layout) -> list:
     """(row, factor) pairs of a per-sample limit kind (objectives.LIMIT_KINDS): the limit holds when
-    |row| ≤ factor · limit at every sample. ``structure`` says which springs the topology has; the
+    |row| ≤ factor · limit at every sample. ``layout`` names ``variables`` and says which springs the
+    topology has; the
     parallel spring's deflection |θ − θ_nl| ≤ δ is written |k_p (θ − θ_nl)| ≤ k_p δ, so that it stays
     smooth (and binds the constant-torque spring k_p → 0 as it should)."""
-    has_parallel, has_series = structure[0], structure[2]
-    k_p, c_s = variables[0], variables[2]
+    has_parallel, has_series = "k_p" in layout, "c_s" in layout
+    k_p, c_s = variables[layout.index("k_p")], variables[layout.index("c_s")]
     series_torque, parallel_torque = series["series_spring_torque_Nm"], series["parallel_spring_torque_Nm"]
     if kind == "voltage_V":
         return [(series["voltage_V"], 1.0)]
@@ -161,14 +160,14 @@ def bounded_rows(kind: str, series: dict, variables, structure) -> list:
     raise ValueError(f"no per-sample form for limit {kind}")
 
 
-def limit_metric(kind: str, sym, structure) -> ca.SX:
+def limit_metric(kind: str, sym, layout: Layout) -> ca.SX:
     """The exact period metric a limit kind bounds (objectives.LIMIT_KINDS), on ``sym``'s variables:
     the peak of |row| / factor over ``bounded_rows``, +inf for a deflection of a constant-torque
     parallel spring (k_p = 0, m_p ≠ 0), 0 when the topology has no such spring."""
     if kind == "current_rms_A":
         return sym.metrics["current_rms_A"]
     peaks = []
-    for row, factor in bounded_rows(kind, sym.series, sym.variables, structure):
+    for row, factor in bounded_rows(kind, sym.series, sym.variables, layout):
         peak = ca.mmax(ca.fabs(row))
         if isinstance(factor, float):
             peaks.append(peak / factor)

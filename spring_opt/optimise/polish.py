@@ -20,11 +20,11 @@ import numpy as np
 
 from ..model import buffered
 from ..model.metrics import SERIES_NAMES
-from ..model.period import DEFAULT_SAMPLES, exact_samples, period_functions, symbolic_period, variable_structure
+from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, exact_samples, period_functions, symbolic_period
 from ..model.problem import Problem
+from ..model.topology import TOPOLOGY
 from ..tasks.taskset import members
 from .case import Case, SearchLog, weighted_derivatives
-from .nlp import VARIABLE_SCALES
 from .objectives import OBJECTIVES
 
 #: (relative spread, exact points) of the two local scans that follow the reversal kinks in the polish
@@ -63,7 +63,9 @@ def polish_exact(case: Case, x0, log: SearchLog) -> np.ndarray:
         return x
     value = case.value(x)
     # c_s alone: the motor-reversal kinks, at the fixed k_p, m_p (one series evaluation per task)
-    kinks = _reversal_kinks(case.problem, case.task, x) if list(free) == [2] and case.problem.T_c_l1_Nm > 0 else []
+    at = case.layout.values(x)
+    kinks = (_reversal_kinks(case.problem, case.task, at["k_p"], at["m_p"])
+             if list(free) == [case.layout.index("c_s")] and case.problem.T_c_l1_Nm > 0 else [])
     if free.size == 1:
         x, value = _local_scans(case, x, value, log, kinks)
     newton_steps, step_rtol, max_iterations = (NEAR_ZERO_EFFORT if log.full_polish else
@@ -80,7 +82,8 @@ def _local_scans(case: Case, x, value: float, log: SearchLog, kinks: list) -> tu
     they are, then LOCAL_SCANS around the best."""
     i = case.free[0]
     lower, upper = case.lower, case.upper
-    compliances = _kink_compliances(kinks, lower[2], upper[2])
+    c = case.layout.index("c_s")
+    compliances = _kink_compliances(kinks, lower[c], upper[c])
     if compliances.size:
         x, value = _best_along(case, x, value, i, compliances, log)
     for factors in _LOCAL_SCAN_FACTORS:
@@ -112,7 +115,7 @@ def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonic
     5.8·10⁻⁴ at 256. The PEA's own Function takes 86 µs a call and 0.05 s to build, against 335 µs and
     0.13 s for the SPEA's that served every topology until 2026-12-15."""
     sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
-                          structure=variable_structure(topology, gear))
+                          layout=TOPOLOGY[topology].layout(gear))
     value = sym.metrics[OBJECTIVES[objective]]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
@@ -124,7 +127,8 @@ def _newton_steps(case: Case, x, value: float, log: SearchLog, max_steps: int = 
     free = case.lower < case.upper
     size = x.size
     hess = np.eye(size)
-    derivatives = functools.partial(_exact_derivatives, case.problem, case.objective, case.topology)
+    derivatives = functools.partial(_exact_derivatives, case.problem, case.objective, case.topology,
+                                    gear=case.layout.gear)
     for _ in range(max_steps):
         g, hess = weighted_derivatives(derivatives, case.task, x)
         g, h = g[free], hess[np.ix_(free, free)]
@@ -150,7 +154,7 @@ def _compass_search(case: Case, x, value: float, hess, log: SearchLog, step_rtol
     kink are often oblique) and, for a parallel spring, k_p at constant θ_nl."""
     free = case.free
     size = x.size
-    scales = VARIABLE_SCALES[:size]
+    scales = case.layout.scales
     directions = [np.eye(size)[i] for i in free]
     if free.size > 1:
         _, vectors = np.linalg.eigh(hess[np.ix_(free, free)] / np.outer(1 / scales[free], 1 / scales[free]))
@@ -158,8 +162,11 @@ def _compass_search(case: Case, x, value: float, hess, log: SearchLog, step_rtol
             d = np.zeros(size)
             d[free] = v
             directions.append(d / np.abs(d).max())
-    if case.lower[0] < case.upper[0] and x[0] > 0:  # k_p at constant θ_nl: along the θ_nl bounds' edges
-        directions.append(np.concatenate([[1.0, x[1] / x[0]], np.zeros(size - 2)]))
+    k, m = case.layout.index("k_p"), case.layout.index("m_p")
+    if case.is_free("k_p") and x[k] > 0:  # k_p at constant θ_nl: along the θ_nl bounds' edges
+        d = np.zeros(size)
+        d[k], d[m] = 1.0, x[m] / x[k]
+        directions.append(d)
     moves = np.array([sign * d for d in directions for sign in (1.0, -1.0)])
     first_step = 4e-3 * np.maximum(np.abs(x), scales * 1e-2)
     step = first_step
@@ -192,7 +199,7 @@ def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarr
     V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439 N·m/rad), which
     no affordable scan resolves; found this way, each costs one exact point. Each side of a kink
     (relative 1e-9) is returned, for every task of a task set."""
-    return _kink_compliances(_reversal_kinks(problem, task, x), c_lo, c_hi)
+    return _kink_compliances(_reversal_kinks(problem, task, x[0], x[1]), c_lo, c_hi)
 
 
 def _kink_compliances(kinks: list, c_lo: float, c_hi: float) -> np.ndarray:
@@ -201,7 +208,7 @@ def _kink_compliances(kinks: list, c_lo: float, c_hi: float) -> np.ndarray:
     return np.clip(np.array(sorted(out)), c_lo, c_hi)
 
 
-def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
+def _reversal_kinks(problem, task, k_p: float, m_p: float) -> list[tuple[float, float]]:
     """(sampled, continuous) compliance of each motor-reversal kink (``reversal_compliances``): the
     extremum of −θ̇/ℓ̇ over the samples, and the vertex of the parabola through it and its two
     neighbours, which is where the kink lies in continuous time (at 256 samples within 3e-6 of where
@@ -209,7 +216,8 @@ def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
     out = []
     for trajectory, _ in members(task):
         _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
-        (rows,) = buffered.call(series_fn, trajectory.parameters(), [x[0], x[1], 1.0])
+        unit_compliance = FULL_LAYOUT.vector(k_p=k_p, m_p=m_p, c_s=1.0)  # θ̇ and ℓ̇ at the fixed k_p, m_p
+        (rows,) = buffered.call(series_fn, trajectory.parameters(), unit_compliance)
         theta_d = rows[SERIES_NAMES.index("link_speed_rad_s")]
         load_d = rows[SERIES_NAMES.index("link_load_rate_Nm_s")]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -229,9 +237,10 @@ def _to_continuous_kink(case: Case, x, kinks: list) -> np.ndarray:
     up to ~1e-4 relative in c_s from the continuous one, and the energy there can fall by 1e-3 across
     that gap (57°, 15°, 5.5 rad/s: k_s 2.85208 against 2.85223 N·m/rad, 1.1e-3 at 4096 samples); the
     sampled model's own value there is within its discretisation error of the sampled kink's."""
+    c = case.layout.index("c_s")
     for sampled, continuous in kinks:
-        if sampled > 0 and abs(x[2] / sampled - 1) <= 1e-3:
+        if sampled > 0 and abs(x[c] / sampled - 1) <= 1e-3:
             x = x.copy()
-            x[2] = float(np.clip(x[2] * continuous / sampled, case.lower[2], case.upper[2]))
+            x[c] = float(np.clip(x[c] * continuous / sampled, case.lower[c], case.upper[c]))
             break
     return x

@@ -23,6 +23,7 @@ from ..model.period import exact_samples, metrics_dict, period_functions
 from ..model.problem import load_problem
 from ..model.topology import Design
 from ..model.trajectory import Trajectory
+from .case import Case
 from .design import Bounds, optimise_topology
 from .objectives import OBJECTIVES, check_objective
 
@@ -236,7 +237,7 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
     if reoptimise:
         bounds = bounds or Bounds()
         i0, j0 = int(np.flatnonzero(deltas == 0)[0]), int(np.flatnonzero(shifts == 0)[0])
-        centre = optimise_topology(task, design.topology, problem, objective, bounds,
+        centre = optimise_topology(Case(problem, task, design.topology, objective, bounds=bounds),
                                    starts=[design.model_variables()])
         freq_tasks = [drifted_task(task, d, 0.0) for d in deltas]
         offset_tasks = [drifted_task(task, 0.0, s) for s in shifts]
@@ -292,7 +293,8 @@ def _reoptimise_cut(tasks, i_centre, centre, design, problem, objective, bounds)
         i = i_centre + step
         while 0 <= i < len(tasks):
             starts = [results[i - step].design.model_variables(), design.model_variables()]
-            results[i] = optimise_topology(tasks[i], design.topology, problem, objective, bounds, starts=starts)
+            results[i] = optimise_topology(Case(problem, tasks[i], design.topology, objective, bounds=bounds),
+                                           starts=starts)
             i += step
     return results
 

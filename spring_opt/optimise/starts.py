@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import natural
-from ..model.period import symbolic_period, variable_structure
+from ..model.period import FULL_LAYOUT, symbolic_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY, Design
 from ..model.trajectory import Trajectory
@@ -33,12 +33,12 @@ SEA_SCAN_POINTS = 16
 
 @functools.lru_cache(maxsize=16)
 def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
-    """Energy, gradient and Hessian in (k_p, m_p, c_s[, n]) of the net electrical energy with η = 1 and
-    no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p) for c_s = 0, and in c_s alone
-    (at any fixed n)."""
+    """Energy, gradient and Hessian in the SPEA's design vector (k_p, m_p, c_s[, n]) of the net
+    electrical energy with η = 1 and no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p)
+    for c_s = 0, and in c_s alone (at any fixed n)."""
     ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
     sym = symbolic_period(ideal, harmonics, smooth_samples(harmonics), smooth=False,
-                          structure=variable_structure("spea", gear))
+                          layout=TOPOLOGY["spea"].layout(gear))
     energy = sym.metrics["energy_elec_J"]
     hess, grad = ca.hessian(energy, sym.variables)
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
@@ -46,7 +46,8 @@ def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = Fals
 
 def _ideal_quadratic(case: Case, x) -> tuple[np.ndarray, np.ndarray]:
     """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
-    return weighted_derivatives(functools.partial(_ideal_gearbox_quadratic, case.problem), case.task, x)
+    return weighted_derivatives(functools.partial(_ideal_gearbox_quadratic, case.problem, gear=case.layout.gear),
+                                case.task, x)
 
 
 def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
@@ -81,39 +82,42 @@ def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
 
 def _pea_surrogate_start(case: Case) -> np.ndarray:
     """Minimiser of the η = 1 convex quadratic over the feasible (k_p, m_p) set (at the box's n)."""
-    grad, hess = _ideal_quadratic(case, [0, 0, 0, *case.lower[3:]])
-    k, m = cone_qp(hess[:2, :2], grad[:2], (case.lower[0], case.upper[0]), case.theta_range)
-    return np.array([k, m, 0.0])
+    pk = [case.layout.index("k_p"), case.layout.index("m_p")]
+    grad, hess = _ideal_quadratic(case, case.point())
+    k = case.layout.index("k_p")
+    k_p, m_p = cone_qp(hess[np.ix_(pk, pk)], grad[pk], (case.lower[k], case.upper[k]), case.theta_range)
+    return case.point(k_p=k_p, m_p=m_p)
 
 
 def _sea_surrogate_start(case: Case, c_guess: float) -> np.ndarray:
     """One Newton step of the η = 1 energy in c_s from ``c_guess`` (exact where the quadratic holds),
     at the box's fixed n if any."""
-    grad, hess = _ideal_quadratic(case, [0, 0, c_guess, *case.lower[3:]])
-    g, h = float(grad[2]), float(hess[2, 2])
-    return np.array([0.0, 0.0, c_guess - g / h if h > 0 else c_guess])
+    c = case.layout.index("c_s")
+    grad, hess = _ideal_quadratic(case, case.point(c_s=c_guess))
+    g, h = float(grad[c]), float(hess[c, c])
+    return case.point(c_s=c_guess - g / h if h > 0 else c_guess)
 
 
 def _scan_starts(case: Case, keep: int = 2) -> list:
     """Starts at the best local minima of an exact scan of log k_s (k_p = m_p = 0, no limits)."""
-    lower, upper = case.lower, case.upper
-    if upper[2] <= lower[2]:
-        return [np.array([0.0, 0.0, lower[2]])]
-    c = np.geomspace(max(lower[2], 1e-12), upper[2], SEA_SCAN_POINTS)
-    rows = [0 * c, 0 * c, c] + [0 * c + n for n in lower[3:]]  # at the box's fixed n, if any
-    values = exact_objective_batch(case.problem, case.task, "sea", case.objective, np.vstack(rows))
+    i_c = case.layout.index("c_s")
+    c_lo, c_hi = case.lower[i_c], case.upper[i_c]
+    if c_hi <= c_lo:
+        return [case.point(c_s=c_lo)]
+    c = np.geomspace(max(c_lo, 1e-12), c_hi, SEA_SCAN_POINTS)
+    points = np.column_stack([case.point(c_s=ci) for ci in c])  # at the box's fixed n, if any
+    values = exact_objective_batch(case.problem, case.task, "sea", case.objective, points, gear=case.layout.gear)
     idx = [i for i in range(len(c)) if (i == 0 or values[i] <= values[i - 1])
            and (i == len(c) - 1 or values[i] <= values[i + 1])]
     idx = sorted(idx, key=lambda i: values[i])[:keep]
-    return [np.array([0.0, 0.0, c[i]]) for i in idx]
+    return [case.point(c_s=c[i]) for i in idx]
 
 
 def default_starts(case: Case) -> list:
-    """Starts in (k_p, m_p, c_s[, n]): the convex surrogates, the paper's rules and the exact k_s scan
-    (for a task set: the weighted surrogates and scan, the rules of its heaviest task), at the fixed
-    gear ratio of the box when n is a variable."""
-    tail = list(case.lower[3:])
-    rule_problem = case.problem.replace(gear_ratio=float(tail[0])) if tail else case.problem
+    """Starts, design vectors of the case's layout: the convex surrogates, the paper's rules and the
+    exact k_s scan (for a task set: the weighted surrogates and scan, the rules of its heaviest task), at
+    the fixed gear ratio of the box when n is a variable."""
+    rule_problem = case.problem if case.gear_ratio is None else case.problem.replace(gear_ratio=case.gear_ratio)
     task = case.task
     rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, rule_problem)
     starts = []
@@ -121,16 +125,24 @@ def default_starts(case: Case) -> list:
     if spec.parallel_spring:
         starts.append(_pea_surrogate_start(case))
         if rules["pea"] is not None:
-            starts.append(rules["pea"].model_variables())
+            starts.append(case.point(rules["pea"].model_variables()))
     if spec.series_spring:
+        i_c = case.layout.index("c_s")
         seeds = _scan_starts(case, keep=1)
-        c_anti = rules["sea"].model_variables()[2] if rules["sea"] is not None else seeds[0][2]
-        seeds.append(_sea_surrogate_start(case, float(np.clip(c_anti, case.lower[2], case.upper[2]))))
+        c_anti = case.point(rules["sea"].model_variables())[i_c] if rules["sea"] is not None else seeds[0][i_c]
+        seeds.append(_sea_surrogate_start(case, float(np.clip(c_anti, case.lower[i_c], case.upper[i_c]))))
         if not spec.parallel_spring:
             starts += seeds
         else:  # each parallel start with the best series seed, and the series seeds alone
-            starts = [np.array([c[0], c[1], seeds[0][2]]) for c in starts] + seeds
-    return [np.concatenate([np.asarray(c, float)[:3], tail]) for c in starts]
+            starts = [_with(start, i_c, seeds[0][i_c]) for start in starts] + seeds
+    return starts
+
+
+def _with(x: np.ndarray, i: int, value: float) -> np.ndarray:
+    """A copy of ``x`` with entry ``i`` set to ``value``."""
+    x = np.array(x, float)
+    x[i] = value
+    return x
 
 
 def tuning_rule_designs(task: Trajectory, problem: Problem) -> dict:
@@ -148,19 +160,19 @@ def tuning_rule_designs(task: Trajectory, problem: Problem) -> dict:
 
 
 def spea_starts(found: dict, bounds: Bounds) -> list | None:
-    """The SPEA's starts from the optimal PEA and SEA among ``found`` (topology -> a result with a
-    ``design``): the PEA with a stiff and with the SEA's series spring, and the SEA alone (None when
-    neither is known: the SPEA's own defaults only)."""
+    """The SPEA's starts (model variables, variables.MODEL_VARIABLES) from the optimal PEA and SEA among
+    ``found`` (topology -> a result with a ``design``): the PEA with a stiff and with the SEA's series
+    spring, and the SEA alone (None when neither is known: the SPEA's own defaults only)."""
     pea = found["pea"].design if "pea" in found else None
     sea = found["sea"].design if "sea" in found else None
     if pea is None and sea is None:
         return None
     c_stiff = 1.0 / bounds.k_s[1]
-    c_sea = sea.model_variables()[2] if sea else c_stiff
+    c_sea = 1.0 / sea.k_s if sea else c_stiff
     starts = []
     if pea:
-        k_p, m_p, _ = pea.model_variables()
-        starts += [np.array([k_p, m_p, c_stiff]), np.array([k_p, m_p, c_sea])]
+        k_p, m_p = pea.model_values()["k_p"], pea.model_values()["m_p"]
+        starts += [FULL_LAYOUT.vector(k_p=k_p, m_p=m_p, c_s=c_stiff), FULL_LAYOUT.vector(k_p=k_p, m_p=m_p, c_s=c_sea)]
     if sea:
-        starts.append(np.array([0.0, 0.0, c_sea]))
+        starts.append(FULL_LAYOUT.vector(c_s=c_sea))
     return starts

@@ -17,6 +17,7 @@ from ..model.period import evaluate
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGIES, Design
 from ..tasks.taskset import TaskSet
+from .case import Case
 from .design import Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design, spea_starts
 from .objectives import OBJECTIVES, Limits
 
@@ -111,7 +112,8 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
         starts = [study.designs[topology].design.model_variables() for study in own]
         if topology == "spea":  # the shared PEA and SEA combined, as design() starts the SPEA
             starts += spea_starts(designs, bounds) or []
-        opt = optimise_design(task_set, topology, problem, objective, bounds, fixed, limits, starts)
+        case = Case(problem, task_set, topology, objective, limits, bounds, fixed)
+        opt = optimise_design(case, starts)
         shared = opt.design
         at_ratio = problem if opt.gear_ratio is None else problem.replace(gear_ratio=opt.gear_ratio)
         shares = []
@@ -122,5 +124,5 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
         fun = math.fsum(s.weight * s.value for s in shares)
         designs[topology] = TaskSetDesign(
             topology, shared, objective, fun, fun / rigid if rigid else None, tuple(shares), opt.solver,
-            bound_flags(topology, shared, bounds, fixed, opt.gear_ratio), opt.gear_ratio)
+            bound_flags(case, shared, opt.gear_ratio), opt.gear_ratio)
     return TaskSetStudy(task_set, problem, objective, {t: designs[t] for t in topologies}, own, limits)

@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import SolverWarning
 from ..maps.threshold import compare_curves, optimal_energies, scan
 from ..model import natural
+from ..model.period import FULL_LAYOUT
 from ..model.problem import Problem
 from ..model.trajectory import Trajectory
 from ..optimise.design import design
@@ -65,8 +66,8 @@ def rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offse
         task = Trajectory.sinusoid(o, amp, freq)
         rp = tuning_rule_designs(task, problem_pea)["pea"]
         rs = tuning_rule_designs(task, problem_sea)["sea"]
-        pv.append(rp.model_variables() if rp else np.zeros(3))
-        sv.append(rs.model_variables() if rs else np.array([0.0, 0.0, 1.0]))
+        pv.append(rp.model_variables() if rp else FULL_LAYOUT.vector())
+        sv.append(rs.model_variables() if rs else FULL_LAYOUT.vector(c_s=1.0))
         ok_p.append(rp is not None)
         ok_s.append(rs is not None)
     rad = np.radians(np.asarray(offsets_deg, float))

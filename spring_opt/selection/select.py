@@ -29,10 +29,11 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model.metrics import METRIC_NAMES
-from ..model.period import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
+from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, exact_samples, period_functions, symbolic_period, time_series
 from ..model.problem import Problem, load_problem
 from ..model.topology import TOPOLOGY, Design, check_topologies
 from ..model.trajectory import Trajectory
+from ..optimise.case import Case
 from ..optimise.design import Bounds, TopologyDesign, optimise_topology
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
@@ -211,6 +212,10 @@ def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: s
     return values, variables, surely
 
 
+#: Where the PEA's variables (k_p, m_p) sit in a model-variable vector: the screen's Newton steps move them.
+_PEA = [FULL_LAYOUT.index("k_p"), FULL_LAYOUT.index("m_p")]
+
+
 def _metric_row(objective: str) -> int:
     return METRIC_NAMES.index(OBJECTIVES[objective])
 
@@ -238,14 +243,14 @@ class _Screen:
     def pea_newton(self):
         """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
         sym = symbolic_period(self.problem, self.task.harmonics, self.n_samples, False,
-                              variable_structure("pea"), drive_inputs=True)
+                              TOPOLOGY["pea"].layout(), drive_inputs=True)
         f = sym.metrics[OBJECTIVES[self.objective]]
-        hess, grad = ca.hessian(f, sym.variables[:2])
+        hess, grad = ca.hessian(f, sym.variables[_PEA])
         return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
 
 
 def _screen_rigid(screen: _Screen, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    variables = np.zeros((3, drive.shape[1]))
+    variables = np.zeros((FULL_LAYOUT.size, drive.shape[1]))
     return screen.objective_values(variables, drive), variables
 
 
@@ -254,7 +259,7 @@ def _screen_sea(screen: _Screen, drive: np.ndarray, bounds: Bounds, start) -> tu
     whole bounds where that one ends on its edge, then two zooms around the best point."""
     pairs = drive.shape[1]
     log_lo, log_hi = math.log10(bounds.k_s[0]), math.log10(bounds.k_s[1])
-    centre = -math.log10(start[2])
+    centre = -math.log10(start[FULL_LAYOUT.index("c_s")])
     local = np.clip(np.linspace(centre - SEA_LOCAL_DEX, centre + SEA_LOCAL_DEX, SEA_LOCAL_POINTS), log_lo, log_hi)
     best_log, best = _scan_log_ks(screen, drive, np.tile(local[:, None], (1, pairs)))
     edge = (best_log <= local[0]) | (best_log >= local[-1])   # the optimum may lie outside the window
@@ -272,14 +277,13 @@ def _screen_sea(screen: _Screen, drive: np.ndarray, bounds: Bounds, start) -> tu
         better = value < best
         best_log, best = np.where(better, log_ks, best_log), np.where(better, value, best)
         width = offsets[1] - offsets[0]
-    return best, np.vstack([0 * best, 0 * best, 10.0 ** -best_log])
+    return best, FULL_LAYOUT.columns(c_s=10.0 ** -best_log)
 
 
 def _scan_log_ks(screen: _Screen, drive, log_ks: np.ndarray):
     """(best log10 k_s, its value) per pair over the rows of ``log_ks`` (points × pairs)."""
     points, pairs = log_ks.shape
-    c_s = 10.0 ** -log_ks.ravel()
-    variables = np.vstack([0 * c_s, 0 * c_s, c_s])
+    variables = FULL_LAYOUT.columns(c_s=10.0 ** -log_ks.ravel())
     values = screen.objective_values(variables, np.tile(drive, (1, points))).reshape(points, pairs)
     index = np.argmin(values, axis=0)
     return log_ks[index, np.arange(pairs)], values[index, np.arange(pairs)]
@@ -291,7 +295,7 @@ def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: B
     pairs = drive.shape[1]
     newton = screen.pea_newton().map(pairs)
     traj = np.tile(screen.task.parameters()[:, None], (1, pairs))
-    x = np.tile(np.array([start[0], start[1], 0.0])[:, None], (1, pairs))
+    x = FULL_LAYOUT.columns(k_p=np.full(pairs, start[_PEA[0]]), m_p=np.full(pairs, start[_PEA[1]]))
     value = screen.objective_values(x, drive)
     for _ in range(PEA_NEWTON_STEPS):
         _, grad, hess = newton(traj, x, drive)
@@ -304,7 +308,7 @@ def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: B
                 step[:, j] = -np.linalg.solve(h, grad[:, j])
         for scale in (1.0, 0.5):
             trial = x.copy()
-            trial[:2] += scale * step
+            trial[_PEA] += scale * step
             trial = _clip_pea(trial, bounds)
             trial_value = screen.objective_values(trial, drive)
             better = trial_value < value
@@ -320,9 +324,12 @@ def _hessians(hess, pairs: int) -> np.ndarray:
 
 
 def _clip_pea(x: np.ndarray, bounds: Bounds) -> np.ndarray:
-    k_p = np.clip(x[0], *bounds.k_p)
-    m_p = np.clip(x[1], bounds.theta_nl_rad[0] * k_p, bounds.theta_nl_rad[1] * k_p)
-    return np.vstack([k_p, m_p, x[2]])
+    """Model-variable columns with k_p in its bounds and m_p in the θ_nl cone of its k_p."""
+    k, m = _PEA
+    x = x.copy()
+    x[k] = np.clip(x[k], *bounds.k_p)
+    x[m] = np.clip(x[m], bounds.theta_nl_rad[0] * x[k], bounds.theta_nl_rad[1] * x[k])
+    return x
 
 
 # --- the lower bound ---------------------------------------------------------------------------------
@@ -531,7 +538,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         if not keep:
             continue
         start = None if not TOPOLOGY[topology].springs else optimise_topology(
-            task, topology, problem, objective, bounds).design.model_variables()
+            Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
                                    [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
@@ -585,7 +592,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
             break
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
-        result = optimise_topology(task, topology, pair, objective, bounds, limits=limits,
+        result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
                                    starts=[variables] if TOPOLOGY[topology].springs else None)
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
