@@ -159,7 +159,7 @@ def cold_commands(env: dict, runs: int, results: dict) -> None:
     for label, args, target in (("design --offset 30 --freq 6", ["design", "--offset", "30", "--freq", "6"], "cli"),
                                 ("design --trajectory gait_knee", ["design", "--trajectory", "gait_knee"], "cli_fit"),
                                 ("design --tasks knee_tasks", ["design", "--tasks", "knee_tasks"], "cli_fit")):
-        walls, cpus = zip(*[run_command(args, env) for _ in range(runs)])
+        walls, cpus = zip(*[run_command(args, env) for _ in range(runs)], strict=True)
         wall, cpu = statistics.median(walls), statistics.median(cpus)
         ok = wall <= TARGETS[target]
         print(f"   spring-opt {label:<32} wall {wall:6.2f} s  CPU {cpu:6.2f} s   target <= {TARGETS[target]:g} s: "
@@ -212,7 +212,7 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     ratios = {}
     for compiled in (False, True):
         with pool(args.workers) as executor:
-            timed = list(executor.map(grid_cell, *zip(*sample), [compiled] * len(sample)))
+            timed = list(executor.map(grid_cell, *zip(*sample, strict=True), [compiled] * len(sample)))
         base_wall = statistics.mean(t[0] for t in timed) * n_cells / args.workers
         base_cpu = statistics.mean(t[1] for t in timed) * n_cells
         ratios[compiled] = base_wall / wall, base_cpu / meta["cell_cpu_s"]
@@ -233,8 +233,8 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
           f"brute force (tests/bruteforce.py dense_reference)")
     t0 = time.perf_counter()
     with pool(args.workers) as executor:
-        checked = list(executor.map(dense_cell, *zip(*picks), [designs[c] for c in picks]))
-    gaps = sorted((((ours - best) / best, topology, cell) for cell, per in zip(picks, checked)
+        checked = list(executor.map(dense_cell, *zip(*picks, strict=True), [designs[c] for c in picks]))
+    gaps = sorted((((ours - best) / best, topology, cell) for cell, per in zip(picks, checked, strict=True)
                    for topology, (ours, best) in per.items()), reverse=True)
     ok_acc = gaps[0][0] <= TARGETS["rtol"]
     print(f"   ({time.perf_counter() - t0:.0f} s) worst (ours − brute) / brute: "
@@ -319,7 +319,7 @@ def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
         x = np.clip(x, lo, hi)
         return float(np.asarray(fn(task.parameters(), [x[0], x[0] * x[1], 10.0 ** -x[2]])).ravel()[0])
 
-    res = minimize(energy, [k[i], th[i], ls[i]], method="Nelder-Mead", bounds=list(zip(lo, hi)),
+    res = minimize(energy, [k[i], th[i], ls[i]], method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
                    options={"xatol": 1e-5, "fatol": 1e-9 * values[i], "maxfev": 3000, "adaptive": True})
     return min(float(values[i]), float(res.fun))
 

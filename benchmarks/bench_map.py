@@ -98,7 +98,7 @@ def sample_cells(cells: list, n: int, seed: int = 0) -> list:
     rng = np.random.default_rng(seed)
     n = min(n, len(cells))
     edges = np.linspace(0, len(cells), n + 1).astype(int)
-    return [cells[int(rng.integers(lo, hi))] for lo, hi in zip(edges[:-1], edges[1:])]
+    return [cells[int(rng.integers(lo, hi))] for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
 
 
 def run_baseline(kind: str, cells: list, workers: int) -> list:
@@ -116,7 +116,7 @@ def compare(label: str, kind: str, ours: dict, cells: list, workers: int, map_wa
     cpu = [r[3] for r in results]
     estimate = statistics.mean(times) * n_cells / workers
     worst, misses = -math.inf, []
-    for cell, (pea, sea, _, _) in zip(cells, results):
+    for cell, (pea, sea, _, _) in zip(cells, results, strict=True):
         for topo, base, mine in (("PEA", pea, ours[cell][0]), ("SEA", sea, ours[cell][1])):
             rel = (mine - base) / abs(base)
             worst = max(worst, rel)

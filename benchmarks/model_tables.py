@@ -85,7 +85,7 @@ def reversal_terms(problem, design, task, n):
     work = so.evaluate(design, task, problem.replace(eta_tr=1.0), n).metrics["energy_reversal_J"]
     reversals = 2  # a sinusoid's turning points
     friction = problem.T_c_l1_Nm * reversals * 2 * problem.T_c_l2_Nm * design.model_variables()[2]
-    return dict(zip(REVERSAL_ROWS, (work - friction, friction, energy - work)))
+    return dict(zip(REVERSAL_ROWS, (work - friction, friction, energy - work), strict=True))
 
 
 REVERSAL_ROWS = ("reversals: spring's work Σ Δq (T_s⁻ + T_s⁺)/2",

@@ -67,7 +67,7 @@ def _differences(a, b, path="") -> tuple[float, list[str]]:
         if len(a) != len(b):
             return 0.0, [f"{path}: length {len(a)} != {len(b)}"]
         worst, other = 0.0, []
-        for i, (x, y) in enumerate(zip(a, b)):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
             w, o = _differences(x, y, f"{path}[{i}]")
             worst, other = max(worst, w), other + o
         return worst, other

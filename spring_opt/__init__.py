@@ -11,7 +11,7 @@ from .errors import SpringOptError
 from .model.natural import natural_frequencies
 from .model.period import Evaluation, evaluate, time_series
 from .model.problem import Problem, load_problem
-from .model.topology import TOPOLOGIES, Design
+from .model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design
 from .model.trajectory import Trajectory
 from .optimise.design import Bounds, DesignStudy, TopologyDesign, design
 from .optimise.objectives import OBJECTIVES, Limits
@@ -37,5 +37,6 @@ def __getattr__(name: str):
 
 
 __all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
-           "design", "Problem", "SpringOptError", "TOPOLOGIES", "TaskSet", "Trajectory", "load_task_set",
+           "design", "Problem", "SpringOptError", "DEFAULT_TOPOLOGIES", "TOPOLOGY_SPECS", "TaskSet", "Trajectory",
+           "load_task_set",
            "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series", *_LAZY]

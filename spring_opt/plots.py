@@ -259,7 +259,7 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
     styles = ({"color": "#5e3c99", "ls": "-"}, {"color": "#5e3c99", "ls": "--"},
               {"color": "#018571", "ls": "-."})
     lo, hi = _edges(tmap.freqs_rad_s)[[0, -1]]
-    for (label, (x, w)), style in zip(tmap.natural_lines(refs["k_p"], refs["k_s"]).items(), styles):
+    for (label, (x, w)), style in zip(tmap.natural_lines(refs["k_p"], refs["k_s"]).items(), styles, strict=True):
         w = np.where((w >= lo) & (w <= hi), w, np.nan)
         if np.any(np.isfinite(w)):
             (line,) = ax.plot(x, w, lw=1.6, **style, label=label)
@@ -368,7 +368,7 @@ def plot_topology_map(tmap, paths, references: dict | None = None, title: str | 
     for ia in range(n_amp):
         block = axes[ia * rows_per_amplitude:(ia + 1) * rows_per_amplitude].ravel()
         topology_selection(tmap, ia, block[0], references)
-        for ax, topo in zip(block[1:], tmap.topologies):
+        for ax, topo in zip(block[1:], tmap.topologies):  # noqa: B905 (spare axes stay empty)
             energy_heatmap(tmap, topo, ia, ax, norm)
             ax.set_title(ax.get_title().replace(":", f", θ_a = {tmap.amplitudes_deg[ia]:g}°:", 1), fontsize=9)
         for ax in block[panels:]:

@@ -57,9 +57,9 @@ def brute_force(problem, task, topology, metric="energy_elec_J", points=None, le
     values = values.reshape(grid[0].shape)
     best_value, best_coords = math.inf, None
     for index in _local_minima(values)[:basins]:
-        coords = np.array([a[i] for a, i in zip(axes, index)])
+        coords = np.array([a[i] for a, i in zip(axes, index, strict=True)])
         value = float(values[index])
-        spacing = np.array([(a[min(i + 1, len(a) - 1)] - a[max(i - 1, 0)]) for a, i in zip(axes, index)])
+        spacing = np.array([(a[min(i + 1, len(a) - 1)] - a[max(i - 1, 0)]) for a, i in zip(axes, index, strict=True)])
         lo, hi = np.maximum(coords - spacing, lo0), np.minimum(coords + spacing, hi0)
         for _ in range(levels - 1):
             sub = [np.linspace(lo[d], hi[d], min(points[d], 41)) for d in range(len(lo))]

@@ -40,7 +40,7 @@ def test_a_column_for_a_mapped_input_is_repeated():
 def test_sparse_hessian_equals_the_plain_call():
     fn = _exact_derivatives(PROBLEM, "energy_elec", "spea", 1)
     x = [2.0, 1.0, 0.3]
-    for mine, theirs in zip(buffered.call(fn, TASK.parameters(), x), plain(fn, TASK.parameters(), x)):
+    for mine, theirs in zip(buffered.call(fn, TASK.parameters(), x), plain(fn, TASK.parameters(), x), strict=True):
         np.testing.assert_array_equal(mine, theirs)
     sym = ca.SX.sym("x", 2)
     diagonal = ca.Function("d", [sym], [ca.diag(sym)])  # structural zeros off the diagonal

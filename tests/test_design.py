@@ -100,7 +100,7 @@ def to_variables(topology, coords) -> np.ndarray:
 def grid_basins(task, topology, count):
     """The ``count`` best local minima of the coarse grid: [(value, user coordinates)]."""
     bounds, points = GRID_BOUNDS[topology], GRID_POINTS[topology]
-    axes = [np.linspace(lo, hi, n) for (lo, hi), n in zip(bounds, points)]
+    axes = [np.linspace(lo, hi, n) for (lo, hi), n in zip(bounds, points, strict=True)]
     if topology != "sea":
         axes[0] = np.linspace(0.0, math.sqrt(bounds[0][1]), points[0]) ** 2
     mesh = np.meshgrid(*axes, indexing="ij")
@@ -116,7 +116,7 @@ def grid_basins(task, topology, count):
         after = np.take(padded, range(2, values.shape[axis] + 2), axis=axis)
         is_min &= (values <= before) & (values <= after)
     minima = sorted(map(tuple, np.argwhere(is_min & np.isfinite(values))), key=lambda i: values[i])
-    return [(float(values[i]), np.array([a[j] for a, j in zip(axes, i)])) for i in minima[:count]]
+    return [(float(values[i]), np.array([a[j] for a, j in zip(axes, i, strict=True)])) for i in minima[:count]]
 
 
 def robust_energy(task, topology, x, samples=DEFAULT_SAMPLES) -> float:

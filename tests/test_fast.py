@@ -9,7 +9,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt.model import compiled
-from spring_opt.model.metrics import SERIES_NAMES
+from spring_opt.model.metrics import SERIES_NAMES, named_rows
 from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity
 from spring_opt.optimise.case import objective_expressions, objective_identity
 from spring_opt.optimise.design import design
@@ -48,7 +48,7 @@ def test_compiled_metrics_and_series_equal_interpreted(tmp_path, monkeypatch):
         pytest.skip("no C compiler")
     samples = exact_samples(1)
     pairs = [(fn, period_identity(PROBLEM, 1, samples, which))
-             for fn, which in zip(period_expressions(PROBLEM, 1, samples, False), ("metrics", "series"))]
+             for fn, which in zip(period_expressions(PROBLEM, 1, samples, False), ("metrics", "series"), strict=True)]
     period_functions.cache_clear()  # lookups made with another cache folder
     try:
         assert compiled.ensure_compiled(pairs) == 2
@@ -57,7 +57,7 @@ def test_compiled_metrics_and_series_equal_interpreted(tmp_path, monkeypatch):
         rng = np.random.default_rng(5)
         points = np.vstack([rng.uniform(0, 10, 20), rng.uniform(-5, 5, 20), 10.0 ** rng.uniform(-3, 1, 20)])
         task = sinusoid(40.0, 20.0, 7.5).parameters()
-        for quick, (slow, _) in zip(fast, pairs):
+        for quick, (slow, _) in zip(fast, pairs, strict=True):
             # the same operations in the same order, compiled without -ffast-math: bit for bit
             np.testing.assert_array_equal(np.asarray(quick.map(20)(task, points)), np.asarray(slow.map(20)(task, points)))
     finally:
@@ -76,7 +76,7 @@ def test_compiling_can_be_turned_off(tmp_path, monkeypatch):
 def motor_speed_sign_changes(task, c_s) -> int:
     """Sign changes over the period of the sampled gearbox-shaft speed q̇ of an SEA."""
     _, series = period_functions(PROBLEM, task.harmonics, exact_samples(task.harmonics), False)
-    q_d = np.asarray(series(task.parameters(), [0.0, 0.0, c_s]))[SERIES_NAMES.index("gearbox_speed_rad_s")]
+    q_d = named_rows(np.asarray(series(task.parameters(), [0.0, 0.0, c_s])), SERIES_NAMES)["gearbox_speed_rad_s"]
     return int(np.count_nonzero(np.sign(q_d) != np.sign(np.roll(q_d, 1))))
 
 
@@ -94,7 +94,7 @@ def test_reversal_kinks_are_where_the_motor_speed_zeros_change(task, count):
     for c in edges:
         assert motor_speed_sign_changes(trajectory, c * (1 - 1e-7)) != motor_speed_sign_changes(trajectory, c * (1 + 1e-7))
     between = np.concatenate([[c_lo], edges, [c_hi]])
-    for lo, hi in zip(between[:-1], between[1:]):
+    for lo, hi in zip(between[:-1], between[1:], strict=True):
         probes = np.geomspace(lo * (1 + 1e-6), hi * (1 - 1e-6), 7)
         assert len({motor_speed_sign_changes(trajectory, c) for c in probes}) == 1
 
@@ -111,14 +111,14 @@ def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
     kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])
     coarse = [continuous for _, continuous in kinks]
     _, series = period_functions(PROBLEM, 1, 16384, False)
-    rows = np.asarray(series(trajectory.parameters(), [0.0, 0.0, 1.0]))
-    c = -rows[SERIES_NAMES.index("link_speed_rad_s")] / rows[SERIES_NAMES.index("link_load_rate_Nm_s")]
+    rows = named_rows(np.asarray(series(trajectory.parameters(), [0.0, 0.0, 1.0])), SERIES_NAMES)
+    c = -rows["link_speed_rad_s"] / rows["link_load_rate_Nm_s"]
     dense = sorted(k for k in c[((c >= np.roll(c, 1)) & (c >= np.roll(c, -1))) | ((c <= np.roll(c, 1))
                                                                                 & (c <= np.roll(c, -1)))]
                    if any(abs(k / x - 1) < 1e-2 for x in coarse))
     assert len(coarse) >= 2 and len(dense) == len(coarse)
     np.testing.assert_allclose(coarse, dense, rtol=5e-6)
-    assert all(abs(v / d - 1) < abs(sampled / d - 1) for (sampled, v), d in zip(kinks, dense))
+    assert all(abs(v / d - 1) < abs(sampled / d - 1) for (sampled, v), d in zip(kinks, dense, strict=True))
 
 
 #: SEA tasks whose optimum is a narrow notch at a motor-reversal kink, 0.2–0.7 % wide, that the

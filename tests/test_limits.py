@@ -15,7 +15,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt.errors import SolverWarning
-from spring_opt.model.metrics import METRIC_NAMES
+from spring_opt.model.metrics import METRIC_NAMES, named_rows
 from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
 from spring_opt.optimise.objectives import Limits
 
@@ -33,7 +33,7 @@ def metrics_grid(variables: np.ndarray, task=TASK) -> dict:
     fn, _ = period_functions(PROBLEM, task.harmonics, DEFAULT_SAMPLES, False)
     m = variables.shape[1]
     out = np.asarray(fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
-    return {name: out[i] for i, name in enumerate(METRIC_NAMES)}
+    return named_rows(out, METRIC_NAMES)
 
 
 def sea_grid(points=4001, task=TASK):

@@ -147,8 +147,8 @@ def test_columns_as_the_issue_lists_them():
 def test_serpentine_visits_every_cell_once_through_neighbours(shape):
     order = serpentine_order(shape)
     assert sorted(order) == sorted(np.ndindex(*shape))
-    for a, b in zip(order, order[1:]):
-        assert sum(abs(i - j) for i, j in zip(a, b)) == 1  # each cell a grid neighbour of the one before
+    for a, b in zip(order, order[1:]):  # noqa: B905 (consecutive pairs)
+        assert sum(abs(i - j) for i, j in zip(a, b, strict=True)) == 1  # each cell a grid neighbour of the one before
     assert [c for chain in chains(shape, 5) for c in chain] == order
     assert all(len(chain) == 5 for chain in chains(shape, 5)[:-1])
 

@@ -132,7 +132,8 @@ def test_spea_without_parallel_spring_is_sea(problem, trajectory):
 def test_sea_approaches_rigid_as_1_over_ks(problem, trajectory):
     """The model is smooth in c_s = 1/k_s and c_s = 0 is the rigid drive: the difference is ~ c_s."""
     reference = so.evaluate(rigid(), trajectory, problem).metrics
-    keys = list(so.model.metrics.METRIC_NAMES[:7])  # the seven of docs/model.md's metrics table
+    keys = ["energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W", "current_rms_A",
+            "current_peak_A", "voltage_peak_V"]  # the first seven of docs/model.md's metrics table
     stiffnesses = [1e3, 1e4, 1e5, 1e6]
     differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem).metrics[k] - reference[k])
                              for k in keys] for k_s in stiffnesses])

@@ -9,7 +9,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt.model import natural
-from spring_opt.model.metrics import SERIES_NAMES
+from spring_opt.model.metrics import SERIES_NAMES, named_rows
 from spring_opt.model.nonsmooth import EXACT
 from spring_opt.model.period import instant_quantities
 from spring_opt.model.trajectory import N_DERIVATIVES
@@ -23,7 +23,7 @@ def linear_coefficients(problem, row: str, variables, offset_rad: float) -> np.n
     The row is then, to first order, Σ_k c_k Δθ⁽ᵏ⁾; with Δθ = e^{st} it is e^{st} Σ_k c_k s^k.
     """
     derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
-    expr = instant_quantities(problem, derivatives, ca.DM(variables), EXACT)[SERIES_NAMES.index(row)]
+    expr = named_rows(instant_quantities(problem, derivatives, ca.DM(variables), EXACT), SERIES_NAMES)[row]
     jacobian = ca.Function("jacobian", [derivatives], [ca.jacobian(expr, derivatives)])
     point = np.zeros(N_DERIVATIVES)
     point[0] = offset_rad
@@ -114,7 +114,7 @@ def test_printed_eq11_differs_from_two_inertia(problem):
     printed = natural.sea_resonances_printed(problem, 4.0, 0.0)
     assert two_inertia == pytest.approx((3.42, 8.47), abs=0.005)  # pinned to 2 decimals
     assert printed == pytest.approx((3.30, 8.34), abs=0.005)  # pinned to 2 decimals
-    for a, b in zip(two_inertia, printed):
+    for a, b in zip(two_inertia, printed, strict=True):
         assert abs(a - b) / a > 0.01  # a 1.5-3.6 % difference, far beyond round-off
 
 

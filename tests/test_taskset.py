@@ -65,7 +65,7 @@ def test_weighted_value_is_the_sum_of_the_tasks(studies):
     for study in studies.values():
         for d in study.designs.values():
             assert d.fun == pytest.approx(sum(s.weight * s.value for s in d.shares), rel=1e-12)
-            for s, (task, _) in zip(d.shares, study.task_set.members):
+            for s, (task, _) in zip(d.shares, study.task_set.members, strict=True):
                 assert s.value == so.evaluate(d.design, task, PROBLEM).metrics["energy_elec_J"]
                 assert s.value >= s.own_value * (1 - 1e-6)  # no task beats its own optimum
 

@@ -115,7 +115,7 @@ def fourier_derivatives(t, omega, mean, cos, sin, orders=4):
     out = []
     for k in range(orders):
         total = np.full_like(t, mean) if k == 0 else np.zeros_like(t)
-        for h, (a, b) in enumerate(zip(cos, sin), start=1):
+        for h, (a, b) in enumerate(zip(cos, sin, strict=True), start=1):
             w = h * omega
             # d^k/dt^k cos(wt) = w^k cos(wt + kπ/2), likewise sin
             total += w**k * (a * np.cos(w * t + k * np.pi / 2) + b * np.sin(w * t + k * np.pi / 2))
@@ -274,7 +274,7 @@ def test_refusal_names_the_source():
 # --- CSV files --------------------------------------------------------------------------------------
 
 def write_csv(path: Path, times, angles_deg, header="time_s,angle_deg", sep=",", tail="") -> Path:
-    rows = "".join(f"{t:.9f}{sep}{a:.9f}\n" for t, a in zip(times, angles_deg))
+    rows = "".join(f"{t:.9f}{sep}{a:.9f}\n" for t, a in zip(times, angles_deg, strict=True))
     path.write_text(header + "\n" + rows + tail, encoding="utf-8")
     return path
 
@@ -295,7 +295,7 @@ def _csv_text(lines):
 
 
 GOOD_ROWS = [f"{t:.6f},{a:.6f}"
-             for t, a in zip(uniform_times(3), np.degrees(two_harmonics(uniform_times(3))))]
+             for t, a in zip(uniform_times(3), np.degrees(two_harmonics(uniform_times(3))), strict=True)]
 
 CSV_ERRORS = {
     "non-numeric": (["time_s,angle_deg", *GOOD_ROWS[:5], "0.5,abc", *GOOD_ROWS[6:]], ("line 7", "'abc'")),

@@ -23,7 +23,7 @@ from ..model.natural import (
     natural_frequencies,
 )
 from ..model.period import evaluate
-from ..model.topology import TOPOLOGIES, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 from ..optimise.objectives import OBJECTIVES
 from . import inputs
 from .options import (
@@ -225,7 +225,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
     from ..tasks.taskset import load_task_set
 
     task_set = load_task_set(tasks_file)
-    for name, task in zip(task_set.names, task_set.tasks):
+    for name, task in zip(task_set.names, task_set.tasks, strict=True):
         check_shape(f"--tasks {tasks_file}: task '{name}':", task)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
@@ -344,7 +344,7 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
 # --- sensitivity ---------------------------------------------------------------------------------------
 
 @cli.command("sensitivity", short_help="A design's energy as frequency and offset drift.")
-@click.option("--topology", type=click.Choice(TOPOLOGIES), required=True, help="Actuator topology.")
+@click.option("--topology", type=click.Choice(tuple(TOPOLOGY_SPECS)), required=True, help="Actuator topology.")
 @click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="No-load angle θ_nl of the parallel spring [deg].")
 @click.option("--ks", "k_s", type=float, help="Series stiffness k_s [N·m/rad].")

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model.problem import SEA_REVERSALS, load_problem
-from ..model.topology import TOPOLOGIES, TOPOLOGY
+from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from . import inputs
 
@@ -116,7 +116,7 @@ def design_options(f):
     f = click.option("--theta-nl", "theta_nl_deg", type=float,
                      help="No-load angle θ_nl of the parallel spring [deg].")(f)
     f = click.option("--kp", "k_p", type=float, help="Parallel stiffness k_p [N·m/rad].")(f)
-    return click.option("--topology", type=click.Choice(TOPOLOGIES), required=True,
+    return click.option("--topology", type=click.Choice(tuple(TOPOLOGY_SPECS)), required=True,
                         help="Actuator topology.")(f)
 
 
@@ -179,11 +179,11 @@ def check_finite_springs(k_p, k_s, theta_nl_deg) -> None:
 def parse_topologies(text: str) -> tuple[str, ...]:
     """'all' or a comma list of topology names -> the names."""
     if text == "all":
-        return TOPOLOGIES
+        return DEFAULT_TOPOLOGIES
     names = tuple(t.strip() for t in text.split(",") if t.strip())
     for name in names:
-        if name not in TOPOLOGIES:
-            raise SpringOptError(f"unknown topology '{name}' (choose from all, {', '.join(TOPOLOGIES)})")
+        if name not in TOPOLOGY_SPECS:
+            raise SpringOptError(f"unknown topology '{name}' (choose from all, {', '.join(TOPOLOGY_SPECS)})")
     if not names:
         raise SpringOptError("no topology given")
     return names
@@ -228,9 +228,9 @@ def check_fixed_topologies(topologies, fixed: dict) -> None:
     for key, flag in (("k_p", "--kp"), ("theta_nl_rad", "--theta-nl"), ("k_s", "--ks")):
         if fixed.get(key) is None:
             continue
-        cannot = [t for t in topologies if key not in TOPOLOGY[t].design_keys]
+        cannot = [t for t in topologies if key not in TOPOLOGY_SPECS[t].design_keys]
         if cannot:
-            takers = ",".join(t for t in TOPOLOGIES if key in TOPOLOGY[t].design_keys)
+            takers = ",".join(t for t in TOPOLOGY_SPECS if key in TOPOLOGY_SPECS[t].design_keys)
             raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
                                  f"(choose --topology among {takers})")
 

@@ -46,7 +46,7 @@ def parse_range(text: str, option: str = "RANGE") -> np.ndarray:
     if len(parts) != 3:
         raise SpringOptError(f"{option} {whole}: give START:STOP:STEP (three numbers) or one number")
     start, stop, step = (_number(p.strip(), option, whole, name)
-                         for p, name in zip(parts, ("START", "STOP", "STEP")))
+                         for p, name in zip(parts, ("START", "STOP", "STEP"), strict=True))
     if step == 0:
         raise SpringOptError(f"{option} {whole}: STEP must be positive, got 0")
     if step < 0:
@@ -71,7 +71,7 @@ def parse_interval(text: str, option: str = "LO:HI", allow_equal: bool = False) 
     parts = text.strip().split(":")
     if len(parts) != 2:
         raise SpringOptError(f"{option} {whole}: give LO:HI (two numbers)")
-    lo, hi = (_number(p.strip(), option, whole, name) for p, name in zip(parts, ("LO", "HI")))
+    lo, hi = (_number(p.strip(), option, whole, name) for p, name in zip(parts, ("LO", "HI"), strict=True))
     if hi < lo or (hi == lo and not allow_equal):
         raise SpringOptError(f"{option} {whole}: empty interval, LO must be below HI"
                              + (" (or equal to it)" if allow_equal else ""))

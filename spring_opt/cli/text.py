@@ -14,7 +14,7 @@ import click
 
 from ..errors import SpringOptError
 from ..model.problem import SEA_REVERSALS
-from ..model.topology import TOPOLOGY, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 from ..optimise.objectives import OBJECTIVES
 
 # --- shared pieces ------------------------------------------------------------------------------------
@@ -50,7 +50,7 @@ def _print_table(rows: list[tuple[str, object, str]]) -> None:
     width = max(len(r[0]) for r in rows)
     values = [_format(r[1]) for r in rows]
     vwidth = max(len(v) for v in values)
-    for (name, _, unit), value in zip(rows, values):
+    for (name, _, unit), value in zip(rows, values, strict=True):
         click.echo(f"{name:<{width}}  {value:>{vwidth}}  {unit}".rstrip())
 
 
@@ -58,7 +58,7 @@ def _print_columns(rows: list[tuple[str, ...]]) -> None:
     """Text rows as left-aligned columns."""
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
 
 
 def _task_text(task, fit=None) -> str:
@@ -249,7 +249,7 @@ def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> 
     metric = OBJECTIVES[objective]
     click.echo(f"One spring per topology for the task set {task_set.name} on {_problem_text(problem)}, minimising the "
                f"weighted {metric}:")
-    for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks):
+    for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks, strict=True):
         click.echo(f"  {name} (weight {weight:.3g}): {_task_text(task)}")
     rows = [("topology", "design", f"weighted {metric}", "% rigid", "per task: value (own optimum, penalty)",
              "status")]
@@ -356,7 +356,7 @@ def print_simulation(sim, fit, as_json: bool) -> None:
     click.echo(f"{sim.periods} periods averaged after {sim.startup_periods} start-up periods; "
                f"period-to-period energy change {100 * sim.energy_change:.2g} %; {sim.wall_s:.2f} s")
     # A series spring: the inverse model in both readings of the link reversals (docs/model.md).
-    readings = SEA_REVERSALS if TOPOLOGY[sim.design.topology].series_spring else (sim.problem.sea_reversal,)
+    readings = SEA_REVERSALS if TOPOLOGY_SPECS[sim.design.topology].series_spring else (sim.problem.sea_reversal,)
     _print_simulation_table(sim, readings)
     if len(readings) == 1:
         click.echo(f"Electrical energy {100 * sim.energy_relative_to_inverse:+.2f} % against inverse dynamics.")
@@ -385,7 +385,7 @@ def _print_simulation_table(sim, readings) -> None:
                          *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1])] + [r[-1]]
+        cells = [f"{r[0]:<{widths[0]}}"] + [f"{c:>{w}}" for c, w in zip(r[1:-1], widths[1:-1], strict=True)] + [r[-1]]
         click.echo("  ".join(cells).rstrip())
 
 
@@ -398,10 +398,10 @@ def print_bandwidth_sweep(sweep, sensors, periods, startup_periods, feedforward,
         return
     feedback = "ideal continuous feedback" if sensors.ideal else f"sampled at {sensors.sampling_hz:g} Hz"
     click.echo(f"{sweep.design.topology.upper()} on {_problem_text(sweep.problem)} under eq. "
-               f"{'(17)' if TOPOLOGY[sweep.design.topology].series_spring else '(16)'}"
+               f"{'(17)' if TOPOLOGY_SPECS[sweep.design.topology].series_spring else '(16)'}"
                f"{'' if feedforward else ' without its model terms'}: {_task_text(sweep.task, fit)}; {feedback}; "
                f"{periods} periods averaged after {startup_periods} start-up periods")
-    series = TOPOLOGY[sweep.design.topology].series_spring
+    series = TOPOLOGY_SPECS[sweep.design.topology].series_spring
     readings = list(sweep.inverse_J) if series else [sweep.problem.sea_reversal]
     if series:
         click.echo("Inverse dynamics: " + ", ".join(f"{r} {_format(sweep.inverse_J[r])} J" for r in readings)
@@ -421,7 +421,7 @@ def print_bandwidth_sweep(sweep, sensors, periods, startup_periods, feedforward,
                      _format(row["voltage_peak_V"])))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
-        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths)))
+        click.echo("  ".join(f"{c:>{w}}" for c, w in zip(r, widths, strict=True)))
     click.echo("amplitude: half the peak-to-peak of the link angle the loop moved; at amplitude: the "
                "inverse energy of the task scaled to that range (a sinusoid: that mean and amplitude).")
 
@@ -481,7 +481,7 @@ def print_selection(selection, fit, as_json: bool) -> None:
                       _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
     widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
     for line in lines:
-        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths)).rstrip())
+        click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
     if not selection.ranked:
         click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
     if selection.best_rigid is not None:

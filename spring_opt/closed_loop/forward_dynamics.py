@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import SpringOptError
 from ..model.problem import Problem, load_problem
-from ..model.topology import TOPOLOGY, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 
 #: Width w of tanh(v / w) for sign(v) and the gearbox switch [rad/s].
 DEFAULT_SPEED_WIDTH_RAD_S = 1e-3
@@ -73,7 +73,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
     n = p.gear_ratio
     parallel = k_p * state[0] - m_p
     gravity = p.Mgl_Nm * ca.sin(state[0])
-    if TOPOLOGY[topology].series_spring:
+    if TOPOLOGY_SPECS[topology].series_spring:
         theta, theta_d, q, v = state[0], state[1], state[2], state[3]
         series = k_s * (q - theta)
         link_coulomb = p.T_c_l2_Nm * _smooth_sign(theta_d, width)
@@ -101,7 +101,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
     torque = t_star / (1 + c * j_out / j_motor)
     acc = (force - c * torque) / j_motor
 
-    if TOPOLOGY[topology].series_spring:
+    if TOPOLOGY_SPECS[topology].series_spring:
         rate = ca.vertcat(theta_d, theta_dd, v, acc)
     else:
         rate = ca.vertcat(v, acc)
@@ -114,7 +114,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
 
 def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s) -> list[float]:
     """The plant at rest at θ (SEA: the spring holds gravity and the parallel spring)."""
-    if not TOPOLOGY[topology].series_spring:
+    if not TOPOLOGY_SPECS[topology].series_spring:
         return [theta_rad, 0.0]
     hold = problem.Mgl_Nm * math.sin(theta_rad) + k_p * theta_rad - m_p
     return [theta_rad, 0.0, theta_rad + hold / k_s, 0.0]
@@ -133,7 +133,7 @@ def stored_energy(problem: Problem, topology: str, k_p, m_p, k_s, states: np.nda
     j_motor = p.gear_ratio**2 * p.J_mt_kg_m2
     parallel = 0.5 * k_p * theta**2 - m_p * theta
     gravity = -p.Mgl_Nm * np.cos(theta)
-    if TOPOLOGY[topology].series_spring:
+    if TOPOLOGY_SPECS[topology].series_spring:
         theta_d, q, v = states[1], states[2], states[3]
         kinetic = 0.5 * p.J_l2_kg_m2 * theta_d**2 + 0.5 * (p.J_l1_kg_m2 + j_motor) * v**2
         return kinetic + 0.5 * k_s * (q - theta) ** 2 + parallel + gravity
@@ -152,7 +152,7 @@ def open_loop(design: Design, problem, period_s: float, time_s, current_A, initi
     """
     problem = load_problem(problem)
     k_p, m_p, k_s = plant_springs(design)
-    nx = 4 if TOPOLOGY[design.topology].series_spring else 2
+    nx = 4 if TOPOLOGY_SPECS[design.topology].series_spring else 2
     samples_t = np.asarray(time_s, dtype=float)
     samples_i = np.asarray(current_A, dtype=float)
     if len(initial_state) != nx:

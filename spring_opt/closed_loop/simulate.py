@@ -25,9 +25,9 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.period import Evaluation, evaluate, metrics_dict
+from ..model.period import Evaluation, evaluate, topology_metrics
 from ..model.problem import SEA_REVERSALS, Problem, load_problem
-from ..model.topology import TOPOLOGY, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
 from .controllers import pea_current, pole_placement_gains, sea_current
 from .forward_dynamics import (
@@ -168,7 +168,7 @@ def reference(trajectory_params, harmonics: int, t, order: int, ramp_s: float) -
 # --- the closed loop ------------------------------------------------------------------------------
 
 def _control(problem, topology, k_p, m_p, k_s, desired, measured, gains, feedforward):
-    if TOPOLOGY[topology].series_spring:
+    if TOPOLOGY_SPECS[topology].series_spring:
         return sea_current(problem, k_s, k_p, m_p, desired, *measured, gains, feedforward)
     return pea_current(problem, k_p, m_p, desired, *measured, gains, feedforward)
 
@@ -205,7 +205,7 @@ class _ClosedLoopRecord:
 def _run_continuous(problem, design, task, gains, feedforward, width, n_periods, ramp_s) -> _ClosedLoopRecord:
     topology = design.topology
     k_p, m_p, k_s = plant_springs(design)
-    nx = 4 if TOPOLOGY[topology].series_spring else 2
+    nx = 4 if TOPOLOGY_SPECS[topology].series_spring else 2
     order = len(gains)
     x = ca.SX.sym("x", nx)
     t = ca.SX.sym("t")
@@ -254,7 +254,7 @@ def _held_current_interval(problem, topology, springs, width, harmonics, n_par, 
     """The plant over one sampling interval with the current held, local time τ ∈ [0, dt]: one Radau
     IIA collocation step, parameters (I, t_k, trajectory), with the quadratures of _QUADRATURES."""
     k_p, m_p, k_s = springs
-    x = ca.SX.sym("x", 4 if TOPOLOGY[topology].series_spring else 2)
+    x = ca.SX.sym("x", 4 if TOPOLOGY_SPECS[topology].series_spring else 2)
     held = ca.SX.sym("I")
     t_k = ca.SX.sym("t_k")
     tau = ca.SX.sym("tau")
@@ -274,7 +274,7 @@ def _held_current_interval(problem, topology, springs, width, harmonics, n_par, 
 def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ramp_s, sensors) -> _ClosedLoopRecord:
     topology = design.topology
     springs = k_p, m_p, k_s = plant_springs(design)
-    series = TOPOLOGY[topology].series_spring
+    series = TOPOLOGY_SPECS[topology].series_spring
     nx = 4 if series else 2
     na = nx // 2        # measured angles: θ (PEA: from θ_m); SEA: θ and q = θ_m / n
     order = len(gains)
@@ -367,7 +367,7 @@ def _sampled_record(problem, topology, springs, memories, outputs, times, dt, n_
     inductance = problem.L_H * 0.5 * (held_at**2 - held_at[0] ** 2)
     at_bounds[_QUADRATURES.index("energy_elec_J")] += inductance
     at_bounds[_QUADRATURES.index("inductance_J")] += inductance
-    nx = 4 if TOPOLOGY[topology].series_spring else 2
+    nx = 4 if TOPOLOGY_SPECS[topology].series_spring else 2
     states_at = np.vstack([np.interp(bounds, edges, memories[i]) for i in range(nx)])
     return _ClosedLoopRecord(at_bounds, times, rows, stored_energy(problem, topology, *springs, states_at))
 
@@ -461,7 +461,7 @@ class Simulation:
 def inverse_readings(design: Design, task: Trajectory, problem: Problem) -> dict:
     """evaluate() of ``design`` on ``task`` in every reading of the link reversals, {reading: Evaluation}.
     Without a series spring the readings coincide and one evaluation serves both."""
-    if not TOPOLOGY[design.topology].series_spring:
+    if not TOPOLOGY_SPECS[design.topology].series_spring:
         evaluation = evaluate(design, task, problem)
         return {reading: evaluation for reading in SEA_REVERSALS}
     return {reading: evaluate(design, task, problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
@@ -488,7 +488,7 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     for name, value, low in (("periods", periods, 1), ("start-up periods", startup_periods, RAMP_PERIODS)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise SpringOptError(f"{name} must be an integer >= {low}, got {value!r}")
-    order = 4 if TOPOLOGY[design.topology].series_spring else 2
+    order = 4 if TOPOLOGY_SPECS[design.topology].series_spring else 2
     gains = pole_placement_gains(order, bandwidth)
     ramp_s = RAMP_PERIODS * task.period_s
     total = startup_periods + periods
@@ -505,12 +505,17 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     rows = {name: run.rows[i, in_kept] for i, name in enumerate(SERIES_ROWS)}
     times = run.time_s[in_kept]
     peaks = _period_peaks(rows, times, period_s, startup_periods, periods)
-    values = [mean["energy_elec_J"], mean["energy_elec_noregen_J"], mean["energy_mech_J"],
-              peaks["mech_power_W"], math.sqrt(max(mean["current_sq_A2s"], 0.0) / period_s),
-              peaks["current_A"], peaks["voltage_V"], peaks["motor_speed_rad_s"],
-              peaks["gearbox_torque_Nm"], peaks["series_spring_torque_Nm"],
-              peaks["parallel_spring_torque_Nm"]]
-    metrics = metrics_dict(design, np.array(values))
+    signed_peaks = _period_peaks(rows, times, period_s, startup_periods, periods, signed=True)
+    metrics = topology_metrics(design, {
+        "energy_elec_J": mean["energy_elec_J"], "energy_elec_noregen_J": mean["energy_elec_noregen_J"],
+        "energy_mech_J": mean["energy_mech_J"], "peak_mech_power_W": peaks["mech_power_W"],
+        "current_rms_A": math.sqrt(max(mean["current_sq_A2s"], 0.0) / period_s),
+        "current_peak_A": peaks["current_A"], "voltage_peak_V": peaks["voltage_V"],
+        "motor_speed_peak_rad_s": peaks["motor_speed_rad_s"], "gearbox_torque_peak_Nm": peaks["gearbox_torque_Nm"],
+        "series_spring_torque_peak_Nm": peaks["series_spring_torque_Nm"],
+        "parallel_spring_torque_peak_Nm": peaks["parallel_spring_torque_Nm"],
+        "peak_elec_power_W": signed_peaks["elec_power_W"],
+    })
 
     stored = float(np.mean(np.diff(run.stored_J)[kept]))
     balance = {name: mean[name] for name in BALANCE_TERMS}
@@ -527,11 +532,13 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
         wall_s=time.perf_counter() - started)
 
 
-def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, count: int) -> dict:
-    """max |row| within each averaged period, averaged over the periods."""
+def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, count: int,
+                  signed: bool = False) -> dict:
+    """max |row| (``signed``: max row) within each averaged period, averaged over the periods."""
     index = np.floor(times / period_s + 1e-9).astype(int) - first
     peaks = {}
     for name, row in rows.items():
-        per = [np.max(np.abs(row[index == k])) for k in range(count) if np.any(index == k)]
+        per = [np.max(row[index == k] if signed else np.abs(row[index == k])) for k in range(count)
+               if np.any(index == k)]
         peaks[name] = float(np.mean(per))
     return peaks

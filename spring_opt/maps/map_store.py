@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import SpringOptError
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY
+from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES, Limits
 
@@ -42,7 +42,7 @@ _AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
 
 def design_columns(topology: str) -> tuple[str, ...]:
     """Design value columns of one topology, without its prefix: k_p, theta_nl_deg, k_s as it has them."""
-    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY[topology].design_keys)
+    return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY_SPECS[topology].design_keys)
 
 
 def map_columns(topologies, objective: str) -> list[str]:
@@ -320,7 +320,7 @@ def map_settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> di
         "bounds": {"k_p": list(bounds.k_p), "theta_nl_deg": [math.degrees(b) for b in bounds.theta_nl_rad],
                    "k_s": list(bounds.k_s)},
         "ranges": {axis: {"spec": specs.get(axis), "values": [float(v) for v in values]}
-                   for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s))},
+                   for axis, values in zip(_AXES, (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s), strict=True)},
         "chain_cells": chain_cells,
         "limits": tmap.limits.to_dict(),
         "task_shape": None if tmap.task_shape is None else tmap.task_shape.to_dict(),
@@ -426,7 +426,7 @@ def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[lis
     axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
     kept = []
     for line, row in enumerate(rows, 2):
-        index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES)))
+        index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES, strict=True)))
         if tmap.done[index]:
             continue
         kept.append(row)

@@ -49,7 +49,9 @@ from .map_store import MapStore, TopologyMap, design_columns, map_settings
 
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
 CHAIN_CELLS = 16
-DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: A map's topologies when none are named (without SPEA, which costs most; topology.DEFAULT_TOPOLOGIES is
+#: design()'s default).
+MAP_TOPOLOGIES = ("pea", "sea", "rigid")
 #: Maps with at least this many cells to compute first compile the exact objectives (optimise.precompile:
 #: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
 #: spend more on the compiler than they save. Compiled and interpreted values are identical.
@@ -206,7 +208,7 @@ def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple,
         missing = [not tmap.done[c] for c in chain]
         if any(missing):
             last = max(i for i, m in enumerate(missing) if m)
-            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])
+            work.append([(c, m) for c, m in zip(chain[:last + 1], missing)])  # noqa: B905 (the chain up to its last missing cell)
     return work
 
 
@@ -341,7 +343,7 @@ def _check_run_options(chain_cells, workers, resume: bool, out_dir, scheduler, t
         raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
 
 
-def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DEFAULT_TOPOLOGIES,
+def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=MAP_TOPOLOGIES,
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
                  chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
@@ -461,7 +463,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             except BrokenProcessPool:
                 raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                      "are kept: continue with --resume") from None
-            for (cell, emit), result in zip(chain, results):
+            for (cell, emit), result in zip(chain, results, strict=True):
                 store.cpu_s += result.get("cpu_s", 0.0)
                 rate.add(result)
                 if emit:

@@ -37,7 +37,7 @@ class _Buffer:
                          for j in range(fn.n_out())]
 
     def __call__(self, args) -> list[np.ndarray]:
-        for array, arg in zip(self.inputs, args):
+        for array, arg in zip(self.inputs, args, strict=True):
             values = np.asarray(arg, float).ravel(order="F")
             if values.size == array.size:
                 array[:] = values
@@ -47,7 +47,7 @@ class _Buffer:
                 raise ValueError(f"{self.fn.name()}: an input of {values.size} values where {array.size} are expected")
         self.evaluate()
         out = []
-        for values, shape, triplet in zip(self.outputs, self.shapes, self.triplets):
+        for values, shape, triplet in zip(self.outputs, self.shapes, self.triplets, strict=True):
             if triplet is None:
                 out.append(values.reshape(shape, order="F").copy())
             else:

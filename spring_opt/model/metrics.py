@@ -8,6 +8,7 @@ integrands; the exact model corrects it where the integrand jumps (at the zeros 
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 #: Instantaneous quantities sampled over the period, in this row order.
 SERIES_NAMES = (
@@ -22,8 +23,29 @@ METRIC_NAMES = (
     "energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "peak_mech_power_W",
     "current_rms_A", "current_peak_A", "voltage_peak_V", "motor_speed_peak_rad_s",
     "gearbox_torque_peak_Nm", "series_spring_torque_peak_Nm", "parallel_spring_torque_peak_Nm",
-    "energy_reversal_J",
+    "energy_reversal_J", "peak_elec_power_W",
 )
+
+
+def stack_rows(named: dict, names: tuple[str, ...]) -> ca.SX:
+    """The entries of ``named`` (scalars or 1×N rows) stacked in the order of ``names``, which must be
+    exactly its keys: a vector (or matrix) whose row i is ``names[i]``, read back by ``named_rows``."""
+    if set(named) != set(names):
+        raise ValueError(f"rows {sorted(set(named) ^ set(names))} are not both named and given")
+    return ca.vertcat(*[named[name] for name in names])
+
+
+def named_rows(stacked, names: tuple[str, ...]) -> dict:
+    """Back from ``stack_rows``: {names[i]: row i of ``stacked``}, which must have one row per name (a
+    CasADi matrix is split into 1×N rows; a NumPy array along its first axis, so a flat vector gives
+    scalars)."""
+    if isinstance(stacked, (ca.SX, ca.MX, ca.DM)):
+        rows = ca.vertsplit(stacked, 1)
+    else:
+        rows = list(np.asarray(stacked))
+    if len(rows) != len(names):
+        raise ValueError(f"{len(rows)} rows for {len(names)} names")
+    return dict(zip(names, rows, strict=True))
 
 
 def period_metrics(rows: dict, period_s, ops, reversal=None) -> dict:
@@ -41,6 +63,10 @@ def period_metrics(rows: dict, period_s, ops, reversal=None) -> dict:
 
     def peak(row):
         return ca.mmax(ca.fabs(row))
+
+    def signed_peak(row):
+        """max over the period of the row itself: one-sided (negative values never count)."""
+        return ca.mmax(row)
 
     work, energy = reversal if reversal is not None else (ca.DM.zeros(1, 1), ca.DM.zeros(1, 1))
 
@@ -62,4 +88,5 @@ def period_metrics(rows: dict, period_s, ops, reversal=None) -> dict:
         "series_spring_torque_peak_Nm": peak(rows["series_spring_torque_Nm"]),
         "parallel_spring_torque_peak_Nm": peak(rows["parallel_spring_torque_Nm"]),
         "energy_reversal_J": ca.sum2(energy),
+        "peak_elec_power_W": signed_peak(rows["elec_power_W"]),  # drawn from the supply; regeneration < 0
     }

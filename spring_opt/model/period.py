@@ -19,10 +19,10 @@ import numpy as np
 from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
 from .drive import drive, reversal_energy
-from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
+from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
-from .topology import TOPOLOGY, Design
+from .topology import TOPOLOGY_SPECS, Design
 from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
 
 #: Samples per period for a trajectory of one or two harmonics. Exact metrics converge to ~1e-4
@@ -43,9 +43,13 @@ def instant_quantities(problem: Problem, derivatives, variables, ops) -> ca.SX:
     k_p, m_p, c_s = variables[0], variables[1], variables[2]
     out = gearbox_output(problem, derivatives, k_p, m_p, c_s, ops)
     motor = drive(problem, out, ops, gear_ratio=variables[3] if variables.numel() == 4 else None)
-    return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
-                      out.torque, out.series_spring_torque, out.parallel_spring_torque,
-                      derivatives[1], out.speed, out.link_load, out.link_load_rate)
+    return stack_rows({
+        "elec_power_W": motor.elec_power, "mech_power_W": motor.mech_power, "current_A": motor.current,
+        "voltage_V": motor.voltage, "motor_speed_rad_s": motor.speed, "gearbox_torque_Nm": out.torque,
+        "series_spring_torque_Nm": out.series_spring_torque, "parallel_spring_torque_Nm": out.parallel_spring_torque,
+        "link_speed_rad_s": derivatives[1], "gearbox_speed_rad_s": out.speed, "link_load_Nm": out.link_load,
+        "link_load_rate_Nm_s": out.link_load_rate,
+    }, SERIES_NAMES)
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,7 @@ FULL_STRUCTURE = (True, True, True)
 def variable_structure(topology: str, gear: bool = False) -> tuple[bool, ...]:
     """Which of (k_p, m_p, c_s) a topology has (topology.Topology.structure; the others are the constant
     0, which CasADi folds away), with a fourth entry (the gear ratio n) when n is a design variable."""
-    return TOPOLOGY[topology].structure + ((True,) if gear else ())
+    return TOPOLOGY_SPECS[topology].structure + ((True,) if gear else ())
 
 
 @functools.lru_cache(maxsize=64)
@@ -115,7 +119,7 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
 
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
-    series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
+    series = named_rows(rows_matrix, SERIES_NAMES)
     period_s = 2 * math.pi / traj[0]
     reversal = None
     if problem.sea_reversal == "quasi_static" and structure[2]:  # a series spring: docs/model.md
@@ -136,10 +140,8 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
         [sym.drive] if drive_inputs else [])
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
-    metrics = ca.Function("metrics", inputs, [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES])],
-                          names, ["metrics"])
-    series = ca.Function("series", inputs, [ca.vertcat(*[sym.series[s] for s in SERIES_NAMES])],
-                         names, ["series"])
+    metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
+    series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
     return metrics, series
 
 
@@ -177,15 +179,24 @@ class Evaluation:
 
 
 def metrics_dict(design: Design, values) -> dict:
-    """Named metrics from a metrics vector, without the springs a topology does not have, plus the
-    parallel spring's peak deflection (peak torque / k_p) where it has one."""
-    metrics = {name: float(v) for name, v in zip(METRIC_NAMES, np.asarray(values).ravel())}
-    if TOPOLOGY[design.topology].series_spring:
+    """Named metrics from a metrics vector (row i is METRIC_NAMES[i]): ``topology_metrics`` of them."""
+    return topology_metrics(design, named_rows(np.asarray(values).ravel(), METRIC_NAMES))
+
+
+def topology_metrics(design: Design, named: dict) -> dict:
+    """Metrics by name (METRIC_NAMES names; the closed loop has no ``energy_reversal_J``), in METRIC_NAMES
+    order, without the springs a topology does not have, plus the series spring's peak deflection
+    (peak torque / k_s) and the parallel spring's (peak torque / k_p) where it has them."""
+    unknown = set(named) - set(METRIC_NAMES)
+    if unknown:
+        raise ValueError(f"unknown metrics {sorted(unknown)}")
+    metrics = {name: float(named[name]) for name in METRIC_NAMES if name in named}
+    if TOPOLOGY_SPECS[design.topology].series_spring:
         metrics["series_spring_deflection_peak_rad"] = metrics["series_spring_torque_peak_Nm"] / design.k_s
     else:
         del metrics["series_spring_torque_peak_Nm"]
         metrics.pop("energy_reversal_J", None)  # absent from the closed loop's own metrics
-    if TOPOLOGY[design.topology].parallel_spring:
+    if TOPOLOGY_SPECS[design.topology].parallel_spring:
         metrics["parallel_spring_deflection_peak_rad"] = (
             metrics["parallel_spring_torque_peak_Nm"] / design.k_p if design.k_p > 0 else None)
     else:
@@ -210,5 +221,5 @@ def time_series(design: Design, task: Trajectory, problem=None, n_samples: int |
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
     (rows,) = buffered.call(series_fn, task.parameters(), design.model_variables())
     out = {"time_s": phases(n_samples) / task.freq_rad_s}
-    out.update({name: rows[i] for i, name in enumerate(SERIES_NAMES)})
+    out.update(named_rows(rows, SERIES_NAMES))
     return out

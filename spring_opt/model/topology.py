@@ -38,11 +38,14 @@ class Topology:
         return self.parallel_spring or self.series_spring
 
 
-#: The topologies, in the order outputs list them: PEA and SEA (Fig. 1 of the paper), SPEA (both
-#: springs, beyond the paper) and the rigid drive (no spring, the baseline).
-TOPOLOGY = {t.name: t for t in (Topology("pea", True, False), Topology("sea", False, True),
-                                Topology("spea", True, True), Topology("rigid", False, False))}
-TOPOLOGIES = tuple(TOPOLOGY)
+#: Every known topology by name, in the order outputs list them: PEA and SEA (Fig. 1 of the paper),
+#: SPEA (both springs, beyond the paper) and the rigid drive (no spring, the baseline). A name is valid
+#: (``check_topology``) when it is here.
+TOPOLOGY_SPECS = {t.name: t for t in (Topology("pea", True, False), Topology("sea", False, True),
+                                      Topology("spea", True, True), Topology("rigid", False, False))}
+#: The topologies designed when none are named: ``design()``'s and ``precompile()``'s default and the
+#: CLI's ``all``. A topology added to TOPOLOGY_SPECS is not run by default until it is added here.
+DEFAULT_TOPOLOGIES = ("pea", "sea", "spea", "rigid")
 
 #: Below this k_p [N·m/rad] a parallel spring's no-load angle is not meaningful (it acts as a
 #: constant torque m_p = k_p θ_nl).
@@ -50,8 +53,8 @@ K_P_NEGLIGIBLE = 1e-6
 
 
 def check_topology(topology: str) -> str:
-    if topology not in TOPOLOGIES:
-        raise SpringOptError(f"unknown topology '{topology}' (choose from {', '.join(TOPOLOGIES)})")
+    if topology not in TOPOLOGY_SPECS:
+        raise SpringOptError(f"unknown topology '{topology}' (choose from {', '.join(TOPOLOGY_SPECS)})")
     return topology
 
 
@@ -93,8 +96,8 @@ class Design:
             raise SpringOptError("k_s must be positive (k_s = 0 disconnects the link)")
         if self.theta_nl_rad is not None and not math.isfinite(self.theta_nl_rad):
             raise SpringOptError(f"theta_nl must be finite, got {self.theta_nl_rad}")
-        has_parallel = TOPOLOGY[self.topology].parallel_spring
-        has_series = TOPOLOGY[self.topology].series_spring
+        has_parallel = TOPOLOGY_SPECS[self.topology].parallel_spring
+        has_series = TOPOLOGY_SPECS[self.topology].series_spring
         if not has_parallel and self.k_p != 0:
             raise SpringOptError(f"a {self.topology} design has no parallel spring (k_p given)")
         if not has_series and not math.isinf(self.k_s):
@@ -109,12 +112,12 @@ class Design:
         """A design from the values a user gives; says which one is missing or not wanted."""
         check_topology(topology)
         given = {"k_p": k_p, "theta_nl_rad": theta_nl_rad, "k_s": k_s}
-        for key in TOPOLOGY[topology].design_keys:
+        for key in TOPOLOGY_SPECS[topology].design_keys:
             if given[key] is None:
                 label = "theta_nl" if key == "theta_nl_rad" else key
                 raise SpringOptError(f"topology {topology} needs {label}")
         for key, value in given.items():
-            if value is not None and key not in TOPOLOGY[topology].design_keys:
+            if value is not None and key not in TOPOLOGY_SPECS[topology].design_keys:
                 label = "theta_nl" if key == "theta_nl_rad" else key
                 raise SpringOptError(f"topology {topology} takes no {label}")
         return cls(topology, k_p=0.0 if k_p is None else k_p, theta_nl_rad=theta_nl_rad,
@@ -124,10 +127,10 @@ class Design:
     def from_model_variables(cls, topology: str, k_p: float, m_p: float, c_s: float) -> Design:
         """Back from the model variables (k_p, m_p, c_s); θ_nl is None where k_p is negligible."""
         k_p = max(float(k_p), 0.0)
-        has_parallel = TOPOLOGY[topology].parallel_spring
+        has_parallel = TOPOLOGY_SPECS[topology].parallel_spring
         theta_nl = m_p / k_p if has_parallel and k_p > K_P_NEGLIGIBLE else None
         preload = float(m_p) if has_parallel else None
-        k_s = 1.0 / c_s if TOPOLOGY[topology].series_spring else math.inf
+        k_s = 1.0 / c_s if TOPOLOGY_SPECS[topology].series_spring else math.inf
         return cls(topology, k_p=k_p if has_parallel else 0.0, theta_nl_rad=theta_nl, k_s=k_s,
                    preload_Nm=preload)
 
@@ -142,11 +145,11 @@ class Design:
     def to_dict(self) -> dict:
         """JSON form with the keys of the topology (θ_nl in degrees, null when not meaningful)."""
         out = {}
-        for key in TOPOLOGY[self.topology].design_keys:
+        for key in TOPOLOGY_SPECS[self.topology].design_keys:
             if key == "theta_nl_rad":
                 out["theta_nl_deg"] = None if self.theta_nl_rad is None else math.degrees(self.theta_nl_rad)
             else:
                 out[key] = float(getattr(self, key))
-        if TOPOLOGY[self.topology].parallel_spring and self.theta_nl_rad is None:
+        if TOPOLOGY_SPECS[self.topology].parallel_spring and self.theta_nl_rad is None:
             out["preload_Nm"] = self.preload_Nm or 0.0
         return out

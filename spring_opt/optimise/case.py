@@ -20,7 +20,7 @@ from ..errors import SpringOptError
 from ..model import buffered, compiled
 from ..model.period import exact_samples, symbolic_period, variable_structure
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY
+from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import TaskSet, members
 from .nlp import limit_metric
@@ -119,7 +119,7 @@ class SearchLog:
 def _variable_box(topology: str, bounds: Bounds, fixed: dict):
     """Bounds on (k_p, m_p, c_s[, n]) and the θ_nl range for one topology, with fixed values as
     lbx = ubx; the gear ratio n is a fourth variable when ``bounds.gear_ratio`` is set."""
-    parallel, series = TOPOLOGY[topology].parallel_spring, TOPOLOGY[topology].series_spring
+    parallel, series = TOPOLOGY_SPECS[topology].parallel_spring, TOPOLOGY_SPECS[topology].series_spring
     k_lo, k_hi = bounds.k_p if fixed.get("k_p") is None else (fixed["k_p"],) * 2
     th_lo, th_hi = bounds.theta_nl_rad if fixed.get("theta_nl_rad") is None else (fixed["theta_nl_rad"],) * 2
     ks_lo, ks_hi = bounds.k_s if fixed.get("k_s") is None else (fixed["k_s"],) * 2
@@ -175,7 +175,7 @@ def exact_objective_batch(problem, task, topology, objective, variables: np.ndar
         (out,) = buffered.call(fn, trajectory.parameters(), variables)
         out = out.reshape(1 + len(limits.active), -1)
         values += weight * out[0]
-        for row, kind in zip(out[1:], limits.active):
+        for row, kind in zip(out[1:], limits.active, strict=True):
             values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
     return values
 

@@ -24,7 +24,7 @@ from ..errors import SolverWarning, SpringOptError
 from ..model import compiled, natural
 from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
 from ..model.problem import Problem, load_problem
-from ..model.topology import TOPOLOGIES, TOPOLOGY, Design, check_topologies
+from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import members
 from .case import Bounds, Case, SearchLog, dedupe, objective_expressions, objective_function, objective_identity
@@ -180,7 +180,7 @@ def optimise_design(task, topology: str, problem: Problem, objective: str = "ene
     if case.gear and case.lower[3] < case.upper[3]:
         return _optimise_with_gear(case, bounds, fixed or {}, list(starts or []) + list(predictors or []), t0)
     gear_ratio = float(case.lower[3]) if case.gear else None
-    if not TOPOLOGY[topology].springs:
+    if not TOPOLOGY_SPECS[topology].springs:
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
                                                    message="nothing to optimise"), case.lower, gear_ratio)
     tail = list(case.lower[3:])  # the fixed n of every start
@@ -256,7 +256,7 @@ def _best_starts(case: Case, starts: list, keep: int):
 
 def _speed_scale(task: Trajectory) -> float:
     """Peak link speed bound Σ h ω (|a_h| + |b_h|) [rad/s]: the scale of the speed smoothing width."""
-    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad), 1))
+    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad, strict=True), 1))
     return max(total * task.freq_rad_s, 1e-9)
 
 
@@ -278,7 +278,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
                   lower=case.lower, upper=case.upper)
 
     def widths(w):
-        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale)]
+        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale, strict=True)]
 
     schedule = WIDTH_SCHEDULE[case.topology]
     best: NLPSolution | None = None
@@ -322,7 +322,7 @@ def bound_flags(topology, design: Design, bounds: Bounds, fixed: dict, gear_rati
         flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
                      if near(value, bound))
 
-    spec = TOPOLOGY[topology]
+    spec = TOPOLOGY_SPECS[topology]
     if spec.parallel_spring and fixed.get("k_p") is None:
         at_bounds("k_p", design.k_p, bounds.k_p)
     if spec.parallel_spring and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
@@ -340,7 +340,7 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
             gear_scan=()) -> TopologyDesign:
     """``design`` of the case's topology with its exact metrics (at ``gear_ratio`` if given)."""
     problem = case.problem if gear_ratio is None else case.problem.replace(gear_ratio=gear_ratio)
-    task, spec = case.task, TOPOLOGY[case.topology]
+    task, spec = case.task, TOPOLOGY_SPECS[case.topology]
     ev = evaluate(design, task, problem)
     value = ev.metrics[OBJECTIVES[case.objective]]
     nat = natural.natural_frequencies(
@@ -410,7 +410,7 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
-def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+def design(task: Trajectory, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
            bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
     """Optimal spring per topology for one task, and the paper's tuning rules beside them.
 
@@ -431,7 +431,7 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     return DesignStudy(task, problem, objective, designs, rules, limits)
 
 
-def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
+def precompile(problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
     """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
     these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
@@ -445,7 +445,8 @@ def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_ele
                   objective_identity(problem, t, objective, harmonics, kinds))
                  for t in check_topologies(topologies) if t != "rigid"]
     functions += [(fn, period_identity(problem, harmonics, samples, which))
-                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"))]
+                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"),
+                                       strict=True)]
     done = compiled.ensure_compiled(functions)
     if done:  # lookups made before now found no library
         objective_function.cache_clear()

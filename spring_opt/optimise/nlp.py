@@ -5,7 +5,7 @@ Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each wit
 (lbx = ubx), and the θ_nl range is the pair of linear constraints
 θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
 kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
-are folded to zero in the expressions (topology.TOPOLOGY[name].structure), which keeps the PEA and SEA NLPs small.
+are folded to zero in the expressions (topology.TOPOLOGY_SPECS[name].structure), which keeps the PEA and SEA NLPs small.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.metrics import METRIC_NAMES
+from ..model.metrics import METRIC_NAMES, named_rows
 from ..model.period import exact_samples, metrics_dict, period_functions
 from ..model.problem import load_problem
 from ..model.topology import Design
@@ -229,7 +229,7 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
 
     grid = _grid_metrics(problem, task, (design, Design("rigid")), freqs, offsets)
     has = metrics_dict(design, np.ones(len(METRIC_NAMES)))  # the metrics evaluate() reports for this topology
-    fixed = {name: _frozen(grid[k, 0]) for k, name in enumerate(METRIC_NAMES) if name in has}
+    fixed = {name: _frozen(rows[0]) for name, rows in named_rows(grid, METRIC_NAMES).items() if name in has}
     rigid = _frozen(grid[METRIC_NAMES.index(metric), 1])
 
     reopt = {}

@@ -21,7 +21,7 @@ import numpy as np
 from ..model import natural
 from ..model.period import symbolic_period, variable_structure
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import TaskSet
 from .case import Bounds, Case, exact_objective_batch, weighted_derivatives
@@ -69,7 +69,7 @@ def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
         pass
     corners = [np.array([k, th * k]) for k, th in ((k_lo, th_lo), (k_hi, th_lo), (k_hi, th_hi), (k_lo, th_hi))]
     best, best_value = corners[0], value(corners[0])
-    for p, q in zip(corners, corners[1:] + corners[:1]):
+    for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
         d = q - p
         curvature, slope = d @ h @ d, (h @ p + g) @ d
         t = np.clip(-slope / curvature, 0.0, 1.0) if curvature > 0 else (1.0 if slope < 0 else 0.0)
@@ -117,7 +117,7 @@ def default_starts(case: Case) -> list:
     task = case.task
     rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, rule_problem)
     starts = []
-    spec = TOPOLOGY[case.topology]
+    spec = TOPOLOGY_SPECS[case.topology]
     if spec.parallel_spring:
         starts.append(_pea_surrogate_start(case))
         if rules["pea"] is not None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from ..errors import SpringOptError
 from ..model.period import evaluate
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGIES, Design
+from ..model.topology import DEFAULT_TOPOLOGIES, Design
 from ..tasks.taskset import TaskSet
 from .design import Bounds, SolverInfo, best_feasible, bound_flags, design, design_arguments, optimise_design, spea_starts
 from .objectives import OBJECTIVES, Limits
@@ -94,7 +94,7 @@ class TaskSetStudy:
                 "designs": [d.to_dict() for d in self.designs.values()], "best": self.best}
 
 
-def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+def design_task_set(task_set: TaskSet, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
                     bounds: Bounds | None = None, fixed: dict | None = None,
                     limits: Limits | None = None) -> TaskSetStudy:
     """One optimal spring per topology for the whole ``task_set`` (module doc); arguments as
@@ -115,7 +115,7 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
         shared = opt.design
         at_ratio = problem if opt.gear_ratio is None else problem.replace(gear_ratio=opt.gear_ratio)
         shares = []
-        for (task, weight), name, study in zip(task_set.members, task_set.names, own):
+        for (task, weight), name, study in zip(task_set.members, task_set.names, own, strict=True):
             metrics = evaluate(shared, task, at_ratio).metrics
             shares.append(TaskShare(name, weight, metrics[metric], study.designs[topology].fun, metrics,
                                     tuple(limits.violations(metrics))))

@@ -58,7 +58,7 @@ _SURFACE_METRICS = (("peak_mech_power_W", "peak mech. power [W]"), ("energy_mech
 
 def _three_surfaces(data, title, path, tuned_offset_deg=None, marks_at=None):
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
-    for ax, (key, label) in zip(axes, _SURFACE_METRICS):
+    for ax, (key, label) in zip(axes, _SURFACE_METRICS, strict=True):
         marks = marks_at(key) if marks_at else ()
         metric_surface(data["offsets_deg"], data["freqs"], data["grid"][key], ax, label, True, data["lines"],
                        tuned_offset_deg, marks)
@@ -107,7 +107,7 @@ def offsets_panel(offsets_deg, pea, sea, fit_offsets, points, fits, crossing, ax
     ax = ax or plt.gca()
     grid = np.linspace(0, max(offsets_deg), 400)
     for curve, pts, fit, colour, label in zip((pea, sea), points, fits, (TOPOLOGY_COLOURS["pea"],
-                                                                        TOPOLOGY_COLOURS["sea"]), labels):
+                                                                        TOPOLOGY_COLOURS["sea"]), labels, strict=True):
         if curve is not None:
             ax.plot(offsets_deg, curve, color=colour, lw=1.0, alpha=0.7, label=f"{label}")
         ax.plot(fit_offsets, pts, "o", color=colour, mec="k")
@@ -140,7 +140,7 @@ def fig4_figure(by_reading: dict, threshold_deg: float):
     freqs = list(by_reading[readings[0]]["rules"])
     fig, axes = plt.subplots(len(readings), 1 + len(freqs), figsize=(6.5 * (1 + len(freqs)), 6.0 * len(readings)),
                              squeeze=False)
-    for row, reading in zip(axes, readings):
+    for row, reading in zip(axes, readings, strict=True):
         offsets_data = by_reading[reading]
         o = offsets_data["offsets_deg"]
         fo = offsets_data["fit_offsets_deg"]
@@ -153,7 +153,7 @@ def fig4_figure(by_reading: dict, threshold_deg: float):
             e = offsets_data["fixed"][k]
             row[0].plot(o, e["pea"], color=TOPOLOGY_COLOURS["pea"], ls="-.", lw=1.0, label=f"PEA k_p = {k:g}")
         row[0].legend(fontsize=WIDE_LEGEND_FONTSIZE, loc="upper left")
-        for ax, f in zip(row[1:], freqs):
+        for ax, f in zip(row[1:], freqs, strict=True):
             r, opt = offsets_data["rules"][f], offsets_data["optimal"][f]
             offsets_panel(o, r["pea"], r["sea"], fo, r["points"], (r["fit_pea"], r["fit_sea"]), r["fit_crossing"],
                           ax, f"{reading} reading: task at {f:g} rad/s, (R) rules (thin) and (O) optimal (thick)",
@@ -178,7 +178,7 @@ def threshold_frequency(by_reading: dict, path, threshold_deg: float, hi: float 
     """Threshold offset against task frequency, one pair of curves per reading of the link reversals
     ({reading: offsets.threshold_against_frequency})."""
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
-    for (reading, data), ls in zip(by_reading.items(), ("-", "--", ":")):
+    for (reading, data), ls in zip(by_reading.items(), ("-", "--", ":")):  # noqa: B905 (up to three readings)
         for freqs, crossings, marker, colour, label in (
                 (data["rule_freqs"], data["rules"], "", "C0", "(R) paper's rules"),
                 (data["optimal_freqs"], data["optimal"], "o", "C1", "(O) optimal designs")):
@@ -234,12 +234,12 @@ def sensitivity_bars(labels, series: dict, path, threshold_deg: float, title: st
     y = np.arange(len(labels))[::-1].astype(float)
     height = 0.8 / max(len(series), 1)
     colours = (TOPOLOGY_COLOURS["sea"], TOPOLOGY_COLOURS["pea"], TOPOLOGY_COLOURS["spea"], "#7f7f7f")
-    for k, ((name, values), colour) in enumerate(zip(series.items(), colours)):
+    for k, ((name, values), colour) in enumerate(zip(series.items(), colours)):  # noqa: B905 (up to four series)
         yk = y + 0.4 - (k + 0.5) * height
         v = np.array([hi if x is None else x for x in values], float)
         ax.barh(yk, v, height=height * 0.95, color=[colour if x is not None else "#dddddd" for x in values],
                 label=name)
-        for yi, x in zip(yk, values):
+        for yi, x in zip(yk, values, strict=True):
             ax.text((hi if x is None else x) + 0.5, yi, "none" if x is None else f"{x:.1f}°", va="center", fontsize=6)
     ax.axvline(threshold_deg, color="r", lw=1.0, label=f"paper {threshold_deg:g}°")
     ax.set_yticks(y, labels, fontsize=7)

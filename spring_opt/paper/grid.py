@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.metrics import METRIC_NAMES, SERIES_NAMES
+from ..model.metrics import METRIC_NAMES, SERIES_NAMES, named_rows
 from ..model.period import DEFAULT_SAMPLES, period_functions
 from ..model.problem import Problem
 
@@ -23,7 +23,7 @@ def metrics_grid(problem: Problem, freqs, offsets_rad, variables, amplitude_rad:
     fn, _ = period_functions(problem, 1, DEFAULT_SAMPLES, False)
     traj = np.vstack([arrays[0].ravel(), arrays[1].ravel(), np.zeros(m), np.full(m, amplitude_rad)])
     out = np.asarray(fn.map(m)(traj, np.vstack([a.ravel() for a in arrays[2:]])))
-    return {name: out[i].reshape(shape) for i, name in enumerate(METRIC_NAMES)}
+    return {name: row.reshape(shape) for name, row in named_rows(out, METRIC_NAMES).items()}
 
 
 def motor_power_peak(problem: Problem, freqs, offset_rad: float, variables, amplitude_rad: float) -> np.ndarray:
@@ -71,7 +71,7 @@ def local_minima(x: np.ndarray, y: np.ndarray, rel_prominence: float = 2e-3) -> 
     from scipy.signal import find_peaks
 
     idx, props = find_peaks(-np.asarray(y), prominence=0.0)
-    keep = [i for i, p in zip(idx, props["prominences"]) if p > rel_prominence * abs(y[i])]
+    keep = [i for i, p in zip(idx, props["prominences"], strict=True) if p > rel_prominence * abs(y[i])]
     return [refined_argmin(x, y, i) for i in keep]
 
 

@@ -199,8 +199,8 @@ def threshold_against_frequency(base: Variant, s: Settings, progress) -> dict:
         return optimal_offsets(base, f, s)["crossing"].value_for_frequency_search(hi) - target
 
     def regime_edges(freqs, crossings):
-        pea = [f for f, c in zip(freqs, crossings) if c.regime == "pea_everywhere"]
-        sea = [f for f, c in zip(freqs, crossings) if c.regime == "sea_everywhere"]
+        pea = [f for f, c in zip(freqs, crossings, strict=True) if c.regime == "pea_everywhere"]
+        sea = [f for f, c in zip(freqs, crossings, strict=True) if c.regime == "sea_everywhere"]
         return (float(max(pea)) if pea else None), (float(min(sea)) if sea else None)
 
     edges = {"rule": regime_edges(rule_freqs, rules), "optimal": regime_edges(s.threshold_freqs, optimal)}

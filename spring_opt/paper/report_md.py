@@ -423,7 +423,7 @@ def _map(rep: Reproduction) -> list[str]:
               "| ω [rad/s] | " + " | ".join(f"PEA better than SEA, `{x}`" for x in READINGS) + " |",
               "|---|" + "---|" * len(READINGS)]
         groups = []
-        for f, *cs in zip(m["freqs"], *[[c for _, c in map_boundary(rr[x]["map"])] for x in READINGS]):
+        for f, *cs in zip(m["freqs"], *[[c for _, c in map_boundary(rr[x]["map"])] for x in READINGS], strict=True):
             texts = [_map_text(c) for c in cs]
             if groups and groups[-1][2] == texts and all(c.regime != "crossing" for c in cs):
                 groups[-1][1] = f

@@ -31,7 +31,7 @@ from ..errors import SpringOptError, check_number
 from ..model.metrics import METRIC_NAMES
 from ..model.period import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
 from ..model.problem import Problem, load_problem
-from ..model.topology import TOPOLOGY, Design, check_topologies
+from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.design import Bounds, TopologyDesign, optimise_topology
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
@@ -358,7 +358,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
     nu_m = np.array([m.nu_m_Nms_rad for m in motors])[:, None]                      # eq. (14)
     viscous = nu_m * n**2 + load.nu_l1_Nms_rad                    # per unit of Q = ∫q̇²
     q0, q1, q2 = (float(np.sum(x) * dt) for x in (speed**2, speed * rate, rate**2))  # Q = q0 + 2 q1 c + q2 c²
-    if not TOPOLOGY[topology].series_spring:  # Q = q0 whatever the spring
+    if not TOPOLOGY_SPECS[topology].series_spring:  # Q = q0 whatever the spring
         delivered = link + load.T_c_l1_Nm * float(np.sum(np.abs(speed)) * dt) + viscous * q0
         bound = delivered + r * delivered**2 / (k_t**2 * n**2 * q0)
         return bound[:, 0] * (1.0 - LOWER_BOUND_MARGIN)
@@ -517,25 +517,25 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
     evaluated = pruned = prefiltered = 0
     for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
         keep = list(range(len(pairs)))
-        if not TOPOLOGY[topology].series_spring:  # the motor turns n θ̇ whatever the spring
+        if not TOPOLOGY_SPECS[topology].series_spring:  # the motor turns n θ̇ whatever the spring
             keep = [j for j in keep if pairs[j][1].ratio * speed_peak <= pairs[j][0].omega_max_rad_s]
             prefiltered += len(pairs) - len(keep)
         if prunable and screened:
             bound = energy_lower_bound(problem, task, topology, [pairs[j][0] for j in keep],
                                        [pairs[j][1] for j in keep], bounds)
             cutoff = _cutoff([s for s in screened if s[4]], top + EXTRA_CANDIDATES)
-            survivors = [j for j, b in zip(keep, bound) if b <= cutoff]
+            survivors = [j for j, b in zip(keep, bound, strict=True) if b <= cutoff]
             pruned += len(keep) - len(survivors)
             keep = survivors
         tick(len(pairs) - len(keep))
         if not keep:
             continue
-        start = None if not TOPOLOGY[topology].springs else optimise_topology(
+        start = None if not TOPOLOGY_SPECS[topology].springs else optimise_topology(
             task, topology, problem, objective, bounds).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
                                    [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
-        for chunk, future in zip(chunks, futures):
+        for chunk, future in zip(chunks, futures, strict=True):
             values, variables, surely = future.result()
             screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
                          for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
@@ -586,7 +586,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(task, topology, pair, objective, bounds, limits=limits,
-                                   starts=[variables] if TOPOLOGY[topology].springs else None)
+                                   starts=[variables] if TOPOLOGY_SPECS[topology].springs else None)
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
         rated.append(entry)

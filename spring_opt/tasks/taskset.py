@@ -34,7 +34,7 @@ class TaskSet:
         for task in self.tasks:
             if not isinstance(task, Trajectory):
                 raise SpringOptError(f"a task must be a Trajectory, got {type(task).__name__}")
-        for name, w in zip(self.names, self.weights):
+        for name, w in zip(self.names, self.weights, strict=True):
             if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
                 raise SpringOptError(f"task '{name}': the weight must be a positive number, got {w!r}")
         if len(set(self.names)) != len(self.names):
@@ -45,7 +45,7 @@ class TaskSet:
 
     @property
     def members(self) -> list[tuple[Trajectory, float]]:
-        return list(zip(self.tasks, self.weights))
+        return list(zip(self.tasks, self.weights, strict=True))
 
     @property
     def heaviest(self) -> Trajectory:
@@ -54,7 +54,7 @@ class TaskSet:
 
     def to_dict(self) -> dict:
         return {"name": self.name, "tasks": [dict(name=n, weight=w, **t.to_dict())
-                                             for n, w, t in zip(self.names, self.weights, self.tasks)]}
+                                             for n, w, t in zip(self.names, self.weights, self.tasks, strict=True)]}
 
 
 #: Task-set files shipped in problems/ (``load_task_set("knee_tasks")``).

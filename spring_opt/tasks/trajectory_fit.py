@@ -296,7 +296,7 @@ def _parse_csv(text: str, source: str):
             raise SpringOptError(f"{source}: line {number}: expected 2 values (time_s, angle_deg), "
                                  f"got {len(cells)}")
         values = []
-        for column, cell in zip(CSV_COLUMNS, cells):
+        for column, cell in zip(CSV_COLUMNS, cells, strict=True):
             try:
                 values.append(float(cell))
             except ValueError:

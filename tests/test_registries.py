@@ -1,0 +1,130 @@
+"""Metrics and series read by name, the topology registries, the objectives' registry.
+
+Tasks are (offset [deg], amplitude [deg], frequency [rad/s]).
+"""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt.cli.options import parse_topologies
+from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
+from spring_opt.model.nonsmooth import EXACT
+from spring_opt.model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Topology, check_topology
+
+PROBLEM = so.load_problem()
+
+
+def task(offset_deg, amplitude_deg, freq):
+    return so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(amplitude_deg), freq)
+
+
+DESIGNS = {
+    "pea": so.Design.from_values("pea", k_p=6.0, theta_nl_rad=math.radians(17.3)),
+    "sea": so.Design.from_values("sea", k_s=4.0),
+    "spea": so.Design.from_values("spea", k_p=3.0, theta_nl_rad=math.radians(20.0), k_s=6.0),
+    "rigid": so.Design("rigid"),
+}
+
+#: Each peak metric and the series row it is the maximum of: True where it is max |row|, False where
+#: it is max row (signed: only what is drawn counts).
+PEAKS = {
+    "peak_mech_power_W": ("mech_power_W", True), "peak_elec_power_W": ("elec_power_W", False),
+    "current_peak_A": ("current_A", True), "voltage_peak_V": ("voltage_V", True),
+    "motor_speed_peak_rad_s": ("motor_speed_rad_s", True), "gearbox_torque_peak_Nm": ("gearbox_torque_Nm", True),
+    "series_spring_torque_peak_Nm": ("series_spring_torque_Nm", True),
+    "parallel_spring_torque_peak_Nm": ("parallel_spring_torque_Nm", True),
+}
+
+
+# --- metrics and series by name ---------------------------------------------------------------------
+
+def test_stacked_rows_read_back_by_name_in_any_order():
+    """stack_rows / named_rows round-trip a dict whatever the order of the names: a metric inserted
+    mid-list moves every row after it, and each must keep its name."""
+    named = {name: float(i) for i, name in enumerate(METRIC_NAMES)}
+    shuffled = tuple(reversed(METRIC_NAMES[:5])) + ("inserted_J",) + METRIC_NAMES[5:]
+    named_with = named | {"inserted_J": -1.0}
+    back = named_rows(np.asarray(stack_rows(named_with, shuffled)).ravel(), shuffled)
+    assert back == named_with  # exact: the same floats, moved, never computed
+    rows = named_rows(stack_rows({"b": np.arange(3.0)[None, :], "a": -np.ones((1, 3))}, ("a", "b")), ("a", "b"))
+    assert np.asarray(rows["b"]).ravel().tolist() == [0.0, 1.0, 2.0]  # exact: CasADi rows split by name
+
+
+def test_a_row_without_a_name_or_a_name_without_a_row_is_refused():
+    with pytest.raises(ValueError, match="inserted_J"):
+        stack_rows({name: 0.0 for name in METRIC_NAMES} | {"inserted_J": 0.0}, METRIC_NAMES)
+    with pytest.raises(ValueError, match="rows for"):
+        named_rows(np.zeros(len(METRIC_NAMES) - 1), METRIC_NAMES)
+
+
+@pytest.mark.parametrize("topology", DESIGNS)
+def test_every_peak_metric_is_the_peak_of_its_own_series_row(topology):
+    """evaluate()'s peaks (metrics Function, read by name) against time_series() (series Function,
+    read by name) recomputed with NumPy: a metric or a row labelled with its neighbour's name fails by
+    far more than the tolerance (1e-12 relative: the same samples, one max each)."""
+    design, t = DESIGNS[topology], task(20, 15, 6.5)
+    metrics = so.evaluate(design, t, PROBLEM).metrics
+    rows = so.time_series(design, t, PROBLEM)
+    checked = 0
+    for metric, (row, two_sided) in PEAKS.items():
+        if metric not in metrics:  # the springs the topology does not have
+            continue
+        expected = np.max(np.abs(rows[row]) if two_sided else rows[row])
+        assert metrics[metric] == pytest.approx(expected, rel=1e-12, abs=1e-15), metric
+        checked += 1
+    assert checked == len(PEAKS) - {"pea": 1, "sea": 1, "spea": 0, "rigid": 2}[topology]
+    assert metrics["energy_elec_J"] <= metrics["peak_elec_power_W"] * t.period_s  # E = ∫P ≤ T max P
+
+
+def test_peak_elec_power_is_the_power_drawn_not_the_power_regenerated():
+    """period_metrics on rows made up: regenerating 5 W and drawing at most 2 W, the peak electrical
+    power is 2 W (exact: one max), where the two-sided peak of the mechanical power is 5 W."""
+    power = ca.DM([[1.0, 2.0, -5.0, 0.5]])
+    rows = {name: ca.DM.ones(1, 4) for name in SERIES_NAMES} | {"elec_power_W": power, "mech_power_W": power}
+    metrics = period_metrics(rows, 1.0, EXACT)
+    assert float(metrics["peak_elec_power_W"]) == 2.0  # exact: the largest sample
+    assert float(metrics["peak_mech_power_W"]) == 5.0  # exact: the largest |sample|
+
+
+@pytest.mark.parametrize("topology", ["pea", "sea"])
+def test_closed_loop_metrics_agree_with_the_exact_model_name_by_name(topology, lossless):
+    """The closed loop builds its metrics by name, the exact model reads its Function's rows by name:
+    without losses, where the loop tracks exactly (docs/simulate.md), every shared metric agrees within
+    2e-3 relative (measured at most 3e-4: the loop's finer sampling of the peaks); a metric labelled
+    with another's name (an energy as a power, a current as a voltage) is off by far more."""
+    design, t = DESIGNS[topology], task(10, 15, 4.0)
+    closed = so.simulate(design, t, lossless).metrics
+    exact = so.evaluate(design, t, lossless).metrics
+    assert set(closed) == set(exact) - {"energy_reversal_J"}  # every metric but the reversals' own
+    for name in closed:
+        if exact[name] is not None:
+            assert closed[name] == pytest.approx(exact[name], rel=2e-3), name
+
+
+# --- the topology registries -------------------------------------------------------------------------
+
+def test_a_topology_registered_only_in_the_specs_is_valid_but_not_run_by_default(monkeypatch):
+    """TOPOLOGY_SPECS says which names exist, DEFAULT_TOPOLOGIES which design() and the CLI's ``all``
+    run: a fifth topology in the specs alone is accepted by name and never run unasked."""
+    monkeypatch.setitem(TOPOLOGY_SPECS, "dual", Topology("dual", True, True))
+    assert check_topology("dual") == "dual"
+    assert "dual" in parse_topologies("pea,dual")
+    assert parse_topologies("all") == DEFAULT_TOPOLOGIES == ("pea", "sea", "spea", "rigid")
+    study = so.design(task(30, 15, 6.0), PROBLEM)
+    assert tuple(study.designs) == DEFAULT_TOPOLOGIES
+    with pytest.raises(so.SpringOptError, match="unknown topology 'quad'"):
+        check_topology("quad")
+
+
+def test_the_public_names_of_the_registries():
+    assert so.DEFAULT_TOPOLOGIES is DEFAULT_TOPOLOGIES and so.TOPOLOGY_SPECS is TOPOLOGY_SPECS
+    assert set(DEFAULT_TOPOLOGIES) <= set(TOPOLOGY_SPECS)
+    assert not hasattr(so, "TOPOLOGIES")
+
+
+def test_series_names_name_every_row_once():
+    assert len(set(SERIES_NAMES)) == len(SERIES_NAMES) and len(set(METRIC_NAMES)) == len(METRIC_NAMES)
