@@ -22,6 +22,7 @@ METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
                  "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",
                  "energy_mech_J": "mechanical energy per period [J]",
                  "peak_mech_power_W": "peak mechanical power [W]",
+                 "peak_elec_power_W": "peak electrical power drawn [W]",
                  "current_rms_A": "RMS current [A]"}
 
 
@@ -64,7 +65,7 @@ def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray
 def pea_landscape(study, ax=None, points: int = 61):
     """Contours of the exact objective over k_p × θ_nl for the PEA, optimum and paper rule marked."""
     ax = ax or plt.gca()
-    metric = OBJECTIVES[study.objective]
+    metric = OBJECTIVES[study.objective].metric
     best = study.designs.get("pea")
     rule = study.rules.get("pea_rule")
     k_hi, theta_lo, theta_hi = _pea_window(study, best, rule)
@@ -112,7 +113,7 @@ def _pea_window(study, best, rule) -> tuple[float, float, float]:
 def sea_landscape(study, ax=None, points: int = 400):
     """Exact objective against k_s (log axis) for the SEA, optimum and antiresonance rule marked."""
     ax = ax or plt.gca()
-    metric = OBJECTIVES[study.objective]
+    metric = OBJECTIVES[study.objective].metric
     best, rule = study.designs.get("sea"), study.rules.get("sea_rule")
     reach = [d.design.k_s for d in (best, rule) if d is not None]
     k_s = np.geomspace(min([0.1] + [k / 2 for k in reach]), max([1000.0] + [2 * k for k in reach]), points)
@@ -602,7 +603,7 @@ def selection_pareto(selection, ax=None):
         best = np.minimum.accumulate(energy)
         keep = np.r_[True, best[1:] < best[:-1]]
         ax.step(mass[keep], best[keep], where="post", color="black", lw=1, label="Pareto front")
-    metric = OBJECTIVES[selection.objective]
+    metric = OBJECTIVES[selection.objective].metric
     ax.set_xlabel("motor + gearhead mass [kg]")
     ax.set_ylabel("electrical energy per period [J]" if metric == "energy_elec_J" else metric)
     ax.set_yscale("log")

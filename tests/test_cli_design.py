@@ -153,7 +153,7 @@ def test_ranges_text_status():
 
 @pytest.mark.parametrize("objective", list(OBJECTIVES))
 def test_objective(objective):
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     out = run_json([*TASK_ARGS, "--topology", "pea,sea", "--objective", objective])
     assert out["objective"] == objective
     values = {d["topology"]: d["metrics"][metric] for d in out["designs"]}

@@ -432,7 +432,7 @@ def objective_params():
 
 @pytest.mark.parametrize("task, objective, topology", objective_params())
 def test_objective_no_worse_in_its_own_metric(task, objective, topology):
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     s = study(task, SPRINGS, objective)
     d = s.designs[topology]
     assert s.objective == objective and d.objective == objective

@@ -114,6 +114,7 @@ _METRIC_LABELS = {
     "energy_mech_J": ("mechanical energy", "J"),
     "energy_reversal_J": ("  of the net: link reversals", "J"),
     "peak_mech_power_W": ("peak mechanical power", "W"),
+    "peak_elec_power_W": ("peak electrical power drawn", "W"),
     "current_rms_A": ("current RMS", "A"),
     "current_peak_A": ("current peak", "A"),
     "voltage_peak_V": ("voltage peak", "V"),
@@ -191,8 +192,9 @@ def _design_cells(d) -> tuple[str, str]:
     return _design_text(d.design, d.gear_ratio), " ".join(freqs)
 
 
-def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> None:
-    """The winner in one sentence, with its margin over the runner-up."""
+def _print_best(study, unit: str, lead: str, where: str = "") -> None:
+    """The winner in one sentence, its value in ``unit`` (the objective's, e.g. "J per period"), with its
+    margin over the runner-up."""
     best = study.best
     if best is None:
         click.echo(f"No topology meets the limits{' ' + where if where else ''}.")
@@ -205,8 +207,7 @@ def _print_best(study, metric: str, lead: str, per: str, where: str = "") -> Non
         ratio = runner.fun / d.fun
         margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
                   else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
-    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} "
-               f"{metric.rsplit('_', 1)[1]} {per}{margin}.")
+    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} {unit}{margin}.")
 
 
 def _study_json(study) -> dict:
@@ -223,7 +224,7 @@ def print_study(study, fit, as_json: bool) -> None:
     if as_json:
         print_json(task_json(_study_json(study), fit))
         return
-    metric = OBJECTIVES[study.objective]
+    metric = OBJECTIVES[study.objective].metric
     click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
     rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
     rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
@@ -238,7 +239,7 @@ def print_study(study, fit, as_json: bool) -> None:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
-    _print_best(study, metric, "Best", "per period")
+    _print_best(study, OBJECTIVES[study.objective].unit, "Best")
 
 
 def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> None:
@@ -246,7 +247,7 @@ def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> 
     if as_json:
         print_json(study.to_dict())
         return
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     click.echo(f"One spring per topology for the task set {task_set.name} on {_problem_text(problem)}, minimising the "
                f"weighted {metric}:")
     for name, weight, task in zip(task_set.names, task_set.weights, task_set.tasks, strict=True):
@@ -263,7 +264,7 @@ def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> 
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
     _print_columns(rows)
-    _print_best(study, metric, "Best over the set", "per period on average", "on every task")
+    _print_best(study, f"{OBJECTIVES[objective].unit} on average", "Best over the set", "on every task")
 
 
 # --- map and threshold --------------------------------------------------------------------------------
@@ -310,7 +311,7 @@ def print_threshold(study, problem, freq_rad_s, amplitude_deg, offsets_deg, obje
         return
     lo, hi = offsets_deg
     click.echo(f"PEA against SEA on {_problem_text(problem)}: {freq_rad_s:g} rad/s, amplitude {amplitude_deg:g} deg, "
-               f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective]}")
+               f"offsets {lo:g}-{hi:g} deg, comparing {OBJECTIVES[objective].metric}")
     rows = [("optimal designs", study.optimal), ("paper's tuning rules", study.rules)]
     for label, result in rows:
         text = (f"PEA uses less above {result.threshold_deg:.2f} deg" if result.verdict == "crossing"
@@ -437,7 +438,7 @@ def _selection_rows(selection) -> list[dict]:
             "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
             "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
             "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
-            OBJECTIVES[selection.objective]: entry.result.fun,
+            OBJECTIVES[selection.objective].metric: entry.result.fun,
             "percent_of_best_rigid": None if relative is None else 100 * relative,
             "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
             "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
@@ -468,7 +469,7 @@ def print_selection(selection, fit, as_json: bool) -> None:
         print_json(task_json(selection.to_dict(), fit))
         return
     c = selection.counts
-    metric = OBJECTIVES[selection.objective]
+    metric = OBJECTIVES[selection.objective].metric
     click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
                f"{_task_text(selection.task, fit)}; minimising {metric}")
     header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")

@@ -48,7 +48,7 @@ def design_columns(topology: str) -> tuple[str, ...]:
 def map_columns(topologies, objective: str) -> list[str]:
     """map.csv's header: the task, then per topology its objective metric, design values and status,
     then best and margin (second best ÷ best)."""
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     columns = list(_AXES)
     for t in topologies:
         columns += [f"{t}_{metric}"] + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
@@ -95,7 +95,7 @@ class TopologyMap:
 
     @property
     def metric(self) -> str:
-        return OBJECTIVES[self.objective]
+        return OBJECTIVES[self.objective].metric
 
     @property
     def shape(self) -> tuple[int, int, int]:

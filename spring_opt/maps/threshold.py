@@ -159,7 +159,8 @@ class ThresholdStudy:
     model: dict = field(default_factory=dict)  # Problem.model_dict(): the model reading
 
     def to_dict(self) -> dict:
-        return {"problem": self.problem, "model": self.model, "objective": self.objective, "metric": OBJECTIVES[self.objective],
+        return {"problem": self.problem, "model": self.model, "objective": self.objective,
+                "metric": OBJECTIVES[self.objective].metric,
                 "freq_rad_s": self.freq_rad_s, "amplitude_deg": self.amplitude_deg,
                 "offset_range_deg": list(self.offset_range_deg), "optimal": self.optimal.to_dict(),
                 "rules": self.rules.to_dict(), "paper_threshold_deg": self.paper_deg}
@@ -184,7 +185,7 @@ def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: fl
     from ..model.trajectory import Trajectory
     from ..optimise.starts import tuning_rule_designs
 
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     cache = {}
 
     def energies(offset_deg: float):

@@ -96,7 +96,7 @@ def solve_cell(job: CellJob) -> dict:
 
     t0, cpu0 = time.perf_counter(), time.process_time()
     task = cell_task(job.task_shape, job.offset_deg, job.amplitude_deg, job.freq_rad_s)
-    metric = OBJECTIVES[job.objective]
+    metric = OBJECTIVES[job.objective].metric
     warm = job.warm or {}
     out, variables, done = {}, {}, {}
     with warnings.catch_warnings():  # a failed solve shows in the status column

@@ -143,7 +143,7 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
     variable."""
     structure = variable_structure(topology, gear)
     sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, structure=structure)
-    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, structure) for k in limit_kinds]
+    outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, structure) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 

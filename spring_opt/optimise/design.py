@@ -267,7 +267,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
     scale, power_scale = 0.0, []
     for trajectory, weight in tasks:
         rigid_metrics = evaluate(Design("rigid"), trajectory, case.problem).metrics
-        scale += weight * rigid_metrics[OBJECTIVES[case.objective]]
+        scale += weight * rigid_metrics[OBJECTIVES[case.objective].metric]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
                      tuple(t.harmonics for t, _ in tasks), max(smooth_samples(t.harmonics) for t, _ in tasks),
@@ -342,7 +342,7 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
     problem = case.problem if gear_ratio is None else case.problem.replace(gear_ratio=gear_ratio)
     task, spec = case.task, TOPOLOGY_SPECS[case.topology]
     ev = evaluate(design, task, problem)
-    value = ev.metrics[OBJECTIVES[case.objective]]
+    value = ev.metrics[OBJECTIVES[case.objective].metric]
     nat = natural.natural_frequencies(
         problem, task.offset_rad,
         k_p=None if spec.series_spring and not spec.parallel_spring else design.k_p,
@@ -419,7 +419,7 @@ def design(task: Trajectory, problem=None, topologies=DEFAULT_TOPOLOGIES, object
     """
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
-    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
+    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = spea_starts(designs, bounds) if t == "spea" else None

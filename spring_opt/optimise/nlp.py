@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model.period import symbolic_period, variable_structure
 from ..model.problem import Problem
-from .objectives import OBJECTIVES, PEAK_OBJECTIVES
+from .objectives import OBJECTIVES
 
 #: Nominal scales of (k_p [N·m/rad], m_p [N·m], c_s [rad/(N·m)]) and of the gear ratio n when it is a
 #: design variable.
@@ -66,7 +66,8 @@ class DesignNLP:
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
                  harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
-        self.peak = objective in PEAK_OBJECTIVES
+        spec = OBJECTIVES[objective]
+        self.peak = spec.peak
         n_tasks = len(harmonics)
         structure = variable_structure(topology, gear)
         self.n_model = len(structure)
@@ -90,11 +91,12 @@ class DesignNLP:
             # this task's objective and constraints on the model's own symbols, then substituted once
             if self.peak:
                 epigraph = x[self.n_model + i] * scale
-                power = sym.series["mech_power_W"]
+                row = sym.series[spec.peak_row]
                 task_f = weights[i] * x[self.n_model + i]
-                task_g = [ca.vec(epigraph - power), ca.vec(epigraph + power)]
+                # epigraph ≥ row (and ≥ −row when two-sided) at every sample
+                task_g = [ca.vec(epigraph - row)] + ([ca.vec(epigraph + row)] if spec.two_sided else [])
             else:
-                task_f = weights[i] * sym.metrics[OBJECTIVES[objective]] / scale
+                task_f = weights[i] * sym.metrics[spec.metric] / scale
                 task_g = []
             for j, kind in enumerate(limit_kinds):
                 if kind == "current_rms_A":

@@ -8,17 +8,35 @@ from dataclasses import dataclass
 
 from ..errors import SpringOptError, check_number
 
-#: objective name -> the metric it minimises (metrics.METRIC_NAMES).
-OBJECTIVES = {
-    "energy_elec": "energy_elec_J",
-    "energy_elec_noregen": "energy_elec_noregen_J",
-    "energy_mech": "energy_mech_J",
-    "peak_mech_power": "peak_mech_power_W",
-    "current_rms": "current_rms_A",
-}
 
-#: Objectives that are a maximum over the period: the NLP takes them in epigraph form.
-PEAK_OBJECTIVES = ("peak_mech_power",)
+@dataclass(frozen=True)
+class Objective:
+    """What an objective minimises: a period metric (metrics.METRIC_NAMES), whose unit outputs print.
+
+    A peak objective is the maximum over the period of a series row (metrics.SERIES_NAMES), which the
+    NLP takes in epigraph form: of |row| when ``two_sided``, of the row itself otherwise (one-sided:
+    negative values, e.g. regenerated power, never count).
+    """
+
+    metric: str
+    unit: str                   # of the metric: "J per period", "W", "A"
+    peak_row: str | None = None
+    two_sided: bool = True
+
+    @property
+    def peak(self) -> bool:
+        return self.peak_row is not None
+
+
+#: objective name -> what it minimises.
+OBJECTIVES = {
+    "energy_elec": Objective("energy_elec_J", "J per period"),
+    "energy_elec_noregen": Objective("energy_elec_noregen_J", "J per period"),
+    "energy_mech": Objective("energy_mech_J", "J per period"),
+    "peak_mech_power": Objective("peak_mech_power_W", "W", peak_row="mech_power_W"),
+    "current_rms": Objective("current_rms_A", "A"),
+    "peak_elec_power": Objective("peak_elec_power_W", "W", peak_row="elec_power_W", two_sided=False),
+}
 
 
 def check_objective(objective: str) -> str:

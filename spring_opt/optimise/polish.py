@@ -113,7 +113,7 @@ def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonic
     0.13 s for the SPEA's that served every topology until 2026-12-15."""
     sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
                           structure=variable_structure(topology, gear))
-    value = sym.metrics[OBJECTIVES[objective]]
+    value = sym.metrics[OBJECTIVES[objective].metric]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
 

@@ -218,7 +218,7 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
         raise SpringOptError(f"task must be a spring_opt.Trajectory, got {type(task).__name__}")
     check_objective(objective)
     problem = load_problem(problem)
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     deltas = _drifts("frequency drift", freq_drift_rel)
     shifts = _drifts("offset drift", offset_drift_rad)
     if deltas[0] <= -1.0:

@@ -103,7 +103,7 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=DEFAULT_TOPOLOGI
         raise SpringOptError(f"design_task_set needs a TaskSet, got {type(task_set).__name__}")
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
-    metric = OBJECTIVES[objective]
+    metric = OBJECTIVES[objective].metric
     own = tuple(design(task, problem, topologies, objective, bounds, fixed, limits) for task in task_set.tasks)
     rigid = sum(w * evaluate(Design("rigid"), t, problem).metrics[metric] for t, w in task_set.members)
     designs = {}

@@ -187,7 +187,7 @@ class Selection:
         for rank, entry in enumerate(self.ranked, start=1):
             ranked.append(dict(entry.to_dict(), rank=rank, relative_to_best_rigid=self.relative_to_rigid(entry)))
         return {"task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(),
-                "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective],
+                "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective].metric,
                 "topologies": list(self.topologies), **self.counts,
                 "best_rigid": None if self.best_rigid is None else self.best_rigid.to_dict(),
                 "ranked": ranked, "wall_s": self.wall_s}
@@ -212,7 +212,7 @@ def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: s
 
 
 def _metric_row(objective: str) -> int:
-    return METRIC_NAMES.index(OBJECTIVES[objective])
+    return METRIC_NAMES.index(OBJECTIVES[objective].metric)
 
 
 class _Screen:
@@ -239,7 +239,7 @@ class _Screen:
         """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
         sym = symbolic_period(self.problem, self.task.harmonics, self.n_samples, False,
                               variable_structure("pea"), drive_inputs=True)
-        f = sym.metrics[OBJECTIVES[self.objective]]
+        f = sym.metrics[OBJECTIVES[self.objective].metric]
         hess, grad = ca.hessian(f, sym.variables[:2])
         return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
 
