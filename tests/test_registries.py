@@ -4,16 +4,22 @@ Tasks are (offset [deg], amplitude [deg], frequency [rad/s]).
 """
 
 import math
+import re
 
 import casadi as ca
 import numpy as np
 import pytest
+from cli_runner import run
+from scipy.optimize import minimize_scalar
 
 import spring_opt as so
 from spring_opt.cli.options import parse_topologies
 from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from spring_opt.model.nonsmooth import EXACT
+from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
 from spring_opt.model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Topology, check_topology
+from spring_opt.optimise.nlp import design_nlp
+from spring_opt.optimise.objectives import OBJECTIVES
 
 PROBLEM = so.load_problem()
 
@@ -128,3 +134,71 @@ def test_the_public_names_of_the_registries():
 
 def test_series_names_name_every_row_once():
     assert len(set(SERIES_NAMES)) == len(SERIES_NAMES) and len(set(METRIC_NAMES)) == len(METRIC_NAMES)
+
+
+# --- objectives ----------------------------------------------------------------------------------------
+
+def exact_metric(metric, t, k_s):
+    """The exact metric of an SEA with stiffness k_s [N·m/rad] on task t (DEFAULT_SAMPLES per period)."""
+    fn, _ = period_functions(PROBLEM, t.harmonics, DEFAULT_SAMPLES, False)
+    return float(named_rows(np.asarray(fn(t.parameters(), [0.0, 0.0, 1.0 / k_s])).ravel(), METRIC_NAMES)[metric])
+
+
+def brute_force_sea(metric, t, k_lo=0.5, k_hi=50.0, points=801):
+    """min over k_s of the exact metric: a log grid, then Brent's method between the grid neighbours
+    of its minimum (1-D: the grid's basin is the global one at this spacing, 0.6 %)."""
+    grid = np.geomspace(k_lo, k_hi, points)
+    values = [exact_metric(metric, t, k) for k in grid]
+    i = int(np.argmin(values))
+    lo, hi = math.log(grid[max(i - 1, 0)]), math.log(grid[min(i + 1, points - 1)])
+    best = minimize_scalar(lambda lk: exact_metric(metric, t, math.exp(lk)), bounds=(lo, hi), method="bounded",
+                           options={"xatol": 1e-10})
+    return math.exp(best.x), float(best.fun)
+
+
+@pytest.mark.parametrize("objective", ["peak_elec_power", "peak_mech_power"])
+@pytest.mark.parametrize("offset, amplitude, freq", [(0, 15, 7), (45, 10, 8)])
+def test_epigraph_optimum_is_the_brute_force_of_the_exact_metric(objective, offset, amplitude, freq):
+    """The exact NLP (smooth=False) in epigraph form, SEA: its optimum value equals the brute-force
+    minimum of the exact metric over k_s within 1e-6 relative (measured at most 1e-7: IPOPT's tol 1e-8
+    on the scaled epigraph against Brent's 1e-10 in log k_s), and its k_s the brute force's within 1e-3."""
+    t = task(offset, amplitude, freq)
+    metric = OBJECTIVES[objective].metric
+    k_best, value = brute_force_sea(metric, t)
+    nlp = design_nlp(PROBLEM, "sea", objective, (), (t.harmonics,), DEFAULT_SAMPLES, smooth=False)
+    rigid = so.evaluate(so.Design("rigid"), t, PROBLEM).metrics[metric]
+    sol = nlp.solve([t.parameters()], [[]], [1.0], [-math.pi, math.pi], rigid, [],
+                    np.array([0.0, 0.0, 1 / 50.0]), np.array([0.0, 0.0, 1 / 0.5]), np.array([0.0, 0.0, 1 / 3.0]))
+    assert sol.success, sol.status
+    assert sol.objective == pytest.approx(value, rel=1e-6)
+    assert exact_metric(metric, t, 1 / sol.variables[2]) == pytest.approx(value, rel=1e-6)  # the epigraph is tight
+    assert 1 / sol.variables[2] == pytest.approx(k_best, rel=1e-3)  # the minimum is sharp (a max of rows)
+
+
+def test_design_minimises_the_peak_electrical_power():
+    """design(objective="peak_elec_power") against the brute force: no worse by more than 1e-3 (the
+    accuracy designs promise, tests/test_design.py) and never below it (1e-9: both are the exact metric)."""
+    t = task(30, 15, 6)
+    _, value = brute_force_sea("peak_elec_power_W", t)
+    sea = so.design(t, PROBLEM, topologies=("sea",), objective="peak_elec_power").designs["sea"]
+    assert value * (1 - 1e-9) <= sea.fun <= value * (1 + 1e-3)
+    assert sea.fun == pytest.approx(so.evaluate(sea.design, t, PROBLEM).metrics["peak_elec_power_W"], rel=1e-12)
+
+
+def test_one_sided_peak_has_one_epigraph_row_per_sample():
+    """peak_elec_power bounds P_elec from above only: N constraints fewer than the two-sided
+    peak_mech_power (exact: a count)."""
+    two = design_nlp(PROBLEM, "sea", "peak_mech_power", (), (1,), 64, smooth=True)
+    one = design_nlp(PROBLEM, "sea", "peak_elec_power", (), (1,), 64, smooth=True)
+    assert two.n_g - one.n_g == 64
+
+
+@pytest.mark.parametrize("objective, unit", [("energy_elec", "J per period"), ("peak_mech_power", "W"),
+                                             ("peak_elec_power", "W"), ("current_rms", "A")])
+def test_design_summary_names_the_objectives_unit(objective, unit):
+    """The last line of `spring-opt design` gives the best value in the objective's own unit."""
+    result = run(["design", "--offset", "30", "--amplitude", "15", "--freq", "6", "--topology", "sea",
+                  "--objective", objective])
+    assert result.exit_code == 0, result.stderr
+    best = result.stdout.splitlines()[-1]
+    assert re.fullmatch(rf"Best: SEA \(.*\) with [0-9.e+-]+ {unit}\.", best), best
