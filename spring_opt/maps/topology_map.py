@@ -463,7 +463,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             except BrokenProcessPool:
                 raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                      "are kept: continue with --resume") from None
-            for (cell, emit), result in zip(chain, results, strict=True):
+            for (cell, emit), result in zip(chain, results):  # noqa: B905 (a stopped chain returns the cells it finished)
                 store.cpu_s += result.get("cpu_s", 0.0)
                 rate.add(result)
                 if emit:
