@@ -11,7 +11,7 @@ import pytest
 
 import spring_opt as so
 from spring_opt.model.period import FULL_LAYOUT, symbolic_period
-from spring_opt.model.topology import TOPOLOGY
+from spring_opt.model.topology import TOPOLOGY_SPECS
 from spring_opt.model.variables import MODEL_VARIABLES, VARIABLES, layout
 from spring_opt.optimise.case import Bounds, Case, objective_identity
 
@@ -20,13 +20,13 @@ TASK = so.Trajectory.sinusoid(offset_rad=math.radians(30), amplitude_rad=math.ra
 
 
 @pytest.mark.parametrize("gear", [False, True])
-@pytest.mark.parametrize("topology", list(TOPOLOGY))
+@pytest.mark.parametrize("topology", list(TOPOLOGY_SPECS))
 def test_layout_names_scales_and_presence(topology, gear):
     """One vector for every topology (so PEA and SEA optima combine into SPEA starts), the gear ratio
     last where it is a variable; the scales are the registry's."""
-    lay = TOPOLOGY[topology].layout(gear)
+    lay = TOPOLOGY_SPECS[topology].layout(gear)
     assert lay.names == MODEL_VARIABLES + (("gear_ratio",) if gear else ())
-    assert set(lay.present) == set(TOPOLOGY[topology].variables) | ({"gear_ratio"} if gear else set())
+    assert set(lay.present) == set(TOPOLOGY_SPECS[topology].variables) | ({"gear_ratio"} if gear else set())
     assert lay.scales.tolist() == [VARIABLES[n].scale for n in lay.names]
     assert lay.gear is gear
     x = lay.vector(c_s=0.25, gear_ratio=80.0) if gear else lay.vector(c_s=0.25)
@@ -53,7 +53,7 @@ def test_design_round_trip_through_the_model_variables(design):
 def test_absent_variables_are_held_at_zero():
     """A PEA's layout folds c_s away: its period metrics do not move with the c_s input, while the full
     layout's do (the SEA compliance then changes the energy by far more than round-off)."""
-    pea = symbolic_period(PROBLEM, 1, 64, False, TOPOLOGY["pea"].layout())
+    pea = symbolic_period(PROBLEM, 1, 64, False, TOPOLOGY_SPECS["pea"].layout())
     full = symbolic_period(PROBLEM, 1, 64, False, FULL_LAYOUT)
     def energy(sym, c_s):
         fn = ca.Function("e", [sym.trajectory, sym.variables], [sym.metrics["energy_elec_J"]])
@@ -87,9 +87,9 @@ def test_case_box_by_name():
 def test_compile_identity_follows_the_layout():
     """Another layout is another compiled library: the identity names the layout, so a topology's
     Function with the gear ratio as a variable never loads the one without."""
-    ids = {objective_identity(PROBLEM, t, "energy_elec", 1, (), gear) for t in TOPOLOGY for gear in (False, True)}
-    assert len(ids) == 2 * len(TOPOLOGY)
-    assert repr(TOPOLOGY["sea"].layout(True).key) in objective_identity(PROBLEM, "sea", "energy_elec", 1, (), True)
+    ids = {objective_identity(PROBLEM, t, "energy_elec", 1, (), gear) for t in TOPOLOGY_SPECS for gear in (False, True)}
+    assert len(ids) == 2 * len(TOPOLOGY_SPECS)
+    assert repr(TOPOLOGY_SPECS["sea"].layout(True).key) in objective_identity(PROBLEM, "sea", "energy_elec", 1, (), True)
 
 
 def test_design_values_unchanged_through_a_layout_with_gear():

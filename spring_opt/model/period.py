@@ -19,10 +19,10 @@ import numpy as np
 from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
 from .drive import drive, reversal_energy
-from .metrics import METRIC_NAMES, SERIES_NAMES, period_metrics
+from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
-from .topology import TOPOLOGY, Design
+from .topology import TOPOLOGY_SPECS, Design
 from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
 from .variables import Layout, layout
 
@@ -46,9 +46,13 @@ def instant_quantities(problem: Problem, derivatives, variables: dict, ops) -> c
     k_p, m_p, c_s, and the gear ratio n where it is a design variable)."""
     out = gearbox_output(problem, derivatives, variables, ops)
     motor = drive(problem, out, ops, gear_ratio=variables.get("gear_ratio"))
-    return ca.vertcat(motor.elec_power, motor.mech_power, motor.current, motor.voltage, motor.speed,
-                      out.torque, out.series_spring_torque, out.parallel_spring_torque,
-                      derivatives[1], out.speed, out.link_load, out.link_load_rate)
+    return stack_rows({
+        "elec_power_W": motor.elec_power, "mech_power_W": motor.mech_power, "current_A": motor.current,
+        "voltage_V": motor.voltage, "motor_speed_rad_s": motor.speed, "gearbox_torque_Nm": out.torque,
+        "series_spring_torque_Nm": out.series_spring_torque, "parallel_spring_torque_Nm": out.parallel_spring_torque,
+        "link_speed_rad_s": derivatives[1], "gearbox_speed_rad_s": out.speed, "link_load_Nm": out.link_load,
+        "link_load_rate_Nm_s": out.link_load_rate,
+    }, SERIES_NAMES)
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
 
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
-    series = {name: rows_matrix[i, :] for i, name in enumerate(SERIES_NAMES)}
+    series = named_rows(rows_matrix, SERIES_NAMES)
     period_s = 2 * math.pi / traj[0]
     reversal = None
     if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
@@ -130,10 +134,8 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
         [sym.drive] if drive_inputs else [])
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
-    metrics = ca.Function("metrics", inputs, [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES])],
-                          names, ["metrics"])
-    series = ca.Function("series", inputs, [ca.vertcat(*[sym.series[s] for s in SERIES_NAMES])],
-                         names, ["series"])
+    metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
+    series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
     return metrics, series
 
 
@@ -171,15 +173,24 @@ class Evaluation:
 
 
 def metrics_dict(design: Design, values) -> dict:
-    """Named metrics from a metrics vector, without the springs a topology does not have, plus the
-    parallel spring's peak deflection (peak torque / k_p) where it has one."""
-    metrics = {name: float(v) for name, v in zip(METRIC_NAMES, np.asarray(values).ravel())}
-    if TOPOLOGY[design.topology].series_spring:
+    """Named metrics from a metrics vector (row i is METRIC_NAMES[i]): ``topology_metrics`` of them."""
+    return topology_metrics(design, named_rows(np.asarray(values).ravel(), METRIC_NAMES))
+
+
+def topology_metrics(design: Design, named: dict) -> dict:
+    """Metrics by name (METRIC_NAMES names; the closed loop has no ``energy_reversal_J``), in METRIC_NAMES
+    order, without the springs a topology does not have, plus the series spring's peak deflection
+    (peak torque / k_s) and the parallel spring's (peak torque / k_p) where it has them."""
+    unknown = set(named) - set(METRIC_NAMES)
+    if unknown:
+        raise ValueError(f"unknown metrics {sorted(unknown)}")
+    metrics = {name: float(named[name]) for name in METRIC_NAMES if name in named}
+    if TOPOLOGY_SPECS[design.topology].series_spring:
         metrics["series_spring_deflection_peak_rad"] = metrics["series_spring_torque_peak_Nm"] / design.k_s
     else:
         del metrics["series_spring_torque_peak_Nm"]
         metrics.pop("energy_reversal_J", None)  # absent from the closed loop's own metrics
-    if TOPOLOGY[design.topology].parallel_spring:
+    if TOPOLOGY_SPECS[design.topology].parallel_spring:
         metrics["parallel_spring_deflection_peak_rad"] = (
             metrics["parallel_spring_torque_peak_Nm"] / design.k_p if design.k_p > 0 else None)
     else:
@@ -204,5 +215,5 @@ def time_series(design: Design, task: Trajectory, problem=None, n_samples: int |
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)
     (rows,) = buffered.call(series_fn, task.parameters(), design.model_variables())
     out = {"time_s": phases(n_samples) / task.freq_rad_s}
-    out.update({name: rows[i] for i, name in enumerate(SERIES_NAMES)})
+    out.update(named_rows(rows, SERIES_NAMES))
     return out

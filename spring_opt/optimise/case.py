@@ -20,7 +20,7 @@ from ..errors import SpringOptError
 from ..model import buffered, compiled
 from ..model.period import exact_samples, symbolic_period
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY
+from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..model.variables import MODEL_VARIABLES, Layout
 from ..tasks.taskset import TaskSet, members
@@ -79,7 +79,7 @@ class Case:
     theta_range: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        layout = TOPOLOGY[self.topology].layout(gear=self.bounds.gear_ratio is not None)
+        layout = TOPOLOGY_SPECS[self.topology].layout(gear=self.bounds.gear_ratio is not None)
         lower, upper, theta_range = _variable_box(layout, self.bounds, self.fixed)
         for name, value in (("layout", layout), ("lower", lower), ("upper", upper), ("theta_range", theta_range)):
             object.__setattr__(self, name, value)
@@ -165,9 +165,9 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
     variables folded away, for one design (an SX Function). ``gear``: the gear ratio is a fourth
     variable."""
-    layout = TOPOLOGY[topology].layout(gear)
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
     sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
-    outputs = [sym.metrics[OBJECTIVES[objective]]] + [limit_metric(k, sym, layout) for k in limit_kinds]
+    outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
     return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
 
 
@@ -185,7 +185,7 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
     """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py)."""
-    layout = TOPOLOGY[topology].layout(gear)
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
     return repr(("objective", problem, topology, layout.key, objective, harmonics, tuple(limit_kinds)))
 
 
@@ -201,7 +201,7 @@ def exact_objective_batch(problem, task, topology, objective, variables: np.ndar
         (out,) = buffered.call(fn, trajectory.parameters(), variables)
         out = out.reshape(1 + len(limits.active), -1)
         values += weight * out[0]
-        for row, kind in zip(out[1:], limits.active):
+        for row, kind in zip(out[1:], limits.active, strict=True):
             values[row > getattr(limits, kind) * (1 + LIMIT_RTOL)] = np.inf
     return values
 

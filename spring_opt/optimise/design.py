@@ -24,7 +24,7 @@ from ..errors import SolverWarning, SpringOptError
 from ..model import compiled, natural
 from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
 from ..model.problem import Problem, load_problem
-from ..model.topology import TOPOLOGIES, TOPOLOGY, Design, check_topologies
+from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import members
 from .case import Bounds, Case, SearchLog, dedupe, objective_expressions, objective_function, objective_identity
@@ -177,7 +177,7 @@ def optimise_design(case: Case, starts: list | None = None, predictors: list | N
     t0 = time.perf_counter()
     if case.is_free("gear_ratio"):
         return _optimise_with_gear(case, list(starts or []) + list(predictors or []), t0)
-    if not TOPOLOGY[case.topology].springs:
+    if not TOPOLOGY_SPECS[case.topology].springs:
         return Optimum(Design("rigid"), SolverInfo("fixed", True, 0, time.perf_counter() - t0,
                                                    message="nothing to optimise"), case.lower, case.gear_ratio)
     candidates = [case.point(c) for c in (starts or [])] + default_starts(case)
@@ -255,7 +255,7 @@ def _best_starts(case: Case, starts: list, keep: int):
 
 def _speed_scale(task: Trajectory) -> float:
     """Peak link speed bound Σ h ω (|a_h| + |b_h|) [rad/s]: the scale of the speed smoothing width."""
-    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad), 1))
+    total = sum(h * (abs(a) + abs(b)) for h, (a, b) in enumerate(zip(task.cos_rad, task.sin_rad, strict=True), 1))
     return max(total * task.freq_rad_s, 1e-9)
 
 
@@ -266,7 +266,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
     scale, power_scale = 0.0, []
     for trajectory, weight in tasks:
         rigid_metrics = evaluate(Design("rigid"), trajectory, case.problem).metrics
-        scale += weight * rigid_metrics[OBJECTIVES[case.objective]]
+        scale += weight * rigid_metrics[OBJECTIVES[case.objective].metric]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
                      tuple(t.harmonics for t, _ in tasks), max(smooth_samples(t.harmonics) for t, _ in tasks),
@@ -277,7 +277,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
                   lower=case.lower, upper=case.upper)
 
     def widths(w):
-        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale)]
+        return [[w * _speed_scale(t), w * p] for (t, _), p in zip(tasks, power_scale, strict=True)]
 
     schedule = WIDTH_SCHEDULE[case.topology]
     best: NLPSolution | None = None
@@ -322,7 +322,7 @@ def bound_flags(case: Case, design: Design, gear_ratio=None) -> tuple[str, ...]:
         flags.extend(f"{label} at {side} bound {bound:g}" for side, bound in (("lower", lo), ("upper", hi))
                      if near(value, bound))
 
-    spec = TOPOLOGY[case.topology]
+    spec = TOPOLOGY_SPECS[case.topology]
     if spec.parallel_spring and fixed.get("k_p") is None:
         at_bounds("k_p", design.k_p, bounds.k_p)
     if spec.parallel_spring and fixed.get("theta_nl_rad") is None and design.theta_nl_rad is not None:
@@ -340,9 +340,9 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
             gear_scan=()) -> TopologyDesign:
     """``design`` of the case's topology with its exact metrics (at ``gear_ratio`` if given)."""
     problem = case.problem if gear_ratio is None else case.problem.replace(gear_ratio=gear_ratio)
-    task, spec = case.task, TOPOLOGY[case.topology]
+    task, spec = case.task, TOPOLOGY_SPECS[case.topology]
     ev = evaluate(design, task, problem)
-    value = ev.metrics[OBJECTIVES[case.objective]]
+    value = ev.metrics[OBJECTIVES[case.objective].metric]
     nat = natural.natural_frequencies(
         problem, task.offset_rad,
         k_p=None if spec.series_spring and not spec.parallel_spring else design.k_p,
@@ -405,7 +405,7 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
-def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+def design(task: Trajectory, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
            bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
     """Optimal spring per topology for one task, and the paper's tuning rules beside them.
 
@@ -414,7 +414,7 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     """
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
-    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
+    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = spea_starts(designs, bounds) if t == "spea" else None
@@ -426,7 +426,7 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     return DesignStudy(task, problem, objective, designs, rules, limits)
 
 
-def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
+def precompile(problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
     """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
     these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
@@ -440,7 +440,8 @@ def precompile(problem=None, topologies=TOPOLOGIES, objective: str = "energy_ele
                   objective_identity(problem, t, objective, harmonics, kinds))
                  for t in check_topologies(topologies) if t != "rigid"]
     functions += [(fn, period_identity(problem, harmonics, samples, which))
-                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"))]
+                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"),
+                                       strict=True)]
     done = compiled.ensure_compiled(functions)
     if done:  # lookups made before now found no library
         objective_function.cache_clear()

@@ -19,9 +19,9 @@ import numpy as np
 
 from ..model.period import symbolic_period
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY
+from ..model.topology import TOPOLOGY_SPECS
 from ..model.variables import Layout
-from .objectives import OBJECTIVES, PEAK_OBJECTIVES
+from .objectives import OBJECTIVES
 
 #: Samples per period in the smooth NLP for a task of up to four harmonics (``smooth_samples``); the exact
 #: polish and all reported metrics use model.exact_samples.
@@ -64,9 +64,10 @@ class DesignNLP:
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
                  harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
-        self.peak = objective in PEAK_OBJECTIVES
+        spec = OBJECTIVES[objective]
+        self.peak = spec.peak
         n_tasks = len(harmonics)
-        layout = TOPOLOGY[topology].layout(gear)
+        layout = TOPOLOGY_SPECS[topology].layout(gear)
         self.n_model = layout.size
         self.scales = layout.scales
         n_var = self.n_model + (n_tasks if self.peak else 0)
@@ -88,11 +89,12 @@ class DesignNLP:
             # this task's objective and constraints on the model's own symbols, then substituted once
             if self.peak:
                 epigraph = x[self.n_model + i] * scale
-                power = sym.series["mech_power_W"]
+                row = sym.series[spec.peak_row]
                 task_f = weights[i] * x[self.n_model + i]
-                task_g = [ca.vec(epigraph - power), ca.vec(epigraph + power)]
+                # epigraph ≥ row (and ≥ −row when two-sided) at every sample
+                task_g = [ca.vec(epigraph - row)] + ([ca.vec(epigraph + row)] if spec.two_sided else [])
             else:
-                task_f = weights[i] * sym.metrics[OBJECTIVES[objective]] / scale
+                task_f = weights[i] * sym.metrics[spec.metric] / scale
                 task_g = []
             for j, kind in enumerate(limit_kinds):
                 if kind == "current_rms_A":

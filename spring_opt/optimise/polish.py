@@ -22,7 +22,7 @@ from ..model import buffered
 from ..model.metrics import SERIES_NAMES
 from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, exact_samples, period_functions, symbolic_period
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY
+from ..model.topology import TOPOLOGY_SPECS
 from ..tasks.taskset import members
 from .case import Case, SearchLog, weighted_derivatives
 from .objectives import OBJECTIVES
@@ -115,8 +115,8 @@ def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonic
     5.8·10⁻⁴ at 256. The PEA's own Function takes 86 µs a call and 0.05 s to build, against 335 µs and
     0.13 s for the SPEA's that served every topology until 2026-12-15."""
     sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
-                          layout=TOPOLOGY[topology].layout(gear))
-    value = sym.metrics[OBJECTIVES[objective]]
+                          layout=TOPOLOGY_SPECS[topology].layout(gear))
+    value = sym.metrics[OBJECTIVES[objective].metric]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
 

@@ -21,7 +21,7 @@ import numpy as np
 from ..model import natural
 from ..model.period import FULL_LAYOUT, symbolic_period
 from ..model.problem import Problem
-from ..model.topology import TOPOLOGY, Design
+from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import TaskSet
 from .case import Bounds, Case, exact_objective_batch, weighted_derivatives
@@ -38,7 +38,7 @@ def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = Fals
     for c_s = 0, and in c_s alone (at any fixed n)."""
     ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
     sym = symbolic_period(ideal, harmonics, smooth_samples(harmonics), smooth=False,
-                          layout=TOPOLOGY["spea"].layout(gear))
+                          layout=TOPOLOGY_SPECS["spea"].layout(gear))
     energy = sym.metrics["energy_elec_J"]
     hess, grad = ca.hessian(energy, sym.variables)
     return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
@@ -70,7 +70,7 @@ def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
         pass
     corners = [np.array([k, th * k]) for k, th in ((k_lo, th_lo), (k_hi, th_lo), (k_hi, th_hi), (k_lo, th_hi))]
     best, best_value = corners[0], value(corners[0])
-    for p, q in zip(corners, corners[1:] + corners[:1]):
+    for p, q in zip(corners, corners[1:] + corners[:1], strict=True):
         d = q - p
         curvature, slope = d @ h @ d, (h @ p + g) @ d
         t = np.clip(-slope / curvature, 0.0, 1.0) if curvature > 0 else (1.0 if slope < 0 else 0.0)
@@ -121,7 +121,7 @@ def default_starts(case: Case) -> list:
     task = case.task
     rules = tuning_rule_designs(task.heaviest if isinstance(task, TaskSet) else task, rule_problem)
     starts = []
-    spec = TOPOLOGY[case.topology]
+    spec = TOPOLOGY_SPECS[case.topology]
     if spec.parallel_spring:
         starts.append(_pea_surrogate_start(case))
         if rules["pea"] is not None:

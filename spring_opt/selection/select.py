@@ -31,7 +31,7 @@ from ..errors import SpringOptError, check_number
 from ..model.metrics import METRIC_NAMES
 from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, exact_samples, period_functions, symbolic_period, time_series
 from ..model.problem import Problem, load_problem
-from ..model.topology import TOPOLOGY, Design, check_topologies
+from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
 from ..optimise.design import Bounds, TopologyDesign, optimise_topology
@@ -188,7 +188,7 @@ class Selection:
         for rank, entry in enumerate(self.ranked, start=1):
             ranked.append(dict(entry.to_dict(), rank=rank, relative_to_best_rigid=self.relative_to_rigid(entry)))
         return {"task": self.task.to_dict(), "problem": self.problem.name, "model": self.problem.model_dict(),
-                "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective],
+                "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective].metric,
                 "topologies": list(self.topologies), **self.counts,
                 "best_rigid": None if self.best_rigid is None else self.best_rigid.to_dict(),
                 "ranked": ranked, "wall_s": self.wall_s}
@@ -217,7 +217,7 @@ _PEA = [FULL_LAYOUT.index("k_p"), FULL_LAYOUT.index("m_p")]
 
 
 def _metric_row(objective: str) -> int:
-    return METRIC_NAMES.index(OBJECTIVES[objective])
+    return METRIC_NAMES.index(OBJECTIVES[objective].metric)
 
 
 class _Screen:
@@ -243,8 +243,8 @@ class _Screen:
     def pea_newton(self):
         """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
         sym = symbolic_period(self.problem, self.task.harmonics, self.n_samples, False,
-                              TOPOLOGY["pea"].layout(), drive_inputs=True)
-        f = sym.metrics[OBJECTIVES[self.objective]]
+                              TOPOLOGY_SPECS["pea"].layout(), drive_inputs=True)
+        f = sym.metrics[OBJECTIVES[self.objective].metric]
         hess, grad = ca.hessian(f, sym.variables[_PEA])
         return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
 
@@ -365,7 +365,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
     nu_m = np.array([m.nu_m_Nms_rad for m in motors])[:, None]                      # eq. (14)
     viscous = nu_m * n**2 + load.nu_l1_Nms_rad                    # per unit of Q = ∫q̇²
     q0, q1, q2 = (float(np.sum(x) * dt) for x in (speed**2, speed * rate, rate**2))  # Q = q0 + 2 q1 c + q2 c²
-    if not TOPOLOGY[topology].series_spring:  # Q = q0 whatever the spring
+    if not TOPOLOGY_SPECS[topology].series_spring:  # Q = q0 whatever the spring
         delivered = link + load.T_c_l1_Nm * float(np.sum(np.abs(speed)) * dt) + viscous * q0
         bound = delivered + r * delivered**2 / (k_t**2 * n**2 * q0)
         return bound[:, 0] * (1.0 - LOWER_BOUND_MARGIN)
@@ -524,25 +524,25 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
     evaluated = pruned = prefiltered = 0
     for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
         keep = list(range(len(pairs)))
-        if not TOPOLOGY[topology].series_spring:  # the motor turns n θ̇ whatever the spring
+        if not TOPOLOGY_SPECS[topology].series_spring:  # the motor turns n θ̇ whatever the spring
             keep = [j for j in keep if pairs[j][1].ratio * speed_peak <= pairs[j][0].omega_max_rad_s]
             prefiltered += len(pairs) - len(keep)
         if prunable and screened:
             bound = energy_lower_bound(problem, task, topology, [pairs[j][0] for j in keep],
                                        [pairs[j][1] for j in keep], bounds)
             cutoff = _cutoff([s for s in screened if s[4]], top + EXTRA_CANDIDATES)
-            survivors = [j for j, b in zip(keep, bound) if b <= cutoff]
+            survivors = [j for j, b in zip(keep, bound, strict=True) if b <= cutoff]
             pruned += len(keep) - len(survivors)
             keep = survivors
         tick(len(pairs) - len(keep))
         if not keep:
             continue
-        start = None if not TOPOLOGY[topology].springs else optimise_topology(
+        start = None if not TOPOLOGY_SPECS[topology].springs else optimise_topology(
             Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
                                    [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
-        for chunk, future in zip(chunks, futures):
+        for chunk, future in zip(chunks, futures, strict=True):
             values, variables, surely = future.result()
             screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
                          for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
@@ -593,7 +593,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
-                                   starts=[variables] if TOPOLOGY[topology].springs else None)
+                                   starts=[variables] if TOPOLOGY_SPECS[topology].springs else None)
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
         rated.append(entry)
