@@ -13,8 +13,7 @@ import threading
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .model.metrics import METRIC_NAMES
-from .model.period import exact_samples, period_functions
+from .model.period import evaluate_many
 from .optimise.objectives import OBJECTIVES
 
 #: Axis and colour-bar labels of the objective metrics.
@@ -54,13 +53,6 @@ def save_figure(fig, paths, dpi: int = 110) -> None:
         raise OSError(f"could not write {', '.join(map(str, failed))}")
 
 
-def _exact_grid(problem, task, variables: np.ndarray, metric: str) -> np.ndarray:
-    fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
-    m = variables.shape[1]
-    values = np.asarray(fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
-    return values[METRIC_NAMES.index(metric)]
-
-
 def pea_landscape(study, ax=None, points: int = 61):
     """Contours of the exact objective over k_p × θ_nl for the PEA, optimum and paper rule marked."""
     ax = ax or plt.gca()
@@ -71,8 +63,8 @@ def pea_landscape(study, ax=None, points: int = 61):
     k_p = np.linspace(0.0, k_hi, points)
     theta = np.linspace(theta_lo, theta_hi, points)
     kk, tt = np.meshgrid(k_p, np.radians(theta))
-    values = _exact_grid(study.problem, study.task,
-                         np.vstack([kk.ravel(), (kk * tt).ravel(), 0 * kk.ravel()]), metric).reshape(kk.shape)
+    values = evaluate_many(np.vstack([kk.ravel(), (kk * tt).ravel(), 0 * kk.ravel()]), study.task,
+                           study.problem)[metric].reshape(kk.shape)
     from matplotlib.ticker import MaxNLocator
 
     levels = MaxNLocator(14).tick_values(np.nanmin(values), np.nanquantile(values, 0.9))  # even steps
@@ -116,7 +108,7 @@ def sea_landscape(study, ax=None, points: int = 400):
     best, rule = study.designs.get("sea"), study.rules.get("sea_rule")
     reach = [d.design.k_s for d in (best, rule) if d is not None]
     k_s = np.geomspace(min([0.1] + [k / 2 for k in reach]), max([1000.0] + [2 * k for k in reach]), points)
-    values = _exact_grid(study.problem, study.task, np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), metric)
+    values = evaluate_many(np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), study.task, study.problem)[metric]
     (line,) = ax.loglog(k_s, values, "b-", label="SEA")
     if best is not None:
         ax.plot(best.design.k_s, best.fun, "r*", ms=14, label="optimum")

@@ -11,17 +11,13 @@ import math
 
 import numpy as np
 
-from spring_opt.model.metrics import METRIC_NAMES
-from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
+from spring_opt.model.period import DEFAULT_SAMPLES, evaluate_many
 
 
 def exact_values(problem, task, variables: np.ndarray, metric="energy_elec_J",
                  samples: int = DEFAULT_SAMPLES) -> np.ndarray:
     """Exact metric for a 3×M array of (k_p, m_p, c_s), ``samples`` per period."""
-    fn, _ = period_functions(problem, task.harmonics, samples, False)
-    m = variables.shape[1]
-    out = np.asarray(fn.map(m)(np.tile(task.parameters()[:, None], (1, m)), variables))
-    return out[METRIC_NAMES.index(metric)]
+    return evaluate_many(variables, task, problem, samples)[metric]
 
 
 def _to_variables(topology, axes_values):

@@ -8,8 +8,8 @@ import pytest
 
 import spring_opt as so
 from spring_opt.model import natural
-from spring_opt.model.metrics import SERIES_NAMES
-from spring_opt.model.period import period_functions
+from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES
+from spring_opt.model.period import DRIVE_FIELDS, evaluate_many, exact_samples, period_functions
 from spring_opt.model.trajectory import sample_numeric
 
 deg = math.radians
@@ -560,3 +560,51 @@ def test_metrics_converge_with_samples(convergence, name):
     # the position of the jumps relative to the grid causes.
     assert observed_order(model) > 1.5, model
     assert model[SAMPLE_COUNTS.index(256)] < BOUND_AT_256[name], model
+
+
+# --- evaluate_many: M designs in one mapped call ------------------------------------------------------
+
+MANY_DESIGNS = (so.Design("sea", k_s=2.0), pea(3.0, 57.0), spea(3.0, 1.0, 17.0), rigid())
+GAIT = so.Trajectory(5.0, 0.1, (0.2, 0.05, 0.01), (0.3, -0.02, 0.01))
+
+
+def _model_variables(designs) -> np.ndarray:
+    return np.column_stack([d.model_variables() for d in designs])
+
+
+@pytest.mark.parametrize("trajectory", [task(30, 6), GAIT], ids=["sinusoid", "three-harmonic"])
+def test_evaluate_many_is_the_mapped_metrics_function(problem, trajectory):
+    """The code it replaced (plots, sensitivity, paper.grid, selection, bruteforce mapped the Function
+    themselves): the same Function on the same inputs, so equal bit for bit; and evaluate()'s values."""
+    variables = _model_variables(MANY_DESIGNS)
+    fn, _ = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)
+    m = variables.shape[1]
+    old = np.asarray(fn.map(m)(np.tile(trajectory.parameters()[:, None], (1, m)), variables))
+    many = evaluate_many(variables, trajectory, problem)
+    assert list(many) == list(METRIC_NAMES)
+    np.testing.assert_array_equal(np.array([many[name] for name in METRIC_NAMES]), old)  # 0: same computation
+    for k, design in enumerate(MANY_DESIGNS):
+        one = so.evaluate(design, trajectory, problem).metrics
+        # 0: evaluate calls the same Function unmapped; measured equal bit for bit
+        assert {name: many[name][k] for name in one if name in many} == {name: one[name] for name in one if name in many}
+
+
+def test_evaluate_many_takes_a_task_per_design(problem):
+    """Trajectory-parameter columns: column k is the design k on task k, as evaluated alone."""
+    tasks = [task(o, f) for o, f in ((5, 4.0), (30, 6.0), (-15, 9.0), (0, 2.0))]
+    variables = _model_variables(MANY_DESIGNS)
+    columns = evaluate_many(variables, np.column_stack([t.parameters() for t in tasks]), problem)
+    for k, trajectory in enumerate(tasks):
+        alone = evaluate_many(variables[:, k:k + 1], trajectory, problem)
+        assert {n: columns[n][k] for n in METRIC_NAMES} == {n: alone[n][0] for n in METRIC_NAMES}  # 0: same Function
+
+
+def test_evaluate_many_with_the_problems_own_drive_is_without_drive(problem):
+    """``drive`` columns equal to the problem's own motor and gearbox: the values of the problem's build
+    (another build of the same expressions: to 1e-13, as test_selection's check of the drive inputs)."""
+    variables = _model_variables(MANY_DESIGNS)
+    own = np.array([getattr(problem, name) for name in DRIVE_FIELDS], float)
+    with_drive = evaluate_many(variables, task(30, 6), problem, drive=np.tile(own[:, None], (1, variables.shape[1])))
+    without = evaluate_many(variables, task(30, 6), problem)
+    for name in METRIC_NAMES:
+        assert with_drive[name] == pytest.approx(without[name], rel=1e-13, abs=1e-15), name

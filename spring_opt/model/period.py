@@ -203,6 +203,32 @@ def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | No
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 
+def evaluate_many(variables, task, problem=None, n_samples: int | None = None, drive=None) -> dict:
+    """Exact per-period metrics of M designs in one mapped call: METRIC_NAMES -> array of M.
+
+    ``variables``: model-variable columns (3 × M: k_p [N·m/rad], m_p = k_p θ_nl [N·m], c_s [rad/(N·m)]).
+    ``task``: a Trajectory (every design on it), or trajectory-parameter columns (Trajectory.parameters()
+    rows, M columns: a task per design). ``n_samples``: per period (default ``exact_samples``).
+    ``drive``: DRIVE_FIELDS columns (9 × M), a motor and gearbox per design, else the problem's own.
+    """
+    problem = load_problem(problem)
+    variables = np.asarray(variables, float)
+    m = variables.shape[1]
+    if isinstance(task, Trajectory):
+        harmonics, trajectory = task.harmonics, np.tile(task.parameters()[:, None], (1, m))
+    else:
+        trajectory = np.asarray(task, float)
+        harmonics = (trajectory.shape[0] - 2) // 2               # rows [ω, c_0, a_1..a_K, b_1..b_K]
+    n_samples = n_samples or exact_samples(harmonics)
+    if drive is None:  # the argument lists of the other callers: one lru_cache entry each
+        metrics_fn, _ = period_functions(problem, harmonics, n_samples, False)
+        out = np.asarray(metrics_fn.map(m)(trajectory, variables))
+    else:
+        metrics_fn, _ = period_functions(problem, harmonics, n_samples, False, True)
+        out = np.asarray(metrics_fn.map(m)(trajectory, variables, np.asarray(drive, float)))
+    return {name: out[i] for i, name in enumerate(METRIC_NAMES)}
+
+
 def time_series(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> dict:
     """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
     problem = load_problem(problem)

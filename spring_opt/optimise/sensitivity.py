@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import SpringOptError
 from ..model.metrics import METRIC_NAMES
-from ..model.period import exact_samples, metrics_dict, period_functions
+from ..model.period import evaluate_many, metrics_dict
 from ..model.problem import load_problem
 from ..model.topology import Design
 from ..model.trajectory import Trajectory
@@ -229,8 +229,8 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
 
     grid = _grid_metrics(problem, task, (design, Design("rigid")), freqs, offsets)
     has = metrics_dict(design, np.ones(len(METRIC_NAMES)))  # the metrics evaluate() reports for this topology
-    fixed = {name: _frozen(grid[k, 0]) for k, name in enumerate(METRIC_NAMES) if name in has}
-    rigid = _frozen(grid[METRIC_NAMES.index(metric), 1])
+    fixed = {name: _frozen(grid[name][0]) for name in METRIC_NAMES if name in has}
+    rigid = _frozen(grid[metric][1])
 
     reopt = {}
     if reoptimise:
@@ -268,18 +268,16 @@ def _drifts(name: str, values) -> np.ndarray:
     return np.unique(np.append(arr, 0.0))
 
 
-def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets: np.ndarray) -> dict:
     """Every metric of every design on the grid freqs × offsets, in one mapped call of the exact model:
-    an array [metric, design, frequency, offset]."""
-    fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
+    METRIC_NAMES -> an array [design, frequency, offset]."""
     ff, oo = np.meshgrid(freqs, offsets, indexing="ij")
     n = ff.size
     rest = task.parameters()[2:]
     params = np.vstack([ff.ravel(), oo.ravel(), np.tile(rest[:, None], (1, n))])
     variables = np.column_stack([d.model_variables() for d in designs])
-    out = np.asarray(fn.map(n * len(designs))(np.tile(params, (1, len(designs))),
-                                              np.repeat(variables, n, axis=1)))
-    return out.reshape(len(METRIC_NAMES), len(designs), len(freqs), len(offsets))
+    out = evaluate_many(np.repeat(variables, n, axis=1), np.tile(params, (1, len(designs))), problem)
+    return {name: values.reshape(len(designs), len(freqs), len(offsets)) for name, values in out.items()}
 
 
 def _reoptimise_cut(tasks, i_centre, centre, design, problem, objective, bounds) -> list:

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.metrics import METRIC_NAMES, SERIES_NAMES
-from ..model.period import DEFAULT_SAMPLES, period_functions
+from ..model.metrics import SERIES_NAMES
+from ..model.period import DEFAULT_SAMPLES, evaluate_many, period_functions
 from ..model.problem import Problem
 
 
@@ -20,10 +20,9 @@ def metrics_grid(problem: Problem, freqs, offsets_rad, variables, amplitude_rad:
     arrays = np.broadcast_arrays(np.asarray(freqs, float), np.asarray(offsets_rad, float),
                                  *[np.asarray(v, float) for v in variables])
     shape, m = arrays[0].shape, arrays[0].size
-    fn, _ = period_functions(problem, 1, DEFAULT_SAMPLES, False)
     traj = np.vstack([arrays[0].ravel(), arrays[1].ravel(), np.zeros(m), np.full(m, amplitude_rad)])
-    out = np.asarray(fn.map(m)(traj, np.vstack([a.ravel() for a in arrays[2:]])))
-    return {name: out[i].reshape(shape) for i, name in enumerate(METRIC_NAMES)}
+    out = evaluate_many(np.vstack([a.ravel() for a in arrays[2:]]), traj, problem, DEFAULT_SAMPLES)
+    return {name: values.reshape(shape) for name, values in out.items()}
 
 
 def motor_power_peak(problem: Problem, freqs, offset_rad: float, variables, amplitude_rad: float) -> np.ndarray:

@@ -28,8 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError, check_number
-from ..model.metrics import METRIC_NAMES
-from ..model.period import DRIVE_FIELDS, exact_samples, period_functions, symbolic_period, time_series, variable_structure
+from ..model.period import DRIVE_FIELDS, evaluate_many, exact_samples, symbolic_period, time_series, variable_structure
 from ..model.problem import Problem, load_problem
 from ..model.topology import TOPOLOGY, Design, check_topologies
 from ..model.trajectory import Trajectory
@@ -211,29 +210,21 @@ def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: s
     return values, variables, surely
 
 
-def _metric_row(objective: str) -> int:
-    return METRIC_NAMES.index(OBJECTIVES[objective])
-
-
 class _Screen:
     """Batched exact evaluation of designs × pairs on one parametric build."""
 
     def __init__(self, problem: Problem, task: Trajectory, objective: str):
         self.task = task
         self.n_samples = max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
-        self.metrics, self.series = period_functions(problem, task.harmonics, self.n_samples, False, True)
-        self.row = _metric_row(objective)
         self.problem = problem
         self.objective = objective
 
-    def values(self, variables: np.ndarray, drive: np.ndarray) -> np.ndarray:
-        """Metrics (rows) for designs (3 × M) and drives (9 × M), column by column."""
-        m = variables.shape[1]
-        traj = np.tile(self.task.parameters()[:, None], (1, m))
-        return np.asarray(self.metrics.map(m)(traj, variables, drive))
+    def values(self, variables: np.ndarray, drive: np.ndarray) -> dict:
+        """Metrics (METRIC_NAMES -> array of M) for designs (3 × M) and drives (9 × M), column by column."""
+        return evaluate_many(variables, self.task, self.problem, self.n_samples, drive)
 
     def objective_values(self, variables, drive) -> np.ndarray:
-        return self.values(variables, drive)[self.row]
+        return self.values(variables, drive)[OBJECTIVES[self.objective]]
 
     def pea_newton(self):
         """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
@@ -548,9 +539,7 @@ def _surely_feasible(screen, variables, drive, pairs, supply_V, max_winding_temp
     """Sufficient conditions for every rating at the screened designs, from the period metrics alone:
     RMS gearhead torque ≤ its peak, and the motor torque's peak ≤ k_t |I|_peak + ν_m |θ̇_m|_peak. Only such
     designs set the pruning's cutoff, so that it stays below the ``top``-th feasible value."""
-    metrics = screen.values(variables, drive)
-    row = {name: metrics[METRIC_NAMES.index(name)] for name in
-           ("voltage_peak_V", "motor_speed_peak_rad_s", "current_rms_A", "current_peak_A", "gearbox_torque_peak_Nm")}
+    row = screen.values(variables, drive)
     out = np.zeros(len(pairs), bool)
     for k, (motor, gear) in enumerate(pairs):
         motor_torque = (motor.k_t_Nm_A * row["current_peak_A"][k]
