@@ -13,21 +13,22 @@ class SolverWarning(RuntimeWarning):
     says so in its own status. Filter this class, not RuntimeWarning as a whole."""
 
 
-#: check_number's rules: name -> (test, what the message says the value must be).
+#: check_number's rules: name -> (test, what the message says of a finite value, … where inf is allowed).
 _RULES = {
-    "finite": (lambda v: True, "finite"),
-    "positive": (lambda v: v > 0, "positive and finite"),
-    "nonneg": (lambda v: v >= 0, "finite and not negative"),
+    "finite": (lambda v: True, "must be finite", "must be a number, not NaN"),
+    "positive": (lambda v: v > 0, "must be positive and finite", "must be a positive number"),
+    "nonneg": (lambda v: v >= 0, "must not be negative or infinite", "must be a non-negative number"),
 }
 
 
-def check_number(value, name: str, rule: str = "finite") -> float:
-    """``value`` as a float when it is a real number (not a bool), finite and, by ``rule``, positive
-    ("positive") or not negative ("nonneg"); else SpringOptError "NAME must be …, got VALUE"."""
+def check_number(value, name: str, rule: str = "finite", unit: str = "", allow_inf: bool = False) -> float:
+    """``value`` as a float when it is a real number (not a bool), finite (or ±inf, with ``allow_inf``)
+    and, by ``rule``, positive ("positive") or not negative ("nonneg"); else SpringOptError
+    "NAME must be …, got VALUE [UNIT]" (``unit``, e.g. "N·m/rad", follows the value)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise SpringOptError(f"{name} must be a number, got {value!r}")
-    test, what = _RULES[rule]
+    test, finite, infinite = _RULES[rule]
     value = float(value)
-    if not (math.isfinite(value) and test(value)):
-        raise SpringOptError(f"{name} must be {what}, got {value:g}")
+    if not ((math.isfinite(value) or (allow_inf and not math.isnan(value))) and test(value)):
+        raise SpringOptError(f"{name} {infinite if allow_inf else finite}, got {value:g}" + (f" {unit}" if unit else ""))
     return value

@@ -13,12 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_number
 from ..model.period import evaluate
 from ..model.problem import Problem, load_problem
 from ..model.topology import Design
 from ..model.trajectory import Trajectory, sample_numeric
-from .simulate import positive_number, simulate
+from .simulate import simulate
 
 #: Default bandwidths of bandwidth_sweep, as multiples ω_c / ω of the task frequency.
 SWEEP_RATIOS = (2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
@@ -102,7 +102,7 @@ def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP
     problem = load_problem(problem)
     if "bandwidth_rad_s" in options:
         raise SpringOptError("bandwidth_sweep sets the bandwidth itself: give ratios, not bandwidth_rad_s")
-    ratios = np.array([positive_number("bandwidth ratio", r, "× the task frequency") for r in ratios], dtype=float)
+    ratios = np.array([check_number(r, "bandwidth ratio", "positive", "× the task frequency") for r in ratios], dtype=float)
     if ratios.size == 0:
         raise SpringOptError("bandwidth_sweep needs at least one bandwidth ratio")
     runs = [simulate(design, task, problem, bandwidth_rad_s=r * task.freq_rad_s, **options) for r in ratios]

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_number
 from ..model.period import Evaluation, evaluate, metrics_dict
 from ..model.problem import SEA_REVERSALS, Problem, load_problem
 from ..model.topology import TOPOLOGY, Design
@@ -97,13 +97,11 @@ class Sensors:
 
     def __post_init__(self):
         if self.sampling_hz is not None:
-            positive_number("sampling rate", self.sampling_hz, "Hz")
+            check_number(self.sampling_hz, "sampling rate", "positive", "Hz")
         cpt = self.encoder_cpt
         if cpt is not None and (isinstance(cpt, bool) or not isinstance(cpt, (int, np.integer)) or cpt < 1):
             raise SpringOptError(f"encoder counts per turn must be a positive integer, got {self.encoder_cpt!r}")
-        _finite("velocity filter time constant", self.velocity_filter_s)
-        if self.velocity_filter_s < 0:
-            raise SpringOptError(f"velocity filter time constant must not be negative, got {self.velocity_filter_s} s")
+        check_number(self.velocity_filter_s, "velocity filter time constant", "nonneg", "s")
         if self.sampling_hz is None and (self.encoder_cpt is not None or self.velocity_filter_s > 0):
             raise SpringOptError("encoder quantisation and the velocity filter need a sampling rate")
 
@@ -114,22 +112,6 @@ class Sensors:
     def to_dict(self) -> dict:
         return {"sampling_hz": self.sampling_hz, "encoder_cpt": self.encoder_cpt,
                 "velocity_filter_s": self.velocity_filter_s}
-
-
-def _finite(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise SpringOptError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise SpringOptError(f"{name} must be finite, got {value}")
-    return float(value)
-
-
-def positive_number(name, value, unit):
-    """``value`` as a float, or SpringOptError unless it is a finite number > 0 (``unit`` in the message)."""
-    value = _finite(name, value)
-    if value <= 0:
-        raise SpringOptError(f"{name} must be positive, got {value:g} {unit}")
-    return value
 
 
 # --- the reference ---------------------------------------------------------------------------------
@@ -483,8 +465,8 @@ def simulate(design: Design, task: Trajectory, problem=None, *,
     sensors = Sensors() if sensors is None else sensors
     if bandwidth_rad_s is None:
         bandwidth_rad_s = DEFAULT_BANDWIDTH_PER_FREQ * task.freq_rad_s
-    bandwidth = positive_number("gains bandwidth", bandwidth_rad_s, "rad/s")
-    width = positive_number("speed width", speed_width_rad_s, "rad/s")
+    bandwidth = check_number(bandwidth_rad_s, "gains bandwidth", "positive", "rad/s")
+    width = check_number(speed_width_rad_s, "speed width", "positive", "rad/s")
     for name, value, low in (("periods", periods, 1), ("start-up periods", startup_periods, RAMP_PERIODS)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise SpringOptError(f"{name} must be an integer >= {low}, got {value!r}")

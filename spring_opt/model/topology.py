@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_number
 
 
 @dataclass(frozen=True)
@@ -81,18 +81,12 @@ class Design:
 
     def __post_init__(self):
         check_topology(self.topology)
-        for name in ("k_p", "k_s"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise SpringOptError(f"{name} must be a number, got {value!r}")
-            if math.isnan(value) or value < 0:
-                raise SpringOptError(f"{name} must be a non-negative number, got {value} N·m/rad")
-        if math.isinf(self.k_p):
-            raise SpringOptError("k_p must be finite")
+        check_number(self.k_p, "k_p", "nonneg", "N·m/rad")
+        check_number(self.k_s, "k_s", "nonneg", "N·m/rad", allow_inf=True)  # inf: a rigid series link
         if self.k_s == 0:
             raise SpringOptError("k_s must be positive (k_s = 0 disconnects the link)")
-        if self.theta_nl_rad is not None and not math.isfinite(self.theta_nl_rad):
-            raise SpringOptError(f"theta_nl must be finite, got {self.theta_nl_rad}")
+        if self.theta_nl_rad is not None:
+            check_number(self.theta_nl_rad, "theta_nl")
         has_parallel = TOPOLOGY[self.topology].parallel_spring
         has_series = TOPOLOGY[self.topology].series_spring
         if not has_parallel and self.k_p != 0:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
 from ..model.period import exact_samples, symbolic_period, variable_structure
 from ..model.problem import Problem
@@ -44,14 +44,14 @@ class Bounds:
     def __post_init__(self):
         for name in ("k_p", "theta_nl_rad", "k_s") + (("gear_ratio",) if self.gear_ratio is not None else ()):
             lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+            for value in (lo, hi):
+                check_number(value, f"bounds of {name}")
+            if lo > hi:
                 raise SpringOptError(f"bounds of {name} must be finite with low <= high, got {lo}:{hi}")
-        if self.k_p[0] < 0:
-            raise SpringOptError("k_p bounds must not be negative")
-        if self.k_s[0] <= 0:
-            raise SpringOptError("k_s bounds must be positive")
-        if self.gear_ratio is not None and self.gear_ratio[0] <= 0:
-            raise SpringOptError("gear ratio bounds must be positive")
+        check_number(self.k_p[0], "k_p bounds", "nonneg")
+        check_number(self.k_s[0], "k_s bounds", "positive")
+        if self.gear_ratio is not None:
+            check_number(self.gear_ratio[0], "gear ratio bounds", "positive")
 
 
 @dataclass(frozen=True, eq=False)

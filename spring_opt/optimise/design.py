@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import SolverWarning, SpringOptError
+from ..errors import SolverWarning, SpringOptError, check_number
 from ..model import compiled, natural
 from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
 from ..model.problem import Problem, load_problem
@@ -389,16 +389,11 @@ def optimise_topology(task: Trajectory, topology: str, problem: Problem, objecti
 def validated_fixed(fixed: dict | None) -> dict:
     """The fixed values given (None entries dropped), checked: k_p ≥ 0, θ_nl finite, k_s > 0."""
     fixed = {k: v for k, v in (fixed or {}).items() if v is not None}
+    rules = {"k_p": "nonneg", "theta_nl_rad": "finite", "k_s": "positive"}
     for key, value in fixed.items():
-        if key not in ("k_p", "theta_nl_rad", "k_s"):
+        if key not in rules:
             raise SpringOptError(f"cannot fix '{key}' (k_p, theta_nl_rad or k_s)")
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(value):
-            raise SpringOptError(f"a fixed {key} must be a finite number, got {value!r}")
-    if fixed.get("k_s") is not None and not fixed["k_s"] > 0:
-        raise SpringOptError("a fixed k_s must be positive")
-    if fixed.get("k_p") is not None and not fixed["k_p"] >= 0:
-        raise SpringOptError("a fixed k_p must not be negative")
+        check_number(value, f"a fixed {key}", rules[key])
     return fixed
 
 
