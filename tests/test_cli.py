@@ -209,3 +209,20 @@ def test_console_script_from_another_directory(tmp_path):
                           "--freq", "7"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert bad.returncode != 0 and bad.stdout == ""
     assert bad.stderr.count("\n") == 1 and bad.stderr.startswith("error: ") and "Traceback" not in bad.stderr
+
+
+def test_objective_option_is_one_declaration():
+    """--objective, declared once (cli.options.objective_option): on the five commands that optimise
+    or compare, the same choices (OBJECTIVES, in order) and default; only the help says what it is for."""
+    from spring_opt.cli.main import cli
+    from spring_opt.optimise.objectives import OBJECTIVES
+
+    helps = set()
+    for name in ("design", "map", "threshold", "sensitivity", "select"):
+        (option,) = [p for p in cli.commands[name].params if p.name == "objective"]
+        assert list(option.type.choices) == list(OBJECTIVES), name  # exact: the one list of objectives
+        assert option.default == "energy_elec" and option.show_default, name  # exact: the one default
+        helps.add(option.help)
+    assert len(helps) == 5  # each command's own help kept (the --help text was compared before and after)
+    assert not [n for n, c in cli.commands.items() if n not in ("design", "map", "threshold", "sensitivity", "select")
+                and any(p.name == "objective" for p in c.params)]  # exact: no other command takes it

@@ -24,7 +24,6 @@ from ..model.natural import (
 )
 from ..model.period import evaluate
 from ..model.topology import TOPOLOGIES, Design
-from ..optimise.objectives import OBJECTIVES
 from . import inputs
 from .options import (
     RANGE_HELP,
@@ -43,6 +42,7 @@ from .options import (
     map_shape,
     natural_offset,
     need_task,
+    objective_option,
     parse_limits,
     parse_topologies,
     problem_option,
@@ -169,8 +169,7 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
 @task_options
 @click.option("--topology", "topology_text", default="all", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
-@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
-              help="What to minimise per period.")
+@objective_option("What to minimise per period.")
 @click.option("--kp", "k_p", type=float, help="Fix k_p [N·m/rad] (θ_nl still optimised).")
 @click.option("--ks", "k_s", type=float, help="Fix k_s [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
@@ -251,8 +250,7 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @click.option("--harmonics", type=int, help="Fourier harmonics fitted to the --trajectory data.")
 @click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
               help="all, or a comma list of pea, sea, spea, rigid.")
-@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
-              help="What each design minimises per period.")
+@objective_option("What each design minimises per period.")
 @problem_option
 @click.option("--out", "out_dir", required=True, metavar="DIR",
               help="Folder for map.csv, map.json, map.png and map.pdf (created if missing).")
@@ -321,8 +319,7 @@ def _run_map(*args, out_dir, **kwargs):
               help="Amplitude θ_a [deg].")
 @click.option("--offset-range", "offset_range", default="0:90", show_default=True, metavar="LO:HI",
               help="Offsets θ_o searched [deg].")
-@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
-              help="What is compared (and what the optimal designs minimise).")
+@objective_option("What is compared (and what the optimal designs minimise).")
 @problem_option
 @json_option
 def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
@@ -357,8 +354,7 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
               help=f"Offset drifts [deg]: {RANGE_HELP}.")
 @click.option("--reoptimise", is_flag=True,
               help="Also re-optimise the springs at every drifted task of the two cuts (the cost of not re-tuning).")
-@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
-              help="What is compared (and what --optimal and --reoptimise minimise).")
+@objective_option("What is compared (and what --optimal and --reoptimise minimise).")
 @problem_option
 @json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the map and the two cuts (PNG/PDF/SVG).")
@@ -471,8 +467,7 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
                    "(docs/select.md).")
 @click.option("--topology", "topology_text", default="pea,sea,rigid", show_default=True,
               help="A comma list of pea, sea, rigid.")
-@click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
-              help="What each design minimises per period, and what the ranking sorts by.")
+@objective_option("What each design minimises per period, and what the ranking sorts by.")
 @click.option("--supply", "supply_V", type=float, help="Supply voltage [V]  [default: the problem's].")
 @click.option("--max-winding-temp", "max_winding_temp_C", type=float, default=125.0, show_default=True,
               help="Highest steady winding temperature [°C].")

@@ -18,6 +18,7 @@ from ..errors import SpringOptError, check_number
 from ..model.problem import SEA_REVERSALS, load_problem
 from ..model.topology import TOPOLOGIES, TOPOLOGY
 from ..model.trajectory import Trajectory
+from ..optimise.objectives import OBJECTIVES
 from . import inputs
 
 #: The help text of a START:STOP:STEP option (ranges.parse_range).
@@ -140,6 +141,13 @@ def limit_options(f):
 
 def json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
+
+
+def objective_option(what: str):
+    """--objective, one of optimise.objectives.OBJECTIVES (default energy_elec); ``what``: its help,
+    what the command minimises or compares."""
+    return click.option("--objective", type=click.Choice(list(OBJECTIVES)), default="energy_elec", show_default=True,
+                        help=what)
 
 
 # --- option values -> library objects ------------------------------------------------------------------
