@@ -13,15 +13,9 @@ import threading
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .model.metrics import axis_label
 from .model.period import evaluate_many
 from .optimise.objectives import OBJECTIVES
-
-#: Axis and colour-bar labels of the objective metrics.
-METRIC_LABELS = {"energy_elec_J": "electrical energy per period [J]",
-                 "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",
-                 "energy_mech_J": "mechanical energy per period [J]",
-                 "peak_mech_power_W": "peak mechanical power [W]",
-                 "current_rms_A": "RMS current [A]"}
 
 
 def save_figure(fig, paths, dpi: int = 110) -> None:
@@ -69,7 +63,7 @@ def pea_landscape(study, ax=None, points: int = 61):
 
     levels = MaxNLocator(14).tick_values(np.nanmin(values), np.nanquantile(values, 0.9))  # even steps
     cs = ax.contourf(k_p, theta, values, levels=levels, cmap="viridis", extend="both")
-    plt.colorbar(cs, ax=ax, label=METRIC_LABELS.get(metric, metric), ticks=levels[::2])
+    plt.colorbar(cs, ax=ax, label=axis_label(metric), ticks=levels[::2])
     if best is not None and best.design.theta_nl_rad is not None:
         ax.plot(best.design.k_p, math.degrees(best.design.theta_nl_rad), "r*", ms=14, label="optimum")
     if rule is not None:
@@ -118,7 +112,7 @@ def sea_landscape(study, ax=None, points: int = 400):
     if rigid is not None:
         ax.axhline(rigid.fun, color="k", ls=":", label="rigid")
     ax.set_xlabel("k_s [N·m/rad]")
-    ax.set_ylabel(METRIC_LABELS.get(metric, metric))
+    ax.set_ylabel(axis_label(metric))
     ax.set_title("SEA")
     ax.legend(loc="best", fontsize=8)
     return line

@@ -126,3 +126,18 @@ def test_save_figure_writes_every_file_and_reports_a_failed_one(tmp_path):
         save_figure(fig, [tmp_path / "d.png", missing])
     assert (tmp_path / "d.png").exists()
     plt.close(fig)
+
+
+def test_axis_labels_come_from_the_one_metric_table():
+    """plots' axis labels, now read from model.metrics.METRIC_LABELS (the command line's table too):
+    the words they had, with the unit; every metric of evaluate() has a label."""
+    from spring_opt.model.metrics import METRIC_LABELS, METRIC_NAMES, axis_label
+
+    expected = {"energy_elec_J": "electrical energy per period [J]",
+                "energy_elec_noregen_J": "electrical energy per period, no regeneration [J]",
+                "energy_mech_J": "mechanical energy per period [J]",
+                "peak_mech_power_W": "peak mechanical power [W]",
+                "current_rms_A": "RMS current [A]"}
+    assert {m: axis_label(m) for m in expected} == expected  # exact: the labels plots.py wrote before
+    assert axis_label("no_such_metric") == "no_such_metric"  # exact: an unknown name is shown as it is
+    assert set(METRIC_NAMES) <= set(METRIC_LABELS)  # exact: no metric without its label

@@ -13,6 +13,7 @@ import math
 import click
 
 from ..errors import SpringOptError
+from ..model.metrics import METRIC_LABELS
 from ..model.problem import SEA_REVERSALS
 from ..model.topology import TOPOLOGY, Design
 from ..optimise.objectives import OBJECTIVES
@@ -108,33 +109,15 @@ def write_plot(plot_file, draw, *args, as_json: bool, what: str = "Plot", **kwar
 
 # --- evaluate and natural -----------------------------------------------------------------------------
 
-_METRIC_LABELS = {
-    "energy_elec_J": ("electrical energy (net, regen.)", "J"),
-    "energy_elec_noregen_J": ("electrical energy (no regen.)", "J"),
-    "energy_mech_J": ("mechanical energy", "J"),
-    "energy_reversal_J": ("  of the net: link reversals", "J"),
-    "peak_mech_power_W": ("peak mechanical power", "W"),
-    "current_rms_A": ("current RMS", "A"),
-    "current_peak_A": ("current peak", "A"),
-    "voltage_peak_V": ("voltage peak", "V"),
-    "motor_speed_peak_rad_s": ("motor speed peak", "rad/s"),
-    "gearbox_torque_peak_Nm": ("gearbox torque peak", "N·m"),
-    "series_spring_torque_peak_Nm": ("series spring torque peak", "N·m"),
-    "series_spring_deflection_peak_rad": ("series spring deflection peak", "deg"),
-    "parallel_spring_torque_peak_Nm": ("parallel spring torque peak", "N·m"),
-    "parallel_spring_deflection_peak_rad": ("parallel spring deflection peak", "deg"),
-}
-
-
 def _metric_rows(metrics: dict) -> list:
     rows = []
-    for key, (label, unit) in _METRIC_LABELS.items():
+    for key, label in METRIC_LABELS.items():
         if key not in metrics:
             continue
         value = metrics[key]
-        if unit == "deg" and value is not None:
+        if label.unit == "deg" and value is not None:
             value = math.degrees(value)
-        rows.append((label, value, unit))
+        rows.append((label.text, value, label.unit))
     return rows
 
 
@@ -378,10 +361,10 @@ def _print_simulation_table(sim, readings) -> None:
             ("tracking error RMS", _format(math.degrees(sim.tracking_rms_rad)), *["0"] * len(inverses), "deg"),
             ("tracking error peak", _format(math.degrees(sim.tracking_peak_rad)), *["0"] * len(inverses), "deg")]
     for key in _SIMULATE_ROWS:
-        label, unit = _METRIC_LABELS[key]
+        label, unit = METRIC_LABELS[key].text, METRIC_LABELS[key].unit
         rows.append((label, _format(sim.metrics[key]), *[_format(e.metrics[key]) for e in inverses], unit))
         if key == "energy_elec_J" and len(readings) > 1:
-            rows.append(("  of the net: link reversals", "-",
+            rows.append((METRIC_LABELS["energy_reversal_J"].text, "-",
                          *[_format(e.metrics["energy_reversal_J"]) for e in inverses], "J"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:

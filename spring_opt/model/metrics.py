@@ -7,6 +7,8 @@ integrands; the exact model corrects it where the integrand jumps (at the zeros 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import casadi as ca
 
 #: Instantaneous quantities sampled over the period, in this row order.
@@ -63,3 +65,38 @@ def period_metrics(rows: dict, period_s, ops, reversal=None) -> dict:
         "parallel_spring_torque_peak_Nm": peak(rows["parallel_spring_torque_Nm"]),
         "energy_reversal_J": ca.sum2(energy),
     }
+
+
+class MetricLabel(NamedTuple):
+    """How outputs name a metric: ``text`` in the command line's tables, ``unit`` as shown (the spring
+    deflections, rad inside, are shown in deg), ``axis`` on a figure's axis where it reads otherwise."""
+
+    text: str
+    unit: str
+    axis: str | None = None
+
+
+#: Labels of evaluate()'s metrics (METRIC_NAMES and the deflections metrics_dict adds), in table order.
+METRIC_LABELS = {
+    "energy_elec_J": MetricLabel("electrical energy (net, regen.)", "J", "electrical energy per period"),
+    "energy_elec_noregen_J": MetricLabel("electrical energy (no regen.)", "J",
+                                         "electrical energy per period, no regeneration"),
+    "energy_mech_J": MetricLabel("mechanical energy", "J", "mechanical energy per period"),
+    "energy_reversal_J": MetricLabel("  of the net: link reversals", "J"),
+    "peak_mech_power_W": MetricLabel("peak mechanical power", "W"),
+    "current_rms_A": MetricLabel("current RMS", "A", "RMS current"),
+    "current_peak_A": MetricLabel("current peak", "A"),
+    "voltage_peak_V": MetricLabel("voltage peak", "V"),
+    "motor_speed_peak_rad_s": MetricLabel("motor speed peak", "rad/s"),
+    "gearbox_torque_peak_Nm": MetricLabel("gearbox torque peak", "N·m"),
+    "series_spring_torque_peak_Nm": MetricLabel("series spring torque peak", "N·m"),
+    "series_spring_deflection_peak_rad": MetricLabel("series spring deflection peak", "deg"),
+    "parallel_spring_torque_peak_Nm": MetricLabel("parallel spring torque peak", "N·m"),
+    "parallel_spring_deflection_peak_rad": MetricLabel("parallel spring deflection peak", "deg"),
+}
+
+
+def axis_label(metric: str) -> str:
+    """A figure axis's label of ``metric``: words and [unit]; the name itself where it has no label."""
+    label = METRIC_LABELS.get(metric)
+    return metric if label is None else f"{label.axis or label.text} [{label.unit}]"
