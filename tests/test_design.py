@@ -577,7 +577,7 @@ def test_reversal_term_makes_the_optimal_sea_stiffer():
         best, (log_ks,) = brute_force(problem, task, "sea")
         assert d.fun <= best * (1 + GLOBAL_RTOL)
         # the grid may land a hair lower or higher on the kink; the design sits on the kink itself
-        # (design.reversal_compliances) and is measured 1.8e-6 below the grid's best
+        # (polish._reversal_kinks) and is measured 1.8e-6 below the grid's best
         assert best <= d.fun * (1 + 1e-5)
         # the minimum sits on a kink of the sampled model: its location agrees to 1 % (energy to 1e-3)
         assert d.design.k_s == pytest.approx(10.0**log_ks, rel=1e-2)

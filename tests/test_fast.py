@@ -13,7 +13,7 @@ from spring_opt.model.metrics import SERIES_NAMES
 from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity
 from spring_opt.optimise.case import objective_expressions, objective_identity
 from spring_opt.optimise.design import design
-from spring_opt.optimise.polish import reversal_compliances
+from spring_opt.optimise.polish import _kink_compliances, _reversal_kinks
 
 PROBLEM = so.load_problem()
 
@@ -88,7 +88,7 @@ def test_reversal_kinks_are_where_the_motor_speed_zeros_change(task, count):
     returned (each is returned once on either side, 1e-9 apart) and nowhere between two kinks."""
     trajectory = sinusoid(*task)
     c_lo, c_hi = 1e-3, 10.0
-    kinks = reversal_compliances(PROBLEM, trajectory, np.zeros(3), c_lo, c_hi)
+    kinks = _kink_compliances(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), c_lo, c_hi)
     assert kinks.size == 2 * count  # as found (k_s 0.1-1000 N·m/rad), so that the checks below see some
     edges = kinks[::2] * (1 + 0.5e-9)  # the kinks, between their two sides
     for c in edges:
@@ -105,8 +105,6 @@ def test_continuous_kinks_are_where_dense_sampling_puts_them(task):
     """The parabola's vertex through the 256-sample extremum and its neighbours against the extremum
     itself on 16384 samples: the kink in continuous time, to 5e-6 relative (measured ≤ 3e-6), and
     closer than the 256-sample extremum itself (up to 6e-5 off)."""
-    from spring_opt.optimise.polish import _reversal_kinks
-
     trajectory = sinusoid(*task)
     kinks = sorted(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), key=lambda k: k[1])
     coarse = [continuous for _, continuous in kinks]

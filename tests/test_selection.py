@@ -9,7 +9,7 @@ from cli_runner import assert_one_error_line, run
 from test_catalogue import GEAR_ROW, MOTOR_ROW, write_catalogue
 
 import spring_opt as so
-from spring_opt.model.period import drive_values, period_functions
+from spring_opt.model.period import DRIVE_FIELDS, period_functions
 from spring_opt.selection.catalogue import load_catalogue
 from spring_opt.selection.select import drive_matrix, energy_lower_bound, pair_problem, select, winding_temperature_C
 
@@ -30,7 +30,8 @@ def test_parametric_model_is_the_problem_model(problem):
     for design in (so.Design("sea", k_s=2.0), so.Design.from_values("pea", k_p=3.0, theta_nl_rad=1.0),
                    so.Design("spea", k_s=3.0, k_p=1.0, theta_nl_rad=0.3)):
         for p in (problem, other):
-            a = np.asarray(fn(TASK.parameters(), design.model_variables(), drive_values(p))).ravel()
+            drive = np.array([getattr(p, name) for name in DRIVE_FIELDS], float)
+            a = np.asarray(fn(TASK.parameters(), design.model_variables(), drive)).ravel()
             b = np.asarray(period_functions(p, 1, 256, False)[0](TASK.parameters(), design.model_variables())).ravel()
             assert a == pytest.approx(b, rel=1e-13, abs=1e-15)
 

@@ -55,7 +55,6 @@ class PlantOutput:
     link_speed: object               # θ̇ [rad/s]
     series_spring_torque: object     # T_s [N·m] (PEA: the torque the link takes, as in the inverse model)
     parallel_spring_torque: object   # k_p (θ − θ_nl) [N·m]
-    efficiency_factor: object        # C of eq. (3), smoothed
     losses: dict                     # motor_viscous, gearbox_loss, gearbox_shaft_friction, link_friction [W]
 
 
@@ -109,7 +108,7 @@ def plant(problem: Problem, topology: str, state, current, k_p, m_p, k_s, width)
                   + p.nu_l2_Nms_rad * v + gravity + parallel)
     losses = {"motor_viscous": p.nu_m_Nms_rad * (n * v) ** 2, "gearbox_loss": (c - 1) * torque * v,
               "gearbox_shaft_friction": shaft_loss, "link_friction": link_loss}
-    return PlantOutput(rate, torque, v, theta_d, series, parallel, c, losses)
+    return PlantOutput(rate, torque, v, theta_d, series, parallel, losses)
 
 
 def rest_state(problem: Problem, topology: str, theta_rad: float, k_p, m_p, k_s) -> list[float]:

@@ -66,11 +66,6 @@ DRIVE_FIELDS = ("gear_ratio", "eta_tr", "J_tr_kg_m2", "J_m_kg_m2", "k_t_Nm_A", "
                 "omega_nl_rpm")
 
 
-def drive_values(problem: Problem) -> np.ndarray:
-    """The DRIVE_FIELDS values of a problem."""
-    return np.array([getattr(problem, name) for name in DRIVE_FIELDS], float)
-
-
 def _with_drive(problem: Problem, drive):
     """The problem with its DRIVE_FIELDS replaced by the entries of a symbol (no checks: symbols)."""
     return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})

@@ -23,10 +23,6 @@ from ..errors import SpringOptError, check_number
 N_DERIVATIVES = 6
 
 
-def _check_finite(name: str, value: float) -> float:
-    return check_number(value, name)
-
-
 @dataclass(frozen=True)
 class Trajectory:
     """A periodic link trajectory: fundamental ``freq_rad_s`` and Fourier coefficients in radians."""
@@ -37,19 +33,19 @@ class Trajectory:
     sin_rad: tuple[float, ...]
 
     def __post_init__(self):
-        freq = _check_finite("frequency", self.freq_rad_s)
+        freq = check_number(self.freq_rad_s, "frequency")
         if freq <= 0:
             raise SpringOptError(f"frequency must be positive, got {freq} rad/s")
-        _check_finite("mean angle", self.mean_rad)
+        check_number(self.mean_rad, "mean angle")
         if len(self.cos_rad) != len(self.sin_rad) or not self.cos_rad:
             raise SpringOptError("a trajectory needs as many cosine as sine coefficients, at least one")
         for c in (*self.cos_rad, *self.sin_rad):
-            _check_finite("Fourier coefficient", c)
+            check_number(c, "Fourier coefficient")
 
     @classmethod
     def sinusoid(cls, offset_rad: float, amplitude_rad: float, freq_rad_s: float) -> Trajectory:
         """The paper's task, eq. (15): θ = θ_a sin(ωt) + θ_o (angles in rad, ω in rad/s)."""
-        amplitude = _check_finite("amplitude", amplitude_rad)
+        amplitude = check_number(amplitude_rad, "amplitude")
         if amplitude < 0:
             raise SpringOptError(f"amplitude must not be negative, got {math.degrees(amplitude):g} deg")
         return cls(freq_rad_s, offset_rad, (0.0,), (amplitude,))
@@ -88,7 +84,7 @@ class Trajectory:
             own = self.amplitude_rad
             if own <= 0:
                 raise SpringOptError("a trajectory without motion cannot be scaled to an amplitude")
-            scale = _check_finite("amplitude", amplitude_rad) / own
+            scale = check_number(amplitude_rad, "amplitude") / own
             if scale < 0:
                 raise SpringOptError(f"amplitude must not be negative, got {math.degrees(amplitude_rad):g} deg")
         return Trajectory(self.freq_rad_s if freq_rad_s is None else freq_rad_s,

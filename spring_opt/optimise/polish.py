@@ -3,7 +3,7 @@
 The exact energy is piecewise smooth: kinks where the switching pattern of eq. (3) and of the Coulomb
 terms changes are real (they persist as N grows), and an optimum may sit on one. So, on a Case:
   1. one variable: local exact scans (``LOCAL_SCANS``), and for c_s alone first the motor-reversal
-     kinks (``reversal_compliances``), where the SEA's energy has narrow notches;
+     kinks (``_reversal_kinks``), where the SEA's energy has narrow notches;
   2. safeguarded Newton steps on the active branch (fast where it is smooth);
   3. a compass search along the free axes and the Hessian's eigenvectors that settles on kinks;
   4. an SEA design at a sampled kink moved with it to where the kink lies in continuous time.
@@ -30,7 +30,7 @@ from .objectives import OBJECTIVES
 #: (relative spread, exact points) of the two local scans that follow the reversal kinks in the polish
 #: of a one-variable design (1 % and 0.2 % apart): the SEA's minima can lie 12–15 % apart in k_s (30°,
 #: 15°, 10.25 rad/s; 60°, 15°, 5 rad/s) and its micro-kinks 0.2 % apart (20°, 25°, 12 rad/s). Its
-#: notches, 0.2–0.7 % wide, no scan of this size resolves: ``reversal_compliances`` finds them.
+#: notches, 0.2–0.7 % wide, no scan of this size resolves: ``_reversal_kinks`` finds them.
 LOCAL_SCANS = ((1.15, 29), (1.012, 13))
 _LOCAL_SCAN_FACTORS = tuple(np.geomspace(1 / spread, spread, points) for spread, points in LOCAL_SCANS)
 #: Exact-polish effort per topology: (Newton steps on the active branch, relative step of the compass
@@ -184,17 +184,6 @@ def _compass_search(case: Case, x, value: float, hess, log: SearchLog, step_rtol
     return x
 
 
-def reversal_compliances(problem, task, x, c_lo: float, c_hi: float) -> np.ndarray:
-    """The series compliances c_s in [c_lo, c_hi] at which the gearbox-shaft speed q̇ = θ̇ + c_s ℓ̇
-    (eq. 8 differentiated, ℓ the link load: affine in c_s at the fixed k_p, m_p of ``x``) gains or
-    loses a pair of zeros on the exact model's samples: the local extrema over the samples of
-    −θ̇/ℓ̇. There the shaft's Coulomb term T_c,l1 sign(q̇) changes pattern, and the exact energy has a
-    V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439 N·m/rad), which
-    no affordable scan resolves; found this way, each costs one exact point. Each side of a kink
-    (relative 1e-9) is returned, for every task of a task set."""
-    return _kink_compliances(_reversal_kinks(problem, task, x), c_lo, c_hi)
-
-
 def _kink_compliances(kinks: list, c_lo: float, c_hi: float) -> np.ndarray:
     """Each side (relative 1e-9) of each sampled kink of ``_reversal_kinks`` within [c_lo, c_hi]."""
     out = [k * f for k, _ in kinks if c_lo <= k <= c_hi for f in (1 - 1e-9, 1 + 1e-9)]
@@ -202,10 +191,16 @@ def _kink_compliances(kinks: list, c_lo: float, c_hi: float) -> np.ndarray:
 
 
 def _reversal_kinks(problem, task, x) -> list[tuple[float, float]]:
-    """(sampled, continuous) compliance of each motor-reversal kink (``reversal_compliances``): the
-    extremum of −θ̇/ℓ̇ over the samples, and the vertex of the parabola through it and its two
-    neighbours, which is where the kink lies in continuous time (at 256 samples within 3e-6 of where
-    16384 samples put it, where the extremum itself is up to 6e-5 off; tests/test_fast.py)."""
+    """(sampled, continuous) compliance of each motor-reversal kink, for every task of a task set: the
+    series compliances c_s at which the gearbox-shaft speed q̇ = θ̇ + c_s ℓ̇ (eq. 8 differentiated, ℓ
+    the link load: affine in c_s at the fixed k_p, m_p of ``x``) gains or loses a pair of zeros on the
+    exact model's samples. There the shaft's Coulomb term T_c,l1 sign(q̇) changes pattern, and the exact
+    energy has a V-shaped notch, up to 0.5 % deep and 0.2 % wide (54°, 15°, 8.25 rad/s: k_s 8.439
+    N·m/rad), which no affordable scan resolves; found this way, each costs one exact point.
+
+    Sampled: the extremum of −θ̇/ℓ̇ over the samples; continuous: the vertex of the parabola through it
+    and its two neighbours, which is where the kink lies in continuous time (at 256 samples within 3e-6
+    of where 16384 samples put it, where the extremum itself is up to 6e-5 off; tests/test_fast.py)."""
     out = []
     for trajectory, _ in members(task):
         _, series_fn = period_functions(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False)

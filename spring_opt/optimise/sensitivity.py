@@ -101,10 +101,6 @@ class OffDesign:
         v0 = self.design_value
         return (self.value - v0) / abs(v0)
 
-    @property
-    def percent_of_rigid(self) -> np.ndarray:
-        return 100.0 * self.value / self.rigid_value
-
     def penalty(self, cut: str) -> np.ndarray | None:
         """Relative extra objective of keeping the spring against re-tuning it, (fixed − re-optimised) /
         re-optimised, along ``cut`` ("frequency" or "offset"); None without re-optimisation."""

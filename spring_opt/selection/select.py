@@ -64,15 +64,6 @@ LOWER_BOUND_CELLS = 400
 EXTRA_CANDIDATES = 5
 #: At most this many candidates are designed in full (each builds the pair's own model).
 MAX_DESIGNED = 200
-#: Ratings: name -> what it bounds.
-RATINGS = {
-    "supply_voltage": "peak |U| <= supply voltage",
-    "motor_speed": "peak motor speed <= omega_max",
-    "winding_temperature": "winding temperature <= max",
-    "gear_continuous_torque": "RMS gearhead output torque <= Max_cont_torque",
-    "gear_intermittent_torque": "peak gearhead output torque <= Max_int_torque",
-    "stall_torque": "peak motor torque <= stall torque",
-}
 
 
 def drive_fields(motor: Motor, gear: Gearhead) -> dict:
@@ -121,7 +112,7 @@ class Rated:
     gear: Gearhead
     result: TopologyDesign
     ratings: dict                 # winding_temp_C and the rated quantities, SI
-    violations: tuple[str, ...]   # names of RATINGS broken, with the values
+    violations: tuple[str, ...]   # the ratings broken (rate()'s checks), with the values
 
     @property
     def topology(self) -> str:
