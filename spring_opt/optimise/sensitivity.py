@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.metrics import METRIC_NAMES, named_rows
-from ..model.period import exact_samples, metrics_dict, period_functions
+from ..model.metrics import METRIC_NAMES
+from ..model.period import evaluate_many, metrics_dict
 from ..model.problem import load_problem
 from ..model.topology import Design
 from ..model.trajectory import Trajectory
@@ -101,10 +101,6 @@ class OffDesign:
         """(value − design-point value) / |design-point value| on the grid."""
         v0 = self.design_value
         return (self.value - v0) / abs(v0)
-
-    @property
-    def percent_of_rigid(self) -> np.ndarray:
-        return 100.0 * self.value / self.rigid_value
 
     def penalty(self, cut: str) -> np.ndarray | None:
         """Relative extra objective of keeping the spring against re-tuning it, (fixed − re-optimised) /
@@ -230,8 +226,8 @@ def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FR
 
     grid = _grid_metrics(problem, task, (design, Design("rigid")), freqs, offsets)
     has = metrics_dict(design, np.ones(len(METRIC_NAMES)))  # the metrics evaluate() reports for this topology
-    fixed = {name: _frozen(rows[0]) for name, rows in named_rows(grid, METRIC_NAMES).items() if name in has}
-    rigid = _frozen(grid[METRIC_NAMES.index(metric), 1])
+    fixed = {name: _frozen(grid[name][0]) for name in METRIC_NAMES if name in has}
+    rigid = _frozen(grid[metric][1])
 
     reopt = {}
     if reoptimise:
@@ -269,18 +265,16 @@ def _drifts(name: str, values) -> np.ndarray:
     return np.unique(np.append(arr, 0.0))
 
 
-def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets: np.ndarray) -> dict:
     """Every metric of every design on the grid freqs × offsets, in one mapped call of the exact model:
-    an array [metric, design, frequency, offset]."""
-    fn, _ = period_functions(problem, task.harmonics, exact_samples(task.harmonics), False)
+    METRIC_NAMES -> an array [design, frequency, offset]."""
     ff, oo = np.meshgrid(freqs, offsets, indexing="ij")
     n = ff.size
     rest = task.parameters()[2:]
     params = np.vstack([ff.ravel(), oo.ravel(), np.tile(rest[:, None], (1, n))])
     variables = np.column_stack([d.model_variables() for d in designs])
-    out = np.asarray(fn.map(n * len(designs))(np.tile(params, (1, len(designs))),
-                                              np.repeat(variables, n, axis=1)))
-    return out.reshape(len(METRIC_NAMES), len(designs), len(freqs), len(offsets))
+    out = evaluate_many(np.repeat(variables, n, axis=1), np.tile(params, (1, len(designs))), problem)
+    return {name: values.reshape(len(designs), len(freqs), len(offsets)) for name, values in out.items()}
 
 
 def _reoptimise_cut(tasks, i_centre, centre, design, problem, objective, bounds) -> list:

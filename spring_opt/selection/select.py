@@ -28,8 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError, check_number
-from ..model.metrics import METRIC_NAMES
-from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, exact_samples, period_functions, symbolic_period, time_series
+from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
 from ..model.problem import Problem, load_problem
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
@@ -66,15 +65,6 @@ LOWER_BOUND_CELLS = 400
 EXTRA_CANDIDATES = 5
 #: At most this many candidates are designed in full (each builds the pair's own model).
 MAX_DESIGNED = 200
-#: Ratings: name -> what it bounds.
-RATINGS = {
-    "supply_voltage": "peak |U| <= supply voltage",
-    "motor_speed": "peak motor speed <= omega_max",
-    "winding_temperature": "winding temperature <= max",
-    "gear_continuous_torque": "RMS gearhead output torque <= Max_cont_torque",
-    "gear_intermittent_torque": "peak gearhead output torque <= Max_int_torque",
-    "stall_torque": "peak motor torque <= stall torque",
-}
 
 
 def drive_fields(motor: Motor, gear: Gearhead) -> dict:
@@ -123,7 +113,7 @@ class Rated:
     gear: Gearhead
     result: TopologyDesign
     ratings: dict                 # winding_temp_C and the rated quantities, SI
-    violations: tuple[str, ...]   # names of RATINGS broken, with the values
+    violations: tuple[str, ...]   # the ratings broken (rate()'s checks), with the values
 
     @property
     def topology(self) -> str:
@@ -216,29 +206,21 @@ def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: s
 _PEA = [FULL_LAYOUT.index("k_p"), FULL_LAYOUT.index("m_p")]
 
 
-def _metric_row(objective: str) -> int:
-    return METRIC_NAMES.index(OBJECTIVES[objective].metric)
-
-
 class _Screen:
     """Batched exact evaluation of designs × pairs on one parametric build."""
 
     def __init__(self, problem: Problem, task: Trajectory, objective: str):
         self.task = task
         self.n_samples = max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
-        self.metrics, self.series = period_functions(problem, task.harmonics, self.n_samples, False, True)
-        self.row = _metric_row(objective)
         self.problem = problem
         self.objective = objective
 
-    def values(self, variables: np.ndarray, drive: np.ndarray) -> np.ndarray:
-        """Metrics (rows) for designs (3 × M) and drives (9 × M), column by column."""
-        m = variables.shape[1]
-        traj = np.tile(self.task.parameters()[:, None], (1, m))
-        return np.asarray(self.metrics.map(m)(traj, variables, drive))
+    def values(self, variables: np.ndarray, drive: np.ndarray) -> dict:
+        """Metrics (METRIC_NAMES -> array of M) for model-variable columns and drives (9 × M), column by column."""
+        return evaluate_many(variables, self.task, self.problem, self.n_samples, drive)
 
     def objective_values(self, variables, drive) -> np.ndarray:
-        return self.values(variables, drive)[self.row]
+        return self.values(variables, drive)[OBJECTIVES[self.objective].metric]
 
     def pea_newton(self):
         """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
@@ -555,9 +537,7 @@ def _surely_feasible(screen, variables, drive, pairs, supply_V, max_winding_temp
     """Sufficient conditions for every rating at the screened designs, from the period metrics alone:
     RMS gearhead torque ≤ its peak, and the motor torque's peak ≤ k_t |I|_peak + ν_m |θ̇_m|_peak. Only such
     designs set the pruning's cutoff, so that it stays below the ``top``-th feasible value."""
-    metrics = screen.values(variables, drive)
-    row = {name: metrics[METRIC_NAMES.index(name)] for name in
-           ("voltage_peak_V", "motor_speed_peak_rad_s", "current_rms_A", "current_peak_A", "gearbox_torque_peak_Nm")}
+    row = screen.values(variables, drive)
     out = np.zeros(len(pairs), bool)
     for k, (motor, gear) in enumerate(pairs):
         motor_torque = (motor.k_t_Nm_A * row["current_peak_A"][k]
