@@ -88,8 +88,8 @@ def ipopt_instead_of_polish() -> None:
           "of the task's scales in turn):")
     for offset, amplitude, freq in ((30, 15, 6), (0, 15, 7), (60, 15, 4), (45, 30, 10)):
         task = so.Trajectory.sinusoid(math.radians(offset), math.radians(amplitude), freq)
-        reference = so.design(task, problem, ("pea", "sea"))
-        rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
+        reference = so.design(task, problem=problem, topologies=("pea", "sea"))
+        rigid = so.evaluate(so.Design("rigid"), task, problem=problem).metrics
         for topology in ("pea", "sea"):
             case = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
             lower, upper, theta = case.lower, case.upper, case.theta_range

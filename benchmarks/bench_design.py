@@ -208,14 +208,14 @@ def main() -> None:
     print(f"\n1. In-process design(task), all four topologies (problem {problem.name}, energy_elec):")
     task = make_task(so, MAIN_TASK)
     t0 = time.perf_counter()
-    study = design(task, problem)
+    study = design(task, problem=problem)
     report(f"first call, {task_label(MAIN_TASK)} (builds the NLPs)", [time.perf_counter() - t0], None)
     for spec in (MAIN_TASK, *OTHER_TASKS):
         task = make_task(so, spec)
         times, walls = [], {}
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            study = design(task, problem)
+            study = design(task, problem=problem)
             times.append(time.perf_counter() - t0)
             for name, d in study.designs.items():
                 walls.setdefault(name, []).append(d.solver.wall_s)
@@ -245,7 +245,7 @@ def main() -> None:
           f" {args.reps} interleaved reps per task, per-task median):")
     warm = make_task(so, WARMUP_TASK)
     baseline(warm)
-    design(warm, problem, topologies=("pea", "sea"))
+    design(warm, problem=problem, topologies=("pea", "sea"))
     header = (f"  {'task':<22} {'base ms':>8} {'ours ms':>8} {'ratio':>6} {'evals':>6}  "
               f"{'PEA base J':>11} {'PEA ours J':>11} {'rel':>9}  {'SEA base J':>11} {'SEA ours J':>11} {'rel':>9}")
     print(header)
@@ -261,7 +261,7 @@ def main() -> None:
                 base = baseline(task)
                 bt.append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
-                ours = design(task, problem, topologies=("pea", "sea"))
+                ours = design(task, problem=problem, topologies=("pea", "sea"))
                 ot.append(time.perf_counter() - t0)
         b, o = statistics.median(bt), statistics.median(ot)
         base_times.append(b)

@@ -63,13 +63,13 @@ def main() -> None:
     print(f"import spring_opt: {import_s * 1e3:.0f} ms")
     print("In-process exact evaluation, SEA k_s = 4 N·m/rad, offset 0°, amplitude 15°, 7 rad/s, N = 256:")
     t0 = time.perf_counter()
-    first = so.evaluate(design, task, problem)
+    first = so.evaluate(design, task, problem=problem)
     report("first call (builds + caches the Function)", [time.perf_counter() - t0], None)
 
     same = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        so.evaluate(design, task, problem)
+        so.evaluate(design, task, problem=problem)
         same.append(time.perf_counter() - t0)
     report("warm cache, same task", same, TARGET_IN_PROCESS_S)
 
@@ -77,15 +77,15 @@ def main() -> None:
     for i in range(args.repeat):
         other = so.Trajectory.sinusoid(math.radians(i % 40), math.radians(15), 4.0 + 0.01 * i)
         t0 = time.perf_counter()
-        so.evaluate(design, other, problem)
+        so.evaluate(design, other, problem=problem)
         fresh.append(time.perf_counter() - t0)
     report("warm cache, a new task each call", fresh, TARGET_IN_PROCESS_S)
     pea = so.Design.from_values("pea", k_p=6.0, theta_nl_rad=math.radians(17.3))
-    so.evaluate(pea, task, problem)
+    so.evaluate(pea, task, problem=problem)
     pea_times = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        so.evaluate(pea, task, problem)
+        so.evaluate(pea, task, problem=problem)
         pea_times.append(time.perf_counter() - t0)
     report("warm cache, PEA k_p = 6, θ_nl = 17.3°", pea_times, TARGET_IN_PROCESS_S)
 

@@ -141,7 +141,7 @@ def dense_cell(offset_deg: float, freq: float, designs: dict) -> dict:
     out = {}
     for topology, values in designs.items():
         design = so.Design.from_values(topology, **values)
-        ours = so.evaluate(design, task, problem, n_samples=brute.DENSE_SAMPLES).metrics["energy_elec_J"]
+        ours = so.evaluate(design, task, problem=problem, n_samples=brute.DENSE_SAMPLES).metrics["energy_elec_J"]
         out[topology] = (ours, brute.dense_reference(problem, task, topology))
     return out
 
@@ -280,12 +280,12 @@ def in_process(args, results: dict) -> None:
     for mode in ("compiled", "interpreted"):
         os.environ["SPRING_OPT_COMPILE"] = "1" if mode == "compiled" else "0"
         case.objective_function.cache_clear()
-        module.design(sinusoid(so, (25.0, 12.0, 5.0)), problem)  # warm: builds, lookups
+        module.design(sinusoid(so, (25.0, 12.0, 5.0)), problem=problem)  # warm: builds, lookups
         four, two = [], []
         for spec in DESIGN_TASKS:
             task = sinusoid(so, spec)
-            four.append(timed(lambda: module.design(task, problem), args.repeat))
-            two.append(timed(lambda: module.design(task, problem, ("pea", "sea")), args.repeat))
+            four.append(timed(lambda: module.design(task, problem=problem), args.repeat))
+            two.append(timed(lambda: module.design(task, problem=problem, topologies=("pea", "sea")), args.repeat))
         rows[mode] = [statistics.median(x[i] for x in four) for i in (0, 1)] + \
                      [statistics.median(x[i] for x in two) for i in (0, 1)]
     os.environ["SPRING_OPT_COMPILE"] = "1"
@@ -337,12 +337,13 @@ def spea(args, results: dict) -> None:
     maps = {compiled: fn.map(points[0].size) for compiled, fn in models.items()}
     print(f"\n6. SPEA alone: design(task, topologies=('spea',)) against a {points[0].size}-point 3-D grid + "
           f"Nelder–Mead polish of the same exact model, {len(SPEA_TASKS)} tasks:")
-    so.design(sinusoid(so, (25.0, 12.0, 5.0)), problem, ("spea",))
+    so.design(sinusoid(so, (25.0, 12.0, 5.0)), problem=problem, topologies=("spea",))
     ratios, compiled_ratios, gaps = [], [], []
     for spec in SPEA_TASKS:
         task = sinusoid(so, spec)
         found = {}
-        ours = timed(lambda: found.update(d=so.design(task, problem, ("spea",)).designs["spea"]), args.spea_repeat)
+        ours = timed(lambda: found.update(d=so.design(task, problem=problem, topologies=("spea",)).designs["spea"]),
+                     args.spea_repeat)
         base, base_value = {}, []
         for compiled in (False, True):
             base[compiled] = timed(lambda: base_value.append(
@@ -385,7 +386,7 @@ def floors(args, results: dict) -> None:
         box = Case.in_bounds(problem, task, topology, "energy_elec", so.Limits(), Bounds(), {})
         lower, upper, theta = box.lower, box.upper, box.theta_range
         nlp = design_nlp(problem, topology, "energy_elec", (), (1,), 64, True)
-        rigid = so.evaluate(so.Design("rigid"), task, problem).metrics
+        rigid = so.evaluate(so.Design("rigid"), task, problem=problem).metrics
         widths = [[0.02 * module._speed_scale(task), 0.02 * rigid["peak_mech_power_W"]]]
         solve = timed(lambda: nlp.solve([task.parameters()], widths, [1.0], theta, rigid["energy_elec_J"], [], lower,
                                         upper, x * 1.01), 50)[1]
@@ -403,7 +404,8 @@ def floors(args, results: dict) -> None:
     hessian = _exact_derivatives(problem, "energy_elec", "pea", 1)
     newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
     print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
-          f" ms; full exact evaluate() {timed(lambda: so.evaluate(so.Design('rigid'), task, problem), 50)[1] * 1e3:.2f} ms")
+          f" ms; full exact evaluate() "
+          f"{timed(lambda: so.evaluate(so.Design('rigid'), task, problem=problem), 50)[1] * 1e3:.2f} ms")
     from spring_opt.cli.ranges import parse_range
 
     topology_map([30.0], [5.0], workers=1, progress=False)

@@ -36,11 +36,11 @@ def convergence_table(problem) -> None:
     print("| case | N | energy_elec_J | rel. error | plain rectangle rule | rel. error |")
     print("|---|---:|---:|---:|---:|---:|")
     for name, (design, task) in CASES.items():
-        ref = so.evaluate(design, task, problem, REFERENCE).metrics["energy_elec_J"]
+        ref = so.evaluate(design, task, problem=problem, n_samples=REFERENCE).metrics["energy_elec_J"]
         model_err, plain_err = [], []
         for n in COUNTS:
-            value = so.evaluate(design, task, problem, n).metrics["energy_elec_J"]
-            plain = so.time_series(design, task, problem, n)["elec_power_W"].sum() * task.period_s / n
+            value = so.evaluate(design, task, problem=problem, n_samples=n).metrics["energy_elec_J"]
+            plain = so.time_series(design, task, problem=problem, n_samples=n)["elec_power_W"].sum() * task.period_s / n
             model_err.append(abs(value / ref - 1))
             plain_err.append(abs(plain / ref - 1))
             print(f"| {name} | {n} | {value:.8f} | {model_err[-1]:.1e} | {plain:.8f} | {plain_err[-1]:.1e} |")
@@ -50,7 +50,7 @@ def convergence_table(problem) -> None:
 
 
 def energy_terms(problem, design, task, n):
-    rows = so.time_series(design, task, problem, n)
+    rows = so.time_series(design, task, problem=problem, n_samples=n)
     d = sample_numeric(task, n)
     dt = task.period_s / n
     k_p, _, c_s = design.model_variables()
@@ -78,11 +78,11 @@ def reversal_terms(problem, design, task, n):
     """The reversal term of the default reading, split as docs/model.md does: the spring's work
     Σ Δq (T_s⁻ + T_s⁺)/2, the gearbox shaft's friction T_c,l1 Σ abs(Δq) and the gearbox loss Σ (C − 1) W,
     from the model's own energy_reversal_J with the real and an ideal (η = 1) gearbox."""
-    metrics = so.evaluate(design, task, problem, n).metrics
+    metrics = so.evaluate(design, task, problem=problem, n_samples=n).metrics
     if "energy_reversal_J" not in metrics:
         return {key: 0.0 for key in REVERSAL_ROWS}
     energy = metrics["energy_reversal_J"]
-    work = so.evaluate(design, task, problem.replace(eta_tr=1.0), n).metrics["energy_reversal_J"]
+    work = so.evaluate(design, task, problem=problem.replace(eta_tr=1.0), n_samples=n).metrics["energy_reversal_J"]
     reversals = 2  # a sinusoid's turning points
     friction = problem.T_c_l1_Nm * reversals * 2 * problem.T_c_l2_Nm * design.model_variables()[2]
     return dict(zip(REVERSAL_ROWS, (work - friction, friction, energy - work)))
@@ -123,8 +123,8 @@ def smooth_table(problem, n=256) -> None:
     print("| case | widths (rad/s, W) | smooth energy_elec_J | vs plain rectangle rule of exact rows | vs exact metric |")
     print("|---|---:|---:|---:|---:|")
     for name, (design, task) in CASES.items():
-        exact = so.evaluate(design, task, problem, n).metrics["energy_elec_J"]
-        plain = so.time_series(design, task, problem, n)["elec_power_W"].sum() * task.period_s / n
+        exact = so.evaluate(design, task, problem=problem, n_samples=n).metrics["energy_elec_J"]
+        plain = so.time_series(design, task, problem=problem, n_samples=n)["elec_power_W"].sum() * task.period_s / n
         for width in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5):
             value = float(np.asarray(metrics_fn(task.parameters(), design.model_variables(), [width, width]))[0, 0])
             print(f"| {name} | {width:.0e} | {value:.8f} | {abs(value / plain - 1):.1e} | {abs(value / exact - 1):.1e} |")

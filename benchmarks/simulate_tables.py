@@ -69,7 +69,7 @@ def operating_points():
           "closed loop vs quasi_static | inverse paper [J] | closed loop vs paper |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for label, design, trajectory, problem in CASES:
-        s = simulate(design, trajectory, problem)
+        s = simulate(design, trajectory, problem=problem)
         qs, paper = (s.inverse_readings[r].metrics["energy_elec_J"] for r in ("quasi_static", "paper"))
         if qs == paper:
             cells = f"{qs:.4f} | {100 * s.energy_relative_to('quasi_static'):+.2f} % | = quasi_static | |"
@@ -90,7 +90,7 @@ def bandwidth_trend():
     for label, design, trajectory, problem in rows:
         cells = []
         for w in widths:
-            s = simulate(design, trajectory, problem, bandwidth_rad_s=w, periods=2, startup_periods=3)
+            s = simulate(design, trajectory, problem=problem, bandwidth_rad_s=w, periods=2, startup_periods=3)
             cells.append(f"{math.degrees(s.tracking_rms_rad):.3f}° / {100 * s.energy_relative_to_inverse:+.1f} %")
         print(f"| {label} | " + " | ".join(cells) + " |")
 
@@ -106,7 +106,7 @@ SWEEPS = [("SEA k_s=4, 0°, 7 rad/s", SEA_PAPER, task(0, 7)),
 def sweep_tables():
     """SEA energy and tracking against ω_c / ω (2 .. 16), beside both inverse readings."""
     for label, design, trajectory in SWEEPS:
-        sweep = bandwidth_sweep(design, trajectory, P)
+        sweep = bandwidth_sweep(design, trajectory, problem=P)
         print(f"\n{label}: inverse quasi_static {sweep.inverse_J['quasi_static']:.4f} J, "
               f"paper {sweep.inverse_J['paper']:.4f} J\n")
         print("| ω_c/ω | ω_c [rad/s] | tracking RMS / peak [deg] | amplitude moved [deg] | closed loop [J] | "
@@ -133,7 +133,7 @@ def deficit_without_reversal():
             ("PEA paper, 10°, 5 rad/s", PEA_PAPER, task(10, 5), P, (2.0, 4.0, 8.0)),
             ("SEA k_s=4, 0°, 7 rad/s, T_c,l2 = 0", SEA_PAPER, task(0, 7), NO_LINK_COULOMB, (2.0, 4.0, 8.0)),
             ("SEA k_s=4, two_harmonics, T_c,l2 = 0", SEA_PAPER, TWO_HARMONICS, NO_LINK_COULOMB, (4.0, 6.0, 8.0))):
-        sweep = bandwidth_sweep(design, trajectory, problem, ratios=ratios)
+        sweep = bandwidth_sweep(design, trajectory, problem=problem, ratios=ratios)
         for row in sweep.rows():
             print(f"| {label} | {row['ratio']:g} | {row['tracking_rms_deg']:.3f} | {row['amplitude_deg']:.2f} | "
                   f"{100 * row['relative_to_quasi_static']:+.1f} % | "
@@ -143,7 +143,7 @@ def deficit_without_reversal():
 def plot_sweep(path: Path):
     from spring_opt.plots import plot_bandwidth_sweep
 
-    plot_bandwidth_sweep(bandwidth_sweep(SEA_PAPER, task(0, 7), P), str(path))
+    plot_bandwidth_sweep(bandwidth_sweep(SEA_PAPER, task(0, 7), problem=P), str(path))
     print(f"written {path}")
 
 
@@ -154,7 +154,7 @@ def sea_balance():
     # the inverse model's terms: docs/model.md, energy balance over one period (N = 256)
     inverse = {"copper_J": 3.5625e-02, "motor_viscous_J": 4.1995e-03, "gearbox_loss_J": 4.6400e-02,
                "gearbox_shaft_friction_J": 2.2617e-02, "link_friction_J": 2.0397e-01}
-    runs = [simulate(SEA_PAPER, task(0, 7), P, bandwidth_rad_s=w, periods=2, startup_periods=3) for w in (30.0, 56.0)]
+    runs = [simulate(SEA_PAPER, task(0, 7), problem=P, bandwidth_rad_s=w, periods=2, startup_periods=3) for w in (30.0, 56.0)]
     for key, label in (("copper_J", "copper ∫R I²"), ("motor_viscous_J", "motor viscous"),
                        ("gearbox_loss_J", "gearbox ∫(C − 1) P_mech"),
                        ("gearbox_shaft_friction_J", "gearbox-shaft friction"), ("link_friction_J", "link friction")):
@@ -177,7 +177,7 @@ def smoothing():
     print("| case | " + " | ".join(f"w = {w:g}" for w in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)) + " |")
     print("|---|" + "---:|" * 5)
     for label, design, trajectory in (("PEA paper", PEA_PAPER, task(10, 5)), ("SEA paper", SEA_PAPER, task(0, 7))):
-        values = [simulate(design, trajectory, P, speed_width_rad_s=w, periods=2, startup_periods=3)
+        values = [simulate(design, trajectory, problem=P, speed_width_rad_s=w, periods=2, startup_periods=3)
                   for w in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)]
         ref = values[-1].metrics["energy_elec_J"]
         print(f"| {label} | " + " | ".join(
@@ -196,7 +196,7 @@ def sensors():
     for label, sensor in options:
         cells = []
         for design, trajectory, w in ((PEA_PAPER, task(10, 5), None), (SEA_PAPER, task(0, 7), 30.0)):
-            s = simulate(design, trajectory, P, sensors=sensor, bandwidth_rad_s=w, periods=3)
+            s = simulate(design, trajectory, problem=P, sensors=sensor, bandwidth_rad_s=w, periods=3)
             cells.append(f"{math.degrees(s.tracking_rms_rad):.3f}°, {100 * s.energy_relative_to_inverse:+.3g} %, "
                          f"{s.metrics['current_rms_A']:.3g} A")
         print(f"| {label} | " + " | ".join(cells) + " |")
@@ -213,13 +213,13 @@ def run_time(repeat: int = 5):
         times = []
         for _ in range(repeat):
             started = time.perf_counter()
-            simulate(design, trajectory, P, sensors=sensor)
+            simulate(design, trajectory, problem=P, sensors=sensor)
             times.append(time.perf_counter() - started)
         print(f"| simulate(): {label}, 5 + 10 periods | {statistics.median(times):.2f} | {min(times):.2f} |")
     times = []
     for _ in range(3):
         started = time.perf_counter()
-        bandwidth_sweep(SEA_PAPER, task(0, 7), P)
+        bandwidth_sweep(SEA_PAPER, task(0, 7), problem=P)
         times.append(time.perf_counter() - started)
     print(f"| bandwidth_sweep(): SEA paper, 7 bandwidths 2ω .. 16ω, 5 + 10 periods each | "
           f"{statistics.median(times):.2f} | {min(times):.2f} |")

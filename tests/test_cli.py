@@ -98,7 +98,7 @@ def test_natural_json_pea():
     assert result.exit_code == 0, result.stderr
     out = json.loads(result.stdout)
     assert out["problem"] == "beckerle2017" and out["offset_deg"] == 10.0
-    assert out["natural"] == so.natural_frequencies(so.load_problem(), math.radians(10), k_p=6.0).to_dict()
+    assert out["natural"] == so.natural_frequencies(math.radians(10), problem=so.load_problem(), k_p=6.0).to_dict()
 
 
 def test_natural_json_sea_with_tuning():

@@ -59,7 +59,7 @@ def test_evaluate_trajectory_equals_the_api():
     from spring_opt.tasks.trajectory_fit import load_trajectory_file
 
     task = load_trajectory_file("two_harmonics").trajectory
-    api = so.evaluate(so.Design("pea", k_p=4.0, theta_nl_rad=math.radians(20)), task, PROBLEM)
+    api = so.evaluate(so.Design("pea", k_p=4.0, theta_nl_rad=math.radians(20)), task, problem=PROBLEM)
     assert out["metrics"] == pytest.approx(api.metrics, rel=1e-12)
     assert out["trajectory_fit"]["form"] == "coefficients"
 
@@ -78,7 +78,7 @@ def test_design_tasks_equals_the_api(tmp_path):
                     '[[task]]\nname = "run"\nweight = 1\n'
                     '[task.trajectory]\noffset_deg = 10\namplitude_deg = 15\nfreq_rad_s = 9\n')
     out = run_json(["design", "--tasks", str(path), "--topology", "pea,sea"])
-    api = design_task_set(load_task_set(path), PROBLEM, ("pea", "sea"))
+    api = design_task_set(load_task_set(path), problem=PROBLEM, topologies=("pea", "sea"))
     assert out["best"] == api.best
     for d in out["designs"]:
         assert d["value"] == pytest.approx(api.designs[d["topology"]].fun, rel=1e-9)
@@ -91,7 +91,7 @@ def test_design_tasks_equals_the_api(tmp_path):
 def test_design_gear_range_json():
     out = run_json(["design", *SINE, "--topology", "sea", "--gear-range", "30:300"])
     d = out["designs"][0]
-    api = so.design(so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0), PROBLEM, ("sea",),
+    api = so.design(so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0), problem=PROBLEM, topologies=("sea",),
                     bounds=Bounds(gear_ratio=(30.0, 300.0))).designs["sea"]
     assert d["gear_ratio"] == pytest.approx(api.gear_ratio, rel=1e-9)
     assert len(d["gear_scan"]) >= 7
@@ -118,14 +118,15 @@ def test_map_trajectory_cells_are_the_scaled_shape(tmp_path):
         task = cell_task(shape, offset, 12.0, 6.0)
         assert math.degrees(task.mean_rad) == pytest.approx(offset) and math.degrees(task.amplitude_rad) == pytest.approx(12.0)
         value = float(row.split(",")[3])
-        assert value == pytest.approx(so.design(task, PROBLEM, ("sea",)).designs["sea"].fun, rel=1e-6)
+        assert value == pytest.approx(so.design(task, problem=PROBLEM, topologies=("sea",)).designs["sea"].fun, rel=1e-6)
 
 
 def test_sensitivity_json_equals_the_api():
     out = run_json(["sensitivity", "--topology", "sea", "--ks", "2", *SINE, "--freq-drift", "-10:10:10",
                     "--offset-drift", "-5:5:5"])
     task = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
-    api = off_design(so.Design("sea", k_s=2.0), task, PROBLEM, [-0.1, 0.0, 0.1], np.radians([-5.0, 0.0, 5.0]))
+    api = off_design(so.Design("sea", k_s=2.0), task, problem=PROBLEM, freq_drift_rel=[-0.1, 0.0, 0.1],
+                     offset_drift_rad=np.radians([-5.0, 0.0, 5.0]))
     assert np.array(out["value"]) == pytest.approx(api.value, rel=1e-12)
     assert out["design_value"] == pytest.approx(api.design_value, rel=1e-12)
 

@@ -33,7 +33,7 @@ def test_evaluate_json_states_the_reading(reading):
     out = json.loads(result.stdout)
     assert out["model"] == {"sea_reversal": reading}
     problem = so.load_problem().replace(sea_reversal=reading)
-    expected = so.evaluate(so.Design("sea", k_s=4.0), so.Trajectory.sinusoid(0, math.radians(15), 7.0), problem)
+    expected = so.evaluate(so.Design("sea", k_s=4.0), so.Trajectory.sinusoid(0, math.radians(15), 7.0), problem=problem)
     assert out["metrics"] == pytest.approx(expected.metrics, rel=1e-15)
 
 

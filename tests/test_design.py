@@ -71,7 +71,7 @@ def task_id(task) -> str:
 @functools.cache
 def study(task, topologies=SPRINGS + ("rigid",), objective="energy_elec"):
     """design() of one task, computed once per test session."""
-    return design(sinusoid(*task), PROBLEM, topologies, objective)
+    return design(sinusoid(*task), problem=PROBLEM, topologies=topologies, objective=objective)
 
 
 # --- the reference: brute force of the exact model ---------------------------------------------------
@@ -164,7 +164,7 @@ def reference(task_key, topology, dense=False) -> float:
 
 def dense_energy(design_values, task) -> float:
     """The exact energy of a design at DENSE_SAMPLES."""
-    return so.evaluate(design_values, task, PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+    return so.evaluate(design_values, task, problem=PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
 
 
 def check_against_reference(task, topology, dense, record_property):
@@ -219,7 +219,7 @@ def test_static_limit_theta_nl_is_eq7(problem, coulomb, k_p, offset_deg):
         problem = problem.replace(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0)
     offset = math.radians(offset_deg)
     task = so.Trajectory.sinusoid(offset, math.radians(0.01), 0.05)
-    d = design(task, problem, ("pea",), fixed={"k_p": k_p}).designs["pea"]
+    d = design(task, problem=problem, topologies=("pea",), fixed={"k_p": k_p}).designs["pea"]
     assert d.design.k_p == k_p
     expected = natural.no_load_angle(problem, k_p, offset)
     # 0.01° asked; measured 5e-7° (the gravity torque's mean is Mgl sin θ_o J_0(θ_a))
@@ -296,7 +296,7 @@ def check_spea_never_worse(task):
     # PEA is not: the SPEA's k_s stops at 1000 N·m/rad. The PEA's springs with that series spring:
     stiff = so.Design("spea", k_p=pea.design.k_p, theta_nl_rad=pea.design.theta_nl_rad,
                       preload_Nm=pea.design.preload_Nm, k_s=Bounds().k_s[1])
-    stiff_energy = so.evaluate(stiff, sinusoid(*task), PROBLEM).metrics["energy_elec_J"]
+    stiff_energy = so.evaluate(stiff, sinusoid(*task), problem=PROBLEM).metrics["energy_elec_J"]
     assert spea.fun <= stiff_energy * (1 + GLOBAL_RTOL)
     # ... which costs more than the PEA: the series spring's resonance sqrt(k_s / (n² J_mt)) ≈ 87 rad/s
     # is not far above the task. Measured over the 31 sweep tasks: +0.14 % to +0.65 %, the most at
@@ -320,7 +320,7 @@ def test_spea_never_worse_than_pea_or_sea_sweep(task):
 def test_rigid_is_pea_without_spring(task):
     s = study(task)
     rigid = s.designs["rigid"]
-    pea0 = so.evaluate(so.Design("pea", k_p=0.0), sinusoid(*task), PROBLEM).metrics
+    pea0 = so.evaluate(so.Design("pea", k_p=0.0), sinusoid(*task), problem=PROBLEM).metrics
     for name, value in rigid.metrics.items():
         if value is not None:
             assert value == pytest.approx(pea0[name], rel=1e-12, abs=1e-15)  # the same expressions
@@ -343,7 +343,7 @@ def free(topology):
     ({"theta_nl_rad": math.radians(60)}, ("pea", "spea"), "theta_nl_rad", math.radians(60)),
 ], ids=["k_s", "k_p", "theta_nl"])
 def test_fixed_value_is_kept(fixed, topologies, key, value):
-    s = design(sinusoid(*CLI_TASK), PROBLEM, topologies, fixed=fixed)
+    s = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=topologies, fixed=fixed)
     for topology in topologies:
         d = s.designs[topology]
         assert getattr(d.design, key) == pytest.approx(value, rel=1e-12)  # through 1/k_s or m_p/k_p
@@ -353,14 +353,14 @@ def test_fixed_value_is_kept(fixed, topologies, key, value):
 
 
 def test_fixed_value_leaves_other_topologies_alone():
-    s = design(sinusoid(*CLI_TASK), PROBLEM, ("pea", "rigid"), fixed={"k_s": 2.0})
+    s = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=("pea", "rigid"), fixed={"k_s": 2.0})
     assert s.designs["pea"].design == free("pea").design
     assert s.designs["pea"].fun == free("pea").fun
 
 
 def test_everything_fixed_is_the_evaluation():
     fixed = {"k_p": 6.0, "theta_nl_rad": math.radians(17.3)}
-    d = design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed).designs["pea"]
+    d = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=("pea",), fixed=fixed).designs["pea"]
     expected = so.evaluate(so.Design("pea", k_p=6.0, theta_nl_rad=math.radians(17.3)), sinusoid(*CLI_TASK))
     assert d.fun == pytest.approx(expected.metrics["energy_elec_J"], rel=1e-12)  # same design, same model
     assert d.success
@@ -369,7 +369,7 @@ def test_everything_fixed_is_the_evaluation():
 def test_bounds_respected_and_flagged():
     # free optimum at this task: k_p 3.31, θ_nl 66.9° (PEA), k_s 1.95 (SEA)
     bounds = Bounds(k_p=(1.0, 2.0), k_s=(3.0, 5.0))
-    s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS, bounds=bounds)
+    s = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=SPRINGS, bounds=bounds)
     for topology, d in s.designs.items():
         assert bounds.k_p[0] <= d.design.k_p <= bounds.k_p[1] or topology == "sea"
         assert bounds.k_s[0] <= d.design.k_s <= bounds.k_s[1] or topology == "pea"
@@ -381,7 +381,7 @@ def test_bounds_respected_and_flagged():
 
 
 def test_theta_nl_bounds_respected_and_flagged():
-    d = design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), bounds=Bounds(theta_nl_rad=(0.0, 1.0))).designs["pea"]
+    d = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=("pea",), bounds=Bounds(theta_nl_rad=(0.0, 1.0))).designs["pea"]
     assert d.design.theta_nl_rad == pytest.approx(1.0, rel=1e-6)  # the free optimum is at 1.17 rad
     assert "theta_nl at a bound" in d.on_bound
 
@@ -389,14 +389,14 @@ def test_theta_nl_bounds_respected_and_flagged():
 @pytest.mark.parametrize("task", [(30.0, 15.0, 2.0), (0.0, 15.0, 1.0), (0.0, 15.0, 4.0)], ids=task_id)
 def test_sea_below_lowest_antiresonance_wants_to_be_rigid(task):
     assert natural.k_s_for_antiresonance(PROBLEM, task[2], math.radians(task[0])) is None
-    d = design(sinusoid(*task), PROBLEM, ("sea",)).designs["sea"]
+    d = design(sinusoid(*task), problem=PROBLEM, topologies=("sea",)).designs["sea"]
     assert d.design.k_s == pytest.approx(Bounds().k_s[1], rel=1e-6)
     assert "k_s at upper bound 1000" in d.on_bound
 
 
 def test_pea_without_spring_has_no_theta_nl():
     # at 0°, 4 rad/s (below the pendulum's own resonance, 4.9 rad/s) any parallel spring costs energy
-    d = design(sinusoid(0.0, 15.0, 4.0), PROBLEM, ("pea",)).designs["pea"]
+    d = design(sinusoid(0.0, 15.0, 4.0), problem=PROBLEM, topologies=("pea",)).designs["pea"]
     assert d.design.k_p <= K_P_NEGLIGIBLE
     assert d.design.theta_nl_rad is None
     assert d.design.to_dict()["theta_nl_deg"] is None
@@ -405,7 +405,7 @@ def test_pea_without_spring_has_no_theta_nl():
 
 def test_pea_with_k_p_bounds_zero_is_rigid():
     task = sinusoid(*CLI_TASK)
-    d = design(task, PROBLEM, ("pea",), bounds=Bounds(k_p=(0.0, 0.0))).designs["pea"]
+    d = design(task, problem=PROBLEM, topologies=("pea",), bounds=Bounds(k_p=(0.0, 0.0))).designs["pea"]
     assert d.design.k_p == 0.0 and d.design.theta_nl_rad is None
     assert d.to_dict()["design"]["theta_nl_deg"] is None
     rigid = so.evaluate(so.Design("rigid"), task).metrics["energy_elec_J"]
@@ -451,7 +451,7 @@ def test_objective_no_worse_in_its_own_metric(task, objective, topology):
 ], ids=["current-peak", "current-rms", "voltage"])
 def test_infeasible_limit_is_reported(limits, metric):
     with pytest.warns(SolverWarning, match="IPOPT"):  # a failed solve never passes silently
-        s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS + ("rigid",), limits=limits)
+        s = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=SPRINGS + ("rigid",), limits=limits)
     for d in s.designs.values():
         assert not d.feasible and not d.success
         assert len(d.violations) == 1 and d.violations[0].startswith(metric)
@@ -460,7 +460,7 @@ def test_infeasible_limit_is_reported(limits, metric):
 
 def test_loose_limit_changes_nothing():
     loose = Limits(voltage_V=1000.0, current_peak_A=1000.0, current_rms_A=1000.0)
-    s = design(sinusoid(*CLI_TASK), PROBLEM, SPRINGS, limits=loose)
+    s = design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=SPRINGS, limits=loose)
     assert s.best == study(CLI_TASK).best
     for topology, d in s.designs.items():
         assert d.feasible and d.success
@@ -486,9 +486,9 @@ BINDING_MISSES = {
                  marks=[pytest.mark.xfail(strict=True, reason=BINDING_MISSES[b])] if b in BINDING_MISSES else [])
     for b in BINDING])
 def test_binding_voltage_limit(task, topology, fraction):
-    unconstrained = design(sinusoid(*task), PROBLEM, (topology,)).designs[topology]
+    unconstrained = design(sinusoid(*task), problem=PROBLEM, topologies=(topology,)).designs[topology]
     limit = fraction * unconstrained.metrics["voltage_peak_V"]
-    d = design(sinusoid(*task), PROBLEM, (topology,), limits=Limits(voltage_V=limit)).designs[topology]
+    d = design(sinusoid(*task), problem=PROBLEM, topologies=(topology,), limits=Limits(voltage_V=limit)).designs[topology]
     assert d.solver.success and d.feasible
     assert d.fun > unconstrained.fun  # the limit costs energy: it binds
     # the NLP holds |U| ≤ limit on the smooth model's samples; the exact peak over 256 exact samples
@@ -560,7 +560,7 @@ def test_non_finite_fixed_value_message(fixed):
     with pytest.raises(so.SpringOptError, match="finite"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            design(sinusoid(*CLI_TASK), PROBLEM, ("pea",), fixed=fixed)
+            design(sinusoid(*CLI_TASK), problem=PROBLEM, topologies=("pea",), fixed=fixed)
 
 
 # --- the reading of the link reversals ------------------------------------------------------------------
@@ -573,7 +573,7 @@ def test_reversal_term_makes_the_optimal_sea_stiffer():
     found = {}
     for reading in ("quasi_static", "paper"):
         problem = PROBLEM.replace(sea_reversal=reading)
-        d = design(task, problem, ("sea",)).designs["sea"]
+        d = design(task, problem=problem, topologies=("sea",)).designs["sea"]
         best, (log_ks,) = brute_force(problem, task, "sea")
         assert d.fun <= best * (1 + GLOBAL_RTOL)
         # the grid may land a hair lower or higher on the kink; the design sits on the kink itself

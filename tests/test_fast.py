@@ -138,8 +138,8 @@ def test_sea_finds_narrow_notches(task):
 
     trajectory = sinusoid(*task)
     reference = dense_reference(PROBLEM, trajectory, "sea")
-    ours = so.evaluate(design(trajectory, PROBLEM, ("sea",)).designs["sea"].design, trajectory, PROBLEM,
-                       n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+    ours = so.evaluate(design(trajectory, problem=PROBLEM, topologies=("sea",)).designs["sea"].design, trajectory,
+                       problem=PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
     assert ours <= reference * (1 + 1e-3)
     assert reference <= ours * (1 + 1e-3)  # the reference means something (a broken one would be far off)
 
@@ -162,7 +162,7 @@ def test_continued_sea_row_against_dense_brute_force():
         d = optimise_topology(task, "sea", PROBLEM, predictors=predictors or None)
         continued += d.solver.continued
         history = [d.design.model_variables()] + history[:1]
-        ours = so.evaluate(d.design, task, PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+        ours = so.evaluate(d.design, task, problem=PROBLEM, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
         reference = dense_reference(PROBLEM, task, "sea")
         assert ours <= reference * (1 + 1e-3), freq
         assert reference <= ours * (1 + 1e-3), freq  # the reference means something

@@ -22,11 +22,11 @@ RANGE = (20.0, 400.0)
 
 @pytest.fixture(scope="module")
 def study():
-    return so.design(TASK, PROBLEM, ("pea", "sea", "rigid"), bounds=Bounds(gear_ratio=RANGE))
+    return so.design(TASK, problem=PROBLEM, topologies=("pea", "sea", "rigid"), bounds=Bounds(gear_ratio=RANGE))
 
 
 def fixed_ratio(topology, n):
-    return so.design(TASK, PROBLEM.replace(gear_ratio=n), (topology,)).designs[topology]
+    return so.design(TASK, problem=PROBLEM.replace(gear_ratio=n), topologies=(topology,)).designs[topology]
 
 
 @pytest.mark.parametrize("topology", ["pea", "sea", "rigid"])
@@ -40,7 +40,7 @@ def test_energy_at_the_optimal_ratio_is_a_fixed_ratio_design(study, topology):
     # promise (the fixed-ratio SEA's polish stops at 1e-3 steps: measured 2.7e-5 above)
     assert d.fun <= again.fun * (1 + 1e-6)
     assert d.fun == pytest.approx(again.fun, rel=1e-3)
-    assert d.metrics == pytest.approx(so.evaluate(d.design, TASK, PROBLEM.replace(gear_ratio=d.gear_ratio)).metrics,
+    assert d.metrics == pytest.approx(so.evaluate(d.design, TASK, problem=PROBLEM.replace(gear_ratio=d.gear_ratio)).metrics,
                                       rel=1e-12)
 
 
@@ -71,12 +71,12 @@ def test_scan_is_reported_and_bounded(study):
 
 
 def test_ratio_on_its_bound_is_flagged():
-    d = so.design(TASK, PROBLEM, ("sea",), bounds=Bounds(gear_ratio=(20.0, 60.0))).designs["sea"]
+    d = so.design(TASK, problem=PROBLEM, topologies=("sea",), bounds=Bounds(gear_ratio=(20.0, 60.0))).designs["sea"]
     assert d.gear_ratio == pytest.approx(60.0) and "gear ratio at upper bound 60" in d.on_bound
 
 
 def test_without_a_range_the_problem_ratio_is_kept():
-    d = so.design(TASK, PROBLEM, ("pea",)).designs["pea"]
+    d = so.design(TASK, problem=PROBLEM, topologies=("pea",)).designs["pea"]
     assert d.gear_ratio is None and "gear_ratio" not in d.to_dict()
 
 

@@ -48,12 +48,12 @@ def pea_grid():
 
 
 def designed(topology, limits, task=TASK):
-    return so.design(task, PROBLEM, (topology,), limits=limits).designs[topology]
+    return so.design(task, problem=PROBLEM, topologies=(topology,), limits=limits).designs[topology]
 
 
 @pytest.fixture(scope="module")
 def free():
-    return so.design(TASK, PROBLEM, ("pea", "sea"))
+    return so.design(TASK, problem=PROBLEM, topologies=("pea", "sea"))
 
 
 def test_sea_deflection_limit_is_the_analytic_stiffness(free):
@@ -130,7 +130,7 @@ def test_infeasible_limit_says_which(topology, limits, phrase):
 def test_deflection_below_amplitude_leaves_the_pea_rigid(free):
     d = designed("pea", Limits(spring_deflection_rad=math.radians(10.0)))
     assert d.feasible and d.design.k_p == pytest.approx(0.0, abs=1e-9)
-    rigid = so.design(TASK, PROBLEM, ("rigid",)).designs["rigid"]
+    rigid = so.design(TASK, problem=PROBLEM, topologies=("rigid",)).designs["rigid"]
     assert d.fun == pytest.approx(rigid.fun, rel=1e-9)
 
 
@@ -143,7 +143,7 @@ def test_deflection_violation_in_degrees():
 
 def test_loose_new_limits_change_nothing(free):
     loose = Limits(motor_speed_rad_s=1e4, spring_torque_Nm=1e3, spring_deflection_rad=10.0)
-    s = so.design(TASK, PROBLEM, ("pea", "sea"), limits=loose)
+    s = so.design(TASK, problem=PROBLEM, topologies=("pea", "sea"), limits=loose)
     for t, d in s.designs.items():
         assert d.feasible
         # the same optimum, to the accuracy designs promise (1e-3): with limits the polish walks on to
@@ -182,8 +182,8 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
     assert tmap.best[0, 0, 1] == "sea"           # the only feasible topology wins
     for j, freq in enumerate((3.0, 6.0)):        # each cell is design()'s with the same limits
         with pytest.warns() if j else _no_warning():
-            s = so.design(so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), freq), PROBLEM,
-                          ("pea", "sea", "rigid"), limits=limits)
+            s = so.design(so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), freq), problem=PROBLEM,
+                          topologies=("pea", "sea", "rigid"), limits=limits)
         assert s.best == tmap.best[0, 0, j]
         for t in ("pea", "sea", "rigid"):
             assert tmap.feasible(t)[0, 0, j] == s.designs[t].feasible

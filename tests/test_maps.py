@@ -187,7 +187,7 @@ def test_small_map_equals_design_cell_by_cell(small_map, problem):
     for io_, offset in enumerate(SMALL["offsets_deg"]):
         for jf, freq in enumerate(SMALL["freqs_rad_s"]):
             task = so.Trajectory.sinusoid(math.radians(offset), math.radians(15.0), freq)
-            study = design(task, problem, ("pea", "sea", "rigid"))
+            study = design(task, problem=problem, topologies=("pea", "sea", "rigid"))
             index = (io_, 0, jf)
             for topo, d in study.designs.items():
                 value = tmap.values[topo][index]
@@ -214,7 +214,7 @@ def test_small_map_against_dense_brute_force(small_map, problem):
                 design_values = so.Design.from_values(
                     topo, k_p=values.get("k_p"), k_s=values.get("k_s"),
                     theta_nl_rad=None if theta is None else (0.0 if math.isnan(theta) else math.radians(theta)))
-                ours = so.evaluate(design_values, task, problem, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
+                ours = so.evaluate(design_values, task, problem=problem, n_samples=DENSE_SAMPLES).metrics["energy_elec_J"]
                 best = dense_reference(problem, task, topo)
                 assert ours <= best * (1 + 1e-3), (topo, offset, freq, ours, best)
                 assert best <= ours * (1 + 1e-3), (topo, offset, freq)  # the reference means something
@@ -398,8 +398,8 @@ def test_threshold_root_agrees_with_a_scan_of_design(threshold_6, problem):
     assert threshold_6.optimal.verdict == "crossing" and 15 < root < 50
 
     def difference(offset_deg):
-        study = design(so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(15), 6.0), problem,
-                       ("pea", "sea"))
+        study = design(so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(15), 6.0), problem=problem,
+                       topologies=("pea", "sea"))
         return study.designs["pea"].fun - study.designs["sea"].fun
 
     # a scan of design() 0.05° either side of the root changes sign there, PEA better above
@@ -419,8 +419,8 @@ def test_threshold_of_the_rules(threshold_6, problem):
     def difference(offset_deg):
         task = so.Trajectory.sinusoid(math.radians(offset_deg), math.radians(15), 6.0)
         rules = tuning_rule_designs(task, problem)
-        return (so.evaluate(rules["pea"], task, problem).metrics["energy_elec_J"]
-                - so.evaluate(rules["sea"], task, problem).metrics["energy_elec_J"])
+        return (so.evaluate(rules["pea"], task, problem=problem).metrics["energy_elec_J"]
+                - so.evaluate(rules["sea"], task, problem=problem).metrics["energy_elec_J"])
 
     assert difference(root - 0.01) > 0 > difference(root + 0.01)  # brentq's xtol is 1e-3°
     assert root > threshold_6.optimal.threshold_deg  # tuned by the rules, PEA needs a larger offset to win
@@ -464,7 +464,7 @@ def test_larger_map_with_spea_equals_design(problem):
                         progress=False)
     for (io_, _, jf) in np.ndindex(*tmap.shape):
         task = so.Trajectory.sinusoid(math.radians(offsets[io_]), math.radians(10.0), freqs[jf])
-        study = design(task, problem, ("pea", "sea", "spea", "rigid"))
+        study = design(task, problem=problem, topologies=("pea", "sea", "spea", "rigid"))
         for topo, d in study.designs.items():
             assert tmap.values[topo][io_, 0, jf] <= d.fun * (1 + MAP_RTOL), (topo, offsets[io_], freqs[jf])
             assert tmap.values[topo][io_, 0, jf] == pytest.approx(d.fun, rel=MAP_RTOL)

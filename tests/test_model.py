@@ -67,7 +67,7 @@ def link_load_and_rate(problem, design, d):
 def test_rows_match_equations_written_out(problem, design, trajectory):
     """Gearbox torque (eqs. 1-2, 8-9 as docs/model.md reads them) and current (eqs. 3, 13) against numpy."""
     n_samples = 128
-    rows = so.time_series(design, trajectory, problem, n_samples)
+    rows = so.time_series(design, trajectory, problem=problem, n_samples=n_samples)
     d = sample_numeric(trajectory, n_samples)
     c_s = design.model_variables()[2]
     load, rate = link_load_and_rate(problem, design, d)
@@ -97,13 +97,13 @@ def test_static_gearbox_torque_zero_at_eq7_angle(frictionless, k_p, offset_deg):
     offset = deg(offset_deg)
     theta_nl = natural.no_load_angle(frictionless, k_p, offset)
     design = so.Design.from_values("pea", k_p=k_p, theta_nl_rad=theta_nl)
-    holding = so.time_series(design, so.Trajectory.sinusoid(offset, amplitude, freq), frictionless, 64)
+    holding = so.time_series(design, so.Trajectory.sinusoid(offset, amplitude, freq), problem=frictionless, n_samples=64)
     # What is left is the linear response to the 1e-9 rad motion, (k_p + Mgl cos θ_o + J_l ω²) θ_a
     # ≤ 3e-8 N·m, plus round-off of the ~1 N·m spring and gravity torques that cancel.
     assert np.abs(holding["gearbox_torque_Nm"]).max() < 1e-7
     # Contrast: a no-load angle 1° off eq. (7) needs k_p·1° of holding torque.
     off = so.Design.from_values("pea", k_p=k_p, theta_nl_rad=theta_nl + deg(1))
-    off_torque = so.time_series(off, so.Trajectory.sinusoid(offset, amplitude, freq), frictionless, 64)
+    off_torque = so.time_series(off, so.Trajectory.sinusoid(offset, amplitude, freq), problem=frictionless, n_samples=64)
     # rel: the same ≤ 3e-8 N·m response against k_p·1° ≥ 0.035 N·m.
     assert np.abs(off_torque["gearbox_torque_Nm"]) == pytest.approx(k_p * deg(1), rel=1e-5)
 
@@ -114,16 +114,16 @@ def common_metrics(a: dict, b: dict) -> list[str]:
 
 @task_params
 def test_pea_without_spring_is_rigid(problem, trajectory):
-    without = so.evaluate(so.Design.from_values("pea", k_p=0.0, theta_nl_rad=0.3), trajectory, problem).metrics
-    reference = so.evaluate(rigid(), trajectory, problem).metrics
+    without = so.evaluate(so.Design.from_values("pea", k_p=0.0, theta_nl_rad=0.3), trajectory, problem=problem).metrics
+    reference = so.evaluate(rigid(), trajectory, problem=problem).metrics
     for key in common_metrics(without, reference):
         assert without[key] == pytest.approx(reference[key], rel=1e-14, abs=1e-15), key  # same expressions
 
 
 @task_params
 def test_spea_without_parallel_spring_is_sea(problem, trajectory):
-    without = so.evaluate(spea(4.0, 0.0, 25.0), trajectory, problem).metrics
-    reference = so.evaluate(sea(4.0), trajectory, problem).metrics
+    without = so.evaluate(spea(4.0, 0.0, 25.0), trajectory, problem=problem).metrics
+    reference = so.evaluate(sea(4.0), trajectory, problem=problem).metrics
     for key in common_metrics(without, reference):
         assert without[key] == pytest.approx(reference[key], rel=1e-14, abs=1e-15), key  # same expressions
 
@@ -131,23 +131,23 @@ def test_spea_without_parallel_spring_is_sea(problem, trajectory):
 @pytest.mark.parametrize("trajectory", [task(0, 7), task(30, 5), task(10, 12)], ids=["0deg-7", "30deg-5", "10deg-12"])
 def test_sea_approaches_rigid_as_1_over_ks(problem, trajectory):
     """The model is smooth in c_s = 1/k_s and c_s = 0 is the rigid drive: the difference is ~ c_s."""
-    reference = so.evaluate(rigid(), trajectory, problem).metrics
+    reference = so.evaluate(rigid(), trajectory, problem=problem).metrics
     keys = list(so.model.metrics.METRIC_NAMES[:7])  # the seven of docs/model.md's metrics table
     stiffnesses = [1e3, 1e4, 1e5, 1e6]
-    differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem).metrics[k] - reference[k])
+    differences = np.array([[abs(so.evaluate(sea(k_s), trajectory, problem=problem).metrics[k] - reference[k])
                              for k in keys] for k_s in stiffnesses])
     ratios = differences[:-1] / differences[1:]
     # First order: each tenfold k_s divides the difference by 10 (1 + O(c_s)); measured 9.99-10.0
     # from 1e3 on (at 1e2 the O(c_s²) term still shows: 9.3-11).
     assert np.all((ratios > 9.5) & (ratios < 10.5)), ratios
-    limit = so.evaluate(sea(1e12), trajectory, problem).metrics
+    limit = so.evaluate(sea(1e12), trajectory, problem=problem).metrics
     for key in keys:
         assert limit[key] == pytest.approx(reference[key], rel=1e-9), key  # c_s = 1e-12: first order ~1e-11
 
 
 @case_params
 def test_metric_consistency(problem, design, trajectory):
-    m = so.evaluate(design, trajectory, problem).metrics
+    m = so.evaluate(design, trajectory, problem=problem).metrics
     assert m["energy_elec_noregen_J"] >= m["energy_elec_J"]
     assert m["energy_mech_J"] >= 0 and m["peak_mech_power_W"] >= 0
     assert m["current_rms_A"] <= m["current_peak_A"]
@@ -185,7 +185,7 @@ def energy_terms(problem, design, trajectory, n_samples, corrected=False):
     c_s T_c,l2 sign(θ̇) d(link load)/dt: the spring torque has the Coulomb step, its deflection
     (q − θ = c_s · load) does not (the paper's neglected Coulomb derivatives).
     """
-    rows = so.time_series(design, trajectory, problem, n_samples)
+    rows = so.time_series(design, trajectory, problem=problem, n_samples=n_samples)
     d = sample_numeric(trajectory, n_samples)
     dt = trajectory.period_s / n_samples
     c_s = design.model_variables()[2]
@@ -229,7 +229,7 @@ def jump_energy(problem, design, trajectory, n_samples):
     """Σ L Δ(I²)/2 over the current's jumps, found independently of the model's rows: at the zeros of
     θ̇ and q̇ (Coulomb steps, the gearbox switch), located by linear interpolation, with I extrapolated
     linearly to the jump from each side."""
-    rows = so.time_series(design, trajectory, problem, n_samples)
+    rows = so.time_series(design, trajectory, problem=problem, n_samples=n_samples)
     d = sample_numeric(trajectory, n_samples)
     _, rate = link_load_and_rate(problem, design, d)
     current = rows["current_A"]
@@ -338,7 +338,7 @@ def reversal_balance(problem, design, trajectory, n_samples, corrected=False):
     pointwise decomposition test_energy_balance_closes checks) plus the model's reversal energy on the
     net side, and its gearbox loss (C − 1) W and gearbox-shaft friction T_c,l1 |Δq| on the other."""
     t = energy_terms(problem, design, trajectory, n_samples, corrected)
-    m = so.evaluate(design, trajectory, problem, n_samples).metrics
+    m = so.evaluate(design, trajectory, problem=problem, n_samples=n_samples).metrics
     work = reversal_work(problem, design, trajectory, n_samples)
     c_s = design.model_variables()[2]
     moves = c_s * problem.T_c_l2_Nm * np.abs(np.sign(np.roll(trajectory_speed(trajectory, n_samples), -1))
@@ -359,7 +359,7 @@ def test_reversal_term_written_out(problem, design, trajectory, n_samples):
     """The model's reversal energy is Σ C W over the reversals of the numpy version, and it is the
     whole difference between the two readings of the net electrical energy."""
     _, _, m, work = reversal_balance(problem, design, trajectory, n_samples)
-    paper = so.evaluate(design, trajectory, problem.replace(sea_reversal="paper"), n_samples).metrics
+    paper = so.evaluate(design, trajectory, problem=problem.replace(sea_reversal="paper"), n_samples=n_samples).metrics
     assert np.count_nonzero(work) == 2  # one rise and one fall per period
     assert m["energy_reversal_J"] == pytest.approx(np.sum(gearbox_factor(problem, work) * work), rel=1e-12)
     assert m["energy_elec_J"] - paper["energy_elec_J"] == pytest.approx(m["energy_reversal_J"], rel=1e-12)
@@ -432,8 +432,8 @@ def test_reversal_closed_form_on_a_sinusoid(problem, offset_deg, freq, k_s):
     assert w_top + w_bot == pytest.approx(
         -2 * c_s * p.T_c_l2_Nm * (load(o + a, -a * w**2) - load(o - a, a * w**2))
         + 4 * p.T_c_l1_Nm * p.T_c_l2_Nm * c_s, rel=1e-14)
-    ideal = so.evaluate(sea(k_s), trajectory, p.replace(eta_tr=1.0)).metrics["energy_reversal_J"]
-    real = so.evaluate(sea(k_s), trajectory, p).metrics["energy_reversal_J"]
+    ideal = so.evaluate(sea(k_s), trajectory, problem=p.replace(eta_tr=1.0)).metrics["energy_reversal_J"]
+    real = so.evaluate(sea(k_s), trajectory, problem=p).metrics["energy_reversal_J"]
     expected = float(np.sum(gearbox_factor(p, np.array([w_top, w_bot])) * np.array([w_top, w_bot])))
     # The model's load at the reversal is the running rectangle sum of d(load)/dt, second order in
     # 1/N: measured ≤ 4e-5 relative at N = 256 against the closed form.
@@ -457,7 +457,7 @@ PAPER_PINNED = {
 
 @pytest.mark.parametrize("design, trajectory, values", list(PAPER_PINNED.values()), ids=list(PAPER_PINNED))
 def test_paper_reading_keeps_the_values_before_the_reversal_term(problem, design, trajectory, values):
-    m = so.evaluate(design, trajectory, problem.replace(sea_reversal="paper")).metrics
+    m = so.evaluate(design, trajectory, problem=problem.replace(sea_reversal="paper")).metrics
     names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
     assert [m[n] for n in names] == pytest.approx(values, rel=1e-12)  # the same arithmetic: round-off
     assert m["energy_reversal_J"] == 0.0
@@ -466,9 +466,9 @@ def test_paper_reading_keeps_the_values_before_the_reversal_term(problem, design
 def test_reversal_term_absent_without_a_series_spring_or_link_coulomb(problem):
     trajectory = task(30, 6)
     for design in (pea(6.0, 17.3), rigid()):
-        assert "energy_reversal_J" not in so.evaluate(design, trajectory, problem).metrics
+        assert "energy_reversal_J" not in so.evaluate(design, trajectory, problem=problem).metrics
     no_coulomb = problem.replace(T_c_l2_Nm=0.0)
-    assert so.evaluate(sea(4.0), trajectory, no_coulomb).metrics["energy_reversal_J"] == 0.0
+    assert so.evaluate(sea(4.0), trajectory, problem=no_coulomb).metrics["energy_reversal_J"] == 0.0
 
 
 # --- smooth model -> exact model ---------------------------------------------------------------------
@@ -501,7 +501,7 @@ def reversal_terms(problem, design, trajectory, n_samples):
 def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory):
     metrics_fn, series_fn = period_functions(problem, trajectory.harmonics, SMOOTH_SAMPLES, True)
     params, variables = trajectory.parameters(), design.model_variables()
-    exact = rectangle_metrics(so.time_series(design, trajectory, problem, SMOOTH_SAMPLES), trajectory.period_s)
+    exact = rectangle_metrics(so.time_series(design, trajectory, problem=problem, n_samples=SMOOTH_SAMPLES), trajectory.period_s)
     names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
     index = [so.model.metrics.METRIC_NAMES.index(name) for name in names]
     exact += reversal_terms(problem, design, trajectory, SMOOTH_SAMPLES)[index]
@@ -519,7 +519,7 @@ def test_smooth_converges_to_exact_as_width_shrinks(problem, design, trajectory)
     assert np.all(errors[0] > 100 * errors[-1]), errors
     # The sampled rows themselves: equal to round-off once the widths are far below every sample.
     rows_smooth = np.asarray(series_fn(params, variables, [1e-8, 1e-8]))
-    rows_exact = np.vstack([so.time_series(design, trajectory, problem, SMOOTH_SAMPLES)[name]
+    rows_exact = np.vstack([so.time_series(design, trajectory, problem=problem, n_samples=SMOOTH_SAMPLES)[name]
                             for name in SERIES_NAMES])
     scale = np.maximum(np.abs(rows_exact).max(axis=1, keepdims=True), 1e-300)
     assert np.all(np.abs(rows_smooth - rows_exact) <= 1e-12 * scale)  # tanh(x) = ±1 in double for |x| > 19
@@ -541,8 +541,8 @@ def convergence(problem):
     out = {}
     for name in CONVERGENCE_CASES:
         design, trajectory = CASES[name]
-        reference = so.evaluate(design, trajectory, problem, REFERENCE_SAMPLES).metrics["energy_elec_J"]
-        values = [so.evaluate(design, trajectory, problem, n).metrics["energy_elec_J"] for n in SAMPLE_COUNTS]
+        reference = so.evaluate(design, trajectory, problem=problem, n_samples=REFERENCE_SAMPLES).metrics["energy_elec_J"]
+        values = [so.evaluate(design, trajectory, problem=problem, n_samples=n).metrics["energy_elec_J"] for n in SAMPLE_COUNTS]
         out[name] = np.abs(np.array(values) / reference - 1)
     return out
 

@@ -222,19 +222,19 @@ def test_unreachable_frequency_gives_none(problem, rule, freq):
 # --- the assembled table -----------------------------------------------------------------------------
 
 def test_natural_frequencies_per_topology(problem):
-    pea = so.natural_frequencies(problem, deg(10), k_p=6.0)
+    pea = so.natural_frequencies(deg(10), problem=problem, k_p=6.0)
     assert pea.pea_system_resonance_rad_s == natural.pea_system_resonance(problem, 6.0, deg(10))
     assert pea.pea_link_resonance_rad_s == natural.pea_link_resonance(problem, 6.0, deg(10))
     assert pea.theta_nl_eq7_rad == natural.no_load_angle(problem, 6.0, deg(10))
     assert pea.sea_antiresonance_rad_s is None and pea.sea_resonance_1_rad_s is None
 
-    sea = so.natural_frequencies(problem, 0.0, k_s=4.0)
+    sea = so.natural_frequencies(0.0, problem=problem, k_s=4.0)
     assert sea.pea_system_resonance_rad_s is None and sea.theta_nl_eq7_rad is None
     assert (sea.sea_resonance_1_rad_s, sea.sea_resonance_2_rad_s) == natural.sea_resonances(problem, 4.0, 0.0)
     assert (sea.sea_resonance_1_printed_rad_s, sea.sea_resonance_2_printed_rad_s) == \
         natural.sea_resonances_printed(problem, 4.0, 0.0)
 
-    spea = so.natural_frequencies(problem, deg(20), k_p=3.0, k_s=4.0)
+    spea = so.natural_frequencies(deg(20), problem=problem, k_p=3.0, k_s=4.0)
     assert spea.sea_antiresonance_rad_s == natural.sea_antiresonance(problem, 4.0, deg(20), k_p=3.0)
     assert spea.sea_resonance_1_printed_rad_s is None  # the printed eq. (11) has no parallel spring
 
@@ -246,4 +246,4 @@ def test_natural_frequencies_per_topology(problem):
                                     {"k_s": math.inf}])
 def test_natural_frequencies_rejects_bad_stiffness(problem, kwargs):
     with pytest.raises(so.SpringOptError):
-        so.natural_frequencies(problem, 0.0, **kwargs)
+        so.natural_frequencies(0.0, problem=problem, **kwargs)

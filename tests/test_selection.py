@@ -38,8 +38,8 @@ def test_parametric_model_is_the_problem_model(problem):
 def test_one_pair_catalogue_is_design(problem, one_pair):
     """The default problem's own motor and gearhead as a catalogue: the same designs and energies as
     design() on beckerle2017 (the screened start can only lower them; measured equal to 1e-9)."""
-    selection = select(TASK, one_pair, top=3)
-    reference = so.design(TASK, problem, ("pea", "sea", "rigid"))
+    selection = select(TASK, catalogue=one_pair, top=3)
+    reference = so.design(TASK, problem=problem, topologies=("pea", "sea", "rigid"))
     assert {r.topology for r in selection.ranked} == {"pea", "sea", "rigid"}
     for entry in selection.ranked:
         expected = reference.designs[entry.topology]
@@ -81,12 +81,12 @@ def test_every_rating_binds_and_is_named(tmp_path, rating, changes):
         gear = gear.replace(*changes["gear"])
     folder = write_catalogue(tmp_path / "c", motors=(motor,), gears=(gear,))
     options = {k: v for k, v in changes.items() if k in ("supply_V", "max_winding_temp_C")}
-    shown = select(TASK, folder, ("sea",), top=1, show_infeasible=True, **options)
-    hidden = select(TASK, folder, ("sea",), top=1, **options)
+    shown = select(TASK, catalogue=folder, topologies=("sea",), top=1, show_infeasible=True, **options)
+    hidden = select(TASK, catalogue=folder, topologies=("sea",), top=1, **options)
     assert not hidden.ranked  # a pair that breaks a rating is not ranked ...
     (entry,) = shown.ranked   # ... but shown with show_infeasible, naming the rating
     assert not entry.feasible and any(v.startswith(rating) for v in entry.violations), entry.violations
-    assert select(TASK, write_catalogue(tmp_path / "ok"), ("sea",), top=1).ranked[0].feasible
+    assert select(TASK, catalogue=write_catalogue(tmp_path / "ok"), topologies=("sea",), top=1).ranked[0].feasible
 
 
 def test_lower_bound_is_below_the_exact_energy(problem):

@@ -23,17 +23,17 @@ TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 
 @pytest.fixture(scope="module")
 def optimal_pea(problem) -> so.Design:
-    return so.design(TASK, problem, topologies="pea").designs["pea"].design
+    return so.design(TASK, problem=problem, topologies="pea").designs["pea"].design
 
 
 @pytest.fixture(scope="module")
 def study(problem, optimal_pea):
     """The optimal PEA on the default grid (±30 %, ±15°, 13 × 13), re-optimised along the cuts."""
-    return off_design(optimal_pea, TASK, problem, reoptimise=True)
+    return off_design(optimal_pea, TASK, problem=problem, reoptimise=True)
 
 
 def energy(design, task, problem) -> float:
-    return so.evaluate(design, task, problem).metrics["energy_elec_J"]
+    return so.evaluate(design, task, problem=problem).metrics["energy_elec_J"]
 
 
 # --- the grid is the exact model --------------------------------------------------------------------
@@ -41,7 +41,7 @@ def energy(design, task, problem) -> float:
 def test_design_point_is_evaluate(study, optimal_pea, problem):
     i0, j0 = study.design_index
     assert (study.freq_drift_rel[i0], study.offset_drift_rad[j0]) == (0.0, 0.0)
-    reference = so.evaluate(optimal_pea, TASK, problem).metrics
+    reference = so.evaluate(optimal_pea, TASK, problem=problem).metrics
     assert set(study.metrics) == set(reference) & set(METRIC_NAMES)  # the same names as evaluate()
     for name in study.metrics:
         # exact equality: the same Function on the same floats (the mapped call evaluates the same
@@ -55,7 +55,7 @@ def test_design_point_is_evaluate(study, optimal_pea, problem):
 def test_grid_point_is_evaluate_of_the_drifted_task(study, optimal_pea, problem, i, j):
     task = drifted_task(TASK, study.freq_drift_rel[i], study.offset_drift_rad[j])
     assert task.freq_rad_s == study.freq_rad_s[i] and task.mean_rad == study.offset_rad[j]
-    reference = so.evaluate(optimal_pea, task, problem).metrics
+    reference = so.evaluate(optimal_pea, task, problem=problem).metrics
     for name in study.metrics:
         # exact equality, as at the design point: same Function, same input floats
         assert study.metrics[name][i, j] == reference[name], name
@@ -67,7 +67,7 @@ def test_fourier_task_drifts_every_harmonic(problem):
     the mean; the Fourier coefficients stay."""
     task = so.Trajectory(5.0, math.radians(20), (0.05, -0.02), (0.2, 0.04))
     design = so.Design.from_values("sea", k_s=5.0)
-    result = off_design(design, task, problem, freq_drift_rel=[-0.2, 0.1], offset_drift_rad=[math.radians(5)])
+    result = off_design(design, task, problem=problem, freq_drift_rel=[-0.2, 0.1], offset_drift_rad=[math.radians(5)])
     np.testing.assert_array_equal(result.freq_drift_rel, [-0.2, 0.0, 0.1])  # sorted, 0 added
     np.testing.assert_array_equal(result.offset_drift_rad, [0.0, math.radians(5)])
     drifted = drifted_task(task, 0.1, math.radians(5))
@@ -99,7 +99,7 @@ def test_reoptimised_cut_end_is_a_fresh_design(study, problem, cut, end):
         task = drifted_task(TASK, study.freq_drift_rel[end], 0.0)
     else:
         task = drifted_task(TASK, 0.0, study.offset_drift_rad[end])
-    fresh = so.design(task, problem, topologies="pea").designs["pea"].fun
+    fresh = so.design(task, problem=problem, topologies="pea").designs["pea"].fun
     # 1e-4 relative: both are global to the optimiser's tolerance (docs/design.md); the chain may only
     # be lower (it has the extra starts)
     assert study.cut(cut)[2][end] <= fresh * (1 + 1e-4)
@@ -120,7 +120,7 @@ def test_resonance_tuned_pea_is_best_near_its_frequency(problem):
     vanishes) and its link resonance ω_rl (8.15 rad/s: the gearbox output torque, and with it the
     gearbox loss, vanishes), as the optimum lies between them in the paper. Measured: at 6.3 rad/s."""
     design = resonance_tuned_pea(problem, TASK)
-    result = off_design(design, TASK, problem, offset_drift_rad=[0.0])
+    result = off_design(design, TASK, problem=problem, offset_drift_rad=[0.0])
     i = int(np.argmin(result.freq_cut))
     assert 0 < i < len(result.freq_cut) - 1  # not at an end of the cut
     omega_rl = natural.pea_link_resonance(problem, design.k_p, TASK.offset_rad)
@@ -133,7 +133,7 @@ def test_resonance_tuned_pea_without_losses_is_best_at_resonance(lossless):
     """Without friction and gearbox loss (η = 1) the tuned PEA's motor torque vanishes at ω_rs up to the
     pendulum's sin θ nonlinearity, so the design point is the cut's minimum, on a 1 % grid."""
     design = resonance_tuned_pea(lossless, TASK)
-    result = off_design(design, TASK, lossless, freq_drift_rel=np.linspace(-0.3, 0.3, 61), offset_drift_rad=[0.0])
+    result = off_design(design, TASK, problem=lossless, freq_drift_rel=np.linspace(-0.3, 0.3, 61), offset_drift_rad=[0.0])
     assert int(np.argmin(result.freq_cut)) == result.design_index[0]
 
 
@@ -176,7 +176,7 @@ def test_to_dict_is_json_with_degrees_at_the_edges(study):
 
 
 def test_without_reoptimisation_the_reoptimised_fields_are_none(problem, optimal_pea):
-    result = off_design(optimal_pea, TASK, problem, freq_drift_rel=[0.1], offset_drift_rad=[0.1])
+    result = off_design(optimal_pea, TASK, problem=problem, freq_drift_rel=[0.1], offset_drift_rad=[0.1])
     assert result.reoptimised_freq_cut is None and result.penalty("offset") is None
     assert all(r["reoptimised"] is None and r["penalty_pct"] is None for r in result.table_rows())
     assert json.loads(json.dumps(result.to_dict(), allow_nan=False))["cuts"]["offset"]["reoptimised"] is None
@@ -210,15 +210,15 @@ def test_table_rows(study):
 ])
 def test_bad_input_raises_one_line(problem, optimal_pea, kwargs, message):
     with pytest.raises(so.SpringOptError, match=message) as info:
-        off_design(optimal_pea, TASK, problem, **kwargs)
+        off_design(optimal_pea, TASK, problem=problem, **kwargs)
     assert "\n" not in str(info.value)
 
 
 def test_bad_design_or_task_raises(problem, optimal_pea):
     with pytest.raises(so.SpringOptError, match="Design"):
-        off_design("pea", TASK, problem)
+        off_design("pea", TASK, problem=problem)
     with pytest.raises(so.SpringOptError, match="Trajectory"):
-        off_design(optimal_pea, (30, 15, 6), problem)
+        off_design(optimal_pea, (30, 15, 6), problem=problem)
 
 
 # --- plot -------------------------------------------------------------------------------------------
@@ -230,7 +230,7 @@ def test_plot_writes_png(study, tmp_path):
 
 
 def test_plot_one_row_grid_without_reoptimisation(problem, optimal_pea, tmp_path):
-    result = off_design(optimal_pea, TASK, problem, offset_drift_rad=[0.0])
+    result = off_design(optimal_pea, TASK, problem=problem, offset_drift_rad=[0.0])
     paths = [tmp_path / "cut.png", tmp_path / "cut.svg"]
     plot_off_design(result, paths)
     assert all(p.stat().st_size > 0 for p in paths)

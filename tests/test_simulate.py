@@ -64,7 +64,7 @@ def run(design_name, offset_deg, freq, amplitude_deg=15.0, problem=PROBLEM, **op
     key = (design_name, offset_deg, freq, amplitude_deg, problem.T_c_l2_Nm, problem.eta_tr,
            tuple(sorted(options.items())))
     if key not in _CACHE:
-        _CACHE[key] = simulate(DESIGNS[design_name], task(offset_deg, freq, amplitude_deg), problem, **options)
+        _CACHE[key] = simulate(DESIGNS[design_name], task(offset_deg, freq, amplitude_deg), problem=problem, **options)
     return _CACHE[key]
 
 
@@ -101,7 +101,7 @@ def test_inverse_current_open_loop_follows_the_task(name, trajectory, problem):
     """The inverse model's current, fed to the forward plant without feedback, reproduces the task."""
     design = DESIGNS[name]
     n = 2048
-    series = so.time_series(design, trajectory, problem, n)
+    series = so.time_series(design, trajectory, problem=problem, n_samples=n)
     x0 = inverse_initial_state(design, trajectory, problem, series)
     out = open_loop(design, problem, trajectory.period_s, series["time_s"], series["current_A"], x0,
                     trajectory.period_s, n_out=n + 1)
@@ -117,7 +117,7 @@ def test_inverse_current_misses_the_task_when_the_link_has_coulomb_friction():
     """With T_c,l2 > 0 the inverse model's current assumes a spring deflection without the Coulomb step
     (docs/model.md, departure 5); the physical plant does not follow it."""
     trajectory = task(0, 7)
-    series = so.time_series(SEA_PAPER, trajectory, PROBLEM, 2048)
+    series = so.time_series(SEA_PAPER, trajectory, problem=PROBLEM, n_samples=2048)
     x0 = inverse_initial_state(SEA_PAPER, trajectory, PROBLEM, series)
     out = open_loop(SEA_PAPER, PROBLEM, trajectory.period_s, series["time_s"], series["current_A"], x0,
                     trajectory.period_s, n_out=2049)
@@ -230,12 +230,12 @@ def test_series_spring_closed_loop_is_not_below_the_quasi_static_inverse(name, o
 @pytest.fixture(scope="module")
 def sweep_sea_30deg():
     # 2 averaged periods after 3: the loop settles within the 2-period ramp (energy change 5e-7)
-    return bandwidth_sweep(SEA_PAPER, task(30, 5), PROBLEM, ratios=(2.0, 4.0, 8.0), periods=2, startup_periods=3)
+    return bandwidth_sweep(SEA_PAPER, task(30, 5), problem=PROBLEM, ratios=(2.0, 4.0, 8.0), periods=2, startup_periods=3)
 
 
 def test_bandwidth_sweep_is_simulate(sweep_sea_30deg):
     sweep = sweep_sea_30deg
-    s = simulate(SEA_PAPER, task(30, 5), PROBLEM, bandwidth_rad_s=20.0, periods=2, startup_periods=3)
+    s = simulate(SEA_PAPER, task(30, 5), problem=PROBLEM, bandwidth_rad_s=20.0, periods=2, startup_periods=3)
     assert sweep.bandwidth_rad_s.tolist() == [10.0, 20.0, 40.0]
     assert sweep.energy_elec_J[1] == s.metrics["energy_elec_J"]            # the same run
     assert sweep.tracking_rms_rad[1] == s.tracking_rms_rad
@@ -269,7 +269,7 @@ def test_a_slow_loop_falls_below_the_bound_by_not_tracking_the_task(sweep_sea_30
 def test_forcing_exact_tracking_through_the_reversals_costs_energy():
     """The paper's SEA at 0 deg, 7 rad/s, 2ω .. 16ω: tracking improves as (ω/ω_c)^1, the energy rises
     from about the quasi_static inverse to ten times it."""
-    sweep = bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=(2.0, 4.0, 16.0), periods=2,
+    sweep = bandwidth_sweep(SEA_PAPER, task(0, 7), problem=PROBLEM, ratios=(2.0, 4.0, 16.0), periods=2,
                             startup_periods=3)
     assert np.all(np.diff(sweep.energy_elec_J) > 0)              # measured 0.339, 0.434, 3.80 J
     assert np.all(np.diff(sweep.tracking_rms_rad) < 0)           # measured 1.23, 0.43, 0.031 deg
@@ -300,7 +300,7 @@ def test_scaled_to_range():
 def test_two_harmonics_break_the_bound_at_six_times_the_frequency():
     """The one case that falls below the bound with a small tracking error (docs/simulate.md): a hard
     task whose uncompensated losses leave a larger lag. At the default 8ω it keeps the bound."""
-    sweep = bandwidth_sweep(SEA_PAPER, TWO_HARMONICS, PROBLEM, ratios=(6.0, 8.0), periods=2, startup_periods=3)
+    sweep = bandwidth_sweep(SEA_PAPER, TWO_HARMONICS, problem=PROBLEM, ratios=(6.0, 8.0), periods=2, startup_periods=3)
     relative = sweep.relative_to("quasi_static")
     assert relative[0] < -0.03 < relative[1]                    # measured −5.3 %, +2.1 %
     assert math.degrees(sweep.tracking_rms_rad[0]) < 0.3        # measured 0.29 deg
@@ -323,7 +323,7 @@ SWEEP_CASES = {
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "trajectory"), list(SWEEP_CASES.values()), ids=list(SWEEP_CASES))
 def test_bound_across_the_bandwidths(name, trajectory):
-    sweep = bandwidth_sweep(DESIGNS[name], trajectory, PROBLEM)
+    sweep = bandwidth_sweep(DESIGNS[name], trajectory, problem=PROBLEM)
     relative = sweep.relative_to("quasi_static")
     # From the default 8ω on every case keeps the bound, with the 3 % tracking-lag allowance of the
     # bound tests above (measured ≥ −1.6 %, the stiff SEA on two harmonics at 8ω)
@@ -343,7 +343,7 @@ def test_bound_across_the_bandwidths(name, trajectory):
                          ids=["empty", "zero", "nan", "negative"])
 def test_bandwidth_sweep_bad_ratios(ratios):
     with pytest.raises(so.SpringOptError) as info:
-        bandwidth_sweep(SEA_PAPER, task(0, 7), PROBLEM, ratios=ratios)
+        bandwidth_sweep(SEA_PAPER, task(0, 7), problem=PROBLEM, ratios=ratios)
     assert "\n" not in str(info.value)
 
 
@@ -413,7 +413,7 @@ def test_sea_link_encoder_quantisation_is_amplified():
 def test_general_periodic_trajectory():
     """Two harmonics: the reference and the controller take any Fourier trajectory."""
     trajectory = so.Trajectory(6.0, deg(5), (deg(2), 0.0), (deg(12), deg(3)))
-    s = simulate(PEA_PAPER, trajectory, PROBLEM, periods=3)
+    s = simulate(PEA_PAPER, trajectory, problem=PROBLEM, periods=3)
     assert math.degrees(s.tracking_rms_rad) < 0.5
     assert abs(s.energy_relative_to_inverse) < 0.03   # measured −0.6 %, tracking 0.07 deg
 
@@ -427,7 +427,7 @@ def test_general_periodic_trajectory():
         "startup-shorter-than-ramp", "zero-width"])
 def test_bad_options_raise_one_line(options):
     with pytest.raises(so.SpringOptError) as info:
-        simulate(SEA_PAPER, task(0, 7), PROBLEM, **options)
+        simulate(SEA_PAPER, task(0, 7), problem=PROBLEM, **options)
     assert "\n" not in str(info.value)
 
 
@@ -472,7 +472,7 @@ def test_cli_json_is_the_api_result():
     inverse = out["inverse_dynamics"]
     assert inverse["sea_reversal"] == out["model"]["sea_reversal"] == "quasi_static"
     for reading in ("quasi_static", "paper"):
-        evaluation = so.evaluate(SEA_PAPER, task(0, 7), PROBLEM.replace(sea_reversal=reading)).metrics
+        evaluation = so.evaluate(SEA_PAPER, task(0, 7), problem=PROBLEM.replace(sea_reversal=reading)).metrics
         assert inverse["readings"][reading]["energy_elec_J"] == evaluation["energy_elec_J"]
         assert inverse["readings"][reading]["relative_difference"] == pytest.approx(
             api.energy_relative_to(reading), rel=1e-9)

@@ -47,12 +47,12 @@ def weighted_exact(task_set, variables, metric="energy_elec_J"):
 
 @pytest.fixture(scope="module")
 def studies():
-    return {w: design_task_set(pair(w), PROBLEM, ("pea", "sea", "spea", "rigid")) for w in (0.9, 0.5, 0.1)}
+    return {w: design_task_set(pair(w), problem=PROBLEM, topologies=("pea", "sea", "spea", "rigid")) for w in (0.9, 0.5, 0.1)}
 
 
 def test_one_task_set_is_design():
-    study = design_task_set(TaskSet((WALK,), (1.0,), ("walk",)), PROBLEM)
-    alone = so.design(WALK, PROBLEM)
+    study = design_task_set(TaskSet((WALK,), (1.0,), ("walk",)), problem=PROBLEM)
+    alone = so.design(WALK, problem=PROBLEM)
     assert study.best == alone.best
     for t, d in study.designs.items():
         # the set's optimiser is design()'s with the task's own optimum as one more start: equal within
@@ -66,7 +66,7 @@ def test_weighted_value_is_the_sum_of_the_tasks(studies):
         for d in study.designs.values():
             assert d.fun == pytest.approx(sum(s.weight * s.value for s in d.shares), rel=1e-12)
             for s, (task, _) in zip(d.shares, study.task_set.members):
-                assert s.value == so.evaluate(d.design, task, PROBLEM).metrics["energy_elec_J"]
+                assert s.value == so.evaluate(d.design, task, problem=PROBLEM).metrics["energy_elec_J"]
                 assert s.value >= s.own_value * (1 - 1e-6)  # no task beats its own optimum
 
 
@@ -138,11 +138,11 @@ def test_spea_never_worse_than_pea_or_sea(studies):
 def test_limit_on_one_task_names_that_task():
     # 150 rad/s at the motor: the rigid actuator follows the link, 177 rad/s peak on the walk
     # (6 rad/s × 15° × n) and 265 rad/s on the run: both break it, each named
-    study = design_task_set(pair(0.5), PROBLEM, ("rigid",), limits=Limits(motor_speed_rad_s=150.0))
+    study = design_task_set(pair(0.5), problem=PROBLEM, topologies=("rigid",), limits=Limits(motor_speed_rad_s=150.0))
     d = study.designs["rigid"]
     assert not d.feasible and study.best is None
     assert [v.split(":")[0] for v in d.violations] == ["walk", "run"]
-    study = design_task_set(pair(0.5), PROBLEM, ("rigid",), limits=Limits(motor_speed_rad_s=200.0))
+    study = design_task_set(pair(0.5), problem=PROBLEM, topologies=("rigid",), limits=Limits(motor_speed_rad_s=200.0))
     assert [v.split(":")[0] for v in study.designs["rigid"].violations] == ["run"]
 
 

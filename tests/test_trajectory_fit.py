@@ -176,7 +176,7 @@ def test_energy_on_fitted_trajectory_matches_numpy(problem, k_p, theta_nl_deg):
     else:
         theta_nl = deg(theta_nl_deg)
         design = so.Design.from_values("pea", k_p=k_p, theta_nl_rad=theta_nl)
-    model = so.evaluate(design, fitted.trajectory, problem).metrics["energy_elec_J"]
+    model = so.evaluate(design, fitted.trajectory, problem=problem).metrics["energy_elec_J"]
     truth = {"omega": OMEGA, "mean": MEAN, "cos": COS, "sin": SIN}   # the true series, not the fit
     reference = reference_energy(problem, k_p, theta_nl, truth)
     # The model samples 256 midpoints with the jump correction (second order where the zeros of θ̇

@@ -130,7 +130,7 @@ def evaluate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem, as_js
     design = Design.from_values(topology, k_p=k_p, theta_nl_rad=radians(theta_nl_deg), k_s=k_s)
     check_finite_springs(k_p, k_s, theta_nl_deg)
     with solver_output_to_stderr():
-        result = evaluate(design, task, problem)
+        result = evaluate(design, task, problem=problem)
     print_evaluation(result, topology, problem, task, fit, as_json)
 
 
@@ -148,7 +148,7 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
     """Natural frequencies of the linearised actuator (eqs. 5, 6, 7, 11, 12) and tuning stiffnesses."""
     offset = natural_offset(offset_deg, theta_nl_deg, freq_rad_s)
     check_finite_springs(k_p, k_s, theta_nl_deg)
-    nat = natural_frequencies(problem, offset, k_p=k_p, k_s=k_s)
+    nat = natural_frequencies(offset, problem=problem, k_p=k_p, k_s=k_s)
     out = {"problem": problem.name, "model": problem.model_dict(), "offset_deg": offset_deg, "natural": nat.to_dict()}
     if theta_nl_deg is not None:
         out["theta_nl_deg"] = theta_nl_deg
@@ -212,7 +212,8 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
-        study = design(task, problem, topologies, objective, bounds, fixed, limits)
+        study = design(task, problem=problem, topologies=topologies, objective=objective, bounds=bounds, fixed=fixed,
+                       limits=limits)
     print_study(study, fit, as_json)
     if plot_file is not None:
         from ..plots import plot_design_landscape
@@ -229,7 +230,8 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
         check_shape(f"--tasks {tasks_file}: task '{name}':", task)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
-        study = design_task_set(task_set, problem, topologies, objective, bounds, fixed, limits)
+        study = design_task_set(task_set, problem=problem, topologies=topologies, objective=objective, bounds=bounds,
+                                fixed=fixed, limits=limits)
     print_task_set_study(study, task_set, problem, objective, as_json)
 
 
@@ -384,7 +386,8 @@ def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, fr
         else:
             check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=radians(theta_nl_deg), k_s=k_s)
-        result = off_design(design, task, problem, freq_drifts, offset_drifts, objective, reoptimise)
+        result = off_design(design, task, problem=problem, freq_drift_rel=freq_drifts, offset_drift_rad=offset_drifts,
+                            objective=objective, reoptimise=reoptimise)
     print_sensitivity(result, topology, design, problem, task, fit, as_json)
     if plot_file is not None:
         from ..plots import plot_off_design
@@ -439,13 +442,13 @@ def simulate_command(topology, k_p, theta_nl_deg, k_s, task, fit, problem,
                              as_json, plot_file)
         return
     with solver_output_to_stderr(), still_running("simulate"):
-        sim = simulate(design, task, problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
+        sim = simulate(design, task, problem=problem, bandwidth_rad_s=bandwidth_rad_s, periods=periods,
                        startup_periods=startup_periods, sensors=sensors, feedforward=not no_feedforward)
     print_simulation(sim, fit, as_json)
     if plot_file is not None:
         from ..model.period import time_series
         from ..plots import plot_simulation
-        write_plot(plot_file, plot_simulation, sim, inverse=time_series(design, task, problem), as_json=as_json)
+        write_plot(plot_file, plot_simulation, sim, inverse=time_series(design, task, problem=problem), as_json=as_json)
 
 
 def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, sensors, feedforward, as_json,
@@ -454,7 +457,7 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
     from ..closed_loop.bandwidth import bandwidth_sweep
 
     with solver_output_to_stderr(), still_running("simulate"):
-        sweep = bandwidth_sweep(design, task, problem, periods=periods, startup_periods=startup_periods,
+        sweep = bandwidth_sweep(design, task, problem=problem, periods=periods, startup_periods=startup_periods,
                                 sensors=sensors, feedforward=feedforward)
     print_bandwidth_sweep(sweep, sensors, periods, startup_periods, feedforward, fit, as_json)
     if plot_file is not None:
@@ -516,8 +519,9 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
 
     with warnings.catch_warnings(), solver_output_to_stderr():  # a failed solve shows in the results
         warnings.simplefilter("ignore", SolverWarning)
-        selection = select(task, catalogue, parse_topologies(topology_text), objective, supply_V=supply_V,
-                           top=top, max_mass_kg=max_mass_kg, max_price=max_price, family=family, load=problem,
+        selection = select(task, problem=problem, catalogue=catalogue, topologies=parse_topologies(topology_text),
+                           objective=objective, supply_V=supply_V, top=top, max_mass_kg=max_mass_kg, max_price=max_price,
+                           family=family,
                            max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
                            show_infeasible=show_infeasible, workers=workers or default_workers(),
                            scheduler=scheduler, progress=progress)

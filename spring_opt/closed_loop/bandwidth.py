@@ -95,7 +95,7 @@ def scaled_to_range(task: Trajectory, low_rad: float, high_rad: float, n_samples
                       tuple(scale * c for c in task.sin_rad))
 
 
-def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP_RATIOS,
+def bandwidth_sweep(design: Design, task: Trajectory, *, problem=None, ratios=SWEEP_RATIOS,
                     **options) -> BandwidthSweep:
     """simulate() at ω_c = ratio × the task frequency for each of ``ratios``; ``options`` are passed on
     (periods, startup_periods, sensors, feedforward, speed_width_rad_s)."""
@@ -105,13 +105,13 @@ def bandwidth_sweep(design: Design, task: Trajectory, problem=None, ratios=SWEEP
     ratios = np.array([positive_number("bandwidth ratio", r, "× the task frequency") for r in ratios], dtype=float)
     if ratios.size == 0:
         raise SpringOptError("bandwidth_sweep needs at least one bandwidth ratio")
-    runs = [simulate(design, task, problem, bandwidth_rad_s=r * task.freq_rad_s, **options) for r in ratios]
+    runs = [simulate(design, task, problem=problem, bandwidth_rad_s=r * task.freq_rad_s, **options) for r in ratios]
     amplitude, moved = [], []
     for s in runs:
         theta = s.series["theta_rad"]
         low, high = float(np.min(theta)), float(np.max(theta))
         amplitude.append(0.5 * (high - low))
-        moved.append(evaluate(design, scaled_to_range(task, low, high), problem.replace(sea_reversal="quasi_static"))
+        moved.append(evaluate(design, scaled_to_range(task, low, high), problem=problem.replace(sea_reversal="quasi_static"))
                      .metrics["energy_elec_J"])
     readings = runs[0].inverse_readings
     return BandwidthSweep(

@@ -462,12 +462,12 @@ def inverse_readings(design: Design, task: Trajectory, problem: Problem) -> dict
     """evaluate() of ``design`` on ``task`` in every reading of the link reversals, {reading: Evaluation}.
     Without a series spring the readings coincide and one evaluation serves both."""
     if not TOPOLOGY[design.topology].series_spring:
-        evaluation = evaluate(design, task, problem)
+        evaluation = evaluate(design, task, problem=problem)
         return {reading: evaluation for reading in SEA_REVERSALS}
-    return {reading: evaluate(design, task, problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
+    return {reading: evaluate(design, task, problem=problem.replace(sea_reversal=reading)) for reading in SEA_REVERSALS}
 
 
-def simulate(design: Design, task: Trajectory, problem=None, *,
+def simulate(design: Design, task: Trajectory, *, problem=None,
              bandwidth_rad_s: float | None = None, periods: int = DEFAULT_PERIODS,
              startup_periods: int = DEFAULT_STARTUP_PERIODS, sensors: Sensors | None = None,
              feedforward: bool = True, speed_width_rad_s: float = DEFAULT_SPEED_WIDTH_RAD_S) -> Simulation:

@@ -172,10 +172,10 @@ def optimal_energies(task, problem, objective: str = "energy_elec", bounds=None,
     from ..optimise.design import design
 
     if sea_problem is None or sea_problem == problem:
-        study = design(task, problem, ("pea", "sea"), objective, bounds)
+        study = design(task, problem=problem, topologies=("pea", "sea"), objective=objective, bounds=bounds)
         return float(study.designs["pea"].fun), float(study.designs["sea"].fun)
-    return (float(design(task, problem, ("pea",), objective, bounds).designs["pea"].fun),
-            float(design(task, sea_problem, ("sea",), objective, bounds).designs["sea"].fun))
+    return (float(design(task, problem=problem, topologies=("pea",), objective=objective, bounds=bounds).designs["pea"].fun),
+            float(design(task, problem=sea_problem, topologies=("sea",), objective=objective, bounds=bounds).designs["sea"].fun))
 
 
 def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: float, bounds):
@@ -195,7 +195,7 @@ def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: fl
             else:
                 rules = tuning_rule_designs(task, problem)
                 cache[offset_deg] = tuple(None if rules[t] is None else
-                                          evaluate(rules[t], task, problem).metrics[metric]
+                                          evaluate(rules[t], task, problem=problem).metrics[metric]
                                           for t in ("pea", "sea"))
         return cache[offset_deg]
 

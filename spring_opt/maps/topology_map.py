@@ -99,7 +99,7 @@ def solve_cell(job: CellJob) -> dict:
     out, variables, done = {}, {}, {}
     with warnings.catch_warnings():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", SolverWarning)
-        rigid_value = evaluate(Design("rigid"), task, job.problem).metrics[metric]
+        rigid_value = evaluate(Design("rigid"), task, problem=job.problem).metrics[metric]
         for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
             starts = _design_starts(t, done, job.bounds)
             history = [np.array(x, float) for x in warm.get(t) or []]

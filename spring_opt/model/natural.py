@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import SpringOptError
-from .problem import Problem
+from .problem import Problem, load_problem
 
 
 def gravity_stiffness(problem: Problem, offset_rad: float) -> float:
@@ -147,13 +147,15 @@ class NaturalFrequencies:
         return out
 
 
-def natural_frequencies(problem: Problem, offset_rad: float, k_p: float | None = None,
+def natural_frequencies(offset_rad: float, *, problem=None, k_p: float | None = None,
                         k_s: float | None = None) -> NaturalFrequencies:
-    """Every natural frequency of eqs. (5), (6), (11), (12) and the eq. (7) angle for the springs given.
+    """Every natural frequency of eqs. (5), (6), (11), (12) and the eq. (7) angle for the springs given,
+    at the offset ``offset_rad`` [rad] (k_p, k_s [N·m/rad]; default problem ``beckerle2017``).
 
     With k_p only: the PEA; with k_s only: the SEA; with both: the SPEA (parallel spring in the link's
     stiffness). The rigid actuator (k_p = 0) has ω_rs, ω_rl of eqs. (5)-(6) with k_p = 0.
     """
+    problem = load_problem(problem)
     if not math.isfinite(offset_rad):
         raise SpringOptError("offset must be finite")
     for name, value in (("k_p", k_p), ("k_s", k_s)):

@@ -193,7 +193,7 @@ def metrics_dict(design: Design, values) -> dict:
     return metrics
 
 
-def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> Evaluation:
+def evaluate(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> Evaluation:
     """Exact per-period metrics (docs/model.md names) of ``design`` tracking ``task`` perfectly, on
     ``n_samples`` per period (default ``exact_samples(task.harmonics)``)."""
     problem = load_problem(problem)
@@ -203,7 +203,7 @@ def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | No
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 
-def time_series(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> dict:
+def time_series(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> dict:
     """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)

@@ -266,7 +266,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
     tasks = members(case.task)
     scale, power_scale = 0.0, []
     for trajectory, weight in tasks:
-        rigid_metrics = evaluate(Design("rigid"), trajectory, case.problem).metrics
+        rigid_metrics = evaluate(Design("rigid"), trajectory, problem=case.problem).metrics
         scale += weight * rigid_metrics[OBJECTIVES[case.objective]]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
@@ -341,10 +341,10 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
     """``design`` of the case's topology with its exact metrics (at ``gear_ratio`` if given)."""
     problem = case.problem if gear_ratio is None else case.problem.replace(gear_ratio=gear_ratio)
     task, spec = case.task, TOPOLOGY[case.topology]
-    ev = evaluate(design, task, problem)
+    ev = evaluate(design, task, problem=problem)
     value = ev.metrics[OBJECTIVES[case.objective]]
     nat = natural.natural_frequencies(
-        problem, task.offset_rad,
+        task.offset_rad, problem=problem,
         k_p=None if spec.series_spring and not spec.parallel_spring else design.k_p,
         k_s=design.k_s if spec.series_spring else None)
     ratio = value / rigid_value if rigid_value else None
@@ -410,7 +410,7 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
-def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+def design(task: Trajectory, *, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
            bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
     """Optimal spring per topology for one task, and the paper's tuning rules beside them.
 
@@ -419,7 +419,7 @@ def design(task: Trajectory, problem=None, topologies=TOPOLOGIES, objective: str
     """
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
-    rigid_value = evaluate(Design("rigid"), task, problem).metrics[OBJECTIVES[objective]]
+    rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective]]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
         starts = spea_starts(designs, bounds) if t == "spea" else None

@@ -200,7 +200,7 @@ class OffDesign:
         }
 
 
-def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FREQ_DRIFT_REL,
+def off_design(design: Design, task: Trajectory, *, problem=None, freq_drift_rel=FREQ_DRIFT_REL,
                offset_drift_rad=OFFSET_DRIFT_RAD, objective: str = "energy_elec", reoptimise: bool = False,
                bounds: Bounds | None = None) -> OffDesign:
     """The fixed ``design`` on ``task`` drifted by every (δ, Δ) of the grid, exact model.

@@ -94,7 +94,7 @@ class TaskSetStudy:
                 "designs": [d.to_dict() for d in self.designs.values()], "best": self.best}
 
 
-def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
+def design_task_set(task_set: TaskSet, *, problem=None, topologies=TOPOLOGIES, objective: str = "energy_elec",
                     bounds: Bounds | None = None, fixed: dict | None = None,
                     limits: Limits | None = None) -> TaskSetStudy:
     """One optimal spring per topology for the whole ``task_set`` (module doc); arguments as
@@ -104,8 +104,9 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
     metric = OBJECTIVES[objective]
-    own = tuple(design(task, problem, topologies, objective, bounds, fixed, limits) for task in task_set.tasks)
-    rigid = sum(w * evaluate(Design("rigid"), t, problem).metrics[metric] for t, w in task_set.members)
+    own = tuple(design(task, problem=problem, topologies=topologies, objective=objective, bounds=bounds, fixed=fixed,
+                       limits=limits) for task in task_set.tasks)
+    rigid = sum(w * evaluate(Design("rigid"), t, problem=problem).metrics[metric] for t, w in task_set.members)
     designs = {}
     for topology in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
         starts = [study.designs[topology].design.model_variables() for study in own]
@@ -116,7 +117,7 @@ def design_task_set(task_set: TaskSet, problem=None, topologies=TOPOLOGIES, obje
         at_ratio = problem if opt.gear_ratio is None else problem.replace(gear_ratio=opt.gear_ratio)
         shares = []
         for (task, weight), name, study in zip(task_set.members, task_set.names, own):
-            metrics = evaluate(shared, task, at_ratio).metrics
+            metrics = evaluate(shared, task, problem=at_ratio).metrics
             shares.append(TaskShare(name, weight, metrics[metric], study.designs[topology].fun, metrics,
                                     tuple(limits.violations(metrics))))
         fun = math.fsum(s.weight * s.value for s in shares)

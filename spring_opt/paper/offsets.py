@@ -118,8 +118,8 @@ def sea_optima(variant: Variant, freqs=FIG4_FREQS) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         for f in freqs:
-            sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), variant.sea, ("sea",),
-                          variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]
+            sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), problem=variant.sea, topologies=("sea",),
+                          objective=variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]
             out[f] = [(float(d.design.k_s), float(d.fun)) for d in sea]
     return out
 

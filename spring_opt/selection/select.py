@@ -348,7 +348,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
     divides), so the minimum over the cells is a bound for every c_s. The link speed and the load's
     rate come from the model's own rows (c_s = 0)."""
     bounds = bounds or Bounds()
-    rows = time_series(Design("rigid"), task, load)
+    rows = time_series(Design("rigid"), task, problem=load)
     dt = task.period_s / rows["time_s"].size
     speed, rate = rows["link_speed_rad_s"], rows["link_load_rate_Nm_s"]
     link = float(np.sum(load.T_c_l2_Nm * np.abs(speed) + load.nu_l2_Nms_rad * speed**2) * dt)
@@ -382,7 +382,7 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
 def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign, task: Trajectory,
          max_winding_temp_C: float = DEFAULT_MAX_WINDING_C, ambient_C: float = DEFAULT_AMBIENT_C):
     """(ratings dict, violations) of a design on the pair's problem, from the exact model's rows."""
-    rows = time_series(result.design, task, problem)
+    rows = time_series(result.design, task, problem=problem)
     metrics = result.metrics
     gear_torque = rows["gearbox_torque_Nm"]
     motor_torque = problem.k_t_Nm_A * rows["current_A"] - problem.nu_m_Nms_rad * rows["motor_speed_rad_s"]
@@ -428,23 +428,23 @@ def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family) -> lis
     return keep
 
 
-def select(task: Trajectory, catalogue="maxon2019", topologies=("pea", "sea", "rigid"),
+def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=("pea", "sea", "rigid"),
            objective: str = "energy_elec", limits: Limits | None = None, supply_V: float | None = None,
            top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
-           family: str | None = None, load=None, max_winding_temp_C: float = DEFAULT_MAX_WINDING_C,
+           family: str | None = None, max_winding_temp_C: float = DEFAULT_MAX_WINDING_C,
            ambient_C: float = DEFAULT_AMBIENT_C, show_infeasible: bool = False, prune: bool = True,
            bounds: Bounds | None = None, workers: int = 1, scheduler=None, progress=None) -> Selection:
     """Rank the catalogue's motor–gearhead pairs for ``task``, each with its optimal spring per topology.
 
-    ``load``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
-    load problem's); ``top``: how many feasible entries to rank; ``prune=False``: screen every pair
+    ``problem``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
+    problem's); ``top``: how many feasible entries to rank; ``prune=False``: screen every pair
     (the exhaustive reference of the pruning); ``workers`` local processes or a Dask ``scheduler``
     share the screening. ``progress(done, total)`` is told how far it is: the screening counts
     pairs × topologies (a pruned or prefiltered pair counts as done), then each full design one.
     """
     t0 = time.perf_counter()
     bounds = bounds or Bounds()
-    load = load_problem(load)
+    load = load_problem(problem)
     catalogue = load_catalogue(catalogue)
     topologies = check_topologies(topologies)
     check_objective(objective)
@@ -512,7 +512,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
     # the bound holds where the net energy is the sum of the dissipations; a limit changes the optimum
     prunable = (prune and objective in ("energy_elec", "energy_elec_noregen") and limits == Limits()
                 and problem.sea_reversal == "quasi_static")
-    speed_peak = float(np.max(np.abs(time_series(Design("rigid"), task, problem)["link_speed_rad_s"])))
+    speed_peak = float(np.max(np.abs(time_series(Design("rigid"), task, problem=problem)["link_speed_rad_s"])))
     screened = []
     evaluated = pruned = prefiltered = 0
     for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
