@@ -408,10 +408,10 @@ def floors(args, results: dict) -> None:
           f"{timed(lambda: so.evaluate(so.Design('rigid'), task, problem=problem), 50)[1] * 1e3:.2f} ms")
     from spring_opt.cli.ranges import parse_range
 
-    topology_map([30.0], [5.0], workers=1, progress=False)
+    topology_map([math.radians(30.0)], [5.0], workers=1, progress=False)
     profile = cProfile.Profile()
     profile.enable()
-    cells = topology_map([28.5, 30.0], parse_range("2:12:0.25"), workers=1, progress=False)
+    cells = topology_map(np.radians([28.5, 30.0]), parse_range("2:12:0.25"), workers=1, progress=False)
     profile.disable()
     stats = pstats.Stats(profile).stats
     total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("maps.py"))

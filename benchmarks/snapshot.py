@@ -45,7 +45,8 @@ def _results() -> dict:
     out["design gait"] = so.design(gait.trajectory, topologies=("pea", "sea", "rigid")).to_dict()
     out["design task set"] = so.design_task_set(so.load_task_set("knee_tasks")).to_dict()
     with tempfile.TemporaryDirectory() as tmp:
-        so.topology_map([0, 25, 50], [3, 6.5, 10], [15], out_dir=tmp, workers=1, progress=False)
+        so.topology_map([math.radians(o) for o in (0, 25, 50)], [3, 6.5, 10], amplitudes_rad=[math.radians(15)],
+                        out_dir=tmp, workers=1, progress=False)
         out["map"] = json.loads((Path(tmp) / "map.json").read_text())
         out["map.csv"] = (Path(tmp) / "map.csv").read_text()
     out["threshold"] = so.pea_sea_threshold(6.0).to_dict()

@@ -115,7 +115,7 @@ def test_map_trajectory_cells_are_the_scaled_shape(tmp_path):
     assert meta["task_shape"] == shape.to_dict()
     rows = (tmp_path / "map.csv").read_text().splitlines()[1:]
     for row, offset in zip(rows, (10.0, 20.0)):
-        task = cell_task(shape, offset, 12.0, 6.0)
+        task = cell_task(shape, math.radians(offset), math.radians(12.0), 6.0)
         assert math.degrees(task.mean_rad) == pytest.approx(offset) and math.degrees(task.amplitude_rad) == pytest.approx(12.0)
         value = float(row.split(",")[3])
         assert value == pytest.approx(so.design(task, problem=PROBLEM, topologies=("sea",)).designs["sea"].fun, rel=1e-6)

@@ -564,8 +564,8 @@ def test_a_non_finite_result_is_refused_not_printed(as_json, monkeypatch):
 
     real = spring_opt.cli.main.evaluate
 
-    def with_a_nan(design, task, problem):
-        result = real(design, task, problem)
+    def with_a_nan(design, task, *, problem):
+        result = real(design, task, problem=problem)
         result.metrics["current_rms_A"] = float("nan")
         return result
 

@@ -64,7 +64,8 @@ def test_pea_panel_holds_the_optimum_and_the_rule_beyond_the_default_window(tmp_
 
 def springless_pea_map(problem):
     """2 × 2 cells: the PEA wins everywhere, with k_p = 0 in the first offset's cells."""
-    tmap = TopologyMap.empty([0.0, 40.0], [15.0], [4.0, 8.0], ("pea", "sea", "rigid"), "energy_elec", problem)
+    tmap = TopologyMap.empty(np.radians([0.0, 40.0]), np.radians([15.0]), [4.0, 8.0], ("pea", "sea", "rigid"), "energy_elec",
+                             problem)
     for io, ia, jf in np.ndindex(*tmap.shape):
         k_p = 0.0 if io == 0 else 6.0
         tmap.set_cell((io, ia, jf), {

@@ -94,4 +94,4 @@ def test_map_refuses_a_gear_range(tmp_path):
     from spring_opt.maps.topology_map import topology_map
 
     with pytest.raises(so.SpringOptError, match="maps keep the problem's gear ratio"):
-        topology_map([30.0], [6.0], bounds=Bounds(gear_ratio=RANGE), out_dir=tmp_path, progress=False)
+        topology_map([math.radians(30.0)], [6.0], bounds=Bounds(gear_ratio=RANGE), out_dir=tmp_path, progress=False)

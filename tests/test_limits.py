@@ -175,7 +175,8 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
     # 100 rad/s at the motor: the PEA and the rigid actuator follow the link (n·θ̇ = 177 rad/s peak at
     # 6 rad/s) and break it everywhere at ω = 6, but not at ω = 3 (88 rad/s); the SEA can stay below it
     limits = Limits(motor_speed_rad_s=100.0)
-    tmap = topology_map([30.0], [3.0, 6.0], [15.0], ("pea", "sea", "rigid"), problem=PROBLEM, workers=1,
+    tmap = topology_map([math.radians(30.0)], [3.0, 6.0], amplitudes_rad=[math.radians(15.0)],
+                        topologies=("pea", "sea", "rigid"), problem=PROBLEM, workers=1,
                         out_dir=tmp_path, progress=False, limits=limits)
     assert tmap.feasible("pea")[0, 0].tolist() == [True, False]
     assert tmap.feasible("rigid")[0, 0].tolist() == [True, False]
@@ -198,7 +199,7 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
 def test_map_cell_without_feasible_topology_is_none(tmp_path):
     from spring_opt.maps.topology_map import topology_map
 
-    tmap = topology_map([30.0], [6.0], [15.0], ("pea", "rigid"), problem=PROBLEM, workers=1,
+    tmap = topology_map([math.radians(30.0)], [6.0], topologies=("pea", "rigid"), problem=PROBLEM, workers=1,
                         out_dir=tmp_path, progress=False, limits=Limits(motor_speed_rad_s=100.0))
     assert tmap.best[0, 0, 0] == "none" and math.isnan(tmap.margin[0, 0, 0])
 
@@ -206,10 +207,10 @@ def test_map_cell_without_feasible_topology_is_none(tmp_path):
 def test_resume_with_other_limits_is_refused(tmp_path):
     from spring_opt.maps.topology_map import topology_map
 
-    topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
+    topology_map([math.radians(30.0)], [6.0], topologies=("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                  progress=False, limits=Limits(motor_speed_rad_s=100.0))
     with pytest.raises(so.SpringOptError, match="another limits"):
-        topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
+        topology_map([math.radians(30.0)], [6.0], topologies=("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                      progress=False, resume=True)
 
 

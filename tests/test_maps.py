@@ -170,7 +170,8 @@ def test_progress_bar_only_when_enabled():
 
 # --- against design() ------------------------------------------------------------------------------------
 
-SMALL = dict(offsets_deg=[0.0, 30.0, 60.0], freqs_rad_s=[3.0, 6.5, 10.0], amplitudes_deg=[15.0])
+SMALL_OFFSETS_DEG = [0.0, 30.0, 60.0]
+SMALL = dict(offsets_rad=np.radians(SMALL_OFFSETS_DEG), freqs_rad_s=[3.0, 6.5, 10.0], amplitudes_rad=[math.radians(15.0)])
 
 
 @pytest.fixture(scope="module")
@@ -184,7 +185,7 @@ def small_map(tmp_path_factory):
 def test_small_map_equals_design_cell_by_cell(small_map, problem):
     tmap, _ = small_map
     assert tmap.complete and tmap.shape == (3, 1, 3)
-    for io_, offset in enumerate(SMALL["offsets_deg"]):
+    for io_, offset in enumerate(SMALL_OFFSETS_DEG):
         for jf, freq in enumerate(SMALL["freqs_rad_s"]):
             task = so.Trajectory.sinusoid(math.radians(offset), math.radians(15.0), freq)
             study = design(task, problem=problem, topologies=("pea", "sea", "rigid"))
@@ -205,7 +206,7 @@ def test_small_map_against_dense_brute_force(small_map, problem):
     from bruteforce import DENSE_SAMPLES, dense_reference
 
     tmap, _ = small_map
-    for io_, offset in enumerate(SMALL["offsets_deg"]):
+    for io_, offset in enumerate(SMALL_OFFSETS_DEG):
         for jf, freq in enumerate(SMALL["freqs_rad_s"]):
             task = so.Trajectory.sinusoid(math.radians(offset), math.radians(15.0), freq)
             for topo in ("pea", "sea"):
@@ -229,6 +230,10 @@ def test_small_map_files(small_map):
     assert meta["problem"]["name"] == "beckerle2017" and meta["objective"] == "energy_elec"
     assert meta["cells_done"] == meta["cells_total"] == 9 and meta["complete"] and meta["state"] == "complete"
     assert meta["ranges"]["freq_rad_s"]["values"] == SMALL["freqs_rad_s"]
+    # exactly the degrees the radians came from (file_degrees), in map.json and in map.csv's first columns
+    assert meta["ranges"]["offset_deg"]["values"] == SMALL_OFFSETS_DEG
+    assert meta["ranges"]["amplitude_deg"]["values"] == [15.0]
+    assert {float(r[0]) for r in rows[1:]} == set(SMALL_OFFSETS_DEG) and {r[1] for r in rows[1:]} == {"15.0"}
     assert meta["version"] == version("spring_opt")
     assert meta["wall_s"] > 0
     for name in ("map.png", "map.pdf"):
@@ -304,7 +309,7 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
     # an uninterrupted run, in this process with one worker: the same values to the last digit (a
     # cell's warm start comes from its chain, whatever the workers, the order or the interruption)
     reference = tmp_path / "reference"
-    topology_map(parse_range("0:45:15"), parse_range("3:10.5:0.75"), out_dir=reference, workers=1,
+    topology_map(np.radians(parse_range("0:45:15")), parse_range("3:10.5:0.75"), out_dir=reference, workers=1,
                  progress=False, plots=False)
     assert sorted(rows[1:]) == sorted(csv_rows(reference / MAP_CSV)[1:])
 
@@ -325,12 +330,12 @@ def test_interrupt_keeps_finished_cells(tmp_path, monkeypatch):
     monkeypatch.setattr(maps, "solve_cell", interrupted_after_two)
     out = tmp_path / "m"
     with pytest.raises(KeyboardInterrupt):
-        topology_map([0.0, 20.0], [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, progress=False)
+        topology_map(np.radians([0.0, 20.0]), [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, progress=False)
     assert len(csv_rows(out / MAP_CSV)) == 1 + 2
     meta = json.loads((out / MAP_JSON).read_text())
     assert meta["state"] == "interrupted" and meta["cells_done"] == 2 and not meta["complete"]
     monkeypatch.setattr(maps, "solve_cell", real)
-    done = topology_map([0.0, 20.0], [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, resume=True,
+    done = topology_map(np.radians([0.0, 20.0]), [4.0, 8.0], topologies=("sea",), out_dir=out, workers=1, resume=True,
                         progress=False, plots=False)
     assert done.complete and len(csv_rows(out / MAP_CSV)) == 1 + 4
 
@@ -339,7 +344,7 @@ def test_interrupt_keeps_finished_cells(tmp_path, monkeypatch):
 
 def test_dask_local_cluster_equals_local_run():
     distributed = pytest.importorskip("distributed")
-    grid = dict(offsets_deg=[10.0, 50.0], freqs_rad_s=[4.0, 9.0], topologies=("pea", "sea", "rigid"),
+    grid = dict(offsets_rad=np.radians([10.0, 50.0]), freqs_rad_s=[4.0, 9.0], topologies=("pea", "sea", "rigid"),
                 chain_cells=3, progress=False)
     local = topology_map(**grid, workers=1)
     with distributed.LocalCluster(processes=False, n_workers=1, threads_per_worker=1,
@@ -362,7 +367,7 @@ def test_unreachable_scheduler_is_one_line_error(tmp_path):
 def synthetic_map(n_off, n_amp, n_freq, problem) -> TopologyMap:
     """A map filled with made-up values (no solving): the plots' layout only."""
     off, amp, freq = np.linspace(0, 60, n_off), np.linspace(5, 25, n_amp), np.linspace(2, 12, n_freq)
-    tmap = TopologyMap.empty(off, amp, freq, ("pea", "sea", "rigid"), "energy_elec", problem)
+    tmap = TopologyMap.empty(np.radians(off), np.radians(amp), freq, ("pea", "sea", "rigid"), "energy_elec", problem)
     for index in np.ndindex(*tmap.shape):
         o, w = off[index[0]], freq[index[2]]
         tmap.set_cell(index, {
@@ -390,7 +395,7 @@ def test_map_plots(tmp_path, problem, shape):
 def threshold_6():
     """Offsets 15-50° at 6 rad/s: both crossings (optimal ~30.8°, rules ~34.0° with the default
     quasi_static reading of the link reversals) inside."""
-    return pea_sea_threshold(6.0, 15.0, (15.0, 50.0))
+    return pea_sea_threshold(6.0, amplitude_rad=math.radians(15.0), offset_range_rad=np.radians((15.0, 50.0)))
 
 
 def test_threshold_root_agrees_with_a_scan_of_design(threshold_6, problem):
@@ -428,7 +433,7 @@ def test_threshold_of_the_rules(threshold_6, problem):
 
 @pytest.mark.parametrize("freq, verdict", [(3.0, "pea_everywhere"), (10.0, "sea_everywhere")])
 def test_threshold_no_crossing(freq, verdict):
-    study = pea_sea_threshold(freq, 15.0, (20.0, 40.0), step_deg=10.0)
+    study = pea_sea_threshold(freq, offset_range_rad=np.radians((20.0, 40.0)), step_rad=math.radians(10.0))
     assert study.optimal.verdict == verdict and study.optimal.threshold_deg is None
     assert "no crossing in 20-40 deg" in study.optimal.message
 
@@ -440,6 +445,9 @@ def test_threshold_command(threshold_6):
     assert out["optimal"]["threshold_deg"] == pytest.approx(threshold_6.optimal.threshold_deg, abs=1e-9)
     assert out["rules"]["threshold_deg"] == pytest.approx(threshold_6.rules.threshold_deg, abs=1e-9)
     assert out["paper_threshold_deg"] == 36.0 and out["metric"] == "energy_elec_J"
+    # exact: the study holds radians, its JSON the degrees typed (file_degrees), as before the change
+    assert out["amplitude_deg"] == 15.0 and out["offset_range_deg"] == [15.0, 50.0]
+    assert threshold_6.to_dict()["offset_range_deg"] == [15.0, 50.0]
     text = run(["threshold", "--freq", "6", "--offset-range", "15:50"]).stdout
     assert f"above {threshold_6.optimal.threshold_deg:.2f} deg" in text and "36 deg" in text
     assert "paper's tuning rules" in text
@@ -460,7 +468,8 @@ def test_threshold_command_bad_input(args, phrase):
 @pytest.mark.slow
 def test_larger_map_with_spea_equals_design(problem):
     offsets, freqs = [0.0, 20.0, 40.0, 60.0], [2.0, 5.0, 8.0, 11.0]
-    tmap = topology_map(offsets, freqs, [10.0], topologies=("pea", "sea", "spea", "rigid"), workers=2,
+    tmap = topology_map(np.radians(offsets), freqs, amplitudes_rad=[math.radians(10.0)],
+                        topologies=("pea", "sea", "spea", "rigid"), workers=2,
                         progress=False)
     for (io_, _, jf) in np.ndindex(*tmap.shape):
         task = so.Trajectory.sinusoid(math.radians(offsets[io_]), math.radians(10.0), freqs[jf])

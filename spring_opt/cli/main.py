@@ -287,9 +287,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     topologies = parse_topologies(topology_text)
     limits = parse_limits(problem, **limit_values)
     check_folder("--out", out_dir)
-    tmap = _run_map(offsets, freqs, amplitudes, topologies, objective, problem, out_dir=out_dir,
-                    workers=workers, resume=resume, scheduler=scheduler, progress=False if quiet else None,
-                    specs=specs, limits=limits, task_shape=shape)
+    tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective,
+                    problem=problem, out_dir=out_dir, workers=workers, resume=resume, scheduler=scheduler,
+                    progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
     print_map_summary(tmap, out_dir)
 
 
@@ -339,7 +339,8 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
     inputs.OFFSET.check_span("--offset-range", (lo, hi))
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("threshold"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the scan
-        study = pea_sea_threshold(freq_rad_s, amplitude_deg, (lo, hi), problem, objective)
+        study = pea_sea_threshold(freq_rad_s, amplitude_rad=radians(amplitude_deg),
+                                  offset_range_rad=(radians(lo), radians(hi)), problem=problem, objective=objective)
     print_threshold(study, problem, freq_rad_s, amplitude_deg, (lo, hi), objective, as_json)
 
 
@@ -382,7 +383,7 @@ def sensitivity_command(topology, k_p, theta_nl_deg, k_s, optimal, task, fit, fr
         if optimal:
             from ..optimise.design import design as optimal_design
 
-            design = optimal_design(task, problem, (topology,), objective).designs[topology].design
+            design = optimal_design(task, problem=problem, topologies=(topology,), objective=objective).designs[topology].design
         else:
             check_finite_springs(k_p, k_s, theta_nl_deg)
             design = Design.from_values(topology, k_p=k_p, theta_nl_rad=radians(theta_nl_deg), k_s=k_s)

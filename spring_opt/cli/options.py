@@ -278,8 +278,9 @@ def map_shape(trajectory_file, period_s, harmonics):
 
 
 def map_axes(offset_text, freq_text, amplitude_text, shape, yes: bool):
-    """(offsets, freqs, amplitudes, specs) of a map: the three ranges, each in its accepted range, and
-    the range texts as given (amplitude defaulting to 15, or the shape's own half range)."""
+    """(offsets [rad], freqs [rad/s], amplitudes [rad], specs) of a map: the three ranges given in
+    degrees (and rad/s), each in its accepted range, and the range texts as given (amplitude defaulting
+    to 15, or the shape's own half range)."""
     from .ranges import parse_range
 
     if amplitude_text is None:
@@ -299,7 +300,7 @@ def map_axes(offset_text, freq_text, amplitude_text, shape, yes: bool):
         raise SpringOptError(f"--offset × --freq × --amplitude make {cells} cells, more than {inputs.MAP_CELLS}: "
                              f"add --yes to run them (an estimate of the time follows the first cells)")
     specs = {"offset_deg": offset_text, "amplitude_deg": amplitude_text, "freq_rad_s": freq_text}
-    return offsets, freqs, amplitudes, specs
+    return np.radians(offsets), freqs, np.radians(amplitudes), specs
 
 
 # --- sensitivity ------------------------------------------------------------------------------------

@@ -1,8 +1,8 @@
 """A topology map's result and its files: the :class:`TopologyMap` arrays, map.csv and map.json.
 
-The grid is offsets θ_o [deg] × amplitudes θ_a [deg] × frequencies ω [rad/s]; every array of a
-:class:`TopologyMap` is shaped ``(n_offset, n_amplitude, n_freq)``, the order of map.csv's first
-three columns.
+The grid is offsets θ_o [rad] × amplitudes θ_a [rad] × frequencies ω [rad/s] (map.csv and map.json
+write the angles in degrees, ``file_degrees``); every array of a :class:`TopologyMap` is shaped
+``(n_offset, n_amplitude, n_freq)``, the order of map.csv's first three columns.
 
 This module owns map.csv's columns and how a value is written there (reading back to the same float),
 map.json's settings (what a resumed run must share with the first) and its running record (state,
@@ -38,6 +38,13 @@ MAP_JSON = "map.json"
 _AXES = ("offset_deg", "amplitude_deg", "freq_rad_s")
 
 
+def file_degrees(angle_rad: float) -> float:
+    """An angle [rad] in degrees as the files and figures write it [deg]: rounded to 12 significant
+    digits, as cli/ranges.py rounds a range, so that the degrees a range gave come back exactly (a bare
+    degrees(radians(x)) differs from x in the last bit for about one value in eight)."""
+    return float(f"{math.degrees(angle_rad):.12g}") + 0.0  # + 0.0: no negative zero
+
+
 # --- columns -------------------------------------------------------------------------------------------
 
 def design_columns(topology: str) -> tuple[str, ...]:
@@ -62,8 +69,8 @@ class TopologyMap:
     """Optimal designs over a grid of tasks; arrays shaped (n_offset, n_amplitude, n_freq), NaN (and
     '' in the string arrays) where a cell is not done."""
 
-    offsets_deg: np.ndarray
-    amplitudes_deg: np.ndarray
+    offsets_rad: np.ndarray
+    amplitudes_rad: np.ndarray
     freqs_rad_s: np.ndarray
     topologies: tuple[str, ...]
     objective: str
@@ -79,19 +86,29 @@ class TopologyMap:
     task_shape: Trajectory | None = None  # the periodic shape each cell scales (None: the sinusoid, eq. 15)
 
     @classmethod
-    def empty(cls, offsets_deg, amplitudes_deg, freqs_rad_s, topologies, objective, problem, limits=Limits(),
+    def empty(cls, offsets_rad, amplitudes_rad, freqs_rad_s, topologies, objective, problem, limits=Limits(),
               task_shape=None):
-        shape = (len(offsets_deg), len(amplitudes_deg), len(freqs_rad_s))
+        shape = (len(offsets_rad), len(amplitudes_rad), len(freqs_rad_s))
 
         def nan():
             return np.full(shape, np.nan)
 
-        return cls(np.asarray(offsets_deg, float), np.asarray(amplitudes_deg, float),
+        return cls(np.asarray(offsets_rad, float), np.asarray(amplitudes_rad, float),
                    np.asarray(freqs_rad_s, float), tuple(topologies), objective, problem,
                    values={t: nan() for t in topologies},
                    designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
                    status={t: np.full(shape, "", dtype=object) for t in topologies},
                    best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape)
+
+    @property
+    def offsets_deg(self) -> np.ndarray:
+        """The offsets as map.csv and the figures write them [deg] (``file_degrees``)."""
+        return np.array([file_degrees(v) for v in self.offsets_rad])
+
+    @property
+    def amplitudes_deg(self) -> np.ndarray:
+        """The amplitudes as map.csv and the figures write them [deg] (``file_degrees``)."""
+        return np.array([file_degrees(v) for v in self.amplitudes_rad])
 
     @property
     def metric(self) -> str:
@@ -459,13 +476,14 @@ def read_map(out_dir) -> TopologyMap:
     # a map made before the reversal term existed has no sea_reversal: it was the paper's reading
     problem = Problem(**{f.name: parameters.get(f.name, "paper" if f.name == "sea_reversal" else None)
                          for f in fields(Problem)})
-    axes = [np.array(meta["ranges"][axis]["values"], float) for axis in _AXES]
+    offsets_deg, amplitudes_deg, freqs = (np.array(meta["ranges"][axis]["values"], float) for axis in _AXES)
     shape = meta.get("task_shape")
     if shape is not None:  # Trajectory.to_dict is a task file's sinusoid or coefficient form
         from ..tasks.trajectory_fit import trajectory_from_table
 
         shape = trajectory_from_table(shape, f"{out / MAP_JSON}: task_shape", None).trajectory
-    tmap = TopologyMap.empty(*axes, meta["topologies"], meta["objective"], problem,
+    tmap = TopologyMap.empty(np.radians(offsets_deg), np.radians(amplitudes_deg), freqs, meta["topologies"],
+                             meta["objective"], problem,
                              Limits.from_dict(meta.get("limits", {})), shape)
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():

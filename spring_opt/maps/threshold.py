@@ -3,7 +3,9 @@
 Two answers: both actuators optimal (``optimise.design``), and both tuned by the paper's rules (PEA at
 system resonance, eq. 5, with the eq. (7) angle; SEA at antiresonance, eq. 12). Each is a root of
 the difference d(θ_o) = E_PEA(θ_o) − E_SEA(θ_o): a scan over the offset range brackets the sign
-changes, and Brent's method (scipy.optimize.brentq) finds each root to ``xtol``. The paper reports
+changes, and Brent's method (scipy.optimize.brentq) finds each root to ``xtol``. The arguments are
+radians; the scan and its record (``Threshold``, ``Crossing``) run in degrees, the unit of the files
+and of the paper's curves, on the degrees the files write (``map_store.file_degrees``). The paper reports
 PEA better above about 36° (its Fig. 5 experiment); the tool prints its answers beside that number.
 
 ``compare`` is the one sign-change routine (a ``Comparison`` of ``Crossing``s): ``pea_sea_threshold``
@@ -21,6 +23,7 @@ import numpy as np
 from ..errors import SpringOptError, check_number
 from ..model.problem import load_problem
 from ..optimise.objectives import OBJECTIVES, check_objective
+from .map_store import file_degrees
 
 #: The paper's threshold: PEA uses less energy than SEA above about this offset [deg].
 PAPER_THRESHOLD_DEG = 36.0
@@ -29,6 +32,9 @@ SCAN_STEP_DEG = 5.0
 RULE_SCAN_STEP_DEG = 0.5
 #: Root tolerance [deg].
 XTOL_DEG = 1e-3
+#: The amplitude and offset range searched without them: the paper's 15°, and 0-90° [rad].
+DEFAULT_AMPLITUDE_RAD = math.radians(15.0)
+DEFAULT_OFFSET_RANGE_RAD = (0.0, math.radians(90.0))
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,11 @@ class Threshold:
     scan_pea: tuple[float | None, ...]  # the objective's metric at the scan offsets (None: no rule there)
     scan_sea: tuple[float | None, ...]
 
+    @property
+    def threshold_rad(self) -> float | None:
+        """``threshold_deg`` in radians."""
+        return None if self.threshold_deg is None else math.radians(self.threshold_deg)
+
     def to_dict(self) -> dict:
         return {"method": self.method, "threshold_deg": self.threshold_deg,
                 "crossings": [c.to_dict() for c in self.crossings], "verdict": self.verdict,
@@ -151,8 +162,8 @@ class ThresholdStudy:
     problem: str
     objective: str
     freq_rad_s: float
-    amplitude_deg: float
-    offset_range_deg: tuple[float, float]
+    amplitude_rad: float
+    offset_range_rad: tuple[float, float]
     optimal: Threshold
     rules: Threshold
     paper_deg: float = PAPER_THRESHOLD_DEG
@@ -160,8 +171,8 @@ class ThresholdStudy:
 
     def to_dict(self) -> dict:
         return {"problem": self.problem, "model": self.model, "objective": self.objective, "metric": OBJECTIVES[self.objective],
-                "freq_rad_s": self.freq_rad_s, "amplitude_deg": self.amplitude_deg,
-                "offset_range_deg": list(self.offset_range_deg), "optimal": self.optimal.to_dict(),
+                "freq_rad_s": self.freq_rad_s, "amplitude_deg": file_degrees(self.amplitude_rad),
+                "offset_range_deg": [file_degrees(v) for v in self.offset_range_rad], "optimal": self.optimal.to_dict(),
                 "rules": self.rules.to_dict(), "paper_threshold_deg": self.paper_deg}
 
 
@@ -178,7 +189,7 @@ def optimal_energies(task, problem, objective: str = "energy_elec", bounds=None,
             float(design(task, problem=sea_problem, topologies=("sea",), objective=objective, bounds=bounds).designs["sea"].fun))
 
 
-def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: float, bounds):
+def _energies(kind: str, problem, objective: str, freq: float, amplitude_rad: float, bounds):
     """offset [deg] -> (E_PEA, E_SEA) of the optimal designs or of the paper's rules (None: no rule)."""
     from ..model.period import evaluate
     from ..model.trajectory import Trajectory
@@ -189,7 +200,7 @@ def _energies(kind: str, problem, objective: str, freq: float, amplitude_deg: fl
 
     def energies(offset_deg: float):
         if offset_deg not in cache:
-            task = Trajectory.sinusoid(math.radians(offset_deg), math.radians(amplitude_deg), freq)
+            task = Trajectory.sinusoid(math.radians(offset_deg), amplitude_rad, freq)
             if kind == "optimal":
                 cache[offset_deg] = optimal_energies(task, problem, objective, bounds)
             else:
@@ -236,23 +247,27 @@ def _solve(kind: str, energies, lo: float, hi: float, step: float, xtol: float) 
                      tuple(float(o) for o in offsets), pea, sea)
 
 
-def pea_sea_threshold(freq_rad_s: float, amplitude_deg: float = 15.0, offset_range_deg=(0.0, 90.0),
-                      problem=None, objective: str = "energy_elec", bounds=None,
-                      step_deg: float = SCAN_STEP_DEG, xtol_deg: float = XTOL_DEG) -> ThresholdStudy:
+def pea_sea_threshold(freq_rad_s: float, *, amplitude_rad: float = DEFAULT_AMPLITUDE_RAD,
+                      offset_range_rad=DEFAULT_OFFSET_RANGE_RAD, problem=None, objective: str = "energy_elec",
+                      bounds=None, step_rad: float = math.radians(SCAN_STEP_DEG),
+                      xtol_rad: float = math.radians(XTOL_DEG)) -> ThresholdStudy:
     """The offset above which PEA uses less than SEA (``objective``), both optimal and both by the
-    paper's rules, over ``offset_range_deg`` [deg]."""
+    paper's rules, over ``offset_range_rad`` [rad] at ``amplitude_rad`` [rad] and ``freq_rad_s``
+    [rad/s]: the optimal designs scanned every ``step_rad``, the rules every 0.5° at most, each crossing
+    to ``xtol_rad`` (the scan runs in degrees, module doc)."""
     problem = load_problem(problem)
     check_objective(objective)
     check_number(freq_rad_s, "frequency", "positive")
-    check_number(amplitude_deg, "amplitude", "nonneg")
-    lo, hi = (float(v) for v in offset_range_deg)
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise SpringOptError(f"offset range must be finite with LO < HI, got {lo:g}:{hi:g}")
-    if not step_deg > 0:
+    check_number(amplitude_rad, "amplitude", "nonneg")
+    lo_rad, hi_rad = (float(v) for v in offset_range_rad)
+    if not (math.isfinite(lo_rad) and math.isfinite(hi_rad) and lo_rad < hi_rad):
+        raise SpringOptError(f"offset range must be finite with LO < HI, got {lo_rad:g}:{hi_rad:g} rad")
+    if not step_rad > 0:
         raise SpringOptError("step must be positive")
-    optimal = _solve("optimal", _energies("optimal", problem, objective, freq_rad_s, amplitude_deg, bounds),
+    lo, hi, step_deg, xtol_deg = (file_degrees(v) for v in (lo_rad, hi_rad, step_rad, xtol_rad))
+    optimal = _solve("optimal", _energies("optimal", problem, objective, freq_rad_s, amplitude_rad, bounds),
                      lo, hi, step_deg, xtol_deg)
-    rules = _solve("rules", _energies("rules", problem, objective, freq_rad_s, amplitude_deg, bounds),
+    rules = _solve("rules", _energies("rules", problem, objective, freq_rad_s, amplitude_rad, bounds),
                    lo, hi, min(step_deg, RULE_SCAN_STEP_DEG), xtol_deg)
-    return ThresholdStudy(problem.name, objective, float(freq_rad_s), float(amplitude_deg), (lo, hi),
+    return ThresholdStudy(problem.name, objective, float(freq_rad_s), float(amplitude_rad), (lo_rad, hi_rad),
                           optimal, rules, model=problem.model_dict())

@@ -50,6 +50,8 @@ from .map_store import MapStore, TopologyMap, design_columns, map_settings
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
 CHAIN_CELLS = 16
 DEFAULT_TOPOLOGIES = ("pea", "sea", "rigid")
+#: The amplitude of a map without one: the paper's 15° [rad].
+DEFAULT_AMPLITUDE_RAD = math.radians(15.0)
 #: Maps with at least this many cells to compute first compile the exact objectives (optimise.precompile:
 #: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
 #: spend more on the compiler than they save. Compiled and interpreted values are identical.
@@ -73,8 +75,8 @@ class CellJob:
     topologies: tuple[str, ...]
     bounds: object            # optimise.Bounds
     index: tuple[int, int, int]
-    offset_deg: float
-    amplitude_deg: float
+    offset_rad: float
+    amplitude_rad: float
     freq_rad_s: float
     warm: dict | None = None  # topology -> [(k_p, m_p, c_s) of the chain's previous cell, of the one before]
     limits: Limits = Limits()
@@ -93,7 +95,7 @@ def solve_cell(job: CellJob) -> dict:
     from ..optimise.design import optimise_topology
 
     t0, cpu0 = time.perf_counter(), time.process_time()
-    task = cell_task(job.task_shape, job.offset_deg, job.amplitude_deg, job.freq_rad_s)
+    task = cell_task(job.task_shape, job.offset_rad, job.amplitude_rad, job.freq_rad_s)
     metric = OBJECTIVES[job.objective]
     warm = job.warm or {}
     out, variables, done = {}, {}, {}
@@ -141,13 +143,12 @@ def solve_chain(jobs: list[CellJob]) -> list[dict]:
     return results
 
 
-def cell_task(shape, offset_deg: float, amplitude_deg: float, freq_rad_s: float) -> Trajectory:
+def cell_task(shape, offset_rad: float, amplitude_rad: float, freq_rad_s: float) -> Trajectory:
     """A cell's task: the sinusoid of eq. (15), or ``shape`` moved to the offset (its mean), scaled to
     the amplitude (its half peak-to-peak range) and played at the frequency (its fundamental)."""
-    offset, amplitude = math.radians(offset_deg), math.radians(amplitude_deg)
     if shape is None:
-        return Trajectory.sinusoid(offset, amplitude, freq_rad_s)
-    return shape.reshaped(offset, amplitude, freq_rad_s)
+        return Trajectory.sinusoid(offset_rad, amplitude_rad, freq_rad_s)
+    return shape.reshaped(offset_rad, amplitude_rad, freq_rad_s)
 
 
 def _design_starts(topology, done: dict, bounds) -> list | None:
@@ -172,7 +173,7 @@ def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
     """The job of the cell at ``index`` of ``tmap``, without a warm start (``solve_chain`` hands each
     cell its predecessor's)."""
     return CellJob(tmap.problem, tmap.objective, tmap.topologies, bounds, index,
-                   float(tmap.offsets_deg[index[0]]), float(tmap.amplitudes_deg[index[1]]),
+                   float(tmap.offsets_rad[index[0]]), float(tmap.amplitudes_rad[index[1]]),
                    float(tmap.freqs_rad_s[index[2]]), None, tmap.limits, tmap.task_shape)
 
 
@@ -341,12 +342,13 @@ def _check_run_options(chain_cells, workers, resume: bool, out_dir, scheduler, t
         raise SpringOptError(f"task_shape must be a Trajectory, got {type(task_shape).__name__}")
 
 
-def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DEFAULT_TOPOLOGIES,
+def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_RAD,), topologies=DEFAULT_TOPOLOGIES,
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
                  chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
                  on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None) -> TopologyMap:
-    """The optimal design of each topology on every cell of offsets × amplitudes × frequencies.
+    """The optimal design of each topology on every cell of offsets × amplitudes × frequencies
+    (``offsets_rad``, ``amplitudes_rad`` [rad], ``freqs_rad_s`` [rad/s]; the files write degrees).
 
     ``out_dir``: write map.csv (row by row), map.json and, once complete and with ``plots``, map.png and
     map.pdf there. ``resume``: continue the map in ``out_dir`` (an existing map.csv is an error
@@ -360,9 +362,9 @@ def topology_map(offsets_deg, freqs_rad_s, amplitudes_deg=(15.0,), topologies=DE
     ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
-    offsets = _axis(offsets_deg, "offsets")
+    offsets = _axis(offsets_rad, "offsets")
     freqs = _axis(freqs_rad_s, "frequencies", positive=True)
-    amplitudes = _axis(amplitudes_deg, "amplitudes", nonnegative=True)
+    amplitudes = _axis(amplitudes_rad, "amplitudes", nonnegative=True)
     problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds)
     _check_run_options(chain_cells, workers, resume, out_dir, scheduler, task_shape)
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),

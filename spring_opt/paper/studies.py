@@ -181,8 +181,8 @@ def map_study(problem: Problem, s: Settings, progress) -> dict:
     progress(f"map: {offsets.size} × {freqs.size} cells with maps.topology_map")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
-        tmap = topology_map(offsets, freqs, (paper("amplitude_deg"),), ("pea", "sea", "rigid"),
-                            "energy_elec", problem, progress=False)
+        tmap = topology_map(np.radians(offsets), freqs, amplitudes_rad=(math.radians(paper("amplitude_deg")),),
+                            topologies=("pea", "sea", "rigid"), objective="energy_elec", problem=problem, progress=False)
     return {"tmap": tmap, "offsets_deg": offsets, "freqs": freqs, "best": tmap.best[:, 0, :],
             "pea": tmap.values["pea"][:, 0, :], "sea": tmap.values["sea"][:, 0, :]}
 
