@@ -157,6 +157,8 @@ def test_bands_agree_with_a_root_search_on_the_exact_model(study, optimal_pea, p
     assert f_hi == pytest.approx(TASK.freq_rad_s * (1 + brentq(excess_freq, 0.0, 0.3)), abs=0.1 * freq_step)
     assert o_lo == pytest.approx(30 + brentq(excess_offset, -15, 0.0), abs=0.1 * offset_step)
     assert o_hi == pytest.approx(30 + brentq(excess_offset, 0.0, 15), abs=0.1 * offset_step)
+    # the same edges in radians: one interpolation on proportional axes, equal but for rounding (1e-12)
+    assert study.offset_band_rad() == pytest.approx((math.radians(o_lo), math.radians(o_hi)), rel=1e-12)
     # below the design frequency the energy stays inside the band down to -30 %: no lower edge, and a
     # dense scan of the exact model (0.25 % steps) agrees
     assert f_lo is None

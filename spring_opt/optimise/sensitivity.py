@@ -117,8 +117,12 @@ class OffDesign:
         interpolation between grid points); None on a side where it stays below within the grid."""
         return _band(self.freq_rad_s, self.freq_cut, self.design_index[0], rel)
 
+    def offset_band_rad(self, rel: float = BAND_REL) -> tuple[float | None, float | None]:
+        """As ``freq_band_rad_s``, along the offset cut [rad]."""
+        return _band(self.offset_rad, self.offset_cut, self.design_index[1], rel)
+
     def offset_band_deg(self, rel: float = BAND_REL) -> tuple[float | None, float | None]:
-        """As ``freq_band_rad_s``, along the offset cut, in degrees of offset."""
+        """As ``freq_band_rad_s``, along the offset cut, in degrees of offset (the tables and files)."""
         return _band(self.offset_deg, self.offset_cut, self.design_index[1], rel)
 
     def cut(self, cut: str):
