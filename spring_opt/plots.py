@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .model.metrics import axis_label
-from .model.period import evaluate_many
+from .model.period import FULL_LAYOUT, evaluate_many
 from .optimise.objectives import OBJECTIVES
 
 
@@ -57,8 +57,8 @@ def pea_landscape(study, ax=None, points: int = 61):
     k_p = np.linspace(0.0, k_hi, points)
     theta = np.linspace(theta_lo, theta_hi, points)
     kk, tt = np.meshgrid(k_p, np.radians(theta))
-    values = evaluate_many(np.vstack([kk.ravel(), (kk * tt).ravel(), 0 * kk.ravel()]), study.task,
-                           study.problem)[metric].reshape(kk.shape)
+    values = evaluate_many(FULL_LAYOUT.columns(k_p=kk.ravel(), m_p=(kk * tt).ravel()), study.task,
+                           problem=study.problem)[metric].reshape(kk.shape)
     from matplotlib.ticker import MaxNLocator
 
     levels = MaxNLocator(14).tick_values(np.nanmin(values), np.nanquantile(values, 0.9))  # even steps
@@ -102,7 +102,7 @@ def sea_landscape(study, ax=None, points: int = 400):
     best, rule = study.designs.get("sea"), study.rules.get("sea_rule")
     reach = [d.design.k_s for d in (best, rule) if d is not None]
     k_s = np.geomspace(min([0.1] + [k / 2 for k in reach]), max([1000.0] + [2 * k for k in reach]), points)
-    values = evaluate_many(np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), study.task, study.problem)[metric]
+    values = evaluate_many(FULL_LAYOUT.columns(c_s=1 / k_s), study.task, problem=study.problem)[metric]
     (line,) = ax.loglog(k_s, values, "b-", label="SEA")
     if best is not None:
         ax.plot(best.design.k_s, best.fun, "r*", ms=14, label="optimum")

@@ -17,7 +17,7 @@ from spring_opt.model.period import DEFAULT_SAMPLES, evaluate_many
 def exact_values(problem, task, variables: np.ndarray, metric="energy_elec_J",
                  samples: int = DEFAULT_SAMPLES) -> np.ndarray:
     """Exact metric for a 3×M array of (k_p, m_p, c_s), ``samples`` per period."""
-    return evaluate_many(variables, task, problem, samples)[metric]
+    return evaluate_many(variables, task, problem=problem, n_samples=samples)[metric]
 
 
 def _to_variables(topology, axes_values):

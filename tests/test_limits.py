@@ -16,7 +16,7 @@ import pytest
 import spring_opt as so
 from spring_opt.errors import SolverWarning
 from spring_opt.model.metrics import METRIC_NAMES, named_rows
-from spring_opt.model.period import DEFAULT_SAMPLES, period_functions
+from spring_opt.model.period import DEFAULT_SAMPLES, FULL_LAYOUT, period_functions
 from spring_opt.optimise.objectives import Limits
 
 PROBLEM = so.load_problem()
@@ -38,22 +38,22 @@ def metrics_grid(variables: np.ndarray, task=TASK) -> dict:
 
 def sea_grid(points=4001, task=TASK):
     k_s = np.geomspace(0.1, 1000.0, points)
-    return k_s, metrics_grid(np.vstack([0 * k_s, 0 * k_s, 1 / k_s]), task)
+    return k_s, metrics_grid(FULL_LAYOUT.columns(c_s=1 / k_s), task)
 
 
 def pea_grid():
     k_p, theta = np.meshgrid(np.linspace(0.0, 20.0, 201), np.radians(np.linspace(-60, 180, 481)), indexing="ij")
     k_p, theta = k_p.ravel(), theta.ravel()
-    return k_p, theta, metrics_grid(np.vstack([k_p, k_p * theta, 0 * k_p]))
+    return k_p, theta, metrics_grid(FULL_LAYOUT.columns(k_p=k_p, m_p=k_p * theta))
 
 
 def designed(topology, limits, task=TASK):
-    return so.design(task, PROBLEM, (topology,), limits=limits).designs[topology]
+    return so.design(task, problem=PROBLEM, topologies=(topology,), limits=limits).designs[topology]
 
 
 @pytest.fixture(scope="module")
 def free():
-    return so.design(TASK, PROBLEM, ("pea", "sea"))
+    return so.design(TASK, problem=PROBLEM, topologies=("pea", "sea"))
 
 
 def test_sea_deflection_limit_is_the_analytic_stiffness(free):
@@ -130,7 +130,7 @@ def test_infeasible_limit_says_which(topology, limits, phrase):
 def test_deflection_below_amplitude_leaves_the_pea_rigid(free):
     d = designed("pea", Limits(spring_deflection_rad=math.radians(10.0)))
     assert d.feasible and d.design.k_p == pytest.approx(0.0, abs=1e-9)
-    rigid = so.design(TASK, PROBLEM, ("rigid",)).designs["rigid"]
+    rigid = so.design(TASK, problem=PROBLEM, topologies=("rigid",)).designs["rigid"]
     assert d.fun == pytest.approx(rigid.fun, rel=1e-9)
 
 
@@ -143,7 +143,7 @@ def test_deflection_violation_in_degrees():
 
 def test_loose_new_limits_change_nothing(free):
     loose = Limits(motor_speed_rad_s=1e4, spring_torque_Nm=1e3, spring_deflection_rad=10.0)
-    s = so.design(TASK, PROBLEM, ("pea", "sea"), limits=loose)
+    s = so.design(TASK, problem=PROBLEM, topologies=("pea", "sea"), limits=loose)
     for t, d in s.designs.items():
         assert d.feasible
         # the same optimum, to the accuracy designs promise (1e-3): with limits the polish walks on to
@@ -175,15 +175,16 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
     # 100 rad/s at the motor: the PEA and the rigid actuator follow the link (n·θ̇ = 177 rad/s peak at
     # 6 rad/s) and break it everywhere at ω = 6, but not at ω = 3 (88 rad/s); the SEA can stay below it
     limits = Limits(motor_speed_rad_s=100.0)
-    tmap = topology_map([30.0], [3.0, 6.0], [15.0], ("pea", "sea", "rigid"), problem=PROBLEM, workers=1,
+    tmap = topology_map([math.radians(30.0)], [3.0, 6.0], amplitudes_rad=[math.radians(15.0)],
+                        topologies=("pea", "sea", "rigid"), problem=PROBLEM, workers=1,
                         out_dir=tmp_path, progress=False, limits=limits)
     assert tmap.feasible("pea")[0, 0].tolist() == [True, False]
     assert tmap.feasible("rigid")[0, 0].tolist() == [True, False]
     assert tmap.best[0, 0, 1] == "sea"           # the only feasible topology wins
     for j, freq in enumerate((3.0, 6.0)):        # each cell is design()'s with the same limits
         with pytest.warns() if j else _no_warning():
-            s = so.design(so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), freq), PROBLEM,
-                          ("pea", "sea", "rigid"), limits=limits)
+            s = so.design(so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), freq), problem=PROBLEM,
+                          topologies=("pea", "sea", "rigid"), limits=limits)
         assert s.best == tmap.best[0, 0, j]
         for t in ("pea", "sea", "rigid"):
             assert tmap.feasible(t)[0, 0, j] == s.designs[t].feasible
@@ -198,7 +199,7 @@ def test_map_with_limits_marks_infeasible_cells_and_equals_design(tmp_path):
 def test_map_cell_without_feasible_topology_is_none(tmp_path):
     from spring_opt.maps.topology_map import topology_map
 
-    tmap = topology_map([30.0], [6.0], [15.0], ("pea", "rigid"), problem=PROBLEM, workers=1,
+    tmap = topology_map([math.radians(30.0)], [6.0], topologies=("pea", "rigid"), problem=PROBLEM, workers=1,
                         out_dir=tmp_path, progress=False, limits=Limits(motor_speed_rad_s=100.0))
     assert tmap.best[0, 0, 0] == "none" and math.isnan(tmap.margin[0, 0, 0])
 
@@ -206,10 +207,10 @@ def test_map_cell_without_feasible_topology_is_none(tmp_path):
 def test_resume_with_other_limits_is_refused(tmp_path):
     from spring_opt.maps.topology_map import topology_map
 
-    topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
+    topology_map([math.radians(30.0)], [6.0], topologies=("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                  progress=False, limits=Limits(motor_speed_rad_s=100.0))
     with pytest.raises(so.SpringOptError, match="another limits"):
-        topology_map([30.0], [6.0], [15.0], ("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
+        topology_map([math.radians(30.0)], [6.0], topologies=("rigid",), problem=PROBLEM, workers=1, out_dir=tmp_path,
                      progress=False, resume=True)
 
 

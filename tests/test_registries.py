@@ -73,8 +73,8 @@ def test_every_peak_metric_is_the_peak_of_its_own_series_row(topology):
     read by name) recomputed with NumPy: a metric or a row labelled with its neighbour's name fails by
     far more than the tolerance (1e-12 relative: the same samples, one max each)."""
     design, t = DESIGNS[topology], task(20, 15, 6.5)
-    metrics = so.evaluate(design, t, PROBLEM).metrics
-    rows = so.time_series(design, t, PROBLEM)
+    metrics = so.evaluate(design, t, problem=PROBLEM).metrics
+    rows = so.time_series(design, t, problem=PROBLEM)
     checked = 0
     for metric, (row, two_sided) in PEAKS.items():
         if metric not in metrics:  # the springs the topology does not have
@@ -103,8 +103,8 @@ def test_closed_loop_metrics_agree_with_the_exact_model_name_by_name(topology, l
     2e-3 relative (measured at most 3e-4: the loop's finer sampling of the peaks); a metric labelled
     with another's name (an energy as a power, a current as a voltage) is off by far more."""
     design, t = DESIGNS[topology], task(10, 15, 4.0)
-    closed = so.simulate(design, t, lossless).metrics
-    exact = so.evaluate(design, t, lossless).metrics
+    closed = so.simulate(design, t, problem=lossless).metrics
+    exact = so.evaluate(design, t, problem=lossless).metrics
     assert set(closed) == set(exact) - {"energy_reversal_J"}  # every metric but the reversals' own
     for name in closed:
         if exact[name] is not None:
@@ -120,7 +120,7 @@ def test_a_topology_registered_only_in_the_specs_is_valid_but_not_run_by_default
     assert check_topology("dual") == "dual"
     assert "dual" in parse_topologies("pea,dual")
     assert parse_topologies("all") == DEFAULT_TOPOLOGIES == ("pea", "sea", "spea", "rigid")
-    study = so.design(task(30, 15, 6.0), PROBLEM)
+    study = so.design(task(30, 15, 6.0), problem=PROBLEM)
     assert tuple(study.designs) == DEFAULT_TOPOLOGIES
     with pytest.raises(so.SpringOptError, match="unknown topology 'quad'"):
         check_topology("quad")
@@ -166,7 +166,7 @@ def test_epigraph_optimum_is_the_brute_force_of_the_exact_metric(objective, offs
     metric = OBJECTIVES[objective].metric
     k_best, value = brute_force_sea(metric, t)
     nlp = design_nlp(PROBLEM, "sea", objective, (), (t.harmonics,), DEFAULT_SAMPLES, smooth=False)
-    rigid = so.evaluate(so.Design("rigid"), t, PROBLEM).metrics[metric]
+    rigid = so.evaluate(so.Design("rigid"), t, problem=PROBLEM).metrics[metric]
     sol = nlp.solve([t.parameters()], [[]], [1.0], [-math.pi, math.pi], rigid, [],
                     np.array([0.0, 0.0, 1 / 50.0]), np.array([0.0, 0.0, 1 / 0.5]), np.array([0.0, 0.0, 1 / 3.0]))
     assert sol.success, sol.status
@@ -180,9 +180,9 @@ def test_design_minimises_the_peak_electrical_power():
     accuracy designs promise, tests/test_design.py) and never below it (1e-9: both are the exact metric)."""
     t = task(30, 15, 6)
     _, value = brute_force_sea("peak_elec_power_W", t)
-    sea = so.design(t, PROBLEM, topologies=("sea",), objective="peak_elec_power").designs["sea"]
+    sea = so.design(t, problem=PROBLEM, topologies=("sea",), objective="peak_elec_power").designs["sea"]
     assert value * (1 - 1e-9) <= sea.fun <= value * (1 + 1e-3)
-    assert sea.fun == pytest.approx(so.evaluate(sea.design, t, PROBLEM).metrics["peak_elec_power_W"], rel=1e-12)
+    assert sea.fun == pytest.approx(so.evaluate(sea.design, t, problem=PROBLEM).metrics["peak_elec_power_W"], rel=1e-12)
 
 
 def test_one_sided_peak_has_one_epigraph_row_per_sample():

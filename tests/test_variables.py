@@ -97,7 +97,7 @@ def test_design_values_unchanged_through_a_layout_with_gear():
     objective as the plain model at that n (the gear ratio enters as a variable, not a constant):
     equal to 1e-12 relative, round-off of one division."""
     design = so.Design.from_values("sea", k_s=4.0)
-    plain = so.evaluate(design, TASK, PROBLEM).metrics["energy_elec_J"]
+    plain = so.evaluate(design, TASK, problem=PROBLEM).metrics["energy_elec_J"]
     case = Case(PROBLEM, TASK, "sea", bounds=Bounds(gear_ratio=(PROBLEM.gear_ratio, PROBLEM.gear_ratio)))
     value = case.value(case.point(design.model_variables()))
     assert value == pytest.approx(plain, rel=1e-12)

@@ -193,7 +193,7 @@ def topology_metrics(design: Design, named: dict) -> dict:
     return metrics
 
 
-def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> Evaluation:
+def evaluate(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> Evaluation:
     """Exact per-period metrics (docs/model.md names) of ``design`` tracking ``task`` perfectly, on
     ``n_samples`` per period (default ``exact_samples(task.harmonics)``)."""
     problem = load_problem(problem)
@@ -203,7 +203,7 @@ def evaluate(design: Design, task: Trajectory, problem=None, n_samples: int | No
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 
-def evaluate_many(variables, task, problem=None, n_samples: int | None = None, drive=None) -> dict:
+def evaluate_many(variables, task, *, problem=None, n_samples: int | None = None, drive=None) -> dict:
     """Exact per-period metrics of M designs in one mapped call: METRIC_NAMES -> array of M.
 
     ``variables``: model-variable columns (variables.MODEL_VARIABLES × M: k_p [N·m/rad], m_p = k_p θ_nl
@@ -230,7 +230,7 @@ def evaluate_many(variables, task, problem=None, n_samples: int | None = None, d
     return named_rows(out, METRIC_NAMES)
 
 
-def time_series(design: Design, task: Trajectory, problem=None, n_samples: int | None = None) -> dict:
+def time_series(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> dict:
     """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)

@@ -114,8 +114,12 @@ class OffDesign:
         interpolation between grid points); None on a side where it stays below within the grid."""
         return _band(self.freq_rad_s, self.freq_cut, self.design_index[0], rel)
 
+    def offset_band_rad(self, rel: float = BAND_REL) -> tuple[float | None, float | None]:
+        """As ``freq_band_rad_s``, along the offset cut [rad]."""
+        return _band(self.offset_rad, self.offset_cut, self.design_index[1], rel)
+
     def offset_band_deg(self, rel: float = BAND_REL) -> tuple[float | None, float | None]:
-        """As ``freq_band_rad_s``, along the offset cut, in degrees of offset."""
+        """As ``freq_band_rad_s``, along the offset cut, in degrees of offset (the tables and files)."""
         return _band(self.offset_deg, self.offset_cut, self.design_index[1], rel)
 
     def cut(self, cut: str):
@@ -197,7 +201,7 @@ class OffDesign:
         }
 
 
-def off_design(design: Design, task: Trajectory, problem=None, freq_drift_rel=FREQ_DRIFT_REL,
+def off_design(design: Design, task: Trajectory, *, problem=None, freq_drift_rel=FREQ_DRIFT_REL,
                offset_drift_rad=OFFSET_DRIFT_RAD, objective: str = "energy_elec", reoptimise: bool = False,
                bounds: Bounds | None = None) -> OffDesign:
     """The fixed ``design`` on ``task`` drifted by every (δ, Δ) of the grid, exact model.
@@ -273,7 +277,7 @@ def _grid_metrics(problem, task: Trajectory, designs, freqs: np.ndarray, offsets
     rest = task.parameters()[2:]
     params = np.vstack([ff.ravel(), oo.ravel(), np.tile(rest[:, None], (1, n))])
     variables = np.column_stack([d.model_variables() for d in designs])
-    out = evaluate_many(np.repeat(variables, n, axis=1), np.tile(params, (1, len(designs))), problem)
+    out = evaluate_many(np.repeat(variables, n, axis=1), np.tile(params, (1, len(designs))), problem=problem)
     return {name: values.reshape(len(designs), len(freqs), len(offsets)) for name, values in out.items()}
 
 

@@ -7,21 +7,23 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.metrics import SERIES_NAMES
-from ..model.period import DEFAULT_SAMPLES, evaluate_many, period_functions
+from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, evaluate_many, period_functions
 from ..model.problem import Problem
 
 
-def metrics_grid(problem: Problem, freqs, offsets_rad, variables, amplitude_rad: float) -> dict:
+def metrics_grid(problem: Problem, freqs, offsets_rad, springs: dict, amplitude_rad: float) -> dict:
     """Exact metrics (METRIC_NAMES -> array) for tasks and designs broadcast together.
 
-    ``freqs`` and ``offsets_rad`` broadcast to one shape S; ``variables`` is (k_p, m_p, c_s), each a
-    scalar or broadcastable to S. One mapped CasADi call.
+    ``freqs`` and ``offsets_rad`` broadcast to one shape S; ``springs`` are model variables by name
+    (k_p, m_p, c_s; 0 where not given), each a scalar or broadcastable to S. One mapped CasADi call.
     """
+    names = tuple(springs)
     arrays = np.broadcast_arrays(np.asarray(freqs, float), np.asarray(offsets_rad, float),
-                                 *[np.asarray(v, float) for v in variables])
+                                 *[np.asarray(springs[name], float) for name in names])
     shape, m = arrays[0].shape, arrays[0].size
     traj = np.vstack([arrays[0].ravel(), arrays[1].ravel(), np.zeros(m), np.full(m, amplitude_rad)])
-    out = evaluate_many(np.vstack([a.ravel() for a in arrays[2:]]), traj, problem, DEFAULT_SAMPLES)
+    columns = FULL_LAYOUT.columns(**{name: a.ravel() for name, a in zip(names, arrays[2:], strict=True)})
+    out = evaluate_many(columns, traj, problem=problem, n_samples=DEFAULT_SAMPLES)
     return {name: values.reshape(shape) for name, values in out.items()}
 
 
@@ -40,12 +42,14 @@ def motor_power_peak(problem: Problem, freqs, offset_rad: float, variables, ampl
     return np.abs(torque * speed).max(axis=1)
 
 
-def pea_variables(k_p: float, theta_nl_rad) -> tuple:
-    return (k_p, k_p * np.asarray(theta_nl_rad), 0.0)
+def pea_variables(k_p: float, theta_nl_rad) -> dict:
+    """A PEA's model variables by name: k_p [N·m/rad], m_p = k_p θ_nl [N·m]."""
+    return {"k_p": k_p, "m_p": k_p * np.asarray(theta_nl_rad)}
 
 
-def sea_variables(k_s) -> tuple:
-    return (0.0, 0.0, 1.0 / np.asarray(k_s, float))
+def sea_variables(k_s) -> dict:
+    """An SEA's model variables by name: c_s = 1/k_s [rad/(N·m)]."""
+    return {"c_s": 1.0 / np.asarray(k_s, float)}
 
 
 def axis(lo: float, hi: float, step: float) -> np.ndarray:

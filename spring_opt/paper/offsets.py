@@ -72,8 +72,8 @@ def rule_energies(problem_pea: Problem, problem_sea: Problem, freq: float, offse
         ok_s.append(rs is not None)
     rad = np.radians(np.asarray(offsets_deg, float))
     pv, sv = np.array(pv).T, np.array(sv).T
-    e_p = metrics_grid(problem_pea, freq, rad, pv, amp)[metric]
-    e_s = metrics_grid(problem_sea, freq, rad, sv, amp)[metric]
+    e_p = metrics_grid(problem_pea, freq, rad, FULL_LAYOUT.values(pv), amp)[metric]
+    e_s = metrics_grid(problem_sea, freq, rad, FULL_LAYOUT.values(sv), amp)[metric]
     return np.where(ok_p, e_p, np.nan), np.where(ok_s, e_s, np.nan)
 
 
@@ -119,8 +119,8 @@ def sea_optima(variant: Variant, freqs=FIG4_FREQS) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SolverWarning)
         for f in freqs:
-            sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), variant.sea, ("sea",),
-                          variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]
+            sea = [design(Trajectory.sinusoid(math.radians(o), amp, f), problem=variant.sea, topologies=("sea",),
+                          objective=variant.objective).designs["sea"] for o in paper("fit_offsets_deg")]
             out[f] = [(float(d.design.k_s), float(d.fun)) for d in sea]
     return out
 
