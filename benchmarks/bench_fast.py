@@ -273,7 +273,7 @@ def in_process(args, results: dict) -> None:
     problem = so.load_problem()
     baseline = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
     t0 = time.perf_counter()
-    compiled_now = module.precompile(problem)
+    compiled_now = module.precompile(problem=problem)
     print(f"\n5. In-process design(), warm, on {len(DESIGN_TASKS)} tasks (median over the tasks of each task's "
           f"median of {args.repeat}); precompile: {compiled_now} Functions in {time.perf_counter() - t0:.1f} s")
     rows = {}
@@ -378,7 +378,7 @@ def floors(args, results: dict) -> None:
     from spring_opt.optimise.polish import _exact_derivatives
 
     problem = so.load_problem()
-    module.precompile(problem, ("pea", "sea"))
+    module.precompile(problem=problem, topologies=("pea", "sea"))
     task = sinusoid(so, (30.0, 15.0, 6.0))
     print("\n7. Floors (unit costs, median of 50; CPU):")
     for topology in ("pea", "sea"):

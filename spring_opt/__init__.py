@@ -13,7 +13,7 @@ from .model.period import Evaluation, evaluate, time_series
 from .model.problem import Problem, load_problem
 from .model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design
 from .model.trajectory import Trajectory
-from .optimise.design import Bounds, DesignStudy, TopologyDesign, design
+from .optimise.design import Bounds, DesignStudy, TopologyDesign, design, precompile
 from .optimise.objectives import OBJECTIVES, Limits
 from .selection.select import Selection, select
 from .tasks.taskset import TaskSet, load_task_set
@@ -36,7 +36,7 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'spring_opt' has no attribute '{name}'")
 
 
-__all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
+__all__ = ["precompile", "Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
            "design", "Problem", "SpringOptError", "DEFAULT_TOPOLOGIES", "TOPOLOGY_SPECS", "TaskSet", "Trajectory",
            "load_task_set",
            "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series", *_LAZY]

@@ -430,8 +430,8 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
     if pending >= PRECOMPILE_CELLS:
         from ..optimise.design import precompile
 
-        precompile(tmap.problem, tmap.topologies, tmap.objective,
-                   tmap.task_shape.harmonics if tmap.task_shape else 1, tmap.limits)
+        precompile(problem=tmap.problem, topologies=tmap.topologies, objective=tmap.objective,
+                   harmonics=tmap.task_shape.harmonics if tmap.task_shape else 1, limits=tmap.limits)
     if scheduler is not None:
         return dask_executor(scheduler, workers)
     slots = min(workers or default_workers(), n_chains)

@@ -128,6 +128,10 @@ class DesignStudy:
     rules: dict            # "pea_rule", "sea_rule" -> TopologyDesign (not optimised)
     limits: Limits = Limits()
 
+    def __getitem__(self, topology: str) -> TopologyDesign:
+        """The optimal design of ``topology``: ``study["sea"].design.k_s``."""
+        return self.designs[topology]
+
     @property
     def best(self) -> str | None:
         """The feasible topology with the lowest objective (None if none is feasible)."""
@@ -421,7 +425,7 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     return DesignStudy(task, problem, objective, designs, rules, limits)
 
 
-def precompile(problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
+def precompile(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
     """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
     these topologies and the full metrics and series, once per machine and problem: about 4 s each, in

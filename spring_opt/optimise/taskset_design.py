@@ -84,6 +84,10 @@ class TaskSetStudy:
     own: tuple             # per task: optimise.DesignStudy of that task alone
     limits: Limits = Limits()
 
+    def __getitem__(self, topology: str) -> TaskSetDesign:
+        """The shared design of ``topology``: ``study["pea"].design.k_p``."""
+        return self.designs[topology]
+
     @property
     def best(self) -> str | None:
         """The feasible topology with the lowest weighted objective (None if none is feasible)."""
