@@ -88,7 +88,7 @@ def test_reversal_kinks_are_where_the_motor_speed_zeros_change(task, count):
     returned (each is returned once on either side, 1e-9 apart) and nowhere between two kinks."""
     trajectory = sinusoid(*task)
     c_lo, c_hi = 1e-3, 10.0
-    kinks = _kink_compliances(_reversal_kinks(PROBLEM, trajectory, np.zeros(3)), c_lo, c_hi)
+    kinks = _kink_compliances(_reversal_kinks(PROBLEM, trajectory, 0.0, 0.0), c_lo, c_hi)
     assert kinks.size == 2 * count  # as found (k_s 0.1-1000 N·m/rad), so that the checks below see some
     edges = kinks[::2] * (1 + 0.5e-9)  # the kinks, between their two sides
     for c in edges:

@@ -11,7 +11,7 @@ import spring_opt as so
 from spring_opt.model import natural
 from spring_opt.model.metrics import SERIES_NAMES, named_rows
 from spring_opt.model.nonsmooth import EXACT
-from spring_opt.model.period import instant_quantities
+from spring_opt.model.period import FULL_LAYOUT, instant_quantities
 from spring_opt.model.trajectory import N_DERIVATIVES
 
 deg = math.radians
@@ -23,7 +23,7 @@ def linear_coefficients(problem, row: str, variables, offset_rad: float) -> np.n
     The row is then, to first order, Σ_k c_k Δθ⁽ᵏ⁾; with Δθ = e^{st} it is e^{st} Σ_k c_k s^k.
     """
     derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
-    expr = named_rows(instant_quantities(problem, derivatives, ca.DM(variables), EXACT), SERIES_NAMES)[row]
+    expr = named_rows(instant_quantities(problem, derivatives, FULL_LAYOUT.values(variables), EXACT), SERIES_NAMES)[row]
     jacobian = ca.Function("jacobian", [derivatives], [ca.jacobian(expr, derivatives)])
     point = np.zeros(N_DERIVATIVES)
     point[0] = offset_rad

@@ -27,14 +27,15 @@ def metrics_grid(problem: Problem, freqs, offsets_rad, springs: dict, amplitude_
     return {name: values.reshape(shape) for name, values in out.items()}
 
 
-def motor_power_peak(problem: Problem, freqs, offset_rad: float, variables, amplitude_rad: float) -> np.ndarray:
+def motor_power_peak(problem: Problem, freqs, offset_rad: float, springs: dict, amplitude_rad: float) -> np.ndarray:
     """max over the period of abs(T_m θ̇_m), the motor-shaft mechanical power of eq. (1)
-    (T_m = k_t I − ν_m θ̇_m, eq. 13), for each frequency of a 1-D scan."""
+    (T_m = k_t I − ν_m θ̇_m, eq. 13), for each frequency of a 1-D scan; ``springs``: model variables
+    by name (scalars; 0 where not given)."""
     freqs = np.asarray(freqs, float)
     m = freqs.size
     _, fn = period_functions(problem, 1, DEFAULT_SAMPLES, False)
     traj = np.vstack([freqs, np.full(m, offset_rad), np.zeros(m), np.full(m, amplitude_rad)])
-    var = np.tile(np.asarray(variables, float).reshape(3, 1), (1, m))
+    var = np.tile(FULL_LAYOUT.vector({name: float(v) for name, v in springs.items()})[:, None], (1, m))
     rows = np.asarray(fn.map(m)(traj, var))
     current = rows[SERIES_NAMES.index("current_A")].reshape(m, -1)
     speed = rows[SERIES_NAMES.index("motor_speed_rad_s")].reshape(m, -1)
