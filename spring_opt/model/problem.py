@@ -169,14 +169,14 @@ def problem_from_dict(data: dict, source: str) -> Problem:
 
 
 def shipped_file(name: str):
-    """A file shipped with spring_opt (the top-level folder ``problems/``): in an installed copy it is
-    the package ``spring_opt.problems``; in a source checkout, where that package is not built, the
-    folder beside ``spring_opt/``. The one place that finds the built-in problems, tasks and data."""
-    try:
-        folder = resources.files("spring_opt.problems")
-    except ModuleNotFoundError:  # running from a clone: ./spring_opt shadows any installed copy
-        folder = Path(__file__).resolve().parents[2] / "problems"
-    return folder / name
+    """A file shipped with spring_opt (the top-level folder ``problems/``): in a source checkout the
+    folder beside ``spring_opt/`` (the checkout's own data, even where another copy is installed, e.g.
+    an editable install of another clone), in an installed copy the package ``spring_opt.problems``.
+    The one place that finds the built-in problems, tasks and data."""
+    checkout = Path(__file__).resolve().parents[2]
+    if (checkout / "pyproject.toml").is_file() and (checkout / "problems").is_dir():
+        return checkout / "problems" / name
+    return resources.files("spring_opt.problems") / name
 
 
 def load_problem(problem: str | Path | Problem | None = None) -> Problem:
