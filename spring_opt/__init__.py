@@ -15,6 +15,7 @@ from .model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design
 from .model.trajectory import Trajectory
 from .optimise.design import Bounds, DesignStudy, TopologyDesign, design
 from .optimise.objectives import OBJECTIVES, Limits
+from .optimise.tolerance import Tolerance
 from .selection.select import Selection, select
 from .tasks.taskset import TaskSet, load_task_set
 
@@ -36,7 +37,7 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'spring_opt' has no attribute '{name}'")
 
 
-__all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "TopologyDesign",
+__all__ = ["Bounds", "Design", "DesignStudy", "Evaluation", "Limits", "OBJECTIVES", "Tolerance", "TopologyDesign",
            "design", "Problem", "SpringOptError", "DEFAULT_TOPOLOGIES", "TOPOLOGY_SPECS", "TaskSet", "Trajectory",
            "load_task_set",
            "evaluate", "load_problem", "natural_frequencies", "select", "Selection", "time_series", *_LAZY]

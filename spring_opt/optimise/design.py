@@ -32,6 +32,7 @@ from .nlp import NLPSolution, design_nlp, smooth_samples
 from .objectives import OBJECTIVES, Limits, check_objective
 from .polish import POLISH_EFFORT, polish_exact
 from .starts import default_starts, spea_starts, tuning_rule_designs
+from .tolerance import Tolerance, ToleranceResult, check_tolerance, robust_design
 
 #: Smoothing widths relative to the task's speed and power scales, one IPOPT stage each, per topology.
 #: PEA and SEA: one stage at 0.02 from the best exact start; a 0.1 stage before it cost one more IPOPT
@@ -98,6 +99,12 @@ class TopologyDesign:
     violations: tuple[str, ...] = ()
     gear_ratio: float | None = None   # the optimal n when it is a design variable (metrics at this n)
     gear_scan: tuple = ()             # ((n, objective at the best springs for that n), ...) over a scan
+    tolerance: ToleranceResult | None = None  # with a spring tolerance: the robust design's band
+
+    @property
+    def rank_value(self) -> float:
+        """What designs are compared by: ``fun``, or with a tolerance the band's worst (or mean)."""
+        return self.fun if self.tolerance is None else self.tolerance.value
 
     @property
     def success(self) -> bool:
@@ -114,7 +121,8 @@ class TopologyDesign:
                 **({"gear_ratio": self.gear_ratio,
                     "gear_scan": [{"gear_ratio": n, "value": v} for n, v in self.gear_scan]}
                    if self.gear_ratio is not None else {}),
-                "violations": list(self.violations), "solver": self.solver.to_dict()}
+                "violations": list(self.violations), "solver": self.solver.to_dict(),
+                **({"tolerance": self.tolerance.to_dict()} if self.tolerance is not None else {})}
 
 
 @dataclass(frozen=True)
@@ -127,6 +135,7 @@ class DesignStudy:
     designs: dict          # topology -> TopologyDesign
     rules: dict            # "pea_rule", "sea_rule" -> TopologyDesign (not optimised)
     limits: Limits = Limits()
+    tolerance: Tolerance | None = None  # the springs' tolerance the designs are robust to
 
     @property
     def best(self) -> str | None:
@@ -138,13 +147,21 @@ class DesignStudy:
                 "model": self.problem.model_dict(), "objective": self.objective,
                 "designs": [d.to_dict() for d in self.designs.values()],
                 "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
-                "best": self.best}
+                "best": self.best, **({"tolerance": self.tolerance.to_dict()} if self.tolerance is not None else {})}
 
 
 def best_feasible(designs: dict) -> str | None:
-    """The topology whose design meets the limits with the lowest ``fun`` (None if none does)."""
+    """The topology whose design meets the limits with the lowest ``fun`` (with a tolerance: the lowest
+    band worst or mean, ``TopologyDesign.rank_value``; None if none does)."""
     feasible = [d for d in designs.values() if d.feasible]
-    return min(feasible, key=lambda d: d.fun).topology if feasible else None
+    return min(feasible, key=lambda d: d.rank_value).topology if feasible else None
+
+
+def nominal_results(designs: dict) -> dict:
+    """``designs`` with each robust design replaced by its nominal optimum (what SPEA starts and a map's
+    warm starts continue from, as without a tolerance)."""
+    return {t: replace(d, design=d.tolerance.nominal_design) if d.tolerance is not None else d
+            for t, d in designs.items()}
 
 
 # --- one topology ---------------------------------------------------------------------------------------
@@ -353,11 +370,13 @@ def _result(case: Case, design: Design, rigid_value, solver_info: SolverInfo, on
 
 
 def optimise_topology(case: Case, rigid_value: float | None = None, starts: list | None = None,
-                      predictors: list | None = None) -> TopologyDesign:
+                      predictors: list | None = None, tolerance: Tolerance | None = None) -> TopologyDesign:
     """Best design of one case, a topology for one task (see the module doc for the strategy), with its
     exact metrics; ``rigid_value``: the rigid actuator's objective, for the ratio and the near-zero
     checks. ``starts``: extra starts in model variables (variables.MODEL_VARIABLES); ``predictors``:
-    neighbouring tasks' optima to continue from (``optimise_design``)."""
+    neighbouring tasks' optima to continue from (``optimise_design``). ``tolerance``: the springs'
+    manufacturing tolerance (optimise.tolerance): the robust design is searched from the nominal
+    optimum, and the result's ``tolerance`` holds its band and the nominal optimum's."""
 
     def optimised(full_polish: bool) -> TopologyDesign:
         opt = optimise_design(case, starts, predictors, full_polish)
@@ -376,7 +395,25 @@ def optimise_topology(case: Case, rigid_value: float | None = None, starts: list
             result.solver, status="optimal", success=True,
             message=f"degenerate optimum: the objective is zero to {DEGENERATE_REL:g} of the rigid "
                     f"actuator's (IPOPT stopped with {result.solver.status})"))
+    if tolerance is not None:
+        result = _robust_result(case, result, rigid_value, tolerance)
     return result
+
+
+def _robust_result(case: Case, nominal: TopologyDesign, rigid_value, tolerance: Tolerance) -> TopologyDesign:
+    """The robust design (optimise.tolerance.robust_design) from the nominal optimum ``nominal``, with
+    its exact metrics and its band beside the nominal optimum's."""
+    gear = {"gear_ratio": nominal.gear_ratio} if case.layout.gear else {}
+    x0 = case.point(nominal.design.model_variables(), **gear)
+    x, worst, mean, band, evaluations, (nominal_worst, nominal_mean) = robust_design(case, x0, tolerance)
+    result = nominal
+    if tolerance.active and not np.array_equal(x, case.clip(x0)):
+        design = _design_of(case, x)
+        result = _result(case, design, rigid_value, nominal.solver, bound_flags(case, design, nominal.gear_ratio),
+                         nominal.gear_ratio, nominal.gear_scan)
+    return replace(result, tolerance=ToleranceResult(tolerance, worst, mean, band.intervals, nominal.design,
+                                                     nominal.fun, nominal_worst, nominal_mean, band.size,
+                                                     evaluations))
 
 
 # --- all topologies -------------------------------------------------------------------------------------
@@ -401,24 +438,29 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
 
 
 def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
-           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
+           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None,
+           tolerance: Tolerance | None = None) -> DesignStudy:
     """Optimal spring per topology for one task, and the paper's tuning rules beside them.
 
     ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
-    have them). ``limits``: optional actuator limits (objectives.Limits).
+    have them). ``limits``: optional actuator limits (objectives.Limits). ``tolerance``: the springs'
+    manufacturing tolerance (optimise.tolerance.Tolerance): each design is then the robust one, and
+    ``best`` the topology with the least band worst case (or mean).
     """
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
+    check_tolerance(tolerance)
     rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
-        starts = spea_starts(designs, bounds) if t == "spea" else None
-        designs[t] = optimise_topology(Case(problem, task, t, objective, limits, bounds, fixed), rigid_value, starts)
+        starts = spea_starts(nominal_results(designs), bounds) if t == "spea" else None
+        designs[t] = optimise_topology(Case(problem, task, t, objective, limits, bounds, fixed), rigid_value, starts,
+                                       tolerance=tolerance)
     designs = {t: designs[t] for t in topologies}
     rules = {f"{t}_rule": _result(Case(problem, task, t, objective, limits, bounds, fixed), d,
                                   rigid_value, SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
              for t, d in tuning_rule_designs(task, problem).items() if d is not None}
-    return DesignStudy(task, problem, objective, designs, rules, limits)
+    return DesignStudy(task, problem, objective, designs, rules, limits, tolerance)
 
 
 def precompile(problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
