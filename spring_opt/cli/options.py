@@ -139,6 +139,39 @@ def limit_options(f):
     return f
 
 
+def tolerance_options(f):
+    """--spring-tolerance PCT, --preload-tolerance DEG, --tolerance-objective; the command receives
+    ``tolerance`` (an optimise.tolerance.Tolerance, or None without either tolerance)."""
+
+    @functools.wraps(f)
+    def wrapper(*args, spring_tolerance_pct, preload_tolerance_deg, tolerance_objective, **kwargs):
+        return f(*args, tolerance=parse_tolerance(spring_tolerance_pct, preload_tolerance_deg, tolerance_objective),
+                 **kwargs)
+
+    wrapper = click.option("--tolerance-objective", type=click.Choice(("worst", "mean")), default=None,
+                           help="What a tolerance band is summarised by, and minimised  [default: worst].")(wrapper)
+    wrapper = click.option("--preload-tolerance", "preload_tolerance_deg", type=float, default=None, metavar="DEG",
+                           help="θ_nl of a built parallel spring within ± DEG [deg]  [default: 0].")(wrapper)
+    return click.option("--spring-tolerance", "spring_tolerance_pct", type=float, default=None, metavar="PCT",
+                        help="Every stiffness of a built spring within ± PCT %: design the springs whose "
+                             "band has the least worst case (or mean); docs/design.md.")(wrapper)
+
+
+def parse_tolerance(spring_pct, preload_deg, objective):
+    """The Tolerance of the tolerance options (None without --spring-tolerance and --preload-tolerance)."""
+    from ..optimise.tolerance import Tolerance
+
+    if spring_pct is None and preload_deg is None:
+        if objective is not None:
+            raise SpringOptError("--tolerance-objective needs --spring-tolerance or --preload-tolerance")
+        return None
+    spring_pct = check_number(0.0 if spring_pct is None else spring_pct, "--spring-tolerance [%]", "nonneg")
+    if spring_pct >= 50:
+        raise SpringOptError(f"--spring-tolerance must be below 50 %, got {spring_pct:g}")
+    preload_deg = check_number(0.0 if preload_deg is None else preload_deg, "--preload-tolerance [deg]", "nonneg")
+    return Tolerance(spring_pct / 100, math.radians(preload_deg), objective or "worst")
+
+
 def json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")(f)
 

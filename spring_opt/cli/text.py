@@ -83,16 +83,17 @@ def _problem_text(problem) -> str:
     return f"{problem.name} (sea_reversal = {problem.sea_reversal})"
 
 
-def _design_text(design: Design, gear_ratio: float | None = None) -> str:
-    """The design values (and an optimised gear ratio), with units."""
+def _design_text(design: Design, gear_ratio: float | None = None, digits: int = 4) -> str:
+    """The design values (and an optimised gear ratio), with units, springs to ``digits`` significant
+    digits (fewer where a tolerance makes more meaningless)."""
     values = design.to_dict()
     parts = [] if gear_ratio is None else [f"n {gear_ratio:.4g}"]
     if "k_p" in values:
-        parts.append(f"k_p {values['k_p']:.4g} N·m/rad")
+        parts.append(f"k_p {values['k_p']:.{digits}g} N·m/rad")
         theta = values.get("theta_nl_deg")
-        parts.append("theta_nl -" if theta is None else f"theta_nl {theta:.4g} deg")
+        parts.append("theta_nl -" if theta is None else f"theta_nl {theta:.{digits}g} deg")
     if "k_s" in values:
-        parts.append(f"k_s {values['k_s']:.4g} N·m/rad")
+        parts.append(f"k_s {values['k_s']:.{digits}g} N·m/rad")
     return ", ".join(parts) or "no spring"
 
 
@@ -162,8 +163,9 @@ def print_natural(out: dict, problem, k_p, k_s, theta_nl_deg, freq_rad_s, as_jso
 
 # --- design -------------------------------------------------------------------------------------------
 
-def _design_cells(d) -> tuple[str, str]:
-    """(design values, natural frequencies) of one TopologyDesign, for the text table."""
+def _design_cells(d, tolerance=None) -> tuple[str, str]:
+    """(design values, natural frequencies) of one TopologyDesign, for the text table (springs to the
+    digits a ``tolerance`` justifies)."""
     n = d.natural
     freqs = []
     for label, value in (("w_rs", n.pea_system_resonance_rad_s), ("w_rl", n.pea_link_resonance_rad_s),
@@ -171,7 +173,8 @@ def _design_cells(d) -> tuple[str, str]:
                          ("w_r2", n.sea_resonance_2_rad_s)):
         if value is not None:
             freqs.append(f"{label} {value:.3g}")
-    return _design_text(d.design, d.gear_ratio), " ".join(freqs)
+    digits = 4 if tolerance is None else tolerance.significant_digits
+    return _design_text(d.design, d.gear_ratio, digits), " ".join(freqs)
 
 
 def _print_best(study, unit: str, lead: str, where: str = "") -> None:
@@ -183,13 +186,17 @@ def _print_best(study, unit: str, lead: str, where: str = "") -> None:
         return
     d = study.designs[best]
     others = [o for o in study.designs.values() if o.topology != best and o.feasible]
-    runner = min(others, key=lambda o: o.fun) if others else None
+    value = getattr(d, "rank_value", d.fun)  # with a spring tolerance: the band's worst (or mean)
+    runner = min(others, key=lambda o: getattr(o, "rank_value", o.fun)) if others else None
     margin = ""
-    if runner and d.fun > 0:
-        ratio = runner.fun / d.fun
+    if runner and value > 0:
+        ratio = getattr(runner, "rank_value", runner.fun) / value
         margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
                   else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
-    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio)}) with {d.fun:.4g} {unit}{margin}.")
+    tolerance = getattr(study, "tolerance", None)
+    digits, band = (4, "") if tolerance is None else (tolerance.significant_digits, f" (band {tolerance.objective})")
+    click.echo(f"{lead}: {best.upper()} ({_design_text(d.design, d.gear_ratio, digits)}) with {value:.4g} {unit}"
+               f"{band}{margin}.")
 
 
 def _study_json(study) -> dict:
@@ -212,7 +219,7 @@ def print_study(study, fit, as_json: bool) -> None:
     rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
     for d in list(study.designs.values()) + rules:
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
-        design_text, freq_text = _design_cells(d)
+        design_text, freq_text = _design_cells(d, study.tolerance)
         percent = "-" if d.ratio_to_rigid is None else f"{100 * d.ratio_to_rigid:.1f}"
         status = d.solver.status
         if d.on_bound:
@@ -221,6 +228,10 @@ def print_study(study, fit, as_json: bool) -> None:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
+    if study.tolerance is not None:
+        from .tolerance_text import print_tolerance
+
+        print_tolerance(study.designs.values(), metric, _design_text)
     _print_best(study, OBJECTIVES[study.objective].unit, "Best")
 
 

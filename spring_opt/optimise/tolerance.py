@@ -84,10 +84,11 @@ class Tolerance:
 
     @property
     def significant_digits(self) -> int:
-        """Digits a spring value is worth printing at this tolerance: 2 at ±5 % or more, 3 to ±0.5 %, …"""
+        """Digits a spring value is worth printing at this tolerance: one more than the tolerance's first
+        (±10 %: 2, ±5 % and ±1 %: 3, finer: 4)."""
         if self.spring_rel <= 0:
             return 4
-        return int(min(4, max(2, math.ceil(-math.log10(self.spring_rel)))))
+        return int(min(4, max(2, math.ceil(-math.log10(self.spring_rel)) + 1)))
 
     def to_dict(self) -> dict:
         """Degrees at the edge."""
