@@ -491,11 +491,12 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes for the screening [default: the number of cores].")
 @click.option("--scheduler", metavar="ADDRESS", help="Screen on this Dask distributed scheduler instead.")
+@tolerance_options
 @problem_option
 @json_option
 def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
                    max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
-                   scheduler, problem, as_json):
+                   scheduler, problem, as_json, tolerance):
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
     from ..executors import default_workers
@@ -524,7 +525,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
                            family=family,
                            max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
                            show_infeasible=show_infeasible, workers=workers or default_workers(),
-                           scheduler=scheduler, progress=progress)
+                           scheduler=scheduler, progress=progress, tolerance=tolerance)
     bar.close()
     print_selection(selection, fit, as_json)
     if csv_file is not None:  # after the results: a failed write costs the file only

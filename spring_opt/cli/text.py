@@ -478,6 +478,11 @@ def print_selection(selection, fit, as_json: bool) -> None:
         click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
     if not selection.ranked:
         click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    if getattr(selection, "tolerance", None) is not None:
+        from .tolerance_text import print_tolerance
+
+        print_tolerance([r.result for r in selection.ranked], metric, _design_text,
+                        [f"#{i} {r.topology.upper()}" for i, r in enumerate(selection.ranked, 1)])
     if selection.best_rigid is not None:
         b = selection.best_rigid
         click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")

@@ -29,11 +29,15 @@ def band_text(band: dict, digits: int) -> str:
     return ", ".join(parts) or "no spring"
 
 
-def print_tolerance(designs, metric: str, design_text) -> None:
+def print_tolerance(designs, metric: str, design_text, labels=None) -> None:
     """The tolerance table of ``designs`` (TopologyDesign with ``tolerance``): robust design, its nominal
     value, worst and mean over the band, the band, and the nominal optimum's worst case.
-    ``design_text(design, gear_ratio, digits)``: the design cell."""
-    results = [d for d in designs if d.tolerance is not None and d.tolerance.band]
+    ``design_text(design, gear_ratio, digits)``: the design cell; ``labels``: the first column (default
+    the topologies)."""
+    designs = list(designs)
+    labels = [d.topology for d in designs] if labels is None else list(labels)
+    kept = [(label, d) for label, d in zip(labels, designs, strict=True) if d.tolerance is not None and d.tolerance.band]
+    results = [d for _, d in kept]
     if not results:
         return
     tol = results[0].tolerance.tolerance
@@ -43,11 +47,11 @@ def print_tolerance(designs, metric: str, design_text) -> None:
                f"{metric} (springs to {digits} significant digits):")
     rows = [("topology", "robust design", "nominal", "band worst", "band mean", "band",
              "nominal optimum: worst", "robust saves")]
-    for d in results:
+    for label, d in kept:
         r = d.tolerance
         saves = (f"{100 * (1 - r.value / r.nominal_value):.2f} %"
                  if math.isfinite(r.value) and math.isfinite(r.nominal_value) and r.nominal_value > 0 else "-")
-        rows.append((d.topology, design_text(d.design, d.gear_ratio, digits), f"{d.fun:.4g}", _g(r.worst, 4),
+        rows.append((label, design_text(d.design, d.gear_ratio, digits), f"{d.fun:.4g}", _g(r.worst, 4),
                      _g(r.mean, 4), band_text(r.band, digits), _g(r.nominal_worst, 4), saves))
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     for row in rows:

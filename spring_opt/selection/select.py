@@ -35,6 +35,7 @@ from ..model.trajectory import Trajectory
 from ..optimise.case import Case
 from ..optimise.design import Bounds, TopologyDesign, optimise_topology
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
+from ..optimise.tolerance import Tolerance, check_tolerance
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
 
 #: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.
@@ -139,7 +140,8 @@ class Rated:
         return {"motor": self.motor.to_dict(), "gearhead": self.gear.to_dict(), "topology": self.topology,
                 "design": self.result.design.to_dict(), "metrics": self.result.metrics,
                 "ratings": self.ratings, "violations": list(self.violations), "feasible": self.feasible,
-                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun}
+                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun,
+                **({"tolerance": self.result.tolerance.to_dict()} if self.result.tolerance is not None else {})}
 
 
 @dataclass(frozen=True)
@@ -159,6 +161,7 @@ class Selection:
     #: every screened design: (objective value, topology, motor part, gearhead part, mass [kg] or nan,
     #: surely feasible), best first
     screened: tuple = field(repr=False, default=())
+    tolerance: Tolerance | None = None  # the springs' tolerance the full designs are robust to
 
     def screened_arrays(self, topology: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values, masses [kg], surely feasible) of one topology's screened designs."""
@@ -181,7 +184,8 @@ class Selection:
                 "catalogue": self.catalogue, "objective": self.objective, "metric": OBJECTIVES[self.objective].metric,
                 "topologies": list(self.topologies), **self.counts,
                 "best_rigid": None if self.best_rigid is None else self.best_rigid.to_dict(),
-                "ranked": ranked, "wall_s": self.wall_s}
+                "ranked": ranked, "wall_s": self.wall_s,
+                **({"tolerance": self.tolerance.to_dict()} if self.tolerance is not None else {})}
 
 
 # --- screening -------------------------------------------------------------------------------------
@@ -422,7 +426,8 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
            top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
            family: str | None = None, max_winding_temp_C: float = DEFAULT_MAX_WINDING_C,
            ambient_C: float = DEFAULT_AMBIENT_C, show_infeasible: bool = False, prune: bool = True,
-           bounds: Bounds | None = None, workers: int = 1, scheduler=None, progress=None) -> Selection:
+           bounds: Bounds | None = None, workers: int = 1, scheduler=None, progress=None,
+           tolerance: Tolerance | None = None) -> Selection:
     """Rank the catalogue's motor–gearhead pairs for ``task``, each with its optimal spring per topology.
 
     ``problem``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
@@ -430,6 +435,8 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     (the exhaustive reference of the pruning); ``workers`` local processes or a Dask ``scheduler``
     share the screening. ``progress(done, total)`` is told how far it is: the screening counts
     pairs × topologies (a pruned or prefiltered pair counts as done), then each full design one.
+    ``tolerance``: the springs' manufacturing tolerance (optimise.tolerance): the full designs are the
+    robust ones and rank by their band's worst case (or mean); the screening stays nominal.
     """
     t0 = time.perf_counter()
     bounds = bounds or Bounds()
@@ -438,6 +445,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     topologies = check_topologies(topologies)
     check_objective(objective)
     limits = limits or Limits()
+    check_tolerance(tolerance)
     if not isinstance(top, int) or isinstance(top, bool) or top < 1:
         raise SpringOptError(f"top must be a whole number >= 1, got {top!r}")
     if supply_V is not None:
@@ -465,7 +473,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     counts |= screen_counts
     t_screened = time.perf_counter()
     rated = _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top,
-                               max_winding_temp_C, ambient_C, tick)
+                               max_winding_temp_C, ambient_C, tick, tolerance)
     counts |= {"screen_s": t_screened - t0, "design_s": time.perf_counter() - t_screened}
     feasible = [r for r in rated if r.feasible]
     ranked = feasible[:top] + ([r for r in rated if not r.feasible] if show_infeasible else [])
@@ -474,7 +482,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     cloud = tuple(sorted((v, topology, pairs[j][0].part, pairs[j][1].part, _pair_mass(pairs[j]), surely)
                          for v, topology, j, _, surely in screened))
     return Selection(task, problem, catalogue.name, objective, topologies, tuple(ranked),
-                     rigid[0] if rigid else None, counts, time.perf_counter() - t0, cloud)
+                     rigid[0] if rigid else None, counts, time.perf_counter() - t0, cloud, tolerance)
 
 
 def _pair_mass(pair) -> float:
@@ -558,7 +566,7 @@ def _cutoff(screened: list, count: int) -> float:
 
 
 def _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top, max_winding_temp_C,
-                       ambient_C, tick) -> list:
+                       ambient_C, tick, tolerance=None) -> list:
     """Design and rate the best screened candidates, best first, until ``top`` feasible ones (and the best
     rigid one) are found; each topology's design starts from its screened point too."""
     order = sorted(screened, key=lambda s: s[0])
@@ -573,7 +581,8 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
-                                   starts=[variables] if TOPOLOGY_SPECS[topology].springs else None)
+                                   starts=[variables] if TOPOLOGY_SPECS[topology].springs else None,
+                                   tolerance=tolerance)
         ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
         entry = Rated(motor, gear, result, ratings, violations)
         rated.append(entry)
@@ -581,7 +590,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         if entry.feasible:
             feasible += 1
             rigid_found = rigid_found or topology == "rigid"
-    rated.sort(key=lambda r: r.result.fun)
+    rated.sort(key=lambda r: r.result.rank_value)  # with a tolerance: the band's worst (or mean)
     tick.finish()
     return rated
 
