@@ -146,3 +146,47 @@ def test_cli_bad_tolerance_is_one_line(args):
     from cli_runner import assert_one_error_line, run
 
     assert_one_error_line(run(["design", "--offset", "30", "--freq", "6", "--topology", "sea", *args]))
+
+
+def test_map_with_tolerance_columns_resume_and_refusal(tmp_path):
+    """A 1 × 2 map with a ±5 % tolerance: its first cell (no warm start) is design()'s robust result
+    exactly; map.csv gains the band columns; a resume with another tolerance is refused in one line."""
+    from spring_opt.maps.map_store import read_map
+    from spring_opt.maps.topology_map import topology_map
+
+    tol = Tolerance(0.05)
+    out = tmp_path / "m"
+    tmap = topology_map([math.radians(30)], [6.0, 7.0], topologies=("pea", "sea"), out_dir=out, workers=1,
+                        plots=False, progress=False, tolerance=tol)
+    study = so.design(NOTCH, topologies=("pea", "sea"), tolerance=tol)
+    for t in ("pea", "sea"):
+        r = study.designs[t]
+        assert tmap.values[t][0, 0, 0] == r.fun and tmap.worst[t][0, 0, 0] == r.tolerance.worst
+        assert tmap.mean[t][0, 0, 0] == r.tolerance.mean
+    assert tmap.best[0, 0, 0] == study.best
+    header = (out / "map.csv").read_text().splitlines()[0].split(",")
+    assert "sea_worst_energy_elec_J" in header and "pea_mean_energy_elec_J" in header
+    back = read_map(out)
+    assert back.tolerance == tol and np.array_equal(back.worst["sea"], tmap.worst["sea"])
+    again = topology_map([math.radians(30)], [6.0, 7.0], topologies=("pea", "sea"), out_dir=out, workers=1,
+                         plots=False, progress=False, tolerance=tol, resume=True)
+    assert np.array_equal(again.values["sea"], tmap.values["sea"])
+    with pytest.raises(so.SpringOptError, match="another tolerance"):
+        topology_map([math.radians(30)], [6.0, 7.0], topologies=("pea", "sea"), out_dir=out, workers=1,
+                     plots=False, progress=False, tolerance=Tolerance(0.10), resume=True)
+    with pytest.raises(so.SpringOptError, match="another tolerance"):
+        topology_map([math.radians(30)], [6.0, 7.0], topologies=("pea", "sea"), out_dir=out, workers=1,
+                     plots=False, progress=False, resume=True)
+
+
+@pytest.mark.slow
+def test_select_with_tolerance_ranks_robust_designs():
+    """select's full designs use the tolerance: each ranked SEA is off the notch with a lower band
+    worst than its nominal optimum, and the ranking is by the band's worst case."""
+    selection = so.select(NOTCH, family="RE 40", top=3, topologies=("sea",), tolerance=Tolerance(0.05))
+    worsts = [r.result.tolerance.worst for r in selection.ranked]
+    assert worsts == sorted(worsts) and len(worsts) == 3
+    for r in selection.ranked:
+        assert r.result.tolerance.worst < r.result.tolerance.nominal_worst
+        assert r.to_dict()["tolerance"]["worst"] == r.result.tolerance.worst
+    assert json.loads(json.dumps(selection.to_dict(), allow_nan=False))["tolerance"]["spring_rel"] == 0.05

@@ -269,8 +269,9 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
 @click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
 @limit_options
+@tolerance_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, tolerance, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -291,7 +292,8 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     check_folder("--out", out_dir)
     tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective,
                     problem=problem, out_dir=out_dir, workers=workers, resume=resume, scheduler=scheduler,
-                    progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
+                    progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape,
+                    tolerance=tolerance)
     print_map_summary(tmap, out_dir)
 
 

@@ -32,6 +32,7 @@ from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES, Limits
+from ..optimise.tolerance import Tolerance
 
 MAP_CSV = "map.csv"
 MAP_JSON = "map.json"
@@ -52,13 +53,14 @@ def design_columns(topology: str) -> tuple[str, ...]:
     return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY_SPECS[topology].design_keys)
 
 
-def map_columns(topologies, objective: str) -> list[str]:
-    """map.csv's header: the task, then per topology its objective metric, design values and status,
-    then best and margin (second best ÷ best)."""
+def map_columns(topologies, objective: str, tolerance: bool = False) -> list[str]:
+    """map.csv's header: the task, then per topology its objective metric (with a spring ``tolerance``
+    also its band's worst and mean), design values and status, then best and margin (second best ÷ best)."""
     metric = OBJECTIVES[objective].metric
     columns = list(_AXES)
     for t in topologies:
-        columns += [f"{t}_{metric}"] + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
+        band = [f"{t}_worst_{metric}", f"{t}_mean_{metric}"] if tolerance else []
+        columns += [f"{t}_{metric}"] + band + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
     return columns + ["best", "margin"]
 
 
@@ -84,10 +86,13 @@ class TopologyMap:
     wall_s: float = 0.0
     limits: Limits = Limits()
     task_shape: Trajectory | None = None  # the periodic shape each cell scales (None: the sinusoid, eq. 15)
+    tolerance: Tolerance | None = None    # the springs' tolerance: each cell's designs are the robust ones
+    worst: dict = field(repr=False, default_factory=dict)  # with a tolerance: topology -> the band's worst
+    mean: dict = field(repr=False, default_factory=dict)   # with a tolerance: topology -> the band's mean
 
     @classmethod
     def empty(cls, offsets_rad, amplitudes_rad, freqs_rad_s, topologies, objective, problem, limits=Limits(),
-              task_shape=None):
+              task_shape=None, tolerance=None):
         shape = (len(offsets_rad), len(amplitudes_rad), len(freqs_rad_s))
 
         def nan():
@@ -98,7 +103,9 @@ class TopologyMap:
                    values={t: nan() for t in topologies},
                    designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
                    status={t: np.full(shape, "", dtype=object) for t in topologies},
-                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape)
+                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape,
+                   tolerance=tolerance, worst={t: nan() for t in topologies} if tolerance else {},
+                   mean={t: nan() for t in topologies} if tolerance else {})
 
     @property
     def offsets_deg(self) -> np.ndarray:
@@ -140,21 +147,27 @@ class TopologyMap:
         row = [self.offsets_deg[index[0]], self.amplitudes_deg[index[1]], self.freqs_rad_s[index[2]]]
         for t in self.topologies:
             row.append(self.values[t][index])
+            if self.tolerance is not None:
+                row += [self.worst[t][index], self.mean[t][index]]
             row += [self.designs[t][c][index] for c in design_columns(t)]
             row.append(self.status[t][index])
         return row + [self.best[index], self.margin[index]]
 
     def set_cell(self, index, per_topology: dict) -> None:
-        """Store one cell's results (``per_topology``: topology -> {value, design values, status})
-        and derive best and margin from them."""
+        """Store one cell's results (``per_topology``: topology -> {value, design values, status}, with a
+        tolerance also worst and mean) and derive best and margin from them: by the objective, with a
+        tolerance by the band's worst (or mean) that the robust designs minimise."""
         for t in self.topologies:
             r = per_topology[t]
             self.values[t][index] = _float(r["value"])
+            if self.tolerance is not None:
+                self.worst[t][index], self.mean[t][index] = _float(r.get("worst")), _float(r.get("mean"))
             for c in design_columns(t):
                 self.designs[t][c][index] = _float(r[c])
             self.status[t][index] = r["status"]
-        ranked = sorted((self.values[t][index], i, t) for i, t in enumerate(self.topologies)
-                        if math.isfinite(self.values[t][index]) and _feasible_status(self.status[t][index]))
+        by = self.values if self.tolerance is None else getattr(self, self.tolerance.objective)
+        ranked = sorted((by[t][index], i, t) for i, t in enumerate(self.topologies)
+                        if math.isfinite(by[t][index]) and _feasible_status(self.status[t][index]))
         self.best[index] = ranked[0][2] if ranked else "none"
         self.margin[index] = (ranked[1][0] / ranked[0][0] if len(ranked) > 1 and ranked[0][0] > 0
                               else np.nan)
@@ -341,12 +354,13 @@ def map_settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> di
         "chain_cells": chain_cells,
         "limits": tmap.limits.to_dict(),
         "task_shape": None if tmap.task_shape is None else tmap.task_shape.to_dict(),
-        "columns": map_columns(tmap.topologies, tmap.objective),
+        "tolerance": None if tmap.tolerance is None else tmap.tolerance.to_dict(),
+        "columns": map_columns(tmap.topologies, tmap.objective, tmap.tolerance is not None),
     }
 
 
 def _check_same(previous: dict, settings: dict, path: Path) -> None:
-    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits", "task_shape"):
+    for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits", "task_shape", "tolerance"):
         if previous.get(key, {} if key == "limits" else None) != settings[key]:
             raise SpringOptError(f"--resume: {path} was made with another {key.replace('_', ' ')}; "
                                  f"use the same options or another output folder")
@@ -438,7 +452,7 @@ def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str)
 
 def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[list[str]]:
     """Fill ``tmap`` from map.csv rows; the rows used (the first of duplicated cells wins)."""
-    columns = map_columns(tmap.topologies, tmap.objective)
+    columns = map_columns(tmap.topologies, tmap.objective, tmap.tolerance is not None)
     position = {c: i for i, c in enumerate(columns)}
     axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
     kept = []
@@ -452,6 +466,9 @@ def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[lis
             for t in tmap.topologies:
                 entry = {"value": _parse(row[position[f"{t}_{tmap.metric}"]]),
                          "status": row[position[f"{t}_status"]]}
+                if tmap.tolerance is not None:
+                    entry["worst"] = _parse(row[position[f"{t}_worst_{tmap.metric}"]])
+                    entry["mean"] = _parse(row[position[f"{t}_mean_{tmap.metric}"]])
                 for c in design_columns(t):
                     entry[c] = _parse(row[position[f"{t}_{c}"]])
                 per_topology[t] = entry
@@ -484,7 +501,8 @@ def read_map(out_dir) -> TopologyMap:
         shape = trajectory_from_table(shape, f"{out / MAP_JSON}: task_shape", None).trajectory
     tmap = TopologyMap.empty(np.radians(offsets_deg), np.radians(amplitudes_deg), freqs, meta["topologies"],
                              meta["objective"], problem,
-                             Limits.from_dict(meta.get("limits", {})), shape)
+                             Limits.from_dict(meta.get("limits", {})), shape,
+                             Tolerance.from_dict(meta["tolerance"]) if meta.get("tolerance") else None)
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():
         _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)

@@ -45,6 +45,7 @@ from ..model.problem import Problem, load_problem
 from ..model.topology import check_topology
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
+from ..optimise.tolerance import Tolerance, check_tolerance
 from .map_store import MapStore, TopologyMap, design_columns, map_settings
 
 #: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
@@ -83,6 +84,7 @@ class CellJob:
     warm: dict | None = None  # topology -> [(k_p, m_p, c_s) of the chain's previous cell, of the one before]
     limits: Limits = Limits()
     task_shape: Trajectory | None = None
+    tolerance: Tolerance | None = None
 
 
 def solve_cell(job: CellJob) -> dict:
@@ -95,7 +97,7 @@ def solve_cell(job: CellJob) -> dict:
     from ..model.period import evaluate
     from ..model.topology import Design
     from ..optimise.case import Case
-    from ..optimise.design import optimise_topology
+    from ..optimise.design import nominal_results, optimise_topology
 
     t0, cpu0 = time.perf_counter(), time.process_time()
     task = cell_task(job.task_shape, job.offset_rad, job.amplitude_rad, job.freq_rad_s)
@@ -106,20 +108,21 @@ def solve_cell(job: CellJob) -> dict:
         warnings.simplefilter("ignore", SolverWarning)
         rigid_value = evaluate(Design("rigid"), task, problem=job.problem).metrics[metric]
         for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()
-            starts = _design_starts(t, done, job.bounds)
+            starts = _design_starts(t, nominal_results(done), job.bounds)  # as without a tolerance
             history = [np.array(x, float) for x in warm.get(t) or []]
             predictors = None
             if history and (t != "spea" or starts):  # design() gives SPEA no default starts beside given ones
                 predictors = history[:1] + ([2 * history[0] - history[1]] if len(history) > 1 else [])
             try:
                 d = optimise_topology(Case(job.problem, task, t, job.objective, job.limits, job.bounds),
-                                      rigid_value, starts, predictors)
+                                      rigid_value, starts, predictors, job.tolerance)
             except Exception as exc:  # noqa: BLE001 - one bad cell must not end a long map
                 out[t] = {"value": None, **{c: None for c in design_columns(t)},
                           "status": " ".join(f"error: {type(exc).__name__}: {exc}".split())}
                 continue
             done[t] = d
-            variables[t] = [tuple(float(v) for v in d.design.model_variables())] + [
+            nominal = d.design if d.tolerance is None else d.tolerance.nominal_design  # the chain continues it
+            variables[t] = [tuple(float(v) for v in nominal.model_variables())] + [
                 tuple(x) for x in history[:1]]
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
@@ -168,7 +171,8 @@ def _cell_entry(topology: str, d) -> dict:
         status += " (" + "; ".join(d.on_bound) + ")"
     if d.violations:
         status += " (infeasible: " + "; ".join(d.violations) + ")"
-    return {"value": float(d.fun), **{c: values.get(c) for c in design_columns(topology)},
+    band = {} if d.tolerance is None else {"worst": d.tolerance.worst, "mean": d.tolerance.mean}
+    return {"value": float(d.fun), **band, **{c: values.get(c) for c in design_columns(topology)},
             "status": status}
 
 
@@ -177,7 +181,7 @@ def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
     cell its predecessor's)."""
     return CellJob(tmap.problem, tmap.objective, tmap.topologies, bounds, index,
                    float(tmap.offsets_rad[index[0]]), float(tmap.amplitudes_rad[index[1]]),
-                   float(tmap.freqs_rad_s[index[2]]), None, tmap.limits, tmap.task_shape)
+                   float(tmap.freqs_rad_s[index[2]]), None, tmap.limits, tmap.task_shape, tmap.tolerance)
 
 
 # --- order and chains ------------------------------------------------------------------------------------
@@ -349,7 +353,8 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
                  chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
-                 on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None) -> TopologyMap:
+                 on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None,
+                 tolerance: Tolerance | None = None) -> TopologyMap:
     """The optimal design of each topology on every cell of offsets × amplitudes × frequencies
     (``offsets_rad``, ``amplitudes_rad`` [rad], ``freqs_rad_s`` [rad/s]; the files write degrees).
 
@@ -363,6 +368,9 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     ``limits``: actuator limits (objectives.Limits) every design must meet; a design that cannot is
     kept with "(infeasible: …)" in its status, and a cell without a feasible topology has best "none".
     ``task_shape``: a periodic trajectory whose shape every cell takes (``cell_task``) instead of the sinusoid.
+    ``tolerance``: the springs' manufacturing tolerance (optimise.tolerance): each cell stores the robust
+    designs, their band's worst and mean (extra map.csv columns), and its best is by the band's worst
+    (or mean); map.json records it, and a resume with another tolerance is refused.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
     offsets = _axis(offsets_rad, "offsets")
@@ -371,7 +379,7 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds)
     _check_run_options(chain_cells, workers, resume, out_dir, scheduler, task_shape)
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
-                             task_shape)
+                             task_shape, check_tolerance(tolerance))
     store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
     work = _missing_work(tmap, chain_cells)
     pending = sum(m for chain in work for _, m in chain)
