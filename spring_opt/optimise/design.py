@@ -154,7 +154,7 @@ def best_feasible(designs: dict) -> str | None:
     """The topology whose design meets the limits with the lowest ``fun`` (with a tolerance: the lowest
     band worst or mean, ``TopologyDesign.rank_value``; None if none does)."""
     feasible = [d for d in designs.values() if d.feasible]
-    return min(feasible, key=lambda d: d.rank_value).topology if feasible else None
+    return min(feasible, key=lambda d: getattr(d, "rank_value", d.fun)).topology if feasible else None  # a task set's: fun
 
 
 def nominal_results(designs: dict) -> dict:
