@@ -50,6 +50,7 @@ from .options import (
     sensitivity_drifts,
     simulation_sensors,
     task_options,
+    tolerance_options,
 )
 from .streams import solver_output_to_stderr, still_running
 from .text import (
@@ -183,11 +184,12 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
               help="A task set (TOML: tasks with weights, or the built-in knee_tasks): one spring per "
                    "topology for all of them, instead of one task.")
 @limit_options
+@tolerance_options
 @problem_option
 @json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
 def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
-           gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
+           gear_range, tasks_file, problem, as_json, plot_file, tolerance, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
     from ..optimise.design import design  # the optimiser loads only when asked for
@@ -206,13 +208,15 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         if tasks_file is not None:
             raise SpringOptError("--plot draws one task's landscape: not with --tasks")
         check_plot_path(plot_file)
+    if tasks_file is not None and tolerance is not None:
+        raise SpringOptError("--spring-tolerance and --preload-tolerance design one task: not with --tasks")
     if tasks_file is not None:
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
         study = design(task, problem=problem, topologies=topologies, objective=objective, bounds=bounds, fixed=fixed,
-                       limits=limits)
+                       limits=limits, tolerance=tolerance)
     print_study(study, fit, as_json)
     if plot_file is not None:
         from ..plots import plot_design_landscape
@@ -265,8 +269,9 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
 @click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
 @limit_options
+@tolerance_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, tolerance, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -287,7 +292,8 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     check_folder("--out", out_dir)
     tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective,
                     problem=problem, out_dir=out_dir, workers=workers, resume=resume, scheduler=scheduler,
-                    progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
+                    progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape,
+                    tolerance=tolerance)
     print_map_summary(tmap, out_dir)
 
 
@@ -487,11 +493,12 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes for the screening [default: the number of cores].")
 @click.option("--scheduler", metavar="ADDRESS", help="Screen on this Dask distributed scheduler instead.")
+@tolerance_options
 @problem_option
 @json_option
 def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
                    max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
-                   scheduler, problem, as_json):
+                   scheduler, problem, as_json, tolerance):
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
     from ..executors import default_workers
@@ -520,7 +527,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
                            family=family,
                            max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
                            show_infeasible=show_infeasible, workers=workers or default_workers(),
-                           scheduler=scheduler, progress=progress)
+                           scheduler=scheduler, progress=progress, tolerance=tolerance)
     bar.close()
     print_selection(selection, fit, as_json)
     if csv_file is not None:  # after the results: a failed write costs the file only
