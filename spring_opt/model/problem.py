@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -39,6 +39,13 @@ _SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
     ("supply", "voltage_V"): ("U_supply_V", "pos"),
 }
 _TOP_LEVEL = {"name", "description"}
+#: Optional keys, as _SCHEMA (absent: None): the motor's thermal resistances, for the hot winding
+#: (model/thermal.py; a catalogue's R_wh and R_ha columns).
+_OPTIONAL: dict[tuple[str, str], tuple[str, str]] = {
+    ("motor", "thermal_resistance_winding_housing_K_W"): ("R_wh_K_W", "pos"),
+    ("motor", "thermal_resistance_housing_ambient_K_W"): ("R_ha_K_W", "pos"),
+}
+THERMAL_KEYS = tuple(key for _, key in _OPTIONAL)
 
 #: Readings of the SEA/SPEA link reversals (docs/model.md, "Reversals of the link"): the first is the
 #: default. ``quasi_static``: the gearbox output makes the spring's Coulomb step while the link stands,
@@ -74,6 +81,9 @@ class Problem:
     omega_nl_rpm: float
     U_supply_V: float
     sea_reversal: str = SEA_REVERSALS[0]  # [model] reading of the link reversals (SEA_REVERSALS)
+    R_wh_K_W: float | None = None  # thermal resistance winding–housing [K/W], optional
+    R_ha_K_W: float | None = None  # thermal resistance housing–ambient [K/W], optional
+    source: str | None = field(default=None, compare=False, repr=False)  # the file read, for messages
 
     @property
     def Mgl_Nm(self) -> float:
@@ -100,6 +110,9 @@ class Problem:
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
         for field_name, rule in _SCHEMA.values():
             _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+        for field_name, rule in _OPTIONAL.values():
+            if data[field_name] is not None:
+                _check_value(data[field_name], rule, f"{self.name}: {field_name}")
         for field_name, allowed, _ in _MODEL_KEYS.values():
             _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
         return Problem(**data)
@@ -145,13 +158,16 @@ def problem_from_dict(data: dict, source: str) -> Problem:
             raise SpringOptError(f"{source}: '{section}' must be a table [{section}]")
         known = {k for s, k in _SCHEMA if s == section}
         for key in table:
-            if key not in known:
+            if key not in known and (section, key) not in _OPTIONAL:
                 raise SpringOptError(f"{source}: unknown key '{section}.{key}'")
         for key in sorted(known):
             if key not in table:
                 raise SpringOptError(f"{source}: missing key '{section}.{key}'")
             field_name, rule = _SCHEMA[(section, key)]
             values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
+    for (section, key), (field_name, rule) in _OPTIONAL.items():
+        if key in data[section]:
+            values[field_name] = _check_value(data[section][key], rule, f"{source}: {section}.{key}")
     model = data.get("model", {})
     if not isinstance(model, dict):
         raise SpringOptError(f"{source}: 'model' must be a table [model]")
@@ -165,7 +181,7 @@ def problem_from_dict(data: dict, source: str) -> Problem:
     for key, text in (("name", name), ("description", description)):
         if not isinstance(text, str):
             raise SpringOptError(f"{source}: '{key}' must be a string")
-    return Problem(name=name, description=description, **values)
+    return Problem(name=name, description=description, source=source, **values)
 
 
 def shipped_file(name: str):
@@ -177,6 +193,16 @@ def shipped_file(name: str):
     except ModuleNotFoundError:  # running from a clone: ./spring_opt shadows any installed copy
         folder = Path(__file__).resolve().parents[2] / "problems"
     return folder / name
+
+
+def problem_label(problem: str | Path | Problem | None = None) -> str:
+    """How messages name the problem ``load_problem`` reads: its file, as load_problem's own messages do."""
+    if isinstance(problem, Problem):
+        return problem.source or f"problem '{problem.name}'"
+    if problem is None:
+        problem = DEFAULT_PROBLEM
+    path = Path(problem)
+    return str(path) if path.suffix == ".toml" or path.exists() else f"{problem}.toml"
 
 
 def load_problem(problem: str | Path | Problem | None = None) -> Problem:
