@@ -50,6 +50,7 @@ from .options import (
     sensitivity_drifts,
     simulation_sensors,
     task_options,
+    thermal_options,
 )
 from .streams import solver_output_to_stderr, still_running
 from .text import (
@@ -183,11 +184,15 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
               help="A task set (TOML: tasks with weights, or the built-in knee_tasks): one spring per "
                    "topology for all of them, instead of one task.")
 @limit_options
+@click.option("--thermal", is_flag=True,
+              help="Also each design at its steady winding temperature (the problem's [motor] thermal resistances).")
+@click.option("--ambient", "ambient_C", type=float, default=None,
+              help="Ambient temperature for --thermal [°C]  [default: 25].")
 @problem_option
 @json_option
 @click.option("--plot", "plot_file", metavar="FILE", help="Write the energy landscape (PNG/PDF/SVG).")
 def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, kp_range, ks_range, theta_nl_range,
-           gear_range, tasks_file, problem, as_json, plot_file, **limit_values):
+           gear_range, tasks_file, thermal, ambient_C, problem, as_json, plot_file, **limit_values):
     """Optimal spring per topology for a task (a sinusoid or a periodic trajectory) or a task set, and
     which topology wins."""
     from ..optimise.design import design  # the optimiser loads only when asked for
@@ -206,13 +211,14 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         if tasks_file is not None:
             raise SpringOptError("--plot draws one task's landscape: not with --tasks")
         check_plot_path(plot_file)
+    thermal_kwargs = thermal_options(thermal, ambient_C, tasks_file, problem)
     if tasks_file is not None:
         _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
         study = design(task, problem=problem, topologies=topologies, objective=objective, bounds=bounds, fixed=fixed,
-                       limits=limits)
+                       limits=limits, **thermal_kwargs)
     print_study(study, fit, as_json)
     if plot_file is not None:
         from ..plots import plot_design_landscape

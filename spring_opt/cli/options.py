@@ -15,7 +15,8 @@ import click
 import numpy as np
 
 from ..errors import SpringOptError, check_number
-from ..model.problem import SEA_REVERSALS, load_problem
+from ..model.problem import SEA_REVERSALS, load_problem, problem_label
+from ..model.thermal import DEFAULT_AMBIENT_C, thermal_resistance_K_W
 from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES
@@ -241,6 +242,23 @@ def check_fixed_topologies(topologies, fixed: dict) -> None:
             takers = ",".join(t for t in TOPOLOGY_SPECS if key in TOPOLOGY_SPECS[t].design_keys)
             raise SpringOptError(f"{flag}: topology {cannot[0]} takes no {flag[2:].replace('-', '_')} "
                                  f"(choose --topology among {takers})")
+
+
+def thermal_options(thermal: bool, ambient_C, tasks_file, problem) -> dict:
+    """design's --thermal and --ambient as design()'s keywords; refused in one line where the problem
+    lacks the motor's thermal resistances (naming the file and the keys), with --tasks, or for an
+    --ambient without --thermal."""
+    if not thermal:
+        if ambient_C is not None:
+            raise SpringOptError("--ambient is the ambient temperature of --thermal: give --thermal too")
+        return {}
+    if tasks_file is not None:
+        raise SpringOptError("--thermal rates one task's designs: not with --tasks")
+    ambient_C = DEFAULT_AMBIENT_C if ambient_C is None else ambient_C
+    if not math.isfinite(ambient_C) or not -273.15 < ambient_C < 1000:
+        raise SpringOptError(f"--ambient must be a temperature in °C above absolute zero, got {ambient_C:g}")
+    thermal_resistance_K_W(load_problem(problem), problem_label(problem))
+    return {"thermal": True, "ambient_C": ambient_C}
 
 
 def check_plot_path(path: str) -> None:

@@ -208,7 +208,7 @@ def print_study(study, fit, as_json: bool) -> None:
         return
     metric = OBJECTIVES[study.objective].metric
     click.echo(f"Optimal designs on {_problem_text(study.problem)}: {_task_text(study.task, fit)}; minimising {metric}")
-    rows = [("topology", "design", metric, "% rigid", "natural freq. [rad/s]", "status")]
+    rows = [("topology", "design", metric) + _hot_header(study, metric) + ("% rigid", "natural freq. [rad/s]", "status")]
     rules = [r for r in study.rules.values() if r.topology in study.designs]  # only the topologies asked for
     for d in list(study.designs.values()) + rules:
         name = d.topology if d.solver.status != "rule" else f"{d.topology} (paper rule)"
@@ -219,9 +219,27 @@ def print_study(study, fit, as_json: bool) -> None:
             status += "; " + "; ".join(d.on_bound)
         if d.violations:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
-        rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
+        hot = _hot_cells(study.hot.get(d.topology) if d.solver.status != "rule" else None, metric) if study.hot else ()
+        rows.append((name, design_text, f"{d.fun:.5g}") + hot + (percent, freq_text, status))
     _print_columns(rows)
     _print_best(study, OBJECTIVES[study.objective].unit, "Best")
+    if study.hot:
+        hot = next(iter(study.hot.values()))
+        click.echo(f"{metric} at 25 °C and at the steady winding temperature T_w (ambient {hot.ambient_C:g} °C, "
+                   f"R_wh + R_ha = {hot.thermal_resistance_K_W:.3g} K/W); the optimisation uses 25 °C.")
+
+
+def _hot_header(study, metric: str) -> tuple[str, ...]:
+    return (f"{metric} hot", "winding °C") if study.hot else ()
+
+
+def _hot_cells(hot, metric: str) -> tuple[str, str]:
+    """(the objective's metric at T_w, T_w) of a HotWinding; "runaway" where the winding runs away."""
+    if hot is None:
+        return "-", "-"
+    if hot.runaway:
+        return "-", "runaway"
+    return f"{hot.metrics[metric]:.5g}", f"{hot.winding_temp_C:.3g}"
 
 
 def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> None:
@@ -422,6 +440,7 @@ def _selection_rows(selection) -> list[dict]:
             "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
             OBJECTIVES[selection.objective].metric: entry.result.fun,
             "percent_of_best_rigid": None if relative is None else 100 * relative,
+            f"{OBJECTIVES[selection.objective].metric}_hot": entry.fun_hot,
             "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
             "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
         })
@@ -454,19 +473,22 @@ def print_selection(selection, fit, as_json: bool) -> None:
     metric = OBJECTIVES[selection.objective].metric
     click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
                f"{_task_text(selection.task, fit)}; minimising {metric}")
-    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "at T_w", "winding °C", "kg",
+              "USD")
     lines = [header]
     for row in _selection_rows(selection):
         lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
                       f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
                       row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
                       row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
+                      _format(row[f"{metric}_hot"]),
                       _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
     widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
     for line in lines:
         click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
     if not selection.ranked:
         click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    click.echo(f"{metric} at 25 °C, and at T_w: at the steady winding temperature (its resistance R(T_w)).")
     if selection.best_rigid is not None:
         b = selection.best_rigid
         click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")

@@ -23,7 +23,8 @@ import numpy as np
 from ..errors import SolverWarning, SpringOptError, check_number
 from ..model import compiled, natural
 from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
-from ..model.problem import Problem, load_problem
+from ..model.problem import Problem, load_problem, problem_label
+from ..model.thermal import DEFAULT_AMBIENT_C, check_ambient_C, hot_winding, thermal_resistance_K_W
 from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import members
@@ -127,6 +128,8 @@ class DesignStudy:
     designs: dict          # topology -> TopologyDesign
     rules: dict            # "pea_rule", "sea_rule" -> TopologyDesign (not optimised)
     limits: Limits = Limits()
+    #: topology -> the design at its steady winding temperature (design(thermal=True)); else empty
+    hot: dict = field(default_factory=dict)
 
     @property
     def best(self) -> str | None:
@@ -136,7 +139,8 @@ class DesignStudy:
     def to_dict(self) -> dict:
         return {"task": self.task.to_dict(), "problem": self.problem.name,
                 "model": self.problem.model_dict(), "objective": self.objective,
-                "designs": [d.to_dict() for d in self.designs.values()],
+                "designs": [dict(d.to_dict(), **({"hot_winding": self.hot[t].to_dict()} if t in self.hot else {}))
+                            for t, d in self.designs.items()],
                 "rules": [dict(d.to_dict(), rule=name) for name, d in self.rules.items()],
                 "best": self.best}
 
@@ -400,15 +404,27 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
+#: The violation of a design whose winding runs away (design(thermal=True)).
+RUNAWAY = "winding_temperature: thermal runaway (the copper loss outgrows the cooling)"
+
+
 def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
-           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None) -> DesignStudy:
+           bounds: Bounds | None = None, fixed: dict | None = None, limits: Limits | None = None,
+           thermal: bool = False, ambient_C: float = DEFAULT_AMBIENT_C) -> DesignStudy:
     """Optimal spring per topology for one task, and the paper's tuning rules beside them.
 
     ``fixed``: values held, by name ``k_p``, ``theta_nl_rad``, ``k_s`` (applied to the topologies that
-    have them). ``limits``: optional actuator limits (objectives.Limits).
+    have them). ``limits``: optional actuator limits (objectives.Limits). ``thermal``: also each
+    design at its steady winding temperature at ``ambient_C`` [°C] (``DesignStudy.hot``; the problem
+    must give the motor's thermal resistances); the optimisation stays on the 25 °C resistance, and a
+    design whose winding runs away is infeasible (``RUNAWAY``).
     """
+    label = problem_label(problem)
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
                                                                   limits)
+    if thermal:
+        thermal_resistance_K_W(problem, label)  # refused before the optimisation, naming the file
+        check_ambient_C(ambient_C)
     rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
@@ -418,7 +434,12 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     rules = {f"{t}_rule": _result(Case(problem, task, t, objective, limits, bounds, fixed), d,
                                   rigid_value, SolverInfo("rule", True, 0, 0.0, message="paper's tuning rule"))
              for t, d in tuning_rule_designs(task, problem).items() if d is not None}
-    return DesignStudy(task, problem, objective, designs, rules, limits)
+    hot = {t: hot_winding(d.design, task, problem=problem, ambient_C=ambient_C, gear_ratio=d.gear_ratio,
+                          metrics=d.metrics) for t, d in designs.items()} if thermal else {}
+    for t, h in hot.items():  # no steady temperature: the design cannot run the task, as select rates it
+        if h.runaway:
+            designs[t] = replace(designs[t], violations=designs[t].violations + (RUNAWAY,))
+    return DesignStudy(task, problem, objective, designs, rules, limits, hot)
 
 
 def precompile(problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,

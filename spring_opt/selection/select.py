@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import SpringOptError, check_number
 from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
 from ..model.problem import Problem, load_problem
+from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, hot_winding, winding_temperature_C
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
@@ -37,11 +38,7 @@ from ..optimise.design import Bounds, TopologyDesign, optimise_topology
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
 
-#: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.
-ALPHA_CU_PER_K = 0.0039
-R_REFERENCE_C = 25.0
 DEFAULT_MAX_WINDING_C = 125.0
-DEFAULT_AMBIENT_C = 25.0
 #: Screening of the SEA: SEA_LOCAL_POINTS log-spaced k_s [N·m/rad] over ±SEA_LOCAL_DEX decades around
 #: the load problem's own optimum (the SEA's optimal spring is set mostly by the link side), and
 #: SEA_SCREEN_POINTS over the whole bounds where the best of those is on the window's edge; then two
@@ -77,30 +74,20 @@ def drive_fields(motor: Motor, gear: Gearhead) -> dict:
 
 def pair_problem(load: Problem, motor: Motor, gear: Gearhead, supply_V: float | None = None) -> Problem:
     """The load's link side (mass, lever, shafts, friction) driven by this motor and gearhead, with the
-    supply voltage given or the load's (a gearhead inertia listed as 0 becomes the tiny positive value a
-    problem needs)."""
+    supply voltage given or the load's, and the motor's thermal resistances (a gearhead inertia listed
+    as 0 becomes the tiny positive value a problem needs)."""
     fields = drive_fields(motor, gear)
     fields["J_tr_kg_m2"] = max(fields["J_tr_kg_m2"], 1e-300)
     return load.replace(name=f"{load.name}+{motor.part}+{gear.part}",
                         description=f"{motor.description} / {gear.description}",
-                        U_supply_V=load.U_supply_V if supply_V is None else supply_V, **fields)
+                        U_supply_V=load.U_supply_V if supply_V is None else supply_V,
+                        R_wh_K_W=motor.R_wh_K_W, R_ha_K_W=motor.R_ha_K_W, **fields)
 
 
 def drive_matrix(load: Problem, pairs: list) -> np.ndarray:
     """DRIVE_FIELDS (rows) of each (Motor, Gearhead) pair (columns)."""
     columns = [[drive_fields(motor, gear)[name] for name in DRIVE_FIELDS] for motor, gear in pairs]
     return np.array(columns, float).T.reshape(len(DRIVE_FIELDS), len(pairs))
-
-
-def winding_temperature_C(R_25_ohm: float, current_rms_A: float, R_th_K_W: float,
-                          ambient_C: float = DEFAULT_AMBIENT_C) -> float:
-    """Steady winding temperature [°C]: T_w = T_a + R_th R(T_w) I², R(T) = R_25 (1 + α (T − 25 °C)),
-    solved in closed form; inf where the copper loss outgrows the cooling (thermal runaway)."""
-    loss = R_th_K_W * R_25_ohm * current_rms_A**2           # K per unit resistance ratio
-    denominator = 1.0 - ALPHA_CU_PER_K * loss
-    if denominator <= 0:
-        return math.inf
-    return (ambient_C + loss * (1.0 - ALPHA_CU_PER_K * R_REFERENCE_C)) / denominator
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -114,6 +101,7 @@ class Rated:
     result: TopologyDesign
     ratings: dict                 # winding_temp_C and the rated quantities, SI
     violations: tuple[str, ...]   # the ratings broken (rate()'s checks), with the values
+    hot: HotWinding | None = None  # the design at its steady winding temperature (metrics at R(T_w))
 
     @property
     def topology(self) -> str:
@@ -139,7 +127,15 @@ class Rated:
         return {"motor": self.motor.to_dict(), "gearhead": self.gear.to_dict(), "topology": self.topology,
                 "design": self.result.design.to_dict(), "metrics": self.result.metrics,
                 "ratings": self.ratings, "violations": list(self.violations), "feasible": self.feasible,
-                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun}
+                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun,
+                "hot_winding": None if self.hot is None else self.hot.to_dict(), "fun_hot": self.fun_hot}
+
+    @property
+    def fun_hot(self) -> float | None:
+        """The objective's metric at the steady winding temperature (None where the winding runs away)."""
+        if self.hot is None or self.hot.metrics is None:
+            return None
+        return self.hot.metrics[OBJECTIVES[self.result.objective].metric]
 
 
 @dataclass(frozen=True)
@@ -370,13 +366,16 @@ def energy_lower_bound(load: Problem, task: Trajectory, topology: str, motors, g
 
 def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign, task: Trajectory,
          max_winding_temp_C: float = DEFAULT_MAX_WINDING_C, ambient_C: float = DEFAULT_AMBIENT_C):
-    """(ratings dict, violations) of a design on the pair's problem, from the exact model's rows."""
+    """(ratings dict, violations, HotWinding) of a design on the pair's problem, from the exact model's
+    rows; the winding temperature is the fixed point of the thermal model (model/thermal.py), where the
+    metrics are evaluated again."""
     rows = time_series(result.design, task, problem=problem)
     metrics = result.metrics
     gear_torque = rows["gearbox_torque_Nm"]
     motor_torque = problem.k_t_Nm_A * rows["current_A"] - problem.nu_m_Nms_rad * rows["motor_speed_rad_s"]
-    temperature = winding_temperature_C(motor.R_ohm, metrics["current_rms_A"], motor.R_wh_K_W + motor.R_ha_K_W,
-                                        ambient_C)
+    hot = hot_winding(result.design, task, problem=problem, ambient_C=ambient_C,
+                      thermal_resistance=motor.R_wh_K_W + motor.R_ha_K_W, metrics=metrics)
+    temperature = hot.winding_temp_C
     ratings = {
         "supply_voltage_V": problem.U_supply_V, "voltage_peak_V": metrics["voltage_peak_V"],
         "motor_speed_peak_rad_s": metrics["motor_speed_peak_rad_s"], "omega_max_rad_s": motor.omega_max_rad_s,
@@ -396,7 +395,7 @@ def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign,
     )
     violations = tuple(f"{name} {value:.4g} {unit} > {limit:.4g} {unit}"
                        for name, value, limit, unit in checks if not value <= limit)
-    return ratings, violations
+    return ratings, violations, hot
 
 
 # --- the whole selection ----------------------------------------------------------------------------
@@ -574,8 +573,8 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
                                    starts=[variables] if TOPOLOGY_SPECS[topology].springs else None)
-        ratings, violations = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
-        entry = Rated(motor, gear, result, ratings, violations)
+        ratings, violations, hot = rate(pair, motor, gear, result, task, max_winding_temp_C, ambient_C)
+        entry = Rated(motor, gear, result, ratings, violations, hot)
         rated.append(entry)
         tick(1)
         if entry.feasible:
