@@ -97,6 +97,15 @@ def test_problem_thermal_keys(tmp_path):
         p.replace(R_ha_K_W=0.0)
 
 
+def test_problem_parameters_keep_old_maps_resumable(tmp_path):
+    """A map's stored problem (map.json) has no file path and no thermal keys unless given: a map made
+    before they existed, or from another path to the same file, is the same problem on --resume."""
+    default = so.load_problem()
+    assert default.source == "beckerle2017.toml" and default.source not in str(default)
+    assert set(default.parameters()) == {f for f in so.Problem.__dataclass_fields__} - {"source", "R_wh_K_W", "R_ha_K_W"}
+    assert so.load_problem(thermal_file(tmp_path)).parameters()["R_wh_K_W"] == R_WH
+
+
 def test_design_thermal_api(tmp_path):
     """design(thermal=True): each design at its fixed point; a runaway one infeasible."""
     p = so.load_problem(thermal_file(tmp_path))

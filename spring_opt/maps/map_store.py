@@ -21,7 +21,7 @@ import math
 import os
 import time
 import warnings
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -329,7 +329,7 @@ def _package_version() -> str:
 def map_settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> dict:
     """What a resumed run must share with the first (map.json)."""
     return {
-        "problem": {"name": tmap.problem.name, "parameters": asdict(tmap.problem)},
+        "problem": {"name": tmap.problem.name, "parameters": tmap.problem.parameters()},
         "model": tmap.problem.model_dict(),
         "objective": tmap.objective,
         "metric": tmap.metric,

@@ -117,6 +117,13 @@ class Problem:
             _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
         return Problem(**data)
 
+    def parameters(self) -> dict:
+        """Every value of the problem by field name (SI), for files: the optional ones only where given,
+        not where it was read from (so a map made before they existed, or from another path, compares equal)."""
+        optional = {name for name, _ in _OPTIONAL.values()}
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if f.name != "source" and not (f.name in optional and getattr(self, f.name) is None)}
+
     def model_dict(self) -> dict:
         """The model reading, for JSON output beside the problem's name."""
         return {key: getattr(self, field_name) for key, (field_name, _, _) in _MODEL_KEYS.items()}
