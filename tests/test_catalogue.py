@@ -13,8 +13,9 @@ MOTOR_HEADER = ("Product_Number,Description,V,R,L,inertia,mass,k_t,k_e,I_nom,ome
 GEAR_HEADER = ("Product_Number,Description,Gearhead_type,alpha,eta,inertia,Stages,Max_cont_torque,"
                "Max_int_torque,Direction,mass,Recommended,Price")
 #: The default problem's motor (maxon DCX 35 L) and gearhead (338:3, 72 %), ratings generous.
-MOTOR_ROW = (f'm1,"Test motor",48,1.76,0.000658,9.95e-06,0.38,0.0683,0.0683,2,{6690 * 2 * math.pi / 60!r},'
-             "0.07,2.1,6.98,1300,10,261")
+#: The default problem's DCX 35 L as a catalogue row (its no-load values as in problems/beckerle2017.toml).
+MOTOR_ROW = (f'm1,"Test motor",48,1.76,0.000658,9.95e-06,0.38,0.0683,0.0683,2,{6670 * 2 * math.pi / 60!r},'
+             "0.0586,2.1,6.98,1300,10,261")
 GEAR_ROW = f'g1,"Test gearhead",GPX ,{338 / 3!r},0.72,5e-07,3,10,15,= ,0.3,1,300'
 
 

@@ -118,7 +118,9 @@ def test_map_trajectory_cells_are_the_scaled_shape(tmp_path):
         task = cell_task(shape, math.radians(offset), math.radians(12.0), 6.0)
         assert math.degrees(task.mean_rad) == pytest.approx(offset) and math.degrees(task.amplitude_rad) == pytest.approx(12.0)
         value = float(row.split(",")[3])
-        assert value == pytest.approx(so.design(task, problem=PROBLEM, topologies=("sea",)).designs["sea"].fun, rel=1e-6)
+        # the second cell continues from the first (predictor–corrector, docs/map.md): its polish may stop a
+        # step of the SEA's notch from design()'s own (8.3e-6 at 20°, measured; the maps promise 1e-3)
+        assert value == pytest.approx(so.design(task, problem=PROBLEM, topologies=("sea",)).designs["sea"].fun, rel=2e-5)
 
 
 def test_sensitivity_json_equals_the_api():

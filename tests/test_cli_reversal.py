@@ -68,9 +68,11 @@ def test_flag_overrides_the_file(tmp_path):
     overridden = json.loads(run(["evaluate", *SEA_ARGS, "--problem", str(path), "--sea-reversal",
                                  "quasi_static", "--json"]).stdout)
     assert from_file["model"] == {"sea_reversal": "paper"}
-    assert from_file["metrics"]["energy_elec_J"] == pytest.approx(0.19803, abs=5e-6)  # the paper reading
+    # the two readings' energies at k_s = 4 N·m/rad, 0°, 7 rad/s (catalogue no-load values since 2026-12;
+    # 0.19803 and 0.37209 J with the earlier estimates), to the 5 digits README quotes
+    assert from_file["metrics"]["energy_elec_J"] == pytest.approx(0.19722, abs=5e-6)  # the paper reading
     assert overridden["model"] == {"sea_reversal": "quasi_static"}
-    assert overridden["metrics"]["energy_elec_J"] == pytest.approx(0.37209, abs=5e-6)
+    assert overridden["metrics"]["energy_elec_J"] == pytest.approx(0.37128, abs=5e-6)
 
 
 def test_design_json_states_the_reading():

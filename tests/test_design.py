@@ -567,8 +567,9 @@ def test_non_finite_fixed_value_message(fixed):
 
 def test_reversal_term_makes_the_optimal_sea_stiffer():
     """At 30°, 15°, 6 rad/s the reversal term (∝ c_s) no longer rewards a soft spring: the optimal k_s
-    rises from 1.947 (paper) to 2.061 N·m/rad (quasi_static, measured) and the energy from 0.449 to
-    0.783 J. Both optima against the 1-D brute force of the same exact model (tests/bruteforce.py)."""
+    rises from 1.945 (paper) to 2.061 N·m/rad (quasi_static, measured) and the energy from 0.449 to
+    0.782 J (the catalogue's no-load values since 2026-12; 1.947 and 0.783 J with the earlier estimated
+    ones). Both optima against the 1-D brute force of the same exact model (tests/bruteforce.py)."""
     task = sinusoid(*CLI_TASK)
     found = {}
     for reading in ("quasi_static", "paper"):
@@ -583,6 +584,6 @@ def test_reversal_term_makes_the_optimal_sea_stiffer():
         assert d.design.k_s == pytest.approx(10.0**log_ks, rel=1e-2)
         found[reading] = d
     assert found["quasi_static"].design.k_s == pytest.approx(2.061, rel=5e-3)
-    assert found["paper"].design.k_s == pytest.approx(1.947, rel=5e-3)
-    assert found["quasi_static"].fun == pytest.approx(0.7831, rel=1e-3)
-    assert found["paper"].fun == pytest.approx(0.4494, rel=1e-3)
+    assert found["paper"].design.k_s == pytest.approx(1.945, rel=5e-3)
+    assert found["quasi_static"].fun == pytest.approx(0.7821, rel=1e-3)
+    assert found["paper"].fun == pytest.approx(0.4485, rel=1e-3)

@@ -443,7 +443,10 @@ def test_reversal_closed_form_on_a_sinusoid(problem, offset_deg, freq, k_s):
 
 
 #: Values of the current code before the reversal term (main 7e0bfdb), pinned at full precision: the
-#: ``paper`` reading must keep them (energy_elec, energy_elec_noregen, energy_mech, current_rms).
+#: ``paper`` reading must keep them (energy_elec, energy_elec_noregen, energy_mech, current_rms). They
+#: were computed with the motor's no-load values estimated (I_nl 0.070 A, 6690 rpm), which the test
+#: sets again: the default problem has the catalogue's since 2026-12 (issue 23).
+ESTIMATED_NO_LOAD = {"I_nl_A": 0.070, "omega_nl_rpm": 6690.0}
 PAPER_PINNED = {
     "sea-ks4-0deg-7": (sea(4.0), task(0, 7.0),
                        (0.1980267448654667, 0.20762524918472414, 0.11621647245133734, 0.15000636179728855)),
@@ -458,7 +461,7 @@ PAPER_PINNED = {
 
 @pytest.mark.parametrize("design, trajectory, values", list(PAPER_PINNED.values()), ids=list(PAPER_PINNED))
 def test_paper_reading_keeps_the_values_before_the_reversal_term(problem, design, trajectory, values):
-    m = so.evaluate(design, trajectory, problem=problem.replace(sea_reversal="paper")).metrics
+    m = so.evaluate(design, trajectory, problem=problem.replace(sea_reversal="paper", **ESTIMATED_NO_LOAD)).metrics
     names = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "current_rms_A")
     assert [m[n] for n in names] == pytest.approx(values, rel=1e-12)  # the same arithmetic: round-off
     assert m["energy_reversal_J"] == 0.0

@@ -201,8 +201,8 @@ def test_derived_values(problem):
     assert problem.Mgl_Nm == pytest.approx(1.85 * 9.81 * 0.241, rel=1e-15)  # products of exact inputs
     assert problem.J_mt_kg_m2 == pytest.approx(9.95e-6 + 5e-7, rel=1e-15)
     assert problem.J_l_kg_m2 == pytest.approx(1.31e-4 + 0.157, rel=1e-15)
-    omega_nl = 6690 * 2 * math.pi / 60
-    assert problem.nu_m_Nms_rad == pytest.approx(0.0683 * 0.070 / omega_nl, rel=1e-14)  # eq. (14)
+    omega_nl = 6670 * 2 * math.pi / 60  # the DCX 35 L's catalogue values since 2026-12 (issue 23)
+    assert problem.nu_m_Nms_rad == pytest.approx(0.0683 * 0.0586 / omega_nl, rel=1e-14)  # eq. (14)
 
 
 # --- the model reading, [model] sea_reversal ---------------------------------------------------------

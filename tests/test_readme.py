@@ -68,10 +68,10 @@ def test_readme_python_calls_bind(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_readme_python_blocks_run(tmp_path, monkeypatch):
     """The README's Python API section as a user runs it (a 3 × 3 map in tmp_path/out); the threshold
-    it quotes (≈ 0.537 rad, 30.8°) to the 3 digits printed."""
+    it quotes (≈ 0.517 rad, 29.6°) to the 3 digits printed."""
     monkeypatch.chdir(tmp_path)
     namespace = {}
     run_blocks(readme_blocks(), namespace, bind_only=False)
     assert (tmp_path / "out" / "map.csv").exists()
     threshold = namespace["so"].pea_sea_threshold(6.0).optimal.threshold_rad
-    assert threshold == pytest.approx(0.537, abs=5e-4)  # the README's 3 digits (0.5368 measured)
+    assert threshold == pytest.approx(0.517, abs=5e-4)  # the README's 3 digits (0.5172 measured)

@@ -190,8 +190,9 @@ def test_sea_paper_tracks_but_its_energy_parts_from_inverse_dynamics():
     assert math.degrees(s.tracking_rms_rad) < 0.5                  # measured 0.12 deg
     quasi_static, paper = (s.inverse_readings[r].metrics for r in ("quasi_static", "paper"))
     assert s.inverse is s.inverse_readings["quasi_static"]         # the default problem's reading
-    assert quasi_static["energy_elec_J"] == pytest.approx(0.3721, abs=1e-4)  # docs/model.md's table
-    assert paper["energy_elec_J"] == pytest.approx(0.19803, abs=1e-5)
+    # docs/model.md's table (the catalogue's no-load values since 2026-12; 0.3721 and 0.19803 J before)
+    assert quasi_static["energy_elec_J"] == pytest.approx(0.3713, abs=1e-4)
+    assert paper["energy_elec_J"] == pytest.approx(0.19722, abs=1e-5)
     # the readings differ by the reversal term alone (round-off of two evaluations)
     assert quasi_static["energy_elec_J"] - paper["energy_elec_J"] == pytest.approx(
         quasi_static["energy_reversal_J"], abs=1e-12)
@@ -509,7 +510,8 @@ def test_cli_bandwidth_sweep(tmp_path):
     result = invoke([*args, "--plot", str(path)])
     assert result.exit_code == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert lines[1].startswith("Inverse dynamics: quasi_static 1.633 J, paper 1.523 J")
+    # the catalogue's no-load values since 2026-12 (1.633 and 1.523 J with the earlier estimates)
+    assert lines[1].startswith("Inverse dynamics: quasi_static 1.618 J, paper 1.508 J")
     assert lines[2].split()[:2] == ["ω_c/ω", "ω_c"]
     assert [line.split()[0] for line in lines[3:10]] == ["2", "3", "4", "6", "8", "12", "16"]
     assert path.stat().st_size > 10_000
