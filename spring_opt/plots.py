@@ -214,6 +214,16 @@ def _shown_best(tmap, amplitude_index: int) -> tuple[np.ndarray, bool]:
     return best, bool(springless.any())
 
 
+def _winner_on_bound(tmap, amplitude_index: int) -> np.ndarray:
+    """The cells (n_offset × n_freq) whose winning design sits on a bound of the search (map.csv's
+    <topology>_on_bound): its optimum may lie beyond the bounds."""
+    best = tmap.best[:, amplitude_index, :]
+    mask = np.zeros(best.shape, bool)
+    for t in tmap.topologies:
+        mask |= (best == t) & tmap.bound_cells(t)[:, amplitude_index, :]
+    return mask
+
+
 def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict | None = None):
     """The winning topology per cell over offset × frequency (its colour, faded where the margin is
     small), the PEA/SEA boundary, and the natural-frequency lines at reference stiffnesses.
@@ -239,6 +249,8 @@ def topology_selection(tmap, amplitude_index: int = 0, ax=None, references: dict
                if np.any(best == t)]
     if _hatch_cells(ax, tmap, best == "none"):
         handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="xxx", label="no topology within the limits"))
+    if _hatch_cells(ax, tmap, _winner_on_bound(tmap, amplitude_index), hatch="///"):
+        handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="///", label="winner on a bound of the search"))
     if _pea_sea_boundary(tmap, amplitude_index, ax, colors="k", linewidths=2.0) is not None:
         handles.append(Line2D([], [], color="k", lw=2.0, label="PEA = SEA"))
     refs = references or tmap.reference_stiffnesses()

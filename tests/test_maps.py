@@ -136,10 +136,10 @@ def test_map_help_documents_ranges():
 def test_columns_as_the_issue_lists_them():
     assert map_columns(("pea", "sea", "spea", "rigid"), "energy_elec") == [
         "offset_deg", "amplitude_deg", "freq_rad_s",
-        "pea_energy_elec_J", "pea_k_p", "pea_theta_nl_deg", "pea_status",
-        "sea_energy_elec_J", "sea_k_s", "sea_status",
-        "spea_energy_elec_J", "spea_k_s", "spea_k_p", "spea_theta_nl_deg", "spea_status",
-        "rigid_energy_elec_J", "rigid_status", "best", "margin"]
+        "pea_energy_elec_J", "pea_k_p", "pea_theta_nl_deg", "pea_status", "pea_on_bound",
+        "sea_energy_elec_J", "sea_k_s", "sea_status", "sea_on_bound",
+        "spea_energy_elec_J", "spea_k_s", "spea_k_p", "spea_theta_nl_deg", "spea_status", "spea_on_bound",
+        "rigid_energy_elec_J", "rigid_status", "rigid_on_bound", "best", "margin"]
     assert map_columns(("sea",), "current_rms")[3] == "sea_current_rms_A"
 
 

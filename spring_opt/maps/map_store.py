@@ -19,6 +19,7 @@ import io
 import json
 import math
 import os
+import re
 import time
 import warnings
 from dataclasses import asdict, dataclass, field, fields
@@ -52,14 +53,24 @@ def design_columns(topology: str) -> tuple[str, ...]:
     return tuple("theta_nl_deg" if k == "theta_nl_rad" else k for k in TOPOLOGY_SPECS[topology].design_keys)
 
 
-def map_columns(topologies, objective: str) -> list[str]:
-    """map.csv's header: the task, then per topology its objective metric, design values and status,
-    then best and margin (second best ÷ best)."""
+def map_columns(topologies, objective: str, on_bound: bool = True) -> list[str]:
+    """map.csv's header: the task, then per topology its objective metric, design values, status and
+    the bounds its design sits on ("; "-joined phrases of optimise.design.bound_flags, empty if none),
+    then best and margin (second best ÷ best). ``on_bound=False``: the header of a map written before
+    the on_bound columns existed (its rows still carry the phrases in the status, ``status_bounds``)."""
     metric = OBJECTIVES[objective].metric
     columns = list(_AXES)
     for t in topologies:
         columns += [f"{t}_{metric}"] + [f"{t}_{c}" for c in design_columns(t)] + [f"{t}_status"]
+        columns += [f"{t}_on_bound"] if on_bound else []
     return columns + ["best", "margin"]
+
+
+def status_bounds(status: str) -> str:
+    """The bound phrases a cell's status carries, "; "-joined ("" if none): the status is the solver's
+    with " (phrase; phrase)" for the bounds and " (infeasible: …)" for the limits (maps._cell_entry)."""
+    groups = re.findall(r" \(([^()]*)\)", status or "")
+    return "; ".join(g for g in groups if not g.startswith("infeasible:") and " bound" in g)
 
 
 # --- the result ------------------------------------------------------------------------------------------
@@ -84,6 +95,8 @@ class TopologyMap:
     wall_s: float = 0.0
     limits: Limits = Limits()
     task_shape: Trajectory | None = None  # the periodic shape each cell scales (None: the sinusoid, eq. 15)
+    #: topology -> str array: the bounds its design sits on, "; "-joined phrases ("" if none or not done)
+    on_bound: dict = field(repr=False, default_factory=dict)
 
     @classmethod
     def empty(cls, offsets_rad, amplitudes_rad, freqs_rad_s, topologies, objective, problem, limits=Limits(),
@@ -98,7 +111,8 @@ class TopologyMap:
                    values={t: nan() for t in topologies},
                    designs={t: {c: nan() for c in design_columns(t)} for t in topologies},
                    status={t: np.full(shape, "", dtype=object) for t in topologies},
-                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape)
+                   best=np.full(shape, "", dtype=object), margin=nan(), limits=limits, task_shape=task_shape,
+                   on_bound={t: np.full(shape, "", dtype=object) for t in topologies})
 
     @property
     def offsets_deg(self) -> np.ndarray:
@@ -127,6 +141,10 @@ class TopologyMap:
         """Boolean array: the cells where ``topology``'s design meets the limits (False where not done)."""
         return np.vectorize(_feasible_status, otypes=[bool])(self.status[topology])
 
+    def bound_cells(self, topology: str) -> np.ndarray:
+        """Boolean array: the cells where ``topology``'s design sits on a bound of the search."""
+        return self.on_bound[topology] != ""
+
     @property
     def cells_done(self) -> int:
         return int(self.done.sum())
@@ -141,18 +159,19 @@ class TopologyMap:
         for t in self.topologies:
             row.append(self.values[t][index])
             row += [self.designs[t][c][index] for c in design_columns(t)]
-            row.append(self.status[t][index])
+            row += [self.status[t][index], self.on_bound[t][index]]
         return row + [self.best[index], self.margin[index]]
 
     def set_cell(self, index, per_topology: dict) -> None:
-        """Store one cell's results (``per_topology``: topology -> {value, design values, status})
-        and derive best and margin from them."""
+        """Store one cell's results (``per_topology``: topology -> {value, design values, status[,
+        on_bound]}; without on_bound, the phrases the status carries) and derive best and margin."""
         for t in self.topologies:
             r = per_topology[t]
             self.values[t][index] = _float(r["value"])
             for c in design_columns(t):
                 self.designs[t][c][index] = _float(r[c])
             self.status[t][index] = r["status"]
+            self.on_bound[t][index] = r.get("on_bound", status_bounds(r["status"]))
         ranked = sorted((self.values[t][index], i, t) for i, t in enumerate(self.topologies)
                         if math.isfinite(self.values[t][index]) and _feasible_status(self.status[t][index]))
         self.best[index] = ranked[0][2] if ranked else "none"
@@ -248,13 +267,18 @@ class MapStore:
             raise SpringOptError(f"--resume: {json_path} is missing, cannot check {csv_path}")
         previous = _read_json(json_path)
         _check_same(previous, self.settings, json_path)
-        rows = _read_csv(csv_path, self.columns)
-        kept = _load_rows(tmap, rows, csv_path)
+        legacy = map_columns(tmap.topologies, tmap.objective, on_bound=False)
+        header, rows = _read_csv(csv_path, self.columns, legacy)
+        kept = _load_rows(tmap, rows, csv_path, header)
         if len(kept) < len(rows):
-            _rewrite_csv(csv_path, self.columns, kept)
             warnings.warn(f"--resume: {csv_path} had {len(rows) - len(kept)} duplicated rows; kept the "
                           f"first of each cell and removed the others from the file",
                           stacklevel=4)  # the caller of maps.topology_map (through open)
+        if header != self.columns:  # written before the on_bound columns: rewritten with them
+            kept = [[_csv_cell(v) for v in tmap.cell_values(_row_index(tmap, row, csv_path, line))]
+                    for line, row in enumerate(kept, 2)]
+        if len(kept) < len(rows) or header != self.columns:
+            _rewrite_csv(csv_path, self.columns, kept)
             rows = kept
         self.previous_wall_s, self.sessions = float(previous.get("wall_s", 0.0)), int(previous.get("sessions", 0)) + 1
         self.previous_cpu_s = float(previous.get("cell_cpu_s", 0.0))
@@ -374,8 +398,9 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
-    """The rows of map.csv (header checked); a last row cut by a kill is dropped from the file."""
+def _read_csv(path: Path, columns: list[str], legacy: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
+    """(header, rows) of map.csv, the header ``columns`` or else ``legacy`` (a map written before the
+    on_bound columns); a last row cut by a kill is dropped from the file."""
     raw = path.read_bytes()
     if raw and not raw.endswith(b"\n"):
         cut = raw.rfind(b"\n") + 1
@@ -391,16 +416,16 @@ def _read_csv(path: Path, columns: list[str]) -> list[list[str]]:
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None:
-        return []
-    if header != columns:
+        return columns, []
+    if header != columns and header != legacy:
         raise SpringOptError(f"--resume: {path} has other columns than this map "
                              f"(another objective or topologies?)")
     rows = []
     for line, row in enumerate(reader, 2):
-        if len(row) != len(columns):
-            raise SpringOptError(f"{path}, line {line}: {len(row)} fields, expected {len(columns)}")
+        if len(row) != len(header):
+            raise SpringOptError(f"{path}, line {line}: {len(row)} fields, expected {len(header)}")
         rows.append(row)
-    return rows
+    return header, rows
 
 
 def _rewrite_csv(path: Path, columns: list[str], rows: list[list[str]]) -> None:
@@ -436,14 +461,19 @@ def _axis_index(values: np.ndarray, text: str, path: Path, line: int, axis: str)
     return int(hits[0])
 
 
-def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[list[str]]:
-    """Fill ``tmap`` from map.csv rows; the rows used (the first of duplicated cells wins)."""
-    columns = map_columns(tmap.topologies, tmap.objective)
-    position = {c: i for i, c in enumerate(columns)}
+def _row_index(tmap: TopologyMap, row: list[str], path: Path, line: int) -> tuple[int, int, int]:
+    """The cell (i_offset, i_amplitude, i_freq) of one map.csv row."""
     axes = (tmap.offsets_deg, tmap.amplitudes_deg, tmap.freqs_rad_s)
+    return tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES, strict=True)))
+
+
+def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path, header: list[str]) -> list[list[str]]:
+    """Fill ``tmap`` from map.csv rows under ``header`` (without on_bound columns: the phrases of the
+    status); the rows used (the first of duplicated cells wins)."""
+    position = {c: i for i, c in enumerate(header)}
     kept = []
     for line, row in enumerate(rows, 2):
-        index = tuple(_axis_index(a, row[i], path, line, axis) for i, (a, axis) in enumerate(zip(axes, _AXES, strict=True)))
+        index = _row_index(tmap, row, path, line)
         if tmap.done[index]:
             continue
         kept.append(row)
@@ -452,6 +482,8 @@ def _load_rows(tmap: TopologyMap, rows: list[list[str]], path: Path) -> list[lis
             for t in tmap.topologies:
                 entry = {"value": _parse(row[position[f"{t}_{tmap.metric}"]]),
                          "status": row[position[f"{t}_status"]]}
+                if f"{t}_on_bound" in position:
+                    entry["on_bound"] = row[position[f"{t}_on_bound"]]
                 for c in design_columns(t):
                     entry[c] = _parse(row[position[f"{t}_{c}"]])
                 per_topology[t] = entry
@@ -487,5 +519,6 @@ def read_map(out_dir) -> TopologyMap:
                              Limits.from_dict(meta.get("limits", {})), shape)
     tmap.wall_s = float(meta.get("wall_s", 0.0))
     if (out / MAP_CSV).exists():
-        _load_rows(tmap, _read_csv(out / MAP_CSV, meta["columns"]), out / MAP_CSV)
+        header, rows = _read_csv(out / MAP_CSV, meta["columns"])
+        _load_rows(tmap, rows, out / MAP_CSV, header)
     return tmap

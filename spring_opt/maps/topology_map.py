@@ -169,7 +169,7 @@ def _cell_entry(topology: str, d) -> dict:
     if d.violations:
         status += " (infeasible: " + "; ".join(d.violations) + ")"
     return {"value": float(d.fun), **{c: values.get(c) for c in design_columns(topology)},
-            "status": status}
+            "status": status, "on_bound": "; ".join(d.on_bound)}
 
 
 def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
