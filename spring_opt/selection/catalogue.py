@@ -17,6 +17,7 @@ import csv
 import gzip
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,6 +42,34 @@ GEAR_COLUMNS = {
     "mass": ("mass_kg", "opt"), "Price": ("price_usd", "opt"),
 }
 TEXT_COLUMNS = ("Product_Number", "Description")
+#: What marks a motor with its own electronics in a maxon description (docs/select.md: select leaves
+#: such motors out unless asked, their ω_nl being the electronics' speed limit).
+INTEGRATED_ELECTRONICS = "with integrated electronics"
+
+
+def short_description(text: str) -> str:
+    """A catalogue description without what the part's family already says: a description written twice
+    once, the diameter ("Ø52 mm"), "brushless" and a gearhead's kind ("Planetary gearhead"); the
+    distinguishing last words (power, brushes, sensors, "with integrated electronics") kept."""
+    half = len(text) // 2
+    if len(text) % 2 == 1 and text[:half] == text[half + 1:]:  # "A A": the catalogue repeats some
+        text = text[:half]
+    text = re.sub(r"\s*Ø\s*[\d.,]+\s*mm,?", ",", text)
+    text = re.sub(r",\s*brushless\b", "", text)
+    text = re.sub(r"^(planetary|spur)\s+gearhead\s+", "", text, flags=re.IGNORECASE)
+    text = re.sub(r"\s*,\s*", ", ", text)
+    return re.sub(r"\s+", " ", text).strip(", ")
+
+
+def rounded_mass_kg(value: float | None) -> float | None:
+    """A mass [kg] as the outputs write it: 4 significant digits (a sum of catalogue masses carries
+    float noise such as 1.7200000000000002)."""
+    return None if value is None else float(f"{value:.4g}")
+
+
+def rounded_price_usd(value: float | None) -> float | None:
+    """A price [USD] as the outputs write it: to the cent."""
+    return None if value is None else round(value, 2)
 
 
 @dataclass(frozen=True)
@@ -64,14 +93,30 @@ class Motor:
     price_usd: float | None
 
     @property
+    def integrated_electronics(self) -> bool:
+        """Whether the motor carries its own electronics ("with integrated electronics"): its catalogue
+        ω_nl is then the electronics' speed limit, not (V − R I_nl)/k_t (docs/select.md)."""
+        return INTEGRATED_ELECTRONICS in self.description.lower()
+
+    @property
+    def short_description(self) -> str:
+        return short_description(self.description)
+
+    @property
+    def winding(self) -> str:
+        """What tells the windings of one motor type apart: nominal voltage and torque constant."""
+        return f"{self.voltage_V:g} V, {self.k_t_Nm_A:.4g} N·m/A"
+
+    @property
     def nu_m_Nms_rad(self) -> float:
         """Viscous damping ν_m = k_t I_nl / ω_nl [N·m·s/rad], eq. (14) (as Problem.nu_m_Nms_rad)."""
         return self.k_t_Nm_A * self.I_nl_A / self.omega_nl_rad_s
 
     def to_dict(self) -> dict:
         return {"part": self.part, "description": self.description, "voltage_V": self.voltage_V,
-                "R_ohm": self.R_ohm, "k_t_Nm_A": self.k_t_Nm_A, "mass_kg": self.mass_kg,
-                "price_usd": self.price_usd}
+                "R_ohm": self.R_ohm, "k_t_Nm_A": self.k_t_Nm_A, "mass_kg": rounded_mass_kg(self.mass_kg),
+                "price_usd": rounded_price_usd(self.price_usd),
+                "integrated_electronics": self.integrated_electronics}
 
 
 @dataclass(frozen=True)
@@ -89,9 +134,14 @@ class Gearhead:
     mass_kg: float | None
     price_usd: float | None
 
+    @property
+    def short_description(self) -> str:
+        return short_description(self.description)
+
     def to_dict(self) -> dict:
         return {"part": self.part, "description": self.description, "ratio": self.ratio,
-                "efficiency": self.efficiency, "mass_kg": self.mass_kg, "price_usd": self.price_usd}
+                "efficiency": self.efficiency, "mass_kg": rounded_mass_kg(self.mass_kg),
+                "price_usd": rounded_price_usd(self.price_usd)}
 
 
 @dataclass(frozen=True)
