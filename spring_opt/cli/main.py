@@ -264,9 +264,10 @@ def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, 
               help="Send the cells to this Dask distributed scheduler (pip install 'spring_opt[dask]').")
 @click.option("--quiet", is_flag=True, help="No progress bar (there is none either when stderr is not a terminal).")
 @click.option("--yes", is_flag=True, help=f"Run a map of more than {inputs.MAP_CELLS} cells.")
+@click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
 @limit_options
 def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_s, harmonics, topology_text,
-                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, **limit_values):
+                objective, problem, out_dir, workers, resume, scheduler, quiet, yes, theta_nl_range, **limit_values):
     """Topology-selection map: the optimal design of each topology on every cell of offsets ×
     amplitudes × frequencies, and which topology wins where.
 
@@ -284,8 +285,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         scheduler_address(scheduler)
     topologies = parse_topologies(topology_text)
     limits = parse_limits(problem, **limit_values)
+    bounds = design_bounds(None, None, theta_nl_range, None)
     check_folder("--out", out_dir)
-    tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective,
+    tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective, bounds=bounds,
                     problem=problem, out_dir=out_dir, workers=workers, resume=resume, scheduler=scheduler,
                     progress=False if quiet else None, specs=specs, limits=limits, task_shape=shape)
     print_map_summary(tmap, out_dir)
@@ -480,6 +482,10 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
 @click.option("--max-mass", "max_mass_kg", type=float, help="Only pairs of at most this mass [kg].")
 @click.option("--max-price", "max_price", type=float, help="Only pairs of at most this list price [USD].")
 @click.option("--family", metavar="TEXT", help="Only motors whose description contains TEXT (e.g. 'RE 40').")
+@click.option("--include-integrated-electronics", is_flag=True,
+              help="Also the motors with integrated electronics (left out: their catalogue speed is the "
+                   "electronics' limit and they run their own speed controller; docs/select.md).")
+@click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
 @click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Entries ranked.")
 @click.option("--show-infeasible", is_flag=True, help="Also list the designed pairs that break a rating.")
 @click.option("--csv", "csv_file", metavar="FILE", help="Write the ranking as CSV.")
@@ -490,8 +496,8 @@ def _simulate_bandwidths(design, task, fit, problem, periods, startup_periods, s
 @problem_option
 @json_option
 def select_command(task, fit, catalogue, topology_text, objective, supply_V, max_winding_temp_C, ambient_C,
-                   max_mass_kg, max_price, family, top, show_infeasible, csv_file, plot_file, workers,
-                   scheduler, problem, as_json):
+                   max_mass_kg, max_price, family, include_integrated_electronics, theta_nl_range, top,
+                   show_infeasible, csv_file, plot_file, workers, scheduler, problem, as_json):
     """Choose the motor and gearhead too: rank a catalogue's motor–gearhead pairs, each with its optimal
     spring per topology, rated for supply voltage, speed, winding temperature and torques."""
     from ..executors import default_workers
@@ -500,6 +506,7 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
 
     task = need_task(task)
     check_select_numbers(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C)
+    bounds = design_bounds(None, None, theta_nl_range, None)
     if plot_file is not None:
         check_plot_path(plot_file)
     if csv_file is not None:
@@ -517,8 +524,8 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
         warnings.simplefilter("ignore", SolverWarning)
         selection = select(task, problem=problem, catalogue=catalogue, topologies=parse_topologies(topology_text),
                            objective=objective, supply_V=supply_V, top=top, max_mass_kg=max_mass_kg, max_price=max_price,
-                           family=family,
-                           max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
+                           family=family, include_integrated_electronics=include_integrated_electronics,
+                           bounds=bounds, max_winding_temp_C=max_winding_temp_C, ambient_C=ambient_C,
                            show_infeasible=show_infeasible, workers=workers or default_workers(),
                            scheduler=scheduler, progress=progress)
     bar.close()

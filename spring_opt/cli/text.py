@@ -17,14 +17,27 @@ from ..model.metrics import METRIC_LABELS
 from ..model.problem import SEA_REVERSALS
 from ..model.topology import TOPOLOGY_SPECS, Design
 from ..optimise.objectives import OBJECTIVES
+from ..selection.catalogue import rounded_mass_kg, rounded_price_usd
 
 # --- shared pieces ------------------------------------------------------------------------------------
 
+def _infinities_as_null(obj):
+    """``obj`` with every ±inf float as None (JSON null); a NaN stays (and is refused)."""
+    if isinstance(obj, float):
+        return None if math.isinf(obj) else obj
+    if isinstance(obj, dict):
+        return {k: _infinities_as_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_infinities_as_null(v) for v in obj]
+    return obj
+
+
 def print_json(obj) -> None:
-    """``obj`` as one line of JSON on stdout; refused (a SpringOptError) when it holds a NaN or infinity."""
+    """``obj`` as one line of JSON on stdout, an infinity as null (a runaway winding's temperature, say,
+    beside what it means); refused (a SpringOptError) when it holds a NaN."""
     try:
-        text = json.dumps(obj, allow_nan=False)
-    except ValueError:  # a NaN or infinity: the accepted ranges (docs/inputs.md) should prevent it
+        text = json.dumps(_infinities_as_null(obj), allow_nan=False)
+    except ValueError:  # a NaN: the accepted ranges (docs/inputs.md) should prevent it
         raise SpringOptError("the result holds a number that is not finite; nothing printed "
                              "(please report the command line)") from None
     click.echo(text)
@@ -94,6 +107,23 @@ def _design_text(design: Design, gear_ratio: float | None = None) -> str:
     if "k_s" in values:
         parts.append(f"k_s {values['k_s']:.4g} N·m/rad")
     return ", ".join(parts) or "no spring"
+
+
+#: What a θ_nl on its bound means (optimise.design.bound_flags' "theta_nl at a bound").
+THETA_NL_BOUND_NOTE = ("theta_nl at a bound: the optimum wants more preload than the bound allows; widen it "
+                       "with --theta-nl-range LO:HI [deg] (in Python: Bounds(theta_nl_rad=(lo, hi)) [rad]).")
+#: What any other value on its bound means.
+BOUND_NOTE = "On a bound: the optimum may lie beyond it; the search was held there."
+
+
+def bound_notes(flags) -> list[str]:
+    """The sentences that explain the bound phrases ``flags`` (optimise.design.bound_flags, of one or
+    several designs): the θ_nl one where θ_nl is on its bound, the general one otherwise; [] if none."""
+    flags = list(flags)
+    if not flags:
+        return []
+    return [THETA_NL_BOUND_NOTE] if all(f.startswith("theta_nl") for f in flags) else (
+        [BOUND_NOTE] + ([THETA_NL_BOUND_NOTE] if any(f.startswith("theta_nl") for f in flags) else []))
 
 
 def write_plot(plot_file, draw, *args, as_json: bool, what: str = "Plot", **kwargs) -> None:
@@ -222,6 +252,8 @@ def print_study(study, fit, as_json: bool) -> None:
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
     _print_best(study, OBJECTIVES[study.objective].unit, "Best")
+    for note in bound_notes(b for d in study.designs.values() for b in d.on_bound):
+        click.echo(note)
 
 
 def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> None:
@@ -247,6 +279,8 @@ def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> 
         rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
     _print_columns(rows)
     _print_best(study, f"{OBJECTIVES[objective].unit} on average", "Best over the set", "on every task")
+    for note in bound_notes(b for d in study.designs.values() for b in d.on_bound):
+        click.echo(note)
 
 
 # --- map and threshold --------------------------------------------------------------------------------
@@ -283,6 +317,14 @@ def print_map_summary(tmap, out_dir) -> None:
             click.echo(f"{t.upper()}: the solver did not report optimal in {failed} cells (see {t}_status).")
         if infeasible:
             click.echo(f"{t.upper()}: breaks a limit in {infeasible} cells (see {t}_status).")
+        on_bound = tmap.bound_cells(t) & tmap.done
+        if on_bound.any():
+            wins = int((on_bound & (tmap.best == t)).sum())
+            click.echo(f"{t.upper()}: the design sits on a bound in {int(on_bound.sum())} cells, {wins} of them "
+                       f"where it wins (see {t}_on_bound; hatched in map.png).")
+    flags = {f for t in tmap.topologies for cell in tmap.on_bound[t][tmap.done] for f in cell.split("; ") if f}
+    for note in bound_notes(sorted(flags)):
+        click.echo(note)
     click.echo(f"Written to {out_dir}: map.csv, map.json, map.png, map.pdf")
 
 
@@ -416,14 +458,18 @@ def _selection_rows(selection) -> list[dict]:
     rows = []
     for rank, entry in enumerate(selection.ranked, start=1):
         relative = selection.relative_to_rigid(entry)
+        temperature = entry.ratings["winding_temp_C"]
         rows.append({
             "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
+            "winding": entry.motor.winding,
             "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
             "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
             OBJECTIVES[selection.objective].metric: entry.result.fun,
             "percent_of_best_rigid": None if relative is None else 100 * relative,
-            "winding_temp_C": entry.ratings["winding_temp_C"], "mass_kg": entry.mass_kg,
-            "price_usd": entry.price_usd, "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+            "winding_temp_C": "runaway" if math.isinf(temperature) else temperature,
+            "mass_kg": rounded_mass_kg(entry.mass_kg), "price_usd": rounded_price_usd(entry.price_usd),
+            "feasible": entry.feasible, "violations": "; ".join(entry.violations),
+            "on_bound": "; ".join(entry.on_bound),
         })
     return rows
 
@@ -454,12 +500,15 @@ def print_selection(selection, fit, as_json: bool) -> None:
     metric = OBJECTIVES[selection.objective].metric
     click.echo(f"Motor + gearhead pairs of {selection.catalogue} on {_problem_text(selection.problem)}: "
                f"{_task_text(selection.task, fit)}; minimising {metric}")
-    header = ("#", "motor", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C", "kg", "USD")
+    header = ("#", "motor", "winding", "gearhead", "n", "topology", "spring", metric, "% rigid", "winding °C",
+              "kg", "USD")
     lines = [header]
-    for row in _selection_rows(selection):
-        lines.append((str(row["rank"]), f"{row['motor']} {row['motor_description'][:28]}",
-                      f"{row['gearhead']} {row['gearhead_description'][:24]}", _format(row["ratio"]),
-                      row["topology"].upper() + ("" if row["feasible"] else " (breaks: " + row["violations"] + ")"),
+    for entry, row in zip(selection.ranked, _selection_rows(selection), strict=True):
+        notes = ([f"on a bound: {row['on_bound']}"] if row["on_bound"] else []) + (
+            [] if row["feasible"] else ["breaks: " + row["violations"]])
+        lines.append((str(row["rank"]), f"{row['motor']} {entry.motor.short_description}", row["winding"],
+                      f"{row['gearhead']} {entry.gear.short_description}", _format(row["ratio"]),
+                      row["topology"].upper() + "".join(f" ({n})" for n in notes),
                       row["spring"], _format(row[metric]), _format(row["percent_of_best_rigid"], 3),
                       _format(row["winding_temp_C"], 3), _format(row["mass_kg"], 3), _format(row["price_usd"], 5)))
     widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
@@ -467,12 +516,17 @@ def print_selection(selection, fit, as_json: bool) -> None:
         click.echo("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)).rstrip())
     if not selection.ranked:
         click.echo("No pair meets every rating (--show-infeasible lists the ones designed).")
+    for note in bound_notes(b for entry in selection.ranked for b in entry.on_bound):
+        click.echo(note)
     if selection.best_rigid is not None:
         b = selection.best_rigid
         click.echo(f"Best rigid pair: {b.motor.part} + {b.gear.part} (n = {b.gear.ratio:.4g}), {b.result.fun:.4g} J.")
     click.echo(f"{c['pairs_filtered']} of {c['pairs_total']} pairs considered; {c['pairs_evaluated']} screened "
                f"(pair × topology), {c['pairs_pruned']} pruned by the lower bound, {c['pairs_prefiltered']} over "
                f"their speed rating, {c['pairs_designed']} designed in full; {selection.wall_s:.1f} s.")
+    if c.get("pairs_integrated_electronics"):
+        click.echo(f"{c['pairs_integrated_electronics']} pairs with a motor \"with integrated electronics\" left out "
+                   f"(--include-integrated-electronics; docs/select.md).")
 
 
 # --- reproduce ----------------------------------------------------------------------------------------

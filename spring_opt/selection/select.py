@@ -35,7 +35,7 @@ from ..model.trajectory import Trajectory
 from ..optimise.case import Case
 from ..optimise.design import Bounds, TopologyDesign, optimise_topology
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
-from .catalogue import Catalogue, Gearhead, Motor, load_catalogue
+from .catalogue import Catalogue, Gearhead, Motor, load_catalogue, rounded_mass_kg, rounded_price_usd
 
 #: Copper's temperature coefficient of resistance [1/K] and the catalogue's reference temperature.
 ALPHA_CU_PER_K = 0.0039
@@ -57,7 +57,8 @@ SCREEN_CHUNK = 1000
 #: are within ~3e-4 of the exact ones; the full designs use the exact model).
 SCREEN_MIN_SAMPLES = 128
 #: The bound's margin for what the sum of dissipations leaves out: the inductance term L∫I İ (measured
-#: ≤ 6.1e-4 of the net energy, docs/model.md) and the quadrature's jump correction.
+#: ≤ 2.8e-3 of the net energy over the catalogue's motors, docs/model.md) and the quadrature's jump
+#: correction.
 LOWER_BOUND_MARGIN = 1e-2
 #: Log-spaced cells of c_s = 1/k_s over the bounds on which the SEA's bound is taken.
 LOWER_BOUND_CELLS = 400
@@ -135,11 +136,20 @@ class Rated:
             return None
         return self.motor.price_usd + self.gear.price_usd
 
+    @property
+    def on_bound(self) -> tuple[str, ...]:
+        """The bounds of the search the design sits on (optimise.design.bound_flags)."""
+        return self.result.on_bound
+
     def to_dict(self) -> dict:
+        """JSON-ready: a runaway winding's temperature (inf) as None beside ``runaway`` True; the mass
+        and price rounded (catalogue.rounded_mass_kg, rounded_price_usd)."""
+        ratings = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in self.ratings.items()}
         return {"motor": self.motor.to_dict(), "gearhead": self.gear.to_dict(), "topology": self.topology,
                 "design": self.result.design.to_dict(), "metrics": self.result.metrics,
-                "ratings": self.ratings, "violations": list(self.violations), "feasible": self.feasible,
-                "mass_kg": self.mass_kg, "price_usd": self.price_usd, "fun": self.result.fun}
+                "ratings": ratings, "violations": list(self.violations), "feasible": self.feasible,
+                "on_bound": list(self.on_bound), "mass_kg": rounded_mass_kg(self.mass_kg),
+                "price_usd": rounded_price_usd(self.price_usd), "fun": self.result.fun}
 
 
 @dataclass(frozen=True)
@@ -380,7 +390,7 @@ def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign,
     ratings = {
         "supply_voltage_V": problem.U_supply_V, "voltage_peak_V": metrics["voltage_peak_V"],
         "motor_speed_peak_rad_s": metrics["motor_speed_peak_rad_s"], "omega_max_rad_s": motor.omega_max_rad_s,
-        "winding_temp_C": temperature, "max_winding_temp_C": max_winding_temp_C,
+        "winding_temp_C": temperature, "runaway": math.isinf(temperature), "max_winding_temp_C": max_winding_temp_C,
         "gear_torque_rms_Nm": float(np.sqrt(np.mean(gear_torque**2))),
         "max_cont_torque_Nm": gear.max_cont_torque_Nm,
         "gear_torque_peak_Nm": float(np.max(np.abs(gear_torque))), "max_int_torque_Nm": gear.max_int_torque_Nm,
@@ -394,17 +404,27 @@ def rate(problem: Problem, motor: Motor, gear: Gearhead, result: TopologyDesign,
         ("gear_intermittent_torque", ratings["gear_torque_peak_Nm"], gear.max_int_torque_Nm, "N·m"),
         ("stall_torque", ratings["motor_torque_peak_Nm"], motor.stall_torque_Nm, "N·m"),
     )
-    violations = tuple(f"{name} {value:.4g} {unit} > {limit:.4g} {unit}"
+    violations = tuple(f"{name} {_rated_text(value, unit)} > {limit:.4g} {unit}"
                        for name, value, limit, unit in checks if not value <= limit)
     return ratings, violations
 
 
+def _rated_text(value: float, unit: str) -> str:
+    """A rated value in a violation: a runaway winding (inf °C) said as such."""
+    if unit == "°C" and math.isinf(value):
+        return "runaway (the copper loss outgrows the cooling)"
+    return f"{value:.4g} {unit}"
+
+
 # --- the whole selection ----------------------------------------------------------------------------
 
-def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family) -> list[int]:
+def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family,
+                    include_integrated_electronics: bool = False) -> list[int]:
     keep = []
     for i in range(len(catalogue.pairs)):
         motor, gear = catalogue.pair(i)
+        if motor.integrated_electronics and not include_integrated_electronics:
+            continue
         if family is not None and family.lower() not in motor.description.lower():
             continue
         if max_mass_kg is not None and (motor.mass_kg is None or gear.mass_kg is None
@@ -422,12 +442,16 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
            top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
            family: str | None = None, max_winding_temp_C: float = DEFAULT_MAX_WINDING_C,
            ambient_C: float = DEFAULT_AMBIENT_C, show_infeasible: bool = False, prune: bool = True,
-           bounds: Bounds | None = None, workers: int = 1, scheduler=None, progress=None) -> Selection:
+           bounds: Bounds | None = None, include_integrated_electronics: bool = False, workers: int = 1,
+           scheduler=None, progress=None) -> Selection:
     """Rank the catalogue's motor–gearhead pairs for ``task``, each with its optimal spring per topology.
 
     ``problem``: the link side (default ``beckerle2017``); ``supply_V``: the supply [V] (default the
     problem's); ``top``: how many feasible entries to rank; ``prune=False``: screen every pair
-    (the exhaustive reference of the pruning); ``workers`` local processes or a Dask ``scheduler``
+    (the exhaustive reference of the pruning); ``bounds``: the box of the springs (optimise.Bounds; a
+    design on it says so in ``on_bound``); ``include_integrated_electronics``: also the motors "with
+    integrated electronics", left out by default (their catalogue ω_nl is the electronics' speed limit
+    and they run their own speed controller: docs/select.md); ``workers`` local processes or a Dask ``scheduler``
     share the screening. ``progress(done, total)`` is told how far it is: the screening counts
     pairs × topologies (a pruned or prefiltered pair counts as done), then each full design one.
     """
@@ -446,11 +470,14 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
         if topology not in ("pea", "sea", "rigid"):
             raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")
     problem = load if supply_V is None else load.replace(U_supply_V=supply_V)
-    tick = _Ticker(progress, len(topologies) * len(_filtered_pairs(catalogue, max_mass_kg, max_price, family))
-                   + top + EXTRA_CANDIDATES + 1)
+    kept = _filtered_pairs(catalogue, max_mass_kg, max_price, family, include_integrated_electronics)
+    tick = _Ticker(progress, len(topologies) * len(kept) + top + EXTRA_CANDIDATES + 1)
 
-    pairs = [catalogue.pair(i) for i in _filtered_pairs(catalogue, max_mass_kg, max_price, family)]
+    pairs = [catalogue.pair(i) for i in kept]
+    # the pairs the other filters keep whose motor has integrated electronics: left out
+    electronics = len(_filtered_pairs(catalogue, max_mass_kg, max_price, family, True)) - len(kept)
     counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
+              "pairs_integrated_electronics": electronics,
               "catalogue_skipped": catalogue.skipped}
     from ..executors import stop_executor
 
