@@ -216,11 +216,15 @@ def _shown_best(tmap, amplitude_index: int) -> tuple[np.ndarray, bool]:
 
 def _winner_on_bound(tmap, amplitude_index: int) -> np.ndarray:
     """The cells (n_offset × n_freq) whose winning design sits on a bound of the search (map.csv's
-    <topology>_on_bound): its optimum may lie beyond the bounds."""
+    <topology>_on_bound): its optimum may lie beyond the bounds. Not k_p at 0 alone: that PEA wants
+    no spring, and is shown as the rigid actuator it is."""
     best = tmap.best[:, amplitude_index, :]
     mask = np.zeros(best.shape, bool)
     for t in tmap.topologies:
-        mask |= (best == t) & tmap.bound_cells(t)[:, amplitude_index, :]
+        flags = tmap.on_bound[t][:, amplitude_index, :]
+        beyond = np.vectorize(lambda s: any(f and f != "k_p at lower bound 0" for f in s.split("; ")),
+                              otypes=[bool])(flags) if flags.size else np.zeros(flags.shape, bool)
+        mask |= (best == t) & beyond
     return mask
 
 

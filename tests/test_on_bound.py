@@ -160,9 +160,10 @@ def test_map_figure_hatches_a_winner_on_a_bound(problem, tmp_path):
             pea_wins = (i, j) != (0, 0)
             tmap.set_cell((i, 0, j), {
                 "pea": {"value": 1.0 if pea_wins else 3.0, "k_p": 2.0, "theta_nl_deg": 5.0,
-                        "status": "optimal" + (" (theta_nl at a bound)" if i == 1 else "")},
+                        "status": "optimal" + (" (theta_nl at a bound)" if i == 1 else " (k_p at lower bound 0)")},
                 "rigid": {"value": 2.0, "status": "fixed"}})
-    # the PEA wins three cells, sits on its bound in the two of offset 30°, wins both of those
+    # the PEA wins three cells, its θ_nl on its bound in the two of offset 30°; k_p at 0 (offset 0°) is
+    # no spring, not a bound the optimum would pass: not hatched
     np.testing.assert_array_equal(_winner_on_bound(tmap, 0), [[False, False], [True, True]])
     fig, ax = plt.subplots()
     topology_selection(tmap, 0, ax)

@@ -112,14 +112,17 @@ def _design_text(design: Design, gear_ratio: float | None = None) -> str:
 #: What a θ_nl on its bound means (optimise.design.bound_flags' "theta_nl at a bound").
 THETA_NL_BOUND_NOTE = ("theta_nl at a bound: the optimum wants more preload than the bound allows; widen it "
                        "with --theta-nl-range LO:HI [deg] (in Python: Bounds(theta_nl_rad=(lo, hi)) [rad]).")
+#: Bound phrases that need no explaining: k_p ≥ 0 is what a spring is (the PEA that wants none).
+NATURAL_BOUNDS = ("k_p at lower bound 0",)
 #: What any other value on its bound means.
 BOUND_NOTE = "On a bound: the optimum may lie beyond it; the search was held there."
 
 
 def bound_notes(flags) -> list[str]:
     """The sentences that explain the bound phrases ``flags`` (optimise.design.bound_flags, of one or
-    several designs): the θ_nl one where θ_nl is on its bound, the general one otherwise; [] if none."""
-    flags = list(flags)
+    several designs): the θ_nl one where θ_nl is on its bound, the general one otherwise; [] if none
+    (k_p at 0 is no spring, not a bound the optimum would pass: NATURAL_BOUNDS)."""
+    flags = [f for f in flags if f not in NATURAL_BOUNDS]
     if not flags:
         return []
     return [THETA_NL_BOUND_NOTE] if all(f.startswith("theta_nl") for f in flags) else (
@@ -317,7 +320,7 @@ def print_map_summary(tmap, out_dir) -> None:
             click.echo(f"{t.upper()}: the solver did not report optimal in {failed} cells (see {t}_status).")
         if infeasible:
             click.echo(f"{t.upper()}: breaks a limit in {infeasible} cells (see {t}_status).")
-        on_bound = tmap.bound_cells(t) & tmap.done
+        on_bound = tmap.bound_cells(t) & tmap.done & (tmap.on_bound[t] != NATURAL_BOUNDS[0])
         if on_bound.any():
             wins = int((on_bound & (tmap.best == t)).sum())
             click.echo(f"{t.upper()}: the design sits on a bound in {int(on_bound.sum())} cells, {wins} of them "
@@ -461,7 +464,6 @@ def _selection_rows(selection) -> list[dict]:
         temperature = entry.ratings["winding_temp_C"]
         rows.append({
             "rank": rank, "motor": entry.motor.part, "motor_description": entry.motor.description,
-            "winding": entry.motor.winding,
             "gearhead": entry.gear.part, "gearhead_description": entry.gear.description,
             "ratio": entry.gear.ratio, "topology": entry.topology, "spring": _design_text(entry.result.design),
             OBJECTIVES[selection.objective].metric: entry.result.fun,
@@ -469,7 +471,7 @@ def _selection_rows(selection) -> list[dict]:
             "winding_temp_C": "runaway" if math.isinf(temperature) else temperature,
             "mass_kg": rounded_mass_kg(entry.mass_kg), "price_usd": rounded_price_usd(entry.price_usd),
             "feasible": entry.feasible, "violations": "; ".join(entry.violations),
-            "on_bound": "; ".join(entry.on_bound),
+            "winding": entry.motor.winding, "on_bound": "; ".join(entry.on_bound),
         })
     return rows
 
