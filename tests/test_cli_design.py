@@ -90,6 +90,8 @@ def test_text_rows_rules_and_best_sentence(default_text, study):
     assert lines[1].split()[:2] == ["topology", "design"]
     rows = {}
     for line in lines[2:-1]:
+        if line.startswith(("theta_nl at a bound:", "On a bound:")):  # a bound's note (test_on_bound.py)
+            continue
         name = re.match(r"(\w+(?: \(paper rule\))?)\s{2,}", line)
         assert name, line
         rows[name.group(1)] = line

@@ -254,9 +254,9 @@ def print_study(study, fit, as_json: bool) -> None:
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((name, design_text, f"{d.fun:.5g}", percent, freq_text, status))
     _print_columns(rows)
-    _print_best(study, OBJECTIVES[study.objective].unit, "Best")
     for note in bound_notes(b for d in study.designs.values() for b in d.on_bound):
         click.echo(note)
+    _print_best(study, OBJECTIVES[study.objective].unit, "Best")
 
 
 def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> None:
@@ -281,9 +281,9 @@ def print_task_set_study(study, task_set, problem, objective, as_json: bool) -> 
             status += "; INFEASIBLE: " + "; ".join(d.violations)
         rows.append((d.topology, design_text, f"{d.fun:.5g}", percent, shares, status))
     _print_columns(rows)
-    _print_best(study, f"{OBJECTIVES[objective].unit} on average", "Best over the set", "on every task")
     for note in bound_notes(b for d in study.designs.values() for b in d.on_bound):
         click.echo(note)
+    _print_best(study, f"{OBJECTIVES[objective].unit} on average", "Best over the set", "on every task")
 
 
 # --- map and threshold --------------------------------------------------------------------------------
