@@ -57,7 +57,7 @@ SCREEN_CHUNK = 1000
 #: are within ~3e-4 of the exact ones; the full designs use the exact model).
 SCREEN_MIN_SAMPLES = 128
 #: The bound's margin for what the sum of dissipations leaves out: the inductance term L∫I İ (measured
-#: ≤ 2.8e-3 of the net energy over the catalogue's motors, docs/model.md) and the quadrature's jump
+#: ≤ 2.9e-3 of the net energy over the catalogue's pairs, docs/model.md) and the quadrature's jump
 #: correction.
 LOWER_BOUND_MARGIN = 1e-2
 #: Log-spaced cells of c_s = 1/k_s over the bounds on which the SEA's bound is taken.
