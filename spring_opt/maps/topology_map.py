@@ -173,7 +173,7 @@ def _cell_entry(topology: str, d) -> dict:
         status += " (infeasible: " + "; ".join(d.violations) + ")"
     band = {} if d.tolerance is None else {"worst": d.tolerance.worst, "mean": d.tolerance.mean}
     return {"value": float(d.fun), **band, **{c: values.get(c) for c in design_columns(topology)},
-            "status": status}
+            "status": status, "on_bound": "; ".join(d.on_bound)}
 
 
 def _cell_job(tmap: TopologyMap, bounds, index) -> CellJob:
