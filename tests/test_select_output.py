@@ -14,10 +14,11 @@ from test_catalogue import MOTOR_ROW, write_catalogue
 import spring_opt as so
 from spring_opt.cli.text import print_selection
 from spring_opt.model.problem import shipped_file
+from spring_opt.model.thermal import ALPHA_CU_PER_K
 from spring_opt.optimise.case import Case
 from spring_opt.optimise.design import optimise_topology
 from spring_opt.selection.catalogue import load_catalogue, short_description
-from spring_opt.selection.select import ALPHA_CU_PER_K, Rated, Selection, pair_problem, rate, select
+from spring_opt.selection.select import Rated, Selection, pair_problem, rate, select
 
 TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
 TASK_ARGS = ["--offset", "30", "--freq", "6"]
