@@ -282,9 +282,9 @@ def test_committed_table_is_the_paper_reading_with_quasi_static_beside(committed
         assert row["other"]["value"] >= row["value"], key
         line = next(t for t in md.splitlines() if f"| {row['quantity']} |" in t)
         assert f"| {row['project']} | {row['other']['project']} (" in line, key
-    # what the paper reading printed before the reversal term existed (docs/model.md pins 0.19803 J; 5e-6
-    # is half its last digit)
-    assert rows["exp_sea"]["value"] == pytest.approx(0.19803, abs=5e-6)
+    # what the paper reading printed before the reversal term existed (docs/model.md pins 0.19722 J with the
+    # catalogue's no-load values, 0.19803 J with the earlier estimates; 5e-6 is half its last digit)
+    assert rows["exp_sea"]["value"] == pytest.approx(0.19722, abs=5e-6)
     for key in PEA_ROWS:
         assert rows[key]["other"]["value"] == rows[key]["value"] and rows[key]["other"]["project"] == \
             rows[key]["project"], key
@@ -299,8 +299,9 @@ def test_committed_thresholds_in_both_readings(committed):
     for key in ("threshold",) + tuple(f"threshold_{f:g}" for f in data.FIG4_FREQS):
         paper_deg, qs_deg = rows[key]["value"], rows[key]["other"]["value"]
         assert paper_deg is not None and qs_deg is not None and qs_deg < paper_deg, key
-    # measured 30.8° (full and quick run); 1° is the row's quick_tol, what the grids of a run can move it
-    assert rows["threshold_6"]["other"]["value"] == pytest.approx(31.0, abs=1.0)
+    # measured 29.6° (full run; 30.8° with the earlier estimated no-load values); 1° is the row's quick_tol,
+    # what the grids of a run can move it
+    assert rows["threshold_6"]["other"]["value"] == pytest.approx(29.6, abs=1.0)
 
 
 # --- the verdict table: specs -> rows ---------------------------------------------------------------

@@ -30,8 +30,10 @@ def hand_iteration(R_25, current_rms, R_th, ambient, steps=2000):
 
 def thermal_file(tmp_path, extra_lines=(f"thermal_resistance_winding_housing_K_W = {R_WH}",
                                          f"thermal_resistance_housing_ambient_K_W = {R_HA}")):
-    """beckerle2017.toml with lines added to its [motor] section."""
+    """beckerle2017.toml with its thermal keys replaced by ``extra_lines`` in its [motor] section (none:
+    a problem without the thermal data)."""
     text = so.model.problem.shipped_file("beckerle2017.toml").read_text(encoding="utf-8")
+    text = "".join(line for line in text.splitlines(keepends=True) if not line.startswith("thermal_resistance_"))
     path = tmp_path / "hot.toml"
     path.write_text(text.replace("[motor]\n", "[motor]\n" + "".join(f"{line}\n" for line in extra_lines)),
                     encoding="utf-8")
@@ -89,7 +91,8 @@ def test_problem_thermal_keys(tmp_path):
     """The optional [motor] keys: read, checked, and absent as None."""
     p = so.load_problem(thermal_file(tmp_path))
     assert (p.R_wh_K_W, p.R_ha_K_W) == (R_WH, R_HA)
-    assert so.load_problem().R_wh_K_W is None
+    assert so.load_problem(thermal_file(tmp_path, ())).R_wh_K_W is None  # optional: absent is None
+    assert (so.load_problem().R_wh_K_W, so.load_problem().R_ha_K_W) == (2.1, 6.98)  # the catalogue's DCX 35 L
     bad = thermal_file(tmp_path, (f"{THERMAL_KEYS[0]} = -2.1",))
     with pytest.raises(so.SpringOptError, match=f"hot.toml: motor.{THERMAL_KEYS[0]}: must be positive"):
         so.load_problem(bad)
@@ -102,7 +105,9 @@ def test_problem_parameters_keep_old_maps_resumable(tmp_path):
     before they existed, or from another path to the same file, is the same problem on --resume."""
     default = so.load_problem()
     assert default.source == "beckerle2017.toml" and default.source not in str(default)
-    assert set(default.parameters()) == {f for f in so.Problem.__dataclass_fields__} - {"source", "R_wh_K_W", "R_ha_K_W"}
+    without = so.load_problem(thermal_file(tmp_path, ()))  # a problem file made before the keys existed
+    assert set(without.parameters()) == {f for f in so.Problem.__dataclass_fields__} - {"source", "R_wh_K_W", "R_ha_K_W"}
+    assert default.parameters()["R_wh_K_W"] == 2.1  # the default problem gives the catalogue's since 2026-12
     assert so.load_problem(thermal_file(tmp_path)).parameters()["R_wh_K_W"] == R_WH
 
 
@@ -122,9 +127,9 @@ def test_design_thermal_api(tmp_path):
 
 
 def test_design_thermal_refused_without_the_keys(tmp_path):
-    with pytest.raises(so.SpringOptError, match=f"beckerle2017.toml: .*missing \\[motor\\] {THERMAL_KEYS[0]} and "
+    with pytest.raises(so.SpringOptError, match=f"hot.toml: .*missing \\[motor\\] {THERMAL_KEYS[0]} and "
                                                 f"\\[motor\\] {THERMAL_KEYS[1]}"):
-        so.design(TASK, thermal=True)
+        so.design(TASK, problem=thermal_file(tmp_path, ()), thermal=True)
     one = thermal_file(tmp_path, (f"{THERMAL_KEYS[0]} = 2.1",))
     with pytest.raises(so.SpringOptError, match=f"hot.toml: .*missing \\[motor\\] {THERMAL_KEYS[1]}$"):
         so.design(TASK, problem=one, thermal=True)
@@ -151,12 +156,13 @@ def test_cli_design_thermal_json_and_text(tmp_path):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--thermal"], f"beckerle2017.toml: the hot winding needs the motor's thermal resistances: missing [motor] "
-                    f"{THERMAL_KEYS[0]} and [motor] {THERMAL_KEYS[1]}"),
+    (["--thermal", "--problem", "WITHOUT"], f"hot.toml: the hot winding needs the motor's thermal resistances: "
+                                            f"missing [motor] {THERMAL_KEYS[0]} and [motor] {THERMAL_KEYS[1]}"),
     (["--ambient", "40"], "--ambient is the ambient temperature of --thermal"),
     (["--thermal", "--tasks", "knee_tasks"], "--thermal rates one task's designs: not with --tasks"),
 ])
-def test_cli_design_thermal_refusals(args, words):
+def test_cli_design_thermal_refusals(args, words, tmp_path):
+    args = [str(thermal_file(tmp_path, ())) if a == "WITHOUT" else a for a in args]  # a problem without the keys
     result = run(["design", *(TASK_ARGS if "--tasks" not in args else []), *args])
     assert_one_error_line(result)
     assert words in result.stderr
@@ -201,5 +207,5 @@ def test_select_runaway_stays_infeasible(tmp_path):
     selection = so.select(TASK, catalogue=folder, topologies=("sea",), top=1, show_infeasible=True)
     (entry,) = selection.ranked
     assert entry.hot.runaway and entry.ratings["winding_temp_C"] == math.inf and entry.fun_hot is None
-    assert not entry.feasible and any(v.startswith("winding_temperature inf") for v in entry.violations)
+    assert not entry.feasible and any(v.startswith("winding_temperature runaway") for v in entry.violations)
     assert entry.to_dict()["hot_winding"]["winding_temp_C"] is None
