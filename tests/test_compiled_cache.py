@@ -3,7 +3,15 @@
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
+import time
+import warnings
 from pathlib import Path
+
+import casadi as ca
+import pytest
 
 from spring_opt.model import compiled
 
@@ -68,3 +76,118 @@ def test_source_hash_changes_with_a_model_file(tmp_path, monkeypatch):
     after = compiled._source_hash()
     compiled._source_hash.cache_clear()
     assert before != after
+
+
+# --- a cache that can never take the program down (issue 24, A) --------------------------------------
+
+
+def _square():
+    x = ca.SX.sym("x")
+    return ca.Function("square", [x], [x ** 2 + 1])
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """An empty cache folder, the warnings of this module shown again in each test."""
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled, "_warned", set())
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    return tmp_path / "cache"
+
+
+def _compiled(identity: str):
+    fn = _square()
+    assert compiled.ensure_compiled([(fn, identity)]) == 1
+    return fn, compiled._library(identity)
+
+
+def test_a_compiled_library_is_checked_then_used(cache):
+    """A fresh library has its checksum beside it, is test-loaded in a child once (``.ok``), and then
+    gives the interpreted values exactly (the same operations, no -ffast-math)."""
+    fn, path = _compiled("check-then-use")
+    assert path.with_suffix(".sum").read_text().split()[0] == str(path.stat().st_size)
+    fast = compiled.lookup(fn, "check-then-use")
+    assert fast is not fn and path.with_suffix(".ok").is_file()
+    assert float(fast(3.0)) == float(fn(3.0)) == 10.0
+
+
+def test_a_truncated_library_is_renamed_away_not_loaded(cache):
+    """Issue 24 A1: a library cut to 1000 bytes used to crash the process that loaded it (bus error).
+    Now its checksum fails: it is renamed to .bad with one warning, never loaded, and the run goes on
+    interpreted."""
+    fn, path = _compiled("truncated")
+    with open(path, "r+b") as f:
+        f.truncate(1000)
+    with pytest.warns(compiled.CacheWarning, match="does not match its checksum"):
+        assert compiled.lookup(fn, "truncated") is fn
+    assert not path.exists() and path.with_name(path.name + ".bad").exists()
+
+
+def test_a_library_that_cannot_load_is_caught_in_a_child(cache):
+    """A broken library whose checksum was rewritten to match (so only loading it shows it): the child
+    process's test load fails, the library is renamed away, and this process never loads it."""
+    fn, path = _compiled("broken")
+    path.write_bytes(b"\x7fELF" + b"\0" * 996)
+    path.with_suffix(".sum").write_text(compiled._checksum(path))
+    with pytest.warns(compiled.CacheWarning, match="cannot be loaded"):
+        assert compiled.lookup(fn, "broken") is fn
+    assert not path.exists()
+
+
+def test_a_fresh_process_survives_a_truncated_cache(cache):
+    """A1 end to end in a fresh process (before: killed by a bus error): exit 0, the interpreted value."""
+    fn, path = _compiled("unused")
+    with open(path, "r+b") as f:
+        f.truncate(1000)
+    code = ("import spring_opt.model.compiled as c, casadi as ca; x = ca.SX.sym('x');"
+            "f = ca.Function('square', [x], [x ** 2 + 1]); print(float(c.lookup(f, 'unused')(3.0)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "SPRING_OPT_CACHE": str(cache)})
+    assert out.returncode == 0 and out.stdout.strip() == "10.0"
+    assert "does not match its checksum" in out.stderr
+
+
+@pytest.mark.parametrize("kind", ["file", "read-only"])
+def test_an_unusable_cache_folder_means_interpreted(tmp_path, monkeypatch, kind):
+    """Issue 24 A2: SPRING_OPT_CACHE naming a file or a read-only folder: one warning, nothing compiled,
+    the Function interpreted (it used to raise FileExistsError / PermissionError)."""
+    monkeypatch.setattr(compiled, "_warned", set())
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    target = tmp_path / "cache"
+    if kind == "file":
+        target.write_text("not a folder")
+    else:
+        target.mkdir()
+        target.chmod(0o500)
+        if os.access(target, os.W_OK):  # root may write anyway: nothing to test then
+            pytest.skip("this user writes read-only folders")
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(target))
+    fn = _square()
+    with pytest.warns(compiled.CacheWarning, match="not a writable folder"):
+        assert compiled.ensure_compiled([(fn, "unusable")]) == 0
+    assert compiled.lookup(fn, "unusable") is fn
+
+
+def test_a_hanging_compiler_is_stopped_and_its_build_folder_removed(cache, tmp_path, monkeypatch):
+    """Issue 24 A3: a compiler that never returns is killed after COMPILE_TIMEOUT_S, with one warning;
+    nothing is cached, no build folder is left, and a stale one from a killed run is removed."""
+    hang = tmp_path / "cc-hangs"
+    hang.write_text("#!/bin/sh\nsleep 60\n")
+    hang.chmod(0o755)
+    monkeypatch.setenv("CC", str(hang))
+    monkeypatch.setattr(compiled, "_compiler", lambda: str(hang))
+    monkeypatch.setattr(compiled, "COMPILE_TIMEOUT_S", 1.0)
+    cache.mkdir(parents=True)
+    stale = cache / f"{compiled.BUILD_PREFIX}left_by_a_kill"
+    stale.mkdir()
+    os.utime(stale, (0, 0))  # older than STALE_BUILD_S
+    t0 = time.monotonic()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert compiled.ensure_compiled([(_square(), "hangs")]) == 0
+    assert time.monotonic() - t0 < 30  # the 60 s sleep was cut at about 1 s (margin for a loaded machine)
+    assert any("was stopped" in str(w.message) for w in caught)
+    assert not list(cache.glob(f"{compiled.BUILD_PREFIX}*"))  # neither the stale one nor this run's
+    assert not list(cache.glob("*.so"))

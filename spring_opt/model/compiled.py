@@ -17,16 +17,28 @@ serialisation instead costs 0.1 s a Function, a tenth of a cold design). The fol
 ``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
 the whole mechanism off (everything interpreted). Without a C compiler, or when a compile fails,
 everything stays interpreted, silently: results are the same either way to round-off (tested).
+
+The cache can never take the program down (issue 24): a library is loaded only when its size and
+checksum (``<key>.sum``, written when it was compiled) match and a child process has loaded it once on
+this machine (``<key>.ok``); a bad one is renamed to ``.bad`` with one warning. A cache folder that
+cannot be written means interpreted, with one warning. The compiler is killed after
+``COMPILE_TIMEOUT_S`` and with the process that started it, and a build folder a killed compile left
+behind is removed by the next compile.
 """
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
+import sys
 import tempfile
+import time
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -78,29 +90,141 @@ def _library(identity: str) -> Path:
     return cache_dir() / f"{_key(identity)}.so"
 
 
+#: A compile that takes longer than this [s] is killed and its Function stays interpreted (a
+#: 256-sample objective takes 4 s on a quiet core, 20-45 s on a loaded one).
+COMPILE_TIMEOUT_S = 300.0
+#: A build folder (``BUILD_PREFIX``) older than this [s] belongs to no running compile: one killed with
+#: its process leaves it behind, and the next compile removes it.
+STALE_BUILD_S = 2 * COMPILE_TIMEOUT_S
+BUILD_PREFIX = "build_"
+#: How long the child process that test-loads a library the first time may take [s].
+TEST_LOAD_TIMEOUT_S = 60.0
+
+_warned: set = set()
+
+
+def _warn(text: str) -> None:
+    """One warning line per distinct text and process (stderr; never stdout)."""
+    if text not in _warned:
+        _warned.add(text)
+        warnings.warn(text, CacheWarning, stacklevel=3)
+
+
+class CacheWarning(UserWarning):
+    """The compile cache could not be used: the run goes on interpreted, with the same results."""
+
+
+def _checksum(path: Path) -> str:
+    """Size and SHA-256 of a file, as written beside each library (``.sum``)."""
+    data = path.read_bytes()
+    return f"{len(data)} {hashlib.sha256(data).hexdigest()}"
+
+
+def _quarantine(path: Path, why: str) -> None:
+    """Rename a bad library away (``.bad``), with one warning; the run goes on interpreted."""
+    try:
+        os.replace(path, path.with_name(path.name + ".bad"))
+    except OSError:
+        pass
+    _warn(f"compile cache: {path} {why}; renamed to {path.name}.bad, running interpreted")
+
+
+def _trusted(path: Path, key: str) -> bool:
+    """Whether the library at ``path`` may be loaded into this process: its size and checksum are the
+    ones written when it was compiled, and a child process has loaded it once on this machine (a
+    truncated or foreign library can crash the process that loads it, e.g. with a bus error)."""
+    stamp, tested = path.with_suffix(".sum"), path.with_suffix(".ok")
+    try:
+        checksum = stamp.read_text(encoding="ascii").strip()
+        if checksum != _checksum(path):
+            _quarantine(path, "does not match its checksum")
+            return False
+    except FileNotFoundError:
+        _quarantine(path, "has no checksum")
+        return False
+    except (OSError, UnicodeDecodeError):
+        return False
+    try:
+        if tested.read_text(encoding="ascii").strip() == checksum:  # this very library loaded before
+            return True
+    except (OSError, UnicodeDecodeError):
+        pass
+    code = f"import casadi; casadi.external({key!r}, {str(path)!r})"
+    try:
+        ok = subprocess.run([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            timeout=TEST_LOAD_TIMEOUT_S).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        ok = False
+    if not ok:
+        _quarantine(path, "cannot be loaded")
+        return False
+    try:
+        tested.write_text(checksum, encoding="ascii")
+    except OSError:
+        pass
+    return True
+
+
 def lookup(fn: ca.Function, identity: str) -> ca.Function:
-    """``fn`` compiled, if its library is in the cache; else ``fn``."""
+    """``fn`` compiled, if its library is in the cache and trusted (``_trusted``); else ``fn``."""
     if not enabled():
         return fn
-    path = _library(identity)
-    if not path.exists():
-        return fn
     try:
+        path = _library(identity)
+        if not path.is_file() or not _trusted(path, _key(identity)):
+            return fn
         return ca.external(_key(identity), str(path))
-    except RuntimeError:  # a library of another platform or a truncated file: interpret instead
+    except (OSError, RuntimeError):  # an unreadable cache or a library CasADi refuses: interpret instead
         return fn
+
+
+def _usable_cache() -> Path | None:
+    """The cache folder, made if needed and writable; None (with one warning) where it cannot be."""
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        _warn(f"compile cache: {folder} is not a writable folder ({exc.strerror or exc}); running interpreted")
+        return None
+    return folder
+
+
+def _remove_stale_builds(folder: Path) -> None:
+    """Build folders left by a compile that was killed (older than STALE_BUILD_S)."""
+    now = time.time()
+    for build in folder.glob(f"{BUILD_PREFIX}*"):
+        try:
+            if build.is_dir() and now - build.stat().st_mtime > STALE_BUILD_S:
+                shutil.rmtree(build, ignore_errors=True)
+        except OSError:
+            pass
+
+
+def _die_with_parent() -> None:
+    """In the compiler's process before exec: killed when the process that started it dies (Linux)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def ensure_compiled(functions) -> int:
     """Compile the (Function, identity) pairs whose library is not in the cache yet, all compilers at
-    once; returns how many were compiled. A failing compile leaves that Function interpreted."""
+    once, each killed after COMPILE_TIMEOUT_S and with this process; returns how many were compiled. A
+    failing compile, or a cache folder that cannot be written, leaves the Functions interpreted."""
     if not enabled():
         return 0
-    todo = {_key(identity): fn for fn, identity in functions if not _library(identity).exists()}
+    todo = {_key(identity): fn for fn, identity in functions if not _library(identity).is_file()}
     if not todo:
         return 0
-    cache_dir().mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+    folder = _usable_cache()
+    if folder is None:
+        return 0
+    _remove_stale_builds(folder)
+    done = 0
+    with tempfile.TemporaryDirectory(dir=folder, prefix=BUILD_PREFIX) as tmp:
         jobs = []
         for key, fn in todo.items():
             named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
@@ -109,11 +233,30 @@ def ensure_compiled(functions) -> int:
             generator.generate(tmp + os.sep)
             source = Path(tmp) / f"{key}.c"
             target = Path(tmp) / f"{key}.so"
-            jobs.append((subprocess.Popen([_compiler(), *FLAGS, str(source), "-o", str(target), "-lm"],
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL), target, key))
-        done = 0
+            try:
+                process = subprocess.Popen([_compiler(), *FLAGS, str(source), "-o", str(target), "-lm"],
+                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                           preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+            except OSError:
+                continue
+            jobs.append((process, target, key))
+        deadline = time.monotonic() + COMPILE_TIMEOUT_S
         for process, target, key in jobs:
-            if process.wait() == 0 and target.exists():
-                os.replace(target, cache_dir() / f"{key}.so")  # atomic: a reader sees all or nothing
-                done += 1
+            try:
+                status = process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+                _warn(f"compile cache: the compiler took over {COMPILE_TIMEOUT_S:g} s and was stopped; "
+                      f"running interpreted")
+                continue
+            if status == 0 and target.is_file():
+                library = folder / f"{key}.so"
+                try:
+                    # the checksum first: a reader that sees the library also finds its checksum
+                    library.with_suffix(".sum").write_text(_checksum(target), encoding="ascii")
+                    os.replace(target, library)  # atomic: a reader sees all or nothing
+                    done += 1
+                except OSError as exc:
+                    _warn(f"compile cache: cannot write {library} ({exc.strerror}); running interpreted")
     return done
