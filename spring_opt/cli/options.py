@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model.problem import SEA_REVERSALS, load_problem, problem_label
-from ..model.thermal import DEFAULT_AMBIENT_C, thermal_resistance_K_W
+from ..model.thermal import DEFAULT_AMBIENT_C, check_temperature_C, thermal_resistance_K_W
 from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES
@@ -288,8 +288,7 @@ def thermal_options(thermal: bool, ambient_C, tasks_file, problem) -> dict:
     if tasks_file is not None:
         raise SpringOptError("--thermal rates one task's designs: not with --tasks")
     ambient_C = DEFAULT_AMBIENT_C if ambient_C is None else ambient_C
-    if not math.isfinite(ambient_C) or not -273.15 < ambient_C < 1000:
-        raise SpringOptError(f"--ambient must be a temperature in °C above absolute zero, got {ambient_C:g}")
+    check_temperature_C(ambient_C, "--ambient")
     thermal_resistance_K_W(load_problem(problem), problem_label(problem))
     return {"thermal": True, "ambient_C": ambient_C}
 
@@ -437,7 +436,6 @@ def check_select_numbers(supply_V, max_mass_kg, max_price, max_winding_temp_C, a
         if value is not None:
             check_number(value, flag, "positive")
     for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
-        if not math.isfinite(value) or not -273.15 < value < 1000:
-            raise SpringOptError(f"{flag} must be a temperature in °C above absolute zero, got {value:g}")
+        check_temperature_C(value, flag)
     if ambient_C >= max_winding_temp_C:
         raise SpringOptError(f"--ambient {ambient_C:g} must lie below --max-winding-temp {max_winding_temp_C:g}")

@@ -51,12 +51,19 @@ def winding_temperature_C(R_25_ohm: float, current_rms_A: float, R_th_K_W: float
     return (ambient_C + loss * (1.0 - ALPHA_CU_PER_K * R_REFERENCE_C)) / denominator
 
 
+def check_temperature_C(value, name: str) -> float:
+    """A temperature [°C] named ``name`` (a flag or an argument): a number above absolute zero and
+    below 1000 °C; the one check of the CLI's and the API's temperatures."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not -273.15 < value < 1000:
+        shown = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else repr(value)
+        raise SpringOptError(f"{name} must be a temperature in °C above absolute zero and below 1000 °C, got {shown}")
+    return float(value)
+
+
 def check_ambient_C(ambient_C: float) -> float:
-    """An ambient temperature [°C]: a number above absolute zero and below 1000 °C."""
-    if isinstance(ambient_C, bool) or not isinstance(ambient_C, (int, float)) or not math.isfinite(ambient_C) \
-            or not -273.15 < ambient_C < 1000:
-        raise SpringOptError(f"ambient temperature must be in °C above absolute zero (and below 1000), got {ambient_C!r}")
-    return float(ambient_C)
+    """An ambient temperature [°C] of the API (``check_temperature_C``)."""
+    return check_temperature_C(ambient_C, "ambient_C")
 
 
 def thermal_resistance_K_W(problem: Problem, source: str | None = None) -> float:
