@@ -219,11 +219,11 @@ def _print_best(study, unit: str, lead: str, where: str = "") -> None:
         return
     d = study.designs[best]
     others = [o for o in study.designs.values() if o.topology != best and o.feasible]
-    value = getattr(d, "rank_value", d.fun)  # with a spring tolerance: the band's worst (or mean)
-    runner = min(others, key=lambda o: getattr(o, "rank_value", o.fun)) if others else None
+    value = d.rank_value  # with a spring tolerance: the band's worst (or mean)
+    runner = min(others, key=lambda o: o.rank_value) if others else None
     margin = ""
     if runner and value > 0:
-        ratio = getattr(runner, "rank_value", runner.fun) / value
+        ratio = runner.rank_value / value
         margin = (f", tied with {runner.topology.upper()} (within 0.5 %)" if ratio < 1.005
                   else f", {runner.topology.upper()} needs {ratio:.2f}x as much")
     tolerance = getattr(study, "tolerance", None)
@@ -552,7 +552,7 @@ def print_selection(selection, fit, as_json: bool) -> None:
     for note in bound_notes(b for entry in selection.ranked for b in entry.on_bound):
         click.echo(note)
     click.echo(f"{metric} at 25 °C, and at T_w: at the steady winding temperature (its resistance R(T_w)).")
-    if getattr(selection, "tolerance", None) is not None:
+    if selection.tolerance is not None:
         from .tolerance_text import print_tolerance
 
         print_tolerance([r.result for r in selection.ranked], metric, _design_text,

@@ -146,7 +146,8 @@ class DesignStudy:
 
     @property
     def best(self) -> str | None:
-        """The feasible topology with the lowest objective (None if none is feasible)."""
+        """The feasible topology with the lowest objective, with a tolerance the lowest band worst (or
+        mean); None if none is feasible."""
         return best_feasible(self.designs)
 
     def to_dict(self) -> dict:
@@ -162,7 +163,7 @@ def best_feasible(designs: dict) -> str | None:
     """The topology whose design meets the limits with the lowest ``fun`` (with a tolerance: the lowest
     band worst or mean, ``TopologyDesign.rank_value``; None if none does)."""
     feasible = [d for d in designs.values() if d.feasible]
-    return min(feasible, key=lambda d: getattr(d, "rank_value", d.fun)).topology if feasible else None  # a task set's: fun
+    return min(feasible, key=lambda d: d.rank_value).topology if feasible else None
 
 
 def nominal_results(designs: dict) -> dict:

@@ -58,6 +58,12 @@ class TaskSetDesign:
     gear_ratio: float | None = None   # the optimal n when it is a design variable
 
     @property
+    def rank_value(self) -> float:
+        """What designs are compared by (as TopologyDesign.rank_value): ``fun``, a task set having no
+        spring tolerance."""
+        return self.fun
+
+    @property
     def violations(self) -> tuple[str, ...]:
         return tuple(f"{s.name}: {v}" for s in self.shares for v in s.violations)
 
