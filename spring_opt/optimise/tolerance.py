@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import SpringOptError, check_number
 from ..model.topology import K_P_NEGLIGIBLE, TOPOLOGY_SPECS, Design
 from .case import Case
-from .polish import _reversal_kinks
+from .polish import _kink_compliances, _reversal_kinks
 
 #: Tolerance objectives: what the band is summarised by.
 TOLERANCE_OBJECTIVES = ("worst", "mean")
@@ -174,7 +174,7 @@ def _series_nodes(case: Case, k_s: float, rel: float, samples: int, kinks: list)
     nodes = _interval(k_s, rel, samples)
     if nodes.size > 1:
         lo, hi = nodes[0], nodes[-1]
-        at = [1 / c * f for c, _ in kinks if c > 0 and lo <= 1 / c <= hi for f in (1 - 1e-9, 1 + 1e-9)]
+        at = 1.0 / _kink_compliances(kinks, 1.0 / hi, 1.0 / lo)  # both sides of each kink, as the polish tries
         nodes = np.unique(np.clip(np.concatenate([nodes, at]), lo, hi))
     return nodes
 
