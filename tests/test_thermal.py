@@ -171,7 +171,7 @@ def test_cli_design_thermal_refusals(args, words, tmp_path):
 def test_cli_design_thermal_bad_ambient(tmp_path):
     result = run(["design", *TASK_ARGS, "--problem", str(thermal_file(tmp_path)), "--thermal", "--ambient", "-300"])
     assert_one_error_line(result)
-    assert "--ambient must be a temperature in °C above absolute zero" in result.stderr
+    assert "--ambient -300: a temperature must lie in -273.15 to 1000 °C" in result.stderr
 
 
 def test_select_reports_the_hot_energy(tmp_path):

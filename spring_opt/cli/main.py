@@ -24,7 +24,7 @@ from ..model.natural import (
 )
 from ..model.period import evaluate
 from ..model.topology import TOPOLOGY_SPECS, Design
-from . import inputs
+from . import inputs, interrupts
 from .options import (
     RANGE_HELP,
     check_csv_path,
@@ -74,17 +74,28 @@ from .text import (
 EXIT_BAD_INPUT = 2
 
 
+class _Interrupted(Exception):
+    """A command ended by Ctrl-C or SIGTERM (cli/interrupts.py); not a KeyboardInterrupt, which click
+    would answer with a blank line of its own."""
+
+
 class _OneLineErrors(click.Group):
-    """Turns usage errors and SpringOptError into ``error: ...`` on one line, exit code 2."""
+    """Turns usage errors and SpringOptError into ``error: ...`` on one line, exit code 2; Ctrl-C and
+    SIGTERM into ``error: interrupted``, exit 130 and 143."""
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if sys.stdout is None:  # started with stdout closed (`>&-`): every result would be lost unseen
+            click.echo("error: standard output is closed: the results would be lost; redirect it to a file "
+                       "(or to /dev/null)", err=True)
+            sys.exit(EXIT_BAD_INPUT)
+        previous = interrupts.install()
         try:
             with warnings.catch_warnings():
                 warnings.showwarning = _one_line_warning
                 rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
-        except click.exceptions.Abort:
+        except (_Interrupted, click.exceptions.Abort):
             click.echo("error: interrupted", err=True)
-            sys.exit(130)
+            sys.exit(interrupts.exit_code())
         except click.ClickException as exc:
             no_args = getattr(click.exceptions, "NoArgsIsHelpError", ())
             if no_args and isinstance(exc, no_args):  # bare `spring-opt`: the help, not an error
@@ -95,8 +106,25 @@ class _OneLineErrors(click.Group):
         except SpringOptError as exc:
             click.echo(f"error: {exc}", err=True)
             sys.exit(EXIT_BAD_INPUT)
+        finally:
+            interrupts.restore(previous)
         if isinstance(rv, int) and standalone_mode:  # click returns the exit code of --help etc.
             sys.exit(rv)
+        return rv
+
+    def invoke(self, ctx):
+        """The command; interrupted (a signal, or a KeyboardInterrupt) however it then ended: with the
+        KeyboardInterrupt, with the error or the result a solver made of it."""
+        try:
+            rv = super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise _Interrupted from None
+        except Exception:
+            if interrupts.received() is None:
+                raise
+            raise _Interrupted from None
+        if interrupts.received() is not None:
+            raise _Interrupted
         return rv
 
 
@@ -316,7 +344,7 @@ def _run_map(*args, out_dir, **kwargs):
 
     def terminate(signum, frame):  # a kill or Ctrl-C: stop at once, so map.json says where the map stands
         request_stop()  # in case a solver swallows the KeyboardInterrupt (IPOPT turns it into a status)
-        raise KeyboardInterrupt
+        interrupts.handle(signum, frame)  # recorded, and KeyboardInterrupt raised
 
     previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
@@ -324,7 +352,7 @@ def _run_map(*args, out_dir, **kwargs):
             return topology_map(*args, out_dir=out_dir, **kwargs)
     except KeyboardInterrupt:
         click.echo(f"error: interrupted; {kept_cells(out_dir, MAP_CSV, read_map)}", err=True)
-        sys.exit(130)
+        sys.exit(interrupts.exit_code())
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -247,12 +247,12 @@ def design_bounds(kp_range, ks_range, theta_nl_range, gear_range):
     gear = _parse_range(gear_range, "--gear-range")
     if gear is not None and gear[0] <= 0:
         raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
-    bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
-                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s,
-                    theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
-    inputs.K_P.check_span("--kp-range", bounds.k_p)
-    inputs.K_S.check_span("--ks-range", bounds.k_s)
-    return bounds
+    k_p = _parse_range(kp_range, "--kp-range") or defaults.k_p
+    k_s = _parse_range(ks_range, "--ks-range") or defaults.k_s
+    inputs.K_P.check_span("--kp-range", k_p)  # before Bounds, whose own message cannot name the flag
+    inputs.K_S.check_span("--ks-range", k_s)
+    return Bounds(k_p=k_p, k_s=k_s, theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad,
+                  gear_ratio=gear)
 
 
 def _theta_nl_range(text: str | None):
@@ -311,15 +311,9 @@ def check_csv_path(path: str) -> None:
 
 def natural_offset(offset_deg, theta_nl_deg, freq_rad_s) -> float:
     """natural: the offset [rad], once the offset, θ_nl and frequency given are finite and accepted."""
-    offset = radians(offset_deg)
-    if not math.isfinite(offset):
-        raise SpringOptError("offset must be finite")
-    if theta_nl_deg is not None and not math.isfinite(theta_nl_deg):
-        raise SpringOptError("theta_nl must be finite")
-    if freq_rad_s is not None and not (math.isfinite(freq_rad_s) and freq_rad_s > 0):
-        raise SpringOptError(f"frequency must be positive and finite, got {freq_rad_s}")
-    inputs.check_task(offset_deg, freq_rad_s)
-    return offset
+    inputs.check_task(offset_deg, freq_rad_s)  # each message names its flag and the accepted range
+    inputs.THETA_NL.check("--theta-nl", theta_nl_deg)
+    return radians(offset_deg)
 
 
 # --- map --------------------------------------------------------------------------------------------
@@ -414,7 +408,15 @@ def _simulate_number(name: str, value: float) -> float:
 def check_simulation_length(task, periods: int, startup_periods: int, sampling_hz) -> None:
     """Refuse simulations that would run for minutes or outrun the integrator (inputs.SIMULATED_FREQ,
     SIMULATED_PERIODS, SIMULATED_STEPS)."""
+    from ..closed_loop.simulate import RAMP_PERIODS
+
     inputs.SIMULATED_FREQ.check("--freq", task.freq_rad_s)
+    for flag, value, low, why in (("--periods", periods, 1, "period averaged"),
+                                  ("--startup-periods", startup_periods, RAMP_PERIODS,
+                                   f"start-up periods (the task fades in over the first {RAMP_PERIODS})")):
+        if value < low:
+            raise SpringOptError(f"{flag} {value}: at least {low} {why}, and at most {inputs.SIMULATED_PERIODS} "
+                                 f"periods in all (docs/inputs.md)")
     total = periods + startup_periods
     if total > inputs.SIMULATED_PERIODS:
         raise SpringOptError(f"--periods {periods} with --startup-periods {startup_periods}: at most "

@@ -300,15 +300,17 @@ def _run_sampled(problem, design, task, gains, feedforward, width, n_periods, ra
     x0 = rest_state(problem, topology, task.mean_rad, k_p, m_p, k_s)
     angles0 = [x0[0], x0[2]] if series else [x0[0]]
     start = np.array(x0 + angles0 + [0.0] * na)
-    memories, outputs = _chain_steps(step, start, n_steps, dt, task.parameters(), sensors.sampling_hz)
+    memories, outputs = _chain_steps(step, start, n_steps, dt, task.parameters(), sensors.sampling_hz,
+                                     sensors.encoder_cpt)
     return _sampled_record(problem, topology, springs, memories, outputs, np.arange(n_steps) * dt, dt,
                            n_periods, task.period_s)
 
 
-def _chain_steps(step, start: np.ndarray, n_steps: int, dt: float, parameters: np.ndarray, sampling_hz: float):
+def _chain_steps(step, start: np.ndarray, n_steps: int, dt: float, parameters: np.ndarray, sampling_hz: float,
+                 encoder_cpt: int | None = None):
     """``step`` chained ``n_steps`` times from the memory ``start``, CHUNK_STEPS intervals per mapaccum
     call: (memories at the n_steps + 1 sample instants, outputs over each interval: SERIES_ROWS at its
-    start, then its quadrature increments)."""
+    start, then its quadrature increments). ``encoder_cpt`` only words the message of a failed step."""
     chunk = min(n_steps, CHUNK_STEPS)
     run = step.mapaccum("run", chunk)
     memory_parts, output_parts = [start[:, None]], []
@@ -319,6 +321,11 @@ def _chain_steps(step, start: np.ndarray, n_steps: int, dt: float, parameters: n
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
                 mem_block, out_block = run(memory_parts[-1][:, -1], block_times[None, :], par_block)
         except RuntimeError:  # the implicit step over dt did not converge: one line, not CasADi's trace
+            if encoder_cpt is not None:  # a coarse encoder fails at any rate (1 and 16 counts at 2 and 20 kHz)
+                raise SpringOptError(f"the sampled closed loop failed with --encoder-cpt {encoder_cpt} "
+                                     f"({360 / encoder_cpt:.3g}° a count): one step of {1e3 * dt:.3g} ms does not "
+                                     f"converge, and a higher --sampling-hz does not help so coarse an encoder; "
+                                     f"give more counts per turn (e.g. 4096)") from None
             raise SpringOptError(f"the sampled closed loop failed at {sampling_hz:g} Hz: one step of "
                                  f"{1e3 * dt:.3g} ms does not converge on this stiff plant; use a higher "
                                  f"--sampling-hz (the paper's 2000 Hz, more for stiff springs at high "

@@ -57,7 +57,7 @@ def check_temperature_C(value, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or not -273.15 < value < 1000:
         shown = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else repr(value)
-        raise SpringOptError(f"{name} must be a temperature in °C above absolute zero and below 1000 °C, got {shown}")
+        raise SpringOptError(f"{name} {shown}: a temperature must lie in -273.15 to 1000 °C (both excluded)")
     return float(value)
 
 
