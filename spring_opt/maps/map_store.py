@@ -34,6 +34,7 @@ from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES, Limits
 from ..optimise.tolerance import Tolerance
+from .folder_lock import FolderLock, is_locked
 
 MAP_CSV = "map.csv"
 MAP_JSON = "map.json"
@@ -103,6 +104,9 @@ class TopologyMap:
     mean: dict = field(repr=False, default_factory=dict)   # with a tolerance: topology -> the band's mean
     #: topology -> str array: the bounds its design sits on, "; "-joined phrases ("" if none or not done)
     on_bound: dict = field(repr=False, default_factory=dict)
+    #: map.json's state as read back (``map_state``: a "running" map whose process is gone reads "killed");
+    #: None for a map computed here
+    state: str | None = None
 
     @classmethod
     def empty(cls, offsets_rad, amplitudes_rad, freqs_rad_s, topologies, objective, problem, limits=Limits(),
@@ -251,6 +255,7 @@ class MapStore:
         self.cpu_s = 0.0  # CPU seconds of the workers in the cells of this session (recomputed ones included)
         self._t_start = time.perf_counter()
         self._file = self._writer = None
+        self.lock = None  # the folder's FolderLock while the run holds it
 
     @classmethod
     def open(cls, folder, settings: dict, tmap: TopologyMap, resume: bool) -> MapStore:
@@ -263,15 +268,22 @@ class MapStore:
         if out.exists() and not out.is_dir():
             raise SpringOptError(f"{out} exists and is not a folder")
         store.csv_path, store.json_path = out / MAP_CSV, out / MAP_JSON
-        store.created = [p for p in (store.csv_path, store.json_path, out) if not p.exists()]
-        if store.csv_path.exists() and not resume:
-            raise SpringOptError(f"{store.csv_path} exists: continue it with --resume, or choose another folder")
-        if resume and store.csv_path.exists():
-            store._resume(tmap)
+        new_folder = [out] if not out.exists() else []
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise SpringOptError(f"{out}: cannot create the folder ({exc.strerror})") from None
+        store.lock = FolderLock.acquire(out)  # before anything is read: one map at a time in a folder
+        store.created = [p for p in (store.csv_path, store.json_path) if not p.exists()] + new_folder
+        try:
+            if store.csv_path.exists() and not resume:
+                raise SpringOptError(f"{store.csv_path} exists: continue it with --resume, or choose another folder")
+            if resume and store.csv_path.exists():
+                store._resume(tmap)
+        except BaseException:
+            store.lock.release()
+            _remove_created(new_folder)
+            raise
         return store
 
     def _resume(self, tmap: TopologyMap) -> None:
@@ -305,7 +317,8 @@ class MapStore:
         self.meta = dict(self.settings, version=_package_version(), cells_total=int(np.prod(tmap.shape)),
                          cells_done=tmap.cells_done, complete=tmap.complete, state="running",
                          wall_s=self.previous_wall_s, cell_cpu_s=self.previous_cpu_s, sessions=self.sessions,
-                         workers=workers, scheduler=scheduler if isinstance(scheduler, str) else None)
+                         workers=workers, scheduler=scheduler if isinstance(scheduler, str) else None,
+                         pid=os.getpid())
         self.save(tmap, "running")
 
     def wall_s(self) -> float:
@@ -342,6 +355,8 @@ class MapStore:
             self._file.close()
         tmap.wall_s = self.wall_s()
         self.save(tmap, state)
+        if self.lock is not None:
+            self.lock.release()
         if state in ("failed", "interrupted") and tmap.cells_done == 0:
             _remove_created(self.created)  # a failed start leaves nothing behind
 
@@ -516,6 +531,13 @@ def _parse(text: str) -> float | None:
     return None if text == "" else float(text)
 
 
+def map_state(out_dir, meta: dict) -> str | None:
+    """map.json's state, truthful: "running" only while a map holds the folder's lock (folder_lock); the
+    file of a map killed outright (SIGKILL, a power cut) still says "running", and reads "killed"."""
+    state = meta.get("state")
+    return "killed" if state == "running" and not is_locked(out_dir) else state
+
+
 def read_map(out_dir) -> TopologyMap:
     """The map in ``out_dir`` (map.json and map.csv), complete or not."""
     out = Path(out_dir)
@@ -538,6 +560,7 @@ def read_map(out_dir) -> TopologyMap:
                              Limits.from_dict(meta.get("limits", {})), shape,
                              Tolerance.from_dict(meta["tolerance"]) if meta.get("tolerance") else None)
     tmap.wall_s = float(meta.get("wall_s", 0.0))
+    tmap.state = map_state(out, meta)
     if (out / MAP_CSV).exists():
         header, rows = _read_csv(out / MAP_CSV, meta["columns"])
         _load_rows(tmap, rows, out / MAP_CSV, header)

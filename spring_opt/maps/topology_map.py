@@ -62,7 +62,7 @@ PRECOMPILE_CELLS = 200
 #: A map of more than twice this many cells to compute writes one estimate of its time once this many are
 #: in (in practice after its first chain: a chain is one job, maps.CellRate).
 ESTIMATE_AFTER_CELLS = 8
-#: map.json is rewritten at most this often while a map runs [s].
+#: map.json is rewritten as chains finish, and at least this often while a map runs [s].
 JSON_EVERY_S = 10.0
 _stop_requested = threading.Event()  # set by request_stop, cleared when a map starts
 
@@ -481,6 +481,8 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
                     tmap.set_cell(cell, result["topologies"])
                     store.append(tmap, cell)
                     written += 1
+            store.save(tmap, "running")  # cells_done as map.csv has it (before an inline executor's next chain)
+            last_json = time.perf_counter()
             if _stop_requested.is_set():
                 raise KeyboardInterrupt
             start_next_chain()
