@@ -13,12 +13,18 @@ import os
 import signal
 import threading
 import time
+import warnings
 from concurrent.futures import Future, ProcessPoolExecutor
 
 from .errors import SpringOptError
 
 #: A Dask scheduler must answer within this time [s] (after the 3 s reachability check).
 SCHEDULER_TIMEOUT_S = 7.0
+#: A run on a Dask cluster fails once the cluster has had no worker for this long [s]: Dask itself waits
+#: for workers forever, and a worker that restarts (under a nanny) is back well within it.
+WORKERLESS_S = 15.0
+#: A running Dask cluster is asked this often whether it still has workers [s].
+WATCH_EVERY_S = 2.0
 
 
 class _InlineExecutor:
@@ -56,6 +62,25 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Local worker processes per core at most. The cells and screening jobs are CPU-bound, so processes
+#: beyond the cores only wait their turn, each holding its own CasADi Functions and NLPs (issue 24:
+#: 1000 asked for made ~360 processes, 13 GB and 267 s against 37.5 s with one per core); two per core
+#: still lets a machine whose cores are busy elsewhere keep its own ones fed.
+WORKERS_PER_CORE = 2
+
+
+def capped_workers(workers: int) -> int:
+    """``workers`` local processes, at most WORKERS_PER_CORE per core this process may use; a warning
+    (one line at the command line) says so when it caps."""
+    cores = default_workers()
+    cap = WORKERS_PER_CORE * cores
+    if workers > cap:
+        warnings.warn(f"{workers} worker processes are more than {WORKERS_PER_CORE} per core ({cores} cores here): "
+                      f"using {cap} (docs/inputs.md)", stacklevel=2)
+        return cap
+    return workers
+
+
 def local_executor(workers: int):
     """An executor of ``workers`` local processes (this process itself for one)."""
     if workers == 1:
@@ -80,7 +105,93 @@ def dask_executor(scheduler, workers: int | None):
         if own:
             client.close()
         raise SpringOptError(f"the Dask cluster at {scheduler} has no workers")
-    return client.get_executor(pure=False), workers or threads, client if own else None
+    executor = client.get_executor(pure=False)
+    executor.watch = DaskWatch(client, scheduler if own else client.scheduler.address)
+    return executor, workers or threads, client if own else None
+
+
+class DaskWatch:
+    """Whether a Dask cluster can still finish a run: ``check`` raises SpringOptError once the scheduler
+    does not answer within SCHEDULER_TIMEOUT_S, or the cluster has had no worker for WORKERLESS_S. So a
+    run whose workers or scheduler vanish fails within about WORKERLESS_S + WATCH_EVERY_S +
+    SCHEDULER_TIMEOUT_S (24 s) instead of waiting forever."""
+
+    def __init__(self, client, address: str):
+        self.client, self.address = client, address
+        self.asked = self.without_workers = None  # monotonic times: last asked, first seen without workers
+
+    def check(self) -> None:
+        now = time.monotonic()
+        if self.asked is not None and now - self.asked < WATCH_EVERY_S:
+            return
+        self.asked = now
+        box = _within(lambda: self.client.scheduler_info(n_workers=0), SCHEDULER_TIMEOUT_S)
+        if "value" not in box or self.client.status != "running":
+            raise self.lost()
+        if box["value"].get("n_workers", 0) > 0:
+            self.without_workers = None
+        elif self.without_workers is None:
+            self.without_workers = now
+        elif now - self.without_workers > WORKERLESS_S:
+            raise SpringOptError(f"the Dask cluster at {self.address} has had no worker for {WORKERLESS_S:g} s "
+                                 f"(were they stopped or killed?)")
+
+    def lost(self) -> SpringOptError:
+        """The error of a scheduler that went away (its futures are cancelled)."""
+        return SpringOptError(f"the Dask scheduler at {self.address} was lost (stopped, or the network to it)")
+
+
+def _within(fn, timeout_s: float) -> dict:
+    """{"value": fn()} or {"error": exception}, or {} when ``fn`` has not returned within ``timeout_s``
+    (it goes on in a daemon thread, given up on)."""
+    box = {}
+
+    def call():
+        try:
+            box["value"] = fn()
+        except Exception as exc:  # noqa: BLE001 - handed to the caller
+            box["error"] = exc
+
+    thread = threading.Thread(target=call, name="dask-watch", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    return box
+
+
+def watched_result(future, executor):
+    """``future.result()``; on a Dask cluster (``dask_executor``) watched while it waits (DaskWatch), a
+    cancelled future being the lost scheduler's."""
+    from concurrent.futures import CancelledError
+
+    watch = getattr(executor, "watch", None)  # set by dask_executor only
+    if watch is None:
+        return future.result()
+    while True:
+        try:
+            return future.result(timeout=WATCH_EVERY_S)
+        except TimeoutError:
+            watch.check()
+        except CancelledError:
+            raise watch.lost() from None
+
+
+def quiet_dask_logs() -> None:
+    """Dask's own log lines (a reconnect's traceback when the scheduler goes) off stderr, for the command
+    line, which says what happened in one line of its own."""
+    import logging
+
+    try:
+        import distributed  # noqa: F401 - its loggers are configured on import
+    except ImportError:
+        return  # dask_executor says so in one line
+
+    for name in [n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def close_client(client) -> None:
+    """Close a Dask client within SCHEDULER_TIMEOUT_S, also when its scheduler is gone."""
+    _within(client.close, SCHEDULER_TIMEOUT_S)
 
 
 def _client_within(address: str, timeout_s: float):

@@ -321,8 +321,9 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
     shape = map_shape(trajectory_file, period_s, harmonics)
     offsets, freqs, amplitudes, specs = map_axes(offset_text, freq_text, amplitude_text, shape, yes)
     if scheduler is not None:
-        from ..executors import scheduler_address
+        from ..executors import quiet_dask_logs, scheduler_address
         scheduler_address(scheduler)
+        quiet_dask_logs()
     topologies = parse_topologies(topology_text)
     limits = parse_limits(problem, **limit_values)
     bounds = design_bounds(None, None, theta_nl_range, None)
@@ -554,8 +555,9 @@ def select_command(task, fit, catalogue, topology_text, objective, supply_V, max
     if csv_file is not None:
         check_csv_path(csv_file)
     if scheduler is not None:
-        from ..executors import scheduler_address
+        from ..executors import quiet_dask_logs, scheduler_address
         scheduler_address(scheduler)
+        quiet_dask_logs()
     bar = Progress(0, sys.stderr.isatty(), unit="steps")  # pairs screened × topologies, then designs
 
     def progress(done, total):

@@ -32,7 +32,7 @@ import sys
 import threading
 import time
 import warnings
-from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -40,7 +40,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SolverWarning, SpringOptError
-from ..executors import check_reachable, dask_executor, default_workers, local_executor, stop_executor
+from ..executors import (
+    capped_workers,
+    check_reachable,
+    close_client,
+    dask_executor,
+    default_workers,
+    local_executor,
+    stop_executor,
+)
 from ..model.problem import Problem, load_problem
 from ..model.topology import check_topology
 from ..model.trajectory import Trajectory
@@ -428,7 +436,7 @@ def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStor
             else:
                 stop_executor(executor)
         if client is not None:
-            client.close()
+            close_client(client)
         store.close(tmap, state)
 
 
@@ -442,7 +450,7 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
                    harmonics=tmap.task_shape.harmonics if tmap.task_shape else 1, limits=tmap.limits)
     if scheduler is not None:
         return dask_executor(scheduler, workers)
-    slots = min(workers or default_workers(), n_chains)
+    slots = min(capped_workers(workers or default_workers()), n_chains)
     return local_executor(slots), slots, None
 
 
@@ -463,6 +471,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
 
     written, last_json = 0, time.perf_counter()
     rate = CellRate(slots)
+    watch = getattr(executor, "watch", None)  # a Dask cluster's (executors.DaskWatch), set by dask_executor
     for _ in range(slots):
         start_next_chain()
     while active:
@@ -474,6 +483,9 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             except BrokenProcessPool:
                 raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                      "are kept: continue with --resume") from None
+            except CancelledError:  # on Dask: the scheduler went away and cancelled it
+                raise _cells_kept(watch.lost() if watch else SpringOptError("a chain was cancelled"),
+                                  tmap, store) from None
             for (cell, emit), result in zip(chain, results):  # noqa: B905 (a stopped chain returns the cells it finished)
                 store.cpu_s += result.get("cpu_s", 0.0)
                 rate.add(result)
@@ -486,10 +498,21 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             if _stop_requested.is_set():
                 raise KeyboardInterrupt
             start_next_chain()
+        if watch is not None and not finished:
+            try:
+                watch.check()
+            except SpringOptError as exc:
+                raise _cells_kept(exc, tmap, store) from None
         bar.update(written, rate=rate.cells_per_s())
         if time.perf_counter() - last_json > JSON_EVERY_S:
             store.save(tmap, "running")
             last_json = time.perf_counter()
+
+
+def _cells_kept(error: SpringOptError, tmap: TopologyMap, store: MapStore) -> SpringOptError:
+    """``error`` with what the map keeps: the cells done and where."""
+    where = f" kept in {store.csv_path}: continue with --resume" if store.csv_path is not None else " done"
+    return SpringOptError(f"{error}; {tmap.cells_done} of {tmap.done.size} cells{where}")
 
 
 def request_stop() -> None:

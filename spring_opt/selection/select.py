@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError, check_number
+from ..executors import watched_result
 from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
 from ..model.problem import Problem, load_problem
 from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, hot_winding, winding_temperature_C
@@ -485,7 +486,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     counts = {"pairs_total": len(catalogue.pairs), "pairs_filtered": len(pairs),
               "pairs_integrated_electronics": electronics,
               "catalogue_skipped": catalogue.skipped}
-    from ..executors import stop_executor
+    from ..executors import close_client, stop_executor
 
     executor, slots, client = _executor(workers, scheduler)
     try:
@@ -494,7 +495,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     finally:
         stop_executor(executor)
         if client is not None:
-            client.close()
+            close_client(client)
     counts |= screen_counts
     t_screened = time.perf_counter()
     rated = _design_candidates(task, problem, pairs, screened, objective, bounds, limits, top,
@@ -517,12 +518,13 @@ def _pair_mass(pair) -> float:
 
 def _executor(workers: int, scheduler):
     """(executor, slots, Dask client or None) as the maps use them."""
-    from ..executors import dask_executor, local_executor
+    from ..executors import capped_workers, dask_executor, local_executor
 
     if scheduler is not None:
         return dask_executor(scheduler, workers if workers > 1 else None)
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise SpringOptError(f"workers must be a whole number >= 1, got {workers!r}")
+    workers = capped_workers(workers)
     return local_executor(workers), workers, None
 
 
@@ -558,7 +560,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
                                    [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
         for chunk, future in zip(chunks, futures, strict=True):
-            values, variables, surely = future.result()
+            values, variables, surely = watched_result(future, executor)
             screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
                          for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
             tick(len(chunk))
