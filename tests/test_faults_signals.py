@@ -156,3 +156,39 @@ def test_closed_stdout_is_an_error_not_a_silent_exit_0():
     assert completed.returncode == 2
     assert completed.stderr.strip().splitlines() == [
         "error: standard output is closed: the results would be lost; redirect it to a file (or to /dev/null)"]
+
+
+@pytest.mark.parametrize("columns, bar", [(200, 24), (60, None), (30, 0), (12, 0)])
+def test_progress_line_fits_the_terminal(columns, bar, monkeypatch):
+    # once fixed at ~65 columns: it wrapped, a new line every update, in a narrow terminal
+    import io
+
+    from spring_opt.maps.topology_map import Progress
+
+    monkeypatch.setenv("COLUMNS", str(columns))
+    stream = io.StringIO()
+    progress = Progress(1681, True, stream=stream)
+    progress.update(412, force=True, rate=3.1)
+    line = stream.getvalue()
+    assert line.startswith("\r") and "\n" not in line
+    assert len(line) - 1 <= columns - 1  # never the last column: no wrap
+    inside = line[line.index("[") + 1:line.index("]")] if "]" in line else ""
+    if bar is not None:
+        assert len(inside) == bar
+    else:
+        assert 0 < len(inside) < 24 and len(line) - 1 == columns - 1  # the bar takes what is left
+    if columns >= 60:
+        assert line.endswith("left ") and "412/1681 cells" in line
+
+
+def test_readme_says_what_plain_pytest_leaves_out():
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    addopts = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]["addopts"]
+    assert addopts == "-m 'not slow'"  # what the README's sentence describes
+    readme = " ".join((root / "README.md").read_text(encoding="utf-8").split())
+    near = readme[readme.index("&& pytest"):][:400]  # the sentence beside the test command
+    assert "Plain `pytest` leaves out the long checks, marked `slow`" in near
+    assert "`pytest -m slow`" in near and "`pytest -m ''`" in near

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sys
 import threading
 import time
@@ -228,6 +229,23 @@ def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple,
 
 # --- progress --------------------------------------------------------------------------------------------
 
+#: The progress bar's width at most [characters]; narrower where the terminal is (``Progress``).
+BAR_WIDTH = 24
+
+
+def _columns(stream) -> int:
+    """The width of the terminal ``stream`` writes to [characters]: $COLUMNS if set, else the terminal's,
+    else shutil.get_terminal_size's fallback of 80."""
+    if "COLUMNS" not in os.environ:
+        try:
+            columns = os.get_terminal_size(stream.fileno()).columns
+        except (OSError, ValueError):  # not a terminal (io.UnsupportedOperation is both)
+            columns = 0
+        if columns > 0:
+            return columns
+    return shutil.get_terminal_size().columns
+
+
 class Progress:
     """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate is
     the caller's (``update(done, rate=...)``), or counts from the first finished cell (worker start-up
@@ -258,11 +276,12 @@ class Progress:
         self.last = now
         rate = self._rate(now)
         left = (self.total - done) / rate if rate > 0 else math.nan
-        width = 24
+        line = f"  {done}/{self.total} {self.unit}  [{{bar}}]  {rate:.2f} {self.unit}/s  {_duration(left)} left "
+        columns = _columns(self.stream)
+        width = max(0, min(BAR_WIDTH, columns - 1 - (len(line) - len("{bar}"))))  # a line that never wraps
         filled = int(width * done / self.total) if self.total else width
         bar = "#" * filled + "." * (width - filled)
-        self.stream.write(f"\r  {done}/{self.total} {self.unit}  [{bar}]  {rate:.2f} {self.unit}/s  "
-                          f"{_duration(left)} left ")
+        self.stream.write("\r" + line.format(bar=bar)[:columns - 1])
         self.stream.flush()
 
     def _rate(self, now: float) -> float:
