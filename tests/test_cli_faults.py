@@ -439,7 +439,8 @@ def test_sigterm_keeps_the_finished_cells_and_says_where(tmp_path):
     finally:
         process.kill()
     rows = len((out / "map.csv").read_text().splitlines()) - 1
-    assert process.returncode == 130 and stdout == "" and "Traceback" not in stderr
+    assert process.returncode == 143 and stdout == "" and "Traceback" not in stderr
+    # 143: 128 + SIGTERM, as a shell reports it (Ctrl-C gives 130; cli/interrupts.py)
     # the last line (CasADi may log one line of its own when the signal lands inside IPOPT)
     assert stderr.splitlines()[-1] == (f"error: interrupted; {rows} of 91 cells kept in {out / 'map.csv'}: "
                                        f"continue with --resume")

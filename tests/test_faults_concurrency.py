@@ -96,6 +96,23 @@ def test_lock_is_released_by_the_kernel_when_its_process_is_killed(tmp_path):
     assert not (tmp_path / LOCK_NAME).exists() and not is_locked(tmp_path)
 
 
+def test_lock_is_released_when_a_map_fails_before_its_first_cell(tmp_path):
+    import math
+
+    from spring_opt.maps.topology_map import topology_map
+
+    def failing(pending):
+        raise RuntimeError("on_start failed")
+
+    out = tmp_path / "m"
+    grid = dict(offsets_rad=[0.0, math.radians(20.0)], freqs_rad_s=[4.0], topologies=("rigid",), out_dir=out,
+                workers=1, progress=False, plots=False)
+    with pytest.raises(RuntimeError, match="on_start failed"):
+        topology_map(**grid, on_start=failing)
+    assert not is_locked(out)  # in this process too: the next map is not refused
+    assert topology_map(**grid).complete
+
+
 # --- C2: a Dask cluster on 127.0.0.1 that loses its workers or its scheduler -----------------------------
 
 @pytest.fixture

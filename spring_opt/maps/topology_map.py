@@ -408,14 +408,18 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
                              task_shape, check_tolerance(tolerance))
     store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
-    work = _missing_work(tmap, chain_cells)
-    pending = sum(m for chain in work for _, m in chain)
-    _stop_requested.clear()
-    store.start(tmap, workers, scheduler)
-    bar = _progress_bar(progress, pending)
-    if on_start is not None:
-        on_start(pending)
-    _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    try:
+        work = _missing_work(tmap, chain_cells)
+        pending = sum(m for chain in work for _, m in chain)
+        _stop_requested.clear()
+        store.start(tmap, workers, scheduler)
+        bar = _progress_bar(progress, pending)
+        if on_start is not None:
+            on_start(pending)
+        _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    finally:
+        if store.lock is not None:  # released by store.close, unless the run failed before it
+            store.lock.release()
     if store.folder is not None and plots and tmap.complete:
         write_map_plots(tmap, store.folder)
     return tmap
