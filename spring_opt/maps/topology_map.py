@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import sys
 import threading
 import time
 import warnings
-from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -40,7 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SolverWarning, SpringOptError
-from ..executors import check_reachable, dask_executor, default_workers, local_executor, stop_executor
+from ..executors import (
+    capped_workers,
+    check_reachable,
+    close_client,
+    dask_executor,
+    default_workers,
+    local_executor,
+    stop_executor,
+)
 from ..model.problem import Problem, load_problem
 from ..model.topology import check_topology
 from ..model.trajectory import Trajectory
@@ -62,7 +71,7 @@ PRECOMPILE_CELLS = 200
 #: A map of more than twice this many cells to compute writes one estimate of its time once this many are
 #: in (in practice after its first chain: a chain is one job, maps.CellRate).
 ESTIMATE_AFTER_CELLS = 8
-#: map.json is rewritten at most this often while a map runs [s].
+#: map.json is rewritten as chains finish, and at least this often while a map runs [s].
 JSON_EVERY_S = 10.0
 _stop_requested = threading.Event()  # set by request_stop, cleared when a map starts
 
@@ -220,6 +229,23 @@ def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple,
 
 # --- progress --------------------------------------------------------------------------------------------
 
+#: The progress bar's width at most [characters]; narrower where the terminal is (``Progress``).
+BAR_WIDTH = 24
+
+
+def _columns(stream) -> int:
+    """The width of the terminal ``stream`` writes to [characters]: $COLUMNS if set, else the terminal's,
+    else shutil.get_terminal_size's fallback of 80."""
+    if "COLUMNS" not in os.environ:
+        try:
+            columns = os.get_terminal_size(stream.fileno()).columns
+        except (OSError, ValueError):  # not a terminal (io.UnsupportedOperation is both)
+            columns = 0
+        if columns > 0:
+            return columns
+    return shutil.get_terminal_size().columns
+
+
 class Progress:
     """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate is
     the caller's (``update(done, rate=...)``), or counts from the first finished cell (worker start-up
@@ -250,11 +276,12 @@ class Progress:
         self.last = now
         rate = self._rate(now)
         left = (self.total - done) / rate if rate > 0 else math.nan
-        width = 24
+        line = f"  {done}/{self.total} {self.unit}  [{{bar}}]  {rate:.2f} {self.unit}/s  {_duration(left)} left "
+        columns = _columns(self.stream)
+        width = max(0, min(BAR_WIDTH, columns - 1 - (len(line) - len("{bar}"))))  # a line that never wraps
         filled = int(width * done / self.total) if self.total else width
         bar = "#" * filled + "." * (width - filled)
-        self.stream.write(f"\r  {done}/{self.total} {self.unit}  [{bar}]  {rate:.2f} {self.unit}/s  "
-                          f"{_duration(left)} left ")
+        self.stream.write("\r" + line.format(bar=bar)[:columns - 1])
         self.stream.flush()
 
     def _rate(self, now: float) -> float:
@@ -381,14 +408,18 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
                              task_shape, check_tolerance(tolerance))
     store = MapStore.open(out_dir, map_settings(tmap, bounds, chain_cells, specs or {}), tmap, resume)
-    work = _missing_work(tmap, chain_cells)
-    pending = sum(m for chain in work for _, m in chain)
-    _stop_requested.clear()
-    store.start(tmap, workers, scheduler)
-    bar = _progress_bar(progress, pending)
-    if on_start is not None:
-        on_start(pending)
-    _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    try:
+        work = _missing_work(tmap, chain_cells)
+        pending = sum(m for chain in work for _, m in chain)
+        _stop_requested.clear()
+        store.start(tmap, workers, scheduler)
+        bar = _progress_bar(progress, pending)
+        if on_start is not None:
+            on_start(pending)
+        _compute(tmap, bounds, work, pending, store, bar, workers, scheduler)
+    finally:
+        if store.lock is not None:  # released by store.close, unless the run failed before it
+            store.lock.release()
     if store.folder is not None and plots and tmap.complete:
         write_map_plots(tmap, store.folder)
     return tmap
@@ -428,7 +459,7 @@ def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStor
             else:
                 stop_executor(executor)
         if client is not None:
-            client.close()
+            close_client(client)
         store.close(tmap, state)
 
 
@@ -442,7 +473,7 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
                    harmonics=tmap.task_shape.harmonics if tmap.task_shape else 1, limits=tmap.limits)
     if scheduler is not None:
         return dask_executor(scheduler, workers)
-    slots = min(workers or default_workers(), n_chains)
+    slots = min(capped_workers(workers or default_workers()), n_chains)
     return local_executor(slots), slots, None
 
 
@@ -463,6 +494,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
 
     written, last_json = 0, time.perf_counter()
     rate = CellRate(slots)
+    watch = getattr(executor, "watch", None)  # a Dask cluster's (executors.DaskWatch), set by dask_executor
     for _ in range(slots):
         start_next_chain()
     while active:
@@ -474,6 +506,9 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             except BrokenProcessPool:
                 raise SpringOptError("a worker process died (out of memory?); the finished cells "
                                      "are kept: continue with --resume") from None
+            except CancelledError:  # on Dask: the scheduler went away and cancelled it
+                raise _cells_kept(watch.lost() if watch else SpringOptError("a chain was cancelled"),
+                                  tmap, store) from None
             for (cell, emit), result in zip(chain, results):  # noqa: B905 (a stopped chain returns the cells it finished)
                 store.cpu_s += result.get("cpu_s", 0.0)
                 rate.add(result)
@@ -481,13 +516,26 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
                     tmap.set_cell(cell, result["topologies"])
                     store.append(tmap, cell)
                     written += 1
+            store.save(tmap, "running")  # cells_done as map.csv has it (before an inline executor's next chain)
+            last_json = time.perf_counter()
             if _stop_requested.is_set():
                 raise KeyboardInterrupt
             start_next_chain()
+        if watch is not None and not finished:
+            try:
+                watch.check()
+            except SpringOptError as exc:
+                raise _cells_kept(exc, tmap, store) from None
         bar.update(written, rate=rate.cells_per_s())
         if time.perf_counter() - last_json > JSON_EVERY_S:
             store.save(tmap, "running")
             last_json = time.perf_counter()
+
+
+def _cells_kept(error: SpringOptError, tmap: TopologyMap, store: MapStore) -> SpringOptError:
+    """``error`` with what the map keeps: the cells done and where."""
+    where = f" kept in {store.csv_path}: continue with --resume" if store.csv_path is not None else " done"
+    return SpringOptError(f"{error}; {tmap.cells_done} of {tmap.done.size} cells{where}")
 
 
 def request_stop() -> None:
