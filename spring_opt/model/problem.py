@@ -16,35 +16,66 @@ from ..errors import SpringOptError
 
 DEFAULT_PROBLEM = "beckerle2017"
 
-# (section, key in file) -> (field name, rule). Rules: "pos" > 0, "nonneg" >= 0, "eff" in (0, 1].
-_SCHEMA: dict[tuple[str, str], tuple[str, str]] = {
-    ("load", "mass_kg"): ("mass_kg", "pos"),
-    ("load", "com_distance_m"): ("com_distance_m", "nonneg"),
-    ("load", "gravity_m_s2"): ("gravity_m_s2", "nonneg"),
-    ("shafts", "gearbox_shaft_inertia_kg_m2"): ("J_l1_kg_m2", "pos"),
-    ("shafts", "output_shaft_inertia_kg_m2"): ("J_l2_kg_m2", "pos"),
-    ("shafts", "gearbox_shaft_coulomb_Nm"): ("T_c_l1_Nm", "nonneg"),
-    ("shafts", "output_shaft_coulomb_Nm"): ("T_c_l2_Nm", "nonneg"),
-    ("shafts", "gearbox_shaft_viscous_Nms_rad"): ("nu_l1_Nms_rad", "nonneg"),
-    ("shafts", "output_shaft_viscous_Nms_rad"): ("nu_l2_Nms_rad", "nonneg"),
-    ("gearbox", "ratio"): ("gear_ratio", "pos"),
-    ("gearbox", "inertia_kg_m2"): ("J_tr_kg_m2", "pos"),
-    ("gearbox", "efficiency"): ("eta_tr", "eff"),
-    ("motor", "rotor_inertia_kg_m2"): ("J_m_kg_m2", "pos"),
-    ("motor", "torque_constant_Nm_A"): ("k_t_Nm_A", "pos"),
-    ("motor", "resistance_ohm"): ("R_ohm", "pos"),
-    ("motor", "inductance_H"): ("L_H", "nonneg"),
-    ("motor", "no_load_current_A"): ("I_nl_A", "nonneg"),
-    ("motor", "no_load_speed_rpm"): ("omega_nl_rpm", "pos"),
-    ("supply", "voltage_V"): ("U_supply_V", "pos"),
+
+@dataclass(frozen=True)
+class Range:
+    """The accepted values ``low ≤ value ≤ high`` of one problem value, in ``unit`` (docs/inputs.md,
+    "Problem values", gives the reason for each: wide enough for any real actuator, from a micro servo
+    to a hip joint, and narrow enough that the model's numbers stay finite)."""
+
+    low: float
+    high: float
+    unit: str
+
+    def text(self) -> str:
+        return f"{self.low:g} to {self.high:g} {self.unit}".rstrip()
+
+    def check(self, value, where: str) -> float:
+        """``value`` as a float, or SpringOptError "WHERE = VALUE is outside LOW to HIGH UNIT"."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SpringOptError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SpringOptError(f"{where}: must be finite, got {value}")
+        if not self.low <= value <= self.high:
+            raise SpringOptError(f"{where} = {value:g} is outside the accepted {self.text()} (docs/inputs.md)")
+        return value
+
+
+#: (section, key in file) -> (field name, accepted range). The one table of these ranges: the
+#: catalogue's motor and gearhead columns that are the same quantities are checked against it too
+#: (selection/catalogue.py, ``RANGES`` by field name). The reasons: docs/inputs.md, "Problem values".
+_SCHEMA: dict[tuple[str, str], tuple[str, Range]] = {
+    ("load", "mass_kg"): ("mass_kg", Range(1e-4, 1e4, "kg")),
+    ("load", "com_distance_m"): ("com_distance_m", Range(0.0, 10.0, "m")),
+    ("load", "gravity_m_s2"): ("gravity_m_s2", Range(0.0, 100.0, "m/s²")),
+    ("shafts", "gearbox_shaft_inertia_kg_m2"): ("J_l1_kg_m2", Range(1e-12, 1e4, "kg·m²")),
+    ("shafts", "output_shaft_inertia_kg_m2"): ("J_l2_kg_m2", Range(1e-10, 1e4, "kg·m²")),
+    ("shafts", "gearbox_shaft_coulomb_Nm"): ("T_c_l1_Nm", Range(0.0, 1e4, "N·m")),
+    ("shafts", "output_shaft_coulomb_Nm"): ("T_c_l2_Nm", Range(0.0, 1e4, "N·m")),
+    ("shafts", "gearbox_shaft_viscous_Nms_rad"): ("nu_l1_Nms_rad", Range(0.0, 1e4, "N·m·s/rad")),
+    ("shafts", "output_shaft_viscous_Nms_rad"): ("nu_l2_Nms_rad", Range(0.0, 1e4, "N·m·s/rad")),
+    ("gearbox", "ratio"): ("gear_ratio", Range(0.1, 1e5, "")),
+    ("gearbox", "inertia_kg_m2"): ("J_tr_kg_m2", Range(1e-15, 1.0, "kg·m²")),
+    ("gearbox", "efficiency"): ("eta_tr", Range(0.05, 1.0, "")),
+    ("motor", "rotor_inertia_kg_m2"): ("J_m_kg_m2", Range(1e-12, 1.0, "kg·m²")),
+    ("motor", "torque_constant_Nm_A"): ("k_t_Nm_A", Range(1e-5, 100.0, "N·m/A")),
+    ("motor", "resistance_ohm"): ("R_ohm", Range(1e-4, 1e4, "Ω")),
+    ("motor", "inductance_H"): ("L_H", Range(0.0, 10.0, "H")),
+    ("motor", "no_load_current_A"): ("I_nl_A", Range(0.0, 100.0, "A")),
+    ("motor", "no_load_speed_rpm"): ("omega_nl_rpm", Range(1.0, 1e6, "rpm")),
+    ("supply", "voltage_V"): ("U_supply_V", Range(0.1, 1e4, "V")),
 }
 _TOP_LEVEL = {"name", "description"}
 #: Optional keys, as _SCHEMA (absent: None): the motor's thermal resistances, for the hot winding
 #: (model/thermal.py; a catalogue's R_wh and R_ha columns).
-_OPTIONAL: dict[tuple[str, str], tuple[str, str]] = {
-    ("motor", "thermal_resistance_winding_housing_K_W"): ("R_wh_K_W", "pos"),
-    ("motor", "thermal_resistance_housing_ambient_K_W"): ("R_ha_K_W", "pos"),
+_OPTIONAL: dict[tuple[str, str], tuple[str, Range]] = {
+    ("motor", "thermal_resistance_winding_housing_K_W"): ("R_wh_K_W", Range(1e-3, 1e4, "K/W")),
+    ("motor", "thermal_resistance_housing_ambient_K_W"): ("R_ha_K_W", Range(1e-3, 1e4, "K/W")),
 }
+#: Every problem value's accepted range by field name (Problem's fields), for other readers of the
+#: same quantities (the catalogue).
+RANGES: dict[str, Range] = {name: rng for name, rng in (*_SCHEMA.values(), *_OPTIONAL.values())}
 THERMAL_KEYS = tuple(key for _, key in _OPTIONAL)
 
 #: Readings of the SEA/SPEA link reversals (docs/model.md, "Reversals of the link"): the first is the
@@ -108,11 +139,11 @@ class Problem:
     def replace(self, **changes) -> Problem:
         """A copy with some values changed (same checks as a file)."""
         data = {f.name: getattr(self, f.name) for f in fields(self)} | changes
-        for field_name, rule in _SCHEMA.values():
-            _check_value(data[field_name], rule, f"{self.name}: {field_name}")
-        for field_name, rule in _OPTIONAL.values():
+        for field_name, accepted in _SCHEMA.values():
+            accepted.check(data[field_name], f"{self.name}: {field_name}")
+        for field_name, accepted in _OPTIONAL.values():
             if data[field_name] is not None:
-                _check_value(data[field_name], rule, f"{self.name}: {field_name}")
+                accepted.check(data[field_name], f"{self.name}: {field_name}")
         for field_name, allowed, _ in _MODEL_KEYS.values():
             _check_choice(data[field_name], allowed, f"{self.name}: {field_name}")
         return Problem(**data)
@@ -132,21 +163,6 @@ class Problem:
 def _check_choice(value, allowed: tuple[str, ...], where: str) -> str:
     if value not in allowed:
         raise SpringOptError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
-    return value
-
-
-def _check_value(value, rule: str, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SpringOptError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise SpringOptError(f"{where}: must be finite, got {value}")
-    if rule == "pos" and value <= 0:
-        raise SpringOptError(f"{where}: must be positive, got {value}")
-    if rule == "nonneg" and value < 0:
-        raise SpringOptError(f"{where}: must not be negative, got {value}")
-    if rule == "eff" and not 0 < value <= 1:
-        raise SpringOptError(f"{where}: efficiency must lie in (0, 1], got {value}")
     return value
 
 
@@ -170,11 +186,11 @@ def problem_from_dict(data: dict, source: str) -> Problem:
         for key in sorted(known):
             if key not in table:
                 raise SpringOptError(f"{source}: missing key '{section}.{key}'")
-            field_name, rule = _SCHEMA[(section, key)]
-            values[field_name] = _check_value(table[key], rule, f"{source}: {section}.{key}")
-    for (section, key), (field_name, rule) in _OPTIONAL.items():
+            field_name, accepted = _SCHEMA[(section, key)]
+            values[field_name] = accepted.check(table[key], f"{source}: {section}.{key}")
+    for (section, key), (field_name, accepted) in _OPTIONAL.items():
         if key in data[section]:
-            values[field_name] = _check_value(data[section][key], rule, f"{source}: {section}.{key}")
+            values[field_name] = accepted.check(data[section][key], f"{source}: {section}.{key}")
     model = data.get("model", {})
     if not isinstance(model, dict):
         raise SpringOptError(f"{source}: 'model' must be a table [model]")

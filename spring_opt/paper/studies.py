@@ -134,13 +134,18 @@ def sea_study(problem: Problem, k_s: float, s: Settings) -> dict:
         for key in near_a:
             near_a[key].append(refined_argmin(window, m[key]))
     r1, r2 = natural.sea_resonances(problem, k_s, 0.0)
+    printed = natural.sea_resonances_printed(problem, k_s, 0.0)
+    if r1 is None:  # no gravity (Mgl = 0): the first mode is the rigid-body one, ω_r1 = 0
+        r1, printed = 0.0, (0.0, printed[1])
     window = scan[(scan > r1 - 1.0) & (scan < r1 + 1.0)]
+    if window.size < 3:  # ω_r1 below the scan: its lowest 2 rad/s
+        window = scan[scan < scan[0] + 2.0]
     m = metrics_grid(problem, window, 0.0, variables, amp)
     weak = {key: local_minima(window, m[key]) for key in WEAK_MINIMUM_METRICS}
     weak["motor_power_W"] = local_minima(window, motor_power_peak(problem, window, 0.0, variables, amp))
     return {"k_s": k_s, "offsets_deg": offsets, "freqs": freqs, "grid": grid, "lines": lines,
             "omega_a0": natural.sea_antiresonance(problem, k_s, 0.0), "omega_r1": r1, "omega_r2": r2,
-            "omega_r_printed": natural.sea_resonances_printed(problem, k_s, 0.0),
+            "omega_r_printed": printed,
             "minima_offsets_deg": minima_offsets, "minima_omega_a": np.array(omega_a),
             "minima": {k: np.array(v) for k, v in near_a.items()},
             "weak_window": (float(window[0]), float(window[-1])), "weak_minima": weak}

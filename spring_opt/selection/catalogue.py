@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpringOptError
-from ..model.problem import shipped_file
+from ..model.problem import RANGES, Range, shipped_file
 
 BUILTIN_CATALOGUES = ("maxon2019",)
 
@@ -41,6 +41,22 @@ GEAR_COLUMNS = {
     "Max_cont_torque": ("max_cont_torque_Nm", "pos"), "Max_int_torque": ("max_int_torque_Nm", "pos"),
     "mass": ("mass_kg", "opt"), "Price": ("price_usd", "opt"),
 }
+#: The columns that are a problem's values (select.drive_fields: what a pair gives its Problem): column ->
+#: (Problem field, the column's unit per the field's, the column's unit). They are held to the problem
+#: file's accepted ranges (model/problem.py RANGES), the no-load speed in rad/s; a gearhead inertia
+#: listed as 0 stays accepted (negligible: select.pair_problem gives the pair the least a problem takes).
+_PROBLEM_COLUMNS = {
+    "motors.csv": {"R": ("R_ohm", 1.0, "Ω"), "L": ("L_H", 1.0, "H"), "inertia": ("J_m_kg_m2", 1.0, "kg·m²"),
+                   "k_t": ("k_t_Nm_A", 1.0, "N·m/A"), "I_nl": ("I_nl_A", 1.0, "A"),
+                   "omega_nl": ("omega_nl_rpm", 2.0 * math.pi / 60.0, "rad/s"),
+                   "R_wh": ("R_wh_K_W", 1.0, "K/W"), "R_ha": ("R_ha_K_W", 1.0, "K/W")},
+    "gears.csv": {"alpha": ("gear_ratio", 1.0, ""), "eta": ("eta_tr", 1.0, ""),
+                  "inertia": ("J_tr_kg_m2", 1.0, "kg·m²")},
+}
+COLUMN_RANGES = {table: {column: Range(RANGES[name].low * factor, RANGES[name].high * factor, unit)
+                         for column, (name, factor, unit) in columns.items()}
+                 for table, columns in _PROBLEM_COLUMNS.items()}
+COLUMN_RANGES["gears.csv"]["inertia"] = Range(0.0, RANGES["J_tr_kg_m2"].high, "kg·m²")
 TEXT_COLUMNS = ("Product_Number", "Description")
 #: What marks a motor with its own electronics in a maxon description (docs/select.md: select leaves
 #: such motors out unless asked, their ω_nl being the electronics' speed limit).
@@ -218,6 +234,8 @@ def _parts(folder, name, columns, kind, skipped, counter) -> dict:
             value = _number(row.get(column), rule, f"{source}: row {row_number}, column {column}")
             if value is None and rule in ("pos", "eff"):
                 placeholder = True
+            if value is not None and column in COLUMN_RANGES[name]:
+                COLUMN_RANGES[name][column].check(value, f"{source}: row {row_number}, column {column}")
             values[field_name] = value
         if placeholder:
             skipped[counter] += 1

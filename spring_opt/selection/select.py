@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
-from ..model.problem import Problem, load_problem
+from ..model.problem import RANGES, Problem, load_problem
 from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, hot_winding, winding_temperature_C
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
@@ -77,9 +77,9 @@ def drive_fields(motor: Motor, gear: Gearhead) -> dict:
 def pair_problem(load: Problem, motor: Motor, gear: Gearhead, supply_V: float | None = None) -> Problem:
     """The load's link side (mass, lever, shafts, friction) driven by this motor and gearhead, with the
     supply voltage given or the load's, and the motor's thermal resistances (a gearhead inertia listed
-    as 0 becomes the tiny positive value a problem needs)."""
+    as 0 becomes the least a problem accepts, model/problem.py RANGES)."""
     fields = drive_fields(motor, gear)
-    fields["J_tr_kg_m2"] = max(fields["J_tr_kg_m2"], 1e-300)
+    fields["J_tr_kg_m2"] = max(fields["J_tr_kg_m2"], RANGES["J_tr_kg_m2"].low)
     return load.replace(name=f"{load.name}+{motor.part}+{gear.part}",
                         description=f"{motor.description} / {gear.description}",
                         U_supply_V=load.U_supply_V if supply_V is None else supply_V,
