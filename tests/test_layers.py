@@ -9,12 +9,12 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "spring_opt"
 #: folder -> the package's top-level names it may import (besides itself).
 ALLOWED = {
-    "model": {"errors"},
-    "tasks": {"errors", "model"},
-    "closed_loop": {"errors", "model"},
-    "optimise": {"errors", "model", "tasks"},
-    "maps": {"errors", "executors", "model", "optimise", "plots", "tasks"},
-    "selection": {"errors", "executors", "model", "optimise"},
+    "model": {"errors", "validate"},
+    "tasks": {"errors", "model", "validate"},
+    "closed_loop": {"errors", "model", "validate"},
+    "optimise": {"errors", "model", "tasks", "validate"},
+    "maps": {"errors", "executors", "model", "optimise", "plots", "tasks", "validate"},
+    "selection": {"errors", "executors", "model", "optimise", "validate"},
 }
 
 

@@ -238,15 +238,19 @@ def _parse_range(text: str | None, name: str):
     return None if text is None else parse_interval(text, name, allow_equal=True)
 
 
-def design_bounds(kp_range, ks_range, theta_nl_range, gear_range):
+def design_bounds(kp_range, ks_range, theta_nl_range, gear_range, problem=None, task=None):
     """optimise.Bounds from --kp-range, --ks-range, --theta-nl-range [deg] and --gear-range (the
-    defaults where one is not given)."""
-    from ..optimise.design import Bounds
+    defaults where one is not given: with the ``task`` (a Trajectory, a TaskSet, or its highest
+    frequency [rad/s]) on ``problem``, the box that scales with it, optimise.design.default_bounds)."""
+    from ..optimise.design import Bounds, default_bounds, task_freq_rad_s
 
-    defaults = Bounds()
     gear = _parse_range(gear_range, "--gear-range")
     if gear is not None and gear[0] <= 0:
         raise SpringOptError(f"--gear-range must be positive, got '{gear_range}'")
+    defaults = Bounds(gear_ratio=gear)
+    if task is not None:
+        freq = task if isinstance(task, (int, float)) else task_freq_rad_s(task)
+        defaults = default_bounds(load_problem(problem), freq, defaults)
     bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
                     k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s,
                     theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
@@ -430,12 +434,10 @@ def check_simulation_length(task, periods: int, startup_periods: int, sampling_h
 # --- select -----------------------------------------------------------------------------------------
 
 def check_select_numbers(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C) -> None:
-    """--supply, --max-mass, --max-price positive where given; the two temperatures in °C, the
-    ambient below the winding limit."""
-    for flag, value in (("--supply", supply_V), ("--max-mass", max_mass_kg), ("--max-price", max_price)):
-        if value is not None:
-            check_number(value, flag, "positive")
-    for flag, value in (("--max-winding-temp", max_winding_temp_C), ("--ambient", ambient_C)):
-        check_temperature_C(value, flag)
-    if ambient_C >= max_winding_temp_C:
-        raise SpringOptError(f"--ambient {ambient_C:g} must lie below --max-winding-temp {max_winding_temp_C:g}")
+    """--supply, --max-mass, --max-price, --max-winding-temp, --ambient: select's own check
+    (selection.select.check_select_values), naming the flags."""
+    from ..selection.select import check_select_values
+
+    check_select_values(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C,
+                        {"supply_V": "--supply", "max_mass_kg": "--max-mass", "max_price": "--max-price",
+                         "max_winding_temp_C": "--max-winding-temp", "ambient_C": "--ambient"})

@@ -24,7 +24,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .. import validate
 from ..errors import SpringOptError, check_number
+from ..model.checks import check_design, check_task
 from ..model.period import Evaluation, evaluate, topology_metrics
 from ..model.problem import SEA_REVERSALS, Problem, load_problem
 from ..model.topology import TOPOLOGY_SPECS, Design
@@ -461,6 +463,8 @@ def simulate(design: Design, task: Trajectory, *, problem=None,
     DEFAULT_BANDWIDTH_PER_FREQ times the task's (fundamental) frequency.
     """
     started = time.perf_counter()
+    check_design(design), check_task(task)  # types and the accepted ranges, as evaluate's
+    validate.SIMULATED_FREQ.check_si("task.freq_rad_s", task.freq_rad_s)
     problem = load_problem(problem)
     sensors = Sensors() if sensors is None else sensors
     if bandwidth_rad_s is None:

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import validate
 from ..errors import SolverWarning, SpringOptError
 from ..executors import check_reachable, dask_executor, default_workers, local_executor, stop_executor
 from ..model.problem import Problem, load_problem
@@ -303,8 +304,16 @@ def _duration(seconds: float) -> str:
 
 # --- the map ---------------------------------------------------------------------------------------------
 
-def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
-    a = np.atleast_1d(np.asarray(values, dtype=float))
+def _axis(values, name: str, accepted=None, positive=False, nonnegative=False) -> np.ndarray:
+    """One axis of the map: numbers (not a range text: the CLI parses those), at least one, strictly
+    increasing, each in the ``accepted`` range (validate.py, in SI)."""
+    if isinstance(values, (str, bytes)):
+        raise SpringOptError(f"{name} must be numbers (a list or array, SI), got the text {values!r}; "
+                             f"spring_opt.cli.ranges.parse_range turns START:STOP:STEP into values")
+    try:
+        a = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise SpringOptError(f"{name} must be numbers (a list or array, SI), got {type(values).__name__}") from None
     if a.ndim != 1 or a.size == 0:
         raise SpringOptError(f"{name}: give at least one value")
     if not np.all(np.isfinite(a)):
@@ -315,19 +324,25 @@ def _axis(values, name: str, positive=False, nonnegative=False) -> np.ndarray:
         raise SpringOptError(f"{name}: values must be positive, got {a[0]:g}")
     if nonnegative and a[0] < 0:
         raise SpringOptError(f"{name}: values must not be negative, got {a[0]:g}")
+    if accepted is not None:
+        accepted.check_si_span(name, a)
     return a
 
 
-def _checked_design_options(problem, objective: str, topologies, bounds) -> tuple:
-    """(problem, topologies without repeats, bounds) checked for a map; one-line errors."""
-    from ..optimise.design import Bounds
+def _checked_design_options(problem, objective: str, topologies, bounds, freq_rad_s: float) -> tuple:
+    """(problem, topologies without repeats, bounds) checked for a map; one-line errors. Without
+    ``bounds``, the box of the map's highest frequency ``freq_rad_s`` (one box for every cell:
+    optimise.design.default_bounds)."""
+    from ..optimise.design import check_bounds, default_bounds
 
     problem = load_problem(problem)
     check_objective(objective)
+    if isinstance(topologies, str):  # one name, as design() takes it
+        topologies = (topologies,)
     topologies = tuple(dict.fromkeys(check_topology(t) for t in topologies))
     if not topologies:
         raise SpringOptError("no topology to map")
-    bounds = bounds or Bounds()
+    bounds = check_bounds(default_bounds(problem, freq_rad_s) if bounds is None else bounds)
     if bounds.gear_ratio is not None:
         raise SpringOptError("maps keep the problem's gear ratio (map.csv has no column for it): "
                              "give bounds without gear_ratio, or a problem with the ratio you want")
@@ -373,10 +388,10 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     (or mean); map.json records it, and a resume with another tolerance is refused.
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
-    offsets = _axis(offsets_rad, "offsets")
-    freqs = _axis(freqs_rad_s, "frequencies", positive=True)
-    amplitudes = _axis(amplitudes_rad, "amplitudes", nonnegative=True)
-    problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds)
+    offsets = _axis(offsets_rad, "offsets", validate.OFFSET)
+    freqs = _axis(freqs_rad_s, "frequencies", validate.FREQ, positive=True)
+    amplitudes = _axis(amplitudes_rad, "amplitudes", validate.AMPLITUDE, nonnegative=True)
+    problem, topologies, bounds = _checked_design_options(problem, objective, topologies, bounds, float(freqs[-1]))
     _check_run_options(chain_cells, workers, resume, out_dir, scheduler, task_shape)
     tmap = TopologyMap.empty(offsets, amplitudes, freqs, topologies, objective, problem, limits or Limits(),
                              task_shape, check_tolerance(tolerance))

@@ -9,9 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
 from ..errors import SpringOptError
+from .checks import check_offset, check_spring_values
 from .problem import Problem, load_problem
 
 
@@ -156,13 +155,8 @@ def natural_frequencies(offset_rad: float, *, problem=None, k_p: float | None = 
     stiffness). The rigid actuator (k_p = 0) has ω_rs, ω_rl of eqs. (5)-(6) with k_p = 0.
     """
     problem = load_problem(problem)
-    if not math.isfinite(offset_rad):
-        raise SpringOptError("offset must be finite")
-    for name, value in (("k_p", k_p), ("k_s", k_s)):
-        if value is not None and (not np.isfinite(value) or value < 0):
-            raise SpringOptError(f"{name} must be a finite non-negative number, got {value}")
-    if k_s is not None and k_s == 0:
-        raise SpringOptError("k_s must be positive")
+    offset_rad = check_offset(offset_rad)  # a number in the accepted ranges (model/checks.py), as the CLI's
+    check_spring_values(k_p, k_s)
     kp = 0.0 if k_p is None else k_p
     series = k_s is not None
     r1, r2 = sea_resonances(problem, k_s, offset_rad, kp) if series else (None, None)

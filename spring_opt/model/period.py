@@ -18,6 +18,7 @@ import numpy as np
 
 from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
+from .checks import check_design, check_task
 from .drive import drive, reversal_energy
 from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
@@ -196,6 +197,7 @@ def topology_metrics(design: Design, named: dict) -> dict:
 def evaluate(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> Evaluation:
     """Exact per-period metrics (docs/model.md names) of ``design`` tracking ``task`` perfectly, on
     ``n_samples`` per period (default ``exact_samples(task.harmonics)``)."""
+    check_design(design), check_task(task)  # types and the accepted ranges (model/checks.py)
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)
     metrics_fn, _ = period_functions(problem, task.harmonics, n_samples, False)
@@ -232,6 +234,7 @@ def evaluate_many(variables, task, *, problem=None, n_samples: int | None = None
 
 def time_series(design: Design, task: Trajectory, *, problem=None, n_samples: int | None = None) -> dict:
     """Instantaneous quantities over one period (exact model): ``time_s`` plus SERIES_NAMES rows."""
+    check_design(design), check_task(task)  # types and the accepted ranges (model/checks.py)
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)
     _, series_fn = period_functions(problem, task.harmonics, n_samples, False)

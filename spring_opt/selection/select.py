@@ -27,10 +27,12 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .. import validate
 from ..errors import SpringOptError, check_number
+from ..model.checks import check_task
 from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
 from ..model.problem import RANGES, Problem, load_problem
-from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, hot_winding, winding_temperature_C
+from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, check_temperature_C, hot_winding, winding_temperature_C
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
@@ -440,6 +442,30 @@ def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family,
     return keep
 
 
+#: select()'s names of the values ``check_select_values`` checks; the CLI gives its flags instead.
+SELECT_NAMES = {"supply_V": "supply_V", "max_mass_kg": "max_mass_kg", "max_price": "max_price",
+                "max_winding_temp_C": "max_winding_temp_C", "ambient_C": "ambient_C"}
+
+
+def check_select_values(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C,
+                        names: dict = SELECT_NAMES) -> None:
+    """The one check of select's numbers, for the API and the CLI (``names``: what each is called in
+    messages, its argument or its flag): the supply [V] in a problem file's range, the mass [kg] and
+    price [USD] caps positive where given, the two temperatures in °C (model.thermal), the ambient
+    below the winding limit."""
+    if supply_V is not None:
+        check_number(supply_V, names["supply_V"], "positive")
+        RANGES["U_supply_V"].check(supply_V, names["supply_V"])
+    for key, value in (("max_mass_kg", max_mass_kg), ("max_price", max_price)):
+        if value is not None:
+            check_number(value, names[key], "positive")
+    for key, value in (("max_winding_temp_C", max_winding_temp_C), ("ambient_C", ambient_C)):
+        check_temperature_C(value, names[key])
+    if ambient_C >= max_winding_temp_C:
+        raise SpringOptError(f"{names['ambient_C']} {ambient_C:g} must lie below {names['max_winding_temp_C']} "
+                             f"{max_winding_temp_C:g}")
+
+
 def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=("pea", "sea", "rigid"),
            objective: str = "energy_elec", limits: Limits | None = None, supply_V: float | None = None,
            top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
@@ -461,6 +487,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     robust ones and rank by their band's worst case (or mean); the screening stays nominal.
     """
     t0 = time.perf_counter()
+    check_task(task)
     bounds = bounds or Bounds()
     load = load_problem(problem)
     catalogue = load_catalogue(catalogue)
@@ -470,8 +497,9 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     check_tolerance(tolerance)
     if not isinstance(top, int) or isinstance(top, bool) or top < 1:
         raise SpringOptError(f"top must be a whole number >= 1, got {top!r}")
-    if supply_V is not None:
-        check_number(supply_V, "supply voltage [V]", "positive")
+    check_select_values(supply_V, max_mass_kg, max_price, max_winding_temp_C, ambient_C)
+    if family is not None:
+        validate.check_text(family, "family")
     for topology in topologies:
         if topology not in ("pea", "sea", "rigid"):
             raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")
