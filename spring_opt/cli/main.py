@@ -175,8 +175,10 @@ def natural_command(k_p, theta_nl_deg, k_s, offset_deg, freq_rad_s, problem, as_
 @click.option("--kp", "k_p", type=float, help="Fix k_p [N·m/rad] (θ_nl still optimised).")
 @click.option("--ks", "k_s", type=float, help="Fix k_s [N·m/rad].")
 @click.option("--theta-nl", "theta_nl_deg", type=float, help="Fix θ_nl [deg] (k_p still optimised).")
-@click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100).")
-@click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000).")
+@click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100, or more for a fast "
+                                                  "task: docs/inputs.md).")
+@click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000, or more for a fast "
+                                                  "task).")
 @click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
 @click.option("--gear-range", metavar="LO:HI",
               help="Optimise the gear ratio n (motor turns per link turn) within LO:HI too "
@@ -204,7 +206,7 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
     if tasks_file is None:
         task = need_task(task)
     topologies = parse_topologies(topology_text)
-    bounds = design_bounds(kp_range, ks_range, theta_nl_range, gear_range)
+    bounds = design_bounds(kp_range, ks_range, theta_nl_range, gear_range, problem, task)
     check_finite_springs(k_p, k_s, theta_nl_deg)
     limits = parse_limits(problem, **limit_values)
     fixed = {"k_p": k_p, "k_s": k_s, "theta_nl_rad": radians(theta_nl_deg)}
@@ -217,7 +219,8 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         raise SpringOptError("--spring-tolerance and --preload-tolerance design one task: not with --tasks")
     thermal_kwargs = thermal_options(thermal, ambient_C, tasks_file, problem)
     if tasks_file is not None:
-        _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json)
+        ranges = (kp_range, ks_range, theta_nl_range, gear_range)
+        _design_task_set(tasks_file, problem, topologies, objective, ranges, fixed, limits, as_json)
         return
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the status column
@@ -229,12 +232,14 @@ def design_command(task, fit, topology_text, objective, k_p, k_s, theta_nl_deg, 
         write_plot(plot_file, plot_design_landscape, study, as_json=as_json, what="Landscape")
 
 
-def _design_task_set(tasks_file, problem, topologies, objective, bounds, fixed, limits, as_json) -> None:
-    """design --tasks: the shared design per topology, each task's value and penalty."""
+def _design_task_set(tasks_file, problem, topologies, objective, ranges, fixed, limits, as_json) -> None:
+    """design --tasks: the shared design per topology, each task's value and penalty (``ranges``: the
+    texts of --kp-range, --ks-range, --theta-nl-range, --gear-range)."""
     from ..optimise.taskset_design import design_task_set
     from ..tasks.taskset import load_task_set
 
     task_set = load_task_set(tasks_file)
+    bounds = design_bounds(*ranges, problem, task_set)
     for name, task in zip(task_set.names, task_set.tasks, strict=True):
         check_shape(f"--tasks {tasks_file}: task '{name}':", task)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("design"):
@@ -297,7 +302,7 @@ def map_command(offset_text, freq_text, amplitude_text, trajectory_file, period_
         scheduler_address(scheduler)
     topologies = parse_topologies(topology_text)
     limits = parse_limits(problem, **limit_values)
-    bounds = design_bounds(None, None, theta_nl_range, None)
+    bounds = design_bounds(None, None, theta_nl_range, None, problem, float(max(freqs)))  # one box: every cell's
     check_folder("--out", out_dir)
     tmap = _run_map(offsets, freqs, amplitudes_rad=amplitudes, topologies=topologies, objective=objective, bounds=bounds,
                     problem=problem, out_dir=out_dir, workers=workers, resume=resume, scheduler=scheduler,
@@ -339,7 +344,13 @@ def _run_map(*args, out_dir, **kwargs):
 @objective_option("What is compared (and what the optimal designs minimise).")
 @problem_option
 @json_option
-def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json):
+@click.option("--kp-range", metavar="LO:HI", help="Bounds of k_p [N·m/rad] (default 0:100, or more for a fast "
+                                                  "task: docs/inputs.md).")
+@click.option("--ks-range", metavar="LO:HI", help="Bounds of k_s [N·m/rad] (default 0.1:1000, or more for a fast "
+                                                  "task).")
+@click.option("--theta-nl-range", metavar="LO:HI", help="Bounds of θ_nl [deg] (default -180:180).")
+def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, problem, as_json, kp_range, ks_range,
+                      theta_nl_range):
     """The offset above which a PEA uses less energy than an SEA: both optimal, and both tuned by the
     paper's rules (PEA at system resonance with the eq. (7) angle, SEA at antiresonance), beside the
     paper's 36°."""
@@ -349,10 +360,12 @@ def threshold_command(freq_rad_s, amplitude_deg, offset_range, objective, proble
     lo, hi = parse_interval(offset_range, "--offset-range")
     inputs.check_task(None, freq_rad_s, amplitude_deg)
     inputs.OFFSET.check_span("--offset-range", (lo, hi))
+    bounds = design_bounds(kp_range, ks_range, theta_nl_range, None, problem, freq_rad_s)
     with warnings.catch_warnings(), solver_output_to_stderr(), still_running("threshold"):
         warnings.simplefilter("ignore", SolverWarning)  # a failed solve shows in the scan
         study = pea_sea_threshold(freq_rad_s, amplitude_rad=radians(amplitude_deg),
-                                  offset_range_rad=(radians(lo), radians(hi)), problem=problem, objective=objective)
+                                  offset_range_rad=(radians(lo), radians(hi)), problem=problem, objective=objective,
+                                  bounds=bounds)
     print_threshold(study, problem, freq_rad_s, amplitude_deg, (lo, hi), objective, as_json)
 
 

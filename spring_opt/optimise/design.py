@@ -20,10 +20,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .. import validate
 from ..errors import SolverWarning, SpringOptError, check_number
 from ..model import compiled, natural
+from ..model.checks import check_task
 from ..model.period import evaluate, exact_samples, period_expressions, period_functions, period_identity
-from ..model.problem import Problem, load_problem, problem_label
+from ..model.problem import RANGES, Problem, load_problem, problem_label
 from ..model.thermal import DEFAULT_AMBIENT_C, check_ambient_C, hot_winding, thermal_resistance_K_W
 from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
@@ -438,11 +440,64 @@ def validated_fixed(fixed: dict | None) -> dict:
     return fixed
 
 
-def design_arguments(problem, objective, topologies, bounds, fixed, limits):
+#: The default box's stiffness bounds reach this many times the task's own stiffness scale
+#: (``default_bounds``; docs/inputs.md, "Design bounds").
+BOUND_MARGIN = 2.0
+
+
+def stiffness_scales(problem: Problem, freq_rad_s: float, gear_ratio: float | None = None) -> tuple[float, float]:
+    """The task's own stiffness scales [N·m/rad] at ``freq_rad_s``: for the parallel spring the
+    stiffness that cancels the inertia of link and motor, ω² (J_l + n² J_mt) (eq. 5), plus gravity's
+    Mgl; for the series spring the link's ω² J_l2 (eq. 12) plus Mgl. The paper's rules ask for the
+    first term less Mgl cos θ_o, so a rule never exceeds its scale. ``gear_ratio``: n (default the
+    problem's)."""
+    n = problem.gear_ratio if gear_ratio is None else gear_ratio
+    w2 = freq_rad_s**2
+    return (w2 * (problem.J_l_kg_m2 + n**2 * problem.J_mt_kg_m2) + problem.Mgl_Nm,
+            w2 * problem.J_l2_kg_m2 + problem.Mgl_Nm)
+
+
+def default_bounds(problem: Problem, freq_rad_s: float, base: Bounds | None = None) -> Bounds:
+    """The design box for tasks up to the fundamental ``freq_rad_s`` [rad/s]: ``base`` (default
+    Bounds()) with the upper k_p and k_s bounds raised to BOUND_MARGIN times the task's stiffness
+    scales (``stiffness_scales``, at the top of a gear-ratio range) where those are larger, and no
+    higher than the accepted k_p and k_s (validate.py). Below about 12 rad/s on the default problem the
+    box is Bounds()'s own; at 100 rad/s it reaches 10⁴ N·m/rad for both."""
+    base = base or Bounds()
+    n = None if base.gear_ratio is None else base.gear_ratio[1]
+    scale_p, scale_s = stiffness_scales(problem, float(freq_rad_s), n)
+    k_p_high = max(base.k_p[1], min(validate.K_P.high, BOUND_MARGIN * scale_p))
+    k_s_high = max(base.k_s[1], min(validate.K_S.high, BOUND_MARGIN * scale_s))
+    return replace(base, k_p=(base.k_p[0], k_p_high), k_s=(base.k_s[0], k_s_high))
+
+
+def task_freq_rad_s(task) -> float:
+    """The fundamental [rad/s] of a Trajectory, the highest one of a TaskSet's tasks."""
+    return max(trajectory.freq_rad_s for trajectory, _ in members(task))
+
+
+def check_bounds(bounds) -> Bounds:
+    """A Bounds whose stiffness and θ_nl boxes lie in the accepted ranges (validate.py, the CLI's)."""
+    if not isinstance(bounds, Bounds):
+        raise SpringOptError(f"bounds must be a spring_opt.Bounds, got {type(bounds).__name__}")
+    validate.K_P.check_si_span("bounds.k_p", bounds.k_p)
+    validate.K_S.check_si_span("bounds.k_s", bounds.k_s)
+    validate.THETA_NL.check_si_span("bounds.theta_nl_rad", bounds.theta_nl_rad)
+    if bounds.gear_ratio is not None:
+        RANGES["gear_ratio"].check(bounds.gear_ratio[0], "bounds.gear_ratio low")
+        RANGES["gear_ratio"].check(bounds.gear_ratio[1], "bounds.gear_ratio high")
+    return bounds
+
+
+def design_arguments(problem, objective, topologies, bounds, fixed, limits, task=None):
     """The arguments of design() (and of taskset_design.design_task_set) checked and with their
-    defaults: (problem, topologies, bounds, fixed, limits)."""
+    defaults: (problem, topologies, bounds, fixed, limits); without ``bounds`` the box scales with
+    ``task`` (``default_bounds``)."""
     check_objective(objective)
-    return (load_problem(problem), check_topologies(topologies), bounds or Bounds(), validated_fixed(fixed),
+    problem = load_problem(problem)
+    if bounds is None:
+        bounds = Bounds() if task is None else default_bounds(problem, task_freq_rad_s(task))
+    return (problem, check_topologies(topologies), check_bounds(bounds), validated_fixed(fixed),
             limits or Limits())
 
 
@@ -465,8 +520,9 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     winding runs away is infeasible (``RUNAWAY``).
     """
     label = problem_label(problem)
+    check_task(task)
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
-                                                                  limits)
+                                                                  limits, task)
     check_tolerance(tolerance)
     if thermal:
         thermal_resistance_K_W(problem, label)  # refused before the optimisation, naming the file

@@ -18,6 +18,7 @@ import functools
 import casadi as ca
 import numpy as np
 
+from .. import validate
 from ..model import natural
 from ..model.period import FULL_LAYOUT, symbolic_period
 from ..model.problem import Problem
@@ -148,13 +149,18 @@ def _with(x: np.ndarray, i: int, value: float) -> np.ndarray:
 def tuning_rule_designs(task: Trajectory, problem: Problem) -> dict:
     """The paper's rules at the task's mean angle and fundamental frequency: PEA with k_p at system
     resonance (eq. 5) and θ_nl of eq. (7); SEA with k_s at antiresonance (eq. 12). None where the
-    rule asks for a non-positive stiffness."""
+    rule asks for a non-positive stiffness, or one outside the accepted ranges (validate.py)."""
     omega, offset = task.freq_rad_s, task.offset_rad
     k_p = natural.k_p_for_system_resonance(problem, omega, offset)
     k_s = natural.k_s_for_antiresonance(problem, omega, offset)
+    # a spring beyond the accepted ranges (validate.py: a heavy problem's fast task, eq. 7's angle of a
+    # very soft spring beyond a turn) is no design either
+    theta = natural.no_load_angle(problem, k_p, offset) if k_p is not None else None
+    if k_p is not None and not (k_p <= validate.K_P.high and abs(theta) <= validate.THETA_NL.high * validate.DEG):
+        k_p = None
+    k_s = k_s if k_s is not None and validate.K_S.low <= k_s <= validate.K_S.high else None
     return {
-        "pea": None if k_p is None else Design("pea", k_p=k_p,
-                                               theta_nl_rad=natural.no_load_angle(problem, k_p, offset)),
+        "pea": None if k_p is None else Design("pea", k_p=k_p, theta_nl_rad=theta),
         "sea": None if k_s is None else Design("sea", k_s=k_s),
     }
 

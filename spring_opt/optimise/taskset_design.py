@@ -113,7 +113,7 @@ def design_task_set(task_set: TaskSet, *, problem=None, topologies=DEFAULT_TOPOL
     if not isinstance(task_set, TaskSet):
         raise SpringOptError(f"design_task_set needs a TaskSet, got {type(task_set).__name__}")
     problem, topologies, bounds, fixed, limits = design_arguments(problem, objective, topologies, bounds, fixed,
-                                                                  limits)
+                                                                  limits, task_set)
     metric = OBJECTIVES[objective].metric
     own = tuple(design(task, problem=problem, topologies=topologies, objective=objective, bounds=bounds, fixed=fixed,
                        limits=limits) for task in task_set.tasks)

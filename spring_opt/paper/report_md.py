@@ -324,7 +324,7 @@ def _assumptions(rep: Reproduction) -> list[str]:
           f"- **Motor constant k_t/√R**: R × 2 {fmt_shift('R_x2')}, R × 4 {fmt_shift('R_x4')}, "
           f"R × 0.5 {fmt_shift('R_x0.5')}. The SEA must hold the static torque with current: its copper loss grows "
           f"from {cu['sea'][0]:.3f} J at {cu['offsets_deg'][0]:g}° to {cu['sea'][1]:.3f} J at "
-          f"{cu['offsets_deg'][1]:g}° ({(cu['sea'][1] - cu['sea'][0]) / (cu['sea_energy'][1] - cu['sea_energy'][0]):.0%} "
+          f"{cu['offsets_deg'][1]:g}° ({_share(cu['sea'][1] - cu['sea'][0], cu['sea_energy'][1] - cu['sea_energy'][0])} "
           f"of its energy's growth), the PEA's stays {cu['pea'][0]:.3f}–{cu['pea'][1]:.3f} J (its spring holds it).",
           f"- **Friction**: doubling it {fmt_shift('friction_x2')}; no viscous friction {fmt_shift('viscous_0')}, "
           f"no Coulomb friction {fmt_shift('coulomb_0')}, T_c,l2 = 0 {fmt_shift('T_c_l2_0')}.",
@@ -345,6 +345,11 @@ def _assumptions(rep: Reproduction) -> list[str]:
     return L
 
 
+def _share(part: float, whole: float) -> str:
+    """``part`` as a percentage of ``whole``; "—" where the whole does not grow (e.g. without gravity)."""
+    return f"{part / whole:.0%}" if whole != 0 and abs(part / whole) < float("inf") else "—"
+
+
 def _what_it_takes(rep: Reproduction) -> list[str]:
     """What it would take to get the paper's 36°."""
     rr = rep.results["readings"]
@@ -362,7 +367,9 @@ def _what_it_takes(rep: Reproduction) -> list[str]:
         gap = w["sea_gap_J"]
         L.append(f"- (F), `{x}`: at 36° the SEA uses {w['e_sea_J']:.3f} J and the PEA {w['e_pea_J']:.3f} J; "
                  + (f"the SEA would need {gap:.3f} J more, {gap / w['reversal_J']:.1f} × the reversal energy of "
-                    f"`quasi_static` there ({w['reversal_J']:.3f} J)." if gap > 0 else
+                    f"`quasi_static` there ({w['reversal_J']:.3f} J)." if gap > 0 and w["reversal_J"] > 0 else
+                    f"the SEA would need {gap:.3f} J more; `quasi_static` books no reversal energy there "
+                    "(no link Coulomb friction)." if gap > 0 else
                     f"the SEA costs {-gap:.3f} J more already."))
         L.append(f"- (R), (O), `{x}`: a task frequency of {num(tx['rule_freq_for_target'])} / "
                  f"{num(tx['optimal_freq_for_target'])} rad/s (the paper names none).")
