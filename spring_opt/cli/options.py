@@ -251,12 +251,12 @@ def design_bounds(kp_range, ks_range, theta_nl_range, gear_range, problem=None, 
     if task is not None:
         freq = task if isinstance(task, (int, float)) else task_freq_rad_s(task)
         defaults = default_bounds(load_problem(problem), freq, defaults)
-    bounds = Bounds(k_p=_parse_range(kp_range, "--kp-range") or defaults.k_p,
-                    k_s=_parse_range(ks_range, "--ks-range") or defaults.k_s,
-                    theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
-    inputs.K_P.check_span("--kp-range", bounds.k_p)
-    inputs.K_S.check_span("--ks-range", bounds.k_s)
-    return bounds
+    k_p, k_s = _parse_range(kp_range, "--kp-range"), _parse_range(ks_range, "--ks-range")
+    for flag, accepted, given in (("--kp-range", inputs.K_P, k_p), ("--ks-range", inputs.K_S, k_s)):
+        if given is not None:  # before Bounds() checks them: the message names the flag and the range
+            accepted.check_span(flag, given)
+    return Bounds(k_p=k_p or defaults.k_p, k_s=k_s or defaults.k_s,
+                  theta_nl_rad=_theta_nl_range(theta_nl_range) or defaults.theta_nl_rad, gear_ratio=gear)
 
 
 def _theta_nl_range(text: str | None):

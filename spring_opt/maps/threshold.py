@@ -225,8 +225,8 @@ def _solve(kind: str, energies, lo: float, hi: float, step: float, xtol: float) 
     undefined = ""
     if finite.size < n:
         defined = offsets[np.isfinite(diff)]
-        undefined = (" (a rule asks for a non-positive stiffness at some offsets; compared over "
-                     f"{defined.min():g}-{defined.max():g} deg)" if defined.size else "")
+        undefined = (" (a rule asks for a non-positive stiffness, or one outside the accepted ranges, at some "
+                     f"offsets; compared over {defined.min():g}-{defined.max():g} deg)" if defined.size else "")
     if finite.size == 0:
         verdict, threshold, message = "undefined", None, f"{label}: no rule design in {lo:g}-{hi:g} deg"
     elif not crossings:
