@@ -24,7 +24,7 @@ from ..model.problem import load_problem
 from ..model.topology import Design
 from ..model.trajectory import Trajectory
 from .case import Case
-from .design import Bounds, optimise_topology
+from .design import Bounds, default_bounds, optimise_topology
 from .objectives import OBJECTIVES, check_objective
 
 #: Default drifts: ±30 % in frequency and ±15° in offset, 13 points each, the design point in the middle.
@@ -235,7 +235,7 @@ def off_design(design: Design, task: Trajectory, *, problem=None, freq_drift_rel
 
     reopt = {}
     if reoptimise:
-        bounds = bounds or Bounds()
+        bounds = bounds or default_bounds(problem, float(freqs.max()))  # the box of the fastest drifted task
         i0, j0 = int(np.flatnonzero(deltas == 0)[0]), int(np.flatnonzero(shifts == 0)[0])
         centre = optimise_topology(Case(problem, task, design.topology, objective, bounds=bounds),
                                    starts=[design.model_variables()])
