@@ -94,16 +94,6 @@ THETA_NL = Accepted("theta_nl", -360.0, 360.0, "deg", DEG, "rad")
 SIMULATED_FREQ = Accepted("the frequency of a simulation", 0.1, 100.0, "rad/s")
 #: ω_c, the error-dynamics pole of the simulated controller [rad/s].
 GAINS_BANDWIDTH = Accepted("the gains bandwidth", 0.01, 1000.0, "rad/s")
-#: A catalogue pair's mass and price caps: positive (a cap of 0 or less leaves nothing to rank).
-MAX_MASS = Accepted("the mass cap", 1e-6, 1e6, "kg")
-MAX_PRICE = Accepted("the price cap", 1e-6, 1e9, "USD")
-
-
-def check_type(value, kinds, name: str, what: str):
-    """``value`` when it is one of ``kinds``, else SpringOptError "NAME must be WHAT, got TYPE"."""
-    if isinstance(value, kinds):
-        return value
-    raise SpringOptError(f"{name} must be {what}, got {type(value).__name__} {shown(value)}"[:300])
 
 
 def check_text(value, name: str) -> str:
