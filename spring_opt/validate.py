@@ -104,9 +104,14 @@ def check_text(value, name: str) -> str:
 
 
 def check_springs_si(k_p=None, k_s=None, theta_nl_rad=None) -> None:
-    """The API's spring values (SI, None passes) in the CLI's accepted ranges; k_s = inf (a rigid
-    series link) passes."""
+    """The API's spring values (SI, None passes) in the CLI's accepted ranges, except that k_s may be
+    stiffer than K_S.high, up to inf (a rigid series link): the model takes the compliance c_s = 1/k_s,
+    whose limit 0 is exact (tests hold the SEA's approach to the rigid drive up to 10¹²); the CLI's cap
+    is about a buildable spring. A softer k_s than K_S.low is refused (near 10⁻³⁰⁰, 1/k_s overflows)."""
     K_P.check_si("k_p", k_p)
-    if k_s is not None and not (isinstance(k_s, numbers.Real) and not isinstance(k_s, bool) and k_s == math.inf):
-        K_S.check_si("k_s", k_s)
+    if k_s is not None:
+        if isinstance(k_s, bool) or not isinstance(k_s, numbers.Real) or math.isnan(k_s):
+            raise SpringOptError(f"k_s must be a number, got {shown(k_s)}")
+        if not k_s >= K_S.low:
+            raise SpringOptError(f"k_s = {float(k_s):g}: k_s must be at least {K_S.low:g} {K_S.unit} (docs/inputs.md)")
     THETA_NL.check_si("theta_nl_rad", theta_nl_rad)

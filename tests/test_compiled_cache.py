@@ -21,7 +21,7 @@ PACKAGE = Path(compiled.__file__).resolve().parent.parent
 BUILDERS = ("model/period.py", "optimise/case.py", "optimise/nlp.py")
 #: Modules the builders import that shape no expression: errors, and the task-set container (its
 #: trajectories are inputs of the Functions, not part of them).
-NOT_EXPRESSIONS = {"errors.py", "tasks/taskset.py", "tasks/trajectory_fit.py", "tasks/fourier_fit.py"}
+NOT_EXPRESSIONS = {"errors.py", "validate.py", "tasks/taskset.py", "tasks/trajectory_fit.py", "tasks/fourier_fit.py"}
 
 
 def _imports(path: Path) -> set[Path]:

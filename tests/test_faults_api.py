@@ -66,7 +66,7 @@ def test_topology_as_a_string_everywhere(tmp_path):
     (lambda: so.topology_map([0.0], [1e9], amplitudes_rad=[0.26]), ("frequencies = 1e+09", "0.01 to 100 rad/s")),
     (lambda: so.topology_map([0.0], [6.0], amplitudes_rad=[15.0]), ("amplitudes = 15", "0 to 180 deg")),
     (lambda: so.topology_map([10.0], [6.0]), ("offsets = 10", "-180 to 180 deg")),
-    (lambda: so.evaluate(so.Design("sea", k_s=1e-300), TASK), ("k_s = 1e-300", "0.01 to 10000 N·m/rad")),
+    (lambda: so.evaluate(so.Design("sea", k_s=1e-300), TASK), ("k_s = 1e-300", "at least 0.01 N·m/rad")),
     (lambda: so.evaluate(so.Design("pea", k_p=1e300, theta_nl_rad=0.0), TASK), ("k_p = 1e+300",)),
     (lambda: so.evaluate(so.Design.from_values("rigid"), so.Trajectory.sinusoid(0.0, 0.1, 1e9)),
      ("task.freq_rad_s = 1e+09", "0.01 to 100 rad/s")),
@@ -104,6 +104,8 @@ def test_accepted_edges_pass():
     assert so.evaluate(so.Design.from_values("rigid"), edge).metrics["energy_elec_J"] > 0
     so.natural_frequencies(-math.pi, k_p=1e4, k_s=1e4)
     so.evaluate(so.Design("sea", k_s=0.01), TASK)
+    # stiffer than the CLI's 10⁴ is the model's exact limit c_s → 0 (test_model holds it to 10¹²)
+    assert math.isfinite(so.evaluate(so.Design("sea", k_s=1e12), TASK).metrics["energy_elec_J"])
 
 
 # --- the fuzzers --------------------------------------------------------------------------------------

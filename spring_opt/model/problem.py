@@ -37,6 +37,10 @@ class Range:
         value = float(value)
         if not math.isfinite(value):
             raise SpringOptError(f"{where}: must be finite, got {value}")
+        if self.low > 0 and value <= 0:
+            raise SpringOptError(f"{where}: must be positive, got {value:g}; accepted {self.text()} (docs/inputs.md)")
+        if self.low == 0 and value < 0:
+            raise SpringOptError(f"{where}: must not be negative, got {value:g}; accepted {self.text()} (docs/inputs.md)")
         if not self.low <= value <= self.high:
             raise SpringOptError(f"{where} = {value:g} is outside the accepted {self.text()} (docs/inputs.md)")
         return value
