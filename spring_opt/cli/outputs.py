@@ -7,6 +7,7 @@ trusting permission bits, which say yes to root everywhere, /proc included.
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 from pathlib import Path
 
@@ -45,11 +46,16 @@ def check_file(flag: str, path, suffixes: tuple[str, ...]) -> Path:
 def check_folder(flag: str, path) -> Path:
     """``path`` for ``flag`` (e.g. --out): a folder, or one that can be created; writable. Nothing is
     created: the nearest existing folder above it is tried instead."""
+    if not str(path).strip():
+        raise SpringOptError(f"{flag} '{path}': empty; give a folder name (e.g. {flag} results)")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise SpringOptError(f"{flag} {path}: exists and is not a folder")
     existing = p
     while not existing.exists():
+        if existing.is_symlink():  # dangling: creating the folder would fail with "File exists"
+            raise SpringOptError(f"{flag} {path}: {existing} is a symbolic link to {os.readlink(existing)}, "
+                                 "which does not exist; create that folder or give another")
         existing = existing.parent
     if not existing.is_dir():
         raise SpringOptError(f"{flag} {path}: {existing} is not a folder")

@@ -14,12 +14,14 @@ computed, and in which order, is ``maps.py``'s.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
 import re
+import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field, fields
@@ -261,6 +263,8 @@ class MapStore:
     def open(cls, folder, settings: dict, tmap: TopologyMap, resume: bool) -> MapStore:
         """The store of a run in ``folder``: an existing map.csv is an error unless ``resume``, which
         reads it into ``tmap`` after checking map.json's settings against ``settings``."""
+        if folder is not None and not str(folder).strip():  # Path("") would be the current folder
+            raise SpringOptError("out_dir is empty: give a folder name")
         store = cls(folder, settings)
         if folder is None:
             return store
@@ -278,6 +282,7 @@ class MapStore:
         try:
             if store.csv_path.exists() and not resume:
                 raise SpringOptError(f"{store.csv_path} exists: continue it with --resume, or choose another folder")
+            _check_writable(store.csv_path, store.json_path)
             if resume and store.csv_path.exists():
                 store._resume(tmap)
         except BaseException:
@@ -423,10 +428,40 @@ def _read_json(path: Path) -> dict:
         raise SpringOptError(f"{path}: not valid JSON ({exc})") from None
 
 
+def _check_writable(csv_path: Path, json_path: Path) -> None:
+    """Before any computing: what the run will write can be written. An existing map.csv opens for
+    appending and is not a folder; map.json is not a folder, and its temporary (map.json.tmp, replaced
+    into map.json at each save) can be created in the folder, and is not a folder itself."""
+    for path in (csv_path, json_path, _tmp_path(json_path), _tmp_path(csv_path)):
+        if path.is_dir():
+            raise SpringOptError(f"{path}: is a folder; the map writes a file there (remove it, or choose "
+                                 "another folder)")
+    try:
+        if csv_path.exists():
+            with open(csv_path, "r+b"):
+                pass
+        if csv_path.parent.is_dir():  # map.json.tmp is made there; tried under another name, as another
+            with tempfile.TemporaryFile(dir=csv_path.parent):  # run's own .tmp must not be touched
+                pass
+    except OSError as exc:
+        where = exc.filename or csv_path
+        raise SpringOptError(f"{where}: cannot write the map there ({exc.strerror or exc}); nothing was "
+                             "computed") from None
+
+
+def _tmp_path(path: Path) -> Path:
+    return path.with_name(path.name + ".tmp")
+
+
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    tmp = _tmp_path(path)
+    try:
+        tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:  # no .tmp left behind
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise SpringOptError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def _read_csv(path: Path, columns: list[str], legacy: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
@@ -461,12 +496,17 @@ def _read_csv(path: Path, columns: list[str], legacy: list[str] | None = None) -
 
 def _rewrite_csv(path: Path, columns: list[str], rows: list[list[str]]) -> None:
     """map.csv with exactly these rows (replaced at once: a kill leaves the old file or the new)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(columns)
-        writer.writerows(rows)
-    os.replace(tmp, path)
+    tmp = _tmp_path(path)
+    try:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(columns)
+            writer.writerows(rows)
+        os.replace(tmp, path)
+    except OSError as exc:  # no .tmp left behind
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise SpringOptError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def _remove_created(paths) -> None:

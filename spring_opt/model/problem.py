@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
-from ..errors import SpringOptError
+from ..errors import MAX_INPUT_BYTES, SpringOptError, read_input_text
 
 DEFAULT_PROBLEM = "beckerle2017"
 
@@ -229,12 +229,7 @@ def load_problem(problem: str | Path | Problem | None = None) -> Problem:
             raise SpringOptError(f"no problem file or built-in problem named '{problem}'")
         text, source = shipped.read_text(encoding="utf-8"), f"{problem}.toml"
     else:
-        try:
-            text, source = path.read_text(encoding="utf-8"), str(path)
-        except OSError as exc:
-            raise SpringOptError(f"{path}: cannot read problem file ({exc.strerror})") from None
-        except UnicodeDecodeError:
-            raise SpringOptError(f"{path}: not a text file (UTF-8)") from None
+        text, source = read_input_text(path, "problem file", MAX_INPUT_BYTES, encoding="utf-8"), str(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

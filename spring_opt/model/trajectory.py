@@ -21,6 +21,10 @@ from ..errors import SpringOptError, check_number
 #: Time derivatives sampled per point: θ, θ̇, …, θ⁽⁵⁾. The SEA motor angle needs θ⁗ (eq. 8 differentiated
 #: twice); the inductive voltage L·dI/dt needs one order more.
 N_DERIVATIVES = 6
+#: Most harmonics a trajectory has (fitted or given): the model samples derivatives up to θ⁽⁵⁾, which
+#: weigh harmonic h by h⁵, builds one model function per K, and samples 128 points per harmonic (50
+#: given harmonics took 30 s to design, 1000 over 200 s).
+MAX_HARMONICS = 20
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,9 @@ class Trajectory:
         check_number(self.mean_rad, "mean angle")
         if len(self.cos_rad) != len(self.sin_rad) or not self.cos_rad:
             raise SpringOptError("a trajectory needs as many cosine as sine coefficients, at least one")
+        if len(self.cos_rad) > MAX_HARMONICS:
+            raise SpringOptError(f"a trajectory has at most {MAX_HARMONICS} harmonics, got {len(self.cos_rad)} "
+                                 "(docs/inputs.md)")
         for c in (*self.cos_rad, *self.sin_rad):
             check_number(c, "Fourier coefficient")
 

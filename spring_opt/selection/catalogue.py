@@ -6,7 +6,9 @@ are SI, as the columns below say. Validation is one line naming the file, the ro
 
 * a missing column, a non-numeric value, or a negative value (an efficiency above 1) is an error;
 * a row whose required value is empty, NaN or zero is a catalogue placeholder (e.g. a drive listed
-  with R = 0): it is skipped and counted, never used;
+  with R = 0): it is skipped and counted, never used. A placeholder keeps every field: a row with
+  fewer fields than the header (cut short) is an error, as are a column named twice, a row with more
+  fields, a field over the csv module's size limit, and a corrupt or truncated ``.gz``;
 * a part in combos.txt that is in neither table is an error (a pair with a skipped placeholder part is
   dropped and counted).
 """
@@ -18,10 +20,11 @@ import gzip
 import io
 import math
 import re
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, read_input_file
 from ..model.problem import shipped_file
 
 BUILTIN_CATALOGUES = ("maxon2019",)
@@ -180,34 +183,90 @@ def load_catalogue(catalogue: str | Path | Catalogue = "maxon2019") -> Catalogue
                      {k: v for k, v in gears.items() if v is not None}, tuple(pairs), skipped)
 
 
+#: Bytes of one catalogue file, after decompression: the maxon catalogue's largest (gears.csv) is
+#: 0.3 MB, so this leaves room for a catalogue 100 times as large and refuses a gzip "bomb" before it
+#: fills the memory.
+MAX_CATALOGUE_BYTES = 30_000_000
+
+
 def _open_text(folder, name: str) -> tuple[str, str]:
-    """(text, the file's name for messages) of ``name`` or ``name.gz`` in ``folder``."""
+    """(text, the file's name for messages) of ``name`` or ``name.gz`` in ``folder``; a file that is not
+    a regular file, a corrupt or truncated gzip, or other bytes than UTF-8 are one line naming it."""
     for candidate in (name, name + ".gz"):
         path = folder / candidate
-        if path.is_file():
-            source = str(path)
-            try:
-                data = path.read_bytes()
-                if candidate.endswith(".gz"):
-                    data = gzip.decompress(data)
-                return data.decode("utf-8-sig"), source
-            except OSError as exc:
-                raise SpringOptError(f"{source}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
-            except UnicodeDecodeError:
-                raise SpringOptError(f"{source}: not UTF-8 text") from None
+        if not (path.exists() if isinstance(path, Path) else path.is_file()):
+            continue
+        source = str(path)
+        data = (read_input_file(path, "catalogue file", MAX_CATALOGUE_BYTES) if isinstance(path, Path)
+                else path.read_bytes())
+        if candidate.endswith(".gz"):
+            data = _gunzip(data, source)
+        try:
+            return data.decode("utf-8-sig"), source
+        except UnicodeDecodeError:
+            raise SpringOptError(f"{source}: not UTF-8 text") from None
     raise SpringOptError(f"{folder / name}: missing (a catalogue needs motors.csv, gears.csv and combos.txt)")
+
+
+def _gunzip(data: bytes, source: str) -> bytes:
+    """The content of gzip ``data``, at most MAX_CATALOGUE_BYTES; one line for a corrupt or cut file."""
+    try:
+        with gzip.GzipFile(fileobj=io.BytesIO(data)) as f:
+            out = f.read(MAX_CATALOGUE_BYTES + 1)
+    except (OSError, EOFError, zlib.error) as exc:  # BadGzipFile is an OSError; a cut file ends in EOFError
+        reason = "cut short" if isinstance(exc, EOFError) else str(exc) or type(exc).__name__
+        raise SpringOptError(f"{source}: corrupt or truncated gzip file ({reason})") from None
+    if len(out) > MAX_CATALOGUE_BYTES:
+        raise SpringOptError(f"{source}: more than {MAX_CATALOGUE_BYTES / 1e6:g} MB once decompressed "
+                             "(a catalogue file's cap; docs/inputs.md)")
+    return out
+
+
+def _rows(text: str, source: str):
+    """(header, [(row number, {column: text}), ...]) of one CSV table: a column named twice, a row with
+    fewer or more fields than the header, a field over the csv module's size limit or a broken quote
+    are one line naming the file, the row and (for a short row) the first missing column. Blank lines
+    are skipped; a placeholder row has all its fields, some of them empty or zero (see _parts)."""
+    reader = csv.reader(io.StringIO(text))
+    row_number = 0  # the last row read; an error is in the next
+    try:
+        header = next(reader, [])
+        row_number = 1
+        seen = set()
+        for column in header:
+            if column in seen:
+                raise SpringOptError(f"{source}: row 1: column '{column}' appears twice")
+            seen.add(column)
+        rows = []
+        for cells in reader:
+            row_number += 1
+            if not cells:
+                continue
+            if len(cells) < len(header):
+                raise SpringOptError(f"{source}: row {row_number}, column {header[len(cells)]}: missing "
+                                     f"({len(cells)} fields, the header has {len(header)}; a placeholder row "
+                                     "keeps every field and leaves the value empty)")
+            if len(cells) > len(header):
+                raise SpringOptError(f"{source}: row {row_number}: {len(cells)} fields, more than the header's "
+                                     f"{len(header)}")
+            rows.append((row_number, dict(zip(header, cells, strict=True))))
+    except csv.Error as exc:
+        row_number += 1
+        limit = csv.field_size_limit()
+        reason = (f"a field longer than {limit} characters" if "field larger" in str(exc) else str(exc))
+        raise SpringOptError(f"{source}: row {row_number}: {reason}") from None
+    return header, rows
 
 
 def _parts(folder, name, columns, kind, skipped, counter) -> dict:
     """part -> record (None for a skipped placeholder row) from one CSV table."""
     text, source = _open_text(folder, name)
-    reader = csv.DictReader(io.StringIO(text))
-    header = reader.fieldnames or []
+    header, rows = _rows(text, source)
     for column in (*TEXT_COLUMNS, *columns):
         if column not in header:
             raise SpringOptError(f"{source}: missing column '{column}'")
     out = {}
-    for row_number, row in enumerate(reader, start=2):  # row 1 is the header
+    for row_number, row in rows:  # row 1 is the header
         part = (row["Product_Number"] or "").strip()
         if not part:
             raise SpringOptError(f"{source}: row {row_number}, column Product_Number: empty part number")

@@ -12,11 +12,10 @@ import math
 
 import numpy as np
 
+from ..model.trajectory import MAX_HARMONICS  # most harmonics a fit uses (automatic or given)
+
 #: Fewest samples accepted, and fewest samples per period (a period shorter than this is not detected).
 MIN_SAMPLES = 8
-#: Most harmonics a fit uses (automatic or given): the model samples derivatives up to θ⁽⁵⁾, which
-#: weigh harmonic h by h⁵, and builds one model function per K.
-MAX_HARMONICS = 20
 #: Harmonic selection: a residual below this fraction of the range is good enough (noise-free data).
 HARMONIC_TOL_REL = 1e-3
 #: ... or the harmonics above K lower the residual standard error by less than this factor ...

@@ -12,9 +12,15 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import SpringOptError
+from ..errors import MAX_INPUT_BYTES, SpringOptError, read_input_text
 from ..model.problem import shipped_file
 from ..model.trajectory import Trajectory
+
+#: Most tasks in a set: each task is one more full model in every solve of the shared design, about
+#: 3 s per task for the three default topologies (10 tasks 26 s, 50 tasks 149 s on a shared two-core
+#: machine; 1000 took over 400 s and 6.5 GB before failing), while a joint's duty cycle is a handful of
+#: motions (walking, stairs, standing); docs/inputs.md.
+MAX_TASKS = 50
 
 
 @dataclass(frozen=True)
@@ -39,9 +45,12 @@ class TaskSet:
                 raise SpringOptError(f"task '{name}': the weight must be a positive number, got {w!r}")
         if len(set(self.names)) != len(self.names):
             raise SpringOptError("task names must differ")
-        total = math.fsum(self.weights)
-        if abs(total - 1.0) > 1e-12:  # fractions that already sum to 1 are kept as typed
-            object.__setattr__(self, "weights", tuple(float(w) / total for w in self.weights))
+        if len(self.tasks) > MAX_TASKS:
+            raise SpringOptError(f"a task set has at most {MAX_TASKS} tasks, got {len(self.tasks)} (docs/inputs.md)")
+        largest = max(self.weights)  # scaled first: two weights of 1e308 would overflow the sum
+        total = math.fsum(float(w) / largest for w in self.weights)
+        if abs(total * largest - 1.0) > 1e-12:  # fractions that already sum to 1 are kept as typed
+            object.__setattr__(self, "weights", tuple(float(w) / largest / total for w in self.weights))
 
     @property
     def members(self) -> list[tuple[Trajectory, float]]:
@@ -84,11 +93,7 @@ def load_task_set(path) -> TaskSet:
     else:
         resource, source, base = path, str(path), path
     try:
-        data = tomllib.loads(resource.read_text(encoding="utf-8-sig"))
-    except OSError as exc:
-        raise SpringOptError(f"{source}: cannot read the task set ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise SpringOptError(f"{source}: not a text file (UTF-8)") from None
+        data = tomllib.loads(read_input_text(resource, "task set", MAX_INPUT_BYTES))
     except tomllib.TOMLDecodeError as exc:
         raise SpringOptError(f"{source}: not valid TOML ({exc})") from None
     return task_set_from_dict(data, source, base)
@@ -104,6 +109,8 @@ def task_set_from_dict(data: dict, source: str, path: Path | None = None) -> Tas
     entries = data.get("task")
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
         raise SpringOptError(f"{source}: no tasks: give one [[task]] table per task")
+    if len(entries) > MAX_TASKS:
+        raise SpringOptError(f"{source}: {len(entries)} tasks, more than a set may have ({MAX_TASKS}; docs/inputs.md)")
     tasks, weights, names = [], [], []
     for i, entry in enumerate(entries, 1):
         name = entry.get("name", f"task {i}")

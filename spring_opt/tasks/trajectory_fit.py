@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import MAX_INPUT_BYTES, SpringOptError, read_input_text
 from ..model.problem import shipped_file
 from ..model.trajectory import Trajectory
 from .fourier_fit import (
@@ -54,6 +54,14 @@ BUILTIN_TRAJECTORIES = ("gait_knee", "two_harmonics")
 #: Top-level keys a task file may have.
 TASK_KEYS = ("name", "description", "trajectory")
 CSV_COLUMNS = ("time_s", "angle_deg")
+#: Most samples a fit takes: detecting the period costs about 0.7 ms per sample (173 least-squares
+#: sums of 41 harmonic terms for data of one period; 13 s for 20 000 samples on a shared machine), so
+#: 50 000 take about half a minute; 10⁶ took 200 s and 1.5 GB. 2000 samples per period determine
+#: all MAX_HARMONICS harmonics many times over (docs/inputs.md).
+MAX_SAMPLES = 50_000
+#: Bytes of a trajectory CSV: far above MAX_SAMPLES rows (about 1 MB), so that a long record is told
+#: its rows; only a file that could not be a trajectory is refused by its size.
+MAX_CSV_BYTES = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -178,6 +186,9 @@ def _checked_samples(time_s, angle_rad, refuse: _Refusal):
             refuse.fail(f"{refuse.row(int(bad[0]), column)}: {column.split('_')[0]} is not finite ({values[bad[0]]})")
     if t.size < MIN_SAMPLES:
         refuse.fail(f"too short: {t.size} samples, at least {MIN_SAMPLES} needed")
+    if t.size > MAX_SAMPLES:
+        refuse.fail(f"{t.size} samples, more than {MAX_SAMPLES}: resample the data to fewer, e.g. 200 to 2000 "
+                    "per period (docs/inputs.md)")
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
@@ -261,13 +272,8 @@ def _check_record_closes(t, y, t0, coef, omega, harmonics, period, step, ptp, hi
 
 # --- files --------------------------------------------------------------------------------------------
 
-def _read_text(resource, source: str, what: str) -> str:
-    try:
-        return resource.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise SpringOptError(f"{source}: cannot read {what} ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise SpringOptError(f"{source}: not a text file (UTF-8)") from None
+def _read_text(resource, source: str, what: str, max_bytes: int = MAX_INPUT_BYTES) -> str:
+    return read_input_text(resource, what, max_bytes)
 
 
 def _parse_csv(text: str, source: str):
@@ -275,6 +281,9 @@ def _parse_csv(text: str, source: str):
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
+    if len(lines) > MAX_SAMPLES + 1:  # counted before the parse, which costs seconds per 10⁶ lines
+        raise SpringOptError(f"{source}: {len(lines) - 1} rows, more than {MAX_SAMPLES} samples: resample the "
+                             f"data to fewer rows, e.g. 200 to 2000 per period (docs/inputs.md)")
     if not lines:
         raise SpringOptError(f"{source}: empty file, expected the header line 'time_s,angle_deg'")
     header = [cell.strip() for cell in next(csv.reader([lines[0]]))]
@@ -317,7 +326,7 @@ def load_trajectory_csv(path, period_s: float | None = None,
 
 
 def _load_csv(resource, source, period_s, harmonics) -> FittedTrajectory:
-    times, angles, numbers = _parse_csv(_read_text(resource, source, "trajectory file"), source)
+    times, angles, numbers = _parse_csv(_read_text(resource, source, "trajectory file", MAX_CSV_BYTES), source)
     if times.size == 0:
         raise SpringOptError(f"{source}: no data below the header")
     return fit_trajectory(times, angles, period_s, harmonics, source=source, rows=numbers)
@@ -447,7 +456,7 @@ def _data_file_task(table: dict, source: str, path: Path | None, period_s, harmo
         csv_source = str(csv_resource)
     else:                                             # a built-in task: a shipped file
         csv_resource, csv_source = shipped_file(name), name
-    if not csv_resource.is_file():
+    if not (csv_resource.exists() if path is not None else csv_resource.is_file()):  # a FIFO is refused by the read
         raise SpringOptError(f"{source}: trajectory.file: no file {csv_source}")
     return _load_csv(csv_resource, csv_source, period_s, harmonics)
 
@@ -477,6 +486,9 @@ def _given_task(table: dict, form: str, source: str) -> FittedTrajectory:
             for v in values:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                     raise SpringOptError(f"{source}: trajectory.{key} must hold finite numbers, got {v!r}")
+        if max(len(cos), len(sin)) > MAX_HARMONICS:
+            raise SpringOptError(f"{source}: trajectory.cos_deg and sin_deg have {max(len(cos), len(sin))} values, "
+                                 f"more than {MAX_HARMONICS} harmonics (docs/inputs.md)")
         if len(cos) != len(sin):
             raise SpringOptError(f"{source}: trajectory.cos_deg has {len(cos)} values but sin_deg "
                                  f"{len(sin)}: give as many, one per harmonic")
