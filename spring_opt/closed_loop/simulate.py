@@ -19,6 +19,7 @@ import contextlib
 import io
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -60,6 +61,12 @@ CHUNK_STEPS = 2048
 #: default bandwidth where nothing else separates them (PEA, rigid, no link Coulomb friction); further
 #: below, the loop does not track exactly through the reversals (docs/simulate.md).
 LOWER_BOUND_TOLERANCE = 0.03
+#: The loop follows the task when its RMS tracking error is at most this fraction of the task's
+#: amplitude (half its peak-to-peak range; at least 1° for a task that holds still). A link that
+#: sticks (the rigid actuator at 30°, 15°, 0.1 rad/s stays put: 11.4° RMS, 76 % of its 15°) or lags
+#: that much does not do the task, and its energy says nothing about the task's; a tracking loop at
+#: the default bandwidth stays below 1 % of the amplitude on the paper's tasks.
+TRACKING_LIMIT = 0.2
 
 #: Rows of ``Simulation.series`` besides time_s (the first ten named as model.SERIES_NAMES).
 SERIES_ROWS = (
@@ -392,6 +399,16 @@ class Simulation:
     wall_s: float = 0.0
 
     @property
+    def tracking_limit_rad(self) -> float:
+        """The largest RMS tracking error [rad] at which the link still follows the task (TRACKING_LIMIT)."""
+        return TRACKING_LIMIT * max(self.task.amplitude_rad, math.radians(1.0))
+
+    @property
+    def tracking_ok(self) -> bool:
+        """Whether the link follows the task: RMS tracking error within ``tracking_limit_rad``."""
+        return self.tracking_rms_rad <= self.tracking_limit_rad
+
+    @property
     def inverse(self) -> Evaluation:
         """The inverse-dynamics evaluation in the problem's reading of the link reversals."""
         return self.inverse_readings[self.problem.sea_reversal]
@@ -430,6 +447,8 @@ class Simulation:
             "metrics": self.metrics,
             "tracking_rms_deg": math.degrees(self.tracking_rms_rad),
             "tracking_peak_deg": math.degrees(self.tracking_peak_rad),
+            "tracking_ok": self.tracking_ok,
+            "tracking_limit_deg": math.degrees(self.tracking_limit_rad),
             "inverse_dynamics": {
                 "sea_reversal": self.problem.sea_reversal,
                 "energy_elec_J": self.inverse.metrics["energy_elec_J"],
@@ -512,13 +531,23 @@ def simulate(design: Design, task: Trajectory, *, problem=None,
     balance["residual_J"] = mean["energy_elec_J"] - sum(balance.values())
     error = rows["theta_ref_rad"] - rows["theta_rad"]
     series = {"time_s": times} | rows
-    return Simulation(
+    sim = Simulation(
         design=design, task=task, problem=problem, sensors=sensors, bandwidth_rad_s=bandwidth,
         gains=gains, feedforward=feedforward, startup_periods=startup_periods, periods=periods,
         metrics=metrics, tracking_rms_rad=math.sqrt(max(mean["tracking_sq_rad2s"], 0.0) / period_s),
         tracking_peak_rad=float(np.max(np.abs(error))), period_energy_elec_J=per_period[0].copy(),
         balance_J=balance, series=series, inverse_readings=inverse_readings(design, task, problem),
         wall_s=time.perf_counter() - started)
+    if not sim.tracking_ok:
+        warnings.warn(f"the link does not follow the task: tracking error RMS {math.degrees(sim.tracking_rms_rad):.3g} "
+                      f"deg, more than {100 * TRACKING_LIMIT:g} % of the amplitude "
+                      f"({math.degrees(sim.tracking_limit_rad):.3g} deg); the energy is not the task's "
+                      "(docs/simulate.md)", TrackingWarning, stacklevel=2)
+    return sim
+
+
+class TrackingWarning(RuntimeWarning):
+    """A closed loop whose link does not follow its task (Simulation.tracking_ok is False)."""
 
 
 def _period_peaks(rows: dict, times: np.ndarray, period_s: float, first: int, count: int,

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, read_input_text
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -421,7 +421,7 @@ def _check_same(previous: dict, settings: dict, path: Path) -> None:
 def _read_json(path: Path) -> dict:
     """map.json's content; one-line errors for a file that is not UTF-8 or not JSON (OSError passes)."""
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(read_input_text(path, "map file", encoding="utf-8"))
     except UnicodeDecodeError:
         raise SpringOptError(f"{path}: not a text file (UTF-8)") from None
     except json.JSONDecodeError as exc:
