@@ -5,6 +5,8 @@ import json
 
 import pytest
 from cli_runner import run
+from test_catalogue import GEAR_ROW, MOTOR_ROW, write_catalogue
+from test_cli_faults import assert_refused
 
 # --- E1: a closed loop that does not follow its task ----------------------------------------------------
 
@@ -28,3 +30,73 @@ def test_e1_tracking_beyond_a_fifth_of_the_amplitude_is_flagged(design, freq, fo
     if not follows:
         assert warned[0].startswith("warning: ") and "20 % of the amplitude" in warned[0]
         assert out["tracking_rms_deg"] > 10  # the issue's 11.4° RMS on a 15° task: the link barely moves
+
+
+# --- E2: --top beyond the cap, and the best rigid pair always designed ----------------------------------
+
+def _gear_rows(ratios):
+    return [GEAR_ROW.replace("g1,", f"g{i},", 1).replace(f",{338 / 3!r},", f",{n!r},", 1)
+            for i, n in enumerate(ratios, 1)]
+
+
+def test_e2_top_beyond_the_cap_is_said_and_the_best_rigid_pair_designed(tmp_path, monkeypatch):
+    """Caps made small (2 ranked, 3 designed) on four pairs: the full-size case (200 designs of the
+    maxon catalogue) takes minutes. The PEA and SEA of every pair beat its rigid drive at 30°, 6 rad/s,
+    so the three designs the cap allows are springs; the rigid pair must still be designed."""
+    from spring_opt.selection import select as select_module
+
+    monkeypatch.setattr(select_module, "MAX_DESIGNED", 3)
+    monkeypatch.setattr(select_module, "MAX_TOP", 2)
+    ratios = [338 / 3, 100.0, 130.0, 90.0]
+    folder = write_catalogue(tmp_path / "cat", gears=_gear_rows(ratios),
+                             combos=["m1; " + "; ".join(f"g{i}" for i in range(1, 5))])
+    result = run(["select", "--offset", "30", "--freq", "6", "--catalogue", str(folder), "--workers", "1",
+                  "--top", "100000", "--json"])
+    assert result.exit_code == 0, result.stderr
+    capped = [line for line in result.stderr.splitlines() if "top 100000" in line]
+    assert len(capped) == 1 and capped[0].startswith("warning: ") and "at most 2 entries" in capped[0]
+    out = json.loads(result.stdout)
+    assert out["top"] == 2 and out["top_requested"] == 100000 and len(out["ranked"]) <= 2
+    assert out["best_rigid"] is not None and out["best_rigid"]["topology"] == "rigid"
+    assert all(r["relative_to_best_rigid"] is not None for r in out["ranked"])
+    # the springs beat the rigid reference (what makes the rigid pair the last designed)
+    assert all(r["fun"] < out["best_rigid"]["fun"] for r in out["ranked"] if r["topology"] != "rigid")
+
+
+# --- E4: an empty candidate set says why -----------------------------------------------------------------
+
+@pytest.mark.parametrize("case, words", [
+    ("empty", ["catalogue cat", "no motor–gearhead pair with data", "0 motors"]),
+    ("placeholders", ["catalogue cat", "no motor–gearhead pair with data", "1 pairs dropped for a placeholder"]),
+    ("family", ["family 'nonesuch' (--family) matches no motor description", "of 1 pairs"]),
+    ("mass", ["no pair left weighs at most 0.01 kg (--max-mass)"]),
+])
+def test_e4_no_candidate_says_why(tmp_path, case, words):
+    motors = {"empty": [], "placeholders": [MOTOR_ROW.replace(",1.76,", ",,", 1)]}.get(case, [MOTOR_ROW])
+    folder = write_catalogue(tmp_path / "cat", motors=motors, gears=[] if case == "empty" else [GEAR_ROW],
+                             combos=[] if case == "empty" else ["m1; g1"])
+    extra = {"family": ["--family", "nonesuch"], "mass": ["--max-mass", "0.01"]}.get(case, [])
+    result = run(["select", "--offset", "30", "--freq", "6", "--catalogue", str(folder), "--workers", "1", *extra])
+    assert_refused(result, *words)
+    assert "No pair meets every rating" not in result.stderr
+
+
+# --- E5: threshold over a range where a rule exists at one offset only ------------------------------------
+
+def _rule_energies(defined):
+    """offset -> (E_PEA, E_SEA): the PEA 1 J below the SEA where ``defined(offset)``, else no PEA rule."""
+    return lambda offset: (1.0, 2.0) if defined(offset) else (None, 2.0)
+
+
+def test_e5_one_offset_compared_is_no_claim_over_the_range():
+    from spring_opt.maps.threshold import _solve
+
+    one = _solve("rules", _rule_energies(lambda o: o == 90.0), 0.0, 90.0, 0.5, 1e-3)
+    assert one.verdict == "undefined" and one.threshold_deg is None
+    assert "throughout" not in one.message and "90-90" not in one.message
+    assert "compared at 90 deg only" in one.message and "PEA uses less" in one.message
+    part = _solve("rules", _rule_energies(lambda o: o >= 45.0), 0.0, 90.0, 0.5, 1e-3)
+    assert part.verdict == "pea_everywhere" and "throughout" not in part.message
+    assert "wherever compared" in part.message and "45-90 deg" in part.message
+    full = _solve("rules", _rule_energies(lambda o: True), 0.0, 90.0, 0.5, 1e-3)
+    assert full.message.endswith("PEA uses less throughout")

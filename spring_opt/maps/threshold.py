@@ -229,12 +229,19 @@ def _solve(kind: str, energies, lo: float, hi: float, step: float, xtol: float) 
                      f"{defined.min():g}-{defined.max():g} deg)" if defined.size else "")
     if finite.size == 0:
         verdict, threshold, message = "undefined", None, f"{label}: no rule design in {lo:g}-{hi:g} deg"
+    elif finite.size == 1:  # one offset compared: nothing to say of a range, no threshold
+        at = float(offsets[np.isfinite(diff)][0])
+        verdict, threshold = "undefined", None
+        message = (f"{label}: compared at {at:g} deg only (a rule asks for a non-positive stiffness at every "
+                   f"other offset of {lo:g}-{hi:g} deg), where {'PEA' if finite[0] < 0 else 'SEA'} uses less; "
+                   "no threshold")
     elif not crossings:
         pea = bool(finite[-1] < 0)
         verdict = "pea_everywhere" if pea else "sea_everywhere"
         threshold = None
         message = (f"{label}: no crossing in {lo:g}-{hi:g} deg; "
-                   f"{'PEA' if pea else 'SEA'} uses less throughout{undefined}")
+                   f"{'PEA' if pea else 'SEA'} uses less {'wherever compared' if undefined else 'throughout'}"
+                   f"{undefined}")
     else:
         threshold = crossings[-1].offset_deg if crossings[-1].pea_better_above else None
         verdict = "crossing" if len(crossings) == 1 and threshold is not None else "mixed"

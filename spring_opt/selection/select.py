@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -63,8 +64,16 @@ LOWER_BOUND_MARGIN = 1e-2
 LOWER_BOUND_CELLS = 400
 #: Candidates designed in full beyond ``top``: screened values are within about 1e-3 of the optimum.
 EXTRA_CANDIDATES = 5
-#: At most this many candidates are designed in full (each builds the pair's own model).
+#: At most this many candidates are designed in full (each builds the pair's own model), besides the
+#: best rigid pairs, which are designed until one meets every rating (the "% rigid" reference).
 MAX_DESIGNED = 200
+#: The most entries ranked (``top``): each needs a full design, and EXTRA_CANDIDATES more are designed
+#: to be sure of the order, all within MAX_DESIGNED. A larger ``top`` is capped, with a warning.
+MAX_TOP = MAX_DESIGNED - EXTRA_CANDIDATES
+#: Rigid pairs designed, once the ranking is full, in search of the best feasible rigid one: the
+#: screening's order is the rigid designs' own (a rigid design has nothing to optimise), so the first
+#: feasible one is found early unless every rigid pair breaks a rating.
+RIGID_SEARCH = 50
 
 
 def drive_fields(motor: Motor, gear: Gearhead) -> dict:
@@ -441,6 +450,33 @@ def _filtered_pairs(catalogue: Catalogue, max_mass_kg, max_price, family,
     return keep
 
 
+def _why_no_pairs(catalogue: Catalogue, max_mass_kg, max_price, family, include_integrated_electronics) -> str:
+    """Why no pair of ``catalogue`` is left to design: none with data, or the first filter (in the order
+    family, integrated electronics, mass, price) after which none is left."""
+    skipped = catalogue.skipped
+    if not catalogue.pairs:
+        placeholders = (f"; {skipped.get('pairs', 0)} pairs dropped for a placeholder part ("
+                        f"{skipped.get('motor_rows', 0)} motor and {skipped.get('gear_rows', 0)} gearhead rows "
+                        "without data)") if skipped.get("pairs") or skipped.get("motor_rows") or skipped.get(
+                            "gear_rows") else ""
+        return (f"catalogue {catalogue.name}: no motor–gearhead pair with data to select from "
+                f"({len(catalogue.motors)} motors, {len(catalogue.gears)} gearheads with data{placeholders}; "
+                "docs/select.md)")
+    steps = [("family", dict(family=family), f"family '{family}' (--family) matches no motor description"),
+             ("electronics", dict(family=family, include_integrated_electronics=include_integrated_electronics),
+              "every pair left has a motor with integrated electronics (--include-integrated-electronics)"),
+             ("mass", dict(family=family, include_integrated_electronics=include_integrated_electronics,
+                           max_mass_kg=max_mass_kg), f"no pair left weighs at most {max_mass_kg} kg (--max-mass)"),
+             ("price", dict(family=family, include_integrated_electronics=include_integrated_electronics,
+                            max_mass_kg=max_mass_kg, max_price=max_price),
+              f"no pair left costs at most {max_price} USD (--max-price)")]
+    filters = dict(max_mass_kg=None, max_price=None, family=None, include_integrated_electronics=True)
+    for _, given, reason in steps:
+        if not _filtered_pairs(catalogue, **(filters | given)):
+            return f"no pair to select from: {reason}, of {len(catalogue.pairs)} pairs in {catalogue.name}"
+    return f"no pair to select from in {catalogue.name}"
+
+
 def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=("pea", "sea", "rigid"),
            objective: str = "energy_elec", limits: Limits | None = None, supply_V: float | None = None,
            top: int = 10, max_mass_kg: float | None = None, max_price: float | None = None,
@@ -471,6 +507,11 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     check_tolerance(tolerance)
     if not isinstance(top, int) or isinstance(top, bool) or top < 1:
         raise SpringOptError(f"top must be a whole number >= 1, got {top!r}")
+    top_requested = top
+    if top > MAX_TOP:
+        warnings.warn(f"top {top}: at most {MAX_TOP} entries are ranked (each is a full design of its pair); "
+                      f"ranking {MAX_TOP}", stacklevel=2)
+        top = MAX_TOP
     if supply_V is not None:
         check_number(supply_V, "supply voltage [V]", "positive")
     for topology in topologies:
@@ -478,6 +519,8 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
             raise SpringOptError(f"select designs pea, sea and rigid, not {topology}")
     problem = load if supply_V is None else load.replace(U_supply_V=supply_V)
     kept = _filtered_pairs(catalogue, max_mass_kg, max_price, family, include_integrated_electronics)
+    if not kept:
+        raise SpringOptError(_why_no_pairs(catalogue, max_mass_kg, max_price, family, include_integrated_electronics))
     tick = _Ticker(progress, len(topologies) * len(kept) + top + EXTRA_CANDIDATES + 1)
 
     pairs = [catalogue.pair(i) for i in kept]
@@ -505,6 +548,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
     ranked = feasible[:top] + ([r for r in rated if not r.feasible] if show_infeasible else [])
     rigid = [r for r in feasible if r.topology == "rigid"]
     counts["pairs_designed"] = len(rated)
+    counts["top"], counts["top_requested"] = top, top_requested
     cloud = tuple(sorted((v, topology, pairs[j][0].part, pairs[j][1].part, _pair_mass(pairs[j]), surely)
                          for v, topology, j, _, surely in screened))
     return Selection(task, problem, catalogue.name, objective, topologies, tuple(ranked),
@@ -597,14 +641,19 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
     """Design and rate the best screened candidates, best first, until ``top`` feasible ones (and the best
     rigid one) are found; each topology's design starts from its screened point too."""
     order = sorted(screened, key=lambda s: s[0])
-    rated, feasible, rigid_found = [], 0, False
+    rated, feasible, rigid_found, searched = [], 0, False, 0
     for _, topology, j, variables, _ in order:
         if feasible >= top + EXTRA_CANDIDATES and rigid_found:
             break
-        if feasible >= top + EXTRA_CANDIDATES and topology != "rigid":
-            continue
-        if len(rated) >= MAX_DESIGNED:
+        rigid_only = feasible >= top + EXTRA_CANDIDATES or len(rated) >= MAX_DESIGNED
+        if rigid_only and topology != "rigid":
+            continue  # only the best rigid pair is still looked for
+        if len(rated) >= MAX_DESIGNED and rigid_found:
             break
+        if rigid_only:
+            searched += 1
+            if searched > RIGID_SEARCH:
+                break
         motor, gear = pairs[j]
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
