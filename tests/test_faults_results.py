@@ -100,3 +100,43 @@ def test_e5_one_offset_compared_is_no_claim_over_the_range():
     assert "wherever compared" in part.message and "45-90 deg" in part.message
     full = _solve("rules", _rule_energies(lambda o: True), 0.0, 90.0, 0.5, 1e-3)
     assert full.message.endswith("PEA uses less throughout")
+
+
+# --- E6: data that are not periodic, and eight samples of one period --------------------------------------
+
+def _csv(path, times, angles_deg):
+    path.write_text("time_s,angle_deg\n" + "".join(f"{t:.6g},{a:.6g}\n" for t, a in zip(times, angles_deg,
+                                                                                         strict=True)))
+    return path
+
+
+@pytest.mark.parametrize("samples", [1000, 3101])
+def test_e6_a_slow_ramp_is_not_periodic(tmp_path, samples):
+    # 0 -> 31° over 3.1 s, logged to whole degrees (a staircase): what repeats best is a step of a few
+    # samples, which used to be reported as "the samples do not determine even one harmonic"
+    import numpy as np
+
+    t = np.linspace(0.0, 3.1, samples)
+    path = _csv(tmp_path / "ramp.csv", t, np.round(np.linspace(0.0, 31.0, samples)))
+    assert_refused(run(["design", "--topology", "rigid", "--trajectory", str(path)]), str(path), "not periodic")
+
+
+@pytest.mark.parametrize("step", [0.1, 0.3, 0.7])
+def test_e6_eight_samples_of_one_period_are_eight(tmp_path, step):
+    """Eight samples of a sinusoid with the period given: accepted (1 harmonic: 4K + 2 ≤ 8), the
+    sinusoid recovered exactly (least squares on exact data: to round-off of the 6-digit file, 1e-5 deg).
+    Times written to six digits made the ratio 7.9999999 and the message 'only 8.0 samples, at least
+    8 needed'."""
+    import numpy as np
+
+    t = np.array([float(f"{i * step:.6g}") for i in range(8)])
+    path = _csv(tmp_path / "eight.csv", t, 30 + 15 * np.sin(2 * np.pi * np.arange(8) / 8))
+    result = run(["evaluate", "--topology", "rigid", "--trajectory", str(path), "--period", f"{8 * step:g}", "--json"])
+    assert result.exit_code == 0, result.stderr
+    out = json.loads(result.stdout)
+    fit = out["trajectory_fit"]
+    assert fit["harmonics"] == 1 and fit["samples"] == 8
+    assert fit["residual_rms_deg"] < 1e-5
+    seven = _csv(tmp_path / "seven.csv", t[:7], 30 + 15 * np.sin(2 * np.pi * np.arange(7) / 8))
+    assert_refused(run(["evaluate", "--topology", "rigid", "--trajectory", str(seven)]), "7 samples",
+                   "at least 8 needed")

@@ -148,6 +148,9 @@ def fit_trajectory(time_s, angle_rad, period_s: float | None = None, harmonics: 
     if harmonics is not None and harmonics > limit:
         refuse.fail(f"harmonics={harmonics} is more than the sampling determines at a period of {period:g} s "
                     f"(at most {limit}: 4K + 2 samples per period and no phase gap beyond T/(2K))")
+    if limit < 1 and detected:  # what repeats best is shorter than a period can be: a drift, a ramp, steps
+        refuse.fail(f"not periodic: no period of at least {MIN_SAMPLES} samples fits the data (what repeats best "
+                    f"is {period:g} s, {period / step:.1f} samples: a ramp or steps?); give period_s if it is known")
     if limit < 1:
         refuse.fail(f"the samples do not determine even one harmonic at a period of {period:g} s "
                     f"({period / step:.1f} samples per period, largest phase gap {phase_gap(t, period):g} s)")
@@ -218,8 +221,8 @@ def _checked_period(period_s, span: float, step: float, refuse: _Refusal) -> flo
         if period > (span + step) * (1 + 1e-9):
             refuse.fail(f"too short: the data cover {span + step:g} s (span plus one step), less than one "
                         f"period of {period:g} s")
-        if period < MIN_SAMPLES * step:
-            refuse.fail(f"period {period:g} s has only {period / step:.1f} samples, at least {MIN_SAMPLES} needed")
+        if period < MIN_SAMPLES * step * (1 - 1e-3):  # 8 samples whose times are rounded are 8 samples
+            refuse.fail(f"period {period:g} s has only {period / step:.4g} samples, at least {MIN_SAMPLES} needed")
     return period
 
 
