@@ -295,3 +295,14 @@ def test_d7_out_through_a_dangling_symlink(tmp_path, below):
     link.symlink_to(tmp_path / "gone")
     out = link / below if below else link
     assert_refused(run([*MAP, "--out", str(out)]), f"{link} is a symbolic link", "does not exist")
+
+
+def test_d5_an_empty_value_where_zero_is_allowed_is_a_placeholder_too(tmp_path):
+    """L (inductance, 0 allowed) left empty: the row is a placeholder, not a motor whose L is None
+    (found by the catalogue fuzz test)."""
+    cells = MOTOR_ROW.split(",")
+    cells[MOTOR_HEADER.split(",").index("L")] = ""
+    folder = write_catalogue(tmp_path / "cat", motors=[MOTOR_ROW, ",".join(cells).replace("m1,", "m2,", 1)],
+                             combos=["m1; g1", "m2; g1"])
+    catalogue = load_catalogue(folder)
+    assert set(catalogue.motors) == {"m1"} and catalogue.skipped == {"motor_rows": 1, "gear_rows": 0, "pairs": 1}

@@ -5,7 +5,7 @@ A catalogue is a folder with those three files (each may be gzip-compressed, ``.
 are SI, as the columns below say. Validation is one line naming the file, the row and the column:
 
 * a missing column, a non-numeric value, or a negative value (an efficiency above 1) is an error;
-* a row whose required value is empty, NaN or zero is a catalogue placeholder (e.g. a drive listed
+* a row whose required value is empty or NaN (or zero, where zero is not allowed) is a catalogue placeholder (e.g. a drive listed
   with R = 0): it is skipped and counted, never used. A placeholder keeps every field: a row with
   fewer fields than the header (cut short) is an error, as are a column named twice, a row with more
   fields, a field over the csv module's size limit, and a corrupt or truncated ``.gz``;
@@ -275,7 +275,7 @@ def _parts(folder, name, columns, kind, skipped, counter) -> dict:
         values, placeholder = {}, False
         for column, (field_name, rule) in columns.items():
             value = _number(row.get(column), rule, f"{source}: row {row_number}, column {column}")
-            if value is None and rule in ("pos", "eff"):
+            if value is None and rule != "opt":  # a required value (0 allowed for "nonneg") missing
                 placeholder = True
             values[field_name] = value
         if placeholder:
