@@ -140,3 +140,31 @@ def test_e6_eight_samples_of_one_period_are_eight(tmp_path, step):
     seven = _csv(tmp_path / "seven.csv", t[:7], 30 + 15 * np.sin(2 * np.pi * np.arange(7) / 8))
     assert_refused(run(["evaluate", "--topology", "rigid", "--trajectory", str(seven)]), "7 samples",
                    "at least 8 needed")
+
+
+# --- E3: a thermal runaway is a result, null with "runaway": true ----------------------------------------
+
+def test_e3_a_runaway_winding_is_null_with_runaway_true(tmp_path):
+    """The issue's case (A-max 12 at 90°, 45°, 8 rad/s) takes minutes; the same outcome on one pair: the
+    default motor with a housing-to-ambient resistance of 10⁴ K/W, where α_Cu R_th R I² ≥ 1 for any
+    current the task needs (model/thermal.py), so no steady winding temperature exists."""
+    from spring_opt.model.thermal import ALPHA_CU_PER_K
+
+    hot_row = MOTOR_ROW.replace(",2.1,6.98,", ",2.1,10000,", 1)
+    folder = write_catalogue(tmp_path / "cat", motors=[hot_row])
+    args = ["select", "--offset", "30", "--freq", "6", "--catalogue", str(folder), "--workers", "1",
+            "--topology", "rigid", "--show-infeasible", "--top", "3"]
+    result = run([*args, "--json"])
+    assert result.exit_code == 0, result.stderr
+    out = json.loads(result.stdout)
+    (entry,) = out["ranked"]
+    assert entry["ratings"]["runaway"] is True and entry["ratings"]["winding_temp_C"] is None
+    assert entry["hot_winding"]["runaway"] is True and entry["hot_winding"]["winding_temp_C"] is None
+    assert entry["fun_hot"] is None and not entry["feasible"]
+    assert any("runaway" in v for v in entry["violations"])
+    # the runaway itself, from the reported current: α R_th R_25 I_rms² ≥ 1 (the closed form's pole)
+    current = entry["metrics"]["current_rms_A"]
+    assert ALPHA_CU_PER_K * (2.1 + 10000) * 1.76 * current**2 >= 1
+    text = run(args)
+    assert text.exit_code == 0, text.stderr
+    assert "runaway" in text.stdout
