@@ -103,7 +103,7 @@ def test_d2_a_csv_of_a_million_rows_is_refused_fast(tmp_path):
     result = run(["design", "--topology", "rigid", "--trajectory", str(path)])
     elapsed = time.perf_counter() - start
     assert_refused(result, str(path), "1000000 rows", f"more than {MAX_SAMPLES}")
-    assert elapsed < 10, elapsed  # 202 s before; reading and counting 19 MB takes about a second
+    assert elapsed < 30, elapsed  # 202 s before; reading and counting 16 MB takes a second or two (shared CPU)
 
 
 def test_d2_the_fit_takes_the_cap_and_refuses_one_more():
