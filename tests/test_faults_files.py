@@ -306,3 +306,10 @@ def test_d5_an_empty_value_where_zero_is_allowed_is_a_placeholder_too(tmp_path):
                              combos=["m1; g1", "m2; g1"])
     catalogue = load_catalogue(folder)
     assert set(catalogue.motors) == {"m1"} and catalogue.skipped == {"motor_rows": 1, "gear_rows": 0, "pairs": 1}
+
+
+def test_d6_resume_refuses_a_fifo_as_map_csv(small_map, tmp_path):
+    out = _copy(small_map, tmp_path)
+    (out / "map.csv").unlink()
+    os.mkfifo(out / "map.csv")  # the read of --resume would wait for a writer forever
+    assert_refused(run([*MAP, "--out", str(out), "--resume"]), "map.csv", "not a regular file")

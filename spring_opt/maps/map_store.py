@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SpringOptError, read_input_text
+from ..errors import SpringOptError, read_input_file, read_input_text
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -436,6 +436,8 @@ def _check_writable(csv_path: Path, json_path: Path) -> None:
         if path.is_dir():
             raise SpringOptError(f"{path}: is a folder; the map writes a file there (remove it, or choose "
                                  "another folder)")
+        if path.exists() and not path.is_file():  # a FIFO would block the read of --resume
+            raise SpringOptError(f"{path}: is not a regular file; the map writes a file there")
     try:
         if csv_path.exists():
             with open(csv_path, "r+b"):
@@ -467,7 +469,7 @@ def _write_json(path: Path, data: dict) -> None:
 def _read_csv(path: Path, columns: list[str], legacy: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
     """(header, rows) of map.csv, the header ``columns`` or else ``legacy`` (a map written before the
     on_bound columns); a last row cut by a kill is dropped from the file."""
-    raw = path.read_bytes()
+    raw = read_input_file(path, "map file")
     if raw and not raw.endswith(b"\n"):
         cut = raw.rfind(b"\n") + 1
         with open(path, "r+b") as f:
