@@ -91,7 +91,10 @@ def test_sigterm_during_a_map_is_143_and_says_what_was_kept(tmp_path):
                                     "--workers", "1", "--out", str(out)], signal.SIGTERM, 1.0)
     assert returncode == 143, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: interrupted; "), err
+    # the last line says what was kept; before it only the map's own estimate may have been printed
+    # (a warm machine reaches the estimate within the 1 s before the signal)
+    assert lines[-1].startswith("error: interrupted; "), err
+    assert all(line.startswith("estimate:") for line in lines[:-1]), err
     if out.exists():
         assert json.loads((out / "map.json").read_text())["state"] == "interrupted"
 
