@@ -621,3 +621,83 @@ def plot_selection(selection, path: str):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return fig
+
+
+# --- robots (robot/design.py) -----------------------------------------------------------------------------
+
+def _motor_torque_Nm(drive, series: dict) -> np.ndarray:
+    """The motor's torque T_m = k_t I − ν_m θ̇_m [N·m] (eq. 13 solved for T_m) from a joint's series."""
+    return drive.k_t_Nm_A * np.asarray(series["current_A"]) - drive.nu_m_Nms_rad * np.asarray(series["motor_speed_rad_s"])
+
+
+def robot_joint_panels(study, axes=None):
+    """Per joint, the motor torque [N·m] and the electrical power [W] over one period, the rigid robot
+    against the best configuration of a RobotDesignStudy, on a 2 × n grid of axes (made if None).
+    Returns the axes."""
+    from .robot.evaluate import robot_time_series
+
+    robot, task = study.robot, study.task
+    joints = robot.joints
+    if axes is None:
+        _, axes = plt.subplots(2, len(joints), sharex=True, figsize=(4.2 * len(joints), 6), squeeze=False)
+    best, rigid = study.best, study.baseline
+    drawn = ((rigid, "0.4", "--", "rigid"), (best, "C3", "-", f"best: {best.label}"))
+    for design, colour, style, label in drawn:
+        series = robot_time_series(robot, task, design.designs, biarticular=list(design.biarticular), bus=study.bus)
+        t = series["time_s"]
+        for column, joint in enumerate(joints):
+            torque_ax, power_ax = axes[0][column], axes[1][column]
+            torque_ax.plot(t, _motor_torque_Nm(robot.drives[joint], series[joint]), color=colour, ls=style, lw=1.2,
+                           label=label)
+            power_ax.plot(t, series[joint]["elec_power_W"], color=colour, ls=style, lw=1.2, label=label)
+    for column, joint in enumerate(joints):
+        axes[0][column].set_title(f"{joint}: {best.configuration[joint]} (best)", fontsize=9)
+        axes[0][column].set_ylabel("motor torque T_m [N·m]")
+        axes[1][column].set_ylabel("electrical power [W]")
+        axes[1][column].set_xlabel("time in the period [s]")
+        for row in (0, 1):
+            axes[row][column].axhline(0.0, color="0.8", lw=0.6)
+    axes[0][0].legend(loc="best", fontsize=7)
+    return axes
+
+
+def robot_energy_bars(study, ax=None, top: int | None = None):
+    """The objective's energy per configuration of a RobotDesignStudy as bars stacked by joint (each
+    joint's own energy), ranked best first, the total marked where the bus makes it differ from the
+    joints' sum (the shared bus's no-regeneration energy). Returns the bar containers."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(10, 4))
+    metric = OBJECTIVES[study.objective].metric
+    ranked = list(study.ranked if top is None else study.ranked[:top])
+    x = np.arange(len(ranked))
+    bottom = np.zeros(len(ranked))
+    bars = []
+    for joint in study.robot.joints:
+        heights = np.array([r.evaluation.joints[joint].metrics[metric] for r in ranked])
+        bars.append(ax.bar(x, heights, bottom=bottom, label=joint))
+        bottom = bottom + heights
+    totals = np.array([r.fun for r in ranked])
+    if np.any(np.abs(totals - bottom) > 1e-9 * np.maximum(1.0, np.abs(totals))):
+        ax.plot(x, totals, "k_", markersize=14, label=f"total ({study.bus} bus)")
+    ax.axhline(study.baseline.fun, color="0.3", ls="--", lw=0.8, label="rigid robot")
+    ax.set_xticks(x, [r.label.replace(", ", "\n") for r in ranked], fontsize=6, rotation=0)
+    ax.set_ylabel(axis_label(metric))
+    ax.legend(loc="best", fontsize=7)
+    return bars
+
+
+def plot_robot_design(study, path: str):
+    """``robot_joint_panels`` above ``robot_energy_bars``, written to ``path``; returns the figure."""
+    n = study.robot.n_joints
+    fig = plt.figure(figsize=(max(4.2 * n, 10), 9.5))
+    grid = fig.add_gridspec(3, n)
+    axes = [[fig.add_subplot(grid[row, column]) for column in range(n)] for row in (0, 1)]
+    robot_joint_panels(study, axes)
+    robot_energy_bars(study, fig.add_subplot(grid[2, :]))
+    best = study.best
+    fig.suptitle(f"{study.robot.name}, {study.bus} bus: best {best.label} at {best.fun:.4g} J per period "
+                 f"(rigid {study.baseline.fun:.4g} J)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig

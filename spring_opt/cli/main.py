@@ -574,3 +574,8 @@ def reproduce_command(out_dir, quick, problem):
         rep = run(out_dir, problem, quick=quick,
                   progress=lambda message: click.echo(message, err=True))
     print_reproduction(rep, out_dir)
+
+
+from .robot import robot_group  # noqa: E402  (the robot commands: a group of their own, cli/robot.py)
+
+cli.add_command(robot_group)

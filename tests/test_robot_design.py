@@ -1,0 +1,310 @@
+"""design_robot (robot/design.py) against independent answers on the two-joint leg.
+
+* Global optimality: a grid over every free variable (k_p on a square-root scale, θ_nl, log k_s, k_b,
+  x_0) on the same exact model, then scipy's Nelder–Mead from the best grid points (``brute_force``);
+  ours must be at least as good to 1e-3 relative (issue 20, section 10).
+* Decoupled = coupled: the assembled per-joint optima against one search over all the
+  configuration's variables.
+* The convex start: the exact η = 1 energy is a quadratic (checked at random points), and the cvxpy
+  minimiser equals the exact η = 1 model's optimum found by scipy from elsewhere.
+* The CLI: one-line errors and parseable --json.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from spring_opt.robot import design as rd
+from spring_opt.robot.springs import Biarticular
+from spring_opt.robot.task import load_joint_trajectory
+from spring_opt.robot.urdf import load_robot
+
+#: Relative accuracy against the brute force: the issue's target; the brute force itself stops at
+#: Nelder–Mead's fatol 1e-9 of the energy, well below it.
+RTOL = 1e-3
+
+
+@pytest.fixture(scope="module")
+def leg():
+    robot = load_robot("leg")
+    return robot, load_joint_trajectory("leg_walk", robot=robot)
+
+
+# --- the brute force: grid + scipy on the same exact model -------------------------------------------------
+
+def _grids(model: rd._Model, box: rd.Box, points: dict) -> list:
+    """Per free "group" (a stiffness with its preload ratio, or a compliance) the grid of its values in
+    the user's variables: (indices, list of value tuples)."""
+    groups = []
+    free = set(box.free.tolist())
+    for k, m, lo, hi in box.cones:
+        if k in free:
+            k_hi = box.upper[k]
+            stiffness = k_hi * np.linspace(0.0, 1.0, points["stiffness"]) ** 2     # soft springs need detail
+            ratio = np.linspace(lo, hi, points["ratio"])
+            groups.append(((k, m), [(s, s * r) for s in stiffness for r in ratio]))
+    for i, name in enumerate(box.names):
+        if name.endswith(".c_s") and i in free:
+            groups.append(((i,), [(c,) for c in np.geomspace(box.lower[i], box.upper[i], points["compliance"])]))
+    return groups
+
+
+def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None, polish: int = 3):
+    """The best exact value over the grid of every free variable, then bounded Nelder–Mead from the
+    ``polish`` best grid points in (k, θ = m/k, log c) coordinates. Returns (value, x)."""
+    points = points or {"stiffness": 7, "ratio": 9, "compliance": 21}
+    groups = _grids(model, box, points)
+    designs = []
+    for combo in itertools.product(*[values for _, values in groups]):
+        x = box.clip(box.lower)
+        for (indices, _), values in zip(groups, combo, strict=True):
+            x[list(indices)] = values
+        designs.append(x)
+    designs = np.array(designs)
+    values = np.concatenate([goal.values(model, chunk.T) for chunk in np.array_split(designs, max(1, len(designs) // 4000))])
+    best_value, best_x = math.inf, None
+
+    def unpack(y):
+        x = box.clip(box.lower)
+        j = 0
+        for indices, _ in groups:
+            if len(indices) == 2:
+                k, m = indices
+                x[k] = y[j]
+                x[m] = y[j] * y[j + 1]
+                j += 2
+            else:
+                x[indices[0]] = 10 ** y[j]
+                j += 1
+        return box.clip(x)
+
+    def pack(x):
+        y = []
+        for indices, _ in groups:
+            if len(indices) == 2:
+                k, m = indices
+                y += [x[k], x[m] / x[k] if x[k] > 0 else 0.0]
+            else:
+                y.append(math.log10(x[indices[0]]))
+        return np.array(y)
+
+    bounds = []
+    for indices, _ in groups:
+        if len(indices) == 2:
+            k, m = indices
+            cone = next(c for c in box.cones if c[0] == k)
+            bounds += [(box.lower[k], box.upper[k]), (cone[2], cone[3])]
+        else:
+            bounds.append((math.log10(box.lower[indices[0]]), math.log10(box.upper[indices[0]])))
+    for i in np.argsort(values)[:polish]:
+        res = minimize(lambda y: float(goal.values(model, unpack(y)[:, None])[0]), pack(designs[i]),
+                       method="Nelder-Mead", bounds=bounds,
+                       options={"xatol": 1e-7, "fatol": 1e-9 * abs(values[i]), "maxfev": 4000})
+        if res.fun < best_value:
+            best_value, best_x = float(res.fun), unpack(res.x)
+    return best_value, best_x
+
+
+def _study_entry(study, configuration, springs=()):
+    return next(r for r in study.ranked if r.configuration == configuration
+                and tuple(s.name for s in r.biarticular) == tuple(s.name for s in springs))
+
+
+@pytest.mark.parametrize("configuration", [{"hip": "pea", "knee": "pea"}, {"hip": "pea", "knee": "sea"}])
+def test_monoarticular_optimum_is_global(leg, configuration):
+    robot, task = leg
+    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[])
+    ours = _study_entry(study, configuration)
+    model = rd._model(robot, task, tuple(configuration.items()), (), "separate")
+    goal = rd._Objective("energy_elec_J", ())
+    box = rd._box(model.names, configuration, ())
+    brute, _ = brute_force(model, goal, box)
+    assert ours.fun <= brute * (1 + RTOL) + 1e-12, (ours.fun, brute)
+
+
+@pytest.mark.slow
+def test_biarticular_optimum_is_global(leg):
+    robot, task = leg
+    spring = next(iter(robot.biarticular.values()))
+    configuration = {"hip": "pea", "knee": "pea"}
+    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[spring])
+    ours = _study_entry(study, configuration, (spring,))
+    model = rd._model(robot, task, tuple(configuration.items()), (spring,), "separate")
+    goal = rd._Objective("energy_elec_J", ())
+    box = rd._box(model.names, configuration, (spring,))
+    brute, _ = brute_force(model, goal, box, points={"stiffness": 5, "ratio": 7, "compliance": 11})
+    assert ours.fun <= brute * (1 + RTOL) + 1e-12, (ours.fun, brute)
+
+
+def test_biarticular_spring_is_never_worse_than_without(leg):
+    """k_b = 0 is in the box, so the configuration with the spring must reach the one without."""
+    robot, task = leg
+    spring = next(iter(robot.biarticular.values()))
+    configuration = {"hip": "pea", "knee": "pea"}
+    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[spring])
+    without, with_spring = _study_entry(study, configuration), _study_entry(study, configuration, (spring,))
+    assert with_spring.fun <= without.fun * (1 + 1e-9)
+    assert not with_spring.decoupled and without.decoupled
+
+
+@pytest.mark.parametrize("configuration", [{"hip": "pea", "knee": "sea"}, {"hip": "sea", "knee": "rigid"}])
+def test_decoupled_equals_coupled(leg, configuration):
+    """The per-joint optima assembled against one search over all the configuration's variables from
+    the box's lower end only (no decoupled start): the same energy to 1e-4 (the polish's resolution)."""
+    robot, task = leg
+    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[])
+    decoupled = _study_entry(study, configuration)
+    values, _ = rd._coupled_optimum(robot, task, configuration, (), "separate", "energy_elec",
+                                    rd._joint_limits(None, robot.joints), {})
+    model = rd._model(robot, task, tuple(configuration.items()), (), "separate")
+    coupled = float(rd._Objective("energy_elec_J", ()).values(model, np.array([[values[n]] for n in model.names]))[0])
+    assert decoupled.decoupled
+    assert coupled == pytest.approx(decoupled.fun, rel=1e-4)
+
+
+def test_ideal_energy_is_a_quadratic_and_the_qp_finds_its_minimum(leg):
+    """At η = 1 with parallel and biarticular springs only, the exact net energy is a quadratic in
+    (k_p, m_p, k_b, m_b): its central-difference model predicts random points to 1e-9 relative. The
+    cvxpy minimiser is then the exact model's optimum: scipy from the box's centre reaches no lower
+    (1e-7 relative: L-BFGS-B's tolerance on the exact values)."""
+    robot, task = leg
+    spring = next(iter(robot.biarticular.values()))
+    configuration = {"hip": "pea", "knee": "pea"}
+    ideal = rd._ideal_robot(robot)
+    model = rd._model(ideal, task, tuple(configuration.items()), (spring,), "separate")
+    box = rd._box(model.names, configuration, (spring,))
+    free = list(box.free)
+    x0 = box.clip(box.lower)
+    g, h = rd._quadratic(model, box, x0, free)
+    rng = np.random.default_rng(3)
+    energy = rd._Objective("energy_elec_J", ())
+    f0 = float(energy.values(model, x0[:, None])[0])
+    for _ in range(5):
+        x = x0.copy()
+        x[free] = rng.uniform(box.lower[free], box.upper[free]) * 0.3
+        d = x[free] - x0[free]
+        predicted = f0 + g @ d + 0.5 * d @ h @ d
+        exact = float(energy.values(model, x[:, None])[0])
+        assert predicted == pytest.approx(exact, rel=1e-9, abs=1e-9 * abs(f0))
+
+    qp = rd.convex_start(robot, task, configuration, (spring,))
+    qp_value = float(energy.values(model, qp[:, None])[0])
+    scales = box.scales[free]
+
+    def f(y):
+        x = x0.copy()
+        x[free] = y * scales
+        return float(energy.values(model, box.clip(x)[:, None])[0])
+
+    centre = 0.5 * (box.lower[free] + box.upper[free]) / scales
+    res = minimize(f, centre * 0.1, method="Powell", bounds=list(zip(box.lower[free] / scales,
+                                                                        box.upper[free] / scales, strict=True)),
+                   options={"xtol": 1e-10, "ftol": 1e-12, "maxfev": 20000})
+    assert qp_value <= res.fun * (1 + 1e-7) + 1e-12, (qp_value, res.fun)
+
+
+def test_shared_bus_no_regeneration_is_never_above_separate(leg):
+    """The shared bus lets one joint use what another brakes: its optimal no-regeneration energy is at
+    most the separate bus's, configuration by configuration (the separate optimum is feasible there)."""
+    robot, task = leg
+    configurations = [{"hip": "pea", "knee": "pea"}, {"hip": "rigid", "knee": "sea"}]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        runs = {bus: rd.design_robot(robot, task, configurations=configurations, biarticular=[],
+                                     objective="energy_elec_noregen", bus=bus) for bus in ("separate", "shared")}
+    for configuration in configurations:
+        shared = _study_entry(runs["shared"], configuration)
+        separate = _study_entry(runs["separate"], configuration)
+        assert shared.fun <= separate.fun * (1 + 1e-6)
+        assert not shared.decoupled
+
+
+def test_ranking_and_baseline(leg):
+    robot, task = leg
+    study = rd.design_robot(robot, task, biarticular=[])
+    assert len(study.ranked) == 9
+    values = [r.fun for r in study.ranked]
+    assert values == sorted(values)
+    assert study.baseline.configuration == {"hip": "rigid", "knee": "rigid"}
+    assert study.baseline.ratio_to_rigid == 1.0
+    assert study.best.fun <= study.baseline.fun
+    # every entry's metrics are evaluate_robot's at its designs
+    from spring_opt.robot.evaluate import evaluate_robot
+
+    best = study.best
+    again = evaluate_robot(robot, task, best.designs, biarticular=list(best.biarticular))
+    assert again.metrics["energy_elec_J"] == best.fun
+    json.dumps(study.to_dict())
+
+
+def test_bad_inputs_are_one_line(leg):
+    robot, task = leg
+    from spring_opt.errors import SpringOptError
+
+    with pytest.raises(SpringOptError, match="ankle"):
+        rd.design_robot(robot, task, configurations=[{"hip": "pea", "ankle": "sea"}])
+    with pytest.raises(SpringOptError, match="knee"):
+        rd.design_robot(robot, task, configurations=[{"hip": "pea"}])
+    with pytest.raises(SpringOptError, match="bus"):
+        rd.design_robot(robot, task, bus="common")
+    with pytest.raises(SpringOptError, match="objective"):
+        rd.design_robot(robot, task, objective="peak_mech_power")
+    with pytest.raises(SpringOptError, match="ankle"):
+        rd.design_robot(robot, task, biarticular=[Biarticular(("hip", "ankle"), r_m=(0.05, 0.05))])
+
+
+# --- the CLI -------------------------------------------------------------------------------------------------
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "spring_opt.cli.main", "robot", *args], capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_cli_design_json_parses():
+    out = _cli("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=pea,knee=sea;hip=rigid",
+               "--no-biarticular", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["bus"] == "separate" and data["sea_reversal"] in ("quasi_static", "paper")
+    assert len(data["ranked"]) == 2 and data["baseline"]["configuration"] == {"hip": "rigid", "knee": "rigid"}
+
+
+def test_cli_evaluate_json_parses(tmp_path):
+    springs = tmp_path / "springs.toml"
+    springs.write_text('[joint.hip]\ntopology = "pea"\nk_p = 20.0\ntheta_nl_deg = 5.0\n'
+                       '[joint.knee]\ntopology = "sea"\nk_s = 80.0\n')
+    out = _cli("evaluate", "leg", "--trajectory", "leg_walk", "--springs", str(springs), "--bus", "shared", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["bus"] == "shared" and math.isfinite(data["metrics"]["energy_elec_J"])
+
+
+@pytest.mark.parametrize(("args", "springs", "needle"), [
+    (("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=pea,ankle=sea"), None, "ankle"),
+    (("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=spring"), None, "spring"),
+    (("design", "leg", "--trajectory", "leg_walk", "--topology", "pea,foo"), None, "foo"),
+    (("design", "leg", "--trajectory", "leg_walk", "--plot", "out.txt"), None, "--plot"),
+    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.ankle]\ntopology = "pea"\n', "ankle"),
+    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.hip]\ntopology = "pea"\n', "theta_nl"),
+    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.hip]\ntopology = "sea"\nk_s = -3\n', "k_s"),
+    (("evaluate", "leg", "--trajectory", "leg_walk"), '[biarticular.x]\nk_b = 10\n', "biarticular.x"),
+    (("evaluate", "leg", "--trajectory", "leg_walk"), 'joint = [', "not valid TOML"),
+])
+def test_cli_bad_input_is_one_line(tmp_path, args, springs, needle):
+    if springs is not None:
+        path = tmp_path / "springs.toml"
+        path.write_text(springs)
+        args = (*args, "--springs", str(path))
+    out = _cli(*args)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.count("\n") == 1 and out.stderr.startswith("error: ") and needle in out.stderr, out.stderr
+    assert out.stdout == ""
