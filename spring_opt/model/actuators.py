@@ -58,16 +58,31 @@ def gearbox_output(problem: Problem, derivatives, springs: dict, ops) -> Gearbox
     # Link load carried by the series spring, eq. (9) first line (eq. 2 for the PEA), Coulomb term apart:
     link_load = (p.J_l2_kg_m2 * theta_dd + p.nu_l2_Nms_rad * theta_d
                  + p.Mgl_Nm * ca.sin(theta) + parallel_spring)
+    return series_and_gearbox(problem, derivatives, link_load, parallel_spring, c_s, ops,
+                              lambda expr: time_derivative(expr, derivatives))
+
+
+def series_and_gearbox(problem: Problem, link, link_load, parallel_spring, c_s, ops, rate) -> GearboxOutput:
+    """From the link load to the gearbox output, for one joint: the series spring (eq. 8) and the
+    gearbox shaft's inertia and friction. Shared by the single joint (``gearbox_output``) and each joint
+    of a robot (robot/model.py), whose link load holds the rigid-body dynamics of the whole chain.
+
+    ``link``: this joint's θ, θ̇, θ̈, θ⃛ (indexable); ``link_load``: the load without its Coulomb step
+    [N·m]; ``rate``: d/dt of an expression of the trajectory (the chain rule over every joint's
+    derivatives); ``c_s`` = 1/k_s [rad/(N·m)].
+    """
+    p = problem
+    theta_d, theta_dd = link[1], link[2]
     series_spring = link_load + p.T_c_l2_Nm * ops.sign_speed(theta_d)
 
     # Gearbox output angle q = θ + T_s / k_s, eq. (8), differentiated with the Coulomb steps neglected
     # (as the paper does: their derivatives are Dirac pulses).
-    load_rate = time_derivative(link_load, derivatives)
-    load_rate2 = time_derivative(load_rate, derivatives)
-    load_rate3 = time_derivative(load_rate2, derivatives)
+    load_rate = rate(link_load)
+    load_rate2 = rate(load_rate)
+    load_rate3 = rate(load_rate2)
     q_d = theta_d + c_s * load_rate
     q_dd = theta_dd + c_s * load_rate2
-    q_ddd = derivatives[3] + c_s * load_rate3
+    q_ddd = link[3] + c_s * load_rate3
 
     # Gearbox output torque: spring torque plus the gearbox shaft's inertia and friction (docs/model.md, SEA).
     torque = (series_spring + p.J_l1_kg_m2 * q_dd
