@@ -26,6 +26,8 @@ _LAZY = {
     "off_design": "optimise.sensitivity", "pea_sea_threshold": "maps.threshold",
     "design_task_set": "optimise.taskset_design", "load_trajectory_file": "tasks.trajectory_fit",
     "load_catalogue": "selection.catalogue",
+    "load_robot": "robot.urdf", "load_joint_trajectory": "robot.task", "evaluate_robot": "robot.evaluate",
+    "robot_time_series": "robot.evaluate", "Biarticular": "robot.springs", "design_robot": "robot.design",
 }
 
 

@@ -15,6 +15,7 @@ ALLOWED = {
     "optimise": {"errors", "model", "tasks"},
     "maps": {"errors", "executors", "model", "optimise", "plots", "tasks"},
     "selection": {"errors", "executors", "model", "optimise"},
+    "robot": {"errors", "model", "tasks", "optimise"},
 }
 
 
