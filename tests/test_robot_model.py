@@ -261,6 +261,20 @@ def test_period_function_layout_and_names(leg, walk):
     x_absent = x.copy()
     x_absent[rp.layout.index("hip.c_s")] = 0.3
     assert np.array_equal(np.asarray(rp.function(walk.parameters(leg.joints), x_absent)).ravel(), base)
+    # the task rows computed once give the same metrics; a configuration's model equals the full one on
+    # its designs (the PEA-only model carries fewer derivatives of the rigid-body torques): to round-off
+    rows = rp.task_rows(walk.parameters(leg.joints))
+    assert rows.shape == (len(rp.task_row_names), N_TEST)
+    split = np.asarray(rp.design_function(walk.parameters(leg.joints), rows, x)).ravel()
+    assert np.array_equal(split, base)
+    pea = robot_period_function(leg, "pea", [spring], n_samples=N_TEST, harmonics=walk.harmonics)
+    full = robot_period_function(leg, "spea", [spring], n_samples=N_TEST, harmonics=walk.harmonics)
+    assert len(pea.task_row_names) == 4 and len(full.task_row_names) == 8
+    x_pea = pea.layout.vector({"hip.k_p": 5.0, "hip.m_p": 0.5, "knee.k_p": 2.0, "hip_knee.k_b": 1e3,
+                               "hip_knee.m_b": 3.0})
+    a = np.asarray(pea.function(walk.parameters(leg.joints), x_pea)).ravel()
+    b = np.asarray(full.function(walk.parameters(leg.joints), x_pea)).ravel()
+    assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
     smooth = robot_period_function(leg, {"hip": "pea", "knee": "sea"}, [spring], smooth=True, n_samples=N_TEST,
                                    harmonics=walk.harmonics)
     widths = smooth.widths(1e-3, {"hip": 3.0, "knee": 6.0}, {"hip": 5.0, "knee": 5.0})
@@ -431,3 +445,39 @@ def test_bad_tasks_and_designs_in_one_line(tmp_path, leg, walk):
         assert "\n" not in str(info.value)
         for word in words:
             assert word in str(info.value), str(info.value)
+
+
+def test_cable_smooth_model_is_within_its_width(leg, walk):
+    """A unilateral spring (a cable, slack on part of the cycle): the smooth model's link loads differ
+    from the exact model's by at most |r|·w/2 (the smooth positive part (f + √(f² + w²))/2 exceeds
+    max(f, 0) by at most w/2, at f = 0), and by more than round-off (the smoothing is in use)."""
+    cable = Biarticular(("hip", "knee"), r_m=(-0.04, 0.04), unilateral=True)
+    conf = {"hip": "pea", "knee": "pea"}
+    exact = robot_period_function(leg, conf, [cable], n_samples=N_TEST, harmonics=walk.harmonics)
+    smooth = robot_period_function(leg, conf, [cable], smooth=True, n_samples=N_TEST, harmonics=walk.harmonics)
+    x = exact.layout.vector({"hip.k_p": 2.0, "hip_knee.k_b": 3000.0, "hip_knee.m_b": -15.0})
+    params = walk.parameters(leg.joints)
+    force_width = 1.0                                             # [N]: relative 1e-2 of 100 N
+    widths = smooth.widths(1e-2, {"hip": 3.0, "knee": 6.0}, {"hip": 5.0, "knee": 5.0}, force_scale_N=100.0)
+    rows_exact = dict(zip(exact.series_names, np.asarray(exact.series_function(params, x)), strict=True))
+    rows_smooth = dict(zip(smooth.series_names, np.asarray(smooth.series_function(params, x, widths)), strict=True))
+    slack = False
+    for joint in leg.joints:
+        gap = np.abs(rows_smooth[f"{joint}.link_load_Nm"] - rows_exact[f"{joint}.link_load_Nm"])
+        assert gap.max() <= 0.04 * force_width / 2 * (1 + 1e-9)
+        assert gap.max() > 1e-6
+        no_cable = robot_time_series(leg, walk, {"hip": so.Design.from_values("pea", k_p=2.0, theta_nl_rad=0.0),
+                                                 "knee": so.Design("rigid")}, n_samples=N_TEST)[joint]
+        slack |= bool(np.any(np.abs(rows_exact[f"{joint}.link_load_Nm"] - no_cable["link_load_Nm"]) < 1e-12))
+    assert slack                                                  # the cable is slack somewhere
+
+
+def test_evaluation_json_parses(leg, walk):
+    """to_dict is JSON (no NaN or infinity: a PEA with k_p = 0 has no deflection, null)."""
+    import json
+
+    designs = {"hip": so.Design.from_values("pea", k_p=0.0, theta_nl_rad=0.0), "knee": so.Design("rigid")}
+    text = json.dumps(evaluate_robot(leg, walk, designs, bus="shared", n_samples=N_TEST).to_dict(), allow_nan=False)
+    data = json.loads(text)
+    assert data["bus"] == "shared" and data["model"]["sea_reversal"] == "quasi_static"
+    assert data["joints"]["hip"]["metrics"]["parallel_spring_deflection_peak_rad"] is None

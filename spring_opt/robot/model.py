@@ -49,6 +49,11 @@ TOTAL_METRICS = ("energy_elec_J", "energy_elec_noregen_J", "energy_mech_J", "ene
 #: bus's clip) and the cables' force width [N] (springs.tension).
 JOINT_WIDTHS = ("speed_rad_s", "power_W")
 SHARED_WIDTHS = ("bus.power_W", "cable.force_N")
+#: Task rows per joint: the rigid-body torque and its first three time derivatives where a joint has a
+#: series spring (its motor angle needs the link load's third), else the torque and its first (the
+#: inductive voltage needs dT_g/dt).
+TASK_ORDERS = 4
+TASK_ORDERS_RIGID = 2
 
 
 def check_bus(bus: str) -> str:
@@ -152,9 +157,11 @@ def _structure(spring: Biarticular) -> Biarticular:
 
 @dataclass(frozen=True)
 class SymbolicRobotPeriod:
-    """Symbols and expressions of one period, for NLPs built on top (robot/design.py)."""
+    """Symbols and expressions of one period, for NLPs built on top (robot/design.py). The expressions
+    depend on the trajectory and, for the rigid-body part, on ``task_rows`` (RobotPeriod.task_rows)."""
 
     trajectory: ca.SX   # per joint [ω, c_0, a_1..a_K, b_1..b_K], stacked in joint order
+    task_rows: ca.SX    # TASK_ROWS × N: the rigid-body torques and their first three time derivatives
     variables: ca.SX    # the layout's vector
     widths: ca.SX       # width_names entries; empty for the exact model
     series: dict        # "<joint>.<SERIES_NAMES>" and "total.elec_power_W" -> 1×N
@@ -169,6 +176,12 @@ class RobotPeriod:
     ``series_function``: the same inputs -> the rows of ``series_names`` over the period (1 × N each).
     Trajectory input: JointTask.parameters(robot.joints); variables: ``layout``; widths:
     ``width_names`` (smooth model only).
+
+    The rigid-body part depends on the task alone: ``task_function`` (trajectory) -> the rows
+    ``task_row_names`` (per joint RBD_j and its first three time derivatives, N samples each), and
+    ``design_function`` (trajectory, task rows, variables[, widths]) -> the metric vector without
+    recomputing them (``function`` is the two composed). For many designs on one task, compute the
+    rows once (``task_rows``) and call ``design_function``.
     """
 
     robot: Robot
@@ -182,9 +195,16 @@ class RobotPeriod:
     metric_names: tuple[str, ...]
     series_names: tuple[str, ...]
     width_names: tuple[str, ...]
+    task_row_names: tuple[str, ...]
     function: ca.Function
     series_function: ca.Function
+    task_function: ca.Function
+    design_function: ca.Function
     symbolic: SymbolicRobotPeriod
+
+    def task_rows(self, trajectory) -> np.ndarray:
+        """The task rows (``task_row_names`` × N) of a trajectory input (numbers)."""
+        return np.asarray(self.task_function(np.asarray(trajectory, float)))
 
     def variables(self, designs: dict, springs=()) -> np.ndarray:
         """The design vector of per-joint so.Design values and biarticular springs with their values."""
@@ -236,13 +256,23 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
                            for j in range(n)])                                   # 6n × N, joint-major
     variables = ca.SX.sym("variables", layout.size)
     widths = ca.SX.sym("widths", len(width_names))
+    orders = TASK_ORDERS if any(f"{j}.c_s" in layout for j in joints) else TASK_ORDERS_RIGID
+    task_rows = ca.SX.sym("task_rows", orders * n, n_samples)
+    task_row_names = tuple(f"{j}.rigid_body_Nm" + ("" if k == 0 else f"_d{k}") for k in range(orders)
+                           for j in joints)
 
     point_derivatives = ca.SX.sym("derivatives", N_DERIVATIVES * n)
+    point_rows = ca.SX.sym("point_task_rows", orders * n)
     point_variables = ca.SX.sym("point_variables", layout.size)
     point_widths = ca.SX.sym("point_widths", len(width_names))
-    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths],
-                          [_instant(robot, springs, layout, point_derivatives, point_variables, point_widths, smooth)])
-    rows = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples), ca.repmat(widths, 1, n_samples))
+    task_instant = ca.Function("task_instant", [point_derivatives], [_task_instant(robot, point_derivatives, orders)])
+    task_function = ca.Function("robot_task_rows", [traj], [task_instant.map(n_samples)(samples)],
+                                ["trajectory"], ["task_rows"])
+    instant = ca.Function("instant", [point_derivatives, point_rows, point_variables, point_widths],
+                          [_instant(robot, springs, layout, point_derivatives, point_rows, point_variables,
+                                    point_widths, smooth)])
+    rows = instant.map(n_samples)(samples, task_rows, ca.repmat(variables, 1, n_samples),
+                                  ca.repmat(widths, 1, n_samples))
 
     period_s = 2 * math.pi / traj[0]
     dt = period_s / n_samples
@@ -272,25 +302,65 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
                            period_s, dt))
     metric_names = TOTAL_METRICS + tuple(f"{j}.{m}" for j in joints for m in METRIC_NAMES)
     series_names = tuple(f"{j}.{s}" for j in joints for s in SERIES_NAMES) + ("total.elec_power_W",)
-    inputs = [traj, variables] + ([widths] if smooth else [])
+    extra = [widths] if smooth else []
     names = ["trajectory", "variables"] + (["widths"] if smooth else [])
-    function = ca.Function("robot_metrics", inputs, [stack_rows(metrics, metric_names)], names, ["metrics"])
-    series_function = ca.Function("robot_series", inputs, [stack_rows(series, series_names)], names, ["series"])
-    symbolic = SymbolicRobotPeriod(traj, variables, widths, series, metrics)
+    design_function = ca.Function("robot_design_metrics", [traj, task_rows, variables, *extra],
+                                  [stack_rows(metrics, metric_names)], ["trajectory", "task_rows", *names[1:]],
+                                  ["metrics"])
+    design_series = ca.Function("robot_design_series", [traj, task_rows, variables, *extra],
+                                [stack_rows(series, series_names)])
+    # The composed Functions (MX: the two parts are called, not expanded into one graph).
+    traj_mx, variables_mx = ca.MX.sym("trajectory", traj.numel()), ca.MX.sym("variables", layout.size)
+    extra_mx = [ca.MX.sym("widths", widths.numel())] if smooth else []
+    rows_mx = task_function(traj_mx)
+    function = ca.Function("robot_metrics", [traj_mx, variables_mx, *extra_mx],
+                           [design_function(traj_mx, rows_mx, variables_mx, *extra_mx)], names, ["metrics"])
+    series_function = ca.Function("robot_series", [traj_mx, variables_mx, *extra_mx],
+                                  [design_series(traj_mx, rows_mx, variables_mx, *extra_mx)], names, ["series"])
+    symbolic = SymbolicRobotPeriod(traj, task_rows, variables, widths, series, metrics)
     return RobotPeriod(robot, configuration, springs, bus, smooth, n_samples, harmonics, layout, metric_names,
-                       series_names, width_names, function, series_function, symbolic)
+                       series_names, width_names, task_row_names, function, series_function, task_function,
+                       design_function, symbolic)
 
 
-def _instant(robot: Robot, springs, layout: RobotLayout, derivatives, variables, widths, smooth: bool) -> ca.SX:
-    """Every joint's SERIES_NAMES quantities at one instant, stacked joint by joint. ``derivatives``:
-    per joint q, q̇, …, q⁽⁵⁾ (joint-major)."""
-    joints, n = robot.joints, robot.n_joints
+def _time_derivative_vectors(d: list, n: int):
+    """(lower, upper): every joint's q, …, q⁽⁴⁾ and q̇, …, q⁽⁵⁾, so that d/dt of an expression of the
+    trajectory is jtimes(expr, lower, upper) (the chain rule over all joints)."""
+    lower = [d[j][i] for j in range(n) for i in range(N_DERIVATIVES - 1)]
+    upper = [d[j][i + 1] for j in range(n) for i in range(N_DERIVATIVES - 1)]
+    return lower, upper
+
+
+def _task_instant(robot: Robot, derivatives, orders: int) -> ca.SX:
+    """The rigid-body joint torques RBD(q, q̇, q̈) and their first ``orders`` − 1 time derivatives along
+    the trajectory at one instant: orders × n entries, order-major (all joints' RBD, then d/dt, …)."""
+    n = robot.n_joints
     d = [[derivatives[N_DERIVATIVES * j + i] for i in range(N_DERIVATIVES)] for j in range(n)]
     q, qd, qdd = (ca.vertcat(*[d[j][i] for j in range(n)]) for i in range(3))
-    rigid_body = robot.inverse_dynamics(q, qd, qdd)
-    # d/dt along the trajectory: Σ over every joint and order of ∂/∂q_j⁽ⁱ⁾ · q_j⁽ⁱ⁺¹⁾ (directional derivative).
-    lower = ca.vertcat(*[d[j][i] for j in range(n) for i in range(N_DERIVATIVES - 1)])
-    upper = ca.vertcat(*[d[j][i + 1] for j in range(n) for i in range(N_DERIVATIVES - 1)])
+    lower, upper = _time_derivative_vectors(d, n)
+    lower, upper = ca.vertcat(*lower), ca.vertcat(*upper)
+    out = [robot.inverse_dynamics(q, qd, qdd)]
+    for _ in range(orders - 1):
+        out.append(ca.jtimes(out[-1], lower, upper))
+    return ca.vertcat(*out)
+
+
+def _instant(robot: Robot, springs, layout: RobotLayout, derivatives, task_rows, variables, widths,
+             smooth: bool) -> ca.SX:
+    """Every joint's SERIES_NAMES quantities at one instant, stacked joint by joint. ``derivatives``:
+    per joint q, q̇, …, q⁽⁵⁾ (joint-major); ``task_rows``: the rigid-body torques and their time
+    derivatives (``_task_instant``), symbols."""
+    joints, n = robot.joints, robot.n_joints
+    d = [[derivatives[N_DERIVATIVES * j + i] for i in range(N_DERIVATIVES)] for j in range(n)]
+    rigid_body = [task_rows[j] for j in range(n)]
+    # d/dt along the trajectory: Σ over every joint and order of ∂/∂q_j⁽ⁱ⁾ · q_j⁽ⁱ⁺¹⁾ (directional
+    # derivative), and for the rigid-body torques their given derivatives: RBD⁽ᵏ⁾ → RBD⁽ᵏ⁺¹⁾ for the
+    # orders given (without a series spring the link load's second and third derivatives are multiplied
+    # by c_s = 0, and the derivative of the highest given order is then 0 to no effect).
+    lower, upper = _time_derivative_vectors(d, n)
+    orders = task_rows.numel() // n
+    lower = ca.vertcat(*lower, task_rows[:(orders - 1) * n])
+    upper = ca.vertcat(*upper, task_rows[n:])
 
     def rate(expr):
         return ca.jtimes(expr, lower, upper)
