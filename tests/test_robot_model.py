@@ -337,7 +337,7 @@ def _joint(name, kind, parent, child):
 
 def _problem(tmp_path, joints, extra="") -> str:
     drive = shipped_file("robots/pendulum.toml").read_text().split("[joint.joint.shafts]")[1]
-    text = 'name = "r"\n[supply]\nvoltage_V = 24.0\n' + extra
+    text = 'name = "r"\n' + extra + '[supply]\nvoltage_V = 24.0\n'
     for joint in joints:
         text += f"[joint.{joint}.shafts]" + drive.replace("[joint.joint.", f"[joint.{joint}.")
     path = tmp_path / "r.toml"
@@ -401,8 +401,12 @@ def test_bad_problem_files_in_one_line(tmp_path, edit, words):
 def test_bad_urdf_and_names_in_one_line(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot><link")
+    bad_number = tmp_path / "number.urdf"
+    with open(_urdf(tmp_path, CHAIN)) as f:
+        bad_number.write_text(f.read().replace('<mass value="1"/>', '<mass value="one"/>', 1))
     for call, words in [
         (lambda: load_robot(str(bad), _problem(tmp_path, ["j1"])), ["bad.urdf", "XML"]),
+        (lambda: load_robot(str(bad_number), _problem(tmp_path, ["j1", "j2"])), ["number.urdf", "one"]),
         (lambda: load_robot("nosuchrobot"), ["nosuchrobot", "built-in"]),
         (lambda: load_robot(str(tmp_path / "missing.urdf"), _problem(tmp_path, ["j1"])), ["missing.urdf"]),
         (lambda: load_robot(_urdf(tmp_path, CHAIN)), ["r.urdf", "problem file"]),
@@ -481,3 +485,54 @@ def test_evaluation_json_parses(leg, walk):
     data = json.loads(text)
     assert data["bus"] == "shared" and data["model"]["sea_reversal"] == "quasi_static"
     assert data["joints"]["hip"]["metrics"]["parallel_spring_deflection_peak_rad"] is None
+
+
+def _random_chain_urdf(rng) -> str:
+    """A URDF of three revolute joints with random axes, joint frames (rpy), masses, centres of mass
+    and full inertia tensors, and a fixed joint carrying a mass between the second and the third."""
+    def inertia():   # of a few point masses and a sphere: physical (A + B >= C), not diagonal
+        points = rng.normal(size=(4, 3)) * 0.1
+        tensor = sum(m * (p @ p * np.eye(3) - np.outer(p, p)) for m, p in zip(rng.uniform(0.1, 1, 4), points,
+                                                                               strict=True)) + 1e-3 * np.eye(3)
+        t = tensor.tolist()
+        return (f'ixx="{t[0][0]!r}" ixy="{t[0][1]!r}" ixz="{t[0][2]!r}" '
+                f'iyy="{t[1][1]!r}" iyz="{t[1][2]!r}" izz="{t[2][2]!r}"')
+
+    def vec(scale):
+        return " ".join(repr(float(v)) for v in rng.normal(size=3) * scale)
+
+    links = ["base", "l1", "l2", "l2b", "l3"]
+    text = '<robot name="chain"><link name="base"/>'
+    for name in links[1:]:
+        text += (f'<link name="{name}"><inertial><origin xyz="{vec(0.1)}" rpy="{vec(1.0)}"/>'
+                 f'<mass value="{float(rng.uniform(0.2, 2.0))!r}"/><inertia {inertia()}/></inertial></link>')
+    for i, (parent, child) in enumerate(zip(links[:-1], links[1:], strict=True)):
+        kind = "fixed" if child == "l2b" else "revolute"
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        text += (f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+                 f'<origin xyz="{vec(0.2)}" rpy="{vec(1.0)}"/><axis xyz="{" ".join(repr(float(a)) for a in axis)}"/>'
+                 f'<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>')
+    return text + "</robot>"
+
+
+def test_inverse_dynamics_of_a_general_chain_equals_mujoco(tmp_path):
+    """Random axes, joint frames, full inertia tensors and a fixed joint in the chain: adam through
+    load_robot against MuJoCo's mj_inverse at random states, to 1e-9 of the torques' scale."""
+    mujoco = pytest.importorskip("mujoco")
+    rng = np.random.default_rng(7)
+    text = _random_chain_urdf(rng)
+    urdf = tmp_path / "chain.urdf"
+    urdf.write_text(text)
+    robot = load_robot(str(urdf), _problem(tmp_path, ["j0", "j1", "j3"], extra="gravity_m_s2 = [0.5, -1.0, -9.7]\n"))
+    assert robot.joints == ("j0", "j1", "j3")
+    compiler = '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/></mujoco>'
+    model = mujoco.MjModel.from_xml_string(text.replace('<robot name="chain">', f'<robot name="chain">{compiler}'))
+    model.opt.gravity[:] = robot.gravity_m_s2
+    data = mujoco.MjData(model)
+    for _ in range(20):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, (3, 3)) * np.array([[1], [3], [10]])
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, qd, qdd
+        mujoco.mj_inverse(model, data)
+        scale = max(1.0, float(np.max(np.abs(data.qfrc_inverse))))
+        assert np.max(np.abs(robot.torques(q, qd, qdd) - data.qfrc_inverse)) <= 1e-9 * scale

@@ -302,10 +302,13 @@ def robot_from_files(urdf_text: str, urdf_source: str, data: dict, source: str) 
     drives = {j: _drive(tables[j], j, name, voltage, reversal, source) for j in joints}
     gravity = _gravity(data, source)
     biarticular = _biarticular(data, joints, source)
+    from urdf_parser_py.xml_reflection.core import ParseError  # adam's URDF parser
+
     try:
         dynamics = _inverse_dynamics(urdf_text, joints, gravity)
-    except (ValueError, KeyError, AttributeError, TypeError) as exc:  # adam's parser on a URDF ours accepted
-        raise SpringOptError(f"{urdf_source}: cannot build the dynamics ({type(exc).__name__}: {exc})") from None
+    except (ParseError, ValueError, KeyError) as exc:  # adam's parser on a URDF ours accepted (bad numbers)
+        message = " ".join(str(exc).split())
+        raise SpringOptError(f"{urdf_source}: cannot read the links' data ({message})") from None
     return Robot(name, description, joints, drives, voltage, reversal, gravity, biarticular, dynamics,
                  urdf_source, source)
 
