@@ -197,10 +197,20 @@ class RobotPeriod:
     width_names: tuple[str, ...]
     task_row_names: tuple[str, ...]
     function: ca.Function
-    series_function: ca.Function
     task_function: ca.Function
     design_function: ca.Function
     symbolic: SymbolicRobotPeriod
+
+    @functools.cached_property
+    def series_function(self) -> ca.Function:
+        """(trajectory, variables[, widths]) -> the ``series_names`` rows; built on first use."""
+        sym = self.symbolic
+        extra = [sym.widths] if self.smooth else []
+        names = ["trajectory", "variables"] + (["widths"] if self.smooth else [])
+        design = ca.Function("robot_design_series", [sym.trajectory, sym.task_rows, sym.variables, *extra],
+                             [stack_rows(sym.series, self.series_names)], ["trajectory", "task_rows", *names[1:]],
+                             ["series"])
+        return _composed("robot_series", self.task_function, design, names)
 
     def task_rows(self, trajectory) -> np.ndarray:
         """The task rows (``task_row_names`` × N) of a trajectory input (numbers)."""
@@ -250,10 +260,7 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
     layout = robot_layout(joints, configuration, springs)
     width_names = tuple(f"{j}.{w}" for j in joints for w in JOINT_WIDTHS) + SHARED_WIDTHS if smooth else ()
 
-    per_joint = 2 + 2 * harmonics
-    traj = ca.SX.sym("trajectory", n * per_joint)
-    samples = ca.vertcat(*[ca.vertcat(*sample(traj[j * per_joint:(j + 1) * per_joint], harmonics, n_samples))
-                           for j in range(n)])                                   # 6n × N, joint-major
+    traj, samples = _samples(n, harmonics, n_samples)
     variables = ca.SX.sym("variables", layout.size)
     widths = ca.SX.sym("widths", len(width_names))
     orders = TASK_ORDERS if any(f"{j}.c_s" in layout for j in joints) else TASK_ORDERS_RIGID
@@ -265,9 +272,7 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
     point_rows = ca.SX.sym("point_task_rows", orders * n)
     point_variables = ca.SX.sym("point_variables", layout.size)
     point_widths = ca.SX.sym("point_widths", len(width_names))
-    task_instant = ca.Function("task_instant", [point_derivatives], [_task_instant(robot, point_derivatives, orders)])
-    task_function = ca.Function("robot_task_rows", [traj], [task_instant.map(n_samples)(samples)],
-                                ["trajectory"], ["task_rows"])
+    task_function = _task_function(robot, harmonics, n_samples, orders)
     instant = ca.Function("instant", [point_derivatives, point_rows, point_variables, point_widths],
                           [_instant(robot, springs, layout, point_derivatives, point_rows, point_variables,
                                     point_widths, smooth)])
@@ -307,20 +312,40 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
     design_function = ca.Function("robot_design_metrics", [traj, task_rows, variables, *extra],
                                   [stack_rows(metrics, metric_names)], ["trajectory", "task_rows", *names[1:]],
                                   ["metrics"])
-    design_series = ca.Function("robot_design_series", [traj, task_rows, variables, *extra],
-                                [stack_rows(series, series_names)])
-    # The composed Functions (MX: the two parts are called, not expanded into one graph).
-    traj_mx, variables_mx = ca.MX.sym("trajectory", traj.numel()), ca.MX.sym("variables", layout.size)
-    extra_mx = [ca.MX.sym("widths", widths.numel())] if smooth else []
-    rows_mx = task_function(traj_mx)
-    function = ca.Function("robot_metrics", [traj_mx, variables_mx, *extra_mx],
-                           [design_function(traj_mx, rows_mx, variables_mx, *extra_mx)], names, ["metrics"])
-    series_function = ca.Function("robot_series", [traj_mx, variables_mx, *extra_mx],
-                                  [design_series(traj_mx, rows_mx, variables_mx, *extra_mx)], names, ["series"])
+    function = _composed("robot_metrics", task_function, design_function, names)
     symbolic = SymbolicRobotPeriod(traj, task_rows, variables, widths, series, metrics)
     return RobotPeriod(robot, configuration, springs, bus, smooth, n_samples, harmonics, layout, metric_names,
-                       series_names, width_names, task_row_names, function, series_function, task_function,
-                       design_function, symbolic)
+                       series_names, width_names, task_row_names, function, task_function, design_function,
+                       symbolic)
+
+
+def _composed(name: str, task_function: ca.Function, design: ca.Function, names: list) -> ca.Function:
+    """(trajectory, variables[, widths]) -> design(trajectory, task_function(trajectory), variables[,
+    widths]), in MX: the two parts are called, not expanded into one graph."""
+    inputs = [ca.MX.sym(n, design.sparsity_in(i if i == 0 else i + 1)) for i, n in enumerate(names)]
+    out = design(inputs[0], task_function(inputs[0]), *inputs[1:])
+    return ca.Function(name, inputs, [out], names, [design.name_out(0)])
+
+
+@functools.lru_cache(maxsize=16)
+def _samples(n: int, harmonics: int, n_samples: int) -> tuple[ca.SX, ca.SX]:
+    """(the trajectory input of n joints, its 6n × N sampled derivatives, joint-major), shared by every
+    model of that size (as model.trajectory.symbolic_samples for one joint)."""
+    per_joint = 2 + 2 * harmonics
+    traj = ca.SX.sym("trajectory", n * per_joint)
+    samples = ca.vertcat(*[ca.vertcat(*sample(traj[j * per_joint:(j + 1) * per_joint], harmonics, n_samples))
+                           for j in range(n)])
+    return traj, samples
+
+
+@functools.lru_cache(maxsize=32)
+def _task_function(robot: Robot, harmonics: int, n_samples: int, orders: int) -> ca.Function:
+    """trajectory -> the task rows (orders × n, N): shared by every configuration of the robot."""
+    traj, samples = _samples(robot.n_joints, harmonics, n_samples)
+    point = ca.SX.sym("derivatives", N_DERIVATIVES * robot.n_joints)
+    task_instant = ca.Function("task_instant", [point], [_task_instant(robot, point, orders)])
+    return ca.Function("robot_task_rows", [traj], [task_instant.map(n_samples)(samples)], ["trajectory"],
+                       ["task_rows"])
 
 
 def _time_derivative_vectors(d: list, n: int):
