@@ -1,8 +1,8 @@
 """Exact per-period metrics of a robot with given springs: ``evaluate_robot`` and ``robot_time_series``.
 
-One model serves every design of a robot: every joint has all its spring variables (the topology's
-absent ones are 0), as model.period.evaluate's FULL_LAYOUT does, so a one-joint robot's metrics are
-those of the single joint (tests/test_robot_model.py holds them to 1e-9).
+Each configuration of topologies has its model (robot.model.robot_period_function, cached), so an
+evaluation after a design search reuses the search's. A one-joint robot's metrics are those of the
+single joint (tests/test_robot_model.py holds them to 1e-9).
 """
 
 from __future__ import annotations
@@ -78,9 +78,13 @@ def _checked(robot, task, designs, biarticular, bus):
     return robot, task, {j: designs[j] for j in robot.joints}, springs, check_bus(bus)
 
 
-def _model(robot, task, springs, bus, n_samples) -> RobotPeriod:
-    return robot_period_function(robot, dict.fromkeys(robot.joints, "spea"), springs, bus=bus, smooth=False,
-                                 n_samples=n_samples, harmonics=task.harmonics)
+def _model(robot, task, designs, springs, bus, n_samples) -> RobotPeriod:
+    """The exact model of the designs' configuration: the one a design search of it has built (cached).
+    A topology's absent variables are folded zeros there, where a model with every variable would add
+    exact zeros (0 · x): the metrics are the same (the one-joint test holds them to so.evaluate's)."""
+    configuration = {j: d.topology for j, d in designs.items()}
+    return robot_period_function(robot, configuration, springs, bus=bus, smooth=False, n_samples=n_samples,
+                                 harmonics=task.harmonics)
 
 
 def evaluate_robot(robot, task, designs: dict, biarticular=None, bus: str = "separate", *,
@@ -91,7 +95,7 @@ def evaluate_robot(robot, task, designs: dict, biarticular=None, bus: str = "sep
     argument) on the supply ``bus`` ("separate" or "shared"), on ``n_samples`` per period (default
     model.period.exact_samples(K))."""
     robot, task, designs, springs, bus = _checked(robot, task, designs, biarticular, bus)
-    model = _model(robot, task, springs, bus, n_samples)
+    model = _model(robot, task, designs, springs, bus, n_samples)
     values = np.asarray(model.function(task.parameters(robot.joints), model.variables(designs, springs))).ravel()
     named = dict(zip(model.metric_names, values.tolist(), strict=True))
     totals = {name: named[name] for name in TOTAL_METRICS}
@@ -106,7 +110,7 @@ def robot_time_series(robot, task, designs: dict, biarticular=None, bus: str = "
     """Instantaneous quantities over one period (exact model): {"time_s": …, <joint>: {SERIES_NAMES:
     row}, "total": {"elec_power_W": Σ_j P_elec,j}}."""
     robot, task, designs, springs, bus = _checked(robot, task, designs, biarticular, bus)
-    model = _model(robot, task, springs, bus, n_samples)
+    model = _model(robot, task, designs, springs, bus, n_samples)
     rows = np.asarray(model.series_function(task.parameters(robot.joints), model.variables(designs, springs)))
     named = dict(zip(model.series_names, rows, strict=True))
     out = {"time_s": phases(model.n_samples) / task.freq_rad_s}
