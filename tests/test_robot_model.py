@@ -267,6 +267,7 @@ def test_period_function_layout_and_names(leg, walk):
     assert rows.shape == (len(rp.task_row_names), N_TEST)
     split = np.asarray(rp.design_function(walk.parameters(leg.joints), rows, x)).ravel()
     assert np.array_equal(split, base)
+    assert np.array_equal(np.asarray(rp.for_task(walk.parameters(leg.joints))(x)).ravel(), base)
     pea = robot_period_function(leg, "pea", [spring], n_samples=N_TEST, harmonics=walk.harmonics)
     full = robot_period_function(leg, "spea", [spring], n_samples=N_TEST, harmonics=walk.harmonics)
     assert len(pea.task_row_names) == 4 and len(full.task_row_names) == 8

@@ -216,6 +216,29 @@ class RobotPeriod:
         """The task rows (``task_row_names`` × N) of a trajectory input (numbers)."""
         return np.asarray(self.task_function(np.asarray(trajectory, float)))
 
+    def for_task(self, trajectory) -> ca.Function:
+        """(variables[, widths]) -> the metric vector on one task (a trajectory input, numbers): the
+        design_function with the trajectory and its task rows held as constants, so a search calls
+        only the design-dependent part. Kept per task (the last few)."""
+        trajectory = np.asarray(trajectory, float).ravel()
+        key = trajectory.tobytes()
+        cache = self._task_cache
+        if key not in cache:
+            rows = self.task_rows(trajectory)
+            inputs = [ca.MX.sym("variables", self.layout.size)]
+            if self.smooth:
+                inputs.append(ca.MX.sym("widths", len(self.width_names)))
+            out = self.design_function(ca.DM(trajectory), ca.DM(rows), *inputs)
+            names = ["variables"] + (["widths"] if self.smooth else [])
+            if len(cache) >= 8:
+                cache.pop(next(iter(cache)))
+            cache[key] = ca.Function("robot_task_metrics", inputs, [out], names, ["metrics"])
+        return cache[key]
+
+    @functools.cached_property
+    def _task_cache(self) -> dict:
+        return {}
+
     def variables(self, designs: dict, springs=()) -> np.ndarray:
         """The design vector of per-joint so.Design values and biarticular springs with their values."""
         values = {}
@@ -340,12 +363,17 @@ def _samples(n: int, harmonics: int, n_samples: int) -> tuple[ca.SX, ca.SX]:
 
 @functools.lru_cache(maxsize=32)
 def _task_function(robot: Robot, harmonics: int, n_samples: int, orders: int) -> ca.Function:
-    """trajectory -> the task rows (orders × n, N): shared by every configuration of the robot."""
+    """trajectory -> the task rows (orders × n, N): shared by every configuration of the robot. An MX
+    Function mapping the one-instant SX Function over the samples without expanding it into one graph:
+    a tenth of a second to build where the expanded graph took seconds (the rows are computed once per
+    task, so how fast they evaluate matters less)."""
     traj, samples = _samples(robot.n_joints, harmonics, n_samples)
+    sampled = ca.Function("robot_samples", [traj], [samples])
     point = ca.SX.sym("derivatives", N_DERIVATIVES * robot.n_joints)
     task_instant = ca.Function("task_instant", [point], [_task_instant(robot, point, orders)])
-    return ca.Function("robot_task_rows", [traj], [task_instant.map(n_samples)(samples)], ["trajectory"],
-                       ["task_rows"])
+    traj_mx = ca.MX.sym("trajectory", traj.numel())
+    rows = task_instant.map(n_samples)(sampled(traj_mx))
+    return ca.Function("robot_task_rows", [traj_mx], [rows], ["trajectory"], ["task_rows"])
 
 
 def _time_derivative_vectors(d: list, n: int):
