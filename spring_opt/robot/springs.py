@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model.variables import Variable
@@ -47,7 +48,7 @@ class Biarticular:
             raise SpringOptError(f"a biarticular spring needs two joint names, got {self.joints!r}")
         if joints[0] == joints[1]:
             raise SpringOptError(f"a biarticular spring spans two different joints, got {joints[0]!r} twice")
-        r_m = tuple(self.r_m) if isinstance(self.r_m, list | tuple) else ()
+        r_m = tuple(self.r_m) if isinstance(self.r_m, list | tuple | np.ndarray) else ()
         if len(r_m) != 2:
             raise SpringOptError(f"r_m must be two lever radii [r_i, r_j] in m, got {self.r_m!r}")
         r_m = tuple(check_number(r, "r_m", unit="m") for r in r_m)

@@ -250,8 +250,7 @@ def _biarticular(data: dict, joints: tuple[str, ...], source: str) -> dict:
         if not isinstance(unilateral, bool):
             raise SpringOptError(f"{where}: unilateral must be true or false, got {unilateral!r}")
         try:
-            out[name] = Biarticular(joints=tuple(pair), r_m=tuple(table["r_m"]) if isinstance(table["r_m"], list)
-                                    else table["r_m"], unilateral=unilateral, name=name)
+            out[name] = Biarticular(joints=tuple(pair), r_m=table["r_m"], unilateral=unilateral, name=name)
         except SpringOptError as exc:
             raise SpringOptError(f"{where}: {exc}") from None
     return out
