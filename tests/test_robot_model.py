@@ -537,3 +537,24 @@ def test_inverse_dynamics_of_a_general_chain_equals_mujoco(tmp_path):
         mujoco.mj_inverse(model, data)
         scale = max(1.0, float(np.max(np.abs(data.qfrc_inverse))))
         assert np.max(np.abs(robot.torques(q, qd, qdd) - data.qfrc_inverse)) <= 1e-9 * scale
+
+
+def test_lossless_robot_spends_only_copper_losses(leg, walk):
+    """Without friction, with η_tr = 1 and no motor damping the robot, its springs (series, parallel,
+    biarticular) and inertias are conservative: over a period the motors' mechanical work sums to zero,
+    so Σ_j ∫ U_j I_j dt = Σ_j R_j ∫ I_j² dt (the inductance's ∫ L I İ dt is zero too). Checked with the
+    rectangle rule on the sampled series (spectrally accurate for these smooth periodic integrands), to
+    1e-8 of the losses: it fails if a rigid-body torque, a spring torque or a series spring's derivative
+    along the chain were inconsistent with the motion (energy would appear or vanish)."""
+    lossless = leg.replace_drives(T_c_l1_Nm=0.0, T_c_l2_Nm=0.0, nu_l1_Nms_rad=0.0, nu_l2_Nms_rad=0.0, eta_tr=1.0,
+                                  I_nl_A=0.0)
+    designs = {"hip": so.Design.from_values("sea", k_s=40.0),
+               "knee": so.Design.from_values("spea", k_p=2.0, theta_nl_rad=0.5, k_s=25.0)}
+    spring = Biarticular(("hip", "knee"), k_b=2000.0, r_m=(-0.04, 0.04), x0_m=0.01)
+    series = robot_time_series(lossless, walk, designs, biarticular=[spring], n_samples=512)
+    dt = walk.period_s / 512
+    electrical = sum(np.sum(series[j]["elec_power_W"]) * dt for j in leg.joints)
+    copper = sum(lossless.drives[j].R_ohm * np.sum(series[j]["current_A"] ** 2) * dt for j in leg.joints)
+    mechanical = [abs(np.sum(series[j]["mech_power_W"]) * dt) for j in leg.joints]
+    assert max(mechanical) > 0.1 * copper            # the joints do exchange work through the chain
+    assert electrical == pytest.approx(copper, rel=1e-8)
