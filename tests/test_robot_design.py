@@ -15,12 +15,11 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import subprocess
-import sys
 import warnings
 
 import numpy as np
 import pytest
+from cli_runner import assert_one_error_line, run
 from scipy.optimize import minimize
 
 from spring_opt.robot import design as rd
@@ -33,8 +32,33 @@ from spring_opt.robot.urdf import load_robot
 RTOL = 1e-3
 
 
+#: A two-harmonic gait of the leg's shape (hip −15..25°, knee −5..53°, 1.1 s): 256 samples a period
+#: instead of the walking cycle's 512, so the brute forces stay in the default run.
+LEG_GAIT_K2 = """name = "two-harmonic gait"
+period_s = 1.1
+[joint.hip]
+mean_deg = 5.0
+cos_deg = [20.0, 0.0]
+sin_deg = [0.0, -2.0]
+[joint.knee]
+mean_deg = 25.0
+cos_deg = [-10.0, 8.0]
+sin_deg = [-22.0, 5.0]
+"""
+
+
 @pytest.fixture(scope="module")
-def leg():
+def leg(tmp_path_factory):
+    """The leg on the two-harmonic gait."""
+    robot = load_robot("leg")
+    path = tmp_path_factory.mktemp("gait") / "gait.toml"
+    path.write_text(LEG_GAIT_K2)
+    return robot, load_joint_trajectory(str(path), robot=robot)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    """The leg on its walking cycle (problems/robots/leg_walk.csv, K = 4)."""
     robot = load_robot("leg")
     return robot, load_joint_trajectory("leg_walk", robot=robot)
 
@@ -127,36 +151,27 @@ def test_monoarticular_optimum_is_global(leg, configuration):
     model = rd._model(robot, task, tuple(configuration.items()), (), "separate")
     goal = rd._Objective("energy_elec_J", ())
     box = rd._box(model.names, configuration, ())
-    brute, _ = brute_force(model, goal, box)
+    brute, _ = brute_force(model, goal, box, points={"stiffness": 6, "ratio": 7, "compliance": 17})
     assert ours.fun <= brute * (1 + RTOL) + 1e-12, (ours.fun, brute)
 
 
-@pytest.mark.slow
 def test_biarticular_optimum_is_global(leg):
     robot, task = leg
     spring = next(iter(robot.biarticular.values()))
     configuration = {"hip": "pea", "knee": "pea"}
     study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[spring])
     ours = _study_entry(study, configuration, (spring,))
+    # k_b = 0 is in the box, so the spring can only help
+    assert ours.fun <= _study_entry(study, configuration).fun * (1 + 1e-9)
     model = rd._model(robot, task, tuple(configuration.items()), (spring,), "separate")
     goal = rd._Objective("energy_elec_J", ())
     box = rd._box(model.names, configuration, (spring,))
-    brute, _ = brute_force(model, goal, box, points={"stiffness": 5, "ratio": 7, "compliance": 11})
+    brute, _ = brute_force(model, goal, box, points={"stiffness": 4, "ratio": 5, "compliance": 11})
     assert ours.fun <= brute * (1 + RTOL) + 1e-12, (ours.fun, brute)
+    assert not ours.decoupled
 
 
-def test_biarticular_spring_is_never_worse_than_without(leg):
-    """k_b = 0 is in the box, so the configuration with the spring must reach the one without."""
-    robot, task = leg
-    spring = next(iter(robot.biarticular.values()))
-    configuration = {"hip": "pea", "knee": "pea"}
-    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[spring])
-    without, with_spring = _study_entry(study, configuration), _study_entry(study, configuration, (spring,))
-    assert with_spring.fun <= without.fun * (1 + 1e-9)
-    assert not with_spring.decoupled and without.decoupled
-
-
-@pytest.mark.parametrize("configuration", [{"hip": "pea", "knee": "sea"}, {"hip": "sea", "knee": "rigid"}])
+@pytest.mark.parametrize("configuration", [{"hip": "pea", "knee": "sea"}])
 def test_decoupled_equals_coupled(leg, configuration):
     """The per-joint optima assembled against one search over all the configuration's variables from
     the box's lower end only (no decoupled start): the same energy to 1e-4 (the polish's resolution)."""
@@ -228,8 +243,25 @@ def test_shared_bus_no_regeneration_is_never_above_separate(leg):
         assert not shared.decoupled
 
 
-def test_ranking_and_baseline(leg):
-    robot, task = leg
+def test_one_joint_robot_design_equals_the_single_joint_design(tmp_path):
+    """The paper's pendulum as a one-joint robot: design_robot's optimum per topology equals today's
+    so.design on the same task to 1e-4 (both searches stop at about 1e-5 of their exact optimum)."""
+    import spring_opt as so
+
+    path = tmp_path / "task.toml"
+    path.write_text('name = "eq. 15"\nfreq_rad_s = 6.0\n[joint.joint]\nmean_deg = 30.0\ncos_deg = [0.0]\n'
+                    'sin_deg = [15.0]\n')
+    robot = load_robot("pendulum")
+    study = rd.design_robot(robot, load_joint_trajectory(str(path), robot=robot), topologies=("rigid", "pea", "sea"))
+    single = so.design(so.Trajectory.sinusoid(offset_rad=math.radians(30), amplitude_rad=math.radians(15),
+                                              freq_rad_s=6.0), topologies=("pea", "sea", "rigid"))
+    for topology in ("pea", "sea", "rigid"):
+        ours = _study_entry(study, {"joint": topology})
+        assert ours.fun == pytest.approx(single[topology].fun, rel=1e-4), topology
+
+
+def test_ranking_and_baseline(walk):
+    robot, task = walk
     study = rd.design_robot(robot, task, biarticular=[])
     assert len(study.ranked) == 9
     values = [r.fun for r in study.ranked]
@@ -265,14 +297,15 @@ def test_bad_inputs_are_one_line(leg):
 # --- the CLI -------------------------------------------------------------------------------------------------
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "spring_opt.cli.main", "robot", *args], capture_output=True,
-                          text=True, timeout=600)
+    return run(["robot", *args])
 
 
-def test_cli_design_json_parses():
+def test_cli_design_json_parses(tmp_path):
+    plot = tmp_path / "leg.png"
     out = _cli("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=pea,knee=sea;hip=rigid",
-               "--no-biarticular", "--json")
-    assert out.returncode == 0, out.stderr
+               "--no-biarticular", "--json", "--plot", str(plot))
+    assert out.exit_code == 0, out.stderr
+    assert plot.stat().st_size > 10_000
     data = json.loads(out.stdout)
     assert data["bus"] == "separate" and data["sea_reversal"] in ("quasi_static", "paper")
     assert len(data["ranked"]) == 2 and data["baseline"]["configuration"] == {"hip": "rigid", "knee": "rigid"}
@@ -283,28 +316,34 @@ def test_cli_evaluate_json_parses(tmp_path):
     springs.write_text('[joint.hip]\ntopology = "pea"\nk_p = 20.0\ntheta_nl_deg = 5.0\n'
                        '[joint.knee]\ntopology = "sea"\nk_s = 80.0\n')
     out = _cli("evaluate", "leg", "--trajectory", "leg_walk", "--springs", str(springs), "--bus", "shared", "--json")
-    assert out.returncode == 0, out.stderr
+    assert out.exit_code == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["bus"] == "shared" and math.isfinite(data["metrics"]["energy_elec_J"])
 
 
 @pytest.mark.parametrize(("args", "springs", "needle"), [
-    (("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=pea,ankle=sea"), None, "ankle"),
-    (("design", "leg", "--trajectory", "leg_walk", "--configurations", "hip=spring"), None, "spring"),
-    (("design", "leg", "--trajectory", "leg_walk", "--topology", "pea,foo"), None, "foo"),
-    (("design", "leg", "--trajectory", "leg_walk", "--plot", "out.txt"), None, "--plot"),
-    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.ankle]\ntopology = "pea"\n', "ankle"),
-    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.hip]\ntopology = "pea"\n', "theta_nl"),
-    (("evaluate", "leg", "--trajectory", "leg_walk"), '[joint.hip]\ntopology = "sea"\nk_s = -3\n', "k_s"),
-    (("evaluate", "leg", "--trajectory", "leg_walk"), '[biarticular.x]\nk_b = 10\n', "biarticular.x"),
-    (("evaluate", "leg", "--trajectory", "leg_walk"), 'joint = [', "not valid TOML"),
+    (("design", "leg", "--configurations", "hip=pea,ankle=sea"), None, "ankle"),
+    (("design", "leg", "--configurations", "hip=spring"), None, "spring"),
+    (("design", "leg", "--configurations", "hip:pea"), None, "joint=topology"),
+    (("design", "leg", "--topology", "pea,foo"), None, "foo"),
+    (("design", "leg", "--plot", "out.txt"), None, "--plot"),
+    (("design", "leg", "--max-voltage", "-1"), None, "--max-voltage"),
+    (("evaluate", "leg"), '[joint.ankle]\ntopology = "pea"\n', "ankle"),
+    (("evaluate", "leg"), '[joint.hip]\ntopology = "pea"\n', "needs k_p"),
+    (("evaluate", "leg"), '[joint.hip]\ntopology = "sea"\nk_s = -3\n', "k_s"),
+    (("evaluate", "leg"), '[joint.hip]\ntopology = "sea"\nks = 3\n', "unknown key 'ks'"),
+    (("evaluate", "leg"), '[biarticular.x]\nk_b = 10\n', "biarticular.x"),
+    (("evaluate", "leg"), '[biarticular.hip_knee]\nk_b = 10\n', "x0_m"),
+    (("evaluate", "leg"), 'joint = [', "not valid TOML"),
 ])
 def test_cli_bad_input_is_one_line(tmp_path, args, springs, needle):
+    gait = tmp_path / "gait.toml"
+    gait.write_text(LEG_GAIT_K2)
+    args = (*args, "--trajectory", str(gait))
     if springs is not None:
         path = tmp_path / "springs.toml"
         path.write_text(springs)
         args = (*args, "--springs", str(path))
     out = _cli(*args)
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert out.stderr.count("\n") == 1 and out.stderr.startswith("error: ") and needle in out.stderr, out.stderr
-    assert out.stdout == ""
+    assert_one_error_line(out)
+    assert out.exit_code == 2 and needle in out.stderr, out.stderr

@@ -59,16 +59,27 @@ THETA_NL_RANGE = (-math.pi, math.pi)
 K_S_RANGE = (0.1, 1000.0)
 #: Default biarticular stiffness range [N/m] (issue 20, section 8).
 K_B_RANGE = K_B_BOUNDS_N_M
-#: Smoothing widths relative to the rigid robot's peak link speed and mechanical power, one IPOPT
-#: stage each (as optimise.design.WIDTH_SCHEDULE).
-WIDTH_SCHEDULE = (1e-1, 2e-2)
+#: Per search kind (a joint's topology alone, or "coupled"): the smoothing widths relative to each
+#: joint's peak link speed and rigid peak mechanical power, one IPOPT stage each, and how many of the
+#: best starts (by exact value) go through them. As optimise.design's WIDTH_SCHEDULE and MAX_STARTS: the
+#: PEA and SEA are nearly unimodal from their convex and scan starts; the SPEA and the coupled searches
+#: are not.
+WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "coupled": (1e-1, 2e-2)}
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3, "coupled": 2}
 #: Log-spaced exact scan of k_s that seeds each series spring's starts.
-SEA_SCAN_POINTS = 24
-#: IPOPT starts per search: the candidates with the lowest exact objective.
-MAX_STARTS = 3
-#: The compass polish stops when its step is below this, relative to each variable's scale.
-POLISH_STEP_RTOL = 1e-7
-POLISH_MAX_ITERATIONS = 300
+SEA_SCAN_POINTS = 16
+#: The compass polish starts with steps of POLISH_FIRST_STEP relative to each value (or 1 % of its
+#: scale) and stops when they are below POLISH_STEP_RTOL: on the leg the polish gains 1e-6 to 2e-4
+#: over IPOPT's smooth optimum, so steps of 1e-5 leave well under the 1e-3 the design is held to.
+POLISH_FIRST_STEP = 1e-3
+POLISH_STEP_RTOL = 1e-5
+#: Iterations of the polish per search kind: the coupled searches (up to 2 + 2 per joint variables,
+#: 2 (variables + cones) trial points an iteration) start from IPOPT's smooth optimum, which the polish
+#: improves by 1e-5 to 2e-4 on the leg.
+POLISH_MAX_ITERATIONS = {"pea": 60, "sea": 60, "spea": 60, "coupled": 15}
+#: ... or when its last POLISH_STALL iterations gained less than POLISH_STALL_RTOL together (crawling
+#: along a valley: as optimise.polish's STALL_ITERATIONS).
+POLISH_STALL, POLISH_STALL_RTOL = 4, 1e-6
 
 
 # --- the search box ---------------------------------------------------------------------------------------
@@ -160,15 +171,19 @@ class _Model:
         self.names = tuple(self.exact.layout.names)
         self.metric_names = tuple(self.exact.metric_names)
         self.parameters = np.asarray(task.parameters(robot.joints), float)
+        # the rigid-body rows depend on the task alone: computed once, inputs of every evaluation
+        self.rows = self.exact.task_rows(self.parameters)
+        self.smooth_rows = self.smooth.task_rows(self.parameters)
         self._maps = {}
         self._scales = None
+        self.convex_start = None   # convex_start's answer, on the η = 1 robot's models
 
     def metrics(self, x: np.ndarray) -> np.ndarray:
         """Exact metrics (rows ``metric_names``) of the design columns ``x`` (len(names) × M)."""
         m = x.shape[1]
         if m not in self._maps:
-            self._maps[m] = self.exact.function.map(f"map{m}", "serial", m, [0], [])
-        return np.asarray(self._maps[m](self.parameters, x)).reshape(len(self.metric_names), m)
+            self._maps[m] = self.exact.design_function.map(f"map{m}", "serial", m, [0, 1], [])
+        return np.asarray(self._maps[m](self.parameters, self.rows, x)).reshape(len(self.metric_names), m)
 
     def row(self, name: str) -> int:
         return self.metric_names.index(name)
@@ -269,15 +284,16 @@ class _SmoothNLP:
     constraints (their ranges are parameters), each joint limit as metric ≤ bound."""
 
     def __init__(self, model: _Model, objective: _Objective):
-        fn = model.smooth.function
+        fn = model.smooth.design_function
         n = len(model.names)
         self.scales = np.array([_scale(name) for name in model.names])
         x = ca.MX.sym("x", n)
         traj = ca.MX.sym("trajectory", model.parameters.size)
-        widths = ca.MX.sym("widths", fn.size1_in(2))
+        rows = ca.MX.sym("task_rows", *model.smooth_rows.shape)
+        widths = ca.MX.sym("widths", fn.size1_in(3))
         scale = ca.MX.sym("scale")
         variables = x * self.scales
-        metrics = fn(traj, variables, widths)
+        metrics = fn(traj, rows, variables, widths)
         names = model.smooth.metric_names
         f = metrics[names.index(objective.metric)] / scale
         cone_lo, cone_hi = ca.MX.sym("cone_lo", n), ca.MX.sym("cone_hi", n)  # per preload entry
@@ -300,16 +316,17 @@ class _SmoothNLP:
                     bounds.append((bound, getattr(limits, kind)))
                     g.append(1 - row / bound)
         self.limit_values = [v for _, v in bounds]
-        p = ca.vertcat(traj, widths, scale, cone_lo, cone_hi, *[b for b, _ in bounds])
+        p = ca.vertcat(traj, ca.vec(rows), widths, scale, cone_lo, cone_hi, *[b for b, _ in bounds])
         self.n_g = len(g)
         self.solver = ca.nlpsol("robot_design", "ipopt", {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)},
-                                {**IPOPT_OPTIONS, "ipopt.max_iter": 200})
+                                {**IPOPT_OPTIONS, "ipopt.max_iter": 200, "expand": True})
 
     def solve(self, model: _Model, box: Box, widths, scale: float, start: np.ndarray):
         lo, hi = np.zeros(len(box.names)), np.zeros(len(box.names))
         for _, m, c_lo, c_hi in box.cones:
             lo[m], hi[m] = c_lo, c_hi
-        p = np.concatenate([model.parameters, widths, [scale], lo, hi, self.limit_values])
+        p = np.concatenate([model.parameters, np.ravel(model.smooth_rows, order="F"), widths, [scale], lo, hi,
+                            self.limit_values])
         out = self.solver(x0=np.clip(start, box.lower, box.upper) / self.scales, p=p,
                           lbx=box.lower / self.scales, ubx=box.upper / self.scales,
                           lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
@@ -342,9 +359,10 @@ def _smooth_nlp(model: _Model, objective: _Objective) -> _SmoothNLP:
     return _SmoothNLP(model, objective)
 
 
-def _search(model: _Model, objective: _Objective, box: Box, starts: list, log: _Log) -> np.ndarray:
-    """The best design in ``box`` from the ``starts``: the best MAX_STARTS by exact value through the
-    smooth continuation, then the exact compass polish; never worse than the best start."""
+def _search(model: _Model, objective: _Objective, box: Box, starts: list, log: _Log, kind: str) -> np.ndarray:
+    """The best design in ``box`` from the ``starts``: the best MAX_STARTS[kind] by exact value through
+    the smooth continuation WIDTH_SCHEDULE[kind], then the exact compass polish; never worse than the
+    best start."""
     if box.free.size == 0:
         return box.clip(starts[0] if starts else box.lower)
     starts = _dedupe([box.clip(s) for s in starts])
@@ -355,10 +373,10 @@ def _search(model: _Model, objective: _Objective, box: Box, starts: list, log: _
     nlp = _smooth_nlp(model, objective)
     best, best_value = best_start, best_start_value
     log.status, log.success = "", False
-    for i in order[:MAX_STARTS]:
+    for i in order[:MAX_STARTS[kind]]:
         x = starts[i]
         ok, status = False, ""
-        for w in WIDTH_SCHEDULE:
+        for w in WIDTH_SCHEDULE[kind]:
             x, status, ok, iterations = nlp.solve(model, box, model.widths(w), scale, x)
             log.iterations += iterations
         log.starts += 1
@@ -371,25 +389,57 @@ def _search(model: _Model, objective: _Objective, box: Box, starts: list, log: _
         log.status = log.status or status
     if log.success:
         log.status = "optimal"
-    x = _polish(model, objective, box, best, best_value)
+    x = _polish(model, objective, box, best, best_value, POLISH_MAX_ITERATIONS[kind])
     if not log.success:
         warnings.warn(f"IPOPT: {log.status}; the best exact point is kept", SolverWarning, stacklevel=3)
     return x
 
 
-def _polish(model: _Model, objective: _Objective, box: Box, x: np.ndarray, value: float) -> np.ndarray:
+def _central_differences(model: _Model, objective: _Objective, x: np.ndarray, free: list, steps: np.ndarray):
+    """Gradient and Hessian of the exact objective at ``x`` on the ``free`` entries, by central
+    differences with ``steps``: exact (to round-off) where the objective is a quadratic there."""
+    n = len(free)
+    points = [x]
+    for a in range(n):
+        for sa in (1, -1):
+            p = x.copy()
+            p[free[a]] += sa * steps[a]
+            points.append(p)
+    for a, b in itertools.combinations(range(n), 2):
+        for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            p = x.copy()
+            p[free[a]] += sa * steps[a]
+            p[free[b]] += sb * steps[b]
+            points.append(p)
+    values = objective.values(model, np.array(points).T)
+    f0 = values[0]
+    plus, minus = values[1:1 + 2 * n:2], values[2:2 + 2 * n:2]
+    g = (plus - minus) / (2 * steps)
+    h = np.diag((plus - 2 * f0 + minus) / steps ** 2)
+    for (a, b), quad in zip(itertools.combinations(range(n), 2), values[1 + 2 * n:].reshape(-1, 4), strict=True):
+        h[a, b] = h[b, a] = (quad[0] - quad[1] - quad[2] + quad[3]) / (4 * steps[a] * steps[b])
+    return g, h
+
+
+def _polish(model: _Model, objective: _Objective, box: Box, x: np.ndarray, value: float,
+            max_iterations: int) -> np.ndarray:
     """Compass search on the exact model (all trial points in one batched evaluation; the step doubles
     after a success and shrinks fourfold after a failure) along the free axes and, for each preload,
-    the stiffness at constant θ_nl (or x_0), which follows the cones' edges."""
+    the stiffness at constant θ_nl (or x_0), which follows the cones' edges. (Central-difference
+    Newton steps before it were tried: on the leg they ended the SEA in a worse notch of the exact
+    energy and saved the PEA nothing.)"""
     free = box.free
     n = len(box.names)
     pairs = [(k, m) for k, m, _, _ in box.cones if k in free and m in free]
     directions = [np.eye(n)[i] for i in free] + [np.eye(n)[k] for k, _ in pairs]  # θ_nl filled in below
     moves = np.array([s * d for d in directions for s in (1.0, -1.0)])
-    step = 1e-2 * np.maximum(np.abs(x), box.scales * 1e-2)
+    step = np.maximum(POLISH_FIRST_STEP * np.abs(x), 1e-4 * box.scales)
     first = step.copy()
-    for _ in range(POLISH_MAX_ITERATIONS):
+    history = [value]
+    for _ in range(max_iterations):
         if not np.any(step[free] > POLISH_STEP_RTOL * np.maximum(np.abs(x[free]), box.scales[free] * 1e-3)):
+            break
+        if len(history) > POLISH_STALL and history[-POLISH_STALL - 1] - value <= POLISH_STALL_RTOL * abs(value):
             break
         trial_moves = moves.copy()
         for p, (k, m) in enumerate(pairs):
@@ -405,6 +455,7 @@ def _polish(model: _Model, objective: _Objective, box: Box, x: np.ndarray, value
             step = np.minimum(2 * step, first)
         else:
             step = step / 4
+        history.append(value)
     return x
 
 
@@ -430,17 +481,23 @@ def _sea_scan(model: _Model, objective: _Objective, box: Box, x: np.ndarray, joi
     return [points[:, i] for i in sorted(minima, key=lambda i: values[i])[:keep]]
 
 
-def convex_start(robot, task, configuration: dict, biarticular: tuple = (), *, box: Box | None = None,
-                 free_joints=None) -> np.ndarray:
+def convex_start(robot, task, configuration: dict, biarticular: tuple = ()) -> np.ndarray:
     """The minimiser of the net electrical energy at η = 1 over the configuration's parallel and
     biarticular springs (the series springs held at c_s = 0, i.e. as PEA or rigid): an exact convex
-    QP in (k_p, m_p, k_b, m_b), solved with cvxpy. Returns the design vector of the η = 1 model's layout."""
-    import cvxpy as cp
-
+    QP in (k_p, m_p, k_b, m_b), solved with cvxpy. Returns the design vector of the η = 1 model's layout
+    (cached per model: a joint's PEA and SPEA share it)."""
     ideal = _ideal_robot(robot)
     flat = {j: ("pea" if TOPOLOGY_SPECS[t].parallel_spring else "rigid") for j, t in configuration.items()}
     model = _model(ideal, task, tuple(flat.items()), tuple(biarticular), "separate")
-    box = box or _box(model.names, flat, tuple(biarticular), free_joints)
+    if model.convex_start is None:
+        model.convex_start = _solve_qp(model, _box(model.names, flat, tuple(biarticular)))
+    return model.convex_start.copy()
+
+
+def _solve_qp(model: _Model, box: Box) -> np.ndarray:
+    """The minimiser over ``box`` of the exact η = 1 energy's quadratic (``_quadratic``), by cvxpy."""
+    import cvxpy as cp
+
     free = [i for i in box.free if box.names[i].rsplit(".", 1)[-1] in ("k_p", "m_p", "k_b", "m_b")]
     x0 = box.clip(box.lower)
     if not free:
@@ -469,28 +526,7 @@ def convex_start(robot, task, configuration: dict, biarticular: tuple = (), *, b
 def _quadratic(model: _Model, box: Box, x0: np.ndarray, free: list):
     """Gradient and Hessian at ``x0`` on the ``free`` entries of the exact net electrical energy, by
     central differences with steps of each variable's scale: exact (to round-off) for a quadratic."""
-    n = len(free)
-    steps = box.scales[free]
-    points = [x0]
-    for a in range(n):
-        for sa in (1, -1):
-            p = x0.copy()
-            p[free[a]] += sa * steps[a]
-            points.append(p)
-    for a, b in itertools.combinations(range(n), 2):
-        for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-            p = x0.copy()
-            p[free[a]] += sa * steps[a]
-            p[free[b]] += sb * steps[b]
-            points.append(p)
-    values = model.metrics(np.array(points).T)[model.row("energy_elec_J")]
-    f0 = values[0]
-    plus, minus = values[1:1 + 2 * n:2], values[2:2 + 2 * n:2]
-    g = (plus - minus) / (2 * steps)
-    h = np.diag((plus - 2 * f0 + minus) / steps ** 2)
-    for (a, b), quad in zip(itertools.combinations(range(n), 2), values[1 + 2 * n:].reshape(-1, 4), strict=True):
-        h[a, b] = h[b, a] = (quad[0] - quad[1] - quad[2] + quad[3]) / (4 * steps[a] * steps[b])
-    return g, h
+    return _central_differences(model, _Objective("energy_elec_J", ()), x0, free, box.scales[free])
 
 
 @functools.lru_cache(maxsize=8)
@@ -609,10 +645,7 @@ def design_robot(robot, task, *, configurations="all", biarticular=None, objecti
         coupled = bool(with_springs) or (bus == "shared" and objective == "energy_elec_noregen")
         joint_optima = {}
         for joint, topology in configuration.items():
-            key = (joint, topology)
-            if key not in per_joint:
-                per_joint[key] = _joint_optimum(robot, task, joint, topology, objective, limits)
-            joint_optima[joint] = per_joint[key]
+            joint_optima[joint] = _joint_optimum(robot, task, joint, topology, objective, limits, per_joint)
         start = {name: v for values, _ in joint_optima.values() for name, v in values.items()}
         statuses = [s for _, s in joint_optima.values()]
         if coupled:
@@ -675,41 +708,55 @@ def _worst_status(statuses) -> str:
     return bad[0] if bad else ("optimal" if "optimal" in statuses else "fixed")
 
 
-def _joint_optimum(robot, task, joint: str, topology: str, objective: str, limits: dict):
+def _joint_optimum(robot, task, joint: str, topology: str, objective: str, limits: dict, known: dict):
     """Joint ``joint``'s own optimum for ``topology`` (the other joints rigid, which with monoarticular
-    springs does not change its metrics): ({variable name: value}, status)."""
+    springs does not change its metrics): ({variable name: value}, status). ``known``: the optima
+    found so far by (joint, topology), which this adds to; the SPEA starts from the joint's PEA and
+    SEA optima combined (as optimise.starts.spea_starts)."""
+    key = (joint, topology)
+    if key in known:
+        return known[key]
     if not TOPOLOGY_SPECS[topology].springs:
-        return {}, "fixed"
+        known[key] = ({}, "fixed")
+        return known[key]
     configuration = {j: (topology if j == joint else "rigid") for j in robot.joints}
     model = _model(robot, task, tuple(configuration.items()), (), "separate")
     goal = _Objective(f"{joint}.{OBJECTIVES[objective].metric}", ((joint, limits[joint]),))
     box = _box(model.names, configuration, ())
-    starts = _starts(robot, task, model, goal, box, configuration, (), {})
+    previous = []
+    if topology == "spea":
+        pea, _ = _joint_optimum(robot, task, joint, "pea", objective, limits, known)
+        sea, _ = _joint_optimum(robot, task, joint, "sea", objective, limits, known)
+        previous = [{**pea, **sea}, sea, pea]
+    starts = _starts(robot, task, model, goal, box, configuration, (), previous)
     log = _Log()
-    x = _search(model, goal, box, starts, log)
-    values = {n: v for n, v in box.values(x).items() if n.startswith(f"{joint}.")}
-    return values, log.status
+    x = _search(model, goal, box, starts, log, topology)
+    known[key] = ({n: v for n, v in box.values(x).items() if n.startswith(f"{joint}.")}, log.status)
+    return known[key]
 
 
-def _starts(robot, task, model, goal, box, configuration, springs, previous: dict) -> list:
-    """Starts of one search: ``previous`` (e.g. the decoupled optimum), the convex η = 1 start, the
-    box's lower end, and for each series spring the best points of a k_s scan from each of them."""
-    base = [box.clip(np.array([previous.get(n, 0.0) for n in box.names]))]
+def _starts(robot, task, model, goal, box, configuration, springs, previous: list) -> list:
+    """Starts of one search: each of ``previous`` (designs by name, e.g. the decoupled optimum), the
+    convex η = 1 start where there is a parallel or biarticular spring (series springs at their
+    ``previous`` value), and the box's lower end; for a series spring that no ``previous`` gives, the
+    best points of a k_s scan from each of these."""
+    base = [box.clip(np.array([p.get(n, 0.0) for n in box.names])) for p in previous]
+    given = previous[0] if previous else {}
     if any(TOPOLOGY_SPECS[t].parallel_spring for t in configuration.values()) or springs:
         ideal = convex_start(robot, task, configuration, springs)
         ideal_names = _model(_ideal_robot(robot), task, tuple(
             (j, "pea" if TOPOLOGY_SPECS[t].parallel_spring else "rigid") for j, t in configuration.items()),
             tuple(springs), "separate").names
         named = dict(zip(ideal_names, ideal, strict=True))
-        base.append(box.clip(np.array([named.get(n, previous.get(n, 0.0)) for n in box.names])))
+        base.append(box.clip(np.array([given.get(n, 0.0) if n.endswith(".c_s") else named.get(n, 0.0)
+                                       for n in box.names])))
     base.append(box.clip(box.lower))
     out = list(base)
     for joint, topology in configuration.items():
-        if TOPOLOGY_SPECS[topology].series_spring and box.lower[box.index(f"{joint}.c_s")] < \
-                box.upper[box.index(f"{joint}.c_s")]:
+        c = box.index(f"{joint}.c_s")
+        if TOPOLOGY_SPECS[topology].series_spring and box.lower[c] < box.upper[c] and f"{joint}.c_s" not in given:
             for x in base:
-                if previous.get(f"{joint}.c_s") is None or x is not base[0]:
-                    out.extend(_sea_scan(model, goal, box, x, joint))
+                out.extend(_sea_scan(model, goal, box, x, joint))
     return out
 
 
@@ -718,9 +765,9 @@ def _coupled_optimum(robot, task, configuration, springs, bus, objective, limits
     model = _model(robot, task, tuple(configuration.items()), tuple(springs), bus)
     goal = _Objective(OBJECTIVES[objective].metric, tuple(limits.items()))
     box = _box(model.names, configuration, tuple(springs))
-    starts = _starts(robot, task, model, goal, box, configuration, tuple(springs), start)
+    starts = _starts(robot, task, model, goal, box, configuration, tuple(springs), [start] if start else [])
     log = _Log()
-    x = _search(model, goal, box, starts, log)
+    x = _search(model, goal, box, starts, log, "coupled")
     return box.values(x), log.status
 
 
