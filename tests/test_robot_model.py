@@ -96,10 +96,9 @@ def test_pendulum_robot_equals_the_single_joint(task, reading):
     (the two differ only in how M(q) q̈ + h is summed: round-off, 1e-16 measured)."""
     robot = load_robot("pendulum").replace_drives(sea_reversal=reading)
     problem = load_problem().replace(sea_reversal=reading)
-    joint_task = JointTask({"joint": task}, task.freq_rad_s, task.harmonics, {"joint": 0.0})
     for design in DESIGNS:
         single = so.evaluate(design, task, problem=problem).metrics
-        robot_eval = evaluate_robot(robot, joint_task, {"joint": design})
+        robot_eval = so.evaluate_robot(robot, task, {"joint": design})   # a one-joint robot takes a Trajectory
         ours = robot_eval.joints["joint"].metrics
         assert set(ours) == set(single)
         for name, value in single.items():
@@ -315,6 +314,10 @@ def test_joint_task_csv_and_toml(tmp_path):
     toml.write_text('period_s = 0.5\n[joint.a]\nmean_deg = 0\ncos_deg = [0]\nsin_deg = [10]\n'
                     '[joint.b]\nmean_deg = 5\ncos_deg = [20, 0, 0]\nsin_deg = [0, 0, 3]\n')
     given = load_joint_trajectory(toml)
+    table = load_joint_trajectory(dict(given.trajectories))              # {joint: Trajectory} as it is
+    assert table.trajectories == given.trajectories and table.harmonics == 3
+    with pytest.raises(SpringOptError, match="'b'.*one period"):
+        load_joint_trajectory({"a": given.trajectories["a"], "b": given.trajectories["b"].reshaped(freq_rad_s=1.0)})
     assert given.harmonics == 3 and given.trajectories["a"].sin_rad == (math.radians(10), 0.0, 0.0)
     assert given.to_dict()["joints"]["b"]["trajectory"]["sin_deg"][2] == pytest.approx(3.0)
 

@@ -218,12 +218,40 @@ def _toml_task(data: dict, source: str) -> JointTask:
     return JointTask(trajectories, freq, k, zeros, dict(zeros), source, "coefficients")
 
 
+def from_trajectories(trajectories: dict, source: str = "trajectories") -> JointTask:
+    """A JointTask of given Trajectory values per joint: one fundamental (the same ω to 1e-12), padded
+    to one number of harmonics."""
+    if not trajectories:
+        raise SpringOptError(f"{source}: no joint trajectories")
+    for joint, t in trajectories.items():
+        if not isinstance(t, Trajectory):
+            raise SpringOptError(f"{source}: joint '{joint}' must have a Trajectory, got {t!r}")
+    freq = next(iter(trajectories.values())).freq_rad_s
+    for joint, t in trajectories.items():
+        if abs(t.freq_rad_s - freq) > 1e-12 * freq:
+            raise SpringOptError(f"{source}: joint '{joint}' has the fundamental {t.freq_rad_s:g} rad/s, another "
+                                 f"joint {freq:g} rad/s: a robot's joints share one period")
+    k = max(t.harmonics for t in trajectories.values())
+    padded = {j: Trajectory(freq, t.mean_rad, t.cos_rad + (0.0,) * (k - t.harmonics), t.sin_rad + (0.0,) * (k - t.harmonics))
+              for j, t in trajectories.items()}
+    zeros = dict.fromkeys(padded, 0.0)
+    return JointTask(padded, freq, k, zeros, dict(zeros), source, "coefficients")
+
+
 def load_joint_trajectory(csv_or_toml, *, robot=None, period_s: float | None = None,
                           harmonics: int | None = None) -> JointTask:
     """A JointTask from a CSV of samples, a TOML of coefficients, or a built-in task by name
     (BUILTIN_TASKS); with ``robot``, checked to have exactly its joints. ``period_s`` [s] and
-    ``harmonics`` apply to data (as in tasks.trajectory_fit.fit_trajectory)."""
-    if isinstance(csv_or_toml, JointTask):
+    ``harmonics`` apply to data (as in tasks.trajectory_fit.fit_trajectory). Also taken as they are: a
+    JointTask, a {joint: Trajectory} table, and for a one-joint ``robot`` a single Trajectory."""
+    if isinstance(csv_or_toml, Trajectory):
+        if robot is None or len(robot.joints) != 1:
+            raise SpringOptError("a single Trajectory is the task of a one-joint robot; give {joint: Trajectory} "
+                                 "for more joints")
+        csv_or_toml = {robot.joints[0]: csv_or_toml}
+    if isinstance(csv_or_toml, dict):
+        task = from_trajectories(csv_or_toml)
+    elif isinstance(csv_or_toml, JointTask):
         task = csv_or_toml
     else:
         path = Path(csv_or_toml)
