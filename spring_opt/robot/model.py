@@ -161,7 +161,7 @@ class SymbolicRobotPeriod:
     depend on the trajectory and, for the rigid-body part, on ``task_rows`` (RobotPeriod.task_rows)."""
 
     trajectory: ca.SX   # per joint [ω, c_0, a_1..a_K, b_1..b_K], stacked in joint order
-    task_rows: ca.SX    # TASK_ROWS × N: the rigid-body torques and their first three time derivatives
+    task_rows: ca.SX    # (orders · n) × N: the rigid-body torques and their time derivatives (task_row_names)
     variables: ca.SX    # the layout's vector
     widths: ca.SX       # width_names entries; empty for the exact model
     series: dict        # "<joint>.<SERIES_NAMES>" and "total.elec_power_W" -> 1×N
@@ -178,10 +178,10 @@ class RobotPeriod:
     ``width_names`` (smooth model only).
 
     The rigid-body part depends on the task alone: ``task_function`` (trajectory) -> the rows
-    ``task_row_names`` (per joint RBD_j and its first three time derivatives, N samples each), and
-    ``design_function`` (trajectory, task rows, variables[, widths]) -> the metric vector without
-    recomputing them (``function`` is the two composed). For many designs on one task, compute the
-    rows once (``task_rows``) and call ``design_function``.
+    ``task_row_names`` (per joint RBD_j and its first time derivative, and its second and third where
+    a joint has a series spring; N samples each), and ``design_function`` (trajectory, task rows,
+    variables[, widths]) -> the metric vector without recomputing them (``function`` is the two
+    composed). For many designs on one task use ``for_task`` (the rows computed once and held).
     """
 
     robot: Robot
