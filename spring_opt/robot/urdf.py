@@ -21,6 +21,7 @@ import dataclasses
 import functools
 import math
 import tomllib
+import weakref
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +47,10 @@ _REFUSED_TYPES = {"prismatic": "a prismatic joint is not supported yet (revolute
 DRIVE_SECTIONS = ("shafts", "gearbox", "motor")
 _TOP_LEVEL = ("name", "description", "gravity_m_s2", "supply", "model", "joint", "biarticular")
 _BIARTICULAR_KEYS = ("joints", "r_m", "unilateral")
+
+
+#: Robots made by Robot.replace_drives, per robot and changes (robot.model caches models per robot object).
+_VARIANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,9 +85,20 @@ class Robot:
         """A copy whose every drive has ``changes`` (Problem fields; e.g. sea_reversal="paper"), and
         the robot's own fields with them where they are named (sea_reversal, U_supply_V). The drives
         have no pendulum, so Problem.replace's checks (a positive mass) do not apply: the values
-        are checked here, numbers as not negative."""
+        are checked here, numbers as not negative. The same changes give the same object (kept
+        while this robot lives), so the models built for it are reused."""
+        key = tuple(sorted(changes.items()))
+        variants = _VARIANTS.setdefault(self, {})
+        if key not in variants:
+            variants[key] = self._replaced(changes)
+        return variants[key]
+
+    def _replaced(self, changes: dict) -> Robot:
         _, allowed, _ = _MODEL_KEYS["sea_reversal"]
+        known = {f.name for f in dataclasses.fields(Problem)}
         for key, value in changes.items():
+            if key not in known:
+                raise SpringOptError(f"{self.name}: a drive has no value '{key}'")
             if key == "sea_reversal":
                 _check_choice(value, allowed, f"{self.name}: sea_reversal")
             elif key in ("name", "description", "source"):
