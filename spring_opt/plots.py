@@ -680,7 +680,9 @@ def robot_energy_bars(study, ax=None, top: int | None = None):
     if np.any(np.abs(totals - bottom) > 1e-9 * np.maximum(1.0, np.abs(totals))):
         ax.plot(x, totals, "k_", markersize=14, label=f"total ({study.bus} bus)")
     ax.axhline(study.baseline.fun, color="0.3", ls="--", lw=0.8, label="rigid robot")
-    ax.set_xticks(x, [r.label.replace(", ", "\n") for r in ranked], fontsize=6, rotation=0)
+    labels = ["/".join(r.configuration.values()) + "".join(f" + {b.name}" for b in r.biarticular) for r in ranked]
+    ax.set_xticks(x, labels, fontsize=7, rotation=40, ha="right")
+    ax.set_xlabel(f"configuration ({'/'.join(study.robot.joints)}), best first")
     ax.set_ylabel(axis_label(metric))
     ax.legend(loc="best", fontsize=7)
     return bars

@@ -268,5 +268,5 @@ def print_robot_study(study, as_json: bool) -> None:
     if not best.feasible:
         click.echo("No configuration meets the limits.")
         return
-    click.echo(f"Best: {best.label} at {best.fun:.5g} {OBJECTIVES[study.objective].unit}; the rigid robot "
-               f"takes {base.fun:.5g}.")
+    unit = OBJECTIVES[study.objective].unit
+    click.echo(f"Best: {best.label} at {best.fun:.5g} {unit}; the rigid robot (baseline) takes {base.fun:.5g} {unit}.")
