@@ -130,12 +130,17 @@ def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None,
         else:
             bounds.append((math.log10(box.lower[indices[0]]), math.log10(box.upper[indices[0]])))
     for i in np.argsort(values)[:polish]:
-        res = minimize(lambda y: float(goal.values(model, unpack(y)[:, None])[0]), pack(designs[i]),
-                       method="Nelder-Mead", bounds=bounds,
-                       options={"xatol": 1e-7, "fatol": 1e-9 * abs(values[i]), "maxfev": 4000})
+        with np.errstate(invalid="ignore"):   # +inf where a limit breaks: Nelder–Mead's differences of them
+            res = _nelder_mead(goal, model, unpack, pack(designs[i]), bounds, abs(values[i]))
         if res.fun < best_value:
             best_value, best_x = float(res.fun), unpack(res.x)
     return best_value, best_x
+
+
+def _nelder_mead(goal, model, unpack, y0, bounds, value):
+    return minimize(lambda y: float(goal.values(model, unpack(y)[:, None])[0]), y0,
+                    method="Nelder-Mead", bounds=bounds,
+                    options={"xatol": 1e-7, "fatol": 1e-9 * value, "maxfev": 4000})
 
 
 def _study_entry(study, configuration, springs=()):
@@ -241,6 +246,27 @@ def test_shared_bus_no_regeneration_is_never_above_separate(leg):
         separate = _study_entry(runs["separate"], configuration)
         assert shared.fun <= separate.fun * (1 + 1e-6)
         assert not shared.decoupled
+
+
+def test_a_joint_limit_holds_and_the_optimum_is_the_constrained_one(leg):
+    """Half the unconstrained knee PEA's peak spring torque as a limit: the design meets it (the
+    solver's slack 1e-3), costs more, and is no worse than the brute force under the same limit."""
+    from spring_opt.optimise.objectives import Limits
+
+    robot, task = leg
+    configuration = {"hip": "rigid", "knee": "pea"}
+    free = _study_entry(rd.design_robot(robot, task, configurations=[configuration], biarticular=[]), configuration)
+    peak = free.evaluation.joints["knee"].metrics["parallel_spring_torque_peak_Nm"]
+    limits = {"knee": Limits(spring_torque_Nm=0.5 * peak)}
+    held = _study_entry(rd.design_robot(robot, task, configurations=[configuration], biarticular=[], limits=limits),
+                        configuration)
+    assert held.feasible and held.evaluation.joints["knee"].metrics["parallel_spring_torque_peak_Nm"] <= 0.5 * peak * (1 + 1e-3)
+    assert held.fun > free.fun
+    model = rd._model(robot, task, tuple(configuration.items()), (), "separate")
+    goal = rd._Objective("knee.energy_elec_J", tuple(limits.items()))
+    brute, _ = brute_force(model, goal, rd._box(model.names, configuration, ()),
+                           points={"stiffness": 11, "ratio": 13, "compliance": 2})
+    assert held.fun <= brute * (1 + RTOL), (held.fun, brute)
 
 
 def test_one_joint_robot_design_equals_the_single_joint_design(tmp_path):

@@ -289,11 +289,11 @@ class _SmoothNLP:
         self.scales = np.array([_scale(name) for name in model.names])
         x = ca.MX.sym("x", n)
         traj = ca.MX.sym("trajectory", model.parameters.size)
-        rows = ca.MX.sym("task_rows", *model.smooth_rows.shape)
+        task_rows = ca.MX.sym("task_rows", *model.smooth_rows.shape)
         widths = ca.MX.sym("widths", fn.size1_in(3))
         scale = ca.MX.sym("scale")
         variables = x * self.scales
-        metrics = fn(traj, rows, variables, widths)
+        metrics = fn(traj, task_rows, variables, widths)
         names = model.smooth.metric_names
         f = metrics[names.index(objective.metric)] / scale
         cone_lo, cone_hi = ca.MX.sym("cone_lo", n), ca.MX.sym("cone_hi", n)  # per preload entry
@@ -304,21 +304,27 @@ class _SmoothNLP:
                 k = model.names.index(name.rsplit(".", 1)[0] + (".k_p" if kind == "m_p" else ".k_b"))
                 g += [variables[i] - cone_lo[i] * variables[k], cone_hi[i] * variables[k] - variables[i]]
         bounds = []
+        sym = model.smooth.symbolic
         for joint, limits in objective.limits:
             for kind in limits.active:
-                if kind in ("spring_torque_Nm", "spring_deflection_rad"):
-                    rows = _smooth_spring_rows(model, joint, kind, metrics, variables)
-                else:
-                    name = f"{joint}.{LIMIT_KINDS[kind][0]}"
-                    rows = [metrics[names.index(name)]] if name in names else []
-                for row in rows:
-                    bound = ca.MX.sym(f"limit_{len(bounds)}")
-                    bounds.append((bound, getattr(limits, kind)))
-                    g.append(1 - row / bound)
+                bound = ca.MX.sym(f"limit_{len(bounds)}")
+                bounds.append((bound, getattr(limits, kind)))
+                if kind == "current_rms_A":
+                    g.append(1 - metrics[names.index(f"{joint}.current_rms_A")] / bound)
+                    continue
+                # |row| ≤ factor · limit at every sample (optimise.nlp.bounded_rows, on the joint's rows)
+                for row, factor in _limit_rows(sym, model.exact.layout, joint, kind):
+                    fn_row = ca.Function("limit_row", [sym.trajectory, sym.task_rows, sym.variables, sym.widths],
+                                         [ca.vertcat(ca.vec(row), ca.vec(factor * ca.DM.ones(row.shape)))])
+                    out = fn_row(traj, task_rows, variables, widths)
+                    size = row.numel()
+                    value, scale_row = out[:size], out[size:]
+                    g += [scale_row - value / bound, scale_row + value / bound]
         self.limit_values = [v for _, v in bounds]
-        p = ca.vertcat(traj, ca.vec(rows), widths, scale, cone_lo, cone_hi, *[b for b, _ in bounds])
-        self.n_g = len(g)
-        self.solver = ca.nlpsol("robot_design", "ipopt", {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)},
+        p = ca.vertcat(traj, ca.vec(task_rows), widths, scale, cone_lo, cone_hi, *[b for b, _ in bounds])
+        g = ca.vertcat(*g)
+        self.n_g = g.numel()
+        self.solver = ca.nlpsol("robot_design", "ipopt", {"x": x, "p": p, "f": f, "g": g},
                                 {**IPOPT_OPTIONS, "ipopt.max_iter": 200, "expand": True})
 
     def solve(self, model: _Model, box: Box, widths, scale: float, start: np.ndarray):
@@ -335,23 +341,27 @@ class _SmoothNLP:
                 int(stats["iter_count"]))
 
 
-def _smooth_spring_rows(model: _Model, joint: str, kind: str, metrics, variables) -> list:
-    """The smooth model's spring torque (or deflection) peaks of ``joint``'s springs, as NLP rows."""
-    names = model.smooth.metric_names
-    rows = []
-    for spring, var in (("series", "c_s"), ("parallel", "k_p")):
-        name, var_name = f"{joint}.{spring}_spring_torque_peak_Nm", f"{joint}.{var}"
-        if name not in names or var_name not in model.names:
-            continue
-        torque = metrics[names.index(name)]
-        v = variables[model.names.index(var_name)]
-        if kind == "spring_torque_Nm":
-            rows.append(torque)
-        elif spring == "series":
-            rows.append(torque * v)
-        else:
-            rows.append(torque / ca.fmax(v, 1e-9))
-    return rows
+def _limit_rows(sym, layout, joint: str, kind: str) -> list:
+    """(row, factor) pairs of a per-sample limit kind for ``joint`` on the symbolic model ``sym``: the
+    limit holds when |row| ≤ factor · limit at every sample (as optimise.nlp.bounded_rows). The parallel
+    spring's deflection |q − θ_nl| ≤ δ is written |k_p (q − θ_nl)| ≤ k_p δ, which stays smooth."""
+    series = sym.series
+    values = layout.symbols(sym.variables)
+    k_p, c_s = values[f"{joint}.k_p"], values[f"{joint}.c_s"]
+    has_parallel, has_series = f"{joint}.k_p" in layout, f"{joint}.c_s" in layout
+    series_torque = series[f"{joint}.series_spring_torque_Nm"]
+    parallel_torque = series[f"{joint}.parallel_spring_torque_Nm"]
+    if kind == "voltage_V":
+        return [(series[f"{joint}.voltage_V"], 1.0)]
+    if kind == "current_peak_A":
+        return [(series[f"{joint}.current_A"], 1.0)]
+    if kind == "motor_speed_rad_s":
+        return [(series[f"{joint}.motor_speed_rad_s"], 1.0)]
+    if kind == "spring_torque_Nm":
+        return [(series_torque, 1.0)] * has_series + [(parallel_torque, 1.0)] * has_parallel
+    if kind == "spring_deflection_rad":
+        return [(series_torque * c_s, 1.0)] * has_series + [(parallel_torque, k_p)] * has_parallel
+    raise ValueError(f"no per-sample form for limit {kind}")
 
 
 @functools.lru_cache(maxsize=256)
