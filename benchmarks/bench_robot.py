@@ -88,7 +88,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--skip-arm", action="store_true")
     args = parser.parse_args()
-    tests = load_module("test_robot_design", Path(__file__).resolve().parent.parent / "tests" / "test_robot_design.py")
+    tests_dir = Path(__file__).resolve().parent.parent / "tests"
+    sys.path.insert(0, str(tests_dir))             # the test module imports its neighbour cli_runner
+    tests = load_module("test_robot_design", tests_dir / "test_robot_design.py")
     warnings.simplefilter("ignore")
     robot = load_robot("leg")
     task = load_joint_trajectory("leg_walk", robot=robot)

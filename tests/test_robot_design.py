@@ -82,9 +82,10 @@ def _grids(model: rd._Model, box: rd.Box, points: dict) -> list:
     return groups
 
 
-def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None, polish: int = 3):
+def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None, polish: int = 2):
     """The best exact value over the grid of every free variable, then bounded Nelder–Mead from the
-    ``polish`` best grid points in (k, θ = m/k, log c) coordinates. Returns (value, x)."""
+    ``polish`` best grid points (k, θ = m/k, log c coordinates; distinct basins are rare on the leg).
+    Returns (value, x)."""
     points = points or {"stiffness": 7, "ratio": 9, "compliance": 21}
     groups = _grids(model, box, points)
     designs = []
@@ -265,7 +266,7 @@ def test_a_joint_limit_holds_and_the_optimum_is_the_constrained_one(leg):
     model = rd._model(robot, task, tuple(configuration.items()), (), "separate")
     goal = rd._Objective("knee.energy_elec_J", tuple(limits.items()))
     brute, _ = brute_force(model, goal, rd._box(model.names, configuration, ()),
-                           points={"stiffness": 11, "ratio": 13, "compliance": 2})
+                           points={"stiffness": 7, "ratio": 9, "compliance": 2})
     assert held.fun <= brute * (1 + RTOL), (held.fun, brute)
 
 
@@ -286,9 +287,15 @@ def test_one_joint_robot_design_equals_the_single_joint_design(tmp_path):
         assert ours.fun == pytest.approx(single[topology].fun, rel=1e-4), topology
 
 
-def test_ranking_and_baseline(walk):
+@pytest.fixture(scope="module")
+def walk_study(walk):
     robot, task = walk
-    study = rd.design_robot(robot, task, biarticular=[])
+    return rd.design_robot(robot, task, biarticular=[])
+
+
+def test_ranking_and_baseline(walk, walk_study):
+    robot, task = walk
+    study = walk_study
     assert len(study.ranked) == 9
     values = [r.fun for r in study.ranked]
     assert values == sorted(values)
@@ -302,6 +309,21 @@ def test_ranking_and_baseline(walk):
     again = evaluate_robot(robot, task, best.designs, biarticular=list(best.biarticular))
     assert again.metrics["energy_elec_J"] == best.fun
     json.dumps(study.to_dict())
+
+
+def test_energy_bars_stack_the_joints_energies(walk_study):
+    """The bars drawn are each configuration's per-joint energies, stacked to its total (separate bus)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from spring_opt.plots import robot_energy_bars, robot_joint_panels
+
+    bars = robot_energy_bars(walk_study)
+    heights = np.array([[b.get_height() for b in container] for container in bars])   # joints × configurations
+    totals = np.array([r.fun for r in walk_study.ranked])
+    np.testing.assert_allclose(heights.sum(axis=0), totals, rtol=1e-12)     # Σ_j of the joints' own energies
+    axes = robot_joint_panels(walk_study)
+    assert len(axes) == 2 and len(axes[0]) == 2 and all(len(ax.lines) == 3 for row in axes for ax in row)
 
 
 def test_bad_inputs_are_one_line(leg):

@@ -76,7 +76,7 @@ POLISH_STEP_RTOL = 1e-5
 #: Iterations of the polish per search kind: the coupled searches (up to 2 + 2 per joint variables,
 #: 2 (variables + cones) trial points an iteration) start from IPOPT's smooth optimum, which the polish
 #: improves by 1e-5 to 2e-4 on the leg.
-POLISH_MAX_ITERATIONS = {"pea": 60, "sea": 60, "spea": 60, "coupled": 15}
+POLISH_MAX_ITERATIONS = {"pea": 20, "sea": 20, "spea": 30, "coupled": 8}
 #: ... or when its last POLISH_STALL iterations gained less than POLISH_STALL_RTOL together (crawling
 #: along a valley: as optimise.polish's STALL_ITERATIONS).
 POLISH_STALL, POLISH_STALL_RTOL = 4, 1e-6
