@@ -9,8 +9,8 @@ Prints, each next to its target with PASS or MISS:
   2. the same with and without the leg's biarticular spring (18 configurations): target ≤ 3 s warm;
   3. the three-joint arm (arm3, 27 configurations): target ≤ 15 s warm;
   4. accuracy: per configuration of 1 (and the biarticular PEA+PEA and rigid+rigid of 2), ours against a
-     brute force on the same exact model: a grid over every free variable (k_p on a square-root
-     scale, θ_nl or x_0 linear, k_s log-spaced), then bounded Nelder–Mead from the best three grid
+     brute force on the same exact model: a grid over every free variable (k_p and k_b at 0 and
+     log-spaced, θ_nl or x_0 linear, k_s log-spaced), then bounded Nelder–Mead from the best three grid
      points (tests/test_robot_design.py's ``brute_force``); target: ours ≤ brute force · (1 + 1e-3).
      The brute force's own time is printed beside ours.
 This is a benchmark, not a test: it reports and never fails.
@@ -109,7 +109,7 @@ def main() -> None:
         print(f"  arm3 best: {study.best.label} {study.best.fun:.5g} J; rigid {study.baseline.fun:.5g} J")
     print("4. accuracy against the brute force (target rel ≤ 1e-3)")
     ok = accuracy(mono, robot, task, tests.brute_force)
-    ok &= accuracy(both, robot, task, tests.brute_force, points={"stiffness": 5, "ratio": 7, "compliance": 11},
+    ok &= accuracy(both, robot, task, tests.brute_force, points={"stiffness": 5, "ratio": 5, "compliance": 11},
                    only=("hip=pea, knee=pea + hip_knee", "hip=rigid, knee=rigid + hip_knee"))
     print(f"  all {verdict(ok)}")
     sys.stdout.flush()

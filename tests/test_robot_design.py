@@ -73,7 +73,8 @@ def _grids(model: rd._Model, box: rd.Box, points: dict) -> list:
     for k, m, lo, hi in box.cones:
         if k in free:
             k_hi = box.upper[k]
-            stiffness = k_hi * np.linspace(0.0, 1.0, points["stiffness"]) ** 2     # soft springs need detail
+            # 0 and log-spaced up to the bound: soft springs need detail (the leg's k_b ~ 1e3 of 1e5 N/m)
+            stiffness = np.concatenate([[0.0], k_hi * np.geomspace(1e-4, 1.0, points["stiffness"] - 1)])
             ratio = np.linspace(lo, hi, points["ratio"])
             groups.append(((k, m), [(s, s * r) for s in stiffness for r in ratio]))
     for i, name in enumerate(box.names):
@@ -84,8 +85,8 @@ def _grids(model: rd._Model, box: rd.Box, points: dict) -> list:
 
 def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None, polish: int = 2):
     """The best exact value over the grid of every free variable, then bounded Nelder–Mead from the
-    ``polish`` best grid points (k, θ = m/k, log c coordinates; distinct basins are rare on the leg).
-    Returns (value, x)."""
+    ``polish`` best grid points (k / its scale, θ = m/k, log c coordinates; distinct basins are rare on
+    the leg). Returns (value, x)."""
     points = points or {"stiffness": 7, "ratio": 9, "compliance": 21}
     groups = _grids(model, box, points)
     designs = []
@@ -104,8 +105,8 @@ def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None,
         for indices, _ in groups:
             if len(indices) == 2:
                 k, m = indices
-                x[k] = y[j]
-                x[m] = y[j] * y[j + 1]
+                x[k] = y[j] * box.scales[k]
+                x[m] = x[k] * y[j + 1]
                 j += 2
             else:
                 x[indices[0]] = 10 ** y[j]
@@ -117,7 +118,7 @@ def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None,
         for indices, _ in groups:
             if len(indices) == 2:
                 k, m = indices
-                y += [x[k], x[m] / x[k] if x[k] > 0 else 0.0]
+                y += [x[k] / box.scales[k], x[m] / x[k] if x[k] > 0 else 0.0]
             else:
                 y.append(math.log10(x[indices[0]]))
         return np.array(y)
@@ -127,7 +128,7 @@ def brute_force(model: rd._Model, goal: rd._Objective, box: rd.Box, points=None,
         if len(indices) == 2:
             k, m = indices
             cone = next(c for c in box.cones if c[0] == k)
-            bounds += [(box.lower[k], box.upper[k]), (cone[2], cone[3])]
+            bounds += [(box.lower[k] / box.scales[k], box.upper[k] / box.scales[k]), (cone[2], cone[3])]
         else:
             bounds.append((math.log10(box.lower[indices[0]]), math.log10(box.upper[indices[0]])))
     for i in np.argsort(values)[:polish]:
@@ -172,7 +173,7 @@ def test_biarticular_optimum_is_global(leg):
     model = rd._model(robot, task, tuple(configuration.items()), (spring,), "separate")
     goal = rd._Objective("energy_elec_J", ())
     box = rd._box(model.names, configuration, (spring,))
-    brute, _ = brute_force(model, goal, box, points={"stiffness": 4, "ratio": 5, "compliance": 11})
+    brute, _ = brute_force(model, goal, box, points={"stiffness": 5, "ratio": 5, "compliance": 11})
     assert ours.fun <= brute * (1 + RTOL) + 1e-12, (ours.fun, brute)
     assert not ours.decoupled
 
