@@ -10,7 +10,7 @@ Prints, each next to its target with PASS or MISS:
   3. the three-joint arm (arm3, 27 configurations): target ≤ 15 s warm;
   4. accuracy: per configuration of 1 (and the biarticular PEA+PEA and rigid+rigid of 2), ours against a
      brute force on the same exact model: a grid over every free variable (k_p and k_b at 0 and
-     log-spaced, θ_nl or x_0 linear, k_s log-spaced), then bounded Nelder–Mead from the best three grid
+     log-spaced, θ_nl or x_0 linear, k_s log-spaced), then bounded Nelder–Mead from the best two grid
      points (tests/test_robot_design.py's ``brute_force``); target: ours ≤ brute force · (1 + 1e-3).
      The brute force's own time is printed beside ours.
 This is a benchmark, not a test: it reports and never fails.

@@ -62,10 +62,11 @@ K_B_RANGE = K_B_BOUNDS_N_M
 #: Per search kind (a joint's topology alone, or "coupled"): the smoothing widths relative to each
 #: joint's peak link speed and rigid peak mechanical power, one IPOPT stage each, and how many of the
 #: best starts (by exact value) go through them. As optimise.design's WIDTH_SCHEDULE and MAX_STARTS: the
-#: PEA and SEA are nearly unimodal from their convex and scan starts; the SPEA and the coupled searches
-#: are not.
+#: PEA and SEA are nearly unimodal from their convex and scan starts; the SPEA is not. The coupled
+#: searches start from the decoupled optimum and the convex start: on the leg (its 9 configurations with
+#: hip_knee) the best of them alone gave the same optima to 1e-5 as the best two, in half the time.
 WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "coupled": (1e-1, 2e-2)}
-MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3, "coupled": 2}
+MAX_STARTS = {"pea": 1, "sea": 1, "spea": 3, "coupled": 1}
 #: Log-spaced exact scan of k_s that seeds each series spring's starts.
 SEA_SCAN_POINTS = 16
 #: The compass polish starts with steps of POLISH_FIRST_STEP relative to each value (or 1 % of its
