@@ -178,6 +178,21 @@ def test_biarticular_optimum_is_global(leg):
     assert not ours.decoupled
 
 
+def test_cable_optimum_is_global(leg):
+    """A unilateral hip_knee (a cable that only pulls: its energy is flat wherever it stays slack, and
+    not a quadratic) on the rigid leg, against the brute force; it must also beat the rigid leg."""
+    robot, task = leg
+    cable = Biarticular(("hip", "knee"), r_m=(-0.04, 0.04), unilateral=True, name="cable")
+    configuration = {"hip": "rigid", "knee": "rigid"}
+    study = rd.design_robot(robot, task, configurations=[configuration], biarticular=[cable])
+    ours = _study_entry(study, configuration, (cable,))
+    model = rd._model(robot, task, tuple(configuration.items()), (cable,), "separate")
+    brute, _ = brute_force(model, rd._Objective("energy_elec_J", ()), rd._box(model.names, configuration, (cable,)),
+                           points={"stiffness": 7, "ratio": 9, "compliance": 2})
+    assert ours.fun <= brute * (1 + RTOL), (ours.fun, brute)
+    assert ours.fun < study.baseline.fun * (1 - 1e-3)
+
+
 @pytest.mark.parametrize("configuration", [{"hip": "pea", "knee": "sea"}])
 def test_decoupled_equals_coupled(leg, configuration):
     """The per-joint optima assembled against one search over all the configuration's variables from

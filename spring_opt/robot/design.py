@@ -38,6 +38,7 @@ import numpy as np
 from ..errors import SolverWarning, SpringOptError
 from ..model.period import exact_samples
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
+from ..model.trajectory import sample_numeric
 from ..model.variables import VARIABLES
 from ..optimise.case import LIMIT_RTOL
 from ..optimise.nlp import IPOPT_OPTIONS, smooth_samples
@@ -761,6 +762,9 @@ def _starts(robot, task, model, goal, box, configuration, springs, previous: lis
         named = dict(zip(ideal_names, ideal, strict=True))
         base.append(box.clip(np.array([given.get(n, 0.0) if n.endswith(".c_s") else named.get(n, 0.0)
                                        for n in box.names])))
+    for spring in springs:
+        if spring.unilateral:
+            base += _cable_starts(robot, task, model, goal, configuration, springs, spring, box, given)
     base.append(box.clip(box.lower))
     out = list(base)
     for joint, topology in configuration.items():
@@ -769,6 +773,40 @@ def _starts(robot, task, model, goal, box, configuration, springs, previous: lis
             for x in base:
                 out.extend(_sea_scan(model, goal, box, x, joint))
     return out
+
+
+#: The cable scan: stiffness factors on the bilateral convex start's k_b, and x_0 values across the
+#: elongation range over the period.
+CABLE_SCAN_STIFFNESS = (0.3, 1.0, 3.0)
+CABLE_SCAN_POINTS = 9
+
+
+def _cable_starts(robot, task, model, goal, configuration, springs, cable, box: Box, given: dict,
+                  keep: int = 2) -> list:
+    """Starts for a cable (a unilateral spring), whose energy is not a quadratic and is flat wherever
+    the cable stays slack: the best ``keep`` points of an exact scan around the convex start of the
+    same springs made bilateral, its k_b times CABLE_SCAN_STIFFNESS and x_0 across the range of the
+    elongation r·q over the period (from taut throughout to slack throughout)."""
+    twins = tuple(dataclasses.replace(s, unilateral=False) if s.unilateral else s for s in springs)
+    ideal = convex_start(robot, task, configuration, twins)
+    ideal_names = _model(_ideal_robot(robot), task, tuple(
+        (j, "pea" if TOPOLOGY_SPECS[t].parallel_spring else "rigid") for j, t in configuration.items()),
+        twins, "separate").names
+    named = dict(zip(ideal_names, ideal, strict=True))
+    x = box.clip(np.array([given.get(n, 0.0) if n.endswith(".c_s") else named.get(n, 0.0) for n in box.names]))
+    samples = [sample_numeric(task.trajectories[j], exact_samples(task.harmonics))[0] for j in cable.joints]
+    stretch = cable.r_m[0] * samples[0] + cable.r_m[1] * samples[1]
+    k, m = box.index(f"{cable.name}.k_b"), box.index(f"{cable.name}.m_b")
+    k_b = max(x[k], 1e-3 * box.upper[k])
+    points = []
+    for factor in CABLE_SCAN_STIFFNESS:
+        for x0 in np.linspace(stretch.min(), stretch.max(), CABLE_SCAN_POINTS):
+            p = x.copy()
+            p[k] = factor * k_b
+            p[m] = p[k] * x0
+            points.append(box.clip(p))
+    values = goal.values(model, np.array(points).T)
+    return [points[i] for i in np.argsort(values, kind="stable")[:keep]]
 
 
 def _coupled_optimum(robot, task, configuration, springs, bus, objective, limits, start: dict):
