@@ -392,6 +392,8 @@ def test_cli_evaluate_json_parses(tmp_path):
     (("design", "leg", "--topology", "pea,foo"), None, "foo"),
     (("design", "leg", "--plot", "out.txt"), None, "--plot"),
     (("design", "leg", "--max-voltage", "-1"), None, "--max-voltage"),
+    (("design", "leg", "--max-voltage", "0"), None, "--max-voltage"),
+    (("design", "leg", "--max-voltage", "30", "--within-supply"), None, "--within-supply"),
     (("evaluate", "leg"), '[joint.ankle]\ntopology = "pea"\n', "ankle"),
     (("evaluate", "leg"), '[joint.hip]\ntopology = "pea"\n', "needs k_p"),
     (("evaluate", "leg"), '[joint.hip]\ntopology = "sea"\nk_s = -3\n', "k_s"),

@@ -15,7 +15,7 @@ import click
 
 from ..errors import SolverWarning, SpringOptError, check_number
 from ..model.topology import TOPOLOGY_SPECS, Design
-from ..optimise.objectives import OBJECTIVES, Limits
+from ..optimise.objectives import OBJECTIVES
 from .options import check_plot_path, json_option, limit_options, parse_limits
 from .streams import solver_output_to_stderr, still_running
 from .text import _design_text, _print_columns, print_json, write_plot
@@ -240,8 +240,7 @@ def parse_configurations(text: str, robot):
 
 def _limits(robot, limit_values: dict) -> dict:
     """One Limits per joint; --within-supply takes the robot's supply voltage."""
-    return {j: parse_limits(robot.drives[j], **limit_values) for j in robot.joints} if any(
-        v for v in limit_values.values()) else {j: Limits() for j in robot.joints}
+    return {j: parse_limits(robot.drives[j], **limit_values) for j in robot.joints}
 
 
 def print_robot_study(study, as_json: bool) -> None:
