@@ -15,6 +15,7 @@ ALLOWED = {
     "optimise": {"errors", "model", "tasks", "validate"},
     "maps": {"errors", "executors", "model", "optimise", "plots", "tasks", "validate"},
     "selection": {"errors", "executors", "model", "optimise", "validate"},
+    "robot": {"errors", "model", "tasks", "optimise", "validate"},
 }
 
 
