@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.problem import _MODEL_KEYS, _OPTIONAL, _SCHEMA, Problem, _check_choice, _check_value, shipped_file
+from ..model.problem import _MODEL_KEYS, _OPTIONAL, _SCHEMA, RANGES, Problem, Range, _check_choice, shipped_file
 from .springs import Biarticular
 
 #: Built-in robots by name: problems/robots/NAME.urdf and NAME.toml.
@@ -103,8 +103,10 @@ class Robot:
                 _check_choice(value, allowed, f"{self.name}: sea_reversal")
             elif key in ("name", "description", "source"):
                 raise SpringOptError(f"{self.name}: replace_drives changes values, not '{key}'")
-            else:
-                _check_value(value, "nonneg", f"{self.name}: {key}")
+            elif key in RANGES and key != "J_l2_kg_m2":  # a problem file's ranges (docs/inputs.md)
+                RANGES[key].check(value, f"{self.name}: {key}")
+            else:   # the load fields (the URDF holds the load) and the optional output shaft: >= 0
+                Range(0.0, math.inf, "").check(value, f"{self.name}: {key}")
         drives = {j: dataclasses.replace(p, **changes) for j, p in self.drives.items()}
         own = {k: v for k, v in changes.items() if k in ("sea_reversal", "U_supply_V")}
         return Robot(**{**self.__dict__, "drives": drives, **own})
@@ -217,14 +219,14 @@ def _drive(table, joint: str, name: str, supply: float, reversal: str, source: s
         for key in sub:
             if key not in known:
                 raise SpringOptError(f"{where}: unknown key 'joint.{joint}.{section}.{key}'")
-        for (s, key), (field_name, rule) in {**_SCHEMA, **_OPTIONAL}.items():
+        for (s, key), (field_name, accepted) in {**_SCHEMA, **_OPTIONAL}.items():
             if s != section:
                 continue
             label = f"{where}: joint.{joint}.{section}.{key}"
             if key in sub:
-                if key == "output_shaft_inertia_kg_m2":
-                    rule = "nonneg"        # the URDF holds the link; the shaft may be in it
-                values[field_name] = _check_value(sub[key], rule, label)
+                if key == "output_shaft_inertia_kg_m2":  # the URDF holds the link; the shaft may be in it
+                    accepted = Range(0.0, accepted.high, accepted.unit)
+                values[field_name] = accepted.check(sub[key], label)
             elif (s, key) in _SCHEMA and key != "output_shaft_inertia_kg_m2":
                 raise SpringOptError(f"{where}: missing key 'joint.{joint}.{section}.{key}'")
     return Problem(name=f"{name}.{joint}", description=f"joint {joint} of {name}", mass_kg=0.0,
@@ -304,7 +306,7 @@ def robot_from_files(urdf_text: str, urdf_source: str, data: dict, source: str) 
     for key in supply:
         if key != "voltage_V":
             raise SpringOptError(f"{source}: unknown key 'supply.{key}'")
-    voltage = _check_value(supply["voltage_V"], "pos", f"{source}: supply.voltage_V")
+    voltage = RANGES["U_supply_V"].check(supply["voltage_V"], f"{source}: supply.voltage_V")
     model = data.get("model", {})
     if not isinstance(model, dict):
         raise SpringOptError(f"{source}: 'model' must be a table [model]")
