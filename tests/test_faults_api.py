@@ -74,7 +74,7 @@ def test_topology_as_a_string_everywhere(tmp_path):
     (lambda: so.select(TASK, max_mass_kg=-1), ("max_mass_kg must be positive",)),
     (lambda: so.select(TASK, max_price=0), ("max_price must be positive",)),
     (lambda: so.select(TASK, ambient_C=200), ("ambient_C 200 must lie below max_winding_temp_C 125",)),
-    (lambda: so.select(TASK, ambient_C=2000), ("ambient_C", "below 1000 °C")),
+    (lambda: so.select(TASK, ambient_C=2000), ("ambient_C", "-273.15 to 1000 °C")),
     (lambda: so.select(TASK, supply_V=1e9), ("supply_V", "0.1 to 10000 V")),
     (lambda: so.design(TASK, bounds=so.Bounds(k_s=(1e-300, 1.0))), ("bounds.k_s", "0.01 to 10000")),
     (lambda: so.design(TASK, bounds=so.Bounds(k_p=(0.0, 1e9))), ("bounds.k_p", "0 to 10000")),
