@@ -10,7 +10,7 @@ import pytest
 import spring_opt as so
 from spring_opt.model import compiled
 from spring_opt.model.metrics import SERIES_NAMES, named_rows
-from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity
+from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity, problem_vector
 from spring_opt.optimise.case import objective_expressions, objective_identity
 from spring_opt.optimise.design import design
 from spring_opt.optimise.polish import _kink_compliances, _reversal_kinks
@@ -36,7 +36,7 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
     rng = np.random.default_rng(3)
     points = np.vstack([np.zeros(50), np.zeros(50), 10.0 ** rng.uniform(-3, 1, 50)])
     task = sinusoid(30.0, 15.0, 6.0).parameters()
-    ours, theirs = (np.asarray(f.map(50)(task, points)) for f in (fast, fn))
+    ours, theirs = (np.asarray(f.map(50)(task, points, problem_vector(PROBLEM))) for f in (fast, fn))
     # the same operations in the same order, compiled without -ffast-math: bit for bit
     np.testing.assert_array_equal(ours, theirs)
 
@@ -53,13 +53,14 @@ def test_compiled_metrics_and_series_equal_interpreted(tmp_path, monkeypatch):
     try:
         assert compiled.ensure_compiled(pairs) == 2
         fast = period_functions(PROBLEM, 1, samples, False)
-        assert all(f.is_a("External") for f in fast)
+        assert all(compiled.lookup(slow, identity).is_a("External") for slow, identity in pairs)
         rng = np.random.default_rng(5)
         points = np.vstack([rng.uniform(0, 10, 20), rng.uniform(-5, 5, 20), 10.0 ** rng.uniform(-3, 1, 20)])
         task = sinusoid(40.0, 20.0, 7.5).parameters()
         for quick, (slow, _) in zip(fast, pairs, strict=True):
             # the same operations in the same order, compiled without -ffast-math: bit for bit
-            np.testing.assert_array_equal(np.asarray(quick.map(20)(task, points)), np.asarray(slow.map(20)(task, points)))
+            np.testing.assert_array_equal(np.asarray(quick.map(20)(task, points)),
+                                          np.asarray(slow.map(20)(task, points, problem_vector(PROBLEM))))
     finally:
         period_functions.cache_clear()
 

@@ -210,6 +210,27 @@ def _die_with_parent() -> None:
         pass
 
 
+#: CasADi's code generator options: no header, no comments (they print every constant matrix again).
+CODEGEN_OPTIONS = {"with_header": False, "verbose": False}
+
+
+def _named(fn: ca.Function, key: str) -> ca.Function:
+    """``fn`` under the library's symbol name ``key``: an SX Function inlined into one, an MX Function
+    (the kernel form: a map over one per-sample kernel, model/period.py) called from one, so that its
+    map stays a loop in the C instead of being unrolled."""
+    inputs = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    return ca.Function(key, inputs, fn.call(inputs))
+
+
+def generated_source(fn: ca.Function, key: str = "so_source") -> str:
+    """The C that ``ensure_compiled`` compiles for ``fn`` (deterministic: its size is tested)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f"{key}.c", CODEGEN_OPTIONS)
+        generator.add(_named(fn, key))
+        generator.generate(tmp + os.sep)
+        return (Path(tmp) / f"{key}.c").read_text(encoding="ascii")
+
+
 def ensure_compiled(functions) -> int:
     """Compile the (Function, identity) pairs whose library is not in the cache yet, all compilers at
     once, each killed after COMPILE_TIMEOUT_S and with this process; returns how many were compiled. A
@@ -227,8 +248,8 @@ def ensure_compiled(functions) -> int:
     with tempfile.TemporaryDirectory(dir=folder, prefix=BUILD_PREFIX) as tmp:
         jobs = []
         for key, fn in todo.items():
-            named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
-            generator = ca.CodeGenerator(f"{key}.c", {"with_header": False})
+            named = _named(fn, key)
+            generator = ca.CodeGenerator(f"{key}.c", CODEGEN_OPTIONS)
             generator.add(named)
             generator.generate(tmp + os.sep)
             source = Path(tmp) / f"{key}.c"

@@ -1,9 +1,19 @@
 """The actuator model assembled and locked into CasADi Functions, and ``evaluate``.
 
-Build once per (problem, number of harmonics, number of samples); the trajectory coefficients and the
-design variables are inputs, so one Function serves every task and every spring. The exact and the
-smooth Function come from the same expressions (actuators.py, drive.py, metrics.py) with different
-``ops`` (nonsmooth.py).
+Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or smooth by their
+``ops``, nonsmooth.py):
+
+* the kernel form (``kernel_period``, ``period_expressions``): the per-sample arithmetic once, as an SX
+  Function of (phase, trajectory, variables, widths, problem values) (``instant_kernel``), mapped over
+  the N sample phases inside an MX Function, the reductions (integrals, peaks, reversal terms) as
+  separate vector steps on its rows. The problem's values are an input (PROBLEM_FIELDS), so one
+  Function per (harmonics, samples, smooth, sea_reversal reading) serves every problem, and its
+  generated C is a loop over one kernel (about 40 KB, compiled in about 1 s: docs/map.md).
+* the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
+  the problem's values as constants: what the NLPs differentiate (nlp.py; faster there, docs/map.md).
+
+The trajectory coefficients and the design variables are inputs of both, so one Function serves every
+task and every spring; tests/test_kernels.py holds the two forms equal to 1e-12.
 """
 
 from __future__ import annotations
@@ -23,7 +33,7 @@ from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, sta
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import TOPOLOGY_SPECS, Design
-from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
+from .trajectory import N_DERIVATIVES, Trajectory, derivatives_at, phases, symbolic_samples
 from .variables import Layout, layout
 
 #: Every model variable present, no gear ratio: the layout of the model Functions users call.
@@ -57,20 +67,50 @@ def instant_quantities(problem: Problem, derivatives, variables: dict, ops) -> c
 
 @dataclass(frozen=True)
 class SymbolicPeriod:
-    """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py, case.py)."""
+    """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py,
+    case.py). SX in the unrolled form (``symbolic_period``), MX in the kernel form (``kernel_period``)."""
 
-    trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
-    variables: ca.SX    # the design vector of ``layout``: (k_p, m_p, c_s), and the gear ratio n where it is one
-    widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
+    trajectory: object  # [ω, c_0, a_1..a_K, b_1..b_K]
+    variables: object   # the design vector of ``layout``: (k_p, m_p, c_s), and the gear ratio n where it is one
+    widths: object      # (speed width [rad/s], power width [W]); empty for the exact model
     series: dict        # SERIES_NAMES -> 1×N expressions
     metrics: dict       # METRIC_NAMES -> scalar expressions
-    drive: ca.SX        # DRIVE_FIELDS values when the motor and gearbox are inputs; else empty
+    drive: object       # DRIVE_FIELDS values when the motor and gearbox are inputs; else empty
+    problem: object = None  # the kernel form's PROBLEM_FIELDS input (None: the problem's values are constants)
 
 
-#: Problem fields of the motor and the gearbox, in the order of the ``drive`` input of a model built
-#: with ``drive_inputs`` (a catalogue's motor–gearhead pairs share one build).
+#: The Problem fields the model's expressions read, by name: the ``problem`` input of the kernel-form
+#: Functions (``problem_vector`` builds it). The supply voltage is not among them: only limits read it.
+PROBLEM_FIELDS = ("mass_kg", "com_distance_m", "gravity_m_s2", "J_l1_kg_m2", "J_l2_kg_m2", "T_c_l1_Nm",
+                  "T_c_l2_Nm", "nu_l1_Nms_rad", "nu_l2_Nms_rad", "gear_ratio", "J_tr_kg_m2", "eta_tr",
+                  "J_m_kg_m2", "k_t_Nm_A", "R_ohm", "L_H", "I_nl_A", "omega_nl_rpm")
+
+#: Problem fields of the motor and the gearbox (a subset of PROBLEM_FIELDS), in the order of the
+#: ``drive`` input of a model built with ``drive_inputs`` (a catalogue's motor–gearhead pairs share one build).
 DRIVE_FIELDS = ("gear_ratio", "eta_tr", "J_tr_kg_m2", "J_m_kg_m2", "k_t_Nm_A", "R_ohm", "L_H", "I_nl_A",
                 "omega_nl_rpm")
+
+
+def problem_vector(problem: Problem) -> np.ndarray:
+    """The PROBLEM_FIELDS values of ``problem`` (SI), in that order: the kernel form's ``problem`` input."""
+    return np.array([getattr(problem, name) for name in PROBLEM_FIELDS], float)
+
+
+def problem_columns(problem: Problem, drive) -> np.ndarray:
+    """PROBLEM_FIELDS columns (P × M): the problem's values with the DRIVE_FIELDS rows of ``drive``
+    (9 × M, a motor and gearbox per column) in their places, by name."""
+    drive = np.asarray(drive, float).reshape(len(DRIVE_FIELDS), -1)
+    columns = np.tile(problem_vector(problem)[:, None], (1, drive.shape[1]))
+    for row, name in zip(drive, DRIVE_FIELDS, strict=True):
+        columns[PROBLEM_FIELDS.index(name)] = row
+    return columns
+
+
+def symbolic_problem(values, sea_reversal: str) -> Problem:
+    """A Problem whose PROBLEM_FIELDS are the entries of the symbol ``values`` (no checks: symbols),
+    read as ``sea_reversal``; its supply voltage is NaN (no expression reads it)."""
+    return Problem(name="symbolic", description="", U_supply_V=math.nan, sea_reversal=sea_reversal,
+                   **{name: values[i] for i, name in enumerate(PROBLEM_FIELDS)})
 
 
 def _with_drive(problem: Problem, drive):
@@ -78,16 +118,30 @@ def _with_drive(problem: Problem, drive):
     return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
 
 
+def _period_metrics(problem: Problem, series: dict, trajectory, variables, layout: Layout, ops) -> dict:
+    """METRIC_NAMES of one period from its sampled SERIES_NAMES rows: the reversal terms where the
+    problem's reading has them and the topology has a series spring (docs/model.md), then the sums
+    and peaks of metrics.period_metrics. Shared by both forms (SX rows or MX rows)."""
+    n_samples = series["elec_power_W"].numel()
+    period_s = 2 * math.pi / trajectory[0]
+    reversal = None
+    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
+        work = reversal_work(problem, series["link_speed_rad_s"], series["link_load_Nm"],
+                             series["link_load_rate_Nm_s"], variables[layout.index("c_s")], period_s / n_samples)
+        reversal = (work, reversal_energy(problem, work, period_s, ops))
+    return period_metrics(series, period_s, ops, reversal)
+
+
 @functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                     layout: Layout = FULL_LAYOUT, drive_inputs: bool = False) -> SymbolicPeriod:
-    """The whole-period model as SX expressions of (trajectory, variables, widths).
+    """The whole-period model as SX expressions of (trajectory, variables, widths): the unrolled form.
 
     ``layout`` (variables.py) names the entries of ``variables``: the model variables a topology lacks
     are held at zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs; with
     the gear ratio in it, n is a design variable (the problem's n is then not used). ``drive_inputs``:
     the motor and gearbox values (DRIVE_FIELDS) are the symbol ``drive`` instead of the problem's.
-    Cached: the metrics Functions, the NLPs and the polish's derivatives share one construction.
+    Cached: the NLPs and the polish's derivatives share one construction.
     """
     drive = ca.SX.sym("drive", len(DRIVE_FIELDS) if drive_inputs else 0)
     point_drive = ca.SX.sym("point_drive", drive.numel())
@@ -109,26 +163,77 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
     series = named_rows(rows_matrix, SERIES_NAMES)
-    period_s = 2 * math.pi / traj[0]
-    reversal = None
-    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
-        link_speed = series["link_speed_rad_s"]
-        work = reversal_work(problem, link_speed, series["link_load_Nm"], series["link_load_rate_Nm_s"],
-                             variables[layout.index("c_s")], period_s / n_samples)
-        reversal = (work, reversal_energy(period_problem, work, period_s, ops))
-    metrics = period_metrics(series, period_s, ops, reversal)
+    metrics = _period_metrics(period_problem, series, traj, variables, layout, ops)
     return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
 
 
 @functools.lru_cache(maxsize=64)
-def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                       drive_inputs: bool = False):
-    """(metrics Function, series Function) with inputs (trajectory, variables[, widths][, drive]), as
-    SX Functions (interpreted)."""
-    sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
-    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
-        [sym.drive] if drive_inputs else [])
-    names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
+def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -> ca.Function:
+    """The per-sample arithmetic once: an SX Function (phase ω t, trajectory, variables, problem[,
+    widths]) -> the SERIES_NAMES at that instant; ``problem`` is the PROBLEM_FIELDS vector, the widths
+    an input of the smooth model only."""
+    phase = ca.SX.sym("phase")
+    trajectory = ca.SX.sym("trajectory", 2 + 2 * harmonics)
+    variables = ca.SX.sym("variables", layout.size)
+    widths = ca.SX.sym("widths", 2 if smooth else 0)
+    values = ca.SX.sym("problem", len(PROBLEM_FIELDS))
+    problem = symbolic_problem(values, "paper")  # the reading does not enter an instant
+    derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    # on a derivatives symbol (time_derivative differentiates by it), then called on the sampled ones
+    instant = ca.Function("instant", [derivatives, variables, widths, values],
+                          [instant_quantities(problem, derivatives, layout.symbols(variables), ops)])
+    rows = instant(derivatives_at(trajectory, harmonics, phase), variables, widths, values)
+    extra = [widths] if smooth else []  # no empty input: CasADi's C of a shared empty input warns
+    return ca.Function("kernel", [phase, trajectory, variables, values] + extra, [rows],
+                       ["phase", "trajectory", "variables", "problem"] + ["widths"] * smooth, ["series"])
+
+
+@functools.lru_cache(maxsize=64)
+def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout = FULL_LAYOUT,
+                  sea_reversal: str = "quasi_static") -> SymbolicPeriod:
+    """The whole-period model in the kernel form: MX expressions of (trajectory, variables, widths,
+    problem), ``instant_kernel`` mapped (serially) over the N sample phases, the metrics as vector
+    steps on its rows. ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the
+    reversal terms exist. The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
+    trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
+    variables = ca.MX.sym("variables", layout.size)
+    widths = ca.MX.sym("widths", 2 if smooth else 0)
+    values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
+    shared = [trajectory, variables, values] + ([widths] if smooth else [])   # the same at every sample
+    period = instant_kernel(harmonics, smooth, layout).map("period", "serial", n_samples,
+                                                            list(range(1, 1 + len(shared))), [])
+    series = named_rows(period(ca.DM(phases(n_samples)).T, *shared), SERIES_NAMES)
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
+
+
+def bind_problem(fn: ca.Function, problem: Problem, drive_inputs: bool = False) -> ca.Function:
+    """``fn`` (a kernel-form Function whose last input is ``problem``, PROBLEM_FIELDS) with the
+    problem's values in it: the same inputs without ``problem``; with ``drive_inputs``, a last input
+    ``drive`` (DRIVE_FIELDS) replaces the motor's and gearbox's values."""
+    inputs = fn.mx_in()[:-1]
+    names = [fn.name_in(i) for i in range(fn.n_in() - 1)]
+    values = problem_vector(problem)
+    if drive_inputs:
+        drive = ca.MX.sym("drive", len(DRIVE_FIELDS))
+        by_name = {name: values[i] for i, name in enumerate(PROBLEM_FIELDS)}
+        by_name.update({name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
+        inputs, names = inputs + [drive], names + ["drive"]
+        values = ca.vertcat(*[by_name[name] for name in PROBLEM_FIELDS])
+    outputs = fn.call(inputs + [values])
+    return ca.Function(fn.name(), inputs, outputs, names, [fn.name_out(j) for j in range(fn.n_out())])
+
+
+@functools.lru_cache(maxsize=64)
+def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
+    """(metrics Function, series Function) in the kernel form, inputs (trajectory, variables[, widths],
+    problem) with ``problem`` the PROBLEM_FIELDS vector: interpreted MX Functions, and what the compile
+    cache compiles (compiled.py), one library for every problem. Only ``problem.sea_reversal`` is read."""
+    sym = kernel_period(harmonics, n_samples, smooth, FULL_LAYOUT, problem.sea_reversal)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + [sym.problem]
+    names = ["trajectory", "variables"] + (["widths"] if smooth else []) + ["problem"]
     metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
     series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
     return metrics, series
@@ -136,20 +241,22 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
 
 def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str) -> str:
     """What the exact ``which`` ("metrics" or "series") Function of ``period_expressions`` is built
-    from, as text: its compile cache key (compiled.py)."""
-    return repr(("period", which, problem, FULL_LAYOUT.key, harmonics, n_samples))
+    from, as text: its compile cache key (compiled.py). Not the problem's values (an input), only its
+    structural reading ``sea_reversal``."""
+    return repr(("period", which, problem.sea_reversal, FULL_LAYOUT.key, harmonics, n_samples))
 
 
 @functools.lru_cache(maxsize=64)
 def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                      drive_inputs: bool = False):
-    """``period_expressions``, the exact ones compiled where the cache holds them (compiled.py;
+    """``period_expressions`` with ``problem``'s values in them (``bind_problem``): inputs (trajectory,
+    variables[, widths][, drive]); the exact ones compiled where the cache holds them (compiled.py;
     ``optimise.precompile`` compiles them): the same values, several times faster."""
-    metrics, series = period_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
-    if smooth or drive_inputs:
-        return metrics, series
-    return (compiled.lookup(metrics, period_identity(problem, harmonics, n_samples, "metrics")),
-            compiled.lookup(series, period_identity(problem, harmonics, n_samples, "series")))
+    general = period_expressions(problem, harmonics, n_samples, smooth)
+    if not smooth:
+        general = tuple(compiled.lookup(fn, period_identity(problem, harmonics, n_samples, which))
+                        for fn, which in zip(general, ("metrics", "series"), strict=True))
+    return tuple(bind_problem(fn, problem, drive_inputs) for fn in general)
 
 
 @dataclass(frozen=True)

@@ -136,6 +136,22 @@ def sample(params, harmonics: int, n_samples: int) -> list:
     return derivatives
 
 
+def derivatives_at(params, harmonics: int, phase) -> ca.SX:
+    """θ⁽ᵏ⁾, k = 0..5, at one phase ω t (a symbol), as a 6-vector: ``sample`` at a single point, for the
+    per-sample kernel of model/period.py. Each quarter-turn shift is the identity cos(x + kπ/2) =
+    cos x, −sin x, −cos x, sin x (k mod 4), so a harmonic costs one cos and one sin."""
+    omega, mean = params[0], params[1]
+    turns = [[ca.cos(h * phase), ca.sin(h * phase)] for h in range(1, harmonics + 1)]
+    derivatives = []
+    for k in range(N_DERIVATIVES):
+        total = mean if k == 0 else 0
+        for h, (c, s) in enumerate(turns, start=1):
+            cos_k, sin_k = ((c, s), (-s, c), (-c, -s), (s, -c))[k % 4]   # cos, sin of hωt + kπ/2
+            total = total + (h * omega) ** k * (params[1 + h] * cos_k + params[1 + harmonics + h] * sin_k)
+        derivatives.append(total)
+    return ca.vertcat(*derivatives)
+
+
 def sample_numeric(trajectory: Trajectory, n_samples: int) -> np.ndarray:
     """θ⁽ᵏ⁾ at the sample points as a (6, N) array [rad/sᵏ]."""
     rows = sample(ca.DM(trajectory.parameters()), trajectory.harmonics, n_samples)

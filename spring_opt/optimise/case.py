@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import exact_samples, symbolic_period
+from ..model.period import bind_problem, exact_samples, kernel_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -163,30 +163,36 @@ def _variable_box(layout: Layout, bounds: Bounds, fixed: dict):
 def objective_expressions(problem: Problem, topology: str, objective: str, harmonics: int,
                           limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
-    variables folded away, for one design (an SX Function). ``gear``: the gear ratio is a fourth
-    variable."""
+    variables folded away, for one design: a kernel-form MX Function (model/period.py) of
+    (trajectory, variables, problem), ``problem`` the PROBLEM_FIELDS vector, so that one compiled
+    library serves every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear ratio
+    is a fourth variable."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
-    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
+    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, problem.sea_reversal)
     outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
-    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
+    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*outputs)],
+                       ["trajectory", "variables", "problem"], ["objective"])
 
 
 @functools.lru_cache(maxsize=64)
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
-    """``objective_expressions`` mapped over ``batch`` designs, compiled when the cache holds it
+    """``objective_expressions`` with the problem's values in it, inputs (trajectory, variables),
+    mapped over ``batch`` designs (columns of ``variables``), compiled when the cache holds it
     (compiled.py): what the scan, the start selection and the polish call many times."""
-    if batch > 1:  # the trajectory (input 0) is shared by the batch's designs, not repeated
-        return objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(
-            f"map{batch}", "serial", batch, [0], [])
-    return compiled.lookup(objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
-                           objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+    general = compiled.lookup(objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
+                              objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+    if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
+        general = general.map(f"map{batch}", "serial", batch, [0, 2], [])
+    return bind_problem(general, problem)
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
-    """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py)."""
+    """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py). Not
+    the problem's values (an input), only its structural reading ``sea_reversal``."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
-    return repr(("objective", problem, topology, layout.key, objective, harmonics, tuple(limit_kinds)))
+    return repr(("objective", problem.sea_reversal, topology, layout.key, objective, harmonics,
+                 tuple(limit_kinds)))
 
 
 def exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,

@@ -162,7 +162,7 @@ def bounded_rows(kind: str, series: dict, variables, layout: Layout) -> list:
     raise ValueError(f"no per-sample form for limit {kind}")
 
 
-def limit_metric(kind: str, sym, layout: Layout) -> ca.SX:
+def limit_metric(kind: str, sym, layout: Layout):
     """The exact period metric a limit kind bounds (objectives.LIMIT_KINDS), on ``sym``'s variables:
     the peak of |row| / factor over ``bounded_rows``, +inf for a deflection of a constant-torque
     parallel spring (k_p = 0, m_p ≠ 0), 0 when the topology has no such spring."""
@@ -175,7 +175,7 @@ def limit_metric(kind: str, sym, layout: Layout) -> ca.SX:
             peaks.append(peak / factor)
         else:
             peaks.append(ca.if_else(factor > 0, peak / factor, ca.if_else(peak > 0, ca.inf, 0)))
-    return ca.mmax(ca.vertcat(*peaks)) if peaks else ca.SX(0)
+    return ca.mmax(ca.vertcat(*peaks)) if peaks else ca.DM(0)  # DM: joins SX and MX expressions alike
 
 
 @functools.lru_cache(maxsize=64)
