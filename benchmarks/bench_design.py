@@ -14,7 +14,7 @@ Prints, each next to its target with PASS or MISS:
      ours equal or better to 1e-4), and the speed ratio (target: ours ≥ 10× faster).
 
 The baseline (``GridPolishBaseline``), written here and not in the package on purpose, uses only the
-exact CasADi metrics Function of ``spring_opt.model.period.period_expressions`` (interpreted; ``compiled=True``:
+exact CasADi metrics Function of ``spring_opt.model.period.unrolled_expressions`` (interpreted; ``compiled=True``:
 ``period_functions``, C where the compile cache holds it):
   * PEA: a 9 × 13 grid over k_p × θ_nl in the default bounds, k_p on a square-root scale (0, 1.56,
     6.25, …, 100 N·m/rad: soft springs are where the grid needs detail, and a log grid cannot hold
@@ -114,9 +114,9 @@ class GridPolishBaseline:
         ``optimise.precompile`` (C), else its SX Function as built (interpreted, the baseline as the
         speed targets were set)."""
         from spring_opt.model.metrics import METRIC_NAMES
-        from spring_opt.model.period import DEFAULT_SAMPLES, FULL_LAYOUT, period_expressions, period_functions
+        from spring_opt.model.period import DEFAULT_SAMPLES, FULL_LAYOUT, period_functions, unrolled_expressions
 
-        self.fn, _ = (period_functions if compiled else period_expressions)(problem, 1, DEFAULT_SAMPLES, False)
+        self.fn, _ = (period_functions if compiled else unrolled_expressions)(problem, 1, DEFAULT_SAMPLES, False)
         self.energy = METRIC_NAMES.index("energy_elec_J")
         self.kp_axis = np.linspace(0.0, 10.0, kp_points) ** 2
         self.theta_axis = np.linspace(-math.pi, math.pi, theta_points)

@@ -1,16 +1,17 @@
 """Exact-model Functions compiled to C once and kept in an on-disk cache: an optional speed-up.
 
-CasADi's SX virtual machine evaluates one exact design point of 256 samples in about 55–75 µs. The
-same Function, generated as C by CasADi and compiled with ``cc -O1``, takes about 14 µs (measured on
-2026-12-15, benchmarks/bench_fast.py). The expressions are the same (model.py); only who runs them
-changes.
+CasADi's virtual machines evaluate one exact design point of 256 samples in about 55–180 µs; the
+same Function generated as C by CasADi and compiled runs several times faster (docs/map.md). The
+expressions are the same (model/period.py); only who runs them changes. The Functions compiled are the
+kernel form (model/period.py): a loop over one per-sample kernel, with the problem's values an input,
+so one library per (model version, topology, objective, samples) serves every problem.
 
 * ``lookup(fn, identity)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself.
   Nothing is compiled here, so a cold ``spring-opt design`` never waits for a compiler.
 * ``ensure_compiled([(fn, identity), ...])``: compile those not yet in the cache (a few seconds
   each, in parallel), e.g. at the start of a map, whose thousands of cells then all gain.
 
-``identity`` is what the caller built ``fn`` from (the problem's values, topology, objective, ...).
+``identity`` is what the caller built ``fn`` from (structural choices only: topology, objective, ...).
 The cache key hashes it with the source of the package's model modules, CasADi's version and the
 compiler flags, so another problem or another model gets its own entry (hashing the Function's own
 serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is
@@ -43,9 +44,10 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags: -O1 compiles the 256-sample objective in about 4 s for a 5× faster evaluation;
-#: -O0 takes 1.8 s for only 1.6×, -O2 about twice as long as -O1 for little more.
-FLAGS = ("-O1", "-fPIC", "-shared")
+#: Compiler flags. The kernel-form Functions (model/period.py) are 20-40 KB of C: -O3 compiles one in
+#: 0.4-0.8 s of CPU and runs it 1.5-2× faster than -O1 (its vector steps are vectorised); measured
+#: 2026-12-20, docs/map.md. (The unrolled form's 0.6-1.2 MB of C took 4 s at -O1 on a quiet core.)
+FLAGS = ("-O3", "-fPIC", "-shared")
 
 
 def enabled() -> bool:

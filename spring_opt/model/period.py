@@ -167,43 +167,49 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
 
 
+#: The inputs of the kernel every sample shares, stacked into one (CasADi's map copies a shared input
+#: once per sample; one input makes that one copy).
+SHARED_INPUTS = ("trajectory", "variables", "problem", "widths")
+
+
 @functools.lru_cache(maxsize=64)
 def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -> ca.Function:
-    """The per-sample arithmetic once: an SX Function (phase ω t, trajectory, variables, problem[,
-    widths]) -> the SERIES_NAMES at that instant; ``problem`` is the PROBLEM_FIELDS vector, the widths
-    an input of the smooth model only."""
-    phase = ca.SX.sym("phase")
-    trajectory = ca.SX.sym("trajectory", 2 + 2 * harmonics)
-    variables = ca.SX.sym("variables", layout.size)
-    widths = ca.SX.sym("widths", 2 if smooth else 0)
-    values = ca.SX.sym("problem", len(PROBLEM_FIELDS))
-    problem = symbolic_problem(values, "paper")  # the reading does not enter an instant
+    """The per-sample arithmetic once: an SX Function (phase, shared) -> the SERIES_NAMES at that
+    instant. ``phase`` is (cos ω t, sin ω t); ``shared`` stacks SHARED_INPUTS: the trajectory
+    [ω, c_0, a_1..a_K, b_1..b_K], the layout's variables, the PROBLEM_FIELDS vector and (smooth
+    model only) the two widths."""
+    phase = ca.SX.sym("phase", 2)
+    sizes = {"trajectory": 2 + 2 * harmonics, "variables": layout.size, "problem": len(PROBLEM_FIELDS),
+             "widths": 2 if smooth else 0}
+    parts = {name: ca.SX.sym(name, sizes[name]) for name in SHARED_INPUTS}
     derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
+    widths = parts["widths"]
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    problem = symbolic_problem(parts["problem"], "paper")  # the reading does not enter an instant
     # on a derivatives symbol (time_derivative differentiates by it), then called on the sampled ones
-    instant = ca.Function("instant", [derivatives, variables, widths, values],
-                          [instant_quantities(problem, derivatives, layout.symbols(variables), ops)])
-    rows = instant(derivatives_at(trajectory, harmonics, phase), variables, widths, values)
-    extra = [widths] if smooth else []  # no empty input: CasADi's C of a shared empty input warns
-    return ca.Function("kernel", [phase, trajectory, variables, values] + extra, [rows],
-                       ["phase", "trajectory", "variables", "problem"] + ["widths"] * smooth, ["series"])
+    instant = ca.Function("instant", [derivatives, *parts.values()],
+                          [instant_quantities(problem, derivatives, layout.symbols(parts["variables"]), ops)])
+    rows = instant(derivatives_at(parts["trajectory"], harmonics, phase[0], phase[1]), *parts.values())
+    shared = ca.vertcat(*parts.values())
+    return ca.Function("kernel", [phase, shared], [rows], ["phase", "shared"], ["series"])
 
 
 @functools.lru_cache(maxsize=64)
 def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout = FULL_LAYOUT,
                   sea_reversal: str = "quasi_static") -> SymbolicPeriod:
     """The whole-period model in the kernel form: MX expressions of (trajectory, variables, widths,
-    problem), ``instant_kernel`` mapped (serially) over the N sample phases, the metrics as vector
-    steps on its rows. ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the
-    reversal terms exist. The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
+    problem), ``instant_kernel`` mapped (serially) over the N sample phases (their cosines and sines
+    a constant table, as ``trajectory.sample`` computes them), the metrics as vector steps on its rows.
+    ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the reversal terms exist.
+    The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
     variables = ca.MX.sym("variables", layout.size)
     widths = ca.MX.sym("widths", 2 if smooth else 0)
     values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
-    shared = [trajectory, variables, values] + ([widths] if smooth else [])   # the same at every sample
-    period = instant_kernel(harmonics, smooth, layout).map("period", "serial", n_samples,
-                                                            list(range(1, 1 + len(shared))), [])
-    series = named_rows(period(ca.DM(phases(n_samples)).T, *shared), SERIES_NAMES)
+    phi = phases(n_samples)
+    table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
+    period = instant_kernel(harmonics, smooth, layout).map("period", "serial", n_samples, [1], [])
+    series = named_rows(period(table, ca.vertcat(trajectory, variables, values, widths)), SERIES_NAMES)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
     metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
     return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
@@ -234,6 +240,19 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
     sym = kernel_period(harmonics, n_samples, smooth, FULL_LAYOUT, problem.sea_reversal)
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + [sym.problem]
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + ["problem"]
+    metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
+    series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
+    return metrics, series
+
+
+@functools.lru_cache(maxsize=64)
+def unrolled_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
+    """(metrics Function, series Function) in the unrolled form (``symbolic_period``), inputs
+    (trajectory, variables[, widths]), the problem's values constants: the reference the kernel form
+    is tested against (tests/test_kernels.py), and the interpreted baseline of the benchmarks."""
+    sym = symbolic_period(problem, harmonics, n_samples, smooth)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else [])
+    names = ["trajectory", "variables"] + (["widths"] if smooth else [])
     metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
     series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
     return metrics, series

@@ -136,12 +136,16 @@ def sample(params, harmonics: int, n_samples: int) -> list:
     return derivatives
 
 
-def derivatives_at(params, harmonics: int, phase) -> ca.SX:
-    """θ⁽ᵏ⁾, k = 0..5, at one phase ω t (a symbol), as a 6-vector: ``sample`` at a single point, for the
-    per-sample kernel of model/period.py. Each quarter-turn shift is the identity cos(x + kπ/2) =
-    cos x, −sin x, −cos x, sin x (k mod 4), so a harmonic costs one cos and one sin."""
+def derivatives_at(params, harmonics: int, cos_phase, sin_phase) -> ca.SX:
+    """θ⁽ᵏ⁾, k = 0..5, at one phase ω t given by its cosine and sine (symbols), as a 6-vector: ``sample``
+    at a single point, for the per-sample kernel of model/period.py. The higher harmonics' cos hωt and
+    sin hωt by the angle-addition formulas, and each quarter-turn shift by the identity
+    cos(x + kπ/2) = cos x, −sin x, −cos x, sin x (k mod 4): no trigonometric call at all."""
     omega, mean = params[0], params[1]
-    turns = [[ca.cos(h * phase), ca.sin(h * phase)] for h in range(1, harmonics + 1)]
+    turns = [(cos_phase, sin_phase)]
+    for _ in range(harmonics - 1):
+        c, s = turns[-1]
+        turns.append((c * cos_phase - s * sin_phase, s * cos_phase + c * sin_phase))
     derivatives = []
     for k in range(N_DERIVATIVES):
         total = mean if k == 0 else 0

@@ -1,0 +1,167 @@
+"""The kernel form of the model (model/period.py: one per-sample kernel mapped over the period, the
+problem's values an input) against the unrolled form (N copies of the same arithmetic in one SX
+graph, the problem's values constants), and the compile cache's one library for every problem."""
+
+import dataclasses
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt.model import compiled
+from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES
+from spring_opt.model.period import (
+    FULL_LAYOUT,
+    PROBLEM_FIELDS,
+    exact_samples,
+    period_expressions,
+    period_functions,
+    period_identity,
+    problem_vector,
+    symbolic_period,
+    unrolled_expressions,
+)
+from spring_opt.model.problem import Problem
+from spring_opt.model.topology import TOPOLOGY_SPECS
+from spring_opt.optimise.case import objective_expressions, objective_function, objective_identity
+from spring_opt.optimise.nlp import limit_metric
+from spring_opt.optimise.objectives import OBJECTIVES
+
+PROBLEM = so.load_problem()
+#: Both forms do the same operations, but in another order in places (the kernel builds the problem's
+#: derived values per sample, the harmonics by angle addition): round-off, measured up to 7e-15.
+RTOL = 1e-12
+
+TASKS = {
+    "sinusoid": so.Trajectory.sinusoid(math.radians(30.0), math.radians(15.0), 6.0),
+    "reversing": so.Trajectory.sinusoid(0.0, math.radians(40.0), 8.0),    # the link stands at θ = ±40°
+    "2 harmonics": so.Trajectory(5.0, 0.3, (0.1, -0.05), (0.4, 0.08)),
+    "3 harmonics": so.Trajectory(4.0, -0.2, (0.2, 0.05, -0.03), (0.3, -0.1, 0.04)),
+}
+
+
+def designs(layout, count=6, seed=1):
+    """Design vectors (columns) of ``layout``: springs from soft to stiff, with preloads."""
+    rng = np.random.default_rng(seed)
+    k_p = rng.uniform(0.0, 20.0, count)
+    columns = {"k_p": k_p, "m_p": k_p * rng.uniform(-1.0, 1.5, count), "c_s": 10.0 ** rng.uniform(-3, 0, count),
+               "gear_ratio": np.linspace(40.0, 160.0, count)}
+    out = np.zeros((layout.size, count))
+    for name in layout.present:
+        out[layout.index(name)] = columns[name]
+    return out
+
+
+def assert_close(ours, reference, per_row=False):
+    """|ours − reference| ≤ RTOL of each value's magnitude (``per_row``: of its row's largest, for
+    series, whose samples pass through zero), plus 1e-15 of the largest value (a quantity that is
+    exactly zero, e.g. a PEA's reversal energy, must stay zero to round-off)."""
+    ours, reference = np.asarray(ours, float), np.asarray(reference, float)
+    scale = np.max(np.abs(reference), axis=1, keepdims=True) if per_row else np.abs(reference)
+    tolerance = RTOL * scale + 1e-15 * np.max(np.abs(reference)) + 1e-300
+    np.testing.assert_array_less(np.abs(ours - reference), np.broadcast_to(tolerance, ours.shape))
+
+
+@pytest.mark.parametrize("smooth", [False, True], ids=["exact", "smooth"])
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("task", list(TASKS), ids=str)
+def test_kernel_metrics_and_series_equal_unrolled(task, reading, smooth):
+    problem = PROBLEM.replace(sea_reversal=reading)
+    trajectory = TASKS[task]
+    n = exact_samples(trajectory.harmonics)
+    widths = [[0.05, 0.5]] if smooth else []
+    kernel = period_functions(problem, trajectory.harmonics, n, smooth)
+    unrolled = unrolled_expressions(problem, trajectory.harmonics, n, smooth)
+    for spec in TOPOLOGY_SPECS.values():   # each topology's springs, the others at zero
+        points = designs(spec.layout())
+        for ours, reference in zip(kernel, unrolled, strict=True):
+            for x in points.T:
+                assert_close(ours(trajectory.parameters(), x, *widths), reference(trajectory.parameters(), x, *widths),
+                             per_row=ours.name() == "series")
+
+
+LIMIT_KINDS = ("voltage_V", "current_rms_A", "spring_torque_Nm", "spring_deflection_rad")
+
+
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea", "rigid"])
+@pytest.mark.parametrize("objective", ["energy_elec", "energy_mech", "peak_elec_power"])
+def test_kernel_objective_equals_unrolled(topology, reading, objective):
+    """The objective and limit rows of each topology's layout (absent variables folded away, and the
+    gear ratio as a variable) against the same rows built on the unrolled period."""
+    problem = PROBLEM.replace(sea_reversal=reading)
+    for gear, trajectory in ((False, TASKS["reversing"]), (True, TASKS["3 harmonics"])):
+        layout = TOPOLOGY_SPECS[topology].layout(gear)
+        sym = symbolic_period(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False, layout)
+        rows = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in LIMIT_KINDS]
+        reference = ca.Function("reference", [sym.trajectory, sym.variables], [ca.vertcat(*rows)])
+        points = designs(layout)
+        ours = objective_function(problem, topology, objective, trajectory.harmonics, LIMIT_KINDS, points.shape[1], gear)
+        assert_close(ours(trajectory.parameters(), points), reference.map(points.shape[1])(trajectory.parameters(), points))
+
+
+def test_problem_fields_are_every_value_the_model_reads():
+    """Every numeric field of a Problem is an input of the kernel form except the supply voltage, which
+    only limits read: changing it leaves the unrolled model's metrics as they are, bit for bit."""
+    numeric = {f.name for f in dataclasses.fields(Problem) if f.type in ("float", float)}
+    assert set(PROBLEM_FIELDS) == numeric - {"U_supply_V"} and len(set(PROBLEM_FIELDS)) == len(PROBLEM_FIELDS)
+    assert problem_vector(PROBLEM)[PROBLEM_FIELDS.index("R_ohm")] == PROBLEM.R_ohm   # by name
+    task, x = TASKS["sinusoid"], [1.0, 0.5, 0.05]
+    a = unrolled_expressions(PROBLEM, 1, 256, False)[0](task.parameters(), x)
+    b = unrolled_expressions(PROBLEM.replace(U_supply_V=2 * PROBLEM.U_supply_V), 1, 256, False)[0](task.parameters(), x)
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+#: Another problem: other load, friction-free shafts (terms that vanish as constants in the unrolled
+#: form and are multiplied by zero in the kernel form), another motor and gearbox.
+OTHER = PROBLEM.replace(mass_kg=1.7 * PROBLEM.mass_kg, T_c_l1_Nm=0.0, T_c_l2_Nm=0.0, nu_l2_Nms_rad=0.0,
+                        R_ohm=0.6 * PROBLEM.R_ohm, gear_ratio=0.7 * PROBLEM.gear_ratio, eta_tr=0.75, L_H=0.0)
+
+
+def test_one_library_serves_every_problem(tmp_path, monkeypatch):
+    """The objective compiled for the default problem gives another problem's exact values without a
+    second compile: the cache holds one library, found under the other problem's identity."""
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    args = ("sea", "energy_elec", 1, ("voltage_V",))
+    assert objective_identity(PROBLEM, *args) == objective_identity(OTHER, *args)
+    assert period_identity(PROBLEM, 1, 256, "metrics") == period_identity(OTHER, 1, 256, "metrics")
+    assert objective_identity(PROBLEM, *args) != objective_identity(PROBLEM.replace(sea_reversal="paper"), *args)
+    objective_function.cache_clear()
+    try:
+        assert compiled.ensure_compiled([(objective_expressions(PROBLEM, *args), objective_identity(PROBLEM, *args))]) == 1
+        assert compiled.ensure_compiled([(objective_expressions(OTHER, *args), objective_identity(OTHER, *args))]) == 0
+        assert len(list(tmp_path.glob("*.so"))) == 1
+        assert compiled.lookup(objective_expressions(OTHER, *args), objective_identity(OTHER, *args)).is_a("External")
+        layout = TOPOLOGY_SPECS["sea"].layout()
+        points = designs(layout, 8)
+        for problem in (PROBLEM, OTHER):
+            sym = symbolic_period(problem, 1, 256, False, layout)
+            reference = ca.Function("r", [sym.trajectory, sym.variables],
+                                    [ca.vertcat(sym.metrics["energy_elec_J"], limit_metric("voltage_V", sym, layout))])
+            task = TASKS["reversing"].parameters()
+            ours = objective_function(problem, *args, points.shape[1])(task, points)
+            assert_close(ours, reference.map(points.shape[1])(task, points))
+    finally:
+        objective_function.cache_clear()
+
+
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
+def test_generated_c_is_small(topology):
+    """The C of a compiled objective (256 samples) is a loop over one kernel, ≤ 50 KB (the unrolled
+    form's was 570-1200 KB); the full metrics and series likewise."""
+    assert len(compiled.generated_source(objective_expressions(PROBLEM, topology, "energy_elec", 1))) <= 50_000
+    if topology == "spea":
+        for fn in period_expressions(PROBLEM, 1, 256, False):
+            assert len(compiled.generated_source(fn)) <= 50_000
+
+
+def test_kernel_form_is_not_unrolled():
+    """What makes the C small: the period is a map over one kernel, so the exact Function's own
+    instruction count does not grow with the samples (the unrolled one's grows N-fold)."""
+    small, large = (period_expressions(PROBLEM, 1, n, False)[0] for n in (256, 1024))
+    assert small.n_instructions() == large.n_instructions()
+    assert set(METRIC_NAMES) and set(SERIES_NAMES) and FULL_LAYOUT.size == 3
