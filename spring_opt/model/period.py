@@ -221,15 +221,17 @@ def bind_problem(fn: ca.Function, problem: Problem, drive_inputs: bool = False) 
     ``drive`` (DRIVE_FIELDS) replaces the motor's and gearbox's values."""
     inputs = fn.mx_in()[:-1]
     names = [fn.name_in(i) for i in range(fn.n_in() - 1)]
-    values = problem_vector(problem)
+    values = ca.DM(problem_vector(problem))
+    extra = []
     if drive_inputs:
         drive = ca.MX.sym("drive", len(DRIVE_FIELDS))
         by_name = {name: values[i] for i, name in enumerate(PROBLEM_FIELDS)}
         by_name.update({name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
-        inputs, names = inputs + [drive], names + ["drive"]
         values = ca.vertcat(*[by_name[name] for name in PROBLEM_FIELDS])
+        extra = [drive]
     outputs = fn.call(inputs + [values])
-    return ca.Function(fn.name(), inputs, outputs, names, [fn.name_out(j) for j in range(fn.n_out())])
+    return ca.Function(fn.name(), inputs + extra, outputs, names + ["drive"] * drive_inputs,
+                       [fn.name_out(j) for j in range(fn.n_out())])
 
 
 @functools.lru_cache(maxsize=64)
