@@ -15,6 +15,7 @@ from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES
 from spring_opt.model.period import (
     FULL_LAYOUT,
     PROBLEM_FIELDS,
+    bind_problem,
     exact_samples,
     period_expressions,
     period_functions,
@@ -72,7 +73,7 @@ def test_kernel_metrics_and_series_equal_unrolled(task, reading, smooth):
     trajectory = TASKS[task]
     n = exact_samples(trajectory.harmonics)
     widths = [[0.05, 0.5]] if smooth else []
-    kernel = period_functions(problem, trajectory.harmonics, n, smooth)
+    kernel = [bind_problem(fn, problem) for fn in period_expressions(problem, trajectory.harmonics, n, smooth)]
     unrolled = unrolled_expressions(problem, trajectory.harmonics, n, smooth)
     for spec in TOPOLOGY_SPECS.values():   # each topology's springs, the others at zero
         points = designs(spec.layout())
@@ -98,7 +99,8 @@ def test_kernel_objective_equals_unrolled(topology, reading, objective):
         rows = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in LIMIT_KINDS]
         reference = ca.Function("reference", [sym.trajectory, sym.variables], [ca.vertcat(*rows)])
         points = designs(layout)
-        ours = objective_function(problem, topology, objective, trajectory.harmonics, LIMIT_KINDS, points.shape[1], gear)
+        ours = bind_problem(objective_expressions(problem, topology, objective, trajectory.harmonics, LIMIT_KINDS, gear),
+                            problem).map(points.shape[1])
         assert_close(ours(trajectory.parameters(), points), reference.map(points.shape[1])(trajectory.parameters(), points))
 
 
@@ -136,6 +138,7 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
         assert compiled.ensure_compiled([(objective_expressions(OTHER, *args), objective_identity(OTHER, *args))]) == 0
         assert len(list(tmp_path.glob("*.so"))) == 1
         assert compiled.lookup(objective_expressions(OTHER, *args), objective_identity(OTHER, *args)).is_a("External")
+        assert objective_function(OTHER, *args, 8).is_a("MXFunction")   # the kernel bound, not the unrolled SX
         layout = TOPOLOGY_SPECS["sea"].layout()
         points = designs(layout, 8)
         for problem in (PROBLEM, OTHER):
@@ -145,8 +148,23 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
             task = TASKS["reversing"].parameters()
             ours = objective_function(problem, *args, points.shape[1])(task, points)
             assert_close(ours, reference.map(points.shape[1])(task, points))
+        # the exact metrics and series (evaluate, time_series) likewise: compiled once, any problem
+        pairs = [(fn, period_identity(PROBLEM, 1, 256, which))
+                 for fn, which in zip(period_expressions(PROBLEM, 1, 256, False), ("metrics", "series"), strict=True)]
+        period_functions.cache_clear()
+        assert compiled.ensure_compiled(pairs) == 2 and len(list(tmp_path.glob("*.so"))) == 3
+        x = [4.0, 1.0, 0.02]
+        for problem in (PROBLEM, OTHER):
+            # 2 harmonics are not compiled: the unrolled form, interpreted
+            assert all(fn.is_a("SXFunction") for fn in period_functions(problem, 2, 256, False))
+            for ours, reference in zip(period_functions(problem, 1, 256, False), unrolled_expressions(problem, 1, 256, False),
+                                       strict=True):
+                assert ours.is_a("MXFunction")   # the compiled kernel, the problem bound in
+                assert_close(ours(TASKS["reversing"].parameters(), x), reference(TASKS["reversing"].parameters(), x),
+                             per_row=ours.name() == "series")
     finally:
         objective_function.cache_clear()
+        period_functions.cache_clear()
 
 
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea"])

@@ -248,13 +248,14 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
 
 
 @functools.lru_cache(maxsize=64)
-def unrolled_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
+def unrolled_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool, drive_inputs: bool = False):
     """(metrics Function, series Function) in the unrolled form (``symbolic_period``), inputs
-    (trajectory, variables[, widths]), the problem's values constants: the reference the kernel form
-    is tested against (tests/test_kernels.py), and the interpreted baseline of the benchmarks."""
-    sym = symbolic_period(problem, harmonics, n_samples, smooth)
-    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else [])
-    names = ["trajectory", "variables"] + (["widths"] if smooth else [])
+    (trajectory, variables[, widths][, drive]), the problem's values constants (``drive_inputs``: but
+    the DRIVE_FIELDS): the interpreted Functions, the reference the kernel form is tested against
+    (tests/test_kernels.py), and the interpreted baseline of the benchmarks."""
+    sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + ([sym.drive] if drive_inputs else [])
+    names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
     metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
     series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
     return metrics, series
@@ -270,14 +271,18 @@ def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str
 @functools.lru_cache(maxsize=64)
 def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                      drive_inputs: bool = False):
-    """``period_expressions`` with ``problem``'s values in them (``bind_problem``): inputs (trajectory,
-    variables[, widths][, drive]); the exact ones compiled where the cache holds them (compiled.py;
-    ``optimise.precompile`` compiles them): the same values, several times faster."""
-    general = period_expressions(problem, harmonics, n_samples, smooth)
+    """(metrics Function, series Function) of ``problem``, inputs (trajectory, variables[, widths][,
+    drive]): the compiled kernel form with the problem's values bound in (``bind_problem``) where the
+    cache holds its libraries (compiled.py; ``optimise.precompile`` compiles them), else the unrolled
+    form, which the SX virtual machine evaluates faster than the kernel form (docs/map.md). The same
+    values either way, to round-off (tests/test_kernels.py)."""
     if not smooth:
-        general = tuple(compiled.lookup(fn, period_identity(problem, harmonics, n_samples, which))
-                        for fn, which in zip(general, ("metrics", "series"), strict=True))
-    return tuple(bind_problem(fn, problem, drive_inputs) for fn in general)
+        general = period_expressions(problem, harmonics, n_samples, smooth)
+        found = [compiled.lookup(fn, period_identity(problem, harmonics, n_samples, which))
+                 for fn, which in zip(general, ("metrics", "series"), strict=True)]
+        if all(fast is not fn for fast, fn in zip(found, general, strict=True)):
+            return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
+    return unrolled_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import bind_problem, exact_samples, kernel_period
+from ..model.period import bind_problem, exact_samples, kernel_period, symbolic_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -175,16 +175,33 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
 
 
 @functools.lru_cache(maxsize=64)
+def unrolled_objective(problem: Problem, topology: str, objective: str, harmonics: int,
+                       limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
+    """``objective_expressions`` in the unrolled form (model/period.py), inputs (trajectory,
+    variables), the problem's values constants: an SX Function, which the SX virtual machine evaluates
+    faster than the kernel form (docs/map.md)."""
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
+    outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
+    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)],
+                       ["trajectory", "variables"], ["objective"])
+
+
+@functools.lru_cache(maxsize=64)
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
-    """``objective_expressions`` with the problem's values in it, inputs (trajectory, variables),
-    mapped over ``batch`` designs (columns of ``variables``), compiled when the cache holds it
-    (compiled.py): what the scan, the start selection and the polish call many times."""
-    general = compiled.lookup(objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
-                              objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
-    if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
-        general = general.map(f"map{batch}", "serial", batch, [0, 2], [])
-    return bind_problem(general, problem)
+    """The objective and limit rows of ``problem``, inputs (trajectory, variables), mapped over
+    ``batch`` designs (columns of ``variables``): the compiled kernel form with the problem's values
+    bound in where the cache holds its library (compiled.py), else the unrolled form interpreted. What
+    the scan, the start selection and the polish call many times."""
+    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
+    fast = compiled.lookup(kernel, objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+    if fast is not kernel:
+        if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
+            fast = fast.map(f"map{batch}", "serial", batch, [0, 2], [])
+        return bind_problem(fast, problem)
+    slow = unrolled_objective(problem, topology, objective, harmonics, limit_kinds, gear)
+    return slow.map(f"map{batch}", "serial", batch, [0], []) if batch > 1 else slow
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
