@@ -167,6 +167,17 @@ def _trusted(path: Path, key: str) -> bool:
     return True
 
 
+def cached(identity: str) -> bool:
+    """Whether the cache holds a library for ``identity`` (not yet checked: ``lookup`` checks it), so
+    that a caller builds the Function to look up only where one may be found."""
+    if not enabled():
+        return False
+    try:
+        return _library(identity).is_file()
+    except OSError:
+        return False
+
+
 def lookup(fn: ca.Function, identity: str) -> ca.Function:
     """``fn`` compiled, if its library is in the cache and trusted (``_trusted``); else ``fn``."""
     if not enabled():

@@ -276,10 +276,10 @@ def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: b
     cache holds its libraries (compiled.py; ``optimise.precompile`` compiles them), else the unrolled
     form, which the SX virtual machine evaluates faster than the kernel form (docs/map.md). The same
     values either way, to round-off (tests/test_kernels.py)."""
-    if not smooth:
+    identities = [period_identity(problem, harmonics, n_samples, which) for which in ("metrics", "series")]
+    if not smooth and all(compiled.cached(identity) for identity in identities):
         general = period_expressions(problem, harmonics, n_samples, smooth)
-        found = [compiled.lookup(fn, period_identity(problem, harmonics, n_samples, which))
-                 for fn, which in zip(general, ("metrics", "series"), strict=True)]
+        found = [compiled.lookup(fn, identity) for fn, identity in zip(general, identities, strict=True)]
         if all(fast is not fn for fast, fn in zip(found, general, strict=True)):
             return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
     return unrolled_expressions(problem, harmonics, n_samples, smooth, drive_inputs)

@@ -194,8 +194,10 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
     ``batch`` designs (columns of ``variables``): the compiled kernel form with the problem's values
     bound in where the cache holds its library (compiled.py), else the unrolled form interpreted. What
     the scan, the start selection and the polish call many times."""
-    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
-    fast = compiled.lookup(kernel, objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+    identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
+    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear) if compiled.cached(
+        identity) else None
+    fast = compiled.lookup(kernel, identity) if kernel is not None else None
     if fast is not kernel:
         if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
             fast = fast.map(f"map{batch}", "serial", batch, [0, 2], [])
