@@ -11,12 +11,14 @@ import pytest
 
 import spring_opt as so
 from spring_opt.model import compiled
+from spring_opt.model.invariant import split_invariant
 from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES
 from spring_opt.model.period import (
     FULL_LAYOUT,
     PROBLEM_FIELDS,
     bind_problem,
     exact_samples,
+    instant_kernel,
     period_expressions,
     period_functions,
     period_identity,
@@ -169,12 +171,42 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
 def test_generated_c_is_small(topology):
-    """The C of a compiled objective (256 samples) is a loop over one kernel, ≤ 50 KB (the unrolled
-    form's was 570-1200 KB); the full metrics and series likewise."""
-    assert len(compiled.generated_source(objective_expressions(PROBLEM, topology, "energy_elec", 1))) <= 50_000
+    """The C of a compiled objective (256 samples) is a loop over one block of BLOCK_SAMPLES kernels,
+    ≤ 64 KB (33-48 KB measured; the unrolled form's was 570-1200 KB); the full metrics and series
+    likewise (53 and 32 KB)."""
+    assert len(compiled.generated_source(objective_expressions(PROBLEM, topology, "energy_elec", 1))) <= 64_000
     if topology == "spea":
         for fn in period_expressions(PROBLEM, 1, 256, False):
-            assert len(compiled.generated_source(fn)) <= 50_000
+            assert len(compiled.generated_source(fn)) <= 64_000
+
+
+def test_split_invariant_hoists_what_every_sample_shares():
+    """On f(x, p) = sin(p0 p1) x0 + p0 x1: the prelude holds sin(p0 p1) and p0 (what the varying
+    part reads), the per-sample part two products and a sum, and the two give f exactly (the same
+    operations in the same order: equal to the last bit)."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 2)
+    f = ca.Function("f", [x, p], [ca.sin(p[0] * p[1]) * x[0] + p[0] * x[1]])
+    prelude, per_sample = split_invariant(f)
+    assert prelude.nnz_out(0) == 2
+    assert {per_sample.instruction_id(k) for k in range(per_sample.n_instructions())} >= {ca.OP_MUL, ca.OP_ADD}
+    assert not any(per_sample.instruction_id(k) == ca.OP_SIN for k in range(per_sample.n_instructions()))
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        xv, pv = rng.normal(size=2), rng.normal(size=2)
+        assert float(per_sample(xv, prelude(pv))) == float(f(xv, pv))
+
+
+def test_model_kernel_split_is_exact_and_smaller():
+    """The model's own kernel split: the same series to the last bit on random inputs, and fewer
+    operations a sample than the kernel (the problem's derived values are computed once)."""
+    kernel = instant_kernel(2, False, FULL_LAYOUT)
+    prelude, per_sample = split_invariant(kernel)
+    assert per_sample.n_instructions() < kernel.n_instructions()
+    rng = np.random.default_rng(4)
+    shared = np.concatenate([TASKS["2 harmonics"].parameters(), [5.0, 2.0, 0.01], problem_vector(PROBLEM)])
+    for angle in rng.uniform(0.0, 2 * math.pi, 10):
+        phase = [math.cos(angle), math.sin(angle)]
+        np.testing.assert_array_equal(np.asarray(per_sample(phase, prelude(shared))), np.asarray(kernel(phase, shared)))
 
 
 def test_kernel_form_is_not_unrolled():

@@ -29,6 +29,7 @@ import numpy as np
 from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
 from .drive import drive, reversal_energy
+from .invariant import split_invariant
 from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
@@ -194,12 +195,30 @@ def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -
     return ca.Function("kernel", [phase, shared], [rows], ["phase", "shared"], ["series"])
 
 
+#: Samples per call of the mapped kernel (``sample_blocks``): 4 and 8 ran alike, 1 about 15 % slower
+#: (the map's per-call copies), 16 and more no faster for more C (measured 2026-12-20, docs/map.md).
+BLOCK_SAMPLES = 4
+
+
+@functools.lru_cache(maxsize=64)
+def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int) -> tuple[ca.Function, ca.Function]:
+    """(prelude, block) of ``instant_kernel``: ``prelude(shared)`` the values every sample shares,
+    computed once (invariant.split_invariant: the problem's derived values, the trajectory's ω², ...);
+    ``block(phases, invariants)`` the per-sample rest on ``block`` phases (2 × block) at once."""
+    prelude, per_sample = split_invariant(instant_kernel(harmonics, smooth, layout))
+    phase = ca.SX.sym("phases", 2, block)
+    invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
+    rows = per_sample.map(block)(phase, ca.repmat(invariants, 1, block))
+    return prelude, ca.Function("block", [phase, invariants], [rows], ["phases", "invariants"], ["series"])
+
+
 @functools.lru_cache(maxsize=64)
 def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout = FULL_LAYOUT,
                   sea_reversal: str = "quasi_static") -> SymbolicPeriod:
     """The whole-period model in the kernel form: MX expressions of (trajectory, variables, widths,
     problem), ``instant_kernel`` mapped (serially) over the N sample phases (their cosines and sines
-    a constant table, as ``trajectory.sample`` computes them), the metrics as vector steps on its rows.
+    a constant table, as ``trajectory.sample`` computes them), in blocks of BLOCK_SAMPLES with what
+    every sample shares computed once before (``sample_blocks``), the metrics as vector steps on its rows.
     ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the reversal terms exist.
     The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
@@ -208,8 +227,9 @@ def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout =
     values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
     phi = phases(n_samples)
     table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
-    period = instant_kernel(harmonics, smooth, layout).map("period", "serial", n_samples, [1], [])
-    series = named_rows(period(table, ca.vertcat(trajectory, variables, values, widths)), SERIES_NAMES)
+    prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES))
+    period = block.map("period", "serial", n_samples // block.size2_in(0), [1], [])
+    series = named_rows(period(table, prelude(ca.vertcat(trajectory, variables, values, widths))), SERIES_NAMES)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
     metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
     return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
