@@ -23,6 +23,7 @@ from spring_opt.model.period import (
     period_functions,
     period_identity,
     problem_vector,
+    rows_read,
     symbolic_period,
     unrolled_expressions,
 )
@@ -88,20 +89,22 @@ def test_kernel_metrics_and_series_equal_unrolled(task, reading, smooth):
 LIMIT_KINDS = ("voltage_V", "current_rms_A", "spring_torque_Nm", "spring_deflection_rad")
 
 
+@pytest.mark.parametrize("limits", [LIMIT_KINDS, ()], ids=["limits", "no limits"])
 @pytest.mark.parametrize("reading", ["quasi_static", "paper"])
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea", "rigid"])
 @pytest.mark.parametrize("objective", ["energy_elec", "energy_mech", "peak_elec_power"])
-def test_kernel_objective_equals_unrolled(topology, reading, objective):
+def test_kernel_objective_equals_unrolled(topology, reading, objective, limits):
     """The objective and limit rows of each topology's layout (absent variables folded away, and the
-    gear ratio as a variable) against the same rows built on the unrolled period."""
+    gear ratio as a variable) against the same rows built on the unrolled period; without limits the
+    kernel computes fewer series rows (``rows_read``), and every value must still be finite and equal."""
     problem = PROBLEM.replace(sea_reversal=reading)
     for gear, trajectory in ((False, TASKS["reversing"]), (True, TASKS["3 harmonics"])):
         layout = TOPOLOGY_SPECS[topology].layout(gear)
         sym = symbolic_period(problem, trajectory.harmonics, exact_samples(trajectory.harmonics), False, layout)
-        rows = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in LIMIT_KINDS]
+        rows = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limits]
         reference = ca.Function("reference", [sym.trajectory, sym.variables], [ca.vertcat(*rows)])
         points = designs(layout)
-        ours = bind_problem(objective_expressions(problem, topology, objective, trajectory.harmonics, LIMIT_KINDS, gear),
+        ours = bind_problem(objective_expressions(problem, topology, objective, trajectory.harmonics, limits, gear),
                             problem).map(points.shape[1])
         assert_close(ours(trajectory.parameters(), points), reference.map(points.shape[1])(trajectory.parameters(), points))
 
@@ -194,6 +197,19 @@ def test_split_invariant_hoists_what_every_sample_shares():
     for _ in range(20):
         xv, pv = rng.normal(size=2), rng.normal(size=2)
         assert float(per_sample(xv, prelude(pv))) == float(f(xv, pv))
+
+
+def test_rows_read_are_the_rows_an_objective_depends_on():
+    """The PEA's net electrical energy reads the electrical power and the two switching speeds of the
+    exact integrator, no reversal terms (no series spring); a SEA's, under the quasi-static reading,
+    the link's load and its rate too (the reversal work, docs/model.md)."""
+    def energy(sym):
+        return [sym.metrics["energy_elec_J"]]
+    pea, sea = (TOPOLOGY_SPECS[name].layout() for name in ("pea", "sea"))
+    assert rows_read(energy, 1, False, pea, "quasi_static") == ("elec_power_W", "link_speed_rad_s", "gearbox_speed_rad_s")
+    assert rows_read(energy, 1, False, sea, "quasi_static") == (
+        "elec_power_W", "link_speed_rad_s", "gearbox_speed_rad_s", "link_load_Nm", "link_load_rate_Nm_s")
+    assert rows_read(energy, 1, False, sea, "paper") == rows_read(energy, 1, False, pea, "quasi_static")
 
 
 def test_model_kernel_split_is_exact_and_smaller():

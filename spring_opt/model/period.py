@@ -201,11 +201,17 @@ BLOCK_SAMPLES = 4
 
 
 @functools.lru_cache(maxsize=64)
-def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int) -> tuple[ca.Function, ca.Function]:
-    """(prelude, block) of ``instant_kernel``: ``prelude(shared)`` the values every sample shares,
-    computed once (invariant.split_invariant: the problem's derived values, the trajectory's ω², ...);
-    ``block(phases, invariants)`` the per-sample rest on ``block`` phases (2 × block) at once."""
-    prelude, per_sample = split_invariant(instant_kernel(harmonics, smooth, layout))
+def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int,
+                  rows: tuple[str, ...] = SERIES_NAMES) -> tuple[ca.Function, ca.Function]:
+    """(prelude, block) of ``instant_kernel`` restricted to the SERIES_NAMES ``rows``:
+    ``prelude(shared)`` the values every sample shares, computed once (invariant.split_invariant: the
+    problem's derived values, the trajectory's ω², ...); ``block(phases, invariants)`` the per-sample
+    rest on ``block`` phases (2 × block) at once, the ``rows`` only (the others' arithmetic dropped)."""
+    kernel = instant_kernel(harmonics, smooth, layout)
+    phase, shared = kernel.sx_in()
+    kept = kernel(phase, shared)[[SERIES_NAMES.index(name) for name in rows], :]
+    prelude, per_sample = split_invariant(ca.Function("kernel", [phase, shared], [kept], ["phase", "shared"],
+                                                      ["series"]))
     phase = ca.SX.sym("phases", 2, block)
     invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
     rows = per_sample.map(block)(phase, ca.repmat(invariants, 1, block))
@@ -213,13 +219,47 @@ def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int) -> t
 
 
 @functools.lru_cache(maxsize=64)
+def metric_rows(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> dict:
+    """METRIC_NAMES -> the SERIES_NAMES rows each reads (a frozenset), found on rows that are symbols."""
+    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
+    return {name: _rows_read(probe, [value]) for name, value in probe.metrics.items()}
+
+
+def _row_probe(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> SymbolicPeriod:
+    """A period in the kernel form's symbols whose SERIES_NAMES rows are themselves symbols (8 samples:
+    what reads what does not depend on N)."""
+    trajectory, variables = ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("variables", layout.size)
+    widths, values = ca.MX.sym("widths", 2 if smooth else 0), ca.MX.sym("problem", len(PROBLEM_FIELDS))
+    series = {name: ca.MX.sym(name, 1, 8) for name in SERIES_NAMES}
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
+
+
+def _rows_read(probe: SymbolicPeriod, expressions) -> frozenset:
+    joined = ca.vertcat(*[ca.MX(e) for e in expressions])
+    return frozenset(name for name, row in probe.series.items() if ca.depends_on(joined, row))
+
+
+def rows_read(build, harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> tuple[str, ...]:
+    """The SERIES_NAMES rows (in that order) that ``build(sym)``, a list of expressions of a
+    SymbolicPeriod (its series, metrics and variables), reads: the ``rows`` of a ``kernel_period``
+    that computes only those."""
+    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
+    read = _rows_read(probe, build(probe))
+    return tuple(name for name in SERIES_NAMES if name in read)
+
+
+@functools.lru_cache(maxsize=64)
 def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout = FULL_LAYOUT,
-                  sea_reversal: str = "quasi_static") -> SymbolicPeriod:
+                  sea_reversal: str = "quasi_static", rows: tuple[str, ...] = SERIES_NAMES) -> SymbolicPeriod:
     """The whole-period model in the kernel form: MX expressions of (trajectory, variables, widths,
     problem), ``instant_kernel`` mapped (serially) over the N sample phases (their cosines and sines
     a constant table, as ``trajectory.sample`` computes them), in blocks of BLOCK_SAMPLES with what
     every sample shares computed once before (``sample_blocks``), the metrics as vector steps on its rows.
     ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the reversal terms exist.
+    ``rows``: the SERIES_NAMES computed (``rows_read`` finds those an objective needs); the others'
+    rows in ``series`` are NaN, and ``metrics`` holds the metrics that read only ``rows`` (``metric_rows``).
     The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
     variables = ca.MX.sym("variables", layout.size)
@@ -227,11 +267,15 @@ def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout =
     values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
     phi = phases(n_samples)
     table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
-    prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES))
+    prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES), rows)
     period = block.map("period", "serial", n_samples // block.size2_in(0), [1], [])
-    series = named_rows(period(table, prelude(ca.vertcat(trajectory, variables, values, widths))), SERIES_NAMES)
+    series = named_rows(period(table, prelude(ca.vertcat(trajectory, variables, values, widths))), rows)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    # the rows not computed are NaN (a value that read one would show it); the metrics that read them dropped
+    series = {name: series.get(name, ca.MX(ca.DM.nan(1, n_samples))) for name in SERIES_NAMES}
     metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    reads = metric_rows(harmonics, smooth, layout, sea_reversal)
+    metrics = {name: value for name, value in metrics.items() if reads[name] <= set(rows)}
     return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import bind_problem, exact_samples, kernel_period, symbolic_period
+from ..model.period import bind_problem, exact_samples, kernel_period, rows_read, symbolic_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -168,8 +168,14 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
     library serves every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear ratio
     is a fourth variable."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
-    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, problem.sea_reversal)
-    outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
+
+    def rows(sym):
+        return [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
+
+    reading = problem.sea_reversal
+    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, reading,  # only the rows it reads
+                        rows_read(rows, harmonics, False, layout, reading))
+    outputs = rows(sym)
     return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*outputs)],
                        ["trajectory", "variables", "problem"], ["objective"])
 
