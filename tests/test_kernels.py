@@ -175,7 +175,7 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
 def test_generated_c_is_small(topology):
     """The C of a compiled objective (256 samples) is a loop over one block of BLOCK_SAMPLES kernels,
-    ≤ 64 KB (33-48 KB measured; the unrolled form's was 570-1200 KB); the full metrics and series
+    ≤ 64 KB (32-47 KB measured; the unrolled form's was 570-1200 KB); the full metrics and series
     likewise (53 and 32 KB)."""
     assert len(compiled.generated_source(objective_expressions(PROBLEM, topology, "energy_elec", 1))) <= 64_000
     if topology == "spea":

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags. The kernel-form Functions (model/period.py) are 20-40 KB of C: -O3 compiles one in
+#: Compiler flags. The kernel-form Functions (model/period.py) are 30-55 KB of C: -O3 compiles one in
 #: 0.4-0.8 s of CPU and runs it 1.5-2× faster than -O1 (its vector steps are vectorised); measured
 #: 2026-12-20, docs/map.md. (The unrolled form's 0.6-1.2 MB of C took 4 s at -O1 on a quiet core.)
 FLAGS = ("-O3", "-fPIC", "-shared")

@@ -8,7 +8,8 @@ Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or 
   the N sample phases inside an MX Function, the reductions (integrals, peaks, reversal terms) as
   separate vector steps on its rows. The problem's values are an input (PROBLEM_FIELDS), so one
   Function per (harmonics, samples, smooth, sea_reversal reading) serves every problem, and its
-  generated C is a loop over one kernel (about 40 KB, compiled in about 1 s: docs/map.md).
+  generated C is a loop over one kernel (30-55 KB, compiled in about 1 s: docs/map.md); what every
+  sample shares is computed once before the loop (invariant.py).
 * the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
   the problem's values as constants: what the NLPs differentiate (nlp.py; faster there, docs/map.md).
 
@@ -195,8 +196,9 @@ def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -
     return ca.Function("kernel", [phase, shared], [rows], ["phase", "shared"], ["series"])
 
 
-#: Samples per call of the mapped kernel (``sample_blocks``): 4 and 8 ran alike, 1 about 15 % slower
-#: (the map's per-call copies), 16 and more no faster for more C (measured 2026-12-20, docs/map.md).
+#: Samples per call of the mapped kernel (``sample_blocks``): 4 and 8 ran alike, 1 some 10 % slower
+#: (the map's per-call copies); 16 and more, without the hoisting, no faster for 2-5× the C
+#: (measured 2026-12-20, docs/map.md).
 BLOCK_SAMPLES = 4
 
 
