@@ -1,16 +1,17 @@
 """Exact-model Functions compiled to C once and kept in an on-disk cache: an optional speed-up.
 
-CasADi's SX virtual machine evaluates one exact design point of 256 samples in about 55–75 µs. The
-same Function, generated as C by CasADi and compiled with ``cc -O1``, takes about 14 µs (measured on
-2026-12-15, benchmarks/bench_fast.py). The expressions are the same (model.py); only who runs them
-changes.
+CasADi's virtual machines evaluate one exact design point of 256 samples in about 55–180 µs; the
+same Function generated as C by CasADi and compiled runs several times faster (docs/map.md). The
+expressions are the same (model/period.py); only who runs them changes. The Functions compiled are the
+kernel form (model/period.py): a loop over one per-sample kernel, with the problem's values an input,
+so one library per (model version, topology, objective, samples) serves every problem.
 
 * ``lookup(fn, identity)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself.
   Nothing is compiled here, so a cold ``spring-opt design`` never waits for a compiler.
 * ``ensure_compiled([(fn, identity), ...])``: compile those not yet in the cache (a few seconds
   each, in parallel), e.g. at the start of a map, whose thousands of cells then all gain.
 
-``identity`` is what the caller built ``fn`` from (the problem's values, topology, objective, ...).
+``identity`` is what the caller built ``fn`` from (structural choices only: topology, objective, ...).
 The cache key hashes it with the source of the package's model modules, CasADi's version and the
 compiler flags, so another problem or another model gets its own entry (hashing the Function's own
 serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is
@@ -43,9 +44,10 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags: -O1 compiles the 256-sample objective in about 4 s for a 5× faster evaluation;
-#: -O0 takes 1.8 s for only 1.6×, -O2 about twice as long as -O1 for little more.
-FLAGS = ("-O1", "-fPIC", "-shared")
+#: Compiler flags. The kernel-form Functions (model/period.py) are 30-55 KB of C: -O3 compiles one in
+#: 0.4-0.8 s of CPU and runs it 1.5-2× faster than -O1 (its vector steps are vectorised); measured
+#: 2026-12-20, docs/map.md. (The unrolled form's 0.6-1.2 MB of C took 4 s at -O1 on a quiet core.)
+FLAGS = ("-O3", "-fPIC", "-shared")
 
 
 def enabled() -> bool:
@@ -165,6 +167,17 @@ def _trusted(path: Path, key: str) -> bool:
     return True
 
 
+def cached(identity: str) -> bool:
+    """Whether the cache holds a library for ``identity`` (not yet checked: ``lookup`` checks it), so
+    that a caller builds the Function to look up only where one may be found."""
+    if not enabled():
+        return False
+    try:
+        return _library(identity).is_file()
+    except OSError:
+        return False
+
+
 def lookup(fn: ca.Function, identity: str) -> ca.Function:
     """``fn`` compiled, if its library is in the cache and trusted (``_trusted``); else ``fn``."""
     if not enabled():
@@ -210,6 +223,27 @@ def _die_with_parent() -> None:
         pass
 
 
+#: CasADi's code generator options: no header, no comments (they print every constant matrix again).
+CODEGEN_OPTIONS = {"with_header": False, "verbose": False}
+
+
+def _named(fn: ca.Function, key: str) -> ca.Function:
+    """``fn`` under the library's symbol name ``key``: an SX Function inlined into one, an MX Function
+    (the kernel form: a map over one per-sample kernel, model/period.py) called from one, so that its
+    map stays a loop in the C instead of being unrolled."""
+    inputs = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    return ca.Function(key, inputs, fn.call(inputs))
+
+
+def generated_source(fn: ca.Function, key: str = "so_source") -> str:
+    """The C that ``ensure_compiled`` compiles for ``fn`` (deterministic: its size is tested)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f"{key}.c", CODEGEN_OPTIONS)
+        generator.add(_named(fn, key))
+        generator.generate(tmp + os.sep)
+        return (Path(tmp) / f"{key}.c").read_text(encoding="ascii")
+
+
 def ensure_compiled(functions) -> int:
     """Compile the (Function, identity) pairs whose library is not in the cache yet, all compilers at
     once, each killed after COMPILE_TIMEOUT_S and with this process; returns how many were compiled. A
@@ -227,8 +261,8 @@ def ensure_compiled(functions) -> int:
     with tempfile.TemporaryDirectory(dir=folder, prefix=BUILD_PREFIX) as tmp:
         jobs = []
         for key, fn in todo.items():
-            named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
-            generator = ca.CodeGenerator(f"{key}.c", {"with_header": False})
+            named = _named(fn, key)
+            generator = ca.CodeGenerator(f"{key}.c", CODEGEN_OPTIONS)
             generator.add(named)
             generator.generate(tmp + os.sep)
             source = Path(tmp) / f"{key}.c"

@@ -1,9 +1,20 @@
 """The actuator model assembled and locked into CasADi Functions, and ``evaluate``.
 
-Build once per (problem, number of harmonics, number of samples); the trajectory coefficients and the
-design variables are inputs, so one Function serves every task and every spring. The exact and the
-smooth Function come from the same expressions (actuators.py, drive.py, metrics.py) with different
-``ops`` (nonsmooth.py).
+Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or smooth by their
+``ops``, nonsmooth.py):
+
+* the kernel form (``kernel_period``, ``period_expressions``): the per-sample arithmetic once, as an SX
+  Function of (phase, trajectory, variables, widths, problem values) (``instant_kernel``), mapped over
+  the N sample phases inside an MX Function, the reductions (integrals, peaks, reversal terms) as
+  separate vector steps on its rows. The problem's values are an input (PROBLEM_FIELDS), so one
+  Function per (harmonics, samples, smooth, sea_reversal reading) serves every problem, and its
+  generated C is a loop over one kernel (30-55 KB, compiled in about 1 s: docs/map.md); what every
+  sample shares is computed once before the loop (invariant.py).
+* the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
+  the problem's values as constants: what the NLPs differentiate (nlp.py; faster there, docs/map.md).
+
+The trajectory coefficients and the design variables are inputs of both, so one Function serves every
+task and every spring; tests/test_kernels.py holds the two forms equal to 1e-12.
 """
 
 from __future__ import annotations
@@ -20,11 +31,12 @@ from . import buffered, compiled
 from .actuators import gearbox_output, reversal_work
 from .checks import check_design, check_task
 from .drive import drive, reversal_energy
+from .invariant import split_invariant
 from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import TOPOLOGY_SPECS, Design
-from .trajectory import N_DERIVATIVES, Trajectory, phases, symbolic_samples
+from .trajectory import N_DERIVATIVES, Trajectory, derivatives_at, phases, symbolic_samples
 from .variables import Layout, layout
 
 #: Every model variable present, no gear ratio: the layout of the model Functions users call.
@@ -58,20 +70,50 @@ def instant_quantities(problem: Problem, derivatives, variables: dict, ops) -> c
 
 @dataclass(frozen=True)
 class SymbolicPeriod:
-    """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py, case.py)."""
+    """Symbols and expressions of one period: for building NLPs and exact objectives on top (nlp.py,
+    case.py). SX in the unrolled form (``symbolic_period``), MX in the kernel form (``kernel_period``)."""
 
-    trajectory: ca.SX   # [ω, c_0, a_1..a_K, b_1..b_K]
-    variables: ca.SX    # the design vector of ``layout``: (k_p, m_p, c_s), and the gear ratio n where it is one
-    widths: ca.SX       # (speed width [rad/s], power width [W]); empty for the exact model
+    trajectory: object  # [ω, c_0, a_1..a_K, b_1..b_K]
+    variables: object   # the design vector of ``layout``: (k_p, m_p, c_s), and the gear ratio n where it is one
+    widths: object      # (speed width [rad/s], power width [W]); empty for the exact model
     series: dict        # SERIES_NAMES -> 1×N expressions
     metrics: dict       # METRIC_NAMES -> scalar expressions
-    drive: ca.SX        # DRIVE_FIELDS values when the motor and gearbox are inputs; else empty
+    drive: object       # DRIVE_FIELDS values when the motor and gearbox are inputs; else empty
+    problem: object = None  # the kernel form's PROBLEM_FIELDS input (None: the problem's values are constants)
 
 
-#: Problem fields of the motor and the gearbox, in the order of the ``drive`` input of a model built
-#: with ``drive_inputs`` (a catalogue's motor–gearhead pairs share one build).
+#: The Problem fields the model's expressions read, by name: the ``problem`` input of the kernel-form
+#: Functions (``problem_vector`` builds it). The supply voltage is not among them: only limits read it.
+PROBLEM_FIELDS = ("mass_kg", "com_distance_m", "gravity_m_s2", "J_l1_kg_m2", "J_l2_kg_m2", "T_c_l1_Nm",
+                  "T_c_l2_Nm", "nu_l1_Nms_rad", "nu_l2_Nms_rad", "gear_ratio", "J_tr_kg_m2", "eta_tr",
+                  "J_m_kg_m2", "k_t_Nm_A", "R_ohm", "L_H", "I_nl_A", "omega_nl_rpm")
+
+#: Problem fields of the motor and the gearbox (a subset of PROBLEM_FIELDS), in the order of the
+#: ``drive`` input of a model built with ``drive_inputs`` (a catalogue's motor–gearhead pairs share one build).
 DRIVE_FIELDS = ("gear_ratio", "eta_tr", "J_tr_kg_m2", "J_m_kg_m2", "k_t_Nm_A", "R_ohm", "L_H", "I_nl_A",
                 "omega_nl_rpm")
+
+
+def problem_vector(problem: Problem) -> np.ndarray:
+    """The PROBLEM_FIELDS values of ``problem`` (SI), in that order: the kernel form's ``problem`` input."""
+    return np.array([getattr(problem, name) for name in PROBLEM_FIELDS], float)
+
+
+def problem_columns(problem: Problem, drive) -> np.ndarray:
+    """PROBLEM_FIELDS columns (P × M): the problem's values with the DRIVE_FIELDS rows of ``drive``
+    (9 × M, a motor and gearbox per column) in their places, by name."""
+    drive = np.asarray(drive, float).reshape(len(DRIVE_FIELDS), -1)
+    columns = np.tile(problem_vector(problem)[:, None], (1, drive.shape[1]))
+    for row, name in zip(drive, DRIVE_FIELDS, strict=True):
+        columns[PROBLEM_FIELDS.index(name)] = row
+    return columns
+
+
+def symbolic_problem(values, sea_reversal: str) -> Problem:
+    """A Problem whose PROBLEM_FIELDS are the entries of the symbol ``values`` (no checks: symbols),
+    read as ``sea_reversal``; its supply voltage is NaN (no expression reads it)."""
+    return Problem(name="symbolic", description="", U_supply_V=math.nan, sea_reversal=sea_reversal,
+                   **{name: values[i] for i, name in enumerate(PROBLEM_FIELDS)})
 
 
 def _with_drive(problem: Problem, drive):
@@ -79,16 +121,30 @@ def _with_drive(problem: Problem, drive):
     return dataclasses.replace(problem, **{name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
 
 
+def _period_metrics(problem: Problem, series: dict, trajectory, variables, layout: Layout, ops) -> dict:
+    """METRIC_NAMES of one period from its sampled SERIES_NAMES rows: the reversal terms where the
+    problem's reading has them and the topology has a series spring (docs/model.md), then the sums
+    and peaks of metrics.period_metrics. Shared by both forms (SX rows or MX rows)."""
+    n_samples = series["elec_power_W"].numel()
+    period_s = 2 * math.pi / trajectory[0]
+    reversal = None
+    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
+        work = reversal_work(problem, series["link_speed_rad_s"], series["link_load_Nm"],
+                             series["link_load_rate_Nm_s"], variables[layout.index("c_s")], period_s / n_samples)
+        reversal = (work, reversal_energy(problem, work, period_s, ops))
+    return period_metrics(series, period_s, ops, reversal)
+
+
 @functools.lru_cache(maxsize=64)
 def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                     layout: Layout = FULL_LAYOUT, drive_inputs: bool = False) -> SymbolicPeriod:
-    """The whole-period model as SX expressions of (trajectory, variables, widths).
+    """The whole-period model as SX expressions of (trajectory, variables, widths): the unrolled form.
 
     ``layout`` (variables.py) names the entries of ``variables``: the model variables a topology lacks
     are held at zero in the expressions (smaller NLPs for PEA and SEA), though they stay inputs; with
     the gear ratio in it, n is a design variable (the problem's n is then not used). ``drive_inputs``:
     the motor and gearbox values (DRIVE_FIELDS) are the symbol ``drive`` instead of the problem's.
-    Cached: the metrics Functions, the NLPs and the polish's derivatives share one construction.
+    Cached: the NLPs and the polish's derivatives share one construction.
     """
     drive = ca.SX.sym("drive", len(DRIVE_FIELDS) if drive_inputs else 0)
     point_drive = ca.SX.sym("point_drive", drive.numel())
@@ -110,25 +166,162 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
                                          ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
     series = named_rows(rows_matrix, SERIES_NAMES)
-    period_s = 2 * math.pi / traj[0]
-    reversal = None
-    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
-        link_speed = series["link_speed_rad_s"]
-        work = reversal_work(problem, link_speed, series["link_load_Nm"], series["link_load_rate_Nm_s"],
-                             variables[layout.index("c_s")], period_s / n_samples)
-        reversal = (work, reversal_energy(period_problem, work, period_s, ops))
-    metrics = period_metrics(series, period_s, ops, reversal)
+    metrics = _period_metrics(period_problem, series, traj, variables, layout, ops)
     return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
 
 
+#: The inputs of the kernel every sample shares, stacked into one (CasADi's map copies a shared input
+#: once per sample; one input makes that one copy).
+SHARED_INPUTS = ("trajectory", "variables", "problem", "widths")
+
+
 @functools.lru_cache(maxsize=64)
-def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
-                       drive_inputs: bool = False):
-    """(metrics Function, series Function) with inputs (trajectory, variables[, widths][, drive]), as
-    SX Functions (interpreted)."""
+def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -> ca.Function:
+    """The per-sample arithmetic once: an SX Function (phase, shared) -> the SERIES_NAMES at that
+    instant. ``phase`` is (cos ω t, sin ω t); ``shared`` stacks SHARED_INPUTS: the trajectory
+    [ω, c_0, a_1..a_K, b_1..b_K], the layout's variables, the PROBLEM_FIELDS vector and (smooth
+    model only) the two widths."""
+    phase = ca.SX.sym("phase", 2)
+    sizes = {"trajectory": 2 + 2 * harmonics, "variables": layout.size, "problem": len(PROBLEM_FIELDS),
+             "widths": 2 if smooth else 0}
+    parts = {name: ca.SX.sym(name, sizes[name]) for name in SHARED_INPUTS}
+    derivatives = ca.SX.sym("theta_derivatives", N_DERIVATIVES)
+    widths = parts["widths"]
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    problem = symbolic_problem(parts["problem"], "paper")  # the reading does not enter an instant
+    # on a derivatives symbol (time_derivative differentiates by it), then called on the sampled ones
+    instant = ca.Function("instant", [derivatives, *parts.values()],
+                          [instant_quantities(problem, derivatives, layout.symbols(parts["variables"]), ops)])
+    rows = instant(derivatives_at(parts["trajectory"], harmonics, phase[0], phase[1]), *parts.values())
+    shared = ca.vertcat(*parts.values())
+    return ca.Function("kernel", [phase, shared], [rows], ["phase", "shared"], ["series"])
+
+
+#: Samples per call of the mapped kernel (``sample_blocks``): 4 and 8 ran alike, 1 some 10 % slower
+#: (the map's per-call copies); 16 and more, without the hoisting, no faster for 2-5× the C
+#: (measured 2026-12-20, docs/map.md).
+BLOCK_SAMPLES = 4
+
+
+@functools.lru_cache(maxsize=64)
+def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int,
+                  rows: tuple[str, ...] = SERIES_NAMES) -> tuple[ca.Function, ca.Function]:
+    """(prelude, block) of ``instant_kernel`` restricted to the SERIES_NAMES ``rows``:
+    ``prelude(shared)`` the values every sample shares, computed once (invariant.split_invariant: the
+    problem's derived values, the trajectory's ω², ...); ``block(phases, invariants)`` the per-sample
+    rest on ``block`` phases (2 × block) at once, the ``rows`` only (the others' arithmetic dropped)."""
+    kernel = instant_kernel(harmonics, smooth, layout)
+    phase, shared = kernel.sx_in()
+    kept = kernel(phase, shared)[[SERIES_NAMES.index(name) for name in rows], :]
+    prelude, per_sample = split_invariant(ca.Function("kernel", [phase, shared], [kept], ["phase", "shared"],
+                                                      ["series"]))
+    phase = ca.SX.sym("phases", 2, block)
+    invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
+    rows = per_sample.map(block)(phase, ca.repmat(invariants, 1, block))
+    return prelude, ca.Function("block", [phase, invariants], [rows], ["phases", "invariants"], ["series"])
+
+
+@functools.lru_cache(maxsize=64)
+def metric_rows(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> dict:
+    """METRIC_NAMES -> the SERIES_NAMES rows each reads (a frozenset), found on rows that are symbols."""
+    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
+    return {name: _rows_read(probe, [value]) for name, value in probe.metrics.items()}
+
+
+def _row_probe(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> SymbolicPeriod:
+    """A period in the kernel form's symbols whose SERIES_NAMES rows are themselves symbols (8 samples:
+    what reads what does not depend on N)."""
+    trajectory, variables = ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("variables", layout.size)
+    widths, values = ca.MX.sym("widths", 2 if smooth else 0), ca.MX.sym("problem", len(PROBLEM_FIELDS))
+    series = {name: ca.MX.sym(name, 1, 8) for name in SERIES_NAMES}
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
+
+
+def _rows_read(probe: SymbolicPeriod, expressions) -> frozenset:
+    joined = ca.vertcat(*[ca.MX(e) for e in expressions])
+    return frozenset(name for name, row in probe.series.items() if ca.depends_on(joined, row))
+
+
+def rows_read(build, harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> tuple[str, ...]:
+    """The SERIES_NAMES rows (in that order) that ``build(sym)``, a list of expressions of a
+    SymbolicPeriod (its series, metrics and variables), reads: the ``rows`` of a ``kernel_period``
+    that computes only those."""
+    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
+    read = _rows_read(probe, build(probe))
+    return tuple(name for name in SERIES_NAMES if name in read)
+
+
+@functools.lru_cache(maxsize=64)
+def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout = FULL_LAYOUT,
+                  sea_reversal: str = "quasi_static", rows: tuple[str, ...] = SERIES_NAMES) -> SymbolicPeriod:
+    """The whole-period model in the kernel form: MX expressions of (trajectory, variables, widths,
+    problem), ``instant_kernel`` mapped (serially) over the N sample phases (their cosines and sines
+    a constant table, as ``trajectory.sample`` computes them), in blocks of BLOCK_SAMPLES with what
+    every sample shares computed once before (``sample_blocks``), the metrics as vector steps on its rows.
+    ``sea_reversal`` (problem.SEA_REVERSALS) is structural: it says whether the reversal terms exist.
+    ``rows``: the SERIES_NAMES computed (``rows_read`` finds those an objective needs); the others'
+    rows in ``series`` are NaN, and ``metrics`` holds the metrics that read only ``rows`` (``metric_rows``).
+    The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
+    trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
+    variables = ca.MX.sym("variables", layout.size)
+    widths = ca.MX.sym("widths", 2 if smooth else 0)
+    values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
+    phi = phases(n_samples)
+    table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
+    prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES), rows)
+    period = block.map("period", "serial", n_samples // block.size2_in(0), [1], [])
+    series = named_rows(period(table, prelude(ca.vertcat(trajectory, variables, values, widths))), rows)
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    # the rows not computed are NaN (a value that read one would show it); the metrics that read them dropped
+    series = {name: series.get(name, ca.MX(ca.DM.nan(1, n_samples))) for name in SERIES_NAMES}
+    metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    reads = metric_rows(harmonics, smooth, layout, sea_reversal)
+    metrics = {name: value for name, value in metrics.items() if reads[name] <= set(rows)}
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
+
+
+def bind_problem(fn: ca.Function, problem: Problem, drive_inputs: bool = False) -> ca.Function:
+    """``fn`` (a kernel-form Function whose last input is ``problem``, PROBLEM_FIELDS) with the
+    problem's values in it: the same inputs without ``problem``; with ``drive_inputs``, a last input
+    ``drive`` (DRIVE_FIELDS) replaces the motor's and gearbox's values."""
+    inputs = fn.mx_in()[:-1]
+    names = [fn.name_in(i) for i in range(fn.n_in() - 1)]
+    values = ca.DM(problem_vector(problem))
+    extra = []
+    if drive_inputs:
+        drive = ca.MX.sym("drive", len(DRIVE_FIELDS))
+        by_name = {name: values[i] for i, name in enumerate(PROBLEM_FIELDS)}
+        by_name.update({name: drive[i] for i, name in enumerate(DRIVE_FIELDS)})
+        values = ca.vertcat(*[by_name[name] for name in PROBLEM_FIELDS])
+        extra = [drive]
+    outputs = fn.call(inputs + [values])
+    return ca.Function(fn.name(), inputs + extra, outputs, names + ["drive"] * drive_inputs,
+                       [fn.name_out(j) for j in range(fn.n_out())])
+
+
+@functools.lru_cache(maxsize=64)
+def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
+    """(metrics Function, series Function) in the kernel form, inputs (trajectory, variables[, widths],
+    problem) with ``problem`` the PROBLEM_FIELDS vector: interpreted MX Functions, and what the compile
+    cache compiles (compiled.py), one library for every problem. Only ``problem.sea_reversal`` is read."""
+    sym = kernel_period(harmonics, n_samples, smooth, FULL_LAYOUT, problem.sea_reversal)
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + [sym.problem]
+    names = ["trajectory", "variables"] + (["widths"] if smooth else []) + ["problem"]
+    metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
+    series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
+    return metrics, series
+
+
+@functools.lru_cache(maxsize=64)
+def unrolled_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool, drive_inputs: bool = False):
+    """(metrics Function, series Function) in the unrolled form (``symbolic_period``), inputs
+    (trajectory, variables[, widths][, drive]), the problem's values constants (``drive_inputs``: but
+    the DRIVE_FIELDS): the interpreted Functions, the reference the kernel form is tested against
+    (tests/test_kernels.py), and the interpreted baseline of the benchmarks."""
     sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
-    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + (
-        [sym.drive] if drive_inputs else [])
+    inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + ([sym.drive] if drive_inputs else [])
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
     metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
     series = ca.Function("series", inputs, [stack_rows(sym.series, SERIES_NAMES)], names, ["series"])
@@ -137,20 +330,26 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
 
 def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str) -> str:
     """What the exact ``which`` ("metrics" or "series") Function of ``period_expressions`` is built
-    from, as text: its compile cache key (compiled.py)."""
-    return repr(("period", which, problem, FULL_LAYOUT.key, harmonics, n_samples))
+    from, as text: its compile cache key (compiled.py). Not the problem's values (an input), only its
+    structural reading ``sea_reversal``."""
+    return repr(("period", which, problem.sea_reversal, FULL_LAYOUT.key, harmonics, n_samples))
 
 
 @functools.lru_cache(maxsize=64)
 def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                      drive_inputs: bool = False):
-    """``period_expressions``, the exact ones compiled where the cache holds them (compiled.py;
-    ``optimise.precompile`` compiles them): the same values, several times faster."""
-    metrics, series = period_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
-    if smooth or drive_inputs:
-        return metrics, series
-    return (compiled.lookup(metrics, period_identity(problem, harmonics, n_samples, "metrics")),
-            compiled.lookup(series, period_identity(problem, harmonics, n_samples, "series")))
+    """(metrics Function, series Function) of ``problem``, inputs (trajectory, variables[, widths][,
+    drive]): the compiled kernel form with the problem's values bound in (``bind_problem``) where the
+    cache holds its libraries (compiled.py; ``optimise.precompile`` compiles them), else the unrolled
+    form, which the SX virtual machine evaluates faster than the kernel form (docs/map.md). The same
+    values either way, to round-off (tests/test_kernels.py)."""
+    identities = [period_identity(problem, harmonics, n_samples, which) for which in ("metrics", "series")]
+    if not smooth and all(compiled.cached(identity) for identity in identities):
+        general = period_expressions(problem, harmonics, n_samples, smooth)
+        found = [compiled.lookup(fn, identity) for fn, identity in zip(general, identities, strict=True)]
+        if all(fast is not fn for fast, fn in zip(found, general, strict=True)):
+            return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
+    return unrolled_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
 
 
 @dataclass(frozen=True)

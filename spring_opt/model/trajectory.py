@@ -143,6 +143,26 @@ def sample(params, harmonics: int, n_samples: int) -> list:
     return derivatives
 
 
+def derivatives_at(params, harmonics: int, cos_phase, sin_phase) -> ca.SX:
+    """θ⁽ᵏ⁾, k = 0..5, at one phase ω t given by its cosine and sine (symbols), as a 6-vector: ``sample``
+    at a single point, for the per-sample kernel of model/period.py. The higher harmonics' cos hωt and
+    sin hωt by the angle-addition formulas, and each quarter-turn shift by the identity
+    cos(x + kπ/2) = cos x, −sin x, −cos x, sin x (k mod 4): no trigonometric call at all."""
+    omega, mean = params[0], params[1]
+    turns = [(cos_phase, sin_phase)]
+    for _ in range(harmonics - 1):
+        c, s = turns[-1]
+        turns.append((c * cos_phase - s * sin_phase, s * cos_phase + c * sin_phase))
+    derivatives = []
+    for k in range(N_DERIVATIVES):
+        total = mean if k == 0 else 0
+        for h, (c, s) in enumerate(turns, start=1):
+            cos_k, sin_k = ((c, s), (-s, c), (-c, -s), (s, -c))[k % 4]   # cos, sin of hωt + kπ/2
+            total = total + (h * omega) ** k * (params[1 + h] * cos_k + params[1 + harmonics + h] * sin_k)
+        derivatives.append(total)
+    return ca.vertcat(*derivatives)
+
+
 def sample_numeric(trajectory: Trajectory, n_samples: int) -> np.ndarray:
     """θ⁽ᵏ⁾ at the sample points as a (6, N) array [rad/sᵏ]."""
     rows = sample(ca.DM(trajectory.parameters()), trajectory.harmonics, n_samples)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import exact_samples, symbolic_period
+from ..model.period import bind_problem, exact_samples, kernel_period, rows_read, symbolic_period
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -163,30 +163,61 @@ def _variable_box(layout: Layout, bounds: Bounds, fixed: dict):
 def objective_expressions(problem: Problem, topology: str, objective: str, harmonics: int,
                           limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
-    variables folded away, for one design (an SX Function). ``gear``: the gear ratio is a fourth
-    variable."""
+    variables folded away, for one design: a kernel-form MX Function (model/period.py) of
+    (trajectory, variables, problem), ``problem`` the PROBLEM_FIELDS vector, so that one compiled
+    library serves every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear ratio
+    is a fourth variable."""
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+
+    def rows(sym):
+        return [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
+
+    reading = problem.sea_reversal
+    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, reading,  # only the rows it reads
+                        rows_read(rows, harmonics, False, layout, reading))
+    outputs = rows(sym)
+    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*outputs)],
+                       ["trajectory", "variables", "problem"], ["objective"])
+
+
+@functools.lru_cache(maxsize=64)
+def unrolled_objective(problem: Problem, topology: str, objective: str, harmonics: int,
+                       limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
+    """``objective_expressions`` in the unrolled form (model/period.py), inputs (trajectory,
+    variables), the problem's values constants: an SX Function, which the SX virtual machine evaluates
+    faster than the kernel form (docs/map.md)."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
     sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
     outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
-    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)])
+    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)],
+                       ["trajectory", "variables"], ["objective"])
 
 
 @functools.lru_cache(maxsize=64)
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
-    """``objective_expressions`` mapped over ``batch`` designs, compiled when the cache holds it
-    (compiled.py): what the scan, the start selection and the polish call many times."""
-    if batch > 1:  # the trajectory (input 0) is shared by the batch's designs, not repeated
-        return objective_function(problem, topology, objective, harmonics, limit_kinds, 1, gear).map(
-            f"map{batch}", "serial", batch, [0], [])
-    return compiled.lookup(objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
-                           objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
+    """The objective and limit rows of ``problem``, inputs (trajectory, variables), mapped over
+    ``batch`` designs (columns of ``variables``): the compiled kernel form with the problem's values
+    bound in where the cache holds its library (compiled.py), else the unrolled form interpreted. What
+    the scan, the start selection and the polish call many times."""
+    identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
+    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear) if compiled.cached(
+        identity) else None
+    fast = compiled.lookup(kernel, identity) if kernel is not None else None
+    if fast is not kernel:
+        if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
+            fast = fast.map(f"map{batch}", "serial", batch, [0, 2], [])
+        return bind_problem(fast, problem)
+    slow = unrolled_objective(problem, topology, objective, harmonics, limit_kinds, gear)
+    return slow.map(f"map{batch}", "serial", batch, [0], []) if batch > 1 else slow
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
-    """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py)."""
+    """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py). Not
+    the problem's values (an input), only its structural reading ``sea_reversal``."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
-    return repr(("objective", problem, topology, layout.key, objective, harmonics, tuple(limit_kinds)))
+    return repr(("objective", problem.sea_reversal, topology, layout.key, objective, harmonics,
+                 tuple(limit_kinds)))
 
 
 def exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,
