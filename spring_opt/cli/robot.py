@@ -25,7 +25,7 @@ _SPRING_KEYS = ("topology", "k_p", "theta_nl_deg", "k_s")
 _BIARTICULAR_KEYS = ("k_b", "x0_m", "joints", "r_m", "unilateral")
 
 
-@click.group("robot", short_help="Multi-joint robots from a URDF: evaluate and design every joint's springs.")
+@click.group("robot", short_help="Springs for every joint of a robot from a URDF.")
 def robot_group():
     """Multi-joint robots (a fixed-base chain of revolute joints from a URDF): per-joint rigid, PEA,
     SEA or SPEA, biarticular springs, and a separate or shared supply bus."""
