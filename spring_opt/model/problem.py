@@ -170,6 +170,19 @@ def _check_choice(value, allowed: tuple[str, ...], where: str) -> str:
     return value
 
 
+def model_choices(data: dict, source: str) -> dict:
+    """The optional [model] section of a parsed file (a problem's or a robot's): field name -> choice,
+    the defaults where a key is absent."""
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        raise SpringOptError(f"{source}: 'model' must be a table [model]")
+    for key in model:
+        if key not in _MODEL_KEYS:
+            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
+    return {field_name: _check_choice(model.get(key, default), allowed, f"{source}: model.{key}")
+            for key, (field_name, allowed, default) in _MODEL_KEYS.items()}
+
+
 def problem_from_dict(data: dict, source: str) -> Problem:
     """Validate a parsed problem file (``source`` names it in messages) and build a Problem."""
     sections = {s for s, _ in _SCHEMA}
@@ -195,14 +208,7 @@ def problem_from_dict(data: dict, source: str) -> Problem:
     for (section, key), (field_name, accepted) in _OPTIONAL.items():
         if key in data[section]:
             values[field_name] = accepted.check(data[section][key], f"{source}: {section}.{key}")
-    model = data.get("model", {})
-    if not isinstance(model, dict):
-        raise SpringOptError(f"{source}: 'model' must be a table [model]")
-    for key in model:
-        if key not in _MODEL_KEYS:
-            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
-    for key, (field_name, allowed, default) in _MODEL_KEYS.items():
-        values[field_name] = _check_choice(model.get(key, default), allowed, f"{source}: model.{key}")
+    values.update(model_choices(data, source))
     name = data.get("name", Path(source).stem)
     description = data.get("description", "")
     for key, text in (("name", name), ("description", description)):

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.problem import _MODEL_KEYS, _OPTIONAL, _SCHEMA, RANGES, Problem, Range, _check_choice, shipped_file
+from ..model.problem import _MODEL_KEYS, _OPTIONAL, _SCHEMA, RANGES, Problem, Range, _check_choice, model_choices, shipped_file
 from .springs import Biarticular
 
 #: Built-in robots by name: problems/robots/NAME.urdf and NAME.toml.
@@ -307,14 +307,7 @@ def robot_from_files(urdf_text: str, urdf_source: str, data: dict, source: str) 
         if key != "voltage_V":
             raise SpringOptError(f"{source}: unknown key 'supply.{key}'")
     voltage = RANGES["U_supply_V"].check(supply["voltage_V"], f"{source}: supply.voltage_V")
-    model = data.get("model", {})
-    if not isinstance(model, dict):
-        raise SpringOptError(f"{source}: 'model' must be a table [model]")
-    for key in model:
-        if key not in _MODEL_KEYS:
-            raise SpringOptError(f"{source}: unknown key 'model.{key}'")
-    _, allowed, default = _MODEL_KEYS["sea_reversal"]
-    reversal = _check_choice(model.get("sea_reversal", default), allowed, f"{source}: model.sea_reversal")
+    reversal = model_choices(data, source)["sea_reversal"]
     joints = tuple(movable)
     drives = {j: _drive(tables[j], j, name, voltage, reversal, source) for j in joints}
     gravity = _gravity(data, source)
