@@ -5,10 +5,16 @@ same Function, generated as C by CasADi and compiled with ``cc -O1``, takes abou
 2026-12-15, benchmarks/bench_fast.py). The expressions are the same (model.py); only who runs them
 changes.
 
-* ``lookup(fn, identity)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself.
-  Nothing is compiled here, so a cold ``spring-opt design`` never waits for a compiler.
-* ``ensure_compiled([(fn, identity), ...])``: compile those not yet in the cache (a few seconds
-  each, in parallel), e.g. at the start of a map, whose thousands of cells then all gain.
+* ``lookup(fn, identity)``: the compiled twin of ``fn`` if the cache holds it, else ``fn`` itself
+  (the library is then *awaited*). Nothing is compiled here, and nothing waits.
+* ``start([(fn, identity), ...])``: start compiling those not in the cache yet, in the background,
+  and return at once a ``Pending`` (``ready()``, ``compiled``, ``wait()``). The callers run on the
+  interpreted Functions meanwhile and call ``refresh()`` at natural points (per map cell, per design,
+  per batch): it stats the awaited libraries, and when one has appeared it clears the caches
+  registered with ``register_cache``, so that the next ``lookup`` loads it. Map workers are separate
+  processes: they find the library their parent compiled the same way. Results are identical either
+  way (the same operations, compiled without -ffast-math: bit for bit, tests/test_background_compile.py).
+* ``ensure_compiled([(fn, identity), ...])``: ``start(...).wait()``, for who wants to block.
 
 ``identity`` is what the caller built ``fn`` from (the problem's values, topology, objective, ...).
 The cache key hashes it with the source of the package's model modules, CasADi's version and the
@@ -16,18 +22,21 @@ compiler flags, so another problem or another model gets its own entry (hashing 
 serialisation instead costs 0.1 s a Function, a tenth of a cold design). The folder is
 ``$SPRING_OPT_CACHE`` or ``~/.cache/spring_opt``; ``SPRING_OPT_COMPILE=0`` turns
 the whole mechanism off (everything interpreted). Without a C compiler, or when a compile fails,
-everything stays interpreted, silently: results are the same either way to round-off (tested).
+everything stays interpreted, silently.
 
 The cache can never take the program down (issue 24): a library is loaded only when its size and
 checksum (``<key>.sum``, written when it was compiled) match and a child process has loaded it once on
-this machine (``<key>.ok``); a bad one is renamed to ``.bad`` with one warning. A cache folder that
-cannot be written means interpreted, with one warning. The compiler is killed after
-``COMPILE_TIMEOUT_S`` and with the process that started it, and a build folder a killed compile left
-behind is removed by the next compile.
+this machine (``<key>.ok``, written by the compile itself); a bad one is renamed to ``.bad`` with one
+warning. A cache folder that cannot be written means interpreted, with one warning. A compile never
+holds up exit: the compiler is killed after ``COMPILE_TIMEOUT_S``, at exit (its build folder removed),
+and with the process that started it (PR_SET_PDEATHSIG); the build folder of a process that was killed
+(its id is in the folder's name) is removed by the next start. A key that another live process is
+compiling is not compiled twice; a compile that failed is not retried in the same process.
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import functools
 import hashlib
@@ -37,6 +46,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -149,12 +159,7 @@ def _trusted(path: Path, key: str) -> bool:
             return True
     except (OSError, UnicodeDecodeError):
         pass
-    code = f"import casadi; casadi.external({key!r}, {str(path)!r})"
-    try:
-        ok = subprocess.run([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            timeout=TEST_LOAD_TIMEOUT_S).returncode == 0
-    except (OSError, subprocess.TimeoutExpired):
-        ok = False
+    ok = _loads_in_child(path, key)
     if not ok:
         _quarantine(path, "cannot be loaded")
         return False
@@ -165,17 +170,64 @@ def _trusted(path: Path, key: str) -> bool:
     return True
 
 
+def _loads_in_child(path: Path, key: str) -> bool:
+    """Whether a child process loads the library at ``path`` (a crash there cannot take this one down)."""
+    code = f"import casadi; casadi.external({key!r}, {str(path)!r})"
+    try:
+        return subprocess.run([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              timeout=TEST_LOAD_TIMEOUT_S).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
 def lookup(fn: ca.Function, identity: str) -> ca.Function:
-    """``fn`` compiled, if its library is in the cache and trusted (``_trusted``); else ``fn``."""
+    """``fn`` compiled, if its library is in the cache and trusted (``_trusted``); else ``fn``, and the
+    library is awaited: ``refresh`` says when it appears."""
     if not enabled():
         return fn
     try:
-        path = _library(identity)
-        if not path.is_file() or not _trusted(path, _key(identity)):
+        key, path = _key(identity), _library(identity)
+        if not path.is_file() or not _trusted(path, key):
+            _awaited[key] = path
             return fn
-        return ca.external(_key(identity), str(path))
+        _awaited.pop(key, None)
+        return ca.external(key, str(path))
     except (OSError, RuntimeError):  # an unreadable cache or a library CasADi refuses: interpret instead
         return fn
+
+
+#: key -> library path of the Functions ``lookup`` returned interpreted in this process.
+_awaited: dict[str, Path] = {}
+#: What ``refresh`` clears when an awaited library appears: the caches that hold looked-up Functions.
+_caches: list = []
+
+
+def register_cache(clear) -> None:
+    """Have ``refresh`` call ``clear()`` (e.g. an lru_cache's ``cache_clear``) when an awaited library
+    appears, so that the next lookups through that cache load it."""
+    if clear not in _caches:
+        _caches.append(clear)
+
+
+def refresh() -> bool:
+    """Whether a library that ``lookup`` found missing in this process has appeared since (compiled in
+    the background here, or by another process, e.g. a map's parent for its workers); the registered
+    caches are then cleared, so that the next lookups load it. One ``stat`` per awaited library: call
+    it at natural points (per cell, per design, per batch)."""
+    appeared = [key for key, path in list(_awaited.items()) if path.is_file()]
+    if not appeared:
+        return False
+    for key in appeared:
+        _awaited.pop(key, None)
+    for clear in _caches:
+        clear()
+    return True
+
+
+def interpreted() -> int:
+    """How many Functions this process runs interpreted while their library is awaited (0: all that
+    were looked up run compiled, or none was looked up)."""
+    return len(_awaited)
 
 
 def _usable_cache() -> Path | None:
@@ -191,72 +243,254 @@ def _usable_cache() -> Path | None:
     return folder
 
 
+def _build_owner(build: Path) -> int | None:
+    """The process id in a build folder's name (``build_<pid>_<key>_...``), None in another name."""
+    parts = build.name[len(BUILD_PREFIX):].split("_")
+    return int(parts[0]) if parts and parts[0].isdigit() else None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive
+        return True
+    return True
+
+
+def _live_build(build: Path, now: float) -> bool:
+    """Whether a build folder belongs to a compile still running: its process is alive (a process that
+    was killed left it behind) and it is younger than STALE_BUILD_S."""
+    try:
+        young = now - build.stat().st_mtime <= STALE_BUILD_S
+    except OSError:
+        return False
+    owner = _build_owner(build)
+    return young and (owner is None or (owner != os.getpid() or build in _own_builds) and _alive(owner))
+
+
 def _remove_stale_builds(folder: Path) -> None:
-    """Build folders left by a compile that was killed (older than STALE_BUILD_S)."""
+    """Build folders no running compile owns: left by a process killed during its compile."""
     now = time.time()
     for build in folder.glob(f"{BUILD_PREFIX}*"):
         try:
-            if build.is_dir() and now - build.stat().st_mtime > STALE_BUILD_S:
+            if build.is_dir() and not _live_build(build, now):
                 shutil.rmtree(build, ignore_errors=True)
         except OSError:
             pass
 
 
-def _die_with_parent() -> None:
-    """In the compiler's process before exec: killed when the process that started it dies (Linux)."""
+def _compiling_elsewhere(folder: Path, key: str) -> bool:
+    """Whether another live process is compiling ``key`` now (its build folder is there)."""
+    now = time.time()
+    return any(_build_owner(b) not in (None, os.getpid()) and _live_build(b, now)
+               for b in folder.glob(f"{BUILD_PREFIX}*_{key}_*"))
+
+
+try:  # resolved before any fork: the child only calls it (no dlopen between fork and exec)
+    _prctl = ctypes.CDLL(None, use_errno=True).prctl
+except (OSError, AttributeError):
+    _prctl = None
+
+
+def _die_with_parent(parent: int) -> None:
+    """In the compiler's process before exec: killed when the thread that started it ends, i.e. with
+    its process (Linux: PR_SET_PDEATHSIG); gone at once if that process died before this ran."""
+    if _prctl is not None:
+        _prctl(1, signal.SIGKILL)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+class _Job:
+    """One Function compiled in the background: its key, build folder, compiler and outcome."""
+
+    def __init__(self, key: str, build: Path, source: Path, target: Path):
+        self.key, self.build, self.source, self.target = key, build, source, target
+        self.process: subprocess.Popen | None = None
+        self.done = threading.Event()
+        self.ok = False
+
+
+_jobs: dict[str, _Job] = {}   # key -> this process's compile of it (running or finished)
+_own_builds: set = set()      # this process's build folders still in use
+_lock = threading.Lock()
+_exiting = False
+_swept: set = set()           # the cache folders whose stale build folders this process removed
+
+
+class Pending:
+    """Compiles running in the background (``start``): ``ready()`` once they all ended, ``compiled``
+    how many gave a library, ``wait()`` to block. The Functions themselves are what ``lookup`` gives
+    (after ``refresh`` at a natural point): interpreted until their library is there, then compiled."""
+
+    def __init__(self, jobs: list[_Job]):
+        self.jobs, self.started = jobs, time.monotonic()
+
+    @property
+    def count(self) -> int:
+        """Functions being compiled."""
+        return len(self.jobs)
+
+    @property
+    def compiled(self) -> int:
+        """Libraries these compiles have put in the cache so far."""
+        return sum(job.ok for job in self.jobs)
+
+    def ready(self) -> bool:
+        return all(job.done.is_set() for job in self.jobs)
+
+    def wait(self, timeout: float | None = None) -> int:
+        """Block until every compile ended (or ``timeout`` [s]); returns ``compiled``."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        for job in self.jobs:
+            job.done.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        return self.compiled
+
+
+def start(functions) -> Pending:
+    """Start compiling, in the background, the (Function, identity) pairs whose library is neither in
+    the cache nor being compiled (by this process or another live one); returns at once. The C code is
+    generated here (CasADi objects stay in the calling thread); the compilers run in parallel, each
+    killed after COMPILE_TIMEOUT_S and with this process, and a finished library is checked (a child
+    loads it) before it is put in the cache. A failing compile, or a cache folder that cannot be
+    written, leaves the Functions interpreted."""
+    if not enabled():
+        return Pending([])
+    todo = [(fn, _key(identity)) for fn, identity in functions if not _library(identity).is_file()]
+    if not todo:  # nothing to compile: the sweep alone, silently (the folder may be read-only)
+        if str(cache_dir()) not in _swept and cache_dir().is_dir():
+            _swept.add(str(cache_dir()))
+            _remove_stale_builds(cache_dir())
+        return Pending([])
+    folder = _usable_cache()
+    if folder is None:
+        return Pending([])
+    if str(folder) not in _swept:
+        _swept.add(str(folder))
+        _remove_stale_builds(folder)
+    jobs, new = [], []
+    for fn, key in dict((key, (fn, key)) for fn, key in todo).values():
+        with _lock:
+            job = _jobs.get(key)
+        if job is not None and not job.done.is_set():
+            jobs.append(job)  # running here already
+            continue
+        if job is not None or _compiling_elsewhere(folder, key):
+            continue  # failed here once (not retried in this process), or another process compiles it
+        try:
+            job = _generate(fn, key, folder)
+        except (OSError, RuntimeError) as exc:
+            _warn(f"compile cache: cannot write the C code in {folder} ({exc}); running interpreted")
+            continue
+        jobs.append(job)
+        new.append(job)
+    if new:
+        compiler = _compiler()
+        threading.Thread(target=_compile, args=(new, compiler, folder), name="spring_opt-compile",
+                         daemon=True).start()
+    return Pending(jobs)
+
+
+def _generate(fn: ca.Function, key: str, folder: Path) -> _Job:
+    """The C code of ``fn`` under the symbol ``key`` in a new build folder of this process."""
+    build = Path(tempfile.mkdtemp(dir=folder, prefix=f"{BUILD_PREFIX}{os.getpid()}_{key}_"))
+    with _lock:
+        _own_builds.add(build)
+    job = _Job(key, build, build / f"{key}.c", build / f"{key}.so")
+    with _lock:
+        _jobs[key] = job
     try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+        if fn.is_a("SXFunction"):
+            named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
+        else:
+            named = ca.Function(key, fn.mx_in(), fn.call(fn.mx_in()))
+        generator = ca.CodeGenerator(f"{key}.c", {"with_header": False})
+        generator.add(named)
+        generator.generate(str(build) + os.sep)
+    except BaseException:
+        _finish(job)
+        raise
+    return job
+
+
+def _compile(jobs: list[_Job], compiler: str, folder: Path) -> None:
+    """The compile thread: every compiler at once (started from this thread, so that they die with
+    it: PR_SET_PDEATHSIG), each awaited until the common deadline, then checked and installed."""
+    try:
+        for job in jobs:
+            try:
+                job.process = subprocess.Popen(
+                    [compiler, *FLAGS, str(job.source), "-o", str(job.target), "-lm"],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                    preexec_fn=functools.partial(_die_with_parent, os.getpid()) if sys.platform == "linux" else None)
+            except OSError:
+                _finish(job)
+        deadline = time.monotonic() + COMPILE_TIMEOUT_S
+        for job in jobs:
+            if job.process is None:
+                continue
+            try:
+                status = job.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                job.process.kill()
+                job.process.wait()
+                if not _exiting:
+                    _warn(f"compile cache: the compiler took over {COMPILE_TIMEOUT_S:g} s and was stopped; "
+                          f"running interpreted")
+                _finish(job)
+                continue
+            if status == 0 and job.target.is_file() and not _exiting:
+                _install(job, folder)
+            _finish(job)
+    finally:
+        for job in jobs:
+            _finish(job)
+
+
+def _install(job: _Job, folder: Path) -> None:
+    """A compiled library into the cache: its checksum and, once a child has loaded it, its ``.ok``
+    first, then the library itself (atomic: a reader sees all or nothing, and finds both beside it)."""
+    library = folder / f"{job.key}.so"
+    try:
+        checksum = _checksum(job.target)
+        if not _loads_in_child(job.target, job.key):
+            _warn(f"compile cache: the library compiled for {library.name} cannot be loaded; running interpreted")
+            return
+        library.with_suffix(".sum").write_text(checksum, encoding="ascii")
+        library.with_suffix(".ok").write_text(checksum, encoding="ascii")
+        os.replace(job.target, library)
+        job.ok = True
+    except OSError as exc:
+        _warn(f"compile cache: cannot write {library} ({exc.strerror}); running interpreted")
+
+
+def _finish(job: _Job) -> None:
+    """A compile ended, however: its build folder removed, waiters woken."""
+    if job.done.is_set():
+        return
+    shutil.rmtree(job.build, ignore_errors=True)
+    with _lock:
+        _own_builds.discard(job.build)
+    job.done.set()
+
+
+@atexit.register
+def _stop_compiles() -> None:
+    """At exit, a compile still running is stopped and its build folder removed: exit never waits."""
+    global _exiting
+    _exiting = True
+    with _lock:
+        running = [job for job in _jobs.values() if not job.done.is_set()]
+    for job in running:
+        if job.process is not None and job.process.poll() is None:
+            job.process.kill()
+        shutil.rmtree(job.build, ignore_errors=True)
 
 
 def ensure_compiled(functions) -> int:
     """Compile the (Function, identity) pairs whose library is not in the cache yet, all compilers at
-    once, each killed after COMPILE_TIMEOUT_S and with this process; returns how many were compiled. A
-    failing compile, or a cache folder that cannot be written, leaves the Functions interpreted."""
-    if not enabled():
-        return 0
-    todo = {_key(identity): fn for fn, identity in functions if not _library(identity).is_file()}
-    if not todo:
-        return 0
-    folder = _usable_cache()
-    if folder is None:
-        return 0
-    _remove_stale_builds(folder)
-    done = 0
-    with tempfile.TemporaryDirectory(dir=folder, prefix=BUILD_PREFIX) as tmp:
-        jobs = []
-        for key, fn in todo.items():
-            named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
-            generator = ca.CodeGenerator(f"{key}.c", {"with_header": False})
-            generator.add(named)
-            generator.generate(tmp + os.sep)
-            source = Path(tmp) / f"{key}.c"
-            target = Path(tmp) / f"{key}.so"
-            try:
-                process = subprocess.Popen([_compiler(), *FLAGS, str(source), "-o", str(target), "-lm"],
-                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                           preexec_fn=_die_with_parent if sys.platform == "linux" else None)
-            except OSError:
-                continue
-            jobs.append((process, target, key))
-        deadline = time.monotonic() + COMPILE_TIMEOUT_S
-        for process, target, key in jobs:
-            try:
-                status = process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-                _warn(f"compile cache: the compiler took over {COMPILE_TIMEOUT_S:g} s and was stopped; "
-                      f"running interpreted")
-                continue
-            if status == 0 and target.is_file():
-                library = folder / f"{key}.so"
-                try:
-                    # the checksum first: a reader that sees the library also finds its checksum
-                    library.with_suffix(".sum").write_text(_checksum(target), encoding="ascii")
-                    os.replace(target, library)  # atomic: a reader sees all or nothing
-                    done += 1
-                except OSError as exc:
-                    _warn(f"compile cache: cannot write {library} ({exc.strerror}); running interpreted")
-    return done
+    once, and wait for them (``start(...).wait()``); returns how many were compiled. A failing
+    compile, or a cache folder that cannot be written, leaves the Functions interpreted."""
+    return start(functions).wait()
