@@ -55,9 +55,10 @@ CHAIN_CELLS = 16
 MAP_TOPOLOGIES = ("pea", "sea", "rigid")
 #: The amplitude of a map without one: the paper's 15° [rad].
 DEFAULT_AMPLITUDE_RAD = math.radians(15.0)
-#: Maps with at least this many cells to compute first compile the exact objectives (optimise.precompile:
-#: about 4 s a Function once per machine and problem, then ~10 ms a cell less); smaller maps would
-#: spend more on the compiler than they save. Compiled and interpreted values are identical.
+#: Maps with at least this many cells to compute compile the exact objectives in the background
+#: (optimise.compile_in_background: a few seconds of CPU a Function once per machine, then ~10 ms a
+#: cell less), the cells running interpreted meanwhile; smaller maps would spend more on the compiler
+#: than they save. Compiled and interpreted values are identical.
 PRECOMPILE_CELLS = 200
 #: A map of more than twice this many cells to compute writes one estimate of its time once this many are
 #: in (in practice after its first chain: a chain is one job, maps.CellRate).
@@ -93,12 +94,16 @@ def solve_cell(job: CellJob) -> dict:
     the predictors of ``optimise.optimise_design`` (a predictor–corrector step where one of them beats
     the default starts). Returns {"index", "wall_s", "cpu_s" (the worker's CPU time), "topologies":
     {topology: {value, design values, status}}, "warm": {topology: [model variables of this cell, of
-    the previous one]}}. An exception in one topology is that topology's status."""
+    the previous one]}, "interpreted": whether a Function it ran still awaited its library}. An
+    exception in one topology is that topology's status. Each cell first switches to the libraries
+    compiled in the background since the last one (``refresh_compiled``): the same values either way."""
+    from ..model import compiled
     from ..model.period import evaluate
     from ..model.topology import Design
     from ..optimise.case import Case
-    from ..optimise.design import nominal_results, optimise_topology
+    from ..optimise.design import nominal_results, optimise_topology, refresh_compiled
 
+    refresh_compiled()  # a library compiled in the background since the last cell (here or in the parent)
     t0, cpu0 = time.perf_counter(), time.process_time()
     task = cell_task(job.task_shape, job.offset_rad, job.amplitude_rad, job.freq_rad_s)
     metric = OBJECTIVES[job.objective].metric
@@ -126,7 +131,7 @@ def solve_cell(job: CellJob) -> dict:
                 tuple(x) for x in history[:1]]
             out[t] = _cell_entry(t, d)
     return {"index": job.index, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
-            "worker": os.getpid(), "topologies": out, "warm": variables}
+            "worker": os.getpid(), "topologies": out, "warm": variables, "interpreted": compiled.interpreted() > 0}
 
 
 def solve_chain(jobs: list[CellJob]) -> list[dict]:
@@ -223,26 +228,40 @@ def _missing_work(tmap: TopologyMap, chain_cells: int) -> list[list[tuple[tuple,
 class Progress:
     """'  412/1681 cells  [####......]  3.1 cells/s  7m05s left' on one line of ``stream``. The rate is
     the caller's (``update(done, rate=...)``), or counts from the first finished cell (worker start-up
-    and NLP builds are not a per-cell cost)."""
+    and NLP builds are not a per-cell cost). ``note`` is shown after the bar (e.g. "compiling");
+    ``say`` writes one line of its own where ``messages``. The one estimate line (``estimate_after``)
+    names the rate's ``mode`` where the caller gives one, and is written again when the mode turns
+    from "interpreted" to "compiled" (the compiled library took over: a new rate)."""
 
     def __init__(self, total: int, enabled: bool, stream=None, every_s: float = 0.2,
-                 estimate_after: int | None = None, unit: str = "cells"):
+                 estimate_after: int | None = None, unit: str = "cells", messages: bool = False):
         self.total, self.enabled, self.stream, self.unit = total, enabled, stream or sys.stderr, unit
         self.every_s, self.last, self.done = every_s, 0.0, 0
         self.first = None  # (time, cells) at the first finished cell
         self.given_rate = None  # the caller's rate [unit/s], if any
         self.estimate_after = estimate_after  # cells after which one estimate line is written (None: never)
+        self.estimated_mode = None  # the mode of the estimate line written, if any
+        self.messages, self.note = messages, ""
 
-    def update(self, done: int, force: bool = False, rate: float | None = None) -> None:
+    def say(self, text: str) -> None:
+        """One line of its own (where ``messages``), the bar continuing below it."""
+        if self.messages:
+            self.stream.write(f"\r  {text}\n")
+            self.stream.flush()
+
+    def update(self, done: int, force: bool = False, rate: float | None = None, mode: str | None = None) -> None:
         now = time.perf_counter()
         if self.first is None and done > 0:
             self.first = (now, done)
         self.done = done
         self.given_rate = rate if rate is not None else self.given_rate
-        if self.estimate_after is not None and done >= self.estimate_after and self._rate(now) > 0:
-            rate, self.estimate_after = self._rate(now), None
-            self.stream.write(f"\r  estimate: {self.total} {self.unit} at {rate:.3g} {self.unit}/s (from the first "
-                              f"{done}): {_duration(self.total / rate)} in all, "
+        again = self.estimated_mode == "interpreted" and mode == "compiled" and done < self.total
+        if (again or self.estimate_after is not None and done >= self.estimate_after) and self._rate(now) > 0:
+            rate, self.estimate_after, self.estimated_mode = self._rate(now), None, mode
+            how = {None: f"from the first {done}", "interpreted": f"from the first {done}, interpreted",
+                   "compiled": f"compiled, after {done}"}[mode]
+            self.stream.write(f"\r  estimate: {self.total} {self.unit} at {rate:.3g} {self.unit}/s ({how}): "
+                              f"{_duration(self.total / rate)} in all, "
                               f"{_duration((self.total - done) / rate)} left\n")
             self.stream.flush()
         if not self.enabled or (not force and now - self.last < self.every_s):
@@ -253,8 +272,9 @@ class Progress:
         width = 24
         filled = int(width * done / self.total) if self.total else width
         bar = "#" * filled + "." * (width - filled)
+        note = f" {self.note}" if self.note else ""
         self.stream.write(f"\r  {done}/{self.total} {self.unit}  [{bar}]  {rate:.2f} {self.unit}/s  "
-                          f"{_duration(left)} left ")
+                          f"{_duration(left)} left{note} ")
         self.stream.flush()
 
     def _rate(self, now: float) -> float:
@@ -275,21 +295,34 @@ class Progress:
 class CellRate:
     """Cells per second of ``slots`` workers, from the cells' own wall times: a chain's cells arrive
     together, so their arrival times say little. The first cell of each worker process is left out
-    (it builds the NLPs and Functions that the others reuse)."""
+    (it builds the NLPs and Functions that the others reuse). Cells that ran interpreted while their
+    library was compiling, and compiled ones, are counted apart: the rate is the compiled cells' once
+    there are any (``mode``)."""
 
     def __init__(self, slots: int):
-        self.slots, self.workers, self.wall_s, self.cells = slots, set(), 0.0, 0
+        self.slots, self.workers = slots, set()
+        self.wall_s = {"interpreted": 0.0, "compiled": 0.0}
+        self.count = {"interpreted": 0, "compiled": 0}
+        self.cells = 0
 
     def add(self, result: dict) -> None:
         worker = result.get("worker")
         if worker not in self.workers:
             self.workers.add(worker)
             return
-        self.wall_s += result.get("wall_s", 0.0)
+        mode = "interpreted" if result.get("interpreted") else "compiled"
+        self.wall_s[mode] += result.get("wall_s", 0.0)
+        self.count[mode] += 1
         self.cells += 1
 
+    @property
+    def mode(self) -> str:
+        """"compiled" once a cell ran on every library it looked up, else "interpreted"."""
+        return "compiled" if self.count["compiled"] else "interpreted"
+
     def cells_per_s(self) -> float | None:
-        return self.slots * self.cells / self.wall_s if self.wall_s > 0 else None
+        wall = self.wall_s[self.mode]
+        return self.slots * self.count[self.mode] / wall if wall > 0 else None
 
 
 def _duration(seconds: float) -> str:
@@ -398,9 +431,10 @@ def _progress_bar(progress, pending: int) -> Progress:
     """The bar of ``pending`` cells (``progress`` None: when stderr is a terminal; False: neither bar
     nor the one estimate line)."""
     estimate = ESTIMATE_AFTER_CELLS if progress is not False and pending > 2 * ESTIMATE_AFTER_CELLS else None
+    talk = progress is not False
     if progress is None:
         progress = sys.stderr.isatty()
-    return Progress(pending, bool(progress) and pending > 0, estimate_after=estimate)
+    return Progress(pending, bool(progress) and pending > 0, estimate_after=estimate, messages=talk)
 
 
 def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStore, bar: Progress, workers,
@@ -415,7 +449,8 @@ def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStor
             store.meta["workers"] = slots
         store.open_rows()
         if work:
-            _run_chains(tmap, bounds, work, executor, slots, store, bar)
+            compiling = _compile_in_background(tmap, pending, bar)
+            _run_chains(tmap, bounds, work, executor, slots, store, bar, compiling)
         state = "complete" if tmap.complete else "incomplete"
     except KeyboardInterrupt:
         state = "interrupted"
@@ -432,14 +467,41 @@ def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStor
         store.close(tmap, state)
 
 
+def _compile_in_background(tmap: TopologyMap, pending: int, bar: Progress):
+    """A large map starts compiling its exact Functions in the background (optimise.compile_in_background)
+    and says so; its cells run interpreted meanwhile and switch as they start (``solve_cell``). Returns
+    the compiles' ``compiled.Pending``, or None."""
+    if pending < PRECOMPILE_CELLS:
+        return None
+    from ..optimise.design import compile_in_background
+
+    compiling = compile_in_background(problem=tmap.problem, topologies=tmap.topologies, objective=tmap.objective,
+                                      harmonics=tmap.task_shape.harmonics if tmap.task_shape else 1,
+                                      limits=tmap.limits)
+    if not compiling.count:
+        return None
+    bar.say(f"compiling {compiling.count} kernels in the background; the cells run interpreted meanwhile")
+    bar.note = "(compiling)"
+    return compiling
+
+
+def _compile_news(compiling, bar: Progress):
+    """Once the background compile ended: one line saying so; returns None then, else ``compiling``."""
+    if compiling is None or not compiling.ready():
+        return compiling
+    took = time.monotonic() - compiling.started
+    if compiling.compiled:
+        bar.say(f"compiled {compiling.compiled} of {compiling.count} kernels in {took:.0f} s: the cells switch "
+                f"to them as they start")
+    else:
+        bar.say(f"the compile gave no library after {took:.0f} s: the map stays interpreted")
+    bar.note = ""
+    return None
+
+
 def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, scheduler) -> tuple:
     """(executor, slots, Dask client to close or None): on the scheduler, else at most one local
-    process per chain; a large map first compiles the exact objectives, so that every worker loads them."""
-    if pending >= PRECOMPILE_CELLS:
-        from ..optimise.design import precompile
-
-        precompile(problem=tmap.problem, topologies=tmap.topologies, objective=tmap.objective,
-                   harmonics=tmap.task_shape.harmonics if tmap.task_shape else 1, limits=tmap.limits)
+    process per chain."""
     if scheduler is not None:
         return dask_executor(scheduler, workers)
     slots = min(workers or default_workers(), n_chains)
@@ -447,7 +509,7 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
 
 
 def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, store: MapStore,
-                bar: Progress) -> None:
+                bar: Progress, compiling=None) -> None:
     """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time, each chain one job
     (``solve_chain``); every missing cell of a chain goes into ``tmap`` and map.csv as the chain
     finishes. A stop request (``request_stop``) raises KeyboardInterrupt once the cells returned are
@@ -463,9 +525,11 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
 
     written, last_json = 0, time.perf_counter()
     rate = CellRate(slots)
+    watched = compiling is not None  # the estimate says which rate it uses, and is redone on the switch
     for _ in range(slots):
         start_next_chain()
     while active:
+        compiling = _compile_news(compiling, bar)
         finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
         for future in finished:
             chain = active.pop(future)
@@ -484,7 +548,7 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
             if _stop_requested.is_set():
                 raise KeyboardInterrupt
             start_next_chain()
-        bar.update(written, rate=rate.cells_per_s())
+        bar.update(written, rate=rate.cells_per_s(), mode=rate.mode if watched else None)
         if time.perf_counter() - last_json > JSON_EVERY_S:
             store.save(tmap, "running")
             last_json = time.perf_counter()

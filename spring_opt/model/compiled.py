@@ -29,15 +29,15 @@ checksum (``<key>.sum``, written when it was compiled) match and a child process
 this machine (``<key>.ok``, written by the compile itself); a bad one is renamed to ``.bad`` with one
 warning. A cache folder that cannot be written means interpreted, with one warning. A compile never
 holds up exit: the compiler is killed after ``COMPILE_TIMEOUT_S``, at exit (its build folder removed),
-and with the process that started it (PR_SET_PDEATHSIG); the build folder of a process that was killed
-(its id is in the folder's name) is removed by the next start. A key that another live process is
-compiling is not compiled twice; a compile that failed is not retried in the same process.
+and with the process that started it (a supervisor kills its process group, ``_SUPERVISOR``); the
+build folder of a process that was killed (its id is in the folder's name) is removed by the next
+start. A key that another live process is compiling is not compiled twice; a compile that failed is
+not retried in the same process.
 """
 
 from __future__ import annotations
 
 import atexit
-import ctypes
 import functools
 import hashlib
 import os
@@ -225,9 +225,10 @@ def refresh() -> bool:
 
 
 def interpreted() -> int:
-    """How many Functions this process runs interpreted while their library is awaited (0: all that
-    were looked up run compiled, or none was looked up)."""
-    return len(_awaited)
+    """How many Functions this process runs interpreted while their library is awaited in the cache
+    folder (0: all that were looked up run compiled, or none was looked up)."""
+    folder = cache_dir()
+    return sum(path.parent == folder for path in list(_awaited.values()))
 
 
 def _usable_cache() -> Path | None:
@@ -288,19 +289,29 @@ def _compiling_elsewhere(folder: Path, key: str) -> bool:
                for b in folder.glob(f"{BUILD_PREFIX}*_{key}_*"))
 
 
-try:  # resolved before any fork: the child only calls it (no dlopen between fork and exec)
-    _prctl = ctypes.CDLL(None, use_errno=True).prctl
-except (OSError, AttributeError):
-    _prctl = None
-
-
-def _die_with_parent(parent: int) -> None:
-    """In the compiler's process before exec: killed when the thread that started it ends, i.e. with
-    its process (Linux: PR_SET_PDEATHSIG); gone at once if that process died before this ran."""
-    if _prctl is not None:
-        _prctl(1, signal.SIGKILL)
+#: The compiler runs under this small supervisor, in a process group of its own: the supervisor kills
+#: the whole group (the driver cc and its cc1, as, ld) once the process that started it is gone, even
+#: SIGKILLed (PR_SET_PDEATHSIG on the driver alone left cc1 running for half a minute), and that process
+#: stops the group by its id on a timeout or at exit.
+_SUPERVISOR = """
+import os, signal, subprocess, sys, time
+parent = int(sys.argv[1])
+child = subprocess.Popen(sys.argv[2:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+while child.poll() is None:
     if os.getppid() != parent:
-        os._exit(1)
+        os.killpg(0, signal.SIGKILL)
+    time.sleep(0.2)
+sys.exit(child.returncode)
+"""
+
+
+def _kill_group(process: subprocess.Popen) -> None:
+    """Stop a supervised compile: its supervisor, the compiler and the compiler's own children."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except OSError:
+        pass
+    process.wait()
 
 
 class _Job:
@@ -311,12 +322,12 @@ class _Job:
         self.process: subprocess.Popen | None = None
         self.done = threading.Event()
         self.ok = False
+        self.stopped = False  # by ``stop``: neither installed nor warned about
 
 
-_jobs: dict[str, _Job] = {}   # key -> this process's compile of it (running or finished)
+_jobs: dict[tuple, _Job] = {}  # (cache folder, key) -> this process's compile of it (running or finished)
 _own_builds: set = set()      # this process's build folders still in use
 _lock = threading.Lock()
-_exiting = False
 _swept: set = set()           # the cache folders whose stale build folders this process removed
 
 
@@ -373,7 +384,7 @@ def start(functions) -> Pending:
     jobs, new = [], []
     for fn, key in dict((key, (fn, key)) for fn, key in todo).values():
         with _lock:
-            job = _jobs.get(key)
+            job = _jobs.get((str(folder), key))
         if job is not None and not job.done.is_set():
             jobs.append(job)  # running here already
             continue
@@ -400,7 +411,7 @@ def _generate(fn: ca.Function, key: str, folder: Path) -> _Job:
         _own_builds.add(build)
     job = _Job(key, build, build / f"{key}.c", build / f"{key}.so")
     with _lock:
-        _jobs[key] = job
+        _jobs[(str(folder), key)] = job
     try:
         if fn.is_a("SXFunction"):
             named = ca.Function(key, fn.sx_in(), fn.call(fn.sx_in()))  # the library's symbol name
@@ -416,17 +427,23 @@ def _generate(fn: ca.Function, key: str, folder: Path) -> _Job:
 
 
 def _compile(jobs: list[_Job], compiler: str, folder: Path) -> None:
-    """The compile thread: every compiler at once (started from this thread, so that they die with
-    it: PR_SET_PDEATHSIG), each awaited until the common deadline, then checked and installed."""
+    """The compile thread: every compiler at once (each under ``_SUPERVISOR``), each awaited until the
+    common deadline, then checked and installed."""
     try:
         for job in jobs:
+            if job.stopped:
+                _finish(job)
+                continue
             try:
                 job.process = subprocess.Popen(
-                    [compiler, *FLAGS, str(job.source), "-o", str(job.target), "-lm"],
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                    preexec_fn=functools.partial(_die_with_parent, os.getpid()) if sys.platform == "linux" else None)
+                    [sys.executable, "-S", "-c", _SUPERVISOR, str(os.getpid()), compiler, *FLAGS, str(job.source),
+                     "-o", str(job.target), "-lm"],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
             except OSError:
                 _finish(job)
+                continue
+            if job.stopped:  # stop() ran while this one started
+                _kill_group(job.process)
         deadline = time.monotonic() + COMPILE_TIMEOUT_S
         for job in jobs:
             if job.process is None:
@@ -434,14 +451,13 @@ def _compile(jobs: list[_Job], compiler: str, folder: Path) -> None:
             try:
                 status = job.process.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                job.process.kill()
-                job.process.wait()
-                if not _exiting:
+                _kill_group(job.process)
+                if not job.stopped:
                     _warn(f"compile cache: the compiler took over {COMPILE_TIMEOUT_S:g} s and was stopped; "
                           f"running interpreted")
                 _finish(job)
                 continue
-            if status == 0 and job.target.is_file() and not _exiting:
+            if status == 0 and job.target.is_file() and not job.stopped:
                 _install(job, folder)
             _finish(job)
     finally:
@@ -477,15 +493,16 @@ def _finish(job: _Job) -> None:
 
 
 @atexit.register
-def _stop_compiles() -> None:
-    """At exit, a compile still running is stopped and its build folder removed: exit never waits."""
-    global _exiting
-    _exiting = True
+def stop() -> None:
+    """Stop the compiles this process runs, and remove their build folders (at exit: exit never waits
+    for a compiler). Their Functions stay interpreted."""
     with _lock:
         running = [job for job in _jobs.values() if not job.done.is_set()]
     for job in running:
+        job.stopped = True
         if job.process is not None and job.process.poll() is None:
-            job.process.kill()
+            _kill_group(job.process)
+        job.done.wait(5.0)  # the compile thread removes the build folder
         shutil.rmtree(job.build, ignore_errors=True)
 
 

@@ -446,6 +446,24 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
+#: design() starts compiling its Functions in the background (compile_in_background) from this call of
+#: a process on: a process that designs once (a CLI command, about 1 s) exits before a compile could
+#: finish, and would only pay for the code generation.
+COMPILE_FROM_CALL = 2
+_design_calls = 0
+
+
+def _compile_for_design(problem, topologies, objective, task, limits, bounds) -> None:
+    """Per design() call: switch to the libraries that appeared (refresh_compiled) and, from the
+    COMPILE_FROM_CALL-th call of the process on, start compiling the missing ones in the background."""
+    global _design_calls
+    _design_calls += 1
+    refresh_compiled()
+    if _design_calls >= COMPILE_FROM_CALL and compiled.interpreted():
+        compile_in_background(problem=problem, topologies=topologies, objective=objective,
+                              harmonics=task.harmonics, limits=limits, gear=bounds.gear_ratio is not None)
+
+
 #: The violation of a design whose winding runs away (design(thermal=True)).
 RUNAWAY = "winding_temperature: thermal runaway (the copper loss outgrows the cooling)"
 
@@ -471,6 +489,7 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     if thermal:
         thermal_resistance_K_W(problem, label)  # refused before the optimisation, naming the file
         check_ambient_C(ambient_C)
+    _compile_for_design(problem, topologies, objective, task, limits, bounds)
     rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
@@ -489,24 +508,53 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     return DesignStudy(task, problem, objective, designs, rules, limits, tolerance, hot)
 
 
+def compiled_functions(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
+                       gear: bool = False) -> list:
+    """The (Function, identity) pairs the optimiser calls most for these topologies (compiled.py): the
+    objective of each topology with springs, and the exact metrics and series."""
+    samples = exact_samples(harmonics)
+    functions = [(objective_expressions(problem, t, objective, harmonics, limit_kinds, gear),
+                  objective_identity(problem, t, objective, harmonics, limit_kinds, gear))
+                 for t in topologies if t != "rigid"]
+    return functions + [(fn, period_identity(problem, harmonics, samples, which))
+                        for fn, which in zip(period_expressions(problem, harmonics, samples, False),
+                                             ("metrics", "series"), strict=True)]
+
+
+def compile_in_background(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
+                          harmonics: int = 1, limits: Limits | None = None, gear: bool = False) -> compiled.Pending:
+    """Start compiling what ``precompile`` compiles, without waiting (compiled.start): the caller goes
+    on interpreted, and ``refresh_compiled()`` at its natural points switches to each library as it
+    appears. Returns the compiles' ``compiled.Pending``."""
+    problem = load_problem(problem)
+    check_objective(objective)
+    kinds = (limits or Limits()).active
+    return compiled.start(compiled_functions(problem, check_topologies(topologies), objective, harmonics, kinds,
+                                             gear))
+
+
+#: The caches that hold looked-up Functions: cleared when an awaited library appears (compiled.refresh).
+compiled.register_cache(objective_function.cache_clear)
+compiled.register_cache(period_functions.cache_clear)
+
+
+def refresh_compiled() -> bool:
+    """Switch to the compiled libraries that appeared since the last call (compiled.refresh): cheap,
+    called per design, per map cell and per batch. The results are the same either way (bit for bit)."""
+    return compiled.refresh()
+
+
 def precompile(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
-    """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
-    these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
-    parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
-    compiled (0: all cached, or no C compiler, in which case everything stays interpreted)."""
-    problem = load_problem(problem)
-    kinds = (limits or Limits()).active
-    check_objective(objective)
-    samples = exact_samples(harmonics)
-    functions = [(objective_expressions(problem, t, objective, harmonics, kinds),
-                  objective_identity(problem, t, objective, harmonics, kinds))
-                 for t in check_topologies(topologies) if t != "rigid"]
-    functions += [(fn, period_identity(problem, harmonics, samples, which))
-                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"),
-                                       strict=True)]
-    done = compiled.ensure_compiled(functions)
+    """Compile the exact Functions the optimiser calls most (compiled.py), and wait: the objective of
+    each of these topologies and the full metrics and series, once per machine: a few seconds each,
+    in parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
+    compiled (0: all cached, or no C compiler, in which case everything stays interpreted).
+    ``compile_in_background`` is the same without the wait."""
+    done = compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=harmonics,
+                                 limits=limits).wait()
     if done:  # lookups made before now found no library
         objective_function.cache_clear()
         period_functions.cache_clear()
+    refresh_compiled()
     return done

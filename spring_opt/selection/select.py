@@ -34,7 +34,7 @@ from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, hot_winding, winding_
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
-from ..optimise.design import Bounds, TopologyDesign, optimise_topology
+from ..optimise.design import Bounds, TopologyDesign, compile_in_background, optimise_topology, refresh_compiled
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from ..optimise.tolerance import Tolerance, check_tolerance
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue, rounded_mass_kg, rounded_price_usd
@@ -487,6 +487,9 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
               "catalogue_skipped": catalogue.skipped}
     from ..executors import stop_executor
 
+    # the full designs' Functions compile while the catalogue is screened (refresh_compiled per design)
+    compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=task.harmonics,
+                          limits=limits)
     executor, slots, client = _executor(workers, scheduler)
     try:
         screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
@@ -552,6 +555,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         tick(len(pairs) - len(keep))
         if not keep:
             continue
+        refresh_compiled()
         start = None if not TOPOLOGY_SPECS[topology].springs else optimise_topology(
             Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
@@ -604,6 +608,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
         if len(rated) >= MAX_DESIGNED:
             break
         motor, gear = pairs[j]
+        refresh_compiled()  # a library compiled in the background since the last design
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
                                    starts=[variables] if TOPOLOGY_SPECS[topology].springs else None,
