@@ -281,3 +281,89 @@ def test_a_hanging_compiler_does_not_delay_a_map(tmp_path, monkeypatch):
     # core) and a machine shared with other jobs
     assert hanging_s <= 1.5 * interpreted_s + 5.0, (hanging_s, interpreted_s)
     _assert_same_rows(_rows(tmp_path / "hanging" / "map.csv"), _rows(tmp_path / "interpreted" / "map.csv"))
+
+
+# --- A4: the compile shows itself in the progress and the estimate ---------------------------------------
+
+RIGID_MAP = ["map", "--offset", "0:40:10", "--freq", "2:10:2", "--topology", "rigid", "--workers", "1"]  # 25 cells
+
+
+def test_a_map_says_it_compiles_and_when_the_library_took_over(cache, tmp_path, monkeypatch):
+    """The map's stderr (not a terminal: no bar, the message lines and the estimate): the compile is
+    announced before the first cell, its end when the parent sees it, and the estimate names the
+    interpreted rate it used. The compile here is of a small Function, and the third cell waits for
+    it, so that it ends while the map runs; --quiet prints none of it."""
+    from cli_runner import run
+
+    monkeypatch.setattr(maps, "PRECOMPILE_CELLS", 0)
+    box = {}
+
+    def compile_small(**_):
+        box["pending"] = compiled.start([(_square(), f"a4-{len(box)}")])
+        return box["pending"]
+
+    solve = maps.solve_cell
+
+    def waiting_solve(job):
+        if job.index == (0, 0, 2):
+            box["pending"].wait(120)
+        return solve(job)
+
+    monkeypatch.setattr(design, "compile_in_background", compile_small)
+    monkeypatch.setattr(maps, "solve_cell", waiting_solve)
+    result = run([*RIGID_MAP, "--out", str(tmp_path / "m")])
+    assert result.exit_code == 0, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert [line.strip() for line in lines[:1]] == [
+        "compiling 1 kernel in the background; the cells run interpreted meanwhile"]
+    assert any(line.strip().startswith("compiled 1 of 1 kernel in ") and "switch to them" in line
+               for line in lines[1:]), result.stderr
+    estimate = [line for line in lines if "estimate:" in line]
+    assert len(estimate) == 1 and "(from the first 16, interpreted)" in estimate[0], result.stderr
+    quiet = run([*RIGID_MAP, "--out", str(tmp_path / "q"), "--quiet"])
+    assert quiet.exit_code == 0 and quiet.stderr == ""
+
+
+def test_a_map_says_when_the_compile_gave_nothing(cache, tmp_path, monkeypatch):
+    from cli_runner import run
+
+    monkeypatch.setattr(maps, "PRECOMPILE_CELLS", 0)
+    monkeypatch.setattr(compiled, "_compiler", lambda: _script(tmp_path / "cc-fails", "exit 1"))
+    box = {}
+    monkeypatch.setattr(design, "compile_in_background",
+                        lambda **_: box.setdefault("pending", compiled.start([(_square(), "a4-fails")])))
+    solve = maps.solve_cell
+    monkeypatch.setattr(maps, "solve_cell", lambda job: (box["pending"].wait(120), solve(job))[1])
+    result = run([*RIGID_MAP, "--out", str(tmp_path / "m")])
+    assert result.exit_code == 0, result.stderr
+    assert "the compile gave no library after" in result.stderr and "stays interpreted" in result.stderr
+
+
+def test_the_estimate_is_redone_at_the_compiled_rate():
+    """Progress: the one estimate at the interpreted rate, then one more when the mode turns compiled;
+    the times are total / rate and left / rate (here 100 cells at 1 and at 4 cells/s)."""
+    import io
+
+    stream = io.StringIO()
+    bar = maps.Progress(100, False, stream, estimate_after=8)
+    bar.update(8, rate=1.0, mode="interpreted")
+    bar.update(20, rate=1.0, mode="interpreted")
+    bar.update(24, rate=4.0, mode="compiled")
+    bar.update(40, rate=4.0, mode="compiled")
+    lines = [line.strip() for line in stream.getvalue().splitlines() if line.strip()]  # "\r" starts each
+    assert lines == [
+        "estimate: 100 cells at 1 cells/s (from the first 8, interpreted): 1m40s in all, 1m32s left",
+        "estimate: 100 cells at 4 cells/s (compiled, after 24): 25s in all, 19s left"]
+
+
+def test_the_cell_rate_is_the_compiled_cells_once_there_are_any():
+    rate = maps.CellRate(2)
+    cells = [{"worker": 1, "wall_s": 9.0, "interpreted": True}]  # a worker's first cell: left out
+    cells += [{"worker": 1, "wall_s": 0.5, "interpreted": True}] * 4
+    rate_cells = list(cells)
+    for result in rate_cells:
+        rate.add(result)
+    assert rate.mode == "interpreted" and rate.cells_per_s() == pytest.approx(2 * 4 / 2.0, rel=1e-12)
+    for result in [{"worker": 1, "wall_s": 0.1, "interpreted": False}] * 3:
+        rate.add(result)
+    assert rate.mode == "compiled" and rate.cells_per_s() == pytest.approx(2 * 3 / 0.3, rel=1e-12)

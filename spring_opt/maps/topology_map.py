@@ -480,7 +480,7 @@ def _compile_in_background(tmap: TopologyMap, pending: int, bar: Progress):
                                       limits=tmap.limits)
     if not compiling.count:
         return None
-    bar.say(f"compiling {compiling.count} kernels in the background; the cells run interpreted meanwhile")
+    bar.say(f"compiling {_kernels(compiling.count)} in the background; the cells run interpreted meanwhile")
     bar.note = "(compiling)"
     return compiling
 
@@ -491,12 +491,16 @@ def _compile_news(compiling, bar: Progress):
         return compiling
     took = time.monotonic() - compiling.started
     if compiling.compiled:
-        bar.say(f"compiled {compiling.compiled} of {compiling.count} kernels in {took:.0f} s: the cells switch "
+        bar.say(f"compiled {compiling.compiled} of {_kernels(compiling.count)} in {took:.0f} s: the cells switch "
                 f"to them as they start")
     else:
         bar.say(f"the compile gave no library after {took:.0f} s: the map stays interpreted")
     bar.note = ""
     return None
+
+
+def _kernels(count: int) -> str:
+    return f"{count} kernel" + ("s" if count != 1 else "")
 
 
 def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, scheduler) -> tuple:
