@@ -1,34 +1,40 @@
-"""The fast optimiser's speed targets, each beside the baseline measured in the same run (2 cores, shared).
+"""Issue 22's speed targets, each beside its baseline, cold and warm, in one run (2 cores, shared).
 
     python benchmarks/bench_fast.py [--quick] [--workers 2] [--accuracy-cells 40] [--baseline-cells 60]
 
 Every time is printed as wall and CPU (time.process_time, or the children's rusage for subprocesses):
-the machine is shared, and CPU time is what other load disturbs least. The run starts with an empty
-compile cache of its own (SPRING_OPT_CACHE in a temporary folder, spring_opt/compiled.py), so the
-first map pays the compiler and the cold commands run as on a new machine.
+the machine is shared, and CPU time is what other load disturbs least. *Cold* is a fresh process
+with an empty compile cache of its own (SPRING_OPT_CACHE a new temporary folder, spring_opt/compiled.py),
+as on a new machine; *warm* is a fresh process whose cache holds what ``precompile`` compiles. Each
+line shows the target, the figure issue 22 measured on main 8bc7607 (the baseline as the target was
+set), and the brute force (a grid + scipy polish of the same exact model, bench_design.py
+GridPolishBaseline) where the target is a ratio to it, measured in the same run.
 
-1. Cold commands (fresh processes, empty cache): ``spring-opt design --offset 30 --freq 6`` (≤ 1.0 s),
-   ``design --trajectory gait_knee`` and ``design --tasks knee_tasks`` (≤ 3 s).
-2. ``spring-opt map --offset 0:60:1.5 --freq 2:12:0.25 --topology pea,sea,rigid --workers 2``: once with
-   the empty cache (it compiles), once with it warm (≤ 8 s); against GridPolishBaseline
-   (bench_design.py, grid + scipy polish of the same exact model) on a sample of cells on as many
-   worker processes, extrapolated to the whole map (≥ 5×, aim 10×): on the interpreted exact model, the
-   baseline as the target was set, and on the same model compiled (compiled.py), which the package's
-   own exact Functions use after ``precompile``.
-3. Accuracy of the map: on ``--accuracy-cells`` sampled cells (≥ 40), the PEA and SEA of map.csv at
+1. Cold commands (median of ``--runs``, each with its own empty cache): ``spring-opt design --offset 30
+   --freq 6`` (≤ 1 s), ``design --trajectory gait_knee`` and ``design --tasks problems/knee_tasks.toml``
+   (≤ 3 s), the whole-catalogue ``select --offset 30 --freq 6`` (≤ 10 s).
+2. ``spring-opt map --offset 0:60:1.5 --freq 2:12:0.25 --topology pea,sea,rigid --workers 2`` (41 × 41):
+   cold (median of ``--map-runs``, each with an empty cache: it compiles in the background while its
+   cells run) ≤ 1.3 × warm; cold ≥ 4 × the brute force, warm ≥ 5 × (aim 10 ×); the brute force on a
+   sample of cells on as many worker processes, extrapolated to the whole map, on the interpreted
+   exact model (as the target was set) and on the same model compiled.
+   Then the same map with a second problem file (another load mass) after the first: no new
+   compile (the libraries in the cache counted before and after).
+3. Accuracy of the map: on ``--accuracy-cells`` sampled cells (40), the PEA and SEA of map.csv at
    4096 samples against tests/bruteforce.py's dense_reference (its grids and notch scan, then
    Nelder–Mead at 4096 samples): every cell within 1e-3.
 4. The 3-D map 41 × 41 × 6 (amplitude 5:30:5), warm cache: ≤ 60 s.
-5. In-process design(), warm: all four topologies ≤ 40 ms median, PEA + SEA ≤ 10 ms; beside the
-   baseline on the same tasks, and interpreted (SPRING_OPT_COMPILE=0) beside compiled.
-6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy), the
-   baseline interpreted and compiled as in 2.
+5. design(), four topologies, on varied tasks (offsets, amplitudes, frequencies): in a fresh process
+   with an empty cache, after its first call, ≤ 1.5 × the same in a fresh process with a warm cache;
+   in this process, warm, PEA + SEA ≥ 2 × the brute force's PEA + SEA on the same tasks, and
+   interpreted (SPRING_OPT_COMPILE=0) beside compiled.
+6. SPEA alone against a 3-D grid + scipy polish of the same exact model (≥ 20×, equal accuracy).
 7. Floors: one IPOPT solve, one exact point interpreted and compiled, one Newton step, and how a map
    cell's time splits between them (the evidence for the targets this does not meet).
 
-``--quick``: an 11 × 11 map, a 11 × 11 × 2 3-D map, 12 accuracy cells; for a check in a few minutes.
-``--parts``: a subset (the 3-D map needs the map's part).
-A benchmark, not a test: it reports and never fails.
+``--quick``: a 21 × 11 map (231 cells: enough to compile), 12 accuracy cells, one run of each command,
+parts 1, 2, 3 and 5; for a check in a few minutes (the figures are then rougher: one run each).
+``--parts``: a subset (the 3-D map needs the map's part). A benchmark, not a test: it reports and never fails.
 """
 
 from __future__ import annotations
@@ -54,9 +60,14 @@ from _common import console_script, load_module
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 FULL = {"offset": "0:60:1.5", "freq": "2:12:0.25", "amplitude3d": "5:30:5"}
-QUICK = {"offset": "0:60:6", "freq": "2:12:1", "amplitude3d": "5:30:25"}
-TARGETS = {"cli": 1.0, "cli_fit": 3.0, "map": 8.0, "map_ratio": 5.0, "map3d": 60.0, "design4": 40e-3,
-           "design2": 10e-3, "spea_ratio": 20.0, "rtol": 1e-3}
+QUICK = {"offset": "0:60:3", "freq": "2:12:1", "amplitude3d": "5:30:25"}
+TARGETS = {"cli": 1.0, "cli_fit": 3.0, "select": 10.0, "map3d": 60.0, "cold_warm": 1.3, "cold_ratio": 4.0,
+           "warm_ratio": 5.0, "new_compiles": 0, "design_cold_warm": 1.5, "design2_ratio": 2.0, "spea_ratio": 20.0,
+           "rtol": 1e-3}
+#: Issue 22's figures on main 8bc7607 (this machine, 2 cores): the baselines the targets were set against.
+ISSUE = {"map_cold_s": 50.1, "map_warm_s": 14.2, "map_cold_ratio": 1.3, "map_warm_ratio": 4.6, "tasks_s": 6.3,
+         "select_s": "16-17 s warm", "design4_cold_ms": 474, "design4_mapcache_ms": "137-243",
+         "design4_warm_ms": "71-127"}
 DESIGN_TASKS = ((30.0, 15.0, 6.0), (0.0, 15.0, 7.0), (60.0, 30.0, 6.0), (10.0, 5.0, 2.0), (20.0, 25.0, 12.0),
                 (45.0, 30.0, 10.0), (50.0, 10.0, 1.0), (5.0, 20.0, 8.0), (40.0, 5.0, 11.0), (15.0, 30.0, 3.0))
 SPEA_TASKS = ((30.0, 15.0, 6.0), (10.0, 5.0, 12.0), (45.0, 12.0, 3.8), (6.7, 29.5, 8.0), (60.0, 30.0, 6.0),
@@ -75,11 +86,42 @@ def children_cpu() -> float:
 def run_command(args: list[str], env: dict) -> tuple[float, float]:
     """(wall, CPU) of one fresh ``spring-opt`` process and its workers."""
     cpu0, t0 = children_cpu(), time.perf_counter()
-    done = subprocess.run([console_script(), *args], capture_output=True, text=True, env=env, check=False)
+    done = subprocess.run([console_script(), *args], capture_output=True, text=True, env=env, check=False,
+                          cwd=ROOT)
     wall, cpu = time.perf_counter() - t0, children_cpu() - cpu0
     if done.returncode != 0:
         sys.exit(f"spring-opt {' '.join(args)} failed: {done.stderr.strip()}")
     return wall, cpu
+
+
+def fresh_cache(env: dict, tmp: Path) -> dict:
+    """``env`` with an empty compile cache of its own (a new folder under ``tmp``)."""
+    return {**env, "SPRING_OPT_CACHE": tempfile.mkdtemp(prefix="cache_", dir=tmp)}
+
+
+def libraries(env: dict) -> int:
+    """Compiled libraries in the cache of ``env``."""
+    return len(list(Path(env["SPRING_OPT_CACHE"]).glob("*.so")))
+
+
+def precompile_in(env: dict, problem: str | None = None, topologies=("pea", "sea", "spea")) -> tuple[int, float]:
+    """(libraries compiled, wall) of ``precompile`` in a fresh process with ``env``'s cache."""
+    code = (f"import spring_opt as so; print(so.precompile(problem={problem!r}, topologies={tuple(topologies)!r}))")
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    return int(done.stdout.split()[-1]), time.perf_counter() - t0
+
+
+def median_runs(args: list[str], env: dict, tmp: Path, runs: int, cold: bool) -> tuple[float, float, list]:
+    """Median (wall, CPU) of ``runs`` fresh processes, each with an empty cache of its own if ``cold``."""
+    results = [run_command(args, fresh_cache(env, tmp) if cold else env) for _ in range(runs)]
+    walls, cpus = zip(*results, strict=True)
+    return statistics.median(walls), statistics.median(cpus), list(walls)
+
+
+def report(results: dict, label: str, ok: bool, line: str) -> None:
+    print(f"   {line}: {verdict(ok)}")
+    results[label] = ok
 
 
 def load_average() -> str:
@@ -154,17 +196,18 @@ def pool(workers: int):
 
 # --- parts ---------------------------------------------------------------------------------------------------
 
-def cold_commands(env: dict, runs: int, results: dict) -> None:
-    print(f"\n1. Cold commands, fresh processes, empty compile cache (median of {runs}):")
-    for label, args, target in (("design --offset 30 --freq 6", ["design", "--offset", "30", "--freq", "6"], "cli"),
-                                ("design --trajectory gait_knee", ["design", "--trajectory", "gait_knee"], "cli_fit"),
-                                ("design --tasks knee_tasks", ["design", "--tasks", "knee_tasks"], "cli_fit")):
-        walls, cpus = zip(*[run_command(args, env) for _ in range(runs)], strict=True)
-        wall, cpu = statistics.median(walls), statistics.median(cpus)
-        ok = wall <= TARGETS[target]
-        print(f"   spring-opt {label:<32} wall {wall:6.2f} s  CPU {cpu:6.2f} s   target <= {TARGETS[target]:g} s: "
-              f"{verdict(ok)}")
-        results[f"cold spring-opt {label}: {wall:.2f} s wall, {cpu:.2f} s CPU <= {TARGETS[target]:g} s"] = ok
+def cold_commands(env: dict, tmp: Path, runs: int, results: dict) -> None:
+    print(f"\n1. Cold commands: fresh processes, each with an empty compile cache (median of {runs}):")
+    for label, args, target, baseline in (
+            ("design --offset 30 --freq 6", ["design", "--offset", "30", "--freq", "6"], "cli", "-"),
+            ("design --trajectory gait_knee", ["design", "--trajectory", "gait_knee"], "cli_fit", "-"),
+            ("design --tasks problems/knee_tasks.toml", ["design", "--tasks", "problems/knee_tasks.toml"], "cli_fit",
+             f"{ISSUE['tasks_s']} s"),
+            ("select --offset 30 --freq 6", ["select", "--offset", "30", "--freq", "6"], "select", ISSUE["select_s"])):
+        wall, cpu, walls = median_runs(args, env, tmp, runs, cold=True)
+        report(results, f"cold spring-opt {label}: {wall:.2f} s <= {TARGETS[target]:g} s", wall <= TARGETS[target],
+               f"spring-opt {label:<40} wall {wall:6.2f} s  CPU {cpu:6.2f} s (runs {', '.join(f'{w:.2f}' for w in walls)}); "
+               f"issue 22: {baseline}; target <= {TARGETS[target]:g} s")
 
 
 def read_map_designs(path: Path) -> dict:
@@ -181,6 +224,16 @@ def read_map_designs(path: Path) -> dict:
     return out
 
 
+def second_problem(tmp: Path) -> Path:
+    """The default problem with another load mass: a second problem file, as a user would try."""
+    text = (ROOT / "problems" / "beckerle2017.toml").read_text(encoding="utf-8")
+    path = tmp / "heavier.toml"
+    path.write_text(text.replace("mass_kg = 1.85 ", "mass_kg = 2.10 ", 1).replace('name = "beckerle2017"',
+                                                                               'name = "heavier"', 1),
+                    encoding="utf-8")
+    return path
+
+
 def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = True) -> None:
     from spring_opt.cli.ranges import parse_range
 
@@ -189,45 +242,57 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     base = ["map", "--offset", grid["offset"], "--freq", grid["freq"], "--topology", "pea,sea,rigid",
             "--workers", str(args.workers), "--quiet"]
     print(f"\n2. spring-opt {' '.join(base)} ({len(offsets)} × {len(freqs)} = {n_cells} cells)")
-    first_wall, first_cpu = run_command([*base, "--out", str(tmp / "map1")], env)
-    print("   empty compile cache (compiles the PEA and SEA objectives, the exact metrics and series first): "
-          f"wall {first_wall:.1f} s, "
-          f"CPU {first_cpu:.1f} s")
-    walls, cpus = [], []
+    cold = []
     for k in range(args.map_runs):
-        wall, cpu = run_command([*base, "--out", str(tmp / f"map2_{k}")], env)
-        walls.append(wall)
-        cpus.append(cpu)
-    wall, cpu = statistics.median(walls), statistics.median(cpus)
-    meta = json.loads((tmp / "map2_0" / "map.json").read_text())
-    ok_wall = wall <= TARGETS["map"]
-    print(f"   warm cache, median of {args.map_runs}: wall {wall:.1f} s (runs {', '.join(f'{w:.1f}' for w in walls)}), "
-          f"CPU {cpu:.1f} s of which {meta['cell_cpu_s']:.1f} s in the cells ({meta['cell_cpu_s'] / n_cells * 1e3:.1f} ms "
-          f"a cell); target <= {TARGETS['map']:g} s: {verdict(ok_wall)}")
-    results[f"map {n_cells} cells, {args.workers} workers, warm cache: {wall:.1f} s <= {TARGETS['map']:g} s"] = ok_wall
+        cold_env = fresh_cache(env, tmp)
+        cold.append((*run_command([*base, "--out", str(tmp / f"map_cold_{k}")], cold_env), libraries(cold_env)))
+    cold_wall, cold_cpu = statistics.median(c[0] for c in cold), statistics.median(c[1] for c in cold)
+    print(f"   cold (empty cache, compiling in the background), median of {args.map_runs}: wall {cold_wall:.1f} s "
+          f"(runs {', '.join(f'{c[0]:.1f}' for c in cold)}), CPU {cold_cpu:.1f} s; libraries in the cache after each: "
+          f"{', '.join(str(c[2]) for c in cold)}")
+    warm_env = fresh_cache(env, tmp)
+    compiled_now, pre_s = precompile_in(warm_env, topologies=("pea", "sea"))
+    wall, cpu, walls = median_runs([*base, "--out", str(tmp / "map_warm")], warm_env, tmp, args.map_runs, cold=False)
+    meta = json.loads((tmp / "map_warm" / "map.json").read_text())
+    print(f"   warm (precompile: {compiled_now} libraries in {pre_s:.1f} s), median of {args.map_runs}: wall {wall:.1f} s "
+          f"(runs {', '.join(f'{w:.1f}' for w in walls)}), CPU {cpu:.1f} s of which {meta['cell_cpu_s']:.1f} s in the "
+          f"cells ({meta['cell_cpu_s'] / n_cells * 1e3:.1f} ms a cell)")
 
     rng = np.random.default_rng(12)
     cells = [(float(o), float(f)) for o in offsets for f in freqs]
     sample = [cells[i] for i in sorted(rng.choice(len(cells), min(args.baseline_cells, len(cells)), replace=False))]
-    ratios = {}
+    brute = {}
     for compiled in (False, True):
         with pool(args.workers) as executor:
-            timed = list(executor.map(grid_cell, *zip(*sample, strict=True), [compiled] * len(sample)))
-        base_wall = statistics.mean(t[0] for t in timed) * n_cells / args.workers
-        base_cpu = statistics.mean(t[1] for t in timed) * n_cells
-        ratios[compiled] = base_wall / wall, base_cpu / meta["cell_cpu_s"]
-        print(f"   baseline (grid + scipy polish, bench_design.py) on the {'compiled' if compiled else 'interpreted'} "
+            timed_cells = list(executor.map(grid_cell, *zip(*sample, strict=True), [compiled] * len(sample)))
+        brute[compiled] = statistics.mean(t[0] for t in timed_cells) * n_cells / args.workers
+        print(f"   brute force (grid + scipy polish, bench_design.py) on the {'compiled' if compiled else 'interpreted'} "
               f"exact model, {len(sample)} sampled cells on {args.workers} workers: "
-              f"{statistics.mean(t[0] for t in timed) * 1e3:.0f} ms wall, {statistics.mean(t[1] for t in timed) * 1e3:.0f} ms "
-              f"CPU a cell; for the map {base_wall:.1f} s on {args.workers} cores: ratio {ratios[compiled][0]:.1f}x wall "
-              f"(whole command), {ratios[compiled][1]:.1f}x CPU (in the cells)")
-    ratio, cpu_ratio = ratios[False]
-    ok_ratio = ratio >= TARGETS["map_ratio"]
-    print(f"   target >= {TARGETS['map_ratio']:g}x (aim 10x) against the interpreted baseline, as the target was set: "
-          f"{verdict(ok_ratio)}; against the same model compiled {ratios[True][0]:.1f}x wall, {ratios[True][1]:.1f}x CPU")
-    results[f"map vs grid + scipy: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU >= {TARGETS['map_ratio']:g}x"] = ok_ratio
+              f"{statistics.mean(t[0] for t in timed_cells) * 1e3:.0f} ms wall, "
+              f"{statistics.mean(t[1] for t in timed_cells) * 1e3:.0f} ms CPU a cell; for the map {brute[compiled]:.1f} s")
+    report(results, f"map cold / warm: {cold_wall / wall:.2f} <= {TARGETS['cold_warm']:g}",
+           cold_wall / wall <= TARGETS["cold_warm"],
+           f"cold / warm {cold_wall / wall:.2f} (issue 22: {ISSUE['map_cold_s'] / ISSUE['map_warm_s']:.2f}, "
+           f"{ISSUE['map_cold_s']} s / {ISSUE['map_warm_s']} s); target <= {TARGETS['cold_warm']:g}")
+    for label, ours, target, issue in (("cold", cold_wall, "cold_ratio", ISSUE["map_cold_ratio"]),
+                                       ("warm", wall, "warm_ratio", ISSUE["map_warm_ratio"])):
+        ratio = brute[False] / ours
+        report(results, f"map {label} vs brute force: {ratio:.1f}x >= {TARGETS[target]:g}x", ratio >= TARGETS[target],
+               f"{label}: {ratio:.1f}x the brute force on the interpreted model, as the target was set "
+               f"({brute[True] / ours:.1f}x against it compiled; issue 22: {issue}x); target >= {TARGETS[target]:g}x"
+               + (" (aim 10x)" if label == "warm" else ""))
 
-    designs = read_map_designs(tmp / "map2_0" / "map.csv")
+    second = second_problem(tmp)
+    before = libraries(warm_env)
+    wall2, _ = run_command([*base, "--problem", str(second), "--out", str(tmp / "map_second")], warm_env)
+    after = libraries(warm_env)
+    needed, _ = precompile_in(warm_env, problem=str(second), topologies=("pea", "sea"))
+    report(results, f"a second problem file: {needed} new compiles (target 0)", needed == TARGETS["new_compiles"],
+           f"a second problem file after the first ({second.name}: load mass 2.10 kg): map {wall2:.1f} s, libraries "
+           f"{before} before and {after} after it; precompile for it then compiled {needed} more (issue 22: one set "
+           f"of libraries per problem); target: no new compile")
+
+    designs = read_map_designs(tmp / "map_warm" / "map.csv")
     picks = [cells[i] for i in sorted(rng.choice(len(cells), min(args.accuracy_cells, len(cells)), replace=False))]
     print(f"\n3. Accuracy of the map on {len(picks)} sampled cells: PEA and SEA at 4096 samples against the dense "
           f"brute force (tests/bruteforce.py dense_reference)")
@@ -247,7 +312,7 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     amplitudes = parse_range(grid["amplitude3d"])
     n3 = n_cells * len(amplitudes)
     print(f"\n4. 3-D map, amplitude {grid['amplitude3d']} ({n3} cells), warm cache:")
-    wall3, cpu3 = run_command([*base, "--amplitude", grid["amplitude3d"], "--out", str(tmp / "map3d")], env)
+    wall3, cpu3 = run_command([*base, "--amplitude", grid["amplitude3d"], "--out", str(tmp / "map3d")], warm_env)
     ok3 = wall3 <= TARGETS["map3d"]
     print(f"   wall {wall3:.1f} s, CPU {cpu3:.1f} s ({cpu3 / n3 * 1e3:.1f} ms a cell); target <= {TARGETS['map3d']:g} s"
           f": {verdict(ok3)}")
@@ -265,21 +330,66 @@ def timed(fn, repeat: int) -> tuple[float, float]:
     return statistics.median(walls), statistics.median(cpus)
 
 
-def in_process(args, results: dict) -> None:
+#: A fresh process: design() once (its builds), then every task of DESIGN_TASKS ``repeat`` times, four
+#: topologies; prints the first call's time and the median of the others [s] as JSON.
+DESIGN_AFTER_FIRST = """
+import json, math, statistics, sys, time, warnings
+import spring_opt as so
+from spring_opt.errors import SolverWarning
+warnings.simplefilter("ignore", SolverWarning)
+tasks, repeat = json.loads(sys.argv[1]), int(sys.argv[2])
+t0 = time.perf_counter()
+so.design(so.Trajectory.sinusoid(math.radians(25.0), math.radians(12.0), 5.0))
+first = time.perf_counter() - t0
+times = []
+for _ in range(repeat):
+    for offset, amplitude, freq in tasks:
+        task = so.Trajectory.sinusoid(math.radians(offset), math.radians(amplitude), freq)
+        t0 = time.perf_counter()
+        so.design(task)
+        times.append(time.perf_counter() - t0)
+print(json.dumps({"first": first, "median": statistics.median(times)}))
+"""
+
+
+def design_after_first(env: dict, repeat: int) -> dict:
+    done = subprocess.run([sys.executable, "-c", DESIGN_AFTER_FIRST, json.dumps(DESIGN_TASKS), str(repeat)],
+                          capture_output=True, text=True, env=env, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def in_process(args, env: dict, tmp: Path, results: dict) -> None:
     import spring_opt as so
     from spring_opt.optimise import case
     from spring_opt.optimise import design as module
+
+    print(f"\n5. design(), four topologies, {len(DESIGN_TASKS)} varied tasks × {args.design_repeat} in a fresh process "
+          f"after its first call (median over the calls; median of {args.runs} processes):")
+    cold = [design_after_first(fresh_cache(env, tmp), args.design_repeat) for _ in range(args.runs)]
+    warm_env = fresh_cache(env, tmp)
+    precompile_in(warm_env)
+    warm = [design_after_first(warm_env, args.design_repeat) for _ in range(args.runs)]
+    c_first, c_med = (statistics.median(r[k] for r in cold) for k in ("first", "median"))
+    w_first, w_med = (statistics.median(r[k] for r in warm) for k in ("first", "median"))
+    print(f"   empty cache: first call {c_first * 1e3:.0f} ms, then {c_med * 1e3:.1f} ms a design; warm cache: first call "
+          f"{w_first * 1e3:.0f} ms, then {w_med * 1e3:.1f} ms")
+    report(results, f"design() cold after the first call / warm: {c_med / w_med:.2f} <= {TARGETS['design_cold_warm']:g}",
+           c_med / w_med <= TARGETS["design_cold_warm"],
+           f"cold / warm {c_med / w_med:.2f} (issue 22: {ISSUE['design4_cold_ms']} ms with an empty cache, "
+           f"{ISSUE['design4_mapcache_ms']} ms with the map's libraries, {ISSUE['design4_warm_ms']} ms warm); "
+           f"target <= {TARGETS['design_cold_warm']:g}")
 
     problem = so.load_problem()
     baseline = load_module("bench_design", HERE / "bench_design.py").GridPolishBaseline(problem)
     t0 = time.perf_counter()
     compiled_now = module.precompile(problem=problem)
-    print(f"\n5. In-process design(), warm, on {len(DESIGN_TASKS)} tasks (median over the tasks of each task's "
-          f"median of {args.repeat}); precompile: {compiled_now} Functions in {time.perf_counter() - t0:.1f} s")
+    print(f"   in this process, warm (precompile: {compiled_now} Functions in {time.perf_counter() - t0:.1f} s), median "
+          f"over the tasks of each task's median of {args.repeat}:")
     rows = {}
     for mode in ("compiled", "interpreted"):
         os.environ["SPRING_OPT_COMPILE"] = "1" if mode == "compiled" else "0"
         case.objective_function.cache_clear()
+        module.period_functions.cache_clear()
         module.design(sinusoid(so, (25.0, 12.0, 5.0)), problem=problem)  # warm: builds, lookups
         four, two = [], []
         for spec in DESIGN_TASKS:
@@ -290,18 +400,18 @@ def in_process(args, results: dict) -> None:
                      [statistics.median(x[i] for x in two) for i in (0, 1)]
     os.environ["SPRING_OPT_COMPILE"] = "1"
     case.objective_function.cache_clear()
+    module.period_functions.cache_clear()
     base = [timed(lambda: baseline(sinusoid(so, spec)), args.repeat) for spec in DESIGN_TASKS]
     base_wall, base_cpu = statistics.median(b[0] for b in base), statistics.median(b[1] for b in base)
     for mode, (w4, c4, w2, c2) in rows.items():
         print(f"   {mode:<12} 4 topologies: wall {w4 * 1e3:6.1f} ms, CPU {c4 * 1e3:6.1f} ms;   PEA + SEA: wall "
-              f"{w2 * 1e3:6.1f} ms, CPU {c2 * 1e3:6.1f} ms   (baseline PEA + SEA: wall {base_wall * 1e3:.1f} ms, "
+              f"{w2 * 1e3:6.1f} ms, CPU {c2 * 1e3:6.1f} ms   (brute force PEA + SEA: wall {base_wall * 1e3:.1f} ms, "
               f"CPU {base_cpu * 1e3:.1f} ms: {base_cpu / c2:.1f}x)")
     w4, c4, w2, c2 = rows["compiled"]
-    ok4, ok2 = w4 <= TARGETS["design4"], w2 <= TARGETS["design2"]
-    print(f"   targets (compiled): 4 topologies <= {TARGETS['design4'] * 1e3:g} ms: {verdict(ok4)};  PEA + SEA <= "
-          f"{TARGETS['design2'] * 1e3:g} ms: {verdict(ok2)}")
-    results[f"design() 4 topologies warm: {w4 * 1e3:.1f} ms wall, {c4 * 1e3:.1f} ms CPU <= 40 ms"] = ok4
-    results[f"design() PEA + SEA warm: {w2 * 1e3:.1f} ms wall, {c2 * 1e3:.1f} ms CPU <= 10 ms"] = ok2
+    report(results, f"design() PEA + SEA warm vs brute force: {base_cpu / c2:.1f}x >= {TARGETS['design2_ratio']:g}x",
+           base_cpu / c2 >= TARGETS["design2_ratio"],
+           f"PEA + SEA warm {c2 * 1e3:.1f} ms CPU against the brute force's {base_cpu * 1e3:.1f} ms: "
+           f"{base_cpu / c2:.1f}x; target >= {TARGETS['design2_ratio']:g}x")
 
 
 def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
@@ -432,17 +542,24 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--accuracy-cells", type=int, default=None, help="cells checked against the dense brute force")
     parser.add_argument("--baseline-cells", type=int, default=60)
-    parser.add_argument("--map-runs", type=int, default=3, help="warm-cache runs of the 2-D map")
-    parser.add_argument("--runs", type=int, default=3, help="runs of each cold command")
-    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--map-runs", type=int, default=None, help="cold and warm runs of the 2-D map (3; --quick 1)")
+    parser.add_argument("--runs", type=int, default=None, help="runs of each cold command and process (3; --quick 1)")
+    parser.add_argument("--repeat", type=int, default=None, help="calls of each in-process design (7; --quick 3)")
+    parser.add_argument("--design-repeat", type=int, default=None,
+                        help="repeats of the tasks after a fresh process's first design (3; --quick 1)")
     parser.add_argument("--spea-repeat", type=int, default=3)
-    parser.add_argument("--parts", default="cold,map,map3d,design,spea,floors",
+    parser.add_argument("--parts", default=None,
                         help="comma list of the parts to run: cold (1), map (2, 3), map3d (4), design (5), spea (6), "
-                             "floors (7)")
+                             "floors (7); default all of them (--quick: cold,map,design)")
     args = parser.parse_args()
-    parts = set(args.parts.split(","))
-    grid = QUICK if args.quick else FULL
-    args.accuracy_cells = args.accuracy_cells or (12 if args.quick else 40)
+    quick = args.quick
+    parts = set((args.parts or ("cold,map,design" if quick else "cold,map,map3d,design,spea,floors")).split(","))
+    grid = QUICK if quick else FULL
+    args.accuracy_cells = args.accuracy_cells or (12 if quick else 40)
+    args.map_runs = args.map_runs or (1 if quick else 3)
+    args.runs = args.runs or (1 if quick else 3)
+    args.repeat = args.repeat or (3 if quick else 7)
+    args.design_repeat = args.design_repeat or (1 if quick else 3)
     import spring_opt as so
     from spring_opt.errors import SolverWarning
 
@@ -457,11 +574,11 @@ def main() -> None:
     results: dict[str, bool] = {}
     try:
         if "cold" in parts:
-            cold_commands(env, args.runs, results)
+            cold_commands(env, tmp, args.runs, results)
         if "map" in parts:
             maps(grid, args, env, tmp, results, "map3d" in parts)
         if "design" in parts:
-            in_process(args, results)
+            in_process(args, env, tmp, results)
         if "spea" in parts:
             spea(args, results)
         if "floors" in parts:
