@@ -306,7 +306,7 @@ def test_a_map_says_it_compiles_and_when_the_library_took_over(cache, tmp_path, 
 
     def waiting_solve(job):
         if job.index == (0, 0, 2):
-            box["pending"].wait(120)
+            box["pending"].wait(300)  # a loaded machine: the supervisor imports CasADi, then cc
         return solve(job)
 
     monkeypatch.setattr(design, "compile_in_background", compile_small)

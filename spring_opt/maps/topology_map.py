@@ -449,8 +449,8 @@ def _compute(tmap: TopologyMap, bounds, work: list, pending: int, store: MapStor
             store.meta["workers"] = slots
         store.open_rows()
         if work:
-            compiling = _compile_in_background(tmap, pending, bar)
-            _run_chains(tmap, bounds, work, executor, slots, store, bar, compiling)
+            _run_chains(tmap, bounds, work, executor, slots, store, bar,
+                        lambda: _compile_in_background(tmap, pending, bar), inline=client is None and slots == 1)
         state = "complete" if tmap.complete else "incomplete"
     except KeyboardInterrupt:
         state = "interrupted"
@@ -513,11 +513,12 @@ def _start_workers(tmap: TopologyMap, pending: int, n_chains: int, workers, sche
 
 
 def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, store: MapStore,
-                bar: Progress, compiling=None) -> None:
+                bar: Progress, start_compile=lambda: None, inline: bool = False) -> None:
     """Run the chains of ``work`` on ``executor``, ``slots`` chains at a time, each chain one job
     (``solve_chain``); every missing cell of a chain goes into ``tmap`` and map.csv as the chain
     finishes. A stop request (``request_stop``) raises KeyboardInterrupt once the cells returned are
-    written."""
+    written. ``start_compile()`` starts the background compile (or returns None): before the first
+    chain where the chains run in this process (``inline``), else just after the first are submitted."""
     queue = iter(work)
     active = {}  # future -> chain
 
@@ -529,9 +530,13 @@ def _run_chains(tmap: TopologyMap, bounds, work: list, executor, slots: int, sto
 
     written, last_json = 0, time.perf_counter()
     rate = CellRate(slots)
-    watched = compiling is not None  # the estimate says which rate it uses, and is redone on the switch
+    # the compile's C code is generated in this thread: where the chains run elsewhere, once they started
+    compiling = start_compile() if inline else None
     for _ in range(slots):
         start_next_chain()
+    if not inline:
+        compiling = start_compile()
+    watched = compiling is not None  # the estimate says which rate it uses, and is redone on the switch
     while active:
         compiling = _compile_news(compiling, bar)
         finished, _ = wait(list(active), timeout=0.5, return_when=FIRST_COMPLETED)
