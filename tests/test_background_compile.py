@@ -367,3 +367,21 @@ def test_the_cell_rate_is_the_compiled_cells_once_there_are_any():
     for result in [{"worker": 1, "wall_s": 0.1, "interpreted": False}] * 3:
         rate.add(result)
     assert rate.mode == "compiled" and rate.cells_per_s() == pytest.approx(2 * 3 / 0.3, rel=1e-12)
+
+
+def test_design_compiles_in_the_background_from_its_second_call_for_the_same_functions(cache, monkeypatch):
+    """A one-shot design (a CLI command) starts no compile; the second call with the same problem,
+    topologies and objective does, once; another problem counts apart."""
+    started = []
+    monkeypatch.setattr(design, "compile_in_background", lambda **kw: started.append(kw["problem"]))
+    monkeypatch.setattr(design, "_design_calls", {})
+    task = TASKS[0]
+    heavier = PROBLEM.replace(mass_kg=PROBLEM.mass_kg * 1.1)
+    so.design(task, problem=PROBLEM, topologies=("rigid",))
+    assert started == []
+    so.design(task, problem=PROBLEM, topologies=("rigid",))
+    so.design(task, problem=PROBLEM, topologies=("rigid",))
+    assert started == [PROBLEM]
+    so.design(task, problem=heavier, topologies=("rigid",))
+    so.design(task, problem=heavier, topologies=("rigid",))
+    assert started == [PROBLEM, heavier]

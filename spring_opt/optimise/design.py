@@ -446,22 +446,34 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
-#: design() starts compiling its Functions in the background (compile_in_background) from this call of
-#: a process on: a process that designs once (a CLI command, about 1 s) exits before a compile could
-#: finish, and would only pay for the code generation.
+#: design() starts compiling its Functions in the background (compile_in_background) at the
+#: COMPILE_FROM_CALL-th call of a process with the same problem, topologies, objective, harmonics and
+#: limits: a process that designs once (a CLI command, about 1 s) exits before a compile could finish,
+#: and would only pay for it. At most DESIGN_COMPILE_SETS such sets a process, so that a loop over many
+#: problems (or a test suite) does not fill the machine with compilers; a map or ``precompile`` has no cap.
 COMPILE_FROM_CALL = 2
-_design_calls = 0
+DESIGN_COMPILE_SETS = 2
+_design_calls: dict = {}
 
 
 def _compile_for_design(problem, topologies, objective, task, limits, bounds) -> None:
-    """Per design() call: switch to the libraries that appeared (refresh_compiled) and, from the
-    COMPILE_FROM_CALL-th call of the process on, start compiling the missing ones in the background."""
-    global _design_calls
-    _design_calls += 1
+    """Per design() call: switch to the libraries that appeared (refresh_compiled) and, at the
+    COMPILE_FROM_CALL-th call for the same Functions, start compiling the missing ones in the background."""
     refresh_compiled()
-    if _design_calls >= COMPILE_FROM_CALL and compiled.interpreted():
-        compile_in_background(problem=problem, topologies=topologies, objective=objective,
-                              harmonics=task.harmonics, limits=limits, gear=bounds.gear_ratio is not None)
+    if not compiled.interpreted():
+        return
+    harmonics = getattr(task, "harmonics", None)
+    if harmonics is None:
+        return
+    what = (problem, tuple(topologies), objective, harmonics, limits.active, bounds.gear_ratio is not None)
+    calls = _design_calls.get(what, 0) + 1
+    if calls > COMPILE_FROM_CALL or (what not in _design_calls and len(_design_calls) >= 4 * DESIGN_COMPILE_SETS):
+        return  # started already (the compile may have failed: not retried), or too many sets counted
+    _design_calls[what] = calls
+    started = sum(n >= COMPILE_FROM_CALL for n in _design_calls.values())
+    if calls == COMPILE_FROM_CALL and started <= DESIGN_COMPILE_SETS:
+        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=harmonics,
+                              limits=limits, gear=bounds.gear_ratio is not None)
 
 
 #: The violation of a design whose winding runs away (design(thermal=True)).
