@@ -261,24 +261,27 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     rng = np.random.default_rng(12)
     cells = [(float(o), float(f)) for o in offsets for f in freqs]
     sample = [cells[i] for i in sorted(rng.choice(len(cells), min(args.baseline_cells, len(cells)), replace=False))]
-    brute = {}
+    brute, brute_cpu = {}, {}
     for compiled in (False, True):
         with pool(args.workers) as executor:
             timed_cells = list(executor.map(grid_cell, *zip(*sample, strict=True), [compiled] * len(sample)))
         brute[compiled] = statistics.mean(t[0] for t in timed_cells) * n_cells / args.workers
+        brute_cpu[compiled] = statistics.mean(t[1] for t in timed_cells) * n_cells
         print(f"   brute force (grid + scipy polish, bench_design.py) on the {'compiled' if compiled else 'interpreted'} "
               f"exact model, {len(sample)} sampled cells on {args.workers} workers: "
               f"{statistics.mean(t[0] for t in timed_cells) * 1e3:.0f} ms wall, "
               f"{statistics.mean(t[1] for t in timed_cells) * 1e3:.0f} ms CPU a cell; for the map {brute[compiled]:.1f} s")
     report(results, f"map cold / warm: {cold_wall / wall:.2f} <= {TARGETS['cold_warm']:g}",
            cold_wall / wall <= TARGETS["cold_warm"],
-           f"cold / warm {cold_wall / wall:.2f} (issue 22: {ISSUE['map_cold_s'] / ISSUE['map_warm_s']:.2f}, "
+           f"cold / warm {cold_wall / wall:.2f} wall, {cold_cpu / cpu:.2f} CPU (issue 22: "
+           f"{ISSUE['map_cold_s'] / ISSUE['map_warm_s']:.2f}, "
            f"{ISSUE['map_cold_s']} s / {ISSUE['map_warm_s']} s); target <= {TARGETS['cold_warm']:g}")
-    for label, ours, target, issue in (("cold", cold_wall, "cold_ratio", ISSUE["map_cold_ratio"]),
-                                       ("warm", wall, "warm_ratio", ISSUE["map_warm_ratio"])):
+    for label, ours, ours_cpu, target, issue in (("cold", cold_wall, cold_cpu, "cold_ratio", ISSUE["map_cold_ratio"]),
+                                                 ("warm", wall, cpu, "warm_ratio", ISSUE["map_warm_ratio"])):
         ratio = brute[False] / ours
         report(results, f"map {label} vs brute force: {ratio:.1f}x >= {TARGETS[target]:g}x", ratio >= TARGETS[target],
-               f"{label}: {ratio:.1f}x the brute force on the interpreted model, as the target was set "
+               f"{label}: {ratio:.1f}x wall ({brute_cpu[False] / ours_cpu:.1f}x CPU, the whole command's) the brute "
+               f"force on the interpreted model, as the target was set "
                f"({brute[True] / ours:.1f}x against it compiled; issue 22: {issue}x); target >= {TARGETS[target]:g}x"
                + (" (aim 10x)" if label == "warm" else ""))
 
