@@ -45,8 +45,12 @@ def cache(tmp_path, monkeypatch):
     monkeypatch.setattr(compiled, "_warned", set())
     if not compiled.enabled():
         pytest.skip("no C compiler")
+    case.objective_function.cache_clear()  # lookups made in another cache folder by earlier tests
+    design.period_functions.cache_clear()
     yield tmp_path / "cache"
     compiled.stop()
+    case.objective_function.cache_clear()
+    design.period_functions.cache_clear()
 
 
 def test_start_returns_at_once_and_lookup_switches_when_the_library_appears(cache, tmp_path, monkeypatch):
