@@ -483,7 +483,8 @@ def _install(job: _Job, folder: Path) -> None:
         os.replace(job.target, library)
         job.ok = True
     except OSError as exc:
-        _warn(f"compile cache: cannot write {library} ({exc.strerror}); running interpreted")
+        if folder.is_dir():  # not when the cache folder itself went away meanwhile (a temporary one)
+            _warn(f"compile cache: cannot write {library} ({exc.strerror}); running interpreted")
 
 
 def _finish(job: _Job) -> None:
