@@ -290,10 +290,11 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
     wall2, _ = run_command([*base, "--problem", str(second), "--out", str(tmp / "map_second")], warm_env)
     after = libraries(warm_env)
     needed, _ = precompile_in(warm_env, problem=str(second), topologies=("pea", "sea"))
-    report(results, f"a second problem file: {needed} new compiles (target 0)", needed == TARGETS["new_compiles"],
+    new = after - before + needed  # compiled during the map (in the background), and what it still lacked
+    report(results, f"a second problem file: {new} new compiles (target 0)", new == TARGETS["new_compiles"],
            f"a second problem file after the first ({second.name}: load mass 2.10 kg): map {wall2:.1f} s, libraries "
-           f"{before} before and {after} after it; precompile for it then compiled {needed} more (issue 22: one set "
-           f"of libraries per problem); target: no new compile")
+           f"{before} before and {after} after it; precompile for it then compiled {needed} more: {new} new "
+           f"(issue 22: one set of libraries per problem); target: no new compile")
 
     designs = read_map_designs(tmp / "map_warm" / "map.csv")
     picks = [cells[i] for i in sorted(rng.choice(len(cells), min(args.accuracy_cells, len(cells)), replace=False))]
