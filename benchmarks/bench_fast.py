@@ -258,6 +258,9 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
           f"(runs {', '.join(f'{w:.1f}' for w in walls)}), CPU {cpu:.1f} s of which {meta['cell_cpu_s']:.1f} s in the "
           f"cells ({meta['cell_cpu_s'] / n_cells * 1e3:.1f} ms a cell)")
 
+    print(f"   compiling first and waiting, as before the background compile: precompile {pre_s:.1f} s + warm map "
+          f"{wall:.1f} s = {pre_s + wall:.1f} s, against {cold_wall:.1f} s cold")
+
     rng = np.random.default_rng(12)
     cells = [(float(o), float(f)) for o in offsets for f in freqs]
     sample = [cells[i] for i in sorted(rng.choice(len(cells), min(args.baseline_cells, len(cells)), replace=False))]
