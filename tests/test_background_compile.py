@@ -172,7 +172,7 @@ def _run_with(mode: str, folder, library, monkeypatch, run):
     SEA objective ran compiled, per refresh)."""
     monkeypatch.setenv("SPRING_OPT_CACHE", str(folder))
     monkeypatch.setenv("SPRING_OPT_COMPILE", "0" if mode == "absent" else "1")
-    monkeypatch.setattr(design, "COMPILE_FROM_CALL", 10 ** 9)  # nothing compiles here but the copy below
+    monkeypatch.setattr(design, "DESIGN_COMPILE_AFTER_S", math.inf)  # nothing compiles here but the copy below
     folder.mkdir(parents=True, exist_ok=True)
     source, _ = library
     if mode == "present":
@@ -373,12 +373,14 @@ def test_the_cell_rate_is_the_compiled_cells_once_there_are_any():
     assert rate.mode == "compiled" and rate.cells_per_s() == pytest.approx(2 * 3 / 0.3, rel=1e-12)
 
 
-def test_design_compiles_in_the_background_from_its_second_call_for_the_same_functions(cache, monkeypatch):
-    """A one-shot design (a CLI command) starts no compile; the second call with the same problem,
-    topologies and objective does, once; another problem counts apart."""
+def test_design_compiles_in_the_background_once_it_has_designed_long_enough(cache, monkeypatch):
+    """A design that has not yet spent DESIGN_COMPILE_AFTER_S on its interpreted Functions starts no
+    compile (a one-shot CLI design); the next call after that does, once; another problem counts apart."""
     started = []
     monkeypatch.setattr(design, "compile_in_background", lambda **kw: started.append(kw["problem"]))
-    monkeypatch.setattr(design, "_design_calls", {})
+    monkeypatch.setattr(design, "_design_time", {})
+    monkeypatch.setattr(design, "_design_started", set())
+    monkeypatch.setattr(design, "DESIGN_COMPILE_AFTER_S", 1e-9)  # any finished call is long enough
     task = TASKS[0]
     heavier = PROBLEM.replace(mass_kg=PROBLEM.mass_kg * 1.1)
     so.design(task, problem=PROBLEM, topologies=("rigid",))
@@ -388,4 +390,10 @@ def test_design_compiles_in_the_background_from_its_second_call_for_the_same_fun
     assert started == [PROBLEM]
     so.design(task, problem=heavier, topologies=("rigid",))
     so.design(task, problem=heavier, topologies=("rigid",))
+    assert started == [PROBLEM, heavier]
+    monkeypatch.setattr(design, "DESIGN_COMPILE_AFTER_S", 1e9)  # the default's sense: a one-shot never compiles
+    monkeypatch.setattr(design, "_design_time", {})
+    monkeypatch.setattr(design, "_design_started", set())
+    for _ in range(2):
+        so.design(task, problem=PROBLEM, topologies=("rigid",))
     assert started == [PROBLEM, heavier]

@@ -446,34 +446,44 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits):
             limits or Limits())
 
 
-#: design() starts compiling its Functions in the background (compile_in_background) at the
-#: COMPILE_FROM_CALL-th call of a process with the same problem, topologies, objective, harmonics and
-#: limits: a process that designs once (a CLI command, about 1 s) exits before a compile could finish,
-#: and would only pay for it. At most DESIGN_COMPILE_SETS such sets a process, so that a loop over many
-#: problems (or a test suite) does not fill the machine with compilers; a map or ``precompile`` has no cap.
-COMPILE_FROM_CALL = 2
+#: design() starts compiling its Functions in the background (compile_in_background) once a process
+#: has spent this long [s] in design() calls for the same problem, topologies, objective, harmonics and
+#: limits on interpreted Functions: the compile costs a few CPU seconds a Function and pays only where
+#: designing goes on for longer; a command that designs once or a few times (``spring-opt design``,
+#: 1-6 s, a task set's designs of its members) exits before a compile could finish, and would only pay
+#: for it. At most DESIGN_COMPILE_SETS such sets a process, so that a loop over many problems (or a
+#: test suite) does not fill the machine with compilers; a map or ``precompile`` has no such rule.
+DESIGN_COMPILE_AFTER_S = 10.0
 DESIGN_COMPILE_SETS = 2
-_design_calls: dict = {}
+_design_time: dict = {}     # what -> seconds spent in design() on interpreted Functions
+_design_started: set = set()
 
 
-def _compile_for_design(problem, topologies, objective, task, limits, bounds) -> None:
-    """Per design() call: switch to the libraries that appeared (refresh_compiled) and, at the
-    COMPILE_FROM_CALL-th call for the same Functions, start compiling the missing ones in the background."""
-    refresh_compiled()
-    if not compiled.interpreted():
-        return
+def _design_key(problem, topologies, objective, task, limits, bounds):
     harmonics = getattr(task, "harmonics", None)
-    if harmonics is None:
-        return
-    what = (problem, tuple(topologies), objective, harmonics, limits.active, bounds.gear_ratio is not None)
-    calls = _design_calls.get(what, 0) + 1
-    if calls > COMPILE_FROM_CALL or (what not in _design_calls and len(_design_calls) >= 4 * DESIGN_COMPILE_SETS):
-        return  # started already (the compile may have failed: not retried), or too many sets counted
-    _design_calls[what] = calls
-    started = sum(n >= COMPILE_FROM_CALL for n in _design_calls.values())
-    if calls == COMPILE_FROM_CALL and started <= DESIGN_COMPILE_SETS:
-        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=harmonics,
-                              limits=limits, gear=bounds.gear_ratio is not None)
+    return None if harmonics is None else (problem, tuple(topologies), objective, harmonics, limits.active,
+                                           bounds.gear_ratio is not None)
+
+
+def _compile_for_design(problem, topologies, objective, task, limits, bounds):
+    """At the start of a design() call: switch to the libraries that appeared (refresh_compiled) and,
+    once DESIGN_COMPILE_AFTER_S were spent on these Functions interpreted, start compiling them in
+    the background. Returns what the call's time is counted against (None: nothing to count)."""
+    refresh_compiled()
+    what = _design_key(problem, topologies, objective, task, limits, bounds)
+    if what is None or not compiled.interpreted():
+        return None
+    if (what not in _design_started and what in _design_time and _design_time[what] >= DESIGN_COMPILE_AFTER_S
+            and len(_design_started) < DESIGN_COMPILE_SETS):
+        _design_started.add(what)
+        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=what[3],
+                              limits=limits, gear=what[5])
+    return what
+
+
+def _count_design_time(what, seconds: float) -> None:
+    if what is not None and what not in _design_started and (what in _design_time or len(_design_time) < 64):
+        _design_time[what] = _design_time.get(what, 0.0) + seconds
 
 
 #: The violation of a design whose winding runs away (design(thermal=True)).
@@ -501,7 +511,7 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     if thermal:
         thermal_resistance_K_W(problem, label)  # refused before the optimisation, naming the file
         check_ambient_C(ambient_C)
-    _compile_for_design(problem, topologies, objective, task, limits, bounds)
+    counted, t0 = _compile_for_design(problem, topologies, objective, task, limits, bounds), time.perf_counter()
     rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
@@ -517,6 +527,7 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     for t, h in hot.items():  # no steady temperature: the design cannot run the task, as select rates it
         if h.runaway:
             designs[t] = replace(designs[t], violations=designs[t].violations + (RUNAWAY,))
+    _count_design_time(counted, time.perf_counter() - t0)
     return DesignStudy(task, problem, objective, designs, rules, limits, tolerance, hot)
 
 
