@@ -531,6 +531,14 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     return DesignStudy(task, problem, objective, designs, rules, limits, tolerance, hot)
 
 
+def compiled_identities(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
+                        gear: bool = False) -> list[str]:
+    """The compile identities of ``compiled_functions`` (cheap: nothing is built)."""
+    samples = exact_samples(harmonics)
+    return [objective_identity(problem, t, objective, harmonics, limit_kinds, gear) for t in topologies
+            if t != "rigid"] + [period_identity(problem, harmonics, samples, which) for which in ("metrics", "series")]
+
+
 def compiled_functions(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
                        gear: bool = False) -> list:
     """The (Function, identity) pairs the optimiser calls most for these topologies (compiled.py): the

@@ -487,9 +487,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
               "catalogue_skipped": catalogue.skipped}
     from ..executors import stop_executor
 
-    # the full designs' Functions compile while the catalogue is screened (refresh_compiled per design)
-    compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=task.harmonics,
-                          limits=limits)
+    _compile_for_pairs(problem, pairs, topologies, objective, task, limits)
     executor, slots, client = _executor(workers, scheduler)
     try:
         screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
@@ -511,6 +509,23 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
                          for v, topology, j, _, surely in screened))
     return Selection(task, problem, catalogue.name, objective, topologies, tuple(ranked),
                      rigid[0] if rigid else None, counts, time.perf_counter() - t0, cloud, tolerance)
+
+
+def _compile_for_pairs(problem: Problem, pairs: list, topologies, objective: str, task: Trajectory, limits) -> None:
+    """Start compiling the full designs' Functions in the background while the catalogue is screened
+    (refresh_compiled per design), where one set serves every pair: where the compile identities do
+    not depend on the motor and gearbox values. Where they do, each pair would need its own compile,
+    which its one design cannot repay (16 pairs cost a minute of CPU, measured 2026-12-20)."""
+    from ..optimise.design import compiled_identities
+
+    if not pairs:
+        return
+    kinds = limits.active
+    first = pair_problem(problem, *pairs[0], problem.U_supply_V)
+    if (compiled_identities(problem, topologies, objective, task.harmonics, kinds)
+            == compiled_identities(first, topologies, objective, task.harmonics, kinds)):
+        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=task.harmonics,
+                              limits=limits)
 
 
 def _pair_mass(pair) -> float:
