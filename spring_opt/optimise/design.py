@@ -501,6 +501,46 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits, task
             limits or Limits())
 
 
+#: design() starts compiling its Functions in the background (compile_in_background) once a process
+#: has spent this long [s] in design() calls for the same problem, topologies, objective, harmonics and
+#: limits on interpreted Functions: the compile costs a few CPU seconds a Function and pays only where
+#: designing goes on for longer; a command that designs once or a few times (``spring-opt design``,
+#: 1-6 s, a task set's designs of its members) exits before a compile could finish, and would only pay
+#: for it. At most DESIGN_COMPILE_SETS such sets a process, so that a loop over many problems (or a
+#: test suite) does not fill the machine with compilers; a map or ``precompile`` has no such rule.
+DESIGN_COMPILE_AFTER_S = 10.0
+DESIGN_COMPILE_SETS = 2
+_design_time: dict = {}     # what -> seconds spent in design() on interpreted Functions
+_design_started: set = set()
+
+
+def _design_key(problem, topologies, objective, task, limits, bounds):
+    harmonics = getattr(task, "harmonics", None)
+    return None if harmonics is None else (problem, tuple(topologies), objective, harmonics, limits.active,
+                                           bounds.gear_ratio is not None)
+
+
+def _compile_for_design(problem, topologies, objective, task, limits, bounds):
+    """At the start of a design() call: switch to the libraries that appeared (refresh_compiled) and,
+    once DESIGN_COMPILE_AFTER_S were spent on these Functions interpreted, start compiling them in
+    the background. Returns what the call's time is counted against (None: nothing to count)."""
+    refresh_compiled()
+    what = _design_key(problem, topologies, objective, task, limits, bounds)
+    if what is None or not compiled.interpreted():
+        return None
+    if (what not in _design_started and what in _design_time and _design_time[what] >= DESIGN_COMPILE_AFTER_S
+            and len(_design_started) < DESIGN_COMPILE_SETS):
+        _design_started.add(what)
+        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=what[3],
+                              limits=limits, gear=what[5])
+    return what
+
+
+def _count_design_time(what, seconds: float) -> None:
+    if what is not None and what not in _design_started and (what in _design_time or len(_design_time) < 64):
+        _design_time[what] = _design_time.get(what, 0.0) + seconds
+
+
 #: The violation of a design whose winding runs away (design(thermal=True)).
 RUNAWAY = "winding_temperature: thermal runaway (the copper loss outgrows the cooling)"
 
@@ -527,6 +567,7 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     if thermal:
         thermal_resistance_K_W(problem, label)  # refused before the optimisation, naming the file
         check_ambient_C(ambient_C)
+    counted, t0 = _compile_for_design(problem, topologies, objective, task, limits, bounds), time.perf_counter()
     rigid_value = evaluate(Design("rigid"), task, problem=problem).metrics[OBJECTIVES[objective].metric]
     designs = {}
     for t in sorted(topologies, key=lambda name: name == "spea"):  # SPEA last: it starts from PEA, SEA
@@ -542,27 +583,65 @@ def design(task: Trajectory, *, problem=None, topologies=DEFAULT_TOPOLOGIES, obj
     for t, h in hot.items():  # no steady temperature: the design cannot run the task, as select rates it
         if h.runaway:
             designs[t] = replace(designs[t], violations=designs[t].violations + (RUNAWAY,))
+    _count_design_time(counted, time.perf_counter() - t0)
     return DesignStudy(task, problem, objective, designs, rules, limits, tolerance, hot)
+
+
+def compiled_identities(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
+                        gear: bool = False) -> list[str]:
+    """The compile identities of ``compiled_functions`` (cheap: nothing is built)."""
+    samples = exact_samples(harmonics)
+    return [objective_identity(problem, t, objective, harmonics, limit_kinds, gear) for t in topologies
+            if t != "rigid"] + [period_identity(problem, harmonics, samples, which) for which in ("metrics", "series")]
+
+
+def compiled_functions(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
+                       gear: bool = False) -> list:
+    """The (Function, identity) pairs the optimiser calls most for these topologies (compiled.py): the
+    objective of each topology with springs, and the exact metrics and series."""
+    samples = exact_samples(harmonics)
+    functions = [(objective_expressions(problem, t, objective, harmonics, limit_kinds, gear),
+                  objective_identity(problem, t, objective, harmonics, limit_kinds, gear))
+                 for t in topologies if t != "rigid"]
+    return functions + [(fn, period_identity(problem, harmonics, samples, which))
+                        for fn, which in zip(period_expressions(problem, harmonics, samples, False),
+                                             ("metrics", "series"), strict=True)]
+
+
+def compile_in_background(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
+                          harmonics: int = 1, limits: Limits | None = None, gear: bool = False) -> compiled.Pending:
+    """Start compiling what ``precompile`` compiles, without waiting (compiled.start): the caller goes
+    on interpreted, and ``refresh_compiled()`` at its natural points switches to each library as it
+    appears. Returns the compiles' ``compiled.Pending``."""
+    problem = load_problem(problem)
+    check_objective(objective)
+    kinds = (limits or Limits()).active
+    return compiled.start(compiled_functions(problem, check_topologies(topologies), objective, harmonics, kinds,
+                                             gear))
+
+
+#: The caches that hold looked-up Functions: cleared when an awaited library appears (compiled.refresh).
+compiled.register_cache(objective_function.cache_clear)
+compiled.register_cache(period_functions.cache_clear)
+
+
+def refresh_compiled() -> bool:
+    """Switch to the compiled libraries that appeared since the last call (compiled.refresh): cheap,
+    called per design, per map cell and per batch. The results are the same either way (bit for bit)."""
+    return compiled.refresh()
 
 
 def precompile(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec", harmonics: int = 1,
                limits: Limits | None = None) -> int:
-    """Compile the exact Functions the optimiser calls most (compiled.py): the objective of each of
-    these topologies and the full metrics and series, once per machine and problem: about 4 s each, in
-    parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
-    compiled (0: all cached, or no C compiler, in which case everything stays interpreted)."""
-    problem = load_problem(problem)
-    kinds = (limits or Limits()).active
-    check_objective(objective)
-    samples = exact_samples(harmonics)
-    functions = [(objective_expressions(problem, t, objective, harmonics, kinds),
-                  objective_identity(problem, t, objective, harmonics, kinds))
-                 for t in check_topologies(topologies) if t != "rigid"]
-    functions += [(fn, period_identity(problem, harmonics, samples, which))
-                  for fn, which in zip(period_expressions(problem, harmonics, samples, False), ("metrics", "series"),
-                                       strict=True)]
-    done = compiled.ensure_compiled(functions)
+    """Compile the exact Functions the optimiser calls most (compiled.py), and wait: the objective of
+    each of these topologies and the full metrics and series, once per machine: a few seconds each,
+    in parallel, for a 5-8× faster exact evaluation afterwards in every process. Returns how many were
+    compiled (0: all cached, or no C compiler, in which case everything stays interpreted).
+    ``compile_in_background`` is the same without the wait."""
+    done = compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=harmonics,
+                                 limits=limits).wait()
     if done:  # lookups made before now found no library
         objective_function.cache_clear()
         period_functions.cache_clear()
+    refresh_compiled()
     return done

@@ -38,7 +38,7 @@ from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, check_temperature_C, 
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
-from ..optimise.design import Bounds, TopologyDesign, optimise_topology
+from ..optimise.design import Bounds, TopologyDesign, compile_in_background, optimise_topology, refresh_compiled
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from ..optimise.tolerance import Tolerance, check_tolerance
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue, rounded_mass_kg, rounded_price_usd
@@ -559,6 +559,7 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
               "catalogue_skipped": catalogue.skipped}
     from ..executors import close_client, stop_executor
 
+    _compile_for_pairs(problem, pairs, topologies, objective, task, limits)
     executor, slots, client = _executor(workers, scheduler)
     try:
         screened, screen_counts = _screen_catalogue(task, problem, objective, topologies, bounds, limits, pairs,
@@ -581,6 +582,23 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
                          for v, topology, j, _, surely in screened))
     return Selection(task, problem, catalogue.name, objective, topologies, tuple(ranked),
                      rigid[0] if rigid else None, counts, time.perf_counter() - t0, cloud, tolerance)
+
+
+def _compile_for_pairs(problem: Problem, pairs: list, topologies, objective: str, task: Trajectory, limits) -> None:
+    """Start compiling the full designs' Functions in the background while the catalogue is screened
+    (refresh_compiled per design), where one set serves every pair: where the compile identities do
+    not depend on the motor and gearbox values. Where they do, each pair would need its own compile,
+    which its one design cannot repay (16 pairs cost a minute of CPU, measured 2026-12-20)."""
+    from ..optimise.design import compiled_identities
+
+    if not pairs:
+        return
+    kinds = limits.active
+    first = pair_problem(problem, *pairs[0], problem.U_supply_V)
+    if (compiled_identities(problem, topologies, objective, task.harmonics, kinds)
+            == compiled_identities(first, topologies, objective, task.harmonics, kinds)):
+        compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=task.harmonics,
+                              limits=limits)
 
 
 def _pair_mass(pair) -> float:
@@ -626,6 +644,7 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         tick(len(pairs) - len(keep))
         if not keep:
             continue
+        refresh_compiled()
         start = None if not TOPOLOGY_SPECS[topology].springs else optimise_topology(
             Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
         chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
@@ -683,6 +702,7 @@ def _design_candidates(task, problem, pairs, screened, objective, bounds, limits
             if searched > RIGID_SEARCH:
                 break
         motor, gear = pairs[j]
+        refresh_compiled()  # a library compiled in the background since the last design
         pair = pair_problem(problem, motor, gear, problem.U_supply_V)
         result = optimise_topology(Case(pair, task, topology, objective, limits, bounds),
                                    starts=[variables] if TOPOLOGY_SPECS[topology].springs else None,
