@@ -443,10 +443,10 @@ def spea_grid_baseline(so, problem, task, fn_map, fn, points) -> float:
 
 def spea(args, results: dict) -> None:
     import spring_opt as so
-    from spring_opt.model.period import DEFAULT_SAMPLES, period_expressions, period_functions
+    from spring_opt.model.period import DEFAULT_SAMPLES, period_functions, unrolled_expressions
 
     problem = so.load_problem()
-    models = {compiled: (period_functions if compiled else period_expressions)(problem, 1, DEFAULT_SAMPLES, False)[0]
+    models = {compiled: (period_functions if compiled else unrolled_expressions)(problem, 1, DEFAULT_SAMPLES, False)[0]
               for compiled in (False, True)}
     axes = np.meshgrid(np.linspace(0, 10, 9) ** 2, np.linspace(-math.pi, math.pi, 13), np.linspace(-1, 3, 17),
                        indexing="ij")
@@ -490,7 +490,7 @@ def floors(args, results: dict) -> None:
     from spring_opt.maps.topology_map import topology_map
     from spring_opt.model import buffered
     from spring_opt.optimise import design as module
-    from spring_opt.optimise.case import Case, objective_expressions, objective_function
+    from spring_opt.optimise.case import Case, objective_function, unrolled_objective
     from spring_opt.optimise.nlp import design_nlp
     from spring_opt.optimise.polish import _exact_derivatives
 
@@ -508,7 +508,7 @@ def floors(args, results: dict) -> None:
         solve = timed(lambda: nlp.solve([task.parameters()], widths, [1.0], theta, rigid["energy_elec_J"], [], lower,
                                         upper, x * 1.01), 50)[1]
         fast = objective_function(problem, topology, "energy_elec", 1, (), 20)
-        slow = objective_expressions(problem, topology, "energy_elec", 1).map(20)
+        slow = unrolled_objective(problem, topology, "energy_elec", 1).map(20)
         points = np.repeat(x[:, None], 20, axis=1)
         per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
         per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20
