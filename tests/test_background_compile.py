@@ -163,7 +163,7 @@ def library(tmp_path_factory):
 
 
 def _sea_is_compiled() -> bool:
-    return case.objective_function(PROBLEM, "sea", "energy_elec", 1, ()).is_a("External")
+    return compiled.runs_compiled(case.objective_function(PROBLEM, "sea", "energy_elec", 1, ()))
 
 
 def _run_with(mode: str, folder, library, monkeypatch, run):

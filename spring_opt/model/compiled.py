@@ -214,6 +214,19 @@ def lookup(fn: ca.Function, identity: str) -> ca.Function:
         return fn
 
 
+def runs_compiled(fn: ca.Function) -> bool:
+    """Whether ``fn`` runs a library: ``lookup``'s External itself, or a Function that calls one (the
+    kernel form's problem-bound wrapper, model/period.py ``bind_problem``; a batch's map)."""
+    if fn.is_a("External"):
+        return True
+    if fn.is_a("Map"):
+        return any(runs_compiled(f) for f in fn.find_functions())
+    if not fn.is_a("MXFunction"):
+        return False
+    return any(fn.instruction_id(k) == ca.OP_CALL and runs_compiled(fn.instruction_MX(k).which_function())
+               for k in range(fn.n_instructions()))
+
+
 #: key -> library path of the Functions ``lookup`` returned interpreted in this process.
 _awaited: dict[str, Path] = {}
 #: What ``refresh`` clears when an awaited library appears: the caches that hold looked-up Functions.
