@@ -87,7 +87,8 @@ def test_interrupt_after_the_solver_swallowed_it_is_still_interrupted(monkeypatc
 
 def test_sigterm_during_a_map_is_143_and_says_what_was_kept(tmp_path):
     out = tmp_path / "m"
-    returncode, _, err = signalled(["map", "--offset", "0:60:10", "--freq", "2:12:2", "--topology", "sea",
+    # 147 cells: a warm machine makes ~35 a second, so the map is still running when the signal comes
+    returncode, _, err = signalled(["map", "--offset", "0:60:10", "--freq", "2:12:0.5", "--topology", "sea",
                                     "--workers", "1", "--out", str(out)], signal.SIGTERM, 1.0)
     assert returncode == 143, err
     lines = err.strip().splitlines()
