@@ -40,7 +40,7 @@ from ..model.period import exact_samples
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import sample_numeric
 from ..model.variables import VARIABLES
-from ..optimise.case import LIMIT_RTOL
+from ..optimise.case import LIMIT_RTOL, Bounds
 from ..optimise.nlp import IPOPT_OPTIONS, smooth_samples
 from ..optimise.objectives import LIMIT_KINDS, OBJECTIVES, Limits, check_objective
 from .evaluate import evaluate_robot
@@ -55,9 +55,7 @@ ROBOT_OBJECTIVES = SEPARABLE
 ROBOT_TOPOLOGIES = ("rigid", "pea", "sea")
 BUSES = ("separate", "shared")
 #: Default monoarticular box (optimise.case.Bounds' defaults): k_p [N·m/rad], θ_nl [rad], k_s [N·m/rad].
-K_P_RANGE = (0.0, 100.0)
-THETA_NL_RANGE = (-math.pi, math.pi)
-K_S_RANGE = (0.1, 1000.0)
+K_P_RANGE, THETA_NL_RANGE, K_S_RANGE = Bounds().k_p, Bounds().theta_nl_rad, Bounds().k_s  # the single joint's box
 #: Default biarticular stiffness range [N/m] (issue 20, section 8).
 K_B_RANGE = K_B_BOUNDS_N_M
 #: Per search kind (a joint's topology alone, or "coupled"): the smoothing widths relative to each
