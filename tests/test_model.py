@@ -368,7 +368,9 @@ def test_reversal_term_written_out(problem, design, trajectory, n_samples):
     assert m["energy_elec_noregen_J"] - paper["energy_elec_noregen_J"] == pytest.approx(positive, rel=1e-12)
     assert m["energy_mech_J"] - paper["energy_mech_J"] == pytest.approx(np.maximum(work, 0).sum(), rel=1e-12)
     for peak in ("peak_mech_power_W", "current_peak_A", "voltage_peak_V", "current_rms_A"):
-        assert m[peak] == paper[peak]  # the move has no duration: peaks and RMS unchanged
+        # the move has no duration: peaks and RMS unchanged, to round-off (the two readings are two
+        # Functions, and either may run compiled or interpreted once a background compile lands)
+        assert m[peak] == pytest.approx(paper[peak], rel=1e-13)
 
 
 @pytest.mark.parametrize("n_samples", [64, 256])
