@@ -97,7 +97,11 @@ def test_sigterm_during_a_map_is_143_and_says_what_was_kept(tmp_path):
     assert lines[-1].startswith("error: interrupted; "), err
     assert all(line.startswith("estimate:") for line in lines[:-1]), err
     if out.exists():
-        assert json.loads((out / "map.json").read_text())["state"] == "interrupted"
+        meta = json.loads((out / "map.json").read_text())
+        # truthful either way: interrupted amid the cells, or complete when the signal came after the
+        # last cell (while the figures were drawn), and then the line says every cell was kept
+        assert meta["state"] == "interrupted" or (
+            meta["state"] == "complete" and f"{meta['cells_done']} of {meta['cells_done']} cells" in lines[-1]), err
 
 
 def test_sigkilled_map_leaves_map_json_truthful(tmp_path):
