@@ -40,7 +40,7 @@ from ..model.period import exact_samples
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import sample_numeric
 from ..model.variables import VARIABLES
-from ..optimise.case import LIMIT_RTOL, Bounds
+from ..optimise.case import LIMIT_RTOL, Bounds, dedupe
 from ..optimise.nlp import IPOPT_OPTIONS, smooth_samples
 from ..optimise.objectives import LIMIT_KINDS, OBJECTIVES, Limits, check_objective
 from .evaluate import evaluate_robot
@@ -375,7 +375,7 @@ def _search(model: _Model, objective: _Objective, box: Box, starts: list, log: _
     best start."""
     if box.free.size == 0:
         return box.clip(starts[0] if starts else box.lower)
-    starts = _dedupe([box.clip(s) for s in starts])
+    starts = dedupe([box.clip(s) for s in starts], rtol=1e-9)
     values = objective.values(model, np.array(starts).T)
     order = np.argsort(values, kind="stable")
     best_start, best_start_value = starts[order[0]], values[order[0]]
@@ -467,14 +467,6 @@ def _polish(model: _Model, objective: _Objective, box: Box, x: np.ndarray, value
             step = step / 4
         history.append(value)
     return x
-
-
-def _dedupe(points, rtol=1e-9) -> list:
-    out = []
-    for p in points:
-        if all(np.linalg.norm(p - q) > rtol * (1 + np.linalg.norm(q)) for q in out):
-            out.append(p)
-    return out
 
 
 # --- starts -------------------------------------------------------------------------------------------------------

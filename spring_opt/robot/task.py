@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import SpringOptError
 from ..model.problem import shipped_file
 from ..model.trajectory import Trajectory
-from ..tasks.trajectory_fit import fit_trajectory
+from ..tasks.trajectory_fit import data_rows, fit_trajectory
 
 #: Built-in joint tasks by name: their files in problems/robots/.
 BUILTIN_TASKS = {"leg_walk": "leg_walk.csv", "arm3_task": "arm3_task.toml"}
@@ -117,24 +117,9 @@ def _parse_csv(text: str, source: str):
         raise SpringOptError(f"{source}: empty file, expected the header line 'time_s,<joint>_deg,...'")
     header = [cell.strip() for cell in next(csv.reader([lines[0]]))]
     joints = _joint_columns(header, source)
-    rows, numbers = [], []
-    for number, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            raise SpringOptError(f"{source}: line {number}: blank line inside the data")
-        cells = [cell.strip() for cell in next(csv.reader([line]))]
-        if len(cells) != len(header):
-            raise SpringOptError(f"{source}: line {number}: expected {len(header)} values, got {len(cells)}")
-        values = []
-        for column, cell in zip(header, cells, strict=True):
-            try:
-                values.append(float(cell))
-            except ValueError:
-                raise SpringOptError(f"{source}: line {number}: {column} '{cell}' is not a number") from None
-        rows.append(values)
-        numbers.append(number)
-    if not rows:
+    data, numbers = data_rows(lines, header, source)
+    if not numbers:
         raise SpringOptError(f"{source}: no data below the header")
-    data = np.array(rows)
     return joints, data[:, 0], np.radians(data[:, 1:]), numbers
 
 

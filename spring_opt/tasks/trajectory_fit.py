@@ -284,9 +284,7 @@ def _parse_csv(text: str, source: str):
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
-    if len(lines) > MAX_SAMPLES + 1:  # counted before the parse, which costs seconds per 10⁶ lines
-        raise SpringOptError(f"{source}: {len(lines) - 1} rows, more than {MAX_SAMPLES} samples: resample the "
-                             f"data to fewer rows, e.g. 200 to 2000 per period (docs/inputs.md)")
+    check_row_count(lines, source)
     if not lines:
         raise SpringOptError(f"{source}: empty file, expected the header line 'time_s,angle_deg'")
     header = [cell.strip() for cell in next(csv.reader([lines[0]]))]
@@ -299,24 +297,40 @@ def _parse_csv(text: str, source: str):
         what = f"unexpected column '{extra[0]}'" if extra else "columns out of order"
         raise SpringOptError(f"{source}: line 1: {what} (the header must be exactly 'time_s,angle_deg', "
                              f"got '{lines[0].strip()}')")
-    times, angles, numbers = [], [], []
+    data, numbers = data_rows(lines, header, source)
+    return data[:, 0], np.radians(data[:, 1]), numbers
+
+
+def check_row_count(lines: list[str], source: str) -> None:
+    """At most MAX_SAMPLES data lines below the header: counted before the parse, which costs seconds
+    per 10⁶ lines (docs/inputs.md)."""
+    if len(lines) > MAX_SAMPLES + 1:
+        raise SpringOptError(f"{source}: {len(lines) - 1} rows, more than {MAX_SAMPLES} samples: resample the "
+                             f"data to fewer rows, e.g. 200 to 2000 per period (docs/inputs.md)")
+
+
+def data_rows(lines: list[str], header: list[str], source: str) -> tuple[np.ndarray, list[int]]:
+    """The lines below the header of a CSV (``header``: its column names) as a rows × columns array of
+    numbers, and each row's line number; one line naming the file, the line and the column where a
+    row is blank, short, long or not a number."""
+    check_row_count(lines, source)
+    rows, numbers = [], []
     for number, line in enumerate(lines[1:], start=2):
         if not line.strip():
             raise SpringOptError(f"{source}: line {number}: blank line inside the data")
         cells = [cell.strip() for cell in next(csv.reader([line]))]
-        if len(cells) != 2:
-            raise SpringOptError(f"{source}: line {number}: expected 2 values (time_s, angle_deg), "
+        if len(cells) != len(header):
+            raise SpringOptError(f"{source}: line {number}: expected {len(header)} values ({', '.join(header)}), "
                                  f"got {len(cells)}")
         values = []
-        for column, cell in zip(CSV_COLUMNS, cells, strict=True):
+        for column, cell in zip(header, cells, strict=True):
             try:
                 values.append(float(cell))
             except ValueError:
                 raise SpringOptError(f"{source}: line {number}: {column} '{cell}' is not a number") from None
-        times.append(values[0])
-        angles.append(math.radians(values[1]))
+        rows.append(values)
         numbers.append(number)
-    return np.array(times), np.array(angles), numbers
+    return np.array(rows, float).reshape(len(rows), len(header)), numbers
 
 
 def load_trajectory_csv(path, period_s: float | None = None,
