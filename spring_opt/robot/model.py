@@ -37,7 +37,7 @@ from ..model.nonsmooth import EXACT, Smooth
 from ..model.period import exact_samples
 from ..model.topology import TOPOLOGY_SPECS, check_topology
 from ..model.trajectory import N_DERIVATIVES, sample
-from ..model.variables import MODEL_VARIABLES, VARIABLES
+from ..model.variables import MODEL_VARIABLES, VARIABLES, Layout
 from .springs import BIARTICULAR_VARIABLES, Biarticular, biarticular_torques
 from .urdf import Robot
 
@@ -63,44 +63,16 @@ def check_bus(bus: str) -> str:
 
 
 @dataclass(frozen=True)
-class RobotLayout:
+class RobotLayout(Layout):
     """The design vector of a robot: per joint "<joint>.k_p", "<joint>.m_p", "<joint>.c_s" (every
     joint has all three; those its topology lacks are held at 0, as model.variables.Layout does), then
-    per biarticular spring "<name>.k_b", "<name>.m_b"."""
-
-    names: tuple[str, ...]
-    present: frozenset
-
-    @property
-    def size(self) -> int:
-        return len(self.names)
-
-    def __contains__(self, name: str) -> bool:
-        return name in self.present
-
-    def index(self, name: str) -> int:
-        return self.names.index(name)
+    per biarticular spring "<name>.k_b", "<name>.m_b". A Layout whose names carry their owner."""
 
     @functools.cached_property
     def scales(self) -> np.ndarray:
         """Nominal scale of each entry (model.variables.VARIABLES, springs.BIARTICULAR_VARIABLES)."""
         table = {**VARIABLES, **BIARTICULAR_VARIABLES}
         return np.array([table[name.rsplit(".", 1)[1]].scale for name in self.names])
-
-    def vector(self, values: dict | None = None, **named) -> np.ndarray:
-        """The vector with the named values, 0 elsewhere (names not in the layout are refused)."""
-        values = {**(values or {}), **named}
-        unknown = set(values) - set(self.names)
-        if unknown:
-            raise KeyError(f"not variables of this layout: {', '.join(sorted(unknown))}")
-        return np.array([float(values.get(name, 0.0)) for name in self.names])
-
-    def values(self, x) -> dict:
-        return dict(zip(self.names, np.asarray(x, float), strict=True))
-
-    def symbols(self, x) -> dict:
-        """Entries of a symbolic vector by name, the absent ones as the constant 0 (folded away)."""
-        return {name: (x[i] if name in self.present else ca.DM(0)) for i, name in enumerate(self.names)}
 
 
 def robot_layout(joints: tuple[str, ...], configuration: dict, springs: tuple[Biarticular, ...]) -> RobotLayout:
