@@ -18,6 +18,14 @@ from .model.period import FULL_LAYOUT, evaluate_many
 from .optimise.objectives import OBJECTIVES
 
 
+def _written(fig, path, dpi: int = 110):
+    """``fig`` laid out, written to ``path`` and closed; returns it (the end of every plot_* here)."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return fig
+
+
 def save_figure(fig, paths, dpi: int = 110) -> None:
     """``fig`` written to each of ``paths`` (one path or several, e.g. map.png and map.pdf). Several are
     written at once where the platform forks and this process runs no other thread: each file but the
@@ -130,10 +138,7 @@ def plot_design_landscape(study, path: str):
               if best else "no topology meets the limits")
     fig.suptitle(f"{study.problem.name}: offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s — "
                  f"PEA and SEA landscapes; {winner}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return fig
+    return _written(fig, path)
 
 
 # --- topology-selection maps (map_store.TopologyMap) --------------------------------------------------
@@ -437,10 +442,7 @@ def plot_simulation(sim, path: str, periods: int = 2, inverse: dict | None = Non
              f"{t['freq_rad_s']:g} rad/s, bandwidth {sim.bandwidth_rad_s:g} rad/s — "
              f"{sim.metrics['energy_elec_J']:.4g} J per period ({inverse_text})")
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return fig
+    return _written(fig, path)
 
 
 _READING_STYLES = {"quasi_static": ("k", "--"), "paper": ("0.5", ":")}
@@ -492,10 +494,7 @@ def plot_bandwidth_sweep(sweep, path: str):
     design = ", ".join(f"{k} = {v:g}" for k, v in sweep.design.to_dict().items())
     fig.suptitle(f"{sweep.design.topology.upper()} ({design}) on {sweep.problem.name}: "
                  f"offset {t.get('offset_deg', 0):g} deg, {t['freq_rad_s']:g} rad/s", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return fig
+    return _written(fig, path)
 
 
 # --- off-design sensitivity (sensitivity.OffDesign) ------------------------------------------------------
@@ -617,10 +616,7 @@ def plot_selection(selection, path: str):
     """The Pareto plot written to ``path``; returns the figure."""
     fig, ax = plt.subplots(figsize=(7.5, 5))
     selection_pareto(selection, ax)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return fig
+    return _written(fig, path)
 
 
 # --- robots (robot/design.py) -----------------------------------------------------------------------------
@@ -699,7 +695,4 @@ def plot_robot_design(study, path: str):
     best = study.best
     fig.suptitle(f"{study.robot.name}, {study.bus} bus: best {best.label} at {best.fun:.4g} J per period "
                  f"(rigid {study.baseline.fun:.4g} J)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return fig
+    return _written(fig, path)
