@@ -27,6 +27,20 @@ _RULES = {
 }
 
 
+def check_table(table, where: str, path: str, allowed, required=()) -> dict:
+    """``table``, the TOML table at ``path`` (e.g. "joint.hip"), when it is a table with only the
+    ``allowed`` keys and every ``required`` one; else one line beginning with ``where`` that names the key."""
+    if not isinstance(table, dict):
+        raise SpringOptError(f"{where}: must be a table [{path}]")
+    for key in table:
+        if key not in allowed:
+            raise SpringOptError(f"{where}: unknown key '{path}.{key}' (allowed: {', '.join(allowed)})")
+    for key in required:
+        if key not in table:
+            raise SpringOptError(f"{where}: missing key '{path}.{key}'")
+    return table
+
+
 def check_number(value, name: str, rule: str = "finite", unit: str = "", allow_inf: bool = False) -> float:
     """``value`` as a float when it is a real number (not a bool), finite (or ±inf, with ``allow_inf``)
     and, by ``rule``, positive ("positive") or not negative ("nonneg"); else SpringOptError

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_table
 from ..model.problem import shipped_file
 from ..model.trajectory import Trajectory
 from ..tasks.trajectory_fit import data_rows, fit_trajectory
@@ -175,14 +175,7 @@ def _toml_task(data: dict, source: str) -> JointTask:
     coefficients = {}
     for joint, table in tables.items():
         where = f"{source}: joint '{joint}'"
-        if not isinstance(table, dict):
-            raise SpringOptError(f"{where}: must be a table [joint.{joint}]")
-        for key in table:
-            if key not in _JOINT_KEYS:
-                raise SpringOptError(f"{where}: unknown key 'joint.{joint}.{key}' (allowed: {', '.join(_JOINT_KEYS)})")
-        for key in _JOINT_KEYS:
-            if key not in table:
-                raise SpringOptError(f"{where}: missing key 'joint.{joint}.{key}'")
+        check_table(table, where, f"joint.{joint}", _JOINT_KEYS, required=_JOINT_KEYS)
         mean = table["mean_deg"]
         if isinstance(mean, bool) or not isinstance(mean, int | float) or not math.isfinite(mean):
             raise SpringOptError(f"{where}: mean_deg must be a finite number, got {mean!r}")

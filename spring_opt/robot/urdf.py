@@ -29,7 +29,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..errors import SpringOptError
+from ..errors import SpringOptError, check_table
 from ..model.problem import _MODEL_KEYS, _OPTIONAL, _SCHEMA, RANGES, Problem, Range, _check_choice, model_choices, shipped_file
 from .springs import Biarticular
 
@@ -249,15 +249,7 @@ def _biarticular(data: dict, joints: tuple[str, ...], source: str) -> dict:
     out = {}
     for name, table in tables.items():
         where = f"{source}: biarticular '{name}'"
-        if not isinstance(table, dict):
-            raise SpringOptError(f"{where}: must be a table [biarticular.{name}]")
-        for key in table:
-            if key not in _BIARTICULAR_KEYS:
-                raise SpringOptError(f"{where}: unknown key 'biarticular.{name}.{key}' "
-                                     f"(allowed: {', '.join(_BIARTICULAR_KEYS)})")
-        for key in ("joints", "r_m"):
-            if key not in table:
-                raise SpringOptError(f"{where}: missing key 'biarticular.{name}.{key}'")
+        check_table(table, where, f"biarticular.{name}", _BIARTICULAR_KEYS, required=("joints", "r_m"))
         pair = table["joints"]
         if not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(j, str) for j in pair):
             raise SpringOptError(f"{where}: joints must be two joint names [i, j], got {pair!r}")
