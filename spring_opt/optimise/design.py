@@ -599,13 +599,11 @@ def compiled_functions(problem: Problem, topologies, objective: str, harmonics: 
                        gear: bool = False) -> list:
     """The (Function, identity) pairs the optimiser calls most for these topologies (compiled.py): the
     objective of each topology with springs, and the exact metrics and series."""
-    samples = exact_samples(harmonics)
-    functions = [(objective_expressions(problem, t, objective, harmonics, limit_kinds, gear),
-                  objective_identity(problem, t, objective, harmonics, limit_kinds, gear))
+    functions = [objective_expressions(problem, t, objective, harmonics, limit_kinds, gear)
                  for t in topologies if t != "rigid"]
-    return functions + [(fn, period_identity(problem, harmonics, samples, which))
-                        for fn, which in zip(period_expressions(problem, harmonics, samples, False),
-                                             ("metrics", "series"), strict=True)]
+    functions += period_expressions(problem, harmonics, exact_samples(harmonics), False)  # metrics, series
+    return list(zip(functions, compiled_identities(problem, topologies, objective, harmonics, limit_kinds, gear),
+                    strict=True))
 
 
 def compile_in_background(*, problem=None, topologies=DEFAULT_TOPOLOGIES, objective: str = "energy_elec",
@@ -627,7 +625,8 @@ compiled.register_cache(period_functions.cache_clear)
 
 def refresh_compiled() -> bool:
     """Switch to the compiled libraries that appeared since the last call (compiled.refresh): cheap,
-    called per design, per map cell and per batch. The results are the same either way (bit for bit)."""
+    called per design, per map cell and per batch. The results are the same either way, to round-off
+    (tests/test_background_compile.py)."""
     return compiled.refresh()
 
 

@@ -38,7 +38,14 @@ from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, check_temperature_C, 
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..optimise.case import Case
-from ..optimise.design import Bounds, TopologyDesign, compile_in_background, optimise_topology, refresh_compiled
+from ..optimise.design import (
+    Bounds,
+    TopologyDesign,
+    compile_in_background,
+    compiled_identities,
+    optimise_topology,
+    refresh_compiled,
+)
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from ..optimise.tolerance import Tolerance, check_tolerance
 from .catalogue import Catalogue, Gearhead, Motor, load_catalogue, rounded_mass_kg, rounded_price_usd
@@ -589,8 +596,6 @@ def _compile_for_pairs(problem: Problem, pairs: list, topologies, objective: str
     (refresh_compiled per design), where one set serves every pair: where the compile identities do
     not depend on the motor and gearbox values. Where they do, each pair would need its own compile,
     which its one design cannot repay (16 pairs cost a minute of CPU, measured 2026-12-20)."""
-    from ..optimise.design import compiled_identities
-
     if not pairs:
         return
     kinds = limits.active
