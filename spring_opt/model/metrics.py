@@ -37,6 +37,21 @@ def stack_rows(named: dict, names: tuple[str, ...]) -> ca.SX:
     return ca.vertcat(*[named[name] for name in names])
 
 
+
+def instant_series(gear, motor, link_speed) -> ca.SX:
+    """The SERIES_NAMES quantities at one instant, stacked: from the gearbox output (actuators.py
+    ``GearboxOutput``), the motor (drive.py) and the link speed θ̇ [rad/s]. The one place that names
+    them, for the single joint and for each joint of a robot."""
+    return stack_rows({
+        "elec_power_W": motor.elec_power, "mech_power_W": motor.mech_power, "current_A": motor.current,
+        "voltage_V": motor.voltage, "motor_speed_rad_s": motor.speed, "gearbox_torque_Nm": gear.torque,
+        "series_spring_torque_Nm": gear.series_spring_torque,
+        "parallel_spring_torque_Nm": gear.parallel_spring_torque, "link_speed_rad_s": link_speed,
+        "gearbox_speed_rad_s": gear.speed, "link_load_Nm": gear.link_load,
+        "link_load_rate_Nm_s": gear.link_load_rate,
+    }, SERIES_NAMES)
+
+
 def named_rows(stacked, names: tuple[str, ...]) -> dict:
     """Back from ``stack_rows``: {names[i]: row i of ``stacked``}, which must have one row per name (a
     CasADi matrix is split into 1×N rows; a NumPy array along its first axis, so a flat vector gives

@@ -32,7 +32,7 @@ from .actuators import gearbox_output, reversal_work
 from .checks import check_design, check_task
 from .drive import drive, reversal_energy
 from .invariant import split_invariant
-from .metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
+from .metrics import METRIC_NAMES, SERIES_NAMES, instant_series, named_rows, period_metrics, stack_rows
 from .nonsmooth import EXACT, Smooth
 from .problem import Problem, load_problem
 from .topology import TOPOLOGY_SPECS, Design
@@ -59,13 +59,7 @@ def instant_quantities(problem: Problem, derivatives, variables: dict, ops) -> c
     k_p, m_p, c_s, and the gear ratio n where it is a design variable)."""
     out = gearbox_output(problem, derivatives, variables, ops)
     motor = drive(problem, out, ops, gear_ratio=variables.get("gear_ratio"))
-    return stack_rows({
-        "elec_power_W": motor.elec_power, "mech_power_W": motor.mech_power, "current_A": motor.current,
-        "voltage_V": motor.voltage, "motor_speed_rad_s": motor.speed, "gearbox_torque_Nm": out.torque,
-        "series_spring_torque_Nm": out.series_spring_torque, "parallel_spring_torque_Nm": out.parallel_spring_torque,
-        "link_speed_rad_s": derivatives[1], "gearbox_speed_rad_s": out.speed, "link_load_Nm": out.link_load,
-        "link_load_rate_Nm_s": out.link_load_rate,
-    }, SERIES_NAMES)
+    return instant_series(out, motor, derivatives[1])
 
 
 @dataclass(frozen=True)

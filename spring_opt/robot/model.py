@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import SpringOptError
 from ..model.actuators import reversal_work, series_and_gearbox
 from ..model.drive import drive, reversal_energy
-from ..model.metrics import METRIC_NAMES, SERIES_NAMES, named_rows, period_metrics, stack_rows
+from ..model.metrics import METRIC_NAMES, SERIES_NAMES, instant_series, named_rows, period_metrics, stack_rows
 from ..model.nonsmooth import EXACT, Smooth
 from ..model.period import exact_samples
 from ..model.topology import TOPOLOGY_SPECS, check_topology
@@ -406,14 +406,7 @@ def _instant(robot: Robot, springs, layout: RobotLayout, derivatives, task_rows,
                      + parallel_spring + bi_loads[j])
         gear = series_and_gearbox(p, d[j], link_load, parallel_spring, c_s, ops, rate)
         motor = drive(p, gear, ops)
-        out.append(stack_rows({
-            "elec_power_W": motor.elec_power, "mech_power_W": motor.mech_power, "current_A": motor.current,
-            "voltage_V": motor.voltage, "motor_speed_rad_s": motor.speed, "gearbox_torque_Nm": gear.torque,
-            "series_spring_torque_Nm": gear.series_spring_torque,
-            "parallel_spring_torque_Nm": gear.parallel_spring_torque, "link_speed_rad_s": d[j][1],
-            "gearbox_speed_rad_s": gear.speed, "link_load_Nm": gear.link_load,
-            "link_load_rate_Nm_s": gear.link_load_rate,
-        }, SERIES_NAMES))
+        out.append(instant_series(gear, motor, d[j][1]))
     return ca.vertcat(*out)
 
 
