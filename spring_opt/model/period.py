@@ -116,17 +116,24 @@ def _with_drive(problem: Problem, drive):
 
 
 def _period_metrics(problem: Problem, series: dict, trajectory, variables, layout: Layout, ops) -> dict:
-    """METRIC_NAMES of one period from its sampled SERIES_NAMES rows: the reversal terms where the
-    problem's reading has them and the topology has a series spring (docs/model.md), then the sums
-    and peaks of metrics.period_metrics. Shared by both forms (SX rows or MX rows)."""
-    n_samples = series["elec_power_W"].numel()
-    period_s = 2 * math.pi / trajectory[0]
+    """METRIC_NAMES of one period from its sampled SERIES_NAMES rows (``reversal_and_metrics``), the
+    series spring's c_s where the topology has one. Shared by both forms (SX rows or MX rows)."""
+    c_s = variables[layout.index("c_s")] if "c_s" in layout else None
+    return reversal_and_metrics(problem, series, 2 * math.pi / trajectory[0], c_s, ops)[0]
+
+
+def reversal_and_metrics(problem: Problem, series: dict, period_s, c_s, ops) -> tuple[dict, object]:
+    """(METRIC_NAMES of one period from its sampled SERIES_NAMES rows, the reversal energy per sample
+    interval or None): the reversal terms where the problem's reading has them and there is a series
+    spring (``c_s`` not None; docs/model.md), then the sums and peaks of metrics.period_metrics. For the
+    single joint and for each joint of a robot."""
     reversal = None
-    if problem.sea_reversal == "quasi_static" and "c_s" in layout:  # a series spring: docs/model.md
+    if problem.sea_reversal == "quasi_static" and c_s is not None:  # a series spring: docs/model.md
+        n_samples = series["elec_power_W"].numel()
         work = reversal_work(problem, series["link_speed_rad_s"], series["link_load_Nm"],
-                             series["link_load_rate_Nm_s"], variables[layout.index("c_s")], period_s / n_samples)
+                             series["link_load_rate_Nm_s"], c_s, period_s / n_samples)
         reversal = (work, reversal_energy(problem, work, period_s, ops))
-    return period_metrics(series, period_s, ops, reversal)
+    return period_metrics(series, period_s, ops, reversal), None if reversal is None else reversal[1]
 
 
 @functools.lru_cache(maxsize=64)

@@ -30,11 +30,11 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError
-from ..model.actuators import reversal_work, series_and_gearbox
-from ..model.drive import drive, reversal_energy
-from ..model.metrics import METRIC_NAMES, SERIES_NAMES, instant_series, named_rows, period_metrics, stack_rows
+from ..model.actuators import series_and_gearbox
+from ..model.drive import drive
+from ..model.metrics import METRIC_NAMES, SERIES_NAMES, instant_series, named_rows, stack_rows
 from ..model.nonsmooth import EXACT, Smooth
-from ..model.period import exact_samples
+from ..model.period import exact_samples, reversal_and_metrics
 from ..model.topology import TOPOLOGY_SPECS, check_topology
 from ..model.trajectory import N_DERIVATIVES, sample
 from ..model.variables import MODEL_VARIABLES, VARIABLES, Layout
@@ -282,16 +282,13 @@ def _build(robot: Robot, configuration: tuple, springs: tuple, bus: str, smooth:
         problem = robot.drives[joint]
         ops = Smooth(widths[2 * j], widths[2 * j + 1]) if smooth else EXACT
         own = named_rows(rows[k * j:k * (j + 1), :], SERIES_NAMES)
-        reversal = None
-        if robot.sea_reversal == "quasi_static" and f"{joint}.c_s" in layout:   # a series spring: docs/model.md
-            work = reversal_work(problem, own["link_speed_rad_s"], own["link_load_Nm"], own["link_load_rate_Nm_s"],
-                                 variables[layout.index(f"{joint}.c_s")], dt)
-            reversal = (work, reversal_energy(problem, work, period_s, ops))
-        for name, value in period_metrics(own, period_s, ops, reversal).items():
+        c_s = variables[layout.index(f"{joint}.c_s")] if f"{joint}.c_s" in layout else None
+        own_metrics, reversal = reversal_and_metrics(problem, own, period_s, c_s, ops)
+        for name, value in own_metrics.items():
             metrics[f"{joint}.{name}"] = value
         for name, row in own.items():
             series[f"{joint}.{name}"] = row
-        energy_rows.append(reversal[1] if reversal is not None else ca.DM.zeros(1, n_samples))
+        energy_rows.append(reversal if reversal is not None else ca.DM.zeros(1, n_samples))
         joint_ops.append(ops)
 
     bus_ops = Smooth(1.0, widths[2 * n]) if smooth else EXACT     # only its power clip is used
