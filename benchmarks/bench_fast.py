@@ -489,8 +489,9 @@ def floors(args, results: dict) -> None:
     import spring_opt as so
     from spring_opt.maps.topology_map import topology_map
     from spring_opt.model import buffered
+    from spring_opt.model.period import bind_problem
     from spring_opt.optimise import design as module
-    from spring_opt.optimise.case import Case, objective_function, unrolled_objective
+    from spring_opt.optimise.case import Case, objective_expressions, objective_function
     from spring_opt.optimise.nlp import design_nlp
     from spring_opt.optimise.polish import _exact_derivatives
 
@@ -508,7 +509,7 @@ def floors(args, results: dict) -> None:
         solve = timed(lambda: nlp.solve([task.parameters()], widths, [1.0], theta, rigid["energy_elec_J"], [], lower,
                                         upper, x * 1.01), 50)[1]
         fast = objective_function(problem, topology, "energy_elec", 1, (), 20)
-        slow = unrolled_objective(problem, topology, "energy_elec", 1).map(20)
+        slow = bind_problem(objective_expressions(problem, topology, "energy_elec", 1), problem).map(20)  # interpreted
         points = np.repeat(x[:, None], 20, axis=1)
         per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
         per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20

@@ -160,11 +160,11 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
         assert compiled.ensure_compiled(pairs) == 2 and len(list(tmp_path.glob("*.so"))) == 3
         x = [4.0, 1.0, 0.02]
         for problem in (PROBLEM, OTHER):
-            # 2 harmonics are not compiled: the unrolled form, interpreted
-            assert all(fn.is_a("SXFunction") for fn in period_functions(problem, 2, 256, False))
+            # 2 harmonics are not compiled: the kernel form interpreted
+            assert not any(compiled.runs_compiled(fn) for fn in period_functions(problem, 2, 256, False))
             for ours, reference in zip(period_functions(problem, 1, 256, False), unrolled_expressions(problem, 1, 256, False),
                                        strict=True):
-                assert ours.is_a("MXFunction")   # the compiled kernel, the problem bound in
+                assert compiled.runs_compiled(ours)   # the compiled kernel, the problem bound in
                 assert_close(ours(TASKS["reversing"].parameters(), x), reference(TASKS["reversing"].parameters(), x),
                              per_row=ours.name() == "series")
     finally:

@@ -614,3 +614,21 @@ def test_evaluate_many_with_the_problems_own_drive_is_without_drive(problem):
     without = evaluate_many(variables, task(30, 6), problem=problem)
     for name in METRIC_NAMES:
         assert with_drive[name] == pytest.approx(without[name], rel=1e-13, abs=1e-15), name
+
+
+@pytest.mark.parametrize("n_samples", [256, 1024])
+def test_numeric_samples_are_the_symbolic_ones(n_samples):
+    """sample_numeric (NumPy) gives what trajectory.sample (the CasADi rows the models are built on)
+    gives on a 7-harmonic trajectory, every derivative: the same sums in the same order, so to
+    round-off (1e-13 of each row's peak; measured 0.0)."""
+    import casadi as ca
+
+    from spring_opt.model.trajectory import Trajectory, sample
+
+    task = Trajectory(5.3, 0.4, (0.1, -0.05, 0.02, 0.01, 0.003, -0.002, 0.001),
+                      (0.2, 0.03, -0.01, 0.004, 0.002, 0.001, -0.0005))
+    reference = np.vstack([np.asarray(ca.DM(row)).reshape(1, n_samples)
+                           for row in sample(ca.DM(task.parameters()), task.harmonics, n_samples)])
+    ours = sample_numeric(task, n_samples)
+    assert ours.shape == reference.shape
+    assert np.all(np.abs(ours - reference) <= 1e-13 * np.abs(reference).max(axis=1, keepdims=True))

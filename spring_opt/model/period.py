@@ -9,9 +9,13 @@ Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or 
   separate vector steps on its rows. The problem's values are an input (PROBLEM_FIELDS), so one
   Function per (harmonics, samples, smooth, sea_reversal reading) serves every problem, and its
   generated C is a loop over one kernel (30-55 KB, compiled in about 1 s: docs/map.md); what every
-  sample shares is computed once before the loop (invariant.py).
+  sample shares is computed once before the loop (invariant.py). Every exact evaluation runs it,
+  compiled or interpreted, and so do the exact derivatives of the polish and the starts
+  (``metric_derivatives``): it builds in a fraction of the unrolled form's time and interprets as fast.
 * the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
-  the problem's values as constants: what the NLPs differentiate (nlp.py; faster there, docs/map.md).
+  the problem's values as constants: what the smooth NLPs differentiate (nlp.py; an exact symbolic
+  Hessian, with which IPOPT solves 2.5-8x faster than on the kernel form, docs/map.md), and the
+  reference the kernel form is tested against.
 
 The trajectory coefficients and the design variables are inputs of both, so one Function serves every
 task and every spring; tests/test_kernels.py holds the two forms equal to 1e-12.
@@ -229,6 +233,7 @@ def metric_rows(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str)
     return {name: _rows_read(probe, [value]) for name, value in probe.metrics.items()}
 
 
+@functools.lru_cache(maxsize=64)
 def _row_probe(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> SymbolicPeriod:
     """A period in the kernel form's symbols whose SERIES_NAMES rows are themselves symbols (8 samples:
     what reads what does not depend on N)."""
@@ -302,12 +307,17 @@ def bind_problem(fn: ca.Function, problem: Problem, drive_inputs: bool = False) 
                        [fn.name_out(j) for j in range(fn.n_out())])
 
 
-@functools.lru_cache(maxsize=64)
 def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool):
     """(metrics Function, series Function) in the kernel form, inputs (trajectory, variables[, widths],
     problem) with ``problem`` the PROBLEM_FIELDS vector: interpreted MX Functions, and what the compile
-    cache compiles (compiled.py), one library for every problem. Only ``problem.sea_reversal`` is read."""
-    sym = kernel_period(harmonics, n_samples, smooth, FULL_LAYOUT, problem.sea_reversal)
+    cache compiles (compiled.py), one library for every problem. Only ``problem.sea_reversal`` is read
+    (one build per reading serves every problem)."""
+    return _period_kernels(problem.sea_reversal, harmonics, n_samples, smooth)
+
+
+@functools.lru_cache(maxsize=64)
+def _period_kernels(sea_reversal: str, harmonics: int, n_samples: int, smooth: bool):
+    sym = kernel_period(harmonics, n_samples, smooth, FULL_LAYOUT, sea_reversal)
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + [sym.problem]
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + ["problem"]
     metrics = ca.Function("metrics", inputs, [stack_rows(sym.metrics, METRIC_NAMES)], names, ["metrics"])
@@ -316,11 +326,27 @@ def period_expressions(problem: Problem, harmonics: int, n_samples: int, smooth:
 
 
 @functools.lru_cache(maxsize=64)
+def metric_derivatives(metric: str, harmonics: int, n_samples: int, layout: Layout, sea_reversal: str) -> ca.Function:
+    """(value, gradient, Hessian) of the exact METRIC_NAMES ``metric`` in the design vector of
+    ``layout``: those of the active branch of every switch (CasADi differentiates if_else branch-wise
+    and sign() as 0). The kernel form's MX (only the rows the metric reads), inputs (trajectory,
+    variables, problem): it builds in 0.05-0.15 s whatever N, where the unrolled form's SX Hessian
+    took 0.1-1.3 s (1024 samples, 7 harmonics), and evaluates in 2.5-37 ms against 0.4-9 ms, which
+    pays for the few calls a Newton step or a start makes (measured 2026-12-20, docs/map.md)."""
+    rows = rows_read(lambda sym: [sym.metrics[metric]], harmonics, False, layout, sea_reversal)
+    sym = kernel_period(harmonics, n_samples, False, layout, sea_reversal, rows)
+    value = sym.metrics[metric]
+    hess, grad = ca.hessian(value, sym.variables)
+    return ca.Function("metric_derivatives", [sym.trajectory, sym.variables, sym.problem], [value, grad, hess],
+                       ["trajectory", "variables", "problem"], ["value", "gradient", "hessian"])
+
+
+@functools.lru_cache(maxsize=64)
 def unrolled_expressions(problem: Problem, harmonics: int, n_samples: int, smooth: bool, drive_inputs: bool = False):
     """(metrics Function, series Function) in the unrolled form (``symbolic_period``), inputs
     (trajectory, variables[, widths][, drive]), the problem's values constants (``drive_inputs``: but
-    the DRIVE_FIELDS): the interpreted Functions, the reference the kernel form is tested against
-    (tests/test_kernels.py), and the interpreted baseline of the benchmarks."""
+    the DRIVE_FIELDS): the reference the kernel form is tested against (tests/test_kernels.py), and
+    the interpreted baseline of the benchmarks."""
     sym = symbolic_period(problem, harmonics, n_samples, smooth, drive_inputs=drive_inputs)
     inputs = [sym.trajectory, sym.variables] + ([sym.widths] if smooth else []) + ([sym.drive] if drive_inputs else [])
     names = ["trajectory", "variables"] + (["widths"] if smooth else []) + (["drive"] if drive_inputs else [])
@@ -340,17 +366,17 @@ def period_identity(problem: Problem, harmonics: int, n_samples: int, which: str
 def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: bool,
                      drive_inputs: bool = False):
     """(metrics Function, series Function) of ``problem``, inputs (trajectory, variables[, widths][,
-    drive]): the compiled kernel form with the problem's values bound in (``bind_problem``) where the
-    cache holds its libraries (compiled.py; ``optimise.precompile`` compiles them), else the unrolled
-    form, which the SX virtual machine evaluates faster than the kernel form (docs/map.md). The same
-    values either way, to round-off (tests/test_kernels.py)."""
-    identities = [period_identity(problem, harmonics, n_samples, which) for which in ("metrics", "series")]
-    if not smooth and all(compiled.cached(identity) for identity in identities):
-        general = period_expressions(problem, harmonics, n_samples, smooth)
-        found = [compiled.lookup(fn, identity) for fn, identity in zip(general, identities, strict=True)]
-        if all(fast is not fn for fast, fn in zip(found, general, strict=True)):
-            return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
-    return unrolled_expressions(problem, harmonics, n_samples, smooth, drive_inputs)
+    drive]): the kernel form with the problem's values bound in (``bind_problem``), compiled where the
+    cache holds its libraries (compiled.py; ``optimise.precompile`` compiles them), else interpreted
+    (as fast as the unrolled form interpreted, and 10x cheaper to build at 1024 samples: docs/map.md).
+    The same values either way, to round-off (tests/test_kernels.py)."""
+    general = period_expressions(problem, harmonics, n_samples, smooth)
+    found = general
+    if not smooth:
+        identities = [period_identity(problem, harmonics, n_samples, which) for which in ("metrics", "series")]
+        found = [compiled.lookup(fn, identity) if compiled.cached(identity) else fn
+                 for fn, identity in zip(general, identities, strict=True)]
+    return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
 
 
 @dataclass(frozen=True)

@@ -164,9 +164,16 @@ def derivatives_at(params, harmonics: int, cos_phase, sin_phase) -> ca.SX:
 
 
 def sample_numeric(trajectory: Trajectory, n_samples: int) -> np.ndarray:
-    """θ⁽ᵏ⁾ at the sample points as a (6, N) array [rad/sᵏ]."""
-    rows = sample(ca.DM(trajectory.parameters()), trajectory.harmonics, n_samples)
-    return np.vstack([np.asarray(ca.DM(r)).reshape(1, n_samples) for r in rows])
+    """θ⁽ᵏ⁾ at the sample points as a (6, N) array [rad/sᵏ]: ``sample``'s sums in NumPy (its CasADi
+    DM arithmetic took 0.1 s for 7 harmonics at 512 samples, once per ``evaluate``'s task check)."""
+    phi = phases(n_samples)
+    rows = np.zeros((N_DERIVATIVES, n_samples))
+    rows[0] = trajectory.mean_rad
+    for k in range(N_DERIVATIVES):
+        for h, (a, b) in enumerate(zip(trajectory.cos_rad, trajectory.sin_rad, strict=True), start=1):
+            shift = h * phi + k * np.pi / 2
+            rows[k] = rows[k] + (h * trajectory.freq_rad_s) ** k * (a * np.cos(shift) + b * np.sin(shift))
+    return rows
 
 
 def symbolic_parameters(harmonics: int) -> ca.SX:

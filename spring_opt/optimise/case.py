@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import bind_problem, exact_samples, kernel_period, rows_read, symbolic_period
+from ..model.period import bind_problem, exact_samples, kernel_period, rows_read
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -159,57 +159,43 @@ def _variable_box(layout: Layout, bounds: Bounds, fixed: dict):
     return layout.vector(lower), layout.vector(upper), np.array([th_lo, th_hi])
 
 
-@functools.lru_cache(maxsize=64)
 def objective_expressions(problem: Problem, topology: str, objective: str, harmonics: int,
                           limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
     variables folded away, for one design: a kernel-form MX Function (model/period.py) of
-    (trajectory, variables, problem), ``problem`` the PROBLEM_FIELDS vector, so that one compiled
-    library serves every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear ratio
-    is a fourth variable."""
+    (trajectory, variables, problem), ``problem`` the PROBLEM_FIELDS vector, so that one build and one
+    compiled library serve every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear
+    ratio is a fourth variable."""
+    return _objective_kernel(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear)
+
+
+@functools.lru_cache(maxsize=64)
+def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonics: int,
+                      limit_kinds: tuple[str, ...], gear: bool) -> ca.Function:
     layout = TOPOLOGY_SPECS[topology].layout(gear)
 
     def rows(sym):
         return [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
 
-    reading = problem.sea_reversal
-    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, reading,  # only the rows it reads
-                        rows_read(rows, harmonics, False, layout, reading))
-    outputs = rows(sym)
-    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*outputs)],
+    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, sea_reversal,  # only the rows it reads
+                        rows_read(rows, harmonics, False, layout, sea_reversal))
+    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*rows(sym))],
                        ["trajectory", "variables", "problem"], ["objective"])
-
-
-@functools.lru_cache(maxsize=64)
-def unrolled_objective(problem: Problem, topology: str, objective: str, harmonics: int,
-                       limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
-    """``objective_expressions`` in the unrolled form (model/period.py), inputs (trajectory,
-    variables), the problem's values constants: an SX Function, which the SX virtual machine evaluates
-    faster than the kernel form (docs/map.md)."""
-    layout = TOPOLOGY_SPECS[topology].layout(gear)
-    sym = symbolic_period(problem, harmonics, exact_samples(harmonics), smooth=False, layout=layout)
-    outputs = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
-    return ca.Function("objective", [sym.trajectory, sym.variables], [ca.vertcat(*outputs)],
-                       ["trajectory", "variables"], ["objective"])
 
 
 @functools.lru_cache(maxsize=64)
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
     """The objective and limit rows of ``problem``, inputs (trajectory, variables), mapped over
-    ``batch`` designs (columns of ``variables``): the compiled kernel form with the problem's values
-    bound in where the cache holds its library (compiled.py), else the unrolled form interpreted. What
-    the scan, the start selection and the polish call many times."""
+    ``batch`` designs (columns of ``variables``): the kernel form with the problem's values bound in,
+    compiled where the cache holds its library (compiled.py), else interpreted. What the scan, the
+    start selection and the polish call many times."""
     identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
-    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear) if compiled.cached(
-        identity) else None
-    fast = compiled.lookup(kernel, identity) if kernel is not None else None
-    if fast is not kernel:
-        if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
-            fast = fast.map(f"map{batch}", "serial", batch, [0, 2], [])
-        return bind_problem(fast, problem)
-    slow = unrolled_objective(problem, topology, objective, harmonics, limit_kinds, gear)
-    return slow.map(f"map{batch}", "serial", batch, [0], []) if batch > 1 else slow
+    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
+    fn = compiled.lookup(kernel, identity) if compiled.cached(identity) else kernel
+    if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
+        fn = fn.map(f"map{batch}", "serial", batch, [0, 2], [])
+    return bind_problem(fn, problem)
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:

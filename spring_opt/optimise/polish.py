@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import functools
 
-import casadi as ca
 import numpy as np
 
 from ..model import buffered
 from ..model.metrics import SERIES_NAMES
-from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, exact_samples, period_functions, symbolic_period
+from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, bind_problem, exact_samples, metric_derivatives, period_functions
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..tasks.taskset import members
@@ -106,19 +105,15 @@ def _best_along(case: Case, x, value: float, i: int, line: np.ndarray, log: Sear
 @functools.lru_cache(maxsize=32)
 def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]) for one topology
-    (its absent springs folded away): those of the active branch of every switch (CasADi
-    differentiates if_else branch-wise and sign() as 0). On at most DEFAULT_SAMPLES samples: they
-    choose the Newton steps and the compass search's oblique directions, whose values the polish checks
-    on the full exact model (an SX Hessian of 1024 samples takes seconds to build). Not on fewer: at 64
-    or 128 samples (0.04 or 0.10 s to build instead of 0.21 s) the PEA of a map cell at 60°, 15°,
-    6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³ above the dense brute force (tests/test_maps.py), against
-    5.8·10⁻⁴ at 256. The PEA's own Function takes 86 µs a call and 0.05 s to build, against 335 µs and
-    0.13 s for the SPEA's that served every topology until 2026-12-15."""
-    sym = symbolic_period(problem, harmonics, min(exact_samples(harmonics), DEFAULT_SAMPLES), smooth=False,
-                          layout=TOPOLOGY_SPECS[topology].layout(gear))
-    value = sym.metrics[OBJECTIVES[objective].metric]
-    hess, grad = ca.hessian(value, sym.variables)
-    return ca.Function("exact_newton", [sym.trajectory, sym.variables], [value, grad, hess])
+    (its absent springs folded away), inputs (trajectory, variables): period.metric_derivatives, the
+    active branch's. On at most DEFAULT_SAMPLES samples: they choose the Newton steps and the compass
+    search's oblique directions, whose values the polish checks on the full exact model. Not on fewer:
+    at 64 or 128 samples the PEA of a map cell at 60°, 15°, 6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³
+    above the dense brute force (tests/test_maps.py), against 5.8·10⁻⁴ at 256."""
+    n_samples = min(exact_samples(harmonics), DEFAULT_SAMPLES)
+    fn = metric_derivatives(OBJECTIVES[objective].metric, harmonics, n_samples, TOPOLOGY_SPECS[topology].layout(gear),
+                            problem.sea_reversal)
+    return bind_problem(fn, problem)
 
 
 def _newton_steps(case: Case, x, value: float, log: SearchLog, max_steps: int = 4):

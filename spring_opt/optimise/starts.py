@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import functools
 
-import casadi as ca
 import numpy as np
 
 from .. import validate
 from ..model import natural
-from ..model.period import FULL_LAYOUT, symbolic_period
+from ..model.period import FULL_LAYOUT, bind_problem, metric_derivatives
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
@@ -36,13 +35,11 @@ SEA_SCAN_POINTS = 16
 def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
     """Energy, gradient and Hessian in the SPEA's design vector (k_p, m_p, c_s[, n]) of the net
     electrical energy with η = 1 and no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p)
-    for c_s = 0, and in c_s alone (at any fixed n)."""
+    for c_s = 0, and in c_s alone (at any fixed n). Inputs (trajectory, variables)."""
     ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
-    sym = symbolic_period(ideal, harmonics, smooth_samples(harmonics), smooth=False,
-                          layout=TOPOLOGY_SPECS["spea"].layout(gear))
-    energy = sym.metrics["energy_elec_J"]
-    hess, grad = ca.hessian(energy, sym.variables)
-    return ca.Function("ideal", [sym.trajectory, sym.variables], [energy, grad, hess])
+    fn = metric_derivatives("energy_elec_J", harmonics, smooth_samples(harmonics), TOPOLOGY_SPECS["spea"].layout(gear),
+                            ideal.sea_reversal)
+    return bind_problem(fn, ideal)
 
 
 def _ideal_quadratic(case: Case, x) -> tuple[np.ndarray, np.ndarray]:
