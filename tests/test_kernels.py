@@ -16,15 +16,19 @@ from spring_opt.model.metrics import METRIC_NAMES, SERIES_NAMES
 from spring_opt.model.period import (
     FULL_LAYOUT,
     PROBLEM_FIELDS,
+    UNROLLED_AFTER_CALLS,
     bind_problem,
+    derivatives_function,
     exact_samples,
     instant_kernel,
+    metric_derivatives,
     period_expressions,
     period_functions,
     period_identity,
     problem_vector,
     rows_read,
     symbolic_period,
+    unrolled_derivatives,
     unrolled_expressions,
 )
 from spring_opt.model.problem import Problem
@@ -170,6 +174,36 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
     finally:
         objective_function.cache_clear()
         period_functions.cache_clear()
+
+
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("task", ["sinusoid", "reversing", "2 harmonics"], ids=str)
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
+def test_kernel_derivatives_equal_unrolled(topology, task, reading):
+    """The polish's and the starts' exact value, gradient and Hessian: the kernel form's MX Hessian
+    equals the unrolled form's SX one (the same operations differentiated branch-wise): RTOL, the
+    Hessian to RTOL of its largest entry (its entries span decades: k_p and c_s scale apart)."""
+    problem = PROBLEM.replace(sea_reversal=reading)
+    trajectory, layout = TASKS[task], TOPOLOGY_SPECS[topology].layout()
+    ours = bind_problem(metric_derivatives("energy_elec_J", trajectory.harmonics, 256, layout, reading), problem)
+    reference = unrolled_derivatives(problem, "energy_elec_J", trajectory.harmonics, 256, layout)
+    for x in designs(layout, count=3).T:
+        for mine, theirs in zip(ours(trajectory.parameters(), x), reference(trajectory.parameters(), x), strict=True):
+            mine, theirs = np.asarray(mine).reshape(1, -1), np.asarray(theirs).reshape(1, -1)
+            assert_close(mine, theirs, per_row=True)
+
+
+def test_derivatives_switch_to_the_unrolled_form():
+    """derivatives_function: the kernel form for UNROLLED_AFTER_CALLS calls of one key, then the
+    unrolled one (cheaper to call), with the same values (RTOL)."""
+    problem = PROBLEM.replace(mass_kg=PROBLEM.mass_kg * 1.01)  # a key no other test counted
+    layout = TOPOLOGY_SPECS["pea"].layout()
+    task, x = TASKS["sinusoid"].parameters(), [4.0, 1.0, 0.0]
+    forms = [derivatives_function(problem, "energy_elec_J", 1, 256, layout) for _ in range(UNROLLED_AFTER_CALLS + 2)]
+    assert all(fn.is_a("MXFunction") for fn in forms[:UNROLLED_AFTER_CALLS])
+    assert all(fn.is_a("SXFunction") for fn in forms[UNROLLED_AFTER_CALLS:])
+    for first, last in zip(forms[0](task, x), forms[-1](task, x), strict=True):
+        assert_close(np.asarray(first).reshape(1, -1), np.asarray(last).reshape(1, -1), per_row=True)
 
 
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea"])

@@ -325,20 +325,52 @@ def _period_kernels(sea_reversal: str, harmonics: int, n_samples: int, smooth: b
     return metrics, series
 
 
+#: Calls of one (problem, metric, samples, layout)'s derivatives after which ``derivatives_function``
+#: builds the unrolled form's: ski rental on measured costs (K = 1, 256 samples, 2026-12-20): the
+#: unrolled SX Hessian takes 0.1-0.25 s to build and 0.4-1.3 ms a call, the kernel form's MX Hessian
+#: 0.05 s and 2.5-8.6 ms, so the unrolled one pays after some 35-50 calls. A one-shot design makes
+#: 2-4 a topology, a map 2 a cell. The two agree to 1e-12 (tests/test_kernels.py).
+UNROLLED_AFTER_CALLS = 20
+_derivative_calls: dict = {}
+
+
+def derivatives_function(problem: Problem, metric: str, harmonics: int, n_samples: int, layout: Layout) -> ca.Function:
+    """(value, gradient, Hessian) of the exact METRIC_NAMES ``metric`` in the design vector of
+    ``layout``, inputs (trajectory, variables): those of the active branch of every switch (CasADi
+    differentiates if_else branch-wise and sign() as 0). The kernel form's (``metric_derivatives``,
+    cheap to build) for the first UNROLLED_AFTER_CALLS calls, then the unrolled form's (``unrolled_derivatives``,
+    cheaper to call)."""
+    key = (problem, metric, harmonics, n_samples, layout)
+    calls = _derivative_calls[key] = _derivative_calls.get(key, 0) + 1
+    if len(_derivative_calls) > 256:  # a bound on the counts kept; a key dropped counts afresh
+        _derivative_calls.clear()
+    if calls > UNROLLED_AFTER_CALLS:
+        return unrolled_derivatives(problem, metric, harmonics, n_samples, layout)
+    return bind_problem(metric_derivatives(metric, harmonics, n_samples, layout, problem.sea_reversal), problem)
+
+
 @functools.lru_cache(maxsize=64)
 def metric_derivatives(metric: str, harmonics: int, n_samples: int, layout: Layout, sea_reversal: str) -> ca.Function:
-    """(value, gradient, Hessian) of the exact METRIC_NAMES ``metric`` in the design vector of
-    ``layout``: those of the active branch of every switch (CasADi differentiates if_else branch-wise
-    and sign() as 0). The kernel form's MX (only the rows the metric reads), inputs (trajectory,
-    variables, problem): it builds in 0.05-0.15 s whatever N, where the unrolled form's SX Hessian
-    took 0.1-1.3 s (1024 samples, 7 harmonics), and evaluates in 2.5-37 ms against 0.4-9 ms, which
-    pays for the few calls a Newton step or a start makes (measured 2026-12-20, docs/map.md)."""
+    """``derivatives_function`` in the kernel form: MX (only the rows the metric reads), inputs
+    (trajectory, variables, problem). It builds in 0.05-0.15 s whatever N, where the unrolled form's SX
+    Hessian took 0.1-1.3 s (1024 samples, 7 harmonics), and evaluates in 2.5-37 ms against 0.4-9 ms
+    (measured 2026-12-20, docs/map.md)."""
     rows = rows_read(lambda sym: [sym.metrics[metric]], harmonics, False, layout, sea_reversal)
     sym = kernel_period(harmonics, n_samples, False, layout, sea_reversal, rows)
     value = sym.metrics[metric]
     hess, grad = ca.hessian(value, sym.variables)
     return ca.Function("metric_derivatives", [sym.trajectory, sym.variables, sym.problem], [value, grad, hess],
                        ["trajectory", "variables", "problem"], ["value", "gradient", "hessian"])
+
+
+@functools.lru_cache(maxsize=32)
+def unrolled_derivatives(problem: Problem, metric: str, harmonics: int, n_samples: int, layout: Layout) -> ca.Function:
+    """``derivatives_function`` in the unrolled form: an SX Function of (trajectory, variables)."""
+    sym = symbolic_period(problem, harmonics, n_samples, smooth=False, layout=layout)
+    value = sym.metrics[metric]
+    hess, grad = ca.hessian(value, sym.variables)
+    return ca.Function("metric_derivatives", [sym.trajectory, sym.variables], [value, grad, hess],
+                       ["trajectory", "variables"], ["value", "gradient", "hessian"])
 
 
 @functools.lru_cache(maxsize=64)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model import buffered
 from ..model.metrics import SERIES_NAMES
-from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, bind_problem, exact_samples, metric_derivatives, period_functions
+from ..model.period import DEFAULT_SAMPLES, FULL_LAYOUT, derivatives_function, exact_samples, period_functions
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..tasks.taskset import members
@@ -102,18 +102,15 @@ def _best_along(case: Case, x, value: float, i: int, line: np.ndarray, log: Sear
     return x, value
 
 
-@functools.lru_cache(maxsize=32)
 def _exact_derivatives(problem: Problem, objective: str, topology: str, harmonics: int, gear: bool = False):
     """Exact objective metric with its gradient and Hessian in (k_p, m_p, c_s[, n]) for one topology
-    (its absent springs folded away), inputs (trajectory, variables): period.metric_derivatives, the
+    (its absent springs folded away), inputs (trajectory, variables): period.derivatives_function, the
     active branch's. On at most DEFAULT_SAMPLES samples: they choose the Newton steps and the compass
     search's oblique directions, whose values the polish checks on the full exact model. Not on fewer:
     at 64 or 128 samples the PEA of a map cell at 60°, 15°, 6.5 rad/s ended 1.26·10⁻³ and 1.03·10⁻³
     above the dense brute force (tests/test_maps.py), against 5.8·10⁻⁴ at 256."""
-    n_samples = min(exact_samples(harmonics), DEFAULT_SAMPLES)
-    fn = metric_derivatives(OBJECTIVES[objective].metric, harmonics, n_samples, TOPOLOGY_SPECS[topology].layout(gear),
-                            problem.sea_reversal)
-    return bind_problem(fn, problem)
+    return derivatives_function(problem, OBJECTIVES[objective].metric, harmonics,
+                                min(exact_samples(harmonics), DEFAULT_SAMPLES), TOPOLOGY_SPECS[topology].layout(gear))
 
 
 def _newton_steps(case: Case, x, value: float, log: SearchLog, max_steps: int = 4):

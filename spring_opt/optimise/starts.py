@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import validate
 from ..model import natural
-from ..model.period import FULL_LAYOUT, bind_problem, metric_derivatives
+from ..model.period import FULL_LAYOUT, derivatives_function
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
@@ -31,15 +31,19 @@ from .nlp import smooth_samples
 SEA_SCAN_POINTS = 16
 
 
-@functools.lru_cache(maxsize=16)
 def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
     """Energy, gradient and Hessian in the SPEA's design vector (k_p, m_p, c_s[, n]) of the net
     electrical energy with η = 1 and no gearbox-shaft Coulomb friction: a convex quadratic in (k_p, m_p)
     for c_s = 0, and in c_s alone (at any fixed n). Inputs (trajectory, variables)."""
-    ideal = problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
-    fn = metric_derivatives("energy_elec_J", harmonics, smooth_samples(harmonics), TOPOLOGY_SPECS["spea"].layout(gear),
-                            ideal.sea_reversal)
-    return bind_problem(fn, ideal)
+    return derivatives_function(_ideal(problem), "energy_elec_J", harmonics, smooth_samples(harmonics),
+                                TOPOLOGY_SPECS["spea"].layout(gear))
+
+
+@functools.lru_cache(maxsize=16)
+def _ideal(problem: Problem) -> Problem:
+    """The problem with η = 1 and no gearbox-shaft Coulomb friction (one object per problem, so that
+    its derivatives' builds are found again)."""
+    return problem.replace(eta_tr=1.0, T_c_l1_Nm=0.0)
 
 
 def _ideal_quadratic(case: Case, x) -> tuple[np.ndarray, np.ndarray]:
