@@ -29,6 +29,7 @@ from spring_opt.model.period import (
     rows_read,
     symbolic_period,
     unrolled_derivatives,
+    unrolled_derivatives_first,
     unrolled_expressions,
 )
 from spring_opt.model.problem import Problem
@@ -204,6 +205,10 @@ def test_derivatives_switch_to_the_unrolled_form():
     assert all(fn.is_a("SXFunction") for fn in forms[UNROLLED_AFTER_CALLS:])
     for first, last in zip(forms[0](task, x), forms[-1](task, x), strict=True):
         assert_close(np.asarray(first).reshape(1, -1), np.asarray(last).reshape(1, -1), per_row=True)
+    fresh = PROBLEM.replace(mass_kg=PROBLEM.mass_kg * 1.02)  # a map's cells: the unrolled form at once
+    with unrolled_derivatives_first():
+        assert derivatives_function(fresh, "energy_elec_J", 1, 256, layout).is_a("SXFunction")
+    assert derivatives_function(fresh, "energy_elec_J", 1, 256, layout).is_a("MXFunction")  # and only within
 
 
 @pytest.mark.parametrize("topology", ["pea", "sea", "spea"])

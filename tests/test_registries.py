@@ -138,20 +138,20 @@ def test_series_names_name_every_row_once():
 
 # --- objectives ----------------------------------------------------------------------------------------
 
-def exact_metric(metric, t, k_s):
+def exact_metric(metric, t, k_s, problem=PROBLEM):
     """The exact metric of an SEA with stiffness k_s [N·m/rad] on task t (DEFAULT_SAMPLES per period)."""
-    fn, _ = period_functions(PROBLEM, t.harmonics, DEFAULT_SAMPLES, False)
+    fn, _ = period_functions(problem, t.harmonics, DEFAULT_SAMPLES, False)
     return float(named_rows(np.asarray(fn(t.parameters(), [0.0, 0.0, 1.0 / k_s])).ravel(), METRIC_NAMES)[metric])
 
 
-def brute_force_sea(metric, t, k_lo=0.5, k_hi=50.0, points=801):
+def brute_force_sea(metric, t, k_lo=0.5, k_hi=50.0, points=801, problem=PROBLEM):
     """min over k_s of the exact metric: a log grid, then Brent's method between the grid neighbours
     of its minimum (1-D: the grid's basin is the global one at this spacing, 0.6 %)."""
     grid = np.geomspace(k_lo, k_hi, points)
-    values = [exact_metric(metric, t, k) for k in grid]
+    values = [exact_metric(metric, t, k, problem) for k in grid]
     i = int(np.argmin(values))
     lo, hi = math.log(grid[max(i - 1, 0)]), math.log(grid[min(i + 1, points - 1)])
-    best = minimize_scalar(lambda lk: exact_metric(metric, t, math.exp(lk)), bounds=(lo, hi), method="bounded",
+    best = minimize_scalar(lambda lk: exact_metric(metric, t, math.exp(lk), problem), bounds=(lo, hi), method="bounded",
                            options={"xatol": 1e-10})
     return math.exp(best.x), float(best.fun)
 
@@ -173,6 +173,24 @@ def test_epigraph_optimum_is_the_brute_force_of_the_exact_metric(objective, offs
     assert sol.objective == pytest.approx(value, rel=1e-6)
     assert exact_metric(metric, t, 1 / sol.variables[2]) == pytest.approx(value, rel=1e-6)  # the epigraph is tight
     assert 1 / sol.variables[2] == pytest.approx(k_best, rel=1e-3)  # the minimum is sharp (a max of rows)
+
+
+def test_one_nlp_serves_every_problem():
+    """The NLP's problem values are parameters: a heavier load with another motor and gearbox solves on
+    the same IPOPT build, and its exact epigraph optimum is that problem's brute-force minimum (1e-6
+    relative, as the test above)."""
+    other = PROBLEM.replace(mass_kg=2.1 * PROBLEM.mass_kg, gear_ratio=0.7 * PROBLEM.gear_ratio,
+                            k_t_Nm_A=1.3 * PROBLEM.k_t_Nm_A)
+    t = task(45, 10, 8)
+    nlp = design_nlp(other, "sea", "peak_elec_power", (), (1,), DEFAULT_SAMPLES, smooth=False)
+    assert nlp.solver is design_nlp(PROBLEM, "sea", "peak_elec_power", (), (1,), DEFAULT_SAMPLES, smooth=False).solver
+    _, value = brute_force_sea("peak_elec_power_W", t, problem=other)
+    rigid = so.evaluate(so.Design("rigid"), t, problem=other).metrics["peak_elec_power_W"]
+    sol = nlp.solve([t.parameters()], [[]], [1.0], [-math.pi, math.pi], rigid, [],
+                    np.array([0.0, 0.0, 1 / 50.0]), np.array([0.0, 0.0, 1 / 0.5]), np.array([0.0, 0.0, 1 / 3.0]))
+    assert sol.success, sol.status
+    assert sol.objective == pytest.approx(value, rel=1e-6)
+    assert value != pytest.approx(brute_force_sea("peak_elec_power_W", t)[1], rel=1e-3)  # another problem indeed
 
 
 def test_design_minimises_the_peak_electrical_power():

@@ -108,7 +108,7 @@ def solve_cell(job: CellJob) -> dict:
     exception in one topology is that topology's status. Each cell first switches to the libraries
     compiled in the background since the last one (``refresh_compiled``): the same values either way."""
     from ..model import compiled
-    from ..model.period import evaluate
+    from ..model.period import evaluate, unrolled_derivatives_first
     from ..model.topology import Design
     from ..optimise.case import Case
     from ..optimise.design import nominal_results, optimise_topology, refresh_compiled
@@ -119,7 +119,9 @@ def solve_cell(job: CellJob) -> dict:
     metric = OBJECTIVES[job.objective].metric
     warm = job.warm or {}
     out, variables, done = {}, {}, {}
-    with warnings.catch_warnings():  # a failed solve shows in the status column
+    # a map makes many calls of the polish's derivatives: their cheap-to-call form from the first cell,
+    # so that a cell's values do not depend on the cells its worker ran before
+    with warnings.catch_warnings(), unrolled_derivatives_first():  # a failed solve shows in the status column
         warnings.simplefilter("ignore", SolverWarning)
         rigid_value = evaluate(Design("rigid"), task, problem=job.problem).metrics[metric]
         for t in sorted(job.topologies, key=lambda name: name == "spea"):  # SPEA last, as design()

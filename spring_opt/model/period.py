@@ -23,9 +23,11 @@ task and every spring; tests/test_kernels.py holds the two forms equal to 1e-12.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
+import threading
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -151,10 +153,31 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     the motor and gearbox values (DRIVE_FIELDS) are the symbol ``drive`` instead of the problem's.
     Cached: the NLPs and the polish's derivatives share one construction.
     """
-    drive = ca.SX.sym("drive", len(DRIVE_FIELDS) if drive_inputs else 0)
-    point_drive = ca.SX.sym("point_drive", drive.numel())
-    point_problem = _with_drive(problem, point_drive) if drive_inputs else problem
-    period_problem = _with_drive(problem, drive) if drive_inputs else problem
+    if drive_inputs:
+        sym, drive = _unrolled_period(lambda values: _with_drive(problem, values), len(DRIVE_FIELDS), harmonics,
+                                      n_samples, smooth, layout)
+        return dataclasses.replace(sym, drive=drive)
+    return _unrolled_period(lambda values: problem, 0, harmonics, n_samples, smooth, layout)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def parametric_period(sea_reversal: str, harmonics: int, n_samples: int, smooth: bool,
+                      layout: Layout = FULL_LAYOUT) -> SymbolicPeriod:
+    """``symbolic_period`` with the problem's values the SX input ``problem`` (PROBLEM_FIELDS, as the
+    kernel form has it): one construction per reading serves every problem and every catalogue pair
+    (the NLPs, nlp.py)."""
+    sym, values = _unrolled_period(lambda values: symbolic_problem(values, sea_reversal), len(PROBLEM_FIELDS),
+                                   harmonics, n_samples, smooth, layout)
+    return dataclasses.replace(sym, problem=values)
+
+
+def _unrolled_period(problem_of, n_inputs: int, harmonics: int, n_samples: int, smooth: bool,
+                     layout: Layout) -> tuple[SymbolicPeriod, ca.SX]:
+    """(the unrolled period, its SX input of ``n_inputs`` problem values): the per-sample arithmetic of
+    ``problem_of(symbol)`` (a Problem, some of whose values may be the symbol's entries) mapped over
+    the N samples and expanded into one SX graph, then the period's metrics."""
+    inputs = ca.SX.sym("inputs", n_inputs)
+    point_inputs = ca.SX.sym("point_inputs", n_inputs)
     traj, samples = symbolic_samples(harmonics, n_samples)                # 6 × N, shared
     variables = ca.SX.sym("variables", layout.size)
     widths = ca.SX.sym("widths", 2) if smooth else ca.SX.sym("widths", 0)
@@ -164,15 +187,15 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     point_variables = ca.SX.sym("point_variables", layout.size)
     point_widths = ca.SX.sym("point_widths", widths.numel())
     point_ops = Smooth(point_widths[0], point_widths[1]) if smooth else EXACT
-    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths, point_drive],
-                          [instant_quantities(point_problem, point_derivatives, layout.symbols(point_variables),
-                                              point_ops)])
+    instant = ca.Function("instant", [point_derivatives, point_variables, point_widths, point_inputs],
+                          [instant_quantities(problem_of(point_inputs), point_derivatives,
+                                              layout.symbols(point_variables), point_ops)])
 
     rows_matrix = instant.map(n_samples)(samples, ca.repmat(variables, 1, n_samples),
-                                         ca.repmat(widths, 1, n_samples), ca.repmat(drive, 1, n_samples))
+                                         ca.repmat(widths, 1, n_samples), ca.repmat(inputs, 1, n_samples))
     series = named_rows(rows_matrix, SERIES_NAMES)
-    metrics = _period_metrics(period_problem, series, traj, variables, layout, ops)
-    return SymbolicPeriod(traj, variables, widths, series, metrics, drive)
+    metrics = _period_metrics(problem_of(inputs), series, traj, variables, layout, ops)
+    return SymbolicPeriod(traj, variables, widths, series, metrics, ca.SX(0, 1)), inputs
 
 
 #: The inputs of the kernel every sample shares, stacked into one (CasADi's map copies a shared input
@@ -326,12 +349,29 @@ def _period_kernels(sea_reversal: str, harmonics: int, n_samples: int, smooth: b
 
 
 #: Calls of one (problem, metric, samples, layout)'s derivatives after which ``derivatives_function``
-#: builds the unrolled form's: ski rental on measured costs (K = 1, 256 samples, 2026-12-20): the
-#: unrolled SX Hessian takes 0.1-0.25 s to build and 0.4-1.3 ms a call, the kernel form's MX Hessian
-#: 0.05 s and 2.5-8.6 ms, so the unrolled one pays after some 35-50 calls. A one-shot design makes
-#: 2-4 a topology, a map 2 a cell. The two agree to 1e-12 (tests/test_kernels.py).
-UNROLLED_AFTER_CALLS = 20
+#: builds the unrolled form's. Measured (K = 1, 256 samples, 2026-12-20): the unrolled SX Hessian
+#: takes 0.1-0.25 s to build and 0.4-1.3 ms a call, the kernel form's MX Hessian 0.05 s and 2.5-8.6
+#: ms. A one-shot design of the four topologies makes 1-4 calls a key (30°, 15°, 6 rad/s), so it
+#: keeps the cheap build; a map (2 calls a cell) or a notebook's second or third design switches, and
+#: in-process designs then run as fast as before (PEA + SEA warm 18-19 ms against 23 ms; 25-27 ms
+#: when the switch came after 20 calls). The two agree to 1e-12 (tests/test_kernels.py).
+UNROLLED_AFTER_CALLS = 8
 _derivative_calls: dict = {}
+_unrolled_from_the_start = threading.local()
+
+
+@contextlib.contextmanager
+def unrolled_derivatives_first():
+    """Within it, in this thread, ``derivatives_function`` gives the unrolled form from the first call:
+    for callers that make many calls (a map's cells, two a cell) and whose values must not depend on
+    what the process ran before (a map resumed on other workers gives the same values to the last
+    digit, tests/test_maps.py)."""
+    before = getattr(_unrolled_from_the_start, "on", False)
+    _unrolled_from_the_start.on = True
+    try:
+        yield
+    finally:
+        _unrolled_from_the_start.on = before
 
 
 def derivatives_function(problem: Problem, metric: str, harmonics: int, n_samples: int, layout: Layout) -> ca.Function:
@@ -344,7 +384,7 @@ def derivatives_function(problem: Problem, metric: str, harmonics: int, n_sample
     calls = _derivative_calls[key] = _derivative_calls.get(key, 0) + 1
     if len(_derivative_calls) > 256:  # a bound on the counts kept; a key dropped counts afresh
         _derivative_calls.clear()
-    if calls > UNROLLED_AFTER_CALLS:
+    if calls > UNROLLED_AFTER_CALLS or getattr(_unrolled_from_the_start, "on", False):
         return unrolled_derivatives(problem, metric, harmonics, n_samples, layout)
     return bind_problem(metric_derivatives(metric, harmonics, n_samples, layout, problem.sea_reversal), problem)
 

@@ -3,9 +3,10 @@
 Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each with a nominal scale
 (rockit/do-mpc style), plus an epigraph variable for peak objectives. A fixed value is a bound only
 (lbx = ubx), and the θ_nl range is the pair of linear constraints
-θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; so one NLP per (problem, objective, limit
-kinds, trajectory size, topology) serves every task and every fixing; absent variables of a topology
-are folded to zero in the expressions (the topology's variables.Layout), which keeps the PEA and SEA NLPs small.
+θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; the problem's values are parameters too; so
+one NLP per (objective, limit kinds, trajectory size, topology, sea_reversal reading) serves every task,
+every fixing and every problem; absent variables of a topology are folded to zero in the expressions
+(the topology's variables.Layout), which keeps the PEA and SEA NLPs small.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model.period import symbolic_period
+from ..model.period import PROBLEM_FIELDS, parametric_period, problem_vector
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.variables import Layout
@@ -59,60 +60,22 @@ class DesignNLP:
 
     ``harmonics`` holds one entry per task: a single task is ``(K,)``; a task set minimises the
     weighted sum of the tasks' objectives (weights are parameters) with the limits on every task.
-    ``gear``: the gear ratio n is a fourth variable.
+    ``gear``: the gear ratio n is a fourth variable. The problem's values are parameters of the
+    solver (``_solver``), so one build serves every problem and every catalogue pair (a whole-catalogue
+    ``select`` designs 16 pairs); this object holds the problem's values for it.
     """
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
                  harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
-        spec = OBJECTIVES[objective]
-        self.peak = spec.peak
-        n_tasks = len(harmonics)
+        self.solver, self.n_g = _solver(problem.sea_reversal, topology, objective, tuple(limit_kinds),
+                                        tuple(harmonics), n_samples, smooth, gear)
         layout = TOPOLOGY_SPECS[topology].layout(gear)
+        self.peak = OBJECTIVES[objective].peak
+        self.n_tasks = len(harmonics)
         self.n_model = layout.size
         self.scales = layout.scales
-        n_var = self.n_model + (n_tasks if self.peak else 0)
-        x = ca.SX.sym("x", n_var)
-        variables = x[:self.n_model] * self.scales
-        theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
-        weights = ca.SX.sym("weights", n_tasks)
-        limit_values = ca.SX.sym("limits", len(limit_kinds))
-        k_p, m_p = variables[layout.index("k_p")], variables[layout.index("m_p")]
-        g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
-        f = 0
-        trajectories, widths = [], []
-        for i, k in enumerate(harmonics):
-            sym = symbolic_period(problem, k, n_samples, smooth=smooth, layout=layout)
-            trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
-                f"widths_{i}", sym.widths.numel())
-            trajectories.append(trajectory)
-            widths.append(width)
-            # this task's objective and constraints on the model's own symbols, then substituted once
-            if self.peak:
-                epigraph = x[self.n_model + i] * scale
-                row = sym.series[spec.peak_row]
-                task_f = weights[i] * x[self.n_model + i]
-                # epigraph ≥ row (and ≥ −row when two-sided) at every sample
-                task_g = [ca.vec(epigraph - row)] + ([ca.vec(epigraph + row)] if spec.two_sided else [])
-            else:
-                task_f = weights[i] * sym.metrics[spec.metric] / scale
-                task_g = []
-            for j, kind in enumerate(limit_kinds):
-                if kind == "current_rms_A":
-                    task_g.append(limit_values[j] ** 2 - sym.metrics["current_rms_A"] ** 2)
-                    continue
-                for row, factor in bounded_rows(kind, sym.series, sym.variables, layout):
-                    task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
-            task_f, *task_g = ca.substitute([task_f, *task_g],
-                                            [ca.vertcat(sym.variables, sym.trajectory, sym.widths)],
-                                            [ca.vertcat(variables, trajectory, width)])
-            f += task_f
-            g += task_g
-        g = ca.vertcat(*g)
-        p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values)
-        self.n_g = g.numel()
-        self.n_var = n_var
-        self.n_tasks = n_tasks
-        self.solver = ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+        self.n_var = self.n_model + (self.n_tasks if self.peak else 0)
+        self.problem_values = problem_vector(problem)
 
     def solve(self, trajectories: list, widths: list, weights, theta_range, scale: float, limit_values,
               lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
@@ -127,7 +90,7 @@ class DesignNLP:
         else:
             x0 = np.concatenate([start / self.scales, np.full(n_peak, peak_start or 1.0)])
         x0 = np.clip(x0, lbx, ubx)
-        p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values])
+        p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values, self.problem_values])
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
         t0 = time.perf_counter()
         out = self.solver(**args)
@@ -138,6 +101,58 @@ class DesignNLP:
             variables=x_scaled[:self.n_model] * self.scales, objective=float(out["f"]) * scale,
             status=stats["return_status"], success=bool(stats["success"]),
             iterations=int(stats["iter_count"]), wall_s=wall, x_scaled=x_scaled)
+
+
+@functools.lru_cache(maxsize=64)
+def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple[str, ...], harmonics: tuple[int, ...],
+            n_samples: int, smooth: bool, gear: bool) -> tuple[ca.Function, int]:
+    """(the IPOPT solver, its number of constraints) of DesignNLP: the decision variables x (scaled
+    model variables, then an epigraph variable per task for a peak objective), the parameters p =
+    (trajectories, widths, weights, θ_lo, θ_hi, scale, limit values, PROBLEM_FIELDS values)."""
+    spec = OBJECTIVES[objective]
+    n_tasks = len(harmonics)
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    n_model = layout.size
+    x = ca.SX.sym("x", n_model + (n_tasks if spec.peak else 0))
+    variables = x[:n_model] * layout.scales
+    theta_lo, theta_hi, scale = ca.SX.sym("theta_lo"), ca.SX.sym("theta_hi"), ca.SX.sym("scale")
+    weights = ca.SX.sym("weights", n_tasks)
+    limit_values = ca.SX.sym("limits", len(limit_kinds))
+    values = ca.SX.sym("problem", len(PROBLEM_FIELDS))
+    k_p, m_p = variables[layout.index("k_p")], variables[layout.index("m_p")]
+    g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
+    f = 0
+    trajectories, widths = [], []
+    for i, k in enumerate(harmonics):
+        sym = parametric_period(sea_reversal, k, n_samples, smooth, layout)
+        trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
+            f"widths_{i}", sym.widths.numel())
+        trajectories.append(trajectory)
+        widths.append(width)
+        # this task's objective and constraints on the model's own symbols, then substituted once
+        if spec.peak:
+            epigraph = x[n_model + i] * scale
+            row = sym.series[spec.peak_row]
+            task_f = weights[i] * x[n_model + i]
+            # epigraph ≥ row (and ≥ −row when two-sided) at every sample
+            task_g = [ca.vec(epigraph - row)] + ([ca.vec(epigraph + row)] if spec.two_sided else [])
+        else:
+            task_f = weights[i] * sym.metrics[spec.metric] / scale
+            task_g = []
+        for j, kind in enumerate(limit_kinds):
+            if kind == "current_rms_A":
+                task_g.append(limit_values[j] ** 2 - sym.metrics["current_rms_A"] ** 2)
+                continue
+            for row, factor in bounded_rows(kind, sym.series, sym.variables, layout):
+                task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
+        task_f, *task_g = ca.substitute([task_f, *task_g],
+                                        [ca.vertcat(sym.variables, sym.trajectory, sym.widths, sym.problem)],
+                                        [ca.vertcat(variables, trajectory, width, values)])
+        f += task_f
+        g += task_g
+    g = ca.vertcat(*g)
+    p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values, values)
+    return ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS), g.numel()
 
 
 def bounded_rows(kind: str, series: dict, variables, layout: Layout) -> list:
@@ -181,5 +196,6 @@ def limit_metric(kind: str, sym, layout: Layout):
 @functools.lru_cache(maxsize=64)
 def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
                harmonics: tuple[int, ...], n_samples: int, smooth: bool = True, gear: bool = False) -> DesignNLP:
-    """The NLP, built on first use and cached."""
+    """The NLP for ``problem``, its solver built on first use and cached (one per structure: every
+    problem shares it)."""
     return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
