@@ -20,6 +20,9 @@ the spring that minimises the objective, and the pair is rated at that design on
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import inspect
 import math
 import time
 import warnings
@@ -31,8 +34,22 @@ import numpy as np
 from .. import validate
 from ..errors import SpringOptError, check_number
 from ..executors import watched_result
+from ..model import compiled
 from ..model.checks import check_task
-from ..model.period import DRIVE_FIELDS, FULL_LAYOUT, evaluate_many, exact_samples, symbolic_period, time_series
+from ..model.metrics import METRIC_NAMES, named_rows
+from ..model.period import (
+    DRIVE_FIELDS,
+    FULL_LAYOUT,
+    bind_problem,
+    exact_samples,
+    kernel_period,
+    period_expressions,
+    period_identity,
+    rows_read,
+    symbolic_period,
+    time_series,
+    unrolled_expressions,
+)
 from ..model.problem import RANGES, Problem, load_problem
 from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, check_temperature_C, hot_winding, winding_temperature_C
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
@@ -219,50 +236,163 @@ def screen_pairs(problem: Problem, task: Trajectory, objective: str, topology: s
                  pairs: list, max_winding_temp_C: float, ambient_C: float):
     """(values, model variables 3 × P, surely feasible) of the screened design of each pair: one job
     (a worker process may run it; the parametric build is made once per process)."""
-    screen = _Screen(problem, task, objective)
+    screen = _Screen(problem, task, objective, topology)
     drive = drive_matrix(problem, pairs)
     if topology == "rigid":
-        values, variables = _screen_rigid(screen, drive)
-    elif topology == "sea":
-        values, variables = _screen_sea(screen, drive, bounds, start)
+        variables = np.zeros((FULL_LAYOUT.size, drive.shape[1]))
+        rows = screen.values(variables, drive)
+        values = rows[OBJECTIVES[objective].metric]
     else:
-        values, variables = _screen_pea(screen, drive, start, bounds)
-    surely = _surely_feasible(screen, variables, drive, pairs, problem.U_supply_V, max_winding_temp_C, ambient_C)
-    return values, variables, surely
+        if topology == "sea":
+            values, variables = _screen_sea(screen, drive, bounds, start)
+        else:
+            values, variables = _screen_pea(screen, drive, start, bounds)
+        rows = screen.values(variables, drive)
+    return values, variables, _surely_feasible(rows, pairs, problem.U_supply_V, max_winding_temp_C, ambient_C)
 
 
 #: Where the PEA's variables (k_p, m_p) sit in a model-variable vector: the screen's Newton steps move them.
 _PEA = [FULL_LAYOUT.index("k_p"), FULL_LAYOUT.index("m_p")]
 
 
-class _Screen:
-    """Batched exact evaluation of designs × pairs on one parametric build."""
+def screen_samples(task: Trajectory) -> int:
+    """Samples per period of the screen: half the exact model's, at least SCREEN_MIN_SAMPLES."""
+    return max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
 
-    def __init__(self, problem: Problem, task: Trajectory, objective: str):
+
+def screen_objective_expressions(problem: Problem, harmonics: int, n_samples: int, objective: str) -> ca.Function:
+    """The objective's metric alone in the kernel form (model/period.py), inputs (trajectory,
+    variables, problem) with every model variable an input, so that one library serves the PEA's
+    Newton trials and the SEA's scans (the kernel computes only the rows the metric reads,
+    ``rows_read``: 19.9 µs a design compiled, against the full metrics' 34.8 µs; a PEA-only one, 12.8
+    µs, would cost a second compile of ~0.9 s CPU for ~0.2 s of PEA trials: measured 2026-12-20,
+    docs/map.md). Only ``problem.sea_reversal`` is read."""
+    metric = OBJECTIVES[objective].metric
+    reading = problem.sea_reversal
+    sym = kernel_period(harmonics, n_samples, False, FULL_LAYOUT, reading,
+                        rows_read(lambda period: [period.metrics[metric]], harmonics, False, FULL_LAYOUT, reading))
+    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [sym.metrics[metric]],
+                       ["trajectory", "variables", "problem"], ["objective"])
+
+
+@functools.lru_cache(maxsize=1)
+def _builder_hash() -> str:
+    """The source of ``screen_objective_expressions``: part of its compile identity, since the
+    compile cache's key hashes model/ and optimise/ (compiled.MODEL_SOURCES), not this module."""
+    return hashlib.sha256(inspect.getsource(screen_objective_expressions).encode()).hexdigest()[:16]
+
+
+def screen_identities(problem: Problem, harmonics: int, n_samples: int, objective: str) -> tuple[str, str]:
+    """(metrics, objective) compile identities of the screen's Functions (compiled.py): the model's
+    full metrics (``period_identity``) and ``screen_objective_expressions``. Neither depends on the
+    problem's values: one library each per machine serves every problem and every pair."""
+    return (period_identity(problem, harmonics, n_samples, "metrics"),
+            repr(("screen_objective", problem.sea_reversal, FULL_LAYOUT.key, OBJECTIVES[objective].metric,
+                  harmonics, n_samples, _builder_hash())))
+
+
+def screen_compiles(problem: Problem, task: Trajectory, objective: str) -> list:
+    """The (Function, identity) pairs of the screen (``compiled.start`` compiles them), those whose
+    library is not in the cache yet (nothing is built for the others)."""
+    if not compiled.enabled():
+        return []
+    n_samples = screen_samples(task)
+    metrics_id, objective_id = screen_identities(problem, task.harmonics, n_samples, objective)
+    builders = ((lambda: period_expressions(problem, task.harmonics, n_samples, False)[0], metrics_id),
+                (lambda: screen_objective_expressions(problem, task.harmonics, n_samples, objective), objective_id))
+    return [(build(), identity) for build, identity in builders if not compiled.cached(identity)]
+
+
+def _compiled_bound(build, identity: str, problem: Problem):
+    """The library of ``identity`` with the problem's values bound in and the drive an input
+    (``bind_problem``), where the cache holds it (``build()`` gives the Function it was compiled
+    from); else None, and the library is awaited (compiled.refresh)."""
+    if not compiled.cached(identity):
+        return None
+    fn = build()
+    fast = compiled.lookup(fn, identity)
+    return None if fast is fn else bind_problem(fast, problem, True)
+
+
+@functools.lru_cache(maxsize=16)
+def screen_metrics(problem: Problem, harmonics: int, n_samples: int) -> ca.Function:
+    """The screen's full metrics, inputs (trajectory, variables, drive): the compiled kernel form where
+    its library is cached (34.8 µs a design at 128 samples), else the unrolled form interpreted
+    (109 µs; the kernel form interpreted: 130 µs). The same values to round-off."""
+    fast = _compiled_bound(lambda: period_expressions(problem, harmonics, n_samples, False)[0],
+                           period_identity(problem, harmonics, n_samples, "metrics"), problem)
+    return fast if fast is not None else unrolled_expressions(problem, harmonics, n_samples, False, True)[0]
+
+
+@functools.lru_cache(maxsize=16)
+def screen_objective(problem: Problem, harmonics: int, n_samples: int, objective: str, topology: str) -> ca.Function:
+    """The objective alone, inputs (trajectory, variables, drive): the compiled
+    ``screen_objective_expressions`` where its library is cached (19.9 µs a design at 128 samples), else
+    the unrolled form of the topology's layout interpreted, which drops what the metric does not read
+    (PEA 52 µs, SEA 82 µs, against 109 µs for the full metrics). The same values to round-off."""
+    identity = screen_identities(problem, harmonics, n_samples, objective)[1]
+    fast = _compiled_bound(lambda: screen_objective_expressions(problem, harmonics, n_samples, objective), identity,
+                           problem)
+    if fast is not None:
+        return fast
+    sym = symbolic_period(problem, harmonics, n_samples, False, TOPOLOGY_SPECS[topology].layout(), drive_inputs=True)
+    return ca.Function("objective", [sym.trajectory, sym.variables, sym.drive],
+                       [sym.metrics[OBJECTIVES[objective].metric]], ["trajectory", "variables", "drive"], ["objective"])
+
+
+@functools.lru_cache(maxsize=16)
+def pea_newton(problem: Problem, harmonics: int, n_samples: int, objective: str) -> ca.Function:
+    """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact, inputs
+    (trajectory, variables, drive): the unrolled SX form's Hessian, interpreted. The kernel form's MX
+    Hessian (``ca.hessian`` through the mapped kernel, rows_read) builds in 0.012 s against 0.036 s
+    here, but evaluates in 999 µs a design against 72 µs (compiled: 192 µs, for a 6.5 s compile):
+    measured 2026-12-20 at 128 samples, 400 pairs, equal to 1.4e-15 relative."""
+    sym = symbolic_period(problem, harmonics, n_samples, False, TOPOLOGY_SPECS["pea"].layout(), drive_inputs=True)
+    f = sym.metrics[OBJECTIVES[objective].metric]
+    hess, grad = ca.hessian(f, sym.variables[_PEA])
+    return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
+
+
+#: A library of the screen's that appears clears these (compiled.refresh), in this process and in
+#: each worker process (this module registers them when it is imported there).
+compiled.register_cache(screen_metrics.cache_clear)
+compiled.register_cache(screen_objective.cache_clear)
+
+
+class _Screen:
+    """Batched exact evaluation of designs × pairs on one parametric build: each batch first looks
+    for the screen's libraries compiled since the last one (compiled.refresh: one stat each), so a job
+    switches to them as soon as they land."""
+
+    def __init__(self, problem: Problem, task: Trajectory, objective: str, topology: str):
         self.task = task
-        self.n_samples = max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
+        self.n_samples = screen_samples(task)
         self.problem = problem
         self.objective = objective
+        self.topology = topology
+
+    def _call(self, fn: ca.Function, variables: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        m = variables.shape[1]
+        trajectory = np.tile(self.task.parameters()[:, None], (1, m))
+        return np.asarray(fn.map(m)(trajectory, np.asarray(variables, float), np.asarray(drive, float)))
+
+    def metrics_function(self) -> ca.Function:
+        compiled.refresh()
+        return screen_metrics(self.problem, self.task.harmonics, self.n_samples)
+
+    def objective_function(self) -> ca.Function:
+        compiled.refresh()
+        return screen_objective(self.problem, self.task.harmonics, self.n_samples, self.objective, self.topology)
 
     def values(self, variables: np.ndarray, drive: np.ndarray) -> dict:
         """Metrics (METRIC_NAMES -> array of M) for model-variable columns and drives (9 × M), column by column."""
-        return evaluate_many(variables, self.task, problem=self.problem, n_samples=self.n_samples, drive=drive)
+        return named_rows(self._call(self.metrics_function(), variables, drive), METRIC_NAMES)
 
     def objective_values(self, variables, drive) -> np.ndarray:
-        return self.values(variables, drive)[OBJECTIVES[self.objective].metric]
+        return self._call(self.objective_function(), variables, drive).ravel()
 
-    def pea_newton(self):
-        """(value, gradient, Hessian) of the objective in (k_p, m_p), branch-wise exact."""
-        sym = symbolic_period(self.problem, self.task.harmonics, self.n_samples, False,
-                              TOPOLOGY_SPECS["pea"].layout(), drive_inputs=True)
-        f = sym.metrics[OBJECTIVES[self.objective].metric]
-        hess, grad = ca.hessian(f, sym.variables[_PEA])
-        return ca.Function("pea_newton", [sym.trajectory, sym.variables, sym.drive], [f, grad, hess])
-
-
-def _screen_rigid(screen: _Screen, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    variables = np.zeros((FULL_LAYOUT.size, drive.shape[1]))
-    return screen.objective_values(variables, drive), variables
+    def pea_newton(self) -> ca.Function:
+        return pea_newton(self.problem, self.task.harmonics, self.n_samples, self.objective)
 
 
 def _screen_sea(screen: _Screen, drive: np.ndarray, bounds: Bounds, start) -> tuple[np.ndarray, np.ndarray]:
@@ -311,12 +441,11 @@ def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: B
     for _ in range(PEA_NEWTON_STEPS):
         _, grad, hess = newton(traj, x, drive)
         grad = np.asarray(grad).reshape(2, pairs)
-        hess = _hessians(hess, pairs)
+        h = np.moveaxis(_hessians(hess, pairs), 2, 0)  # pairs × 2 × 2
+        convex = np.all(np.isfinite(h), axis=(1, 2))  # a Newton step only where the Hessian is positive definite
+        convex[convex] = (np.linalg.det(h[convex]) > 0) & (h[convex, 0, 0] > 0)
         step = np.zeros((2, pairs))
-        for j in range(pairs):
-            h = hess[:, :, j]
-            if np.all(np.isfinite(h)) and np.linalg.det(h) > 0 and h[0, 0] > 0:
-                step[:, j] = -np.linalg.solve(h, grad[:, j])
+        step[:, convex] = -np.linalg.solve(h[convex], grad[:, convex].T[:, :, None])[:, :, 0].T
         for scale in (1.0, 0.5):
             trial = x.copy()
             trial[_PEA] += scale * step
@@ -566,6 +695,8 @@ def select(task: Trajectory, *, problem=None, catalogue="maxon2019", topologies=
               "catalogue_skipped": catalogue.skipped}
     from ..executors import close_client, stop_executor
 
+    # the screen's two libraries first: every pair's screen runs on them as soon as they land
+    compiled.start(screen_compiles(problem, task, objective))
     _compile_for_pairs(problem, pairs, topologies, objective, task, limits)
     executor, slots, client = _executor(workers, scheduler)
     try:
@@ -627,21 +758,41 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
                       ambient_C, executor, slots, tick) -> tuple[list, dict]:
     """Screened candidates [(value, topology, pair index, variables, surely feasible)] and counts: rigid
     first (cheap, and its values set the first cutoff), then the PEA, then the SEA, each pruned by the
-    lower bound against the best values screened before it."""
+    lower bound against the best values screened before it. What a topology needs before its pruning
+    (its lower bounds, and the load problem's own optimum as the screen's start) is computed here while
+    the workers screen the topology before it."""
     # the bound holds where the net energy is the sum of the dissipations; a limit changes the optimum
     prunable = (prune and objective in ("energy_elec", "energy_elec_noregen") and limits == Limits()
                 and problem.sea_reversal == "quasi_static")
     speed_peak = float(np.max(np.abs(time_series(Design("rigid"), task, problem=problem)["link_speed_rad_s"])))
     screened = []
     evaluated = pruned = prefiltered = 0
+    running = None  # (topology, chunks, futures) of the jobs the workers run
+
+    def collect(topology, chunks, futures):
+        nonlocal screened
+        for chunk, future in zip(chunks, futures, strict=True):
+            values, variables, surely = watched_result(future, executor)
+            screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
+                         for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
+            tick(len(chunk))
+
     for topology in sorted(topologies, key=("rigid", "pea", "sea").index):
         keep = list(range(len(pairs)))
         if not TOPOLOGY_SPECS[topology].series_spring:  # the motor turns n θ̇ whatever the spring
             keep = [j for j in keep if pairs[j][1].ratio * speed_peak <= pairs[j][0].omega_max_rad_s]
             prefiltered += len(pairs) - len(keep)
-        if prunable and screened:
+        bound = start = None
+        if keep and prunable and (screened or running):
             bound = energy_lower_bound(problem, task, topology, [pairs[j][0] for j in keep],
                                        [pairs[j][1] for j in keep], bounds)
+        if keep and TOPOLOGY_SPECS[topology].springs:
+            refresh_compiled()
+            start = optimise_topology(Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
+        if running is not None:
+            collect(*running)
+            running = None
+        if bound is not None and screened:
             cutoff = _cutoff([s for s in screened if s[4]], top + EXTRA_CANDIDATES)
             survivors = [j for j, b in zip(keep, bound, strict=True) if b <= cutoff]
             pruned += len(keep) - len(survivors)
@@ -649,26 +800,23 @@ def _screen_catalogue(task, problem, objective, topologies, bounds, limits, pair
         tick(len(pairs) - len(keep))
         if not keep:
             continue
-        refresh_compiled()
-        start = None if not TOPOLOGY_SPECS[topology].springs else optimise_topology(
-            Case(problem, task, topology, objective, bounds=bounds)).design.model_variables()
-        chunks = np.array_split(np.array(keep), min(len(keep), max(slots, math.ceil(len(keep) / SCREEN_CHUNK))))
-        futures = [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
-                                   [pairs[j] for j in chunk], max_winding_temp_C, ambient_C) for chunk in chunks]
-        for chunk, future in zip(chunks, futures, strict=True):
-            values, variables, surely = watched_result(future, executor)
-            screened += [(float(v), topology, int(j), variables[:, k].copy(), bool(surely[k]))
-                         for k, (j, v) in enumerate(zip(chunk, values, strict=True))]
-            tick(len(chunk))
+        # a whole number of jobs per slot: 3 jobs on 2 workers left one idle for a third of the PEA's screen
+        jobs = slots * math.ceil(len(keep) / (SCREEN_CHUNK * slots))
+        chunks = np.array_split(np.array(keep), min(len(keep), jobs))
+        running = (topology, chunks, [executor.submit(screen_pairs, problem, task, objective, topology, bounds, start,
+                                                      [pairs[j] for j in chunk], max_winding_temp_C, ambient_C)
+                                      for chunk in chunks])
         evaluated += len(keep)
+    if running is not None:
+        collect(*running)
     return screened, {"pairs_evaluated": evaluated, "pairs_prefiltered": prefiltered, "pairs_pruned": pruned}
 
 
-def _surely_feasible(screen, variables, drive, pairs, supply_V, max_winding_temp_C, ambient_C) -> np.ndarray:
-    """Sufficient conditions for every rating at the screened designs, from the period metrics alone:
-    RMS gearhead torque ≤ its peak, and the motor torque's peak ≤ k_t |I|_peak + ν_m |θ̇_m|_peak. Only such
-    designs set the pruning's cutoff, so that it stays below the ``top``-th feasible value."""
-    row = screen.values(variables, drive)
+def _surely_feasible(row: dict, pairs, supply_V, max_winding_temp_C, ambient_C) -> np.ndarray:
+    """Sufficient conditions for every rating at the screened designs, from their period metrics
+    ``row`` (METRIC_NAMES -> one value a pair) alone: RMS gearhead torque ≤ its peak, and the motor
+    torque's peak ≤ k_t |I|_peak + ν_m |θ̇_m|_peak. Only such designs set the pruning's cutoff, so that
+    it stays below the ``top``-th feasible value."""
     out = np.zeros(len(pairs), bool)
     for k, (motor, gear) in enumerate(pairs):
         motor_torque = (motor.k_t_Nm_A * row["current_peak_A"][k]

@@ -1,0 +1,110 @@
+"""The catalogue screen on its compiled libraries (issue 22): ``select`` starts compiling the screen's
+two Functions (the full metrics and the objective alone, at the screen's samples), and each batch of
+a screening job, in whatever process it runs, switches to them once they land. The reference is the
+interpreted unrolled form, another build of the same model (model/period.py): compiled without
+-ffast-math, the kernel form gives the same values to round-off, so 1e-12 relative."""
+
+import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+import spring_opt as so
+from spring_opt.model import compiled
+from spring_opt.model.period import FULL_LAYOUT, evaluate_many
+from spring_opt.optimise import case, design
+from spring_opt.optimise.design import Bounds
+from spring_opt.selection import select
+from spring_opt.selection.catalogue import load_catalogue
+
+TASK = so.Trajectory.sinusoid(math.radians(30), math.radians(15), 6.0)
+#: Interpreted against compiled, and the objective alone against the full metrics: the same operations
+#: in another order or form at most, so round-off (measured ≤ 1.4e-15).
+RTOL = 1e-12
+#: Starts of the PEA's Newton steps and the SEA's scan (model variables), near the load's optima.
+STARTS = {"rigid": None, "pea": so.Design.from_values("pea", k_p=3.0, theta_nl_rad=0.5).model_variables(),
+          "sea": so.Design("sea", k_s=2.0).model_variables()}
+
+
+def _clear():
+    for clear in (select.screen_metrics.cache_clear, select.screen_objective.cache_clear,
+                  case.objective_function.cache_clear, design.period_functions.cache_clear):
+        clear()
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A fresh, empty compile cache of this test's own (as tests/test_background_compile.py)."""
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled, "_warned", set())
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    _clear()  # lookups made in another cache folder by earlier tests
+    yield tmp_path / "cache"
+    compiled.stop()
+    _clear()
+
+
+@pytest.fixture(scope="module")
+def pairs():
+    """30 pairs spread over the catalogue (small and large motors, low and high ratios)."""
+    catalogue = load_catalogue()
+    return [catalogue.pair(int(i)) for i in np.linspace(0, len(catalogue.pairs) - 1, 30)]
+
+
+def _screen(problem, topology, pairs):
+    return select.screen_pairs(problem, TASK, "energy_elec", topology, Bounds(), STARTS[topology], pairs,
+                               select.DEFAULT_MAX_WINDING_C, 25.0)
+
+
+def _runs_compiled(problem, topology: str) -> tuple[bool, bool]:
+    """Whether this process's screen (after its refresh) runs its metrics and objective compiled."""
+    screen = select._Screen(problem, TASK, "energy_elec", topology)
+    return compiled.runs_compiled(screen.metrics_function()), compiled.runs_compiled(screen.objective_function())
+
+
+def _assert_same(ours, reference):
+    values, variables, surely = ours
+    assert values == pytest.approx(reference[0], rel=RTOL, abs=0.0)
+    assert variables == pytest.approx(reference[1], rel=RTOL, abs=1e-300)
+    assert np.array_equal(surely, reference[2])
+
+
+def test_the_screen_gives_the_same_designs_interpreted_and_compiled(cache, problem, pairs):
+    interpreted = {t: _screen(problem, t, pairs) for t in STARTS}
+    assert _runs_compiled(problem, "sea") == (False, False)
+    pending = compiled.start(select.screen_compiles(problem, TASK, "energy_elec"))
+    assert pending.count == 2 and pending.wait() == 2
+    assert _runs_compiled(problem, "sea") == (True, True)  # the screen's refresh found them
+    assert select.screen_compiles(problem, TASK, "energy_elec") == []  # nothing left to build
+    for topology, reference in interpreted.items():
+        _assert_same(_screen(problem, topology, pairs), reference)
+    # the screen's objective alone against the model's full metrics at the screened designs
+    values, variables, _ = interpreted["sea"]
+    drive = select.drive_matrix(problem, pairs)
+    full = evaluate_many(variables, TASK, problem=problem, n_samples=select.screen_samples(TASK), drive=drive)
+    assert values == pytest.approx(full["energy_elec_J"], rel=RTOL, abs=0.0)
+    assert np.any(variables[FULL_LAYOUT.index("c_s")] != STARTS["sea"][FULL_LAYOUT.index("c_s")])  # it moved
+
+
+def test_one_library_serves_every_problem(problem):
+    """The identities read the problem's reading only: another load and another drive compile nothing new."""
+    other = problem.replace(mass_kg=2.1, gear_ratio=51.0, R_ohm=1.3)
+    assert select.screen_identities(other, 1, 128, "energy_elec") == select.screen_identities(problem, 1, 128,
+                                                                                               "energy_elec")
+    assert select.screen_identities(problem, 1, 128, "energy_elec") != select.screen_identities(
+        problem, 1, 128, "energy_elec_noregen")
+
+
+def test_a_worker_switches_to_the_libraries_when_they_land(cache, problem, pairs):
+    """A screening job in a worker process (spawned, as select's) runs interpreted while the libraries
+    are compiling and compiled in its next job once they are in the cache, with the same designs."""
+    reference = _screen(problem, "sea", pairs)
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as worker:
+        assert worker.submit(_runs_compiled, problem, "sea").result() == (False, False)
+        _assert_same(worker.submit(_screen, problem, "sea", pairs).result(), reference)
+        assert compiled.start(select.screen_compiles(problem, TASK, "energy_elec")).wait() == 2
+        assert worker.submit(_runs_compiled, problem, "sea").result() == (True, True)
+        _assert_same(worker.submit(_screen, problem, "sea", pairs).result(), reference)
