@@ -432,35 +432,38 @@ def _scan_log_ks(screen: _Screen, drive, log_ks: np.ndarray):
 
 def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: Bounds):
     """Exact Newton steps in (k_p, m_p) from ``start`` for every pair, a step kept only where it
-    lowers the exact value (halved once otherwise); k_p and θ_nl held in their bounds."""
+    lowers the exact value (halved once otherwise); k_p and θ_nl held in their bounds. A pair whose
+    step was refused at both lengths would take the same step from the same point again: it is
+    done (the same result as stepping it to the end, with fewer evaluations)."""
     pairs = drive.shape[1]
-    newton = screen.pea_newton().map(pairs)
-    traj = np.tile(screen.task.parameters()[:, None], (1, pairs))
     x = FULL_LAYOUT.columns(k_p=np.full(pairs, start[_PEA[0]]), m_p=np.full(pairs, start[_PEA[1]]))
     value = screen.objective_values(x, drive)
+    active = np.arange(pairs)
     for _ in range(PEA_NEWTON_STEPS):
-        _, grad, hess = newton(traj, x, drive)
-        grad = np.asarray(grad).reshape(2, pairs)
-        h = np.moveaxis(_hessians(hess, pairs), 2, 0)  # pairs × 2 × 2
+        if not active.size:
+            break
+        count = active.size
+        traj = np.tile(screen.task.parameters()[:, None], (1, count))
+        _, grad, hess = screen.pea_newton().map(count)(traj, x[:, active], drive[:, active])
+        grad = np.asarray(grad).reshape(2, count)
+        h = np.asarray(hess).reshape(2, count, 2).transpose(1, 0, 2)  # count × 2 × 2, pair after pair
         convex = np.all(np.isfinite(h), axis=(1, 2))  # a Newton step only where the Hessian is positive definite
         convex[convex] = (np.linalg.det(h[convex]) > 0) & (h[convex, 0, 0] > 0)
-        step = np.zeros((2, pairs))
+        step = np.zeros((2, count))
         step[:, convex] = -np.linalg.solve(h[convex], grad[:, convex].T[:, :, None])[:, :, 0].T
+        todo, moved = np.arange(count), np.zeros(count, bool)  # indices into active
         for scale in (1.0, 0.5):
-            trial = x.copy()
-            trial[_PEA] += scale * step
+            columns = active[todo]
+            trial = x[:, columns].copy()
+            trial[_PEA] += scale * step[:, todo]
             trial = _clip_pea(trial, bounds)
-            trial_value = screen.objective_values(trial, drive)
-            better = trial_value < value
-            x[:, better], value[better] = trial[:, better], trial_value[better]
-            step[:, better] = 0.0
+            trial_value = screen.objective_values(trial, drive[:, columns])
+            better = trial_value < value[columns]
+            x[:, columns[better]], value[columns[better]] = trial[:, better], trial_value[better]
+            moved[todo[better]] = True
+            todo = todo[~better]
+        active = active[moved]
     return value, x
-
-
-def _hessians(hess, pairs: int) -> np.ndarray:
-    """The mapped 2×2 Hessians (2 × 2·pairs, pair after pair) as a 2 × 2 × pairs array."""
-    h = np.asarray(hess)
-    return np.stack([h[:, 2 * j:2 * j + 2] for j in range(pairs)], axis=2)
 
 
 def _clip_pea(x: np.ndarray, bounds: Bounds) -> np.ndarray:
