@@ -12,7 +12,8 @@ GridPolishBaseline) where the target is a ratio to it, measured in the same run.
 
 1. Cold commands (median of ``--runs``, each with its own empty cache): ``spring-opt design --offset 30
    --freq 6`` (≤ 1 s), ``design --trajectory gait_knee`` and ``design --tasks problems/knee_tasks.toml``
-   (≤ 3 s), the whole-catalogue ``select --offset 30 --freq 6`` (≤ 10 s).
+   (≤ 3 s), the whole-catalogue ``select --offset 30 --freq 6`` (≤ 10 s), and the same warm (its first run's
+   libraries in the cache).
 2. ``spring-opt map --offset 0:60:1.5 --freq 2:12:0.25 --topology pea,sea,rigid --workers 2`` (41 × 41):
    cold (median of ``--map-runs``, each with an empty cache: it compiles in the background while its
    cells run) ≤ 1.3 × warm; cold ≥ 4 × the brute force, warm ≥ 5 × (aim 10 ×); the brute force on a
@@ -208,6 +209,13 @@ def cold_commands(env: dict, tmp: Path, runs: int, results: dict) -> None:
         report(results, f"cold spring-opt {label}: {wall:.2f} s <= {TARGETS[target]:g} s", wall <= TARGETS[target],
                f"spring-opt {label:<40} wall {wall:6.2f} s  CPU {cpu:6.2f} s (runs {', '.join(f'{w:.2f}' for w in walls)}); "
                f"issue 22: {baseline}; target <= {TARGETS[target]:g} s")
+    # the select again with the libraries its first run compiled (the screen's two and the designs' four)
+    args = ["select", "--offset", "30", "--freq", "6"]
+    warm_env = fresh_cache(env, tmp)
+    run_command(args, warm_env)
+    wall, cpu, walls = median_runs(args, warm_env, tmp, runs, cold=False)
+    print(f"   spring-opt {'select --offset 30 --freq 6, warm':<40} wall {wall:6.2f} s  CPU {cpu:6.2f} s (runs "
+          f"{', '.join(f'{w:.2f}' for w in walls)}; {libraries(warm_env)} libraries); issue 22: {ISSUE['select_s']}")
 
 
 def read_map_designs(path: Path) -> dict:

@@ -5,9 +5,11 @@ the spring that minimises the objective, and the pair is rated at that design on
 (docs/select.md):
 
 1. **Screen** every pair in one batched CasADi call per step, on one model build whose motor and
-   gearbox values are inputs (``model.period_functions(..., drive_inputs=True)``): the rigid drive
-   directly; the PEA by exact Newton steps in (k_p, m_p) from the load problem's optimum; the SEA by a
-   log-spaced scan of k_s and two zooms, at half the exact model's samples. Each screened value is the
+   gearbox values are inputs (``screen_metrics``, ``screen_objective``: compiled kernel libraries,
+   started before anything evaluates and taken over by each batch once they land; the unrolled form
+   interpreted until then): the rigid drive directly; the PEA by exact Newton steps in (k_p, m_p) from
+   the load problem's optimum; the SEA by a log-spaced scan of k_s and two zooms, at half the exact
+   model's samples. Each screened value is the
    energy of a real design.
 2. **Prune safely** (energy objectives, ``quasi_static`` reading, where the net energy is the sum of
    the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the (``top`` + 5)-th
@@ -22,11 +24,11 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import inspect
 import math
 import time
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -260,6 +262,7 @@ def screen_samples(task: Trajectory) -> int:
     return max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
 
 
+@functools.lru_cache(maxsize=16)
 def screen_objective_expressions(problem: Problem, harmonics: int, n_samples: int, objective: str) -> ca.Function:
     """The objective's metric alone in the kernel form (model/period.py), inputs (trajectory,
     variables, problem) with every model variable an input, so that one library serves the PEA's
@@ -277,9 +280,10 @@ def screen_objective_expressions(problem: Problem, harmonics: int, n_samples: in
 
 @functools.lru_cache(maxsize=1)
 def _builder_hash() -> str:
-    """The source of ``screen_objective_expressions``: part of its compile identity, since the
-    compile cache's key hashes model/ and optimise/ (compiled.MODEL_SOURCES), not this module."""
-    return hashlib.sha256(inspect.getsource(screen_objective_expressions).encode()).hexdigest()[:16]
+    """This module's source: part of the compile identity of ``screen_objective_expressions``, which
+    this module builds, since the compile cache's key hashes model/ and optimise/ only
+    (compiled.MODEL_SOURCES). An edit here costs one compile of about a second."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
 
 
 def screen_identities(problem: Problem, harmonics: int, n_samples: int, objective: str) -> tuple[str, str]:
