@@ -108,3 +108,47 @@ def test_a_worker_switches_to_the_libraries_when_they_land(cache, problem, pairs
         assert compiled.start(select.screen_compiles(problem, TASK, "energy_elec")).wait() == 2
         assert worker.submit(_runs_compiled, problem, "sea").result() == (True, True)
         _assert_same(worker.submit(_screen, problem, "sea", pairs).result(), reference)
+
+
+def _pea_by_hand(screen, drive, start, bounds):
+    """The PEA screen's rule pair by pair, every one of the PEA_NEWTON_STEPS steps taken: the exact
+    Newton step where the Hessian is positive definite, kept where it lowers the value, else the half
+    step where that does."""
+    k, m = select._PEA
+    values, points = [], []
+    for j in range(drive.shape[1]):
+        column = drive[:, j:j + 1]
+        x = FULL_LAYOUT.columns(k_p=[start[k]], m_p=[start[m]])
+        value = screen.objective_values(x, column)[0]
+        for _ in range(select.PEA_NEWTON_STEPS):
+            _, grad, hess = screen.pea_newton()(TASK.parameters(), x, column)
+            hess, grad = np.asarray(hess), np.asarray(grad).ravel()
+            step = np.zeros(2)
+            if np.all(np.isfinite(hess)) and np.linalg.det(hess) > 0 and hess[0, 0] > 0:
+                step = -np.linalg.solve(hess, grad)
+            for scale in (1.0, 0.5):
+                trial = x.copy()
+                trial[[k, m], 0] += scale * step
+                trial = select._clip_pea(trial, bounds)
+                trial_value = screen.objective_values(trial, column)[0]
+                if trial_value < value:
+                    x, value = trial, trial_value
+                    break
+        values.append(value)
+        points.append(x[:, 0])
+    return np.array(values), np.array(points).T
+
+
+@pytest.mark.parametrize("start", [STARTS["pea"], so.Design.from_values("pea", k_p=30.0, theta_nl_rad=-0.5)
+                                   .model_variables()], ids=["near", "far"])
+def test_the_pea_screen_is_its_rule_pair_by_pair(problem, pairs, start):
+    """The batched PEA screen (which stops a pair once its step is refused at both lengths) against
+    the rule applied to each pair alone for all five steps: the same designs (the same operations on
+    the same values; 1e-12 for the batch's other call shapes)."""
+    screen = select._Screen(problem, TASK, "energy_elec", "pea")
+    drive = select.drive_matrix(problem, pairs)
+    values, variables = select._screen_pea(screen, drive, start, Bounds())
+    expected_values, expected_variables = _pea_by_hand(screen, drive, start, Bounds())
+    assert values == pytest.approx(expected_values, rel=RTOL, abs=0.0)
+    assert variables == pytest.approx(expected_variables, rel=RTOL, abs=1e-300)
+    assert np.all(values <= screen.objective_values(np.tile(start[:, None], (1, len(pairs))), drive))
