@@ -152,3 +152,15 @@ def test_the_pea_screen_is_its_rule_pair_by_pair(problem, pairs, start):
     assert values == pytest.approx(expected_values, rel=RTOL, abs=0.0)
     assert variables == pytest.approx(expected_variables, rel=RTOL, abs=1e-300)
     assert np.all(values <= screen.objective_values(np.tile(start[:, None], (1, len(pairs))), drive))
+
+
+def test_the_pea_screen_of_one_pair_at_a_time(problem, pairs):
+    """One pair a batch: where its full step is taken, no half step is left to try (an empty batch)."""
+    screen = select._Screen(problem, TASK, "energy_elec", "pea")
+    drive = select.drive_matrix(problem, pairs[:6])
+    for j in range(drive.shape[1]):
+        column = drive[:, j:j + 1]
+        values, variables = select._screen_pea(screen, column, STARTS["pea"], Bounds())
+        expected_values, expected_variables = _pea_by_hand(screen, column, STARTS["pea"], Bounds())
+        assert values == pytest.approx(expected_values, rel=RTOL, abs=0.0)
+        assert variables == pytest.approx(expected_variables, rel=RTOL, abs=1e-300)

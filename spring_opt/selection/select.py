@@ -457,6 +457,8 @@ def _screen_pea(screen: _Screen, drive: np.ndarray, start: np.ndarray, bounds: B
         step[:, convex] = -np.linalg.solve(h[convex], grad[:, convex].T[:, :, None])[:, :, 0].T
         todo, moved = np.arange(count), np.zeros(count, bool)  # indices into active
         for scale in (1.0, 0.5):
+            if not todo.size:  # every full step taken
+                break
             columns = active[todo]
             trial = x[:, columns].copy()
             trial[_PEA] += scale * step[:, todo]
