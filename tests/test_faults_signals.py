@@ -49,7 +49,7 @@ def signalled(args, sig, busy_s: float, timeout_s: float = 60.0):
 # (command, seconds after the handlers are installed: inside the solver or the integrator)
 LONG = {
     "simulate": ([*SIMULATE_SEA, "--periods", "400"], 4.0),
-    "select": (["select", "--offset", "30", "--freq", "6", "--workers", "2"], 6.0),
+    "select": (["select", "--offset", "30", "--freq", "6", "--workers", "2"], 2.5),  # in the screen: ~5 s warm
     "design": (["design", "--tasks", "knee_tasks"], 3.0),
 }
 
