@@ -9,8 +9,7 @@ the spring that minimises the objective, and the pair is rated at that design on
    started before anything evaluates and taken over by each batch once they land; the unrolled form
    interpreted until then): the rigid drive directly; the PEA by exact Newton steps in (k_p, m_p) from
    the load problem's optimum; the SEA by a log-spaced scan of k_s and two zooms, at half the exact
-   model's samples. Each screened value is the
-   energy of a real design.
+   model's samples. Each screened value is the energy of a real design.
 2. **Prune safely** (energy objectives, ``quasi_static`` reading, where the net energy is the sum of
    the dissipations): a pair whose lower bound (``energy_lower_bound``) exceeds the (``top`` + 5)-th
    best screened value of a design that surely meets every rating cannot enter the ranking and is not
