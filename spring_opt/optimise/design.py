@@ -297,7 +297,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
         scale += weight * rigid_metrics[OBJECTIVES[case.objective].metric]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
     nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
-                     tuple(t.harmonics for t, _ in tasks), max(smooth_samples(t.harmonics) for t, _ in tasks),
+                     tuple(t.harmonics for t, _ in tasks), tuple(smooth_samples(t.harmonics) for t, _ in tasks),
                      True, case.layout.gear)
     params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
                   theta_range=case.theta_range, scale=max(scale, 1e-9),

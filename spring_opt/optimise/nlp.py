@@ -66,9 +66,10 @@ class DesignNLP:
     """
 
     def __init__(self, problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-                 harmonics: tuple[int, ...], n_samples: int, smooth: bool, gear: bool = False):
+                 harmonics: tuple[int, ...], n_samples, smooth: bool, gear: bool = False):
+        samples = tuple(n_samples) if isinstance(n_samples, tuple | list) else (n_samples,) * len(harmonics)
         self.solver, self.n_g = _solver(problem.sea_reversal, topology, objective, tuple(limit_kinds),
-                                        tuple(harmonics), n_samples, smooth, gear)
+                                        tuple(harmonics), samples, smooth, gear)
         layout = TOPOLOGY_SPECS[topology].layout(gear)
         self.peak = OBJECTIVES[objective].peak
         self.n_tasks = len(harmonics)
@@ -105,7 +106,7 @@ class DesignNLP:
 
 @functools.lru_cache(maxsize=64)
 def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple[str, ...], harmonics: tuple[int, ...],
-            n_samples: int, smooth: bool, gear: bool) -> tuple[ca.Function, int]:
+            n_samples: tuple[int, ...], smooth: bool, gear: bool) -> tuple[ca.Function, int]:
     """(the IPOPT solver, its number of constraints) of DesignNLP: the decision variables x (scaled
     model variables, then an epigraph variable per task for a peak objective), the parameters p =
     (trajectories, widths, weights, θ_lo, θ_hi, scale, limit values, PROBLEM_FIELDS values)."""
@@ -123,8 +124,8 @@ def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple
     g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
     f = 0
     trajectories, widths = [], []
-    for i, k in enumerate(harmonics):
-        sym = parametric_period(sea_reversal, k, n_samples, smooth, layout)
+    for i, (k, n) in enumerate(zip(harmonics, n_samples, strict=True)):
+        sym = parametric_period(sea_reversal, k, n, smooth, layout)
         trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
             f"widths_{i}", sym.widths.numel())
         trajectories.append(trajectory)
@@ -195,7 +196,7 @@ def limit_metric(kind: str, sym, layout: Layout):
 
 @functools.lru_cache(maxsize=64)
 def design_nlp(problem: Problem, topology: str, objective: str, limit_kinds: tuple[str, ...],
-               harmonics: tuple[int, ...], n_samples: int, smooth: bool = True, gear: bool = False) -> DesignNLP:
+               harmonics: tuple[int, ...], n_samples, smooth: bool = True, gear: bool = False) -> DesignNLP:
     """The NLP for ``problem``, its solver built on first use and cached (one per structure: every
-    problem shares it)."""
+    problem shares it). ``n_samples``: samples per period, one for all tasks or a tuple, one per task."""
     return DesignNLP(problem, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
