@@ -260,8 +260,10 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
           f"{', '.join(str(c[2]) for c in cold)}")
     warm_env = fresh_cache(env, tmp)
     compiled_now, pre_s = precompile_in(warm_env, topologies=("pea", "sea"))
-    wall, cpu, walls = median_runs([*base, "--out", str(tmp / "map_warm")], warm_env, tmp, args.map_runs, cold=False)
-    meta = json.loads((tmp / "map_warm" / "map.json").read_text())
+    warm = [run_command([*base, "--out", str(tmp / f"map_warm_{k}")], warm_env) for k in range(args.map_runs)]
+    walls = [w for w, _ in warm]
+    wall, cpu = statistics.median(walls), statistics.median(c for _, c in warm)
+    meta = json.loads((tmp / "map_warm_0" / "map.json").read_text())
     print(f"   warm (precompile: {compiled_now} libraries in {pre_s:.1f} s), median of {args.map_runs}: wall {wall:.1f} s "
           f"(runs {', '.join(f'{w:.1f}' for w in walls)}), CPU {cpu:.1f} s of which {meta['cell_cpu_s']:.1f} s in the "
           f"cells ({meta['cell_cpu_s'] / n_cells * 1e3:.1f} ms a cell)")
@@ -307,7 +309,7 @@ def maps(grid: dict, args, env: dict, tmp: Path, results: dict, map3d: bool = Tr
            f"{before} before and {after} after it; precompile for it then compiled {needed} more: {new} new "
            f"(issue 22: one set of libraries per problem); target: no new compile")
 
-    designs = read_map_designs(tmp / "map_warm" / "map.csv")
+    designs = read_map_designs(tmp / "map_warm_0" / "map.csv")
     picks = [cells[i] for i in sorted(rng.choice(len(cells), min(args.accuracy_cells, len(cells)), replace=False))]
     print(f"\n3. Accuracy of the map on {len(picks)} sampled cells: PEA and SEA at 4096 samples against the dense "
           f"brute force (tests/bruteforce.py dense_reference)")

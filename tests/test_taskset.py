@@ -163,3 +163,39 @@ def test_weights_are_normalised():
     ts = TaskSet((WALK, RUN), (3.0, 1.0), ("walk", "run"))
     assert ts.weights == (0.75, 0.25)
     assert ts.heaviest is WALK
+
+
+@pytest.mark.parametrize("objective, kinds, topology", [
+    ("energy_elec", (), "pea"), ("energy_elec", (), "sea"), ("energy_elec", (), "spea"),
+    ("peak_elec_power", (), "sea"), ("energy_elec", ("voltage_V",), "spea")])
+def test_assembled_task_set_nlp_is_the_unrolled_one(objective, kinds, topology):
+    """The task set's smooth NLP assembled from its tasks' own solvers (their objectives, constraint
+    rows and SX derivatives summed: nlp._task_set_solver) has the optimum of the same NLP written as
+    one unrolled graph and differentiated by nlpsol (nlp.unrolled_solver): the same x to 1e-10 of its
+    scale (measured ≤ 7e-15: the same sums in another order) and the same iterations. Three tasks of
+    1, 3 and 1 harmonics; an epigraph per task for the peak objective; a voltage limit on every task."""
+    from spring_opt.model.period import problem_vector
+    from spring_opt.model.topology import TOPOLOGY_SPECS
+    from spring_opt.optimise import nlp
+
+    tasks = [WALK, so.Trajectory(4.0, -0.2, (0.2, 0.05, -0.03), (0.3, -0.1, 0.04)), sinusoid(5, 5, 2)]
+    harmonics = tuple(t.harmonics for t in tasks)
+    samples = tuple(nlp.smooth_samples(k) for k in harmonics)
+    layout, peak = TOPOLOGY_SPECS[topology].layout(), nlp.OBJECTIVES[objective].peak
+    lower, upper = layout.vector(k_p=0.0, m_p=-10.0, c_s=1e-3), layout.vector(k_p=100.0, m_p=100.0, c_s=10.0)
+    start = layout.vector(k_p=4.0, m_p=1.0, c_s=0.05)
+    extra = len(tasks) if peak else 0
+    args = dict(x0=np.concatenate([start / layout.scales, np.ones(extra)]),
+                lbx=np.concatenate([lower / layout.scales, np.zeros(extra)]),
+                ubx=np.concatenate([upper / layout.scales, np.full(extra, np.inf)]),
+                p=np.concatenate([*[t.parameters() for t in tasks], *[[0.15, 0.5]] * 3, [0.6, 0.3, 0.1],
+                                  [-math.pi, math.pi], [2.0], [20.0] * len(kinds), problem_vector(PROBLEM)]))
+    found = []
+    for build in (nlp._task_set_solver, nlp.unrolled_solver):
+        solver, n_g = build(PROBLEM.sea_reversal, topology, objective, kinds, harmonics, samples, True, False)
+        out = solver(**args, lbg=np.zeros(n_g), ubg=np.full(n_g, np.inf))
+        assert solver.stats()["success"], solver.stats()["return_status"]
+        found.append((np.asarray(out["x"]).ravel(), solver.stats()["iter_count"]))
+    (ours, our_iterations), (reference, iterations) = found
+    np.testing.assert_allclose(ours, reference, rtol=0, atol=1e-10 * max(1.0, np.abs(reference).max()))
+    assert our_iterations == iterations

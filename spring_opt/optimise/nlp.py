@@ -109,7 +109,18 @@ def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple
             n_samples: tuple[int, ...], smooth: bool, gear: bool) -> tuple[ca.Function, int]:
     """(the IPOPT solver, its number of constraints) of DesignNLP: the decision variables x (scaled
     model variables, then an epigraph variable per task for a peak objective), the parameters p =
-    (trajectories, widths, weights, θ_lo, θ_hi, scale, limit values, PROBLEM_FIELDS values)."""
+    (trajectories, widths, weights, θ_lo, θ_hi, scale, limit values, PROBLEM_FIELDS values). A task set
+    is assembled from its tasks' own solvers (``_task_set_solver``)."""
+    if len(harmonics) > 1:
+        return _task_set_solver(sea_reversal, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
+    return unrolled_solver(sea_reversal, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
+
+
+def unrolled_solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple[str, ...],
+                    harmonics: tuple[int, ...], n_samples: tuple[int, ...], smooth: bool,
+                    gear: bool) -> tuple[ca.Function, int]:
+    """``_solver`` as one SX graph of all tasks, differentiated by nlpsol: a single task's, and the
+    reference the assembled task-set solver is tested against (tests/test_taskset.py)."""
     spec = OBJECTIVES[objective]
     n_tasks = len(harmonics)
     layout = TOPOLOGY_SPECS[topology].layout(gear)
@@ -154,6 +165,54 @@ def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple
     g = ca.vertcat(*g)
     p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values, values)
     return ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS), g.numel()
+
+
+def _task_set_solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple[str, ...],
+                     harmonics: tuple[int, ...], n_samples: tuple[int, ...], smooth: bool,
+                     gear: bool) -> tuple[ca.Function, int]:
+    """``_solver`` of a task set, from its tasks' own single-task solvers, which the tasks' own designs
+    built already: the objective is the sum of theirs (each with its weight), the constraints the θ_nl
+    cone once and then each task's rows, and IPOPT's gradient, constraint Jacobian and Hessian of the
+    Lagrangian are the sums of the tasks' own SX ones (the cone is linear: its Hessian is zero). Nothing
+    is differentiated again: the knee_tasks set's three NLPs took 1.9 s to build as one unrolled graph.
+    A task's x is the model variables and, for a peak objective, its own epigraph variable."""
+    spec = OBJECTIVES[objective]
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    n_model, n_tasks = layout.size, len(harmonics)
+    n_width = 2 if smooth else 0
+    parts = [_solver(sea_reversal, topology, objective, limit_kinds, (k,), (n,), smooth, gear)[0]
+             for k, n in zip(harmonics, n_samples, strict=True)]
+    x = ca.MX.sym("x", n_model + (n_tasks if spec.peak else 0))
+    trajectories = [ca.MX.sym(f"trajectory_{i}", 2 + 2 * k) for i, k in enumerate(harmonics)]
+    widths = [ca.MX.sym(f"widths_{i}", n_width) for i in range(n_tasks)]
+    weights = ca.MX.sym("weights", n_tasks)
+    rest = ca.MX.sym("rest", 3 + len(limit_kinds) + len(PROBLEM_FIELDS))  # θ_lo, θ_hi, scale, limits, problem
+    p = ca.vertcat(*trajectories, *widths, weights, rest)
+    # task i's own x is the rows ``picks[i]`` of the set's x, its p its own trajectory, widths and weight
+    picks = [ca.DM(ca.Sparsity.triplet(n_model + spec.peak, x.numel(), list(range(n_model + spec.peak)),
+                                       list(range(n_model)) + ([n_model + i] if spec.peak else [])), 1.0)
+             for i in range(n_tasks)]
+    pieces = [(pick, pick @ x, ca.vertcat(trajectories[i], widths[i], weights[i], rest), part)
+              for i, (pick, part) in enumerate(zip(picks, parts, strict=True))]
+    g_rows = [part.get_function("nlp_g").numel_out(0) - 2 for part in parts]  # each task's rows after the cone
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", 2 + sum(g_rows))
+    f, g, grad, jac, hess = 0, [], 0, [], 0
+    start = 2
+    for (pick, x_i, p_i, part), rows in zip(pieces, g_rows, strict=True):
+        f_i, grad_i = part.get_function("nlp_grad_f")(x_i, p_i)
+        g_i, jac_i = part.get_function("nlp_jac_g")(x_i, p_i)
+        hess_i = part.get_function("nlp_hess_l")(x_i, p_i, lam_f, ca.vertcat(lam_g[:2], lam_g[start:start + rows]))
+        f, grad, hess = f + f_i, grad + pick.T @ grad_i, hess + pick.T @ hess_i @ pick
+        g += [g_i[:2]] * (not g) + [g_i[2:]]
+        jac += [jac_i[:2, :] @ pick] * (not jac) + [jac_i[2:, :] @ pick]
+        start += rows
+    g, jac = ca.vertcat(*g), ca.vertcat(*jac)
+    options = dict(IPOPT_OPTIONS,
+                   grad_f=ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+                   jac_g=ca.Function("jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+                   hess_lag=ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
+                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
+    return ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, options), g.numel()
 
 
 def bounded_rows(kind: str, series: dict, variables, layout: Layout) -> list:
