@@ -499,11 +499,11 @@ def floors(args, results: dict) -> None:
     import spring_opt as so
     from spring_opt.maps.topology_map import topology_map
     from spring_opt.model import buffered
-    from spring_opt.model.period import bind_problem
+    from spring_opt.model.period import UNROLLED_AFTER_CALLS, bind_problem, metric_derivatives, unrolled_derivatives
+    from spring_opt.model.topology import TOPOLOGY_SPECS
     from spring_opt.optimise import design as module
     from spring_opt.optimise.case import Case, objective_expressions, objective_function
     from spring_opt.optimise.nlp import design_nlp
-    from spring_opt.optimise.polish import _exact_derivatives
 
     problem = so.load_problem()
     module.precompile(problem=problem, topologies=("pea", "sea"))
@@ -529,10 +529,12 @@ def floors(args, results: dict) -> None:
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
               f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled; "
               f"one call of one point {plain_call * 1e6:.0f} µs from Python, {buffer_call * 1e6:.0f} µs buffered")
-    hessian = _exact_derivatives(problem, "energy_elec", "pea", 1)
-    newton_s = timed(lambda: hessian(task.parameters(), [3.0, 3.0, 0.0]), 50)[1]
-    print(f"   exact gradient + Hessian (Newton step) {newton_s * 1e3:.2f}"
-          f" ms; full exact evaluate() "
+    layout = TOPOLOGY_SPECS["pea"].layout()
+    kernel = bind_problem(metric_derivatives("energy_elec_J", 1, 256, layout, problem.sea_reversal), problem)
+    unrolled = unrolled_derivatives(problem, "energy_elec_J", 1, 256, layout)
+    kernel_s, unrolled_s = (timed(lambda fn=fn: fn(task.parameters(), [3.0, 3.0, 0.0]), 50)[1] for fn in (kernel, unrolled))
+    print(f"   exact gradient + Hessian (Newton step) {kernel_s * 1e3:.2f} ms in the kernel form (a key's first "
+          f"{UNROLLED_AFTER_CALLS} calls), {unrolled_s * 1e3:.2f} ms unrolled; full exact evaluate() "
           f"{timed(lambda: so.evaluate(so.Design('rigid'), task, problem=problem), 50)[1] * 1e3:.2f} ms")
     from spring_opt.cli.ranges import parse_range
 
@@ -542,9 +544,9 @@ def floors(args, results: dict) -> None:
     cells = topology_map(np.radians([28.5, 30.0]), parse_range("2:12:0.25"), workers=1, progress=False)
     profile.disable()
     stats = pstats.Stats(profile).stats
-    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("maps.py"))
+    total = sum(v[3] for k, v in stats.items() if k[2] == "solve_cell" and k[0].endswith("topology_map.py"))
     where = {"solve": "nlp.py", "exact_objective_batch": "case.py", "weighted_derivatives": "case.py",
-             "evaluate": "model.py", "default_starts": "starts.py"}
+             "evaluate": "period.py", "default_starts": "starts.py"}
     parts = {name: sum(v[3] for k, v in stats.items() if k[2] == name and k[0].endswith(module_file))
              for name, module_file in where.items()}
     n = int(np.prod(cells.shape))

@@ -13,8 +13,9 @@ Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or 
   compiled or interpreted, and so do the exact derivatives of the polish and the starts
   (``metric_derivatives``): it builds in a fraction of the unrolled form's time and interprets as fast.
 * the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
-  the problem's values as constants: what the smooth NLPs differentiate (nlp.py; an exact symbolic
-  Hessian, with which IPOPT solves 2.5-8x faster than on the kernel form, docs/map.md), and the
+  the problem's values as constants (``parametric_period``: as an input): what the smooth NLPs
+  differentiate (nlp.py; an exact symbolic Hessian, with which IPOPT solves 2.5-8x faster than on the
+  kernel form, docs/map.md), the derivatives of a long run (``derivatives_function``), and the
   reference the kernel form is tested against.
 
 The trajectory coefficients and the design variables are inputs of both, so one Function serves every
