@@ -39,21 +39,7 @@ def _script(path, body: str) -> str:
     return str(path)
 
 
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(compiled, "_warned", set())
-    if not compiled.enabled():
-        pytest.skip("no C compiler")
-    case.objective_function.cache_clear()  # lookups made in another cache folder by earlier tests
-    design.period_functions.cache_clear()
-    yield tmp_path / "cache"
-    compiled.stop()
-    case.objective_function.cache_clear()
-    design.period_functions.cache_clear()
-
-
-def test_start_returns_at_once_and_lookup_switches_when_the_library_appears(cache, tmp_path, monkeypatch):
+def test_start_returns_at_once_and_lookup_switches_when_the_library_appears(compile_cache, tmp_path, monkeypatch):
     slow_cc = _script(tmp_path / "slow-cc", f'sleep 3; exec {compiled._compiler()} "$@"')
     monkeypatch.setattr(compiled, "_compiler", lambda: slow_cc)
     fn = _square()
@@ -68,15 +54,15 @@ def test_start_returns_at_once_and_lookup_switches_when_the_library_appears(cach
     fast = compiled.lookup(fn, "background")
     assert fast.is_a("External") and compiled.interpreted() == 0
     assert float(fast(3.0)) == float(fn(3.0)) == 10.0
-    assert not list(cache.glob(f"{compiled.BUILD_PREFIX}*"))  # the build folder went with the compile
+    assert not list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))  # the build folder went with the compile
 
 
-def test_a_compile_in_flight_is_not_started_twice(cache, tmp_path, monkeypatch):
+def test_a_compile_in_flight_is_not_started_twice(compile_cache, tmp_path, monkeypatch):
     slow_cc = _script(tmp_path / "slow-cc", f'sleep 2; exec {compiled._compiler()} "$@"')
     monkeypatch.setattr(compiled, "_compiler", lambda: slow_cc)
     first = compiled.start([(_square(), "once")])
     again = compiled.start([(_square(), "once")])
-    assert again.jobs == first.jobs and len(list(cache.glob(f"{compiled.BUILD_PREFIX}*"))) == 1
+    assert again.jobs == first.jobs and len(list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))) == 1
     assert first.wait(120) == 1
     assert compiled.start([(_square(), "once")]).count == 0  # cached now
 
@@ -96,7 +82,7 @@ def _gone(pid: int, within_s: float) -> bool:
     return False
 
 
-def test_a_killed_run_leaves_no_compiler_and_its_build_folder_goes_at_the_next_start(cache, tmp_path):
+def test_a_killed_run_leaves_no_compiler_and_its_build_folder_goes_at_the_next_start(compile_cache, tmp_path):
     """SIGKILL during a background compile: the compiler dies with its process (its supervisor kills
     the whole group, cc1 included), and the next start removes the build folder the kill left."""
     pid_file = tmp_path / "compiler.pid"
@@ -105,23 +91,23 @@ def test_a_killed_run_leaves_no_compiler_and_its_build_folder_goes_at_the_next_s
             "x = ca.SX.sym('x'); c.start([(ca.Function('f', [x], [x + 1]), 'killed')])\n"
             "print('started', flush=True); time.sleep(600)\n")
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
-                             env={**os.environ, "SPRING_OPT_CACHE": str(cache)})
+                             env={**os.environ, "SPRING_OPT_CACHE": str(compile_cache)})
     try:
         assert child.stdout.readline().strip() == "started"
         deadline = time.monotonic() + 60
         while not pid_file.is_file() or not pid_file.read_text().strip():
             assert time.monotonic() < deadline, "the compiler never started"
             time.sleep(0.1)
-        assert len(list(cache.glob(f"{compiled.BUILD_PREFIX}*"))) == 1
+        assert len(list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))) == 1
     finally:
         child.send_signal(signal.SIGKILL)
         child.wait()
     assert _gone(int(pid_file.read_text()), 10.0)  # the supervisor polls every 0.2 s
     assert compiled.start([(_square(), "already-there")]).wait(120) == 1  # the next start
-    assert not list(cache.glob(f"{compiled.BUILD_PREFIX}*"))
+    assert not list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))
 
 
-def test_exit_does_not_wait_for_a_compile(cache, tmp_path):
+def test_exit_does_not_wait_for_a_compile(compile_cache, tmp_path):
     """A process that ends while its compile runs exits at once, the compiler stopped, no build folder."""
     pid_file = tmp_path / "compiler.pid"
     code = ("import time, casadi as ca; import spring_opt.model.compiled as c\n"
@@ -129,10 +115,11 @@ def test_exit_does_not_wait_for_a_compile(cache, tmp_path):
             "x = ca.SX.sym('x'); c.start([(ca.Function('f', [x], [x + 1]), 'at-exit')])\n"
             "while not __import__('os').path.exists(" + repr(str(pid_file)) + "): time.sleep(0.05)\n")
     t0 = time.monotonic()
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=120, env={**os.environ, "SPRING_OPT_CACHE": str(cache)})
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120,
+                   env={**os.environ, "SPRING_OPT_CACHE": str(compile_cache)})
     assert time.monotonic() - t0 < 60  # the compiler sleeps 600 s
     assert _gone(int(pid_file.read_text()), 5.0)
-    assert not list(cache.glob(f"{compiled.BUILD_PREFIX}*"))
+    assert not list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))
 
 
 # --- the same results, interpreted, compiled, and switching mid-run ------------------------------------
@@ -292,7 +279,7 @@ def test_a_hanging_compiler_does_not_delay_a_map(tmp_path, monkeypatch):
 RIGID_MAP = ["map", "--offset", "0:40:10", "--freq", "2:10:2", "--topology", "rigid", "--workers", "1"]  # 25 cells
 
 
-def test_a_map_says_it_compiles_and_when_the_library_took_over(cache, tmp_path, monkeypatch):
+def test_a_map_says_it_compiles_and_when_the_library_took_over(compile_cache, tmp_path, monkeypatch):
     """The map's stderr (not a terminal: no bar, the message lines and the estimate): the compile is
     announced before the first cell, its end when the parent sees it, and the estimate names the
     interpreted rate it used. The compile here is of a small Function, and the third cell waits for
@@ -328,7 +315,7 @@ def test_a_map_says_it_compiles_and_when_the_library_took_over(cache, tmp_path, 
     assert quiet.exit_code == 0 and quiet.stderr == ""
 
 
-def test_a_map_says_when_the_compile_gave_nothing(cache, tmp_path, monkeypatch):
+def test_a_map_says_when_the_compile_gave_nothing(compile_cache, tmp_path, monkeypatch):
     from cli_runner import run
 
     monkeypatch.setattr(maps, "PRECOMPILE_CELLS", 0)
@@ -373,7 +360,7 @@ def test_the_cell_rate_is_the_compiled_cells_once_there_are_any():
     assert rate.mode == "compiled" and rate.cells_per_s() == pytest.approx(2 * 3 / 0.3, rel=1e-12)
 
 
-def test_design_compiles_in_the_background_once_it_has_designed_long_enough(cache, monkeypatch):
+def test_design_compiles_in_the_background_once_it_has_designed_long_enough(compile_cache, monkeypatch):
     """A design that has not yet spent DESIGN_COMPILE_AFTER_S on its interpreted Functions starts no
     compile (a one-shot CLI design); the next call after that does, once; another problem counts apart."""
     started = []

@@ -86,23 +86,13 @@ def _square():
     return ca.Function("square", [x], [x ** 2 + 1])
 
 
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    """An empty cache folder, the warnings of this module shown again in each test."""
-    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(compiled, "_warned", set())
-    if not compiled.enabled():
-        pytest.skip("no C compiler")
-    return tmp_path / "cache"
-
-
 def _compiled(identity: str):
     fn = _square()
     assert compiled.ensure_compiled([(fn, identity)]) == 1
     return fn, compiled._library(identity)
 
 
-def test_a_compiled_library_is_checked_then_used(cache):
+def test_a_compiled_library_is_checked_then_used(compile_cache):
     """A fresh library has its checksum beside it, is test-loaded in a child once (``.ok``), and then
     gives the interpreted values exactly (the same operations, no -ffast-math)."""
     fn, path = _compiled("check-then-use")
@@ -112,7 +102,7 @@ def test_a_compiled_library_is_checked_then_used(cache):
     assert float(fast(3.0)) == float(fn(3.0)) == 10.0
 
 
-def test_a_truncated_library_is_renamed_away_not_loaded(cache):
+def test_a_truncated_library_is_renamed_away_not_loaded(compile_cache):
     """Issue 24 A1: a library cut to 1000 bytes used to crash the process that loaded it (bus error).
     Now its checksum fails: it is renamed to .bad with one warning, never loaded, and the run goes on
     interpreted."""
@@ -124,7 +114,7 @@ def test_a_truncated_library_is_renamed_away_not_loaded(cache):
     assert not path.exists() and path.with_name(path.name + ".bad").exists()
 
 
-def test_a_library_that_cannot_load_is_caught_in_a_child(cache):
+def test_a_library_that_cannot_load_is_caught_in_a_child(compile_cache):
     """A broken library whose checksum was rewritten to match (so only loading it shows it): the child
     process's test load fails, the library is renamed away, and this process never loads it."""
     fn, path = _compiled("broken")
@@ -135,7 +125,7 @@ def test_a_library_that_cannot_load_is_caught_in_a_child(cache):
     assert not path.exists()
 
 
-def test_a_fresh_process_survives_a_truncated_cache(cache):
+def test_a_fresh_process_survives_a_truncated_cache(compile_cache):
     """A1 end to end in a fresh process (before: killed by a bus error): exit 0, the interpreted value."""
     fn, path = _compiled("unused")
     with open(path, "r+b") as f:
@@ -143,7 +133,7 @@ def test_a_fresh_process_survives_a_truncated_cache(cache):
     code = ("import spring_opt.model.compiled as c, casadi as ca; x = ca.SX.sym('x');"
             "f = ca.Function('square', [x], [x ** 2 + 1]); print(float(c.lookup(f, 'unused')(3.0)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "SPRING_OPT_CACHE": str(cache)})
+                         env={**os.environ, "SPRING_OPT_CACHE": str(compile_cache)})
     assert out.returncode == 0 and out.stdout.strip() == "10.0"
     assert "does not match its checksum" in out.stderr
 
@@ -170,7 +160,7 @@ def test_an_unusable_cache_folder_means_interpreted(tmp_path, monkeypatch, kind)
     assert compiled.lookup(fn, "unusable") is fn
 
 
-def test_a_hanging_compiler_is_stopped_and_its_build_folder_removed(cache, tmp_path, monkeypatch):
+def test_a_hanging_compiler_is_stopped_and_its_build_folder_removed(compile_cache, tmp_path, monkeypatch):
     """Issue 24 A3: a compiler that never returns is killed after COMPILE_TIMEOUT_S, with one warning;
     nothing is cached, no build folder is left, and a stale one from a killed run is removed."""
     hang = tmp_path / "cc-hangs"
@@ -179,8 +169,8 @@ def test_a_hanging_compiler_is_stopped_and_its_build_folder_removed(cache, tmp_p
     monkeypatch.setenv("CC", str(hang))
     monkeypatch.setattr(compiled, "_compiler", lambda: str(hang))
     monkeypatch.setattr(compiled, "COMPILE_TIMEOUT_S", 1.0)
-    cache.mkdir(parents=True)
-    stale = cache / f"{compiled.BUILD_PREFIX}left_by_a_kill"
+    compile_cache.mkdir(parents=True)
+    stale = compile_cache / f"{compiled.BUILD_PREFIX}left_by_a_kill"
     stale.mkdir()
     os.utime(stale, (0, 0))  # older than STALE_BUILD_S
     t0 = time.monotonic()
@@ -189,5 +179,5 @@ def test_a_hanging_compiler_is_stopped_and_its_build_folder_removed(cache, tmp_p
         assert compiled.ensure_compiled([(_square(), "hangs")]) == 0
     assert time.monotonic() - t0 < 30  # the 60 s sleep was cut at about 1 s (margin for a loaded machine)
     assert any("was stopped" in str(w.message) for w in caught)
-    assert not list(cache.glob(f"{compiled.BUILD_PREFIX}*"))  # neither the stale one nor this run's
-    assert not list(cache.glob("*.so"))
+    assert not list(compile_cache.glob(f"{compiled.BUILD_PREFIX}*"))  # neither the stale one nor this run's
+    assert not list(compile_cache.glob("*.so"))

@@ -14,7 +14,6 @@ import pytest
 import spring_opt as so
 from spring_opt.model import compiled
 from spring_opt.model.period import FULL_LAYOUT, evaluate_many
-from spring_opt.optimise import case, design
 from spring_opt.optimise.design import Bounds
 from spring_opt.selection import select
 from spring_opt.selection.catalogue import load_catalogue
@@ -26,25 +25,6 @@ RTOL = 1e-12
 #: Starts of the PEA's Newton steps and the SEA's scan (model variables), near the load's optima.
 STARTS = {"rigid": None, "pea": so.Design.from_values("pea", k_p=3.0, theta_nl_rad=0.5).model_variables(),
           "sea": so.Design("sea", k_s=2.0).model_variables()}
-
-
-def _clear():
-    for clear in (select.screen_metrics.cache_clear, select.screen_objective.cache_clear,
-                  case.objective_function.cache_clear, design.period_functions.cache_clear):
-        clear()
-
-
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    """A fresh, empty compile cache of this test's own (as tests/test_background_compile.py)."""
-    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(compiled, "_warned", set())
-    if not compiled.enabled():
-        pytest.skip("no C compiler")
-    _clear()  # lookups made in another cache folder by earlier tests
-    yield tmp_path / "cache"
-    compiled.stop()
-    _clear()
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +52,7 @@ def _assert_same(ours, reference):
     assert np.array_equal(surely, reference[2])
 
 
-def test_the_screen_gives_the_same_designs_interpreted_and_compiled(cache, problem, pairs):
+def test_the_screen_gives_the_same_designs_interpreted_and_compiled(compile_cache, problem, pairs):
     interpreted = {t: _screen(problem, t, pairs) for t in STARTS}
     assert _runs_compiled(problem, "sea") == (False, False)
     pending = compiled.start(select.screen_compiles(problem, TASK, "energy_elec"))
@@ -98,7 +78,7 @@ def test_one_library_serves_every_problem(problem):
         problem, 1, 128, "energy_elec_noregen")
 
 
-def test_a_worker_switches_to_the_libraries_when_they_land(cache, problem, pairs):
+def test_a_worker_switches_to_the_libraries_when_they_land(compile_cache, problem, pairs):
     """A screening job in a worker process (spawned, as select's) runs interpreted while the libraries
     are compiling and compiled in its next job once they are in the cache, with the same designs."""
     reference = _screen(problem, "sea", pairs)
