@@ -23,12 +23,15 @@ from ..model.period import FULL_LAYOUT, derivatives_function
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS, Design
 from ..model.trajectory import Trajectory
-from ..tasks.taskset import TaskSet
+from ..tasks.taskset import TaskSet, members
 from .case import Bounds, Case, exact_objective_batch, weighted_derivatives
 from .nlp import smooth_samples
 
 #: log-spaced exact scan of k_s that seeds the SEA starts.
 SEA_SCAN_POINTS = 16
+#: log-spaced c_s of the SPEA's joint scan (``_spea_scan_starts``): 8 put a point 20 % from the
+#: optimum's k_s at 60°, 5°, 12 rad/s (k_s 5.2 against 6.3).
+SPEA_SCAN_POINTS = 8
 
 
 def _ideal_gearbox_quadratic(problem: Problem, harmonics: int, gear: bool = False):
@@ -50,6 +53,19 @@ def _ideal_quadratic(case: Case, x) -> tuple[np.ndarray, np.ndarray]:
     """Gradient and Hessian at ``x`` of the η = 1 energy (weighted over a task set's tasks)."""
     return weighted_derivatives(functools.partial(_ideal_gearbox_quadratic, case.problem, gear=case.layout.gear),
                                 case.task, x)
+
+
+def _ideal_quadratics(case: Case, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients (n × M) and Hessians (M × n × n) of the η = 1 energy at the M columns of ``points``,
+    in one mapped call per task (weighted over a task set's tasks)."""
+    size, count = points.shape
+    grads, hessians = np.zeros((size, count)), np.zeros((count, size, size))
+    for trajectory, weight in members(case.task):
+        fn = _ideal_gearbox_quadratic(case.problem, trajectory.harmonics, gear=case.layout.gear).map(count)
+        _, grad, hess = fn(trajectory.parameters(), points)
+        grads += weight * np.asarray(grad)
+        hessians += weight * np.asarray(hess).reshape(size, count, size).transpose(1, 0, 2)
+    return grads, hessians
 
 
 def cone_qp(h: np.ndarray, g: np.ndarray, k_range, theta_range) -> np.ndarray:
@@ -100,6 +116,33 @@ def _sea_surrogate_start(case: Case, c_guess: float) -> np.ndarray:
     return case.point(c_s=c_guess - g / h if h > 0 else c_guess)
 
 
+def _spea_scan_starts(case: Case, keep: int = 1) -> list:
+    """The SPEA's joint starts: at each of SPEA_SCAN_POINTS log-spaced c_s over the box, the (k_p, m_p)
+    minimising the η = 1 energy over the θ_nl cone (``cone_qp``; at a fixed c_s that energy is a
+    quadratic in (k_p, m_p), the link load being affine in them), the ``keep`` best by exact value.
+    Both springs can be softer together than either alone: at 60°, 5°, 12 rad/s the SPEA's optimum
+    (k_p 14, θ_nl 75°, k_s 6.3: 0.101 J) is none of the PEA's (k_p 25: 0.218 J) or the SEA's (k_s 21:
+    0.475 J) optima, and every other start led to the PEA's basin (0.219 J); this scan starts at 0.103 J."""
+    i_c, k, m = case.layout.index("c_s"), case.layout.index("k_p"), case.layout.index("m_p")
+    if case.lower[i_c] >= case.upper[i_c] or case.lower[k] >= case.upper[k]:
+        return []
+    c = np.geomspace(max(case.lower[i_c], 1e-12), case.upper[i_c], SPEA_SCAN_POINTS)
+    points = np.column_stack([case.point(c_s=ci) for ci in c])
+    grads, hessians = _ideal_quadratics(case, points)
+    pk = [k, m]
+    candidates = []
+    for ci, g, h in zip(c, grads.T, hessians, strict=True):
+        h = h[np.ix_(pk, pk)]
+        if np.linalg.eigvalsh(0.5 * (h + h.T)).min() < 0:  # not convex here: cone_qp needs it
+            continue
+        k_p, m_p = cone_qp(h, g[pk], (case.lower[k], case.upper[k]), case.theta_range)
+        candidates.append(case.point(k_p=k_p, m_p=m_p, c_s=ci))
+    if not candidates:
+        return []
+    values = case.values(np.column_stack(candidates))
+    return [candidates[i] for i in np.argsort(values, kind="stable")[:keep]]
+
+
 def _scan_starts(case: Case, keep: int = 2) -> list:
     """Starts at the best local minima of an exact scan of log k_s (k_p = m_p = 0, no limits)."""
     i_c = case.layout.index("c_s")
@@ -135,8 +178,8 @@ def default_starts(case: Case) -> list:
         seeds.append(_sea_surrogate_start(case, float(np.clip(c_anti, case.lower[i_c], case.upper[i_c]))))
         if not spec.parallel_spring:
             starts += seeds
-        else:  # each parallel start with the best series seed, and the series seeds alone
-            starts = [_with(start, i_c, seeds[0][i_c]) for start in starts] + seeds
+        else:  # each parallel start with the best series seed, the series seeds alone, and the joint scan
+            starts = [_with(start, i_c, seeds[0][i_c]) for start in starts] + seeds + _spea_scan_starts(case)
     return starts
 
 
