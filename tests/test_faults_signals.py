@@ -50,7 +50,7 @@ def signalled(args, sig, busy_s: float, timeout_s: float = 60.0):
 LONG = {
     "simulate": ([*SIMULATE_SEA, "--periods", "400"], 4.0),
     "select": (["select", "--offset", "30", "--freq", "6", "--workers", "2"], 2.5),  # in the screen: ~5 s warm
-    "design": (["design", "--tasks", "knee_tasks"], 3.0),
+    "design": (["design", "--tasks", "knee_tasks"], 1.0),  # ~3 s warm, 6-8 s cold: in its own designs
 }
 
 
@@ -200,3 +200,19 @@ def test_readme_says_what_plain_pytest_leaves_out():
     near = readme[readme.index("&& pytest"):][:400]  # the sentence beside the test command
     assert "Plain `pytest` leaves out the long checks, marked `slow`" in near
     assert "`pytest -m slow`" in near and "`pytest -m ''`" in near
+
+
+def test_an_interrupt_inside_an_ipopt_solve_waits_for_it():
+    """optimise.nlp.solving: the command line's interrupt handler defers its KeyboardInterrupt while an
+    IPOPT solve runs (raised inside, CasADi prints a warning line of its own and stops IPOPT); the
+    solve raises it as it returns. Outside a solve, nothing is deferred."""
+    from spring_opt.optimise.nlp import defer_interrupt, solving
+
+    assert not defer_interrupt()
+    with pytest.raises(KeyboardInterrupt):
+        with solving():
+            assert defer_interrupt()
+            finished = True  # the solve's own work goes on to its end
+    assert finished
+    with solving():  # and the next solve starts clean
+        pass

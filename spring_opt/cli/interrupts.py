@@ -13,14 +13,19 @@ from __future__ import annotations
 import signal
 import threading
 
+from ..optimise.nlp import defer_interrupt
+
 _received: list[int] = []
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def handle(signum, frame) -> None:
-    """The handler of both signals: record it, then interrupt the main thread."""
+    """The handler of both signals: record it, then interrupt the main thread, at once or, inside an
+    IPOPT solve, as the solve returns (optimise.nlp.defer_interrupt: raised inside, CasADi prints a
+    warning line of its own)."""
     _received.append(signum)
-    raise KeyboardInterrupt
+    if not defer_interrupt():
+        raise KeyboardInterrupt
 
 
 def install() -> dict:

@@ -11,6 +11,7 @@ every fixing and every problem; absent variables of a topology are folded to zer
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from dataclasses import dataclass
@@ -34,6 +35,35 @@ def smooth_samples(harmonics: int) -> int:
     16 per harmonic. The NLP only has to land in the right basin for the exact polish, and its build
     time grows with the samples (7 harmonics: 3 s cold at 64, 10 s at 256)."""
     return max(OPT_SAMPLES, 16 * harmonics)
+
+
+#: IPOPT solves running in this process (``solving``), and whether an interrupt waits for them.
+_solves = {"running": 0, "interrupted": False}
+
+
+@contextlib.contextmanager
+def solving():
+    """Around an IPOPT solve (milliseconds): an interrupt handler that asks ``defer_interrupt`` during
+    it has its KeyboardInterrupt raised here once the solve returns. Raised inside the solve, it makes
+    CasADi print a warning line of its own and stop IPOPT, where the command line promises one line
+    (cli/interrupts.py)."""
+    _solves["running"] += 1
+    try:
+        yield
+    finally:
+        _solves["running"] -= 1
+        if _solves["interrupted"] and _solves["running"] == 0:
+            _solves["interrupted"] = False
+            raise KeyboardInterrupt
+
+
+def defer_interrupt() -> bool:
+    """Whether an interrupt arriving now waits for the running IPOPT solve (``solving``), which then
+    raises it; False when no solve runs (the caller raises it itself)."""
+    if _solves["running"]:
+        _solves["interrupted"] = True
+        return True
+    return False
 
 
 IPOPT_OPTIONS = {
@@ -94,7 +124,8 @@ class DesignNLP:
         p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values, self.problem_values])
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
         t0 = time.perf_counter()
-        out = self.solver(**args)
+        with solving():
+            out = self.solver(**args)
         wall = time.perf_counter() - t0
         stats = self.solver.stats()
         x_scaled = np.asarray(out["x"]).ravel()

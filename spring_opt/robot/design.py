@@ -41,7 +41,7 @@ from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import sample_numeric
 from ..model.variables import VARIABLES
 from ..optimise.case import LIMIT_RTOL, Bounds, dedupe
-from ..optimise.nlp import IPOPT_OPTIONS, smooth_samples
+from ..optimise.nlp import IPOPT_OPTIONS, smooth_samples, solving
 from ..optimise.objectives import LIMIT_KINDS, OBJECTIVES, Limits, check_objective
 from .evaluate import evaluate_robot
 from .model import robot_period_function
@@ -333,9 +333,10 @@ class _SmoothNLP:
             lo[m], hi[m] = c_lo, c_hi
         p = np.concatenate([model.parameters, np.ravel(model.smooth_rows, order="F"), widths, [scale], lo, hi,
                             self.limit_values])
-        out = self.solver(x0=np.clip(start, box.lower, box.upper) / self.scales, p=p,
-                          lbx=box.lower / self.scales, ubx=box.upper / self.scales,
-                          lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
+        with solving():
+            out = self.solver(x0=np.clip(start, box.lower, box.upper) / self.scales, p=p,
+                              lbx=box.lower / self.scales, ubx=box.upper / self.scales,
+                              lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
         stats = self.solver.stats()
         return (np.asarray(out["x"]).ravel() * self.scales, stats["return_status"], bool(stats["success"]),
                 int(stats["iter_count"]))
