@@ -361,8 +361,9 @@ def test_the_cell_rate_is_the_compiled_cells_once_there_are_any():
 
 
 def test_design_compiles_in_the_background_once_it_has_designed_long_enough(compile_cache, monkeypatch):
-    """A design that has not yet spent DESIGN_COMPILE_AFTER_S on its interpreted Functions starts no
-    compile (a one-shot CLI design); the next call after that does, once; another problem counts apart."""
+    """A design whose Functions have not yet had DESIGN_COMPILE_AFTER_CALLS calls and
+    DESIGN_COMPILE_AFTER_S on them interpreted starts no compile (a one-shot CLI design; a task set's
+    two one-harmonic members); the next call after that does, once; another problem counts apart."""
     started = []
     monkeypatch.setattr(design, "compile_in_background", lambda **kw: started.append(kw["problem"]))
     monkeypatch.setattr(design, "_design_time", {})
@@ -370,13 +371,14 @@ def test_design_compiles_in_the_background_once_it_has_designed_long_enough(comp
     monkeypatch.setattr(design, "DESIGN_COMPILE_AFTER_S", 1e-9)  # any finished call is long enough
     task = TASKS[0]
     heavier = PROBLEM.replace(mass_kg=PROBLEM.mass_kg * 1.1)
-    so.design(task, problem=PROBLEM, topologies=("rigid",))
+    for _ in range(design.DESIGN_COMPILE_AFTER_CALLS):
+        so.design(task, problem=PROBLEM, topologies=("rigid",))
     assert started == []
     so.design(task, problem=PROBLEM, topologies=("rigid",))
     so.design(task, problem=PROBLEM, topologies=("rigid",))
     assert started == [PROBLEM]
-    so.design(task, problem=heavier, topologies=("rigid",))
-    so.design(task, problem=heavier, topologies=("rigid",))
+    for _ in range(design.DESIGN_COMPILE_AFTER_CALLS + 1):
+        so.design(task, problem=heavier, topologies=("rigid",))
     assert started == [PROBLEM, heavier]
     monkeypatch.setattr(design, "DESIGN_COMPILE_AFTER_S", 1e9)  # the default's sense: a one-shot never compiles
     monkeypatch.setattr(design, "_design_time", {})

@@ -503,14 +503,20 @@ def design_arguments(problem, objective, topologies, bounds, fixed, limits, task
 
 #: design() starts compiling its Functions in the background (compile_in_background) once a process
 #: has spent this long [s] in design() calls for the same problem, topologies, objective, harmonics and
-#: limits on interpreted Functions: the compile costs a few CPU seconds a Function and pays only where
-#: designing goes on for longer; a command that designs once or a few times (``spring-opt design``,
-#: 1-6 s, a task set's designs of its members) exits before a compile could finish, and would only pay
-#: for it. At most DESIGN_COMPILE_SETS such sets a process, so that a loop over many problems (or a
-#: test suite) does not fill the machine with compilers; a map or ``precompile`` has no such rule.
-DESIGN_COMPILE_AFTER_S = 10.0
+#: limits on interpreted Functions in at least DESIGN_COMPILE_AFTER_CALLS such calls, at the start of
+#: its next one. The libraries are once per
+#: machine for every problem and under a second of CPU each, so a process that designs again soon
+#: repays them: ten varied tasks three times after a first call ran 100 ms a design with 1 s, against
+#: 188 ms with 2 s and 218 ms with 10 s (warm cache: 99 ms; bench_fast.py part 5, 2026-12-20). A
+#: command that calls design() once or twice per key (``spring-opt design``, the gait, a task set's
+#: designs of its members: knee_tasks has two one-harmonic tasks) compiles nothing, so its second core
+#: stays with it. At most
+#: DESIGN_COMPILE_SETS such sets a process, so that a loop over many problems (or a test suite) does not
+#: fill the machine with compilers; a map or ``precompile`` has no such rule.
+DESIGN_COMPILE_AFTER_S = 1.0
+DESIGN_COMPILE_AFTER_CALLS = 3
 DESIGN_COMPILE_SETS = 2
-_design_time: dict = {}     # what -> seconds spent in design() on interpreted Functions
+_design_time: dict = {}     # what -> [seconds spent in design() on interpreted Functions, calls]
 _design_started: set = set()
 
 
@@ -522,13 +528,15 @@ def _design_key(problem, topologies, objective, task, limits, bounds):
 
 def _compile_for_design(problem, topologies, objective, task, limits, bounds):
     """At the start of a design() call: switch to the libraries that appeared (refresh_compiled) and,
-    once DESIGN_COMPILE_AFTER_S were spent on these Functions interpreted, start compiling them in
-    the background. Returns what the call's time is counted against (None: nothing to count)."""
+    once DESIGN_COMPILE_AFTER_S were spent on these Functions interpreted in DESIGN_COMPILE_AFTER_CALLS
+    calls, start compiling them in the background. Returns what the call's time is counted against
+    (None: nothing to count)."""
     refresh_compiled()
     what = _design_key(problem, topologies, objective, task, limits, bounds)
     if what is None or not compiled.interpreted():
         return None
-    if (what not in _design_started and what in _design_time and _design_time[what] >= DESIGN_COMPILE_AFTER_S
+    seconds, calls = _design_time.get(what, (0.0, 0))
+    if (what not in _design_started and seconds >= DESIGN_COMPILE_AFTER_S and calls >= DESIGN_COMPILE_AFTER_CALLS
             and len(_design_started) < DESIGN_COMPILE_SETS):
         _design_started.add(what)
         compile_in_background(problem=problem, topologies=topologies, objective=objective, harmonics=what[3],
@@ -538,7 +546,8 @@ def _compile_for_design(problem, topologies, objective, task, limits, bounds):
 
 def _count_design_time(what, seconds: float) -> None:
     if what is not None and what not in _design_started and (what in _design_time or len(_design_time) < 64):
-        _design_time[what] = _design_time.get(what, 0.0) + seconds
+        spent, calls = _design_time.get(what, (0.0, 0))
+        _design_time[what] = (spent + seconds, calls + 1)
 
 
 #: The violation of a design whose winding runs away (design(thermal=True)).
