@@ -160,24 +160,27 @@ def _variable_box(layout: Layout, bounds: Bounds, fixed: dict):
 
 
 def objective_expressions(problem: Problem, topology: str, objective: str, harmonics: int,
-                          limit_kinds: tuple[str, ...] = (), gear: bool = False) -> ca.Function:
+                          limit_kinds: tuple[str, ...] = (), gear: bool = False,
+                          n_samples: int | None = None) -> ca.Function:
     """The exact objective metric, then the metrics of the given limits, with the topology's absent
     variables folded away, for one design: a kernel-form MX Function (model/period.py) of
     (trajectory, variables, problem), ``problem`` the PROBLEM_FIELDS vector, so that one build and one
     compiled library serve every problem; only ``problem.sea_reversal`` is read. ``gear``: the gear
-    ratio is a fourth variable."""
-    return _objective_kernel(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear)
+    ratio is a fourth variable. ``n_samples``: per period (default ``exact_samples``; select's screen
+    takes fewer)."""
+    return _objective_kernel(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
+                             n_samples or exact_samples(harmonics))
 
 
 @functools.lru_cache(maxsize=64)
 def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonics: int,
-                      limit_kinds: tuple[str, ...], gear: bool) -> ca.Function:
+                      limit_kinds: tuple[str, ...], gear: bool, n_samples: int) -> ca.Function:
     layout = TOPOLOGY_SPECS[topology].layout(gear)
 
     def rows(sym):
         return [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
 
-    sym = kernel_period(harmonics, exact_samples(harmonics), False, layout, sea_reversal,  # only the rows it reads
+    sym = kernel_period(harmonics, n_samples, False, layout, sea_reversal,  # only the rows it reads
                         rows_read(rows, harmonics, False, layout, sea_reversal))
     return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*rows(sym))],
                        ["trajectory", "variables", "problem"], ["objective"])
@@ -198,12 +201,12 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
     return bind_problem(fn, problem)
 
 
-def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False) -> str:
+def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False, n_samples=None) -> str:
     """What ``objective_expressions`` builds from, as text: the compile cache's key (compiled.py). Not
     the problem's values (an input), only its structural reading ``sea_reversal``."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
     return repr(("objective", problem.sea_reversal, topology, layout.key, objective, harmonics,
-                 tuple(limit_kinds)))
+                 tuple(limit_kinds), n_samples or exact_samples(harmonics)))
 
 
 def exact_objective_batch(problem, task, topology, objective, variables: np.ndarray,

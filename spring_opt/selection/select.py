@@ -22,12 +22,10 @@ the spring that minimises the objective, and the pair is rated at that design on
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
 import time
 import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -43,10 +41,8 @@ from ..model.period import (
     FULL_LAYOUT,
     bind_problem,
     exact_samples,
-    kernel_period,
     period_expressions,
     period_identity,
-    rows_read,
     symbolic_period,
     time_series,
     unrolled_expressions,
@@ -55,7 +51,7 @@ from ..model.problem import RANGES, Problem, load_problem
 from ..model.thermal import DEFAULT_AMBIENT_C, HotWinding, check_temperature_C, hot_winding, winding_temperature_C
 from ..model.topology import TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
-from ..optimise.case import Case
+from ..optimise.case import Case, objective_expressions, objective_identity
 from ..optimise.design import (
     Bounds,
     TopologyDesign,
@@ -261,28 +257,19 @@ def screen_samples(task: Trajectory) -> int:
     return max(SCREEN_MIN_SAMPLES, exact_samples(task.harmonics) // 2)
 
 
-@functools.lru_cache(maxsize=16)
+#: The topology whose layout holds every model variable (model.period.FULL_LAYOUT): the screen's
+#: objective library serves the PEA's Newton trials and the SEA's scans alike.
+SCREEN_LAYOUT_TOPOLOGY = "spea"
+
+
 def screen_objective_expressions(problem: Problem, harmonics: int, n_samples: int, objective: str) -> ca.Function:
-    """The objective's metric alone in the kernel form (model/period.py), inputs (trajectory,
-    variables, problem) with every model variable an input, so that one library serves the PEA's
-    Newton trials and the SEA's scans (the kernel computes only the rows the metric reads,
-    ``rows_read``: 19.9 µs a design compiled, against the full metrics' 34.8 µs; a PEA-only one, 12.8
+    """The objective's metric alone at the screen's samples, inputs (trajectory, variables, problem):
+    optimise.case.objective_expressions of a layout with every model variable an input, so that one
+    library serves the PEA's Newton trials and the SEA's scans (the kernel computes only the rows the
+    metric reads: 19.9 µs a design compiled, against the full metrics' 34.8 µs; a PEA-only one, 12.8
     µs, would cost a second compile of ~0.9 s CPU for ~0.2 s of PEA trials: measured 2026-12-20,
     docs/map.md). Only ``problem.sea_reversal`` is read."""
-    metric = OBJECTIVES[objective].metric
-    reading = problem.sea_reversal
-    sym = kernel_period(harmonics, n_samples, False, FULL_LAYOUT, reading,
-                        rows_read(lambda period: [period.metrics[metric]], harmonics, False, FULL_LAYOUT, reading))
-    return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [sym.metrics[metric]],
-                       ["trajectory", "variables", "problem"], ["objective"])
-
-
-@functools.lru_cache(maxsize=1)
-def _builder_hash() -> str:
-    """This module's source: part of the compile identity of ``screen_objective_expressions``, which
-    this module builds, since the compile cache's key hashes model/ and optimise/ only
-    (compiled.MODEL_SOURCES). An edit here costs one compile of about a second."""
-    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+    return objective_expressions(problem, SCREEN_LAYOUT_TOPOLOGY, objective, harmonics, (), False, n_samples)
 
 
 def screen_identities(problem: Problem, harmonics: int, n_samples: int, objective: str) -> tuple[str, str]:
@@ -290,8 +277,7 @@ def screen_identities(problem: Problem, harmonics: int, n_samples: int, objectiv
     full metrics (``period_identity``) and ``screen_objective_expressions``. Neither depends on the
     problem's values: one library each per machine serves every problem and every pair."""
     return (period_identity(problem, harmonics, n_samples, "metrics"),
-            repr(("screen_objective", problem.sea_reversal, FULL_LAYOUT.key, OBJECTIVES[objective].metric,
-                  harmonics, n_samples, _builder_hash())))
+            objective_identity(problem, SCREEN_LAYOUT_TOPOLOGY, objective, harmonics, (), False, n_samples))
 
 
 def screen_compiles(problem: Problem, task: Trajectory, objective: str) -> list:
