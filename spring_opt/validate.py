@@ -23,6 +23,15 @@ def shown(value) -> str:
     return repr(value)
 
 
+def _number(name: str, value) -> float | None:
+    """``value`` as a float (None passes), or SpringOptError "NAME must be a number, got ..."."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise SpringOptError(f"{name} must be a number, got {shown(value)}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class Accepted:
     """A closed range ``low ≤ value ≤ high`` in ``unit``, named ``what`` in messages; ``si`` converts
@@ -40,11 +49,9 @@ class Accepted:
 
     def check(self, flag: str, value) -> float | None:
         """``value`` (None passes), or SpringOptError naming ``flag`` and the accepted range."""
+        value = _number(flag, value)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise SpringOptError(f"{flag} must be a number, got {shown(value)}")
-        value = float(value)
         if not (math.isfinite(value) and self.low <= value <= self.high):
             raise SpringOptError(f"{flag} {value:g}: {self.what} must lie in {self.text()} (docs/inputs.md)")
         return value
@@ -56,11 +63,9 @@ class Accepted:
 
     def check_si(self, name: str, value) -> float | None:
         """An API argument ``name`` in SI (None passes): the same range, said in SI where it differs."""
+        value = _number(name, value)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise SpringOptError(f"{name} must be a number, got {shown(value)}")
-        value = float(value)
         low, high = self.low * self.si, self.high * self.si
         # the range converted, widened by rounding so that e.g. math.radians(180) passes
         slack = 1e-12 * max(abs(low), abs(high))
