@@ -49,7 +49,8 @@ def signalled(args, sig, busy_s: float, timeout_s: float = 60.0):
 # (command, seconds after the handlers are installed: inside the solver or the integrator)
 LONG = {
     "simulate": ([*SIMULATE_SEA, "--periods", "400"], 4.0),
-    "select": (["select", "--offset", "30", "--freq", "6", "--workers", "2"], 2.5),  # in the screen: ~5 s warm
+    # the gait's screen: ~14 s warm (the sinusoid's whole select is 2.5 s warm, and ended before the signal)
+    "select": (["select", "--trajectory", "gait_knee", "--workers", "2"], 2.5),
     "design": (["design", "--tasks", "knee_tasks"], 1.0),  # ~3 s warm, 6-8 s cold: in its own designs
 }
 
