@@ -266,7 +266,8 @@ def test_model_kernel_split_is_exact_and_smaller():
 
 def test_kernel_form_is_not_unrolled():
     """What makes the C small: the period is a map over one kernel, so the exact Function's own
-    instruction count does not grow with the samples (the unrolled one's grows N-fold)."""
+    instruction count does not grow with the samples (the unrolled one's grows N-fold), but for the
+    running sum of the reversal terms: four instructions per doubling of N (actuators._running_sum)."""
     small, large = (period_expressions(PROBLEM, 1, n, False)[0] for n in (256, 1024))
-    assert small.n_instructions() == large.n_instructions()
+    assert large.n_instructions() - small.n_instructions() == 4 * 2  # 1024 = 256 · 2²
     assert set(METRIC_NAMES) and set(SERIES_NAMES) and FULL_LAYOUT.size == 3

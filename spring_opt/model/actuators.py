@@ -97,6 +97,20 @@ def _next(row):
     return ca.horzcat(row[:, 1:], row[:, :1])
 
 
+def _running_sum(row):
+    """Σ_{j ≤ i} x_j along a 1×N row. An MX row (the kernel form) by doubling: log2 N shifted adds of
+    the whole row, where CasADi's cumsum is N calls of a scalar add, which cost the interpreted kernel
+    form's reductions 0.3 ms a design at 1024 samples, five times the rest of them (2026-12-20,
+    docs/map.md); an SX row in order (the unrolled form's graph stays N adds)."""
+    if not isinstance(row, ca.MX):
+        return ca.cumsum(row, 1)
+    n, shift = row.numel(), 1
+    while shift < n:
+        row = row + ca.horzcat(ca.MX.zeros(1, shift), row[:, :n - shift])
+        shift *= 2
+    return row
+
+
 def reversal_intervals(link_speed):
     """1 on the sample intervals [t_i, t_i+1] where sign θ̇ changes (a reversal of the link), else 0."""
     return ca.sign(_next(link_speed)) != ca.sign(link_speed)
@@ -123,7 +137,7 @@ def reversal_work(problem: Problem, link_speed, link_load, link_load_rate, c_s, 
     sign, sign_next = ca.sign(link_speed), ca.sign(speed_next)
     reverses = reversal_intervals(link_speed)
     alpha = ca.if_else(reverses, link_speed / ca.if_else(reverses, link_speed - speed_next, 1), 0.5)
-    running = dt * ca.cumsum(link_load_rate, 1)                             # ∫ d(load)/dt to t_i + dt/2
+    running = dt * _running_sum(link_load_rate)                             # ∫ d(load)/dt to t_i + dt/2
     boundary_load = running + ca.sum2(0.5 * (link_load + _next(link_load)) - running) / link_load.numel()
     load = boundary_load + (alpha - 0.5) * dt * 0.5 * (link_load_rate + rate_next)   # at θ̇ = 0
     step = p.T_c_l2_Nm * (sign_next - sign)                                 # ΔT_s
