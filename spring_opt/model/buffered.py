@@ -59,7 +59,10 @@ class _Buffer:
 
 def call(fn: ca.Function, *args) -> list[np.ndarray]:
     """The outputs of ``fn`` at ``args`` (array-likes; one column where a mapped input wants several
-    is repeated, as CasADi does), as 2-D float arrays; as ``[np.asarray(o) for o in fn(*args)]``."""
+    is repeated, as CasADi does), as 2-D float arrays; as ``[np.asarray(o) for o in fn(*args)]``. A
+    ``fn`` that is not a CasADi Function is a callable of one output (vectorised.BatchedPeriod): called."""
+    if not isinstance(fn, ca.Function):
+        return [np.asarray(fn(*args), float)]
     buffers = getattr(_local, "buffers", None)
     if buffers is None:
         buffers = _local.buffers = {}

@@ -216,7 +216,10 @@ def lookup(fn: ca.Function, identity: str) -> ca.Function:
 
 def runs_compiled(fn: ca.Function) -> bool:
     """Whether ``fn`` runs a library: ``lookup``'s External itself, or a Function that calls one (the
-    kernel form's problem-bound wrapper, model/period.py ``bind_problem``; a batch's map)."""
+    kernel form's problem-bound wrapper, model/period.py ``bind_problem``; a batch's map). Not a
+    Function (vectorised.BatchedPeriod, the interpreted objective): no."""
+    if not isinstance(fn, ca.Function):
+        return False
     if fn.is_a("External"):
         return True
     if fn.is_a("Map"):

@@ -233,17 +233,25 @@ BLOCK_SAMPLES = 4
 
 
 @functools.lru_cache(maxsize=64)
+def split_kernel(harmonics: int, smooth: bool, layout: Layout,
+                 rows: tuple[str, ...] = SERIES_NAMES) -> tuple[ca.Function, ca.Function]:
+    """(prelude, per_sample) of ``instant_kernel`` restricted to the SERIES_NAMES ``rows`` (the others'
+    arithmetic dropped), split by invariant.split_invariant: ``prelude(shared)`` the values every
+    sample shares, ``per_sample(phase, invariants)`` the rest, one sample."""
+    kernel = instant_kernel(harmonics, smooth, layout)
+    phase, shared = kernel.sx_in()
+    kept = kernel(phase, shared)[[SERIES_NAMES.index(name) for name in rows], :]
+    return split_invariant(ca.Function("kernel", [phase, shared], [kept], ["phase", "shared"], ["series"]))
+
+
+@functools.lru_cache(maxsize=64)
 def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int,
                   rows: tuple[str, ...] = SERIES_NAMES) -> tuple[ca.Function, ca.Function]:
     """(prelude, block) of ``instant_kernel`` restricted to the SERIES_NAMES ``rows``:
     ``prelude(shared)`` the values every sample shares, computed once (invariant.split_invariant: the
     problem's derived values, the trajectory's ω², ...); ``block(phases, invariants)`` the per-sample
     rest on ``block`` phases (2 × block) at once, the ``rows`` only (the others' arithmetic dropped)."""
-    kernel = instant_kernel(harmonics, smooth, layout)
-    phase, shared = kernel.sx_in()
-    kept = kernel(phase, shared)[[SERIES_NAMES.index(name) for name in rows], :]
-    prelude, per_sample = split_invariant(ca.Function("kernel", [phase, shared], [kept], ["phase", "shared"],
-                                                      ["series"]))
+    prelude, per_sample = split_kernel(harmonics, smooth, layout, rows)
     phase = ca.SX.sym("phases", 2, block)
     invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
     rows = per_sample.map(block)(phase, ca.repmat(invariants, 1, block))
@@ -294,15 +302,38 @@ def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout =
     ``rows``: the SERIES_NAMES computed (``rows_read`` finds those an objective needs); the others'
     rows in ``series`` are NaN, and ``metrics`` holds the metrics that read only ``rows`` (``metric_rows``).
     The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
-    trajectory = ca.MX.sym("trajectory", 2 + 2 * harmonics)
-    variables = ca.MX.sym("variables", layout.size)
-    widths = ca.MX.sym("widths", 2 if smooth else 0)
-    values = ca.MX.sym("problem", len(PROBLEM_FIELDS))
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout)
     phi = phases(n_samples)
     table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
     prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES), rows)
     period = block.map("period", "serial", n_samples // block.size2_in(0), [1], [])
-    series = named_rows(period(table, prelude(ca.vertcat(trajectory, variables, values, widths))), rows)
+    computed = period(table, prelude(ca.vertcat(trajectory, variables, values, widths)))
+    return _reduced(computed, trajectory, variables, widths, values, harmonics, smooth, layout, sea_reversal, rows)
+
+
+@functools.lru_cache(maxsize=64)
+def reduction_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout, sea_reversal: str,
+                     rows: tuple[str, ...]) -> tuple[SymbolicPeriod, ca.MX]:
+    """(``kernel_period`` with its computed ``rows`` the MX input returned (len(rows) × N) instead of
+    the mapped kernel: its reductions alone, that input): for evaluating the per-sample arithmetic
+    another way (vectorised.BatchedPeriod)."""
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout)
+    computed = ca.MX.sym("series", len(rows), n_samples)
+    return _reduced(computed, trajectory, variables, widths, values, harmonics, smooth, layout, sea_reversal,
+                    rows), computed
+
+
+def _kernel_symbols(harmonics: int, smooth: bool, layout: Layout):
+    """The kernel form's MX inputs: trajectory, variables, widths, problem (PROBLEM_FIELDS)."""
+    return (ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("variables", layout.size),
+            ca.MX.sym("widths", 2 if smooth else 0), ca.MX.sym("problem", len(PROBLEM_FIELDS)))
+
+
+def _reduced(computed, trajectory, variables, widths, values, harmonics: int, smooth: bool, layout: Layout,
+             sea_reversal: str, rows: tuple[str, ...]) -> SymbolicPeriod:
+    """The period's series and metrics from its ``computed`` SERIES_NAMES ``rows`` (len(rows) × N)."""
+    n_samples = computed.size2()
+    series = named_rows(computed, rows)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
     # the rows not computed are NaN (a value that read one would show it); the metrics that read them dropped
     series = {name: series.get(name, ca.MX(ca.DM.nan(1, n_samples))) for name in SERIES_NAMES}

@@ -18,11 +18,12 @@ import numpy as np
 
 from ..errors import SpringOptError, check_number
 from ..model import buffered, compiled
-from ..model.period import bind_problem, exact_samples, kernel_period, rows_read
+from ..model.period import bind_problem, exact_samples, kernel_period, problem_vector, reduction_period, rows_read, split_kernel
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..model.variables import MODEL_VARIABLES, Layout
+from ..model.vectorised import BatchedPeriod, Unsupported
 from ..tasks.taskset import TaskSet, members
 from .nlp import limit_metric
 from .objectives import OBJECTIVES, Limits
@@ -172,14 +173,20 @@ def objective_expressions(problem: Problem, topology: str, objective: str, harmo
                              n_samples or exact_samples(harmonics))
 
 
-@functools.lru_cache(maxsize=64)
-def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonics: int,
-                      limit_kinds: tuple[str, ...], gear: bool, n_samples: int) -> ca.Function:
-    layout = TOPOLOGY_SPECS[topology].layout(gear)
+def _objective_rows(objective: str, limit_kinds: tuple[str, ...], layout: Layout):
+    """``rows(sym)``: the objective's exact metric, then the metrics of the limits, of a SymbolicPeriod."""
 
     def rows(sym):
         return [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(k, sym, layout) for k in limit_kinds]
 
+    return rows
+
+
+@functools.lru_cache(maxsize=64)
+def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonics: int,
+                      limit_kinds: tuple[str, ...], gear: bool, n_samples: int) -> ca.Function:
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    rows = _objective_rows(objective, limit_kinds, layout)
     sym = kernel_period(harmonics, n_samples, False, layout, sea_reversal,  # only the rows it reads
                         rows_read(rows, harmonics, False, layout, sea_reversal))
     return ca.Function("objective", [sym.trajectory, sym.variables, sym.problem], [ca.vertcat(*rows(sym))],
@@ -187,15 +194,42 @@ def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonic
 
 
 @functools.lru_cache(maxsize=64)
+def _objective_batched(sea_reversal: str, topology: str, objective: str, harmonics: int,
+                       limit_kinds: tuple[str, ...], gear: bool, n_samples: int) -> BatchedPeriod | None:
+    """``_objective_kernel`` as a vectorised.BatchedPeriod, inputs (trajectory, variables, problem):
+    how a batch runs where no library is compiled (None: a kernel it cannot run; the Function then)."""
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    rows = _objective_rows(objective, limit_kinds, layout)
+    computed = rows_read(rows, harmonics, False, layout, sea_reversal)
+    sym, series = reduction_period(harmonics, n_samples, False, layout, sea_reversal, computed)
+    reduction = ca.Function("objective", [series, sym.trajectory, sym.variables, sym.problem],
+                            [ca.vertcat(*rows(sym))], ["series", "trajectory", "variables", "problem"], ["objective"])
+    try:
+        return BatchedPeriod(*split_kernel(harmonics, False, layout, computed), reduction, n_samples)
+    except Unsupported:
+        return None
+
+
+@functools.lru_cache(maxsize=64)
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
     """The objective and limit rows of ``problem``, inputs (trajectory, variables), mapped over
     ``batch`` designs (columns of ``variables``): the kernel form with the problem's values bound in,
-    compiled where the cache holds its library (compiled.py), else interpreted. What the scan, the
-    start selection and the polish call many times."""
+    compiled where the cache holds its library (compiled.py); else, a callable of the same inputs
+    and output (for buffered.call) that runs the per-sample arithmetic of the whole batch at once by
+    NumPy (vectorised.BatchedPeriod). What the scan, the start selection and the polish call many times."""
     identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
-    kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
-    fn = compiled.lookup(kernel, identity) if compiled.cached(identity) else kernel
+    fn = None
+    if compiled.cached(identity):
+        kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
+        fn = compiled.lookup(kernel, identity)
+        fn = None if fn is kernel else fn
+    if fn is None:
+        batched = _objective_batched(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
+                                     exact_samples(harmonics))
+        if batched is not None:
+            return functools.partial(batched, problem_values=problem_vector(problem))
+        fn = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
     if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
         fn = fn.map(f"map{batch}", "serial", batch, [0, 2], [])
     return bind_problem(fn, problem)
