@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from test_kernels import LIMIT_KINDS, PROBLEM, TASKS, assert_close, designs
 
-from spring_opt.model import compiled, vectorised
+import spring_opt as so
+from spring_opt.model import compiled, period, vectorised
 from spring_opt.model.invariant import split_invariant
 from spring_opt.model.period import FULL_LAYOUT, bind_problem, exact_samples, instant_kernel, problem_vector, symbolic_period
 from spring_opt.model.topology import TOPOLOGY_SPECS
@@ -99,3 +100,25 @@ def test_an_operation_without_a_numpy_form_is_refused():
     both = vectorised.numpy_function(ca.Function("h", [x], [ca.vertcat(ca.fmax(x, 0.5), ca.if_else(x < 0, -x, 2 * x))]))
     (out,) = both([[np.array([-1.0, 0.25, 3.0])]])
     np.testing.assert_array_equal(np.stack(out), [[0.5, 0.5, 3.0], [1.0, 0.5, 6.0]])
+
+
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("task", ["reversing", "3 harmonics"])
+def test_evaluate_without_a_library_is_the_batched_metrics(task, reading, compile_cache):
+    """``evaluate`` with an empty compile cache runs the NumPy form of the full metrics: every metric of
+    every topology as the kernel-form Function gives it (RTOL of test_kernels)."""
+    problem = PROBLEM.replace(sea_reversal=reading)
+    trajectory = TASKS[task]
+    n = exact_samples(trajectory.harmonics)
+    period._metrics_function.cache_clear()
+    assert not isinstance(period._metrics_function(problem, trajectory.harmonics, n), ca.Function)
+    kernel = bind_problem(period.period_expressions(problem, trajectory.harmonics, n, False)[0], problem)
+    for topology, x in (("pea", [4.0, 1.5, 0.0]), ("sea", [0.0, 0.0, 0.2]), ("spea", [3.0, -0.5, 0.05]),
+                        ("rigid", [0.0, 0.0, 0.0])):
+        design = so.Design.from_model_variables(topology, dict(zip(("k_p", "m_p", "c_s"), x, strict=True)))
+        ours = so.evaluate(design, trajectory, problem=problem).metrics
+        reference = period.metrics_dict(design, np.asarray(kernel(trajectory.parameters(), design.model_variables())))
+        assert ours.keys() == reference.keys()
+        values = [(ours[k], reference[k]) for k in ours if reference[k] is not None]
+        assert_close([[a for a, _ in values]], [[b for _, b in values]])
+    period._metrics_function.cache_clear()

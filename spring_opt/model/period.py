@@ -45,6 +45,7 @@ from .problem import Problem, load_problem
 from .topology import TOPOLOGY_SPECS, Design
 from .trajectory import N_DERIVATIVES, Trajectory, derivatives_at, phases, symbolic_samples
 from .variables import Layout, layout
+from .vectorised import BatchedPeriod, Unsupported
 
 #: Every model variable present, no gear ratio: the layout of the model Functions users call.
 FULL_LAYOUT = layout()
@@ -483,6 +484,48 @@ def period_functions(problem: Problem, harmonics: int, n_samples: int, smooth: b
     return tuple(bind_problem(fn, problem, drive_inputs) for fn in found)
 
 
+def library_function(kernel_of, identity: str) -> ca.Function | None:
+    """The kernel-form Function ``kernel_of()`` compiled, where the compile cache holds its library
+    for ``identity`` (compiled.py); else None, and the library is awaited (compiled.refresh)."""
+    if not compiled.cached(identity):
+        return None
+    kernel = kernel_of()
+    fn = compiled.lookup(kernel, identity)
+    return None if fn is kernel else fn
+
+
+@functools.lru_cache(maxsize=64)
+def _metrics_batched(sea_reversal: str, harmonics: int, n_samples: int) -> BatchedPeriod | None:
+    """The exact metrics (METRIC_NAMES) of ``period_expressions`` as a vectorised.BatchedPeriod, inputs
+    (trajectory, variables, problem): what ``evaluate`` runs without a library (None: a kernel it
+    cannot run)."""
+    sym, series = reduction_period(harmonics, n_samples, False, FULL_LAYOUT, sea_reversal, SERIES_NAMES)
+    reduction = ca.Function("metrics", [series, sym.trajectory, sym.variables, sym.problem],
+                            [stack_rows(sym.metrics, METRIC_NAMES)], ["series", "trajectory", "variables", "problem"],
+                            ["metrics"])
+    try:
+        return BatchedPeriod(*split_kernel(harmonics, False, FULL_LAYOUT), reduction, n_samples)
+    except Unsupported:
+        return None
+
+
+@functools.lru_cache(maxsize=64)
+def _metrics_function(problem: Problem, harmonics: int, n_samples: int):
+    """What ``evaluate`` calls (buffered.call): the compiled metrics Function, where the cache holds it,
+    else the batched NumPy form with the problem's values bound (the same values to round-off)."""
+    fn = library_function(lambda: period_expressions(problem, harmonics, n_samples, False)[0],
+                          period_identity(problem, harmonics, n_samples, "metrics"))
+    if fn is not None:
+        return bind_problem(fn, problem)
+    batched = _metrics_batched(problem.sea_reversal, harmonics, n_samples)
+    if batched is None:
+        return period_functions(problem, harmonics, n_samples, False)[0]
+    return functools.partial(batched, problem_values=problem_vector(problem))
+
+
+compiled.register_cache(_metrics_function.cache_clear)  # refresh() switches it to an appeared library
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """Exact metrics of one design on one task."""
@@ -530,8 +573,8 @@ def evaluate(design: Design, task: Trajectory, *, problem=None, n_samples: int |
     check_design(design), check_task(task)  # types and the accepted ranges (model/checks.py)
     problem = load_problem(problem)
     n_samples = n_samples or exact_samples(task.harmonics)
-    metrics_fn, _ = period_functions(problem, task.harmonics, n_samples, False)
-    (values,) = buffered.call(metrics_fn, task.parameters(), design.model_variables())
+    (values,) = buffered.call(_metrics_function(problem, task.harmonics, n_samples), task.parameters(),
+                              design.model_variables())
     return Evaluation(design, task, problem, metrics_dict(design, values))
 
 

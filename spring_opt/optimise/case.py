@@ -17,8 +17,17 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SpringOptError, check_number
-from ..model import buffered, compiled
-from ..model.period import bind_problem, exact_samples, kernel_period, problem_vector, reduction_period, rows_read, split_kernel
+from ..model import buffered
+from ..model.period import (
+    bind_problem,
+    exact_samples,
+    kernel_period,
+    library_function,
+    problem_vector,
+    reduction_period,
+    rows_read,
+    split_kernel,
+)
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
@@ -218,12 +227,8 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
     compiled where the cache holds its library (compiled.py); else, a callable of the same inputs
     and output (for buffered.call) that runs the per-sample arithmetic of the whole batch at once by
     NumPy (vectorised.BatchedPeriod). What the scan, the start selection and the polish call many times."""
-    identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
-    fn = None
-    if compiled.cached(identity):
-        kernel = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
-        fn = compiled.lookup(kernel, identity)
-        fn = None if fn is kernel else fn
+    fn = library_function(lambda: objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
+                          objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
     if fn is None:
         batched = _objective_batched(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
                                      exact_samples(harmonics))
