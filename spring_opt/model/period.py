@@ -262,33 +262,45 @@ def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int,
 @functools.lru_cache(maxsize=64)
 def metric_rows(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> dict:
     """METRIC_NAMES -> the SERIES_NAMES rows each reads (a frozenset), found on rows that are symbols."""
-    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
-    return {name: _rows_read(probe, [value]) for name, value in probe.metrics.items()}
+    probe, series = _row_probe(harmonics, smooth, layout, sea_reversal)
+    return dict(zip(probe.metrics, _rows_read(series, list(probe.metrics.values())), strict=True))
 
 
 @functools.lru_cache(maxsize=64)
-def _row_probe(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> SymbolicPeriod:
-    """A period in the kernel form's symbols whose SERIES_NAMES rows are themselves symbols (8 samples:
-    what reads what does not depend on N)."""
-    trajectory, variables = ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("variables", layout.size)
-    widths, values = ca.MX.sym("widths", 2 if smooth else 0), ca.MX.sym("problem", len(PROBLEM_FIELDS))
-    series = {name: ca.MX.sym(name, 1, 8) for name in SERIES_NAMES}
+def _row_probe(harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> tuple[SymbolicPeriod, ca.MX]:
+    """(a period in the kernel form's symbols whose SERIES_NAMES rows are the rows of one symbol, that
+    symbol): 8 samples, since what reads what does not depend on N."""
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout)
+    stacked = ca.MX.sym("series", len(SERIES_NAMES), 8)
+    series = dict(zip(SERIES_NAMES, ca.vertsplit(stacked, 1), strict=True))
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
     metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
-    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values)
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.MX(0, 1), values), stacked
 
 
-def _rows_read(probe: SymbolicPeriod, expressions) -> frozenset:
-    joined = ca.vertcat(*[ca.MX(e) for e in expressions])
-    return frozenset(name for name, row in probe.series.items() if ca.depends_on(joined, row))
+def _rows_read(stacked: ca.MX, expressions: list) -> list[frozenset]:
+    """Per expression, the SERIES_NAMES rows of the probe's ``stacked`` symbol it depends on
+    (structurally: a sign or a comparison counts), from one Jacobian sparsity pattern."""
+    joined = ca.vertcat(*[ca.vec(ca.MX(e)) for e in expressions])
+    pattern = ca.jacobian_sparsity(joined, ca.vec(stacked))
+    rows, columns = pattern.get_triplet()
+    read = [set() for _ in range(joined.numel())]
+    for row, column in zip(rows, columns, strict=True):
+        read[row].add(SERIES_NAMES[column % len(SERIES_NAMES)])  # vec() is column-major
+    out, start = [], 0
+    for e in expressions:
+        size = ca.MX(e).numel()
+        out.append(frozenset().union(*read[start:start + size]))
+        start += size
+    return out
 
 
 def rows_read(build, harmonics: int, smooth: bool, layout: Layout, sea_reversal: str) -> tuple[str, ...]:
     """The SERIES_NAMES rows (in that order) that ``build(sym)``, a list of expressions of a
     SymbolicPeriod (its series, metrics and variables), reads: the ``rows`` of a ``kernel_period``
     that computes only those."""
-    probe = _row_probe(harmonics, smooth, layout, sea_reversal)
-    read = _rows_read(probe, build(probe))
+    probe, stacked = _row_probe(harmonics, smooth, layout, sea_reversal)
+    read = frozenset().union(*_rows_read(stacked, build(probe)))
     return tuple(name for name in SERIES_NAMES if name in read)
 
 
