@@ -71,6 +71,17 @@ def test_batched_objective_equals_the_kernel_function(topology, reading, objecti
         np.testing.assert_array_equal(one[:, 0], ours[:, 2])  # a design's value does not depend on its batch
 
 
+def test_a_large_batch_runs_in_chunks_of_the_same_values(monkeypatch):
+    """More designs than MAX_ELEMENTS / N are evaluated in chunks of designs (memory stays bounded):
+    the same values to the last bit as one batch, for a batch that does not divide evenly."""
+    batched = case._objective_batched("quasi_static", "spea", "energy_elec", 1, (), False, 256)
+    points = designs(TOPOLOGY_SPECS["spea"].layout(), 7)
+    task = TASKS["reversing"].parameters()
+    whole = batched(task, points, problem_vector(PROBLEM))
+    monkeypatch.setattr(vectorised, "MAX_ELEMENTS", 3 * 256)  # chunks of 3, 3 and 1 designs
+    np.testing.assert_array_equal(batched(task, points, problem_vector(PROBLEM)), whole)
+
+
 def test_objective_function_is_batched_without_a_library(compile_cache):
     """With an empty compile cache the exact objective is the NumPy form; once its library is there,
     the compiled Function, with the same values to round-off."""

@@ -94,6 +94,12 @@ def numpy_function(fn: ca.Function):
     return namespace["evaluate"]
 
 
+#: Sample × design values per NumPy operation at most (``BatchedPeriod`` evaluates a larger batch in
+#: chunks of designs): 2^16 doubles, 0.5 MB an array, so that the kernel's few dozen live arrays stay
+#: within the caches and a batch of any size within a few tens of MB.
+MAX_ELEMENTS = 1 << 16
+
+
 class BatchedPeriod:
     """A kernel-form period (period.py) evaluated for a batch of designs: ``prelude`` (CasADi, per
     design: what every sample shares), the per-sample arithmetic ``per_sample(phase, invariants)`` by
@@ -101,7 +107,8 @@ class BatchedPeriod:
     trajectory, variables, problem)`` (CasADi, per design: the period's sums and peaks of the computed
     series rows, len(rows) × N). Called as ``(trajectory, variables P columns, problem values)`` ->
     the reduction's output, one column per design: what the kernel form's Function mapped over the
-    designs gives, to round-off. Raises ``Unsupported`` at construction for a kernel it cannot run."""
+    designs gives, to round-off; a batch of more than MAX_ELEMENTS / N designs in chunks of that many.
+    Raises ``Unsupported`` at construction for a kernel it cannot run."""
 
     def __init__(self, prelude: ca.Function, per_sample: ca.Function, reduction: ca.Function, n_samples: int):
         self.per_sample = numpy_function(per_sample)
@@ -127,6 +134,13 @@ class BatchedPeriod:
         problem_values = np.asarray(problem_values, float).ravel()
         variables = np.asarray(variables, float)
         variables = variables if variables.ndim == 2 else variables.reshape(-1, 1)  # a vector: one design
+        chunk = max(1, MAX_ELEMENTS // self.n_samples)
+        if variables.shape[1] > chunk:
+            return np.hstack([self._batch(trajectory, variables[:, i:i + chunk], problem_values)
+                              for i in range(0, variables.shape[1], chunk)])
+        return self._batch(trajectory, variables, problem_values)
+
+    def _batch(self, trajectory: np.ndarray, variables: np.ndarray, problem_values: np.ndarray) -> np.ndarray:
         designs = variables.shape[1]
         prelude, reduction = self._maps(designs)
         shared = np.vstack([np.repeat(trajectory[:, None], designs, 1), variables,
