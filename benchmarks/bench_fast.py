@@ -499,10 +499,17 @@ def floors(args, results: dict) -> None:
     import spring_opt as so
     from spring_opt.maps.topology_map import topology_map
     from spring_opt.model import buffered
-    from spring_opt.model.period import UNROLLED_AFTER_CALLS, bind_problem, metric_derivatives, unrolled_derivatives
+    from spring_opt.model.period import (
+        UNROLLED_AFTER_CALLS,
+        bind_problem,
+        exact_samples,
+        metric_derivatives,
+        problem_vector,
+        unrolled_derivatives,
+    )
     from spring_opt.model.topology import TOPOLOGY_SPECS
     from spring_opt.optimise import design as module
-    from spring_opt.optimise.case import Case, objective_expressions, objective_function
+    from spring_opt.optimise.case import Case, _objective_batched, objective_expressions, objective_function
     from spring_opt.optimise.nlp import design_nlp
 
     problem = so.load_problem()
@@ -523,12 +530,28 @@ def floors(args, results: dict) -> None:
         points = np.repeat(x[:, None], 20, axis=1)
         per_fast = timed(lambda: fast(task.parameters(), points), 50)[1] / 20
         per_slow = timed(lambda: slow(task.parameters(), points), 50)[1] / 20
+        numpy_form = _objective_batched(problem.sea_reversal, topology, "energy_elec", 1, (), False, 256)
+        per_numpy = timed(lambda: numpy_form(task.parameters(), points, problem_vector(problem)), 50)[1] / 20
         one = objective_function(problem, topology, "energy_elec", 1, (), 1)
         plain_call = timed(lambda: one(task.parameters(), x), 50)[1]
         buffer_call = timed(lambda: buffered.call(one, task.parameters(), x), 50)[1]
         print(f"   {topology}: one IPOPT solve from 1 % off the optimum {solve * 1e3:.2f} ms; one exact point (256 "
-              f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted, {per_fast * 1e6:.0f} µs compiled; "
+              f"samples, batches of 20) {per_slow * 1e6:.0f} µs interpreted by CasADi, {per_numpy * 1e6:.0f} µs "
+              f"batched in NumPy (what runs without a library), {per_fast * 1e6:.0f} µs compiled; "
               f"one call of one point {plain_call * 1e6:.0f} µs from Python, {buffer_call * 1e6:.0f} µs buffered")
+    gait = so.load_trajectory_file("gait_knee").trajectory
+    layout = TOPOLOGY_SPECS["spea"].layout()
+    points = np.array([[3.0, 0.5, 0.02]]).T * np.linspace(0.9, 1.1, 14)  # a compass search's batch
+    casadi_form = bind_problem(objective_expressions(problem, "spea", "energy_elec", gait.harmonics),
+                               problem).map(14)
+    numpy_form = _objective_batched(problem.sea_reversal, "spea", "energy_elec", gait.harmonics, (), False,
+                                    exact_samples(gait.harmonics))
+    per = [timed(lambda fn=fn: fn(), 20)[1] / 14 for fn in (
+        lambda: casadi_form(gait.parameters(), points),
+        lambda: numpy_form(gait.parameters(), points, problem_vector(problem)))]
+    print(f"   SPEA on the gait ({gait.harmonics} harmonics, {exact_samples(gait.harmonics)} samples), batches of "
+          f"14: one exact point {per[0] * 1e3:.2f} ms interpreted by CasADi, {per[1] * 1e3:.2f} ms batched in "
+          f"NumPy ({per[0] / per[1]:.1f}x)")
     layout = TOPOLOGY_SPECS["pea"].layout()
     kernel = bind_problem(metric_derivatives("energy_elec_J", 1, 256, layout, problem.sea_reversal), problem)
     unrolled = unrolled_derivatives(problem, "energy_elec_J", 1, 256, layout)
