@@ -324,16 +324,21 @@ def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout =
     return _reduced(computed, trajectory, variables, widths, values, harmonics, smooth, layout, sea_reversal, rows)
 
 
-@functools.lru_cache(maxsize=64)
-def reduction_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout, sea_reversal: str,
-                     rows: tuple[str, ...]) -> tuple[SymbolicPeriod, ca.MX]:
-    """(``kernel_period`` with its computed ``rows`` the MX input returned (len(rows) × N) instead of
-    the mapped kernel: its reductions alone, that input): for evaluating the per-sample arithmetic
-    another way (vectorised.BatchedPeriod)."""
-    trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout)
+def batched_period(harmonics: int, n_samples: int, layout: Layout, sea_reversal: str, rows: tuple[str, ...],
+                   outputs) -> BatchedPeriod | None:
+    """The exact ``outputs(sym)`` (a list of expressions of a SymbolicPeriod) of ``kernel_period`` with
+    these ``rows`` as a vectorised.BatchedPeriod, inputs (trajectory, variables, problem): the
+    per-sample arithmetic by NumPy, the reductions a CasADi Function of the computed rows (len(rows) ×
+    N) instead of the mapped kernel; None for a kernel NumPy cannot run (``Unsupported``)."""
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, False, layout)
     computed = ca.MX.sym("series", len(rows), n_samples)
-    return _reduced(computed, trajectory, variables, widths, values, harmonics, smooth, layout, sea_reversal,
-                    rows), computed
+    sym = _reduced(computed, trajectory, variables, widths, values, harmonics, False, layout, sea_reversal, rows)
+    reduction = ca.Function("reduction", [computed, trajectory, variables, values], [ca.vertcat(*outputs(sym))],
+                            ["series", "trajectory", "variables", "problem"], ["outputs"])
+    try:
+        return BatchedPeriod(*split_kernel(harmonics, False, layout, rows), reduction, n_samples)
+    except Unsupported:
+        return None
 
 
 def _kernel_symbols(harmonics: int, smooth: bool, layout: Layout):
@@ -508,17 +513,10 @@ def library_function(kernel_of, identity: str) -> ca.Function | None:
 
 @functools.lru_cache(maxsize=64)
 def _metrics_batched(sea_reversal: str, harmonics: int, n_samples: int) -> BatchedPeriod | None:
-    """The exact metrics (METRIC_NAMES) of ``period_expressions`` as a vectorised.BatchedPeriod, inputs
-    (trajectory, variables, problem): what ``evaluate`` runs without a library (None: a kernel it
-    cannot run)."""
-    sym, series = reduction_period(harmonics, n_samples, False, FULL_LAYOUT, sea_reversal, SERIES_NAMES)
-    reduction = ca.Function("metrics", [series, sym.trajectory, sym.variables, sym.problem],
-                            [stack_rows(sym.metrics, METRIC_NAMES)], ["series", "trajectory", "variables", "problem"],
-                            ["metrics"])
-    try:
-        return BatchedPeriod(*split_kernel(harmonics, False, FULL_LAYOUT), reduction, n_samples)
-    except Unsupported:
-        return None
+    """The exact metrics (METRIC_NAMES) of ``period_expressions`` batched (``batched_period``): what
+    ``evaluate`` runs without a library."""
+    return batched_period(harmonics, n_samples, FULL_LAYOUT, sea_reversal, SERIES_NAMES,
+                          lambda sym: [stack_rows(sym.metrics, METRIC_NAMES)])
 
 
 @functools.lru_cache(maxsize=64)

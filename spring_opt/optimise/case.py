@@ -19,20 +19,19 @@ import numpy as np
 from ..errors import SpringOptError, check_number
 from ..model import buffered
 from ..model.period import (
+    batched_period,
     bind_problem,
     exact_samples,
     kernel_period,
     library_function,
     problem_vector,
-    reduction_period,
     rows_read,
-    split_kernel,
 )
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.trajectory import Trajectory
 from ..model.variables import MODEL_VARIABLES, Layout
-from ..model.vectorised import BatchedPeriod, Unsupported
+from ..model.vectorised import BatchedPeriod
 from ..tasks.taskset import TaskSet, members
 from .nlp import limit_metric
 from .objectives import OBJECTIVES, Limits
@@ -209,14 +208,8 @@ def _objective_batched(sea_reversal: str, topology: str, objective: str, harmoni
     how a batch runs where no library is compiled (None: a kernel it cannot run; the Function then)."""
     layout = TOPOLOGY_SPECS[topology].layout(gear)
     rows = _objective_rows(objective, limit_kinds, layout)
-    computed = rows_read(rows, harmonics, False, layout, sea_reversal)
-    sym, series = reduction_period(harmonics, n_samples, False, layout, sea_reversal, computed)
-    reduction = ca.Function("objective", [series, sym.trajectory, sym.variables, sym.problem],
-                            [ca.vertcat(*rows(sym))], ["series", "trajectory", "variables", "problem"], ["objective"])
-    try:
-        return BatchedPeriod(*split_kernel(harmonics, False, layout, computed), reduction, n_samples)
-    except Unsupported:
-        return None
+    return batched_period(harmonics, n_samples, layout, sea_reversal,
+                          rows_read(rows, harmonics, False, layout, sea_reversal), rows)
 
 
 @functools.lru_cache(maxsize=64)
