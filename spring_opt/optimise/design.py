@@ -43,6 +43,13 @@ from .tolerance import Tolerance, ToleranceResult, check_tolerance, robust_desig
 #: exact polish (50 tasks, 2026-12-15). The SPEA's starts all go through 0.1 first: it is what picks
 #: its basin (at 15.5°, 8.4°, 8.87 rad/s a lone 0.02 stage ended 8.7 % high).
 WIDTH_SCHEDULE = {"pea": (2e-2,), "sea": (2e-2,), "spea": (1e-1, 2e-2), "rigid": (2e-2,)}  # rigid: n alone
+#: The smooth NLP each topology solves, by the topology it is built for: the SEA's is the SPEA's, its
+#: k_p and m_p held at 0 by the box (IPOPT takes fixed variables as parameters). The same solutions
+#: and iterations, no slower a solve (4.9 against 5.4 ms, 30°, 15°, 6 rad/s), and one NLP build fewer
+#: per task size (the gait's SEA NLP took 0.31 s to build, a one-harmonic one 0.10 s). Not the PEA's:
+#: on the SPEA's NLP its solves took 1.7× as long (7.1 against 4.1 ms), as its own NLP folds the series
+#: spring away.
+NLP_OF = {"sea": "spea"}
 #: IPOPT starts per topology: the candidates with the lowest exact objective. The PEA and SEA are
 #: nearly unimodal from their surrogate and scan starts; the SPEA is not (its basins differ by up to 10×).
 MAX_STARTS = {"pea": 1, "sea": 1, "spea": 4, "rigid": 1}
@@ -296,7 +303,7 @@ def _solve_smooth(case: Case, starts: list, log: SearchLog) -> NLPSolution:
         rigid_metrics = evaluate(Design("rigid"), trajectory, problem=case.problem).metrics
         scale += weight * rigid_metrics[OBJECTIVES[case.objective].metric]
         power_scale.append(max(rigid_metrics["peak_mech_power_W"], 1e-9))
-    nlp = design_nlp(case.problem, case.topology, case.objective, case.limits.active,
+    nlp = design_nlp(case.problem, NLP_OF.get(case.topology, case.topology), case.objective, case.limits.active,
                      tuple(t.harmonics for t, _ in tasks), tuple(smooth_samples(t.harmonics) for t, _ in tasks),
                      True, case.layout.gear)
     params = dict(trajectories=[t.parameters() for t, _ in tasks], weights=[w for _, w in tasks],
