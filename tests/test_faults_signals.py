@@ -51,7 +51,8 @@ LONG = {
     "simulate": ([*SIMULATE_SEA, "--periods", "400"], 4.0),
     # the gait's screen: ~14 s warm (the sinusoid's whole select is 2.5 s warm, and ended before the signal)
     "select": (["select", "--trajectory", "gait_knee", "--workers", "2"], 2.5),
-    "design": (["design", "--tasks", "knee_tasks"], 1.0),  # ~3 s warm, 6-8 s cold: in its own designs
+    # the gait's robust design: 4-5 s warm (knee_tasks, 1-4 s warm, once ended before the signal)
+    "design": (["design", "--trajectory", "gait_knee", "--spring-tolerance", "10"], 1.0),
 }
 
 
