@@ -6,7 +6,8 @@ Decision variables are the model's (k_p, m_p = k_p θ_nl, c_s = 1/k_s), each wit
 θ_lo k_p ≤ m_p ≤ θ_hi k_p with θ_lo, θ_hi as parameters; the problem's values are parameters too; so
 one NLP per (objective, limit kinds, trajectory size, topology, sea_reversal reading) serves every task,
 every fixing and every problem; absent variables of a topology are folded to zero in the expressions
-(the topology's variables.Layout), which keeps the PEA and SEA NLPs small.
+(the topology's variables.Layout), which keeps the PEA's NLP small (the SEA solves the SPEA's, its
+k_p and m_p held at 0 by their bounds: optimise.design.NLP_OF).
 """
 
 from __future__ import annotations
