@@ -519,18 +519,29 @@ def _metrics_batched(sea_reversal: str, harmonics: int, n_samples: int) -> Batch
                           lambda sym: [stack_rows(sym.metrics, METRIC_NAMES)])
 
 
+def exact_function(kernel_of, identity: str, batched_of, problem: Problem, batch: int = 1):
+    """What a hot exact evaluation calls (buffered.call), inputs (trajectory, variables): the kernel-form
+    Function ``kernel_of()`` (inputs trajectory, variables, problem) compiled where the cache holds its
+    library for ``identity``, mapped over ``batch`` designs, the problem's values bound in; else the
+    vectorised.BatchedPeriod ``batched_of()`` with them bound (the same values to round-off); else, for a
+    kernel NumPy cannot run, ``kernel_of()`` interpreted."""
+    fn = library_function(kernel_of, identity)
+    if fn is None:
+        batched = batched_of()
+        if batched is not None:
+            return functools.partial(batched, problem_values=problem_vector(problem))
+        fn = kernel_of()
+    if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
+        fn = fn.map(f"map{batch}", "serial", batch, [0, 2], [])
+    return bind_problem(fn, problem)
+
+
 @functools.lru_cache(maxsize=64)
 def _metrics_function(problem: Problem, harmonics: int, n_samples: int):
-    """What ``evaluate`` calls (buffered.call): the compiled metrics Function, where the cache holds it,
-    else the batched NumPy form with the problem's values bound (the same values to round-off)."""
-    fn = library_function(lambda: period_expressions(problem, harmonics, n_samples, False)[0],
-                          period_identity(problem, harmonics, n_samples, "metrics"))
-    if fn is not None:
-        return bind_problem(fn, problem)
-    batched = _metrics_batched(problem.sea_reversal, harmonics, n_samples)
-    if batched is None:
-        return period_functions(problem, harmonics, n_samples, False)[0]
-    return functools.partial(batched, problem_values=problem_vector(problem))
+    """What ``evaluate`` calls: the exact metrics of one design (``exact_function``)."""
+    return exact_function(lambda: period_expressions(problem, harmonics, n_samples, False)[0],
+                          period_identity(problem, harmonics, n_samples, "metrics"),
+                          lambda: _metrics_batched(problem.sea_reversal, harmonics, n_samples), problem)
 
 
 compiled.register_cache(_metrics_function.cache_clear)  # refresh() switches it to an appeared library

@@ -20,11 +20,9 @@ from ..errors import SpringOptError, check_number
 from ..model import buffered
 from ..model.period import (
     batched_period,
-    bind_problem,
+    exact_function,
     exact_samples,
     kernel_period,
-    library_function,
-    problem_vector,
     rows_read,
 )
 from ..model.problem import Problem
@@ -220,17 +218,11 @@ def objective_function(problem: Problem, topology: str, objective: str, harmonic
     compiled where the cache holds its library (compiled.py); else, a callable of the same inputs
     and output (for buffered.call) that runs the per-sample arithmetic of the whole batch at once by
     NumPy (vectorised.BatchedPeriod). What the scan, the start selection and the polish call many times."""
-    fn = library_function(lambda: objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
-                          objective_identity(problem, topology, objective, harmonics, limit_kinds, gear))
-    if fn is None:
-        batched = _objective_batched(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
-                                     exact_samples(harmonics))
-        if batched is not None:
-            return functools.partial(batched, problem_values=problem_vector(problem))
-        fn = objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear)
-    if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
-        fn = fn.map(f"map{batch}", "serial", batch, [0, 2], [])
-    return bind_problem(fn, problem)
+    return exact_function(lambda: objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
+                          objective_identity(problem, topology, objective, harmonics, limit_kinds, gear),
+                          lambda: _objective_batched(problem.sea_reversal, topology, objective, harmonics,
+                                                     tuple(limit_kinds), gear, exact_samples(harmonics)),
+                          problem, batch)
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False, n_samples=None) -> str:

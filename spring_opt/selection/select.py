@@ -41,6 +41,7 @@ from ..model.period import (
     FULL_LAYOUT,
     bind_problem,
     exact_samples,
+    library_function,
     period_expressions,
     period_identity,
     symbolic_period,
@@ -296,11 +297,8 @@ def _compiled_bound(build, identity: str, problem: Problem):
     """The library of ``identity`` with the problem's values bound in and the drive an input
     (``bind_problem``), where the cache holds it (``build()`` gives the Function it was compiled
     from); else None, and the library is awaited (compiled.refresh)."""
-    if not compiled.cached(identity):
-        return None
-    fn = build()
-    fast = compiled.lookup(fn, identity)
-    return None if fast is fn else bind_problem(fast, problem, True)
+    fast = library_function(build, identity)
+    return None if fast is None else bind_problem(fast, problem, True)
 
 
 @functools.lru_cache(maxsize=16)
