@@ -67,10 +67,16 @@ def defer_interrupt() -> bool:
     return False
 
 
+#: ``no_nlp_grad`` (with ``calc_lam_p`` off, which needs it): nlpsol does not build the gradient of the
+#: Lagrangian in x and p, which only serves the multipliers of the parameters, never read here. It is
+#: a second full derivative of the unrolled model: without it the six smooth NLPs of the knee_tasks
+#: set build in 0.44 s instead of 0.93 s, and a task set's assembled solver in 5 ms instead of 0.15 s
+#: (its MX gradient differentiated the tasks' SX gradients again). IPOPT's iterates are the same.
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
     "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 100,
     "ipopt.mu_strategy": "adaptive",
+    "no_nlp_grad": True, "calc_lam_p": False,
 }
 
 
