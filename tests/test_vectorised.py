@@ -82,6 +82,22 @@ def test_a_large_batch_runs_in_chunks_of_the_same_values(monkeypatch):
     np.testing.assert_array_equal(batched(task, points, problem_vector(PROBLEM)), whole)
 
 
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
+def test_invariants_shared_by_the_designs_are_those_the_design_leaves_alone(topology):
+    """The invariants ``BatchedPeriod`` sends to the per-sample arithmetic once per batch are the
+    same, to the bit, at two random designs; every other one changes with the design; and on a
+    three-harmonic task most of them are shared (the trajectory's and the problem's values)."""
+    batched = case._objective_batched("quasi_static", topology, "energy_elec", 3, (), False, 256)
+    layout = TOPOLOGY_SPECS[topology].layout()
+    task = TASKS["3 harmonics"].parameters()
+    first, second = (np.asarray(batched.prelude(np.concatenate([task, x, problem_vector(PROBLEM)]))).ravel()
+                     for x in designs(layout, 2).T)
+    common = np.array(batched.common_invariants)
+    np.testing.assert_array_equal(first[common], second[common])
+    assert (~common).any() and np.all(first[~common] != second[~common])
+    assert common.sum() > 2 * (~common).sum()
+
+
 def test_objective_function_is_batched_without_a_library(compile_cache):
     """With an empty compile cache the exact objective is the NumPy form; once its library is there,
     the compiled Function, with the same values to round-off."""

@@ -336,7 +336,8 @@ def batched_period(harmonics: int, n_samples: int, layout: Layout, sea_reversal:
     reduction = ca.Function("reduction", [computed, trajectory, variables, values], [ca.vertcat(*outputs(sym))],
                             ["series", "trajectory", "variables", "problem"], ["outputs"])
     try:
-        return BatchedPeriod(*split_kernel(harmonics, False, layout, rows), reduction, n_samples)
+        return BatchedPeriod(*split_kernel(harmonics, False, layout, rows), reduction, n_samples,
+                             range(trajectory.numel(), trajectory.numel() + layout.size))
     except Unsupported:
         return None
 

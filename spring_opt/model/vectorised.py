@@ -109,12 +109,23 @@ class BatchedPeriod:
     series rows, len(rows) × N). Called as ``(trajectory, variables P columns, problem values)`` ->
     the reduction's output, one column per design: what the kernel form's Function mapped over the
     designs gives, to round-off; a batch of more than MAX_ELEMENTS / N designs in chunks of that many.
-    Raises ``Unsupported`` at construction for a kernel it cannot run."""
+    Raises ``Unsupported`` at construction for a kernel it cannot run.
 
-    def __init__(self, prelude: ca.Function, per_sample: ca.Function, reduction: ca.Function, n_samples: int):
+    ``variable_rows``: the rows of the prelude's input (trajectory, variables, problem) that are the
+    design variables. An invariant that does not depend on them is the same for every design of a
+    batch, and goes to ``per_sample`` once, so that what reads only such values and the phase (the
+    trajectory's samples, the rigid link's torque: 277 of the walk's 331 SPEA operations) runs on N
+    values instead of N × P, with the same result.
+    """
+
+    def __init__(self, prelude: ca.Function, per_sample: ca.Function, reduction: ca.Function, n_samples: int,
+                 variable_rows: range):
         self.per_sample = numpy_function(per_sample)
         self.prelude, self.reduction = prelude, reduction
         self.n_rows, self.n_samples = per_sample.nnz_out(0), n_samples
+        rows, columns = prelude.sparsity_jac(0, 0).get_triplet()
+        per_design = {row for row, column in zip(rows, columns, strict=True) if column in variable_rows}
+        self.common_invariants = [i not in per_design for i in range(prelude.nnz_out(0))]
         phi = phases(n_samples)
         self.phase = [np.cos(phi), np.sin(phi)]
         self._mapped: dict = {}
@@ -147,7 +158,9 @@ class BatchedPeriod:
         shared = np.vstack([np.repeat(trajectory[:, None], designs, 1), variables,
                             np.repeat(problem_values[:, None], designs, 1)])
         (invariants,) = buffered.call(prelude, shared)
-        (rows,) = self.per_sample([self.phase, [column[:, None] for column in invariants]])
+        (rows,) = self.per_sample([self.phase, [column[:1, None] if common else column[:, None]
+                                                for column, common in zip(invariants, self.common_invariants,
+                                                                          strict=True)]])
         series = np.empty((self.n_rows, designs, self.n_samples))
         for i, row in enumerate(rows):
             series[i] = row  # broadcast: a row may not vary with the sample, or with the design
