@@ -223,8 +223,12 @@ def optimise_design(case: Case, starts: list | None = None, predictors: list | N
 
 
 def _design_of(case: Case, x) -> Design:
-    """The design of the case's topology at the design vector ``x``."""
-    return Design.from_model_variables(case.topology, case.layout.values(x))
+    """The design of the case's topology at the design vector ``x``, its θ_nl within the case's range:
+    on the range's edge m_p / k_p can leave it by an ulp (360.00000000000006° for a range to 360°)."""
+    design = Design.from_model_variables(case.topology, case.layout.values(x))
+    if design.theta_nl_rad is None:
+        return design
+    return replace(design, theta_nl_rad=min(max(design.theta_nl_rad, case.theta_range[0]), case.theta_range[1]))
 
 
 def _optimise_with_gear(case: Case, starts: list, t0: float) -> Optimum:
