@@ -18,7 +18,9 @@ from spring_opt.model.period import (
     PROBLEM_FIELDS,
     UNROLLED_AFTER_CALLS,
     bind_problem,
+    common_values,
     derivatives_function,
+    design_period,
     exact_samples,
     instant_kernel,
     metric_derivatives,
@@ -89,6 +91,44 @@ def test_kernel_metrics_and_series_equal_unrolled(task, reading, smooth):
             for x in points.T:
                 assert_close(ours(trajectory.parameters(), x, *widths), reference(trajectory.parameters(), x, *widths),
                              per_row=ours.name() == "series")
+
+
+@pytest.mark.parametrize("smooth", [False, True], ids=["exact", "smooth"])
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
+def test_design_period_equals_unrolled(topology, reading, smooth):
+    """The NLPs' period (design_period: only the arithmetic that reads the design unrolled, the rest of
+    every sample an input that common_values computes) against the unrolled form: every metric and
+    series row (RTOL), and the gradient and Hessian of the energy in the design variables, which nlpsol
+    takes of it (RTOL of the Hessian's largest entry: sums of N terms of both signs), on a reversing
+    task and a 3-harmonic one, the gear ratio a variable on the second."""
+    problem = PROBLEM.replace(sea_reversal=reading)
+    widths = [0.05, 0.5] if smooth else []
+    for gear, trajectory in ((False, TASKS["reversing"]), (True, TASKS["3 harmonics"])):
+        layout, k, n = TOPOLOGY_SPECS[topology].layout(gear), trajectory.harmonics, 64
+        built = []
+        for sym in (design_period(reading, k, n, smooth, layout)[0], symbolic_period(problem, k, n, smooth, layout)):
+            energy = sym.metrics["energy_elec_J"]
+            hessian, gradient = ca.hessian(energy, sym.variables)
+            outputs = [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES]), ca.vertcat(*[sym.series[r] for r in SERIES_NAMES]),
+                       gradient, hessian]
+            built.append((sym, outputs))
+        (ours_sym, ours), (reference_sym, reference) = built
+        common = common_values(k, n, smooth, layout)(trajectory.parameters(), widths, problem_vector(problem))
+        ours_fn = ca.Function("ours", [ours_sym.variables, ours_sym.trajectory, ours_sym.widths,
+                                       ca.vec(design_period(reading, k, n, smooth, layout)[1]), ours_sym.problem], ours)
+        reference_fn = ca.Function("reference", [reference_sym.variables, reference_sym.trajectory, reference_sym.widths],
+                                   reference)
+        for x in designs(layout, 4).T:
+            got = ours_fn(x, trajectory.parameters(), widths, ca.vec(common), problem_vector(problem))
+            want = reference_fn(x, trajectory.parameters(), widths)
+            finite = np.isfinite(np.asarray(want[0]).ravel())
+            assert np.array_equal(finite, np.isfinite(np.asarray(got[0]).ravel()))
+            assert_close(np.asarray(got[0])[finite], np.asarray(want[0])[finite])
+            assert_close(got[1], want[1], per_row=True)
+            assert_close(got[2].T, want[2].T, per_row=True)
+            hess_scale = np.abs(np.asarray(want[3])).max()
+            np.testing.assert_allclose(np.asarray(got[3]), np.asarray(want[3]), rtol=0, atol=RTOL * hess_scale)
 
 
 LIMIT_KINDS = ("voltage_V", "current_rms_A", "spring_torque_Nm", "spring_deflection_rad")

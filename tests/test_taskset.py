@@ -174,7 +174,6 @@ def test_assembled_task_set_nlp_is_the_unrolled_one(objective, kinds, topology):
     one unrolled graph and differentiated by nlpsol (nlp.unrolled_solver): the same x to 1e-10 of its
     scale (measured ≤ 7e-15: the same sums in another order) and the same iterations. Three tasks of
     1, 3 and 1 harmonics; an epigraph per task for the peak objective; a voltage limit on every task."""
-    from spring_opt.model.period import problem_vector
     from spring_opt.model.topology import TOPOLOGY_SPECS
     from spring_opt.optimise import nlp
 
@@ -188,8 +187,9 @@ def test_assembled_task_set_nlp_is_the_unrolled_one(objective, kinds, topology):
     args = dict(x0=np.concatenate([start / layout.scales, np.ones(extra)]),
                 lbx=np.concatenate([lower / layout.scales, np.zeros(extra)]),
                 ubx=np.concatenate([upper / layout.scales, np.full(extra, np.inf)]),
-                p=np.concatenate([*[t.parameters() for t in tasks], *[[0.15, 0.5]] * 3, [0.6, 0.3, 0.1],
-                                  [-math.pi, math.pi], [2.0], [20.0] * len(kinds), problem_vector(PROBLEM)]))
+                p=nlp.design_nlp(PROBLEM, topology, objective, kinds, harmonics, samples).parameters(
+                    [t.parameters() for t in tasks], [[0.15, 0.5]] * 3, [0.6, 0.3, 0.1], [-math.pi, math.pi], 2.0,
+                    [20.0] * len(kinds)))
     found = []
     for build in (nlp._task_set_solver, nlp.unrolled_solver):
         solver, n_g = build(PROBLEM.sea_reversal, topology, objective, kinds, harmonics, samples, True, False)

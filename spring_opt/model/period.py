@@ -13,10 +13,12 @@ Two forms of the same expressions (actuators.py, drive.py, metrics.py; exact or 
   compiled or interpreted, and so do the exact derivatives of the polish and the starts
   (``metric_derivatives``): it builds in a fraction of the unrolled form's time and interprets as fast.
 * the unrolled form (``symbolic_period``): N copies of the per-sample arithmetic in one SX graph, with
-  the problem's values as constants (``parametric_period``: as an input): what the smooth NLPs
-  differentiate (nlp.py; an exact symbolic Hessian, with which IPOPT solves 2.5-8x faster than on the
-  kernel form, docs/map.md), the derivatives of a long run (``derivatives_function``), and the
-  reference the kernel form is tested against.
+  the problem's values as constants: the derivatives of a long run (``derivatives_function``), and the
+  reference the kernel form is tested against. Its variant ``design_period`` unrolls only the
+  arithmetic that reads the design variables, the rest of every sample an input computed beforehand
+  (``common_values``), and the problem's values an input: what the smooth NLPs differentiate (nlp.py;
+  an exact symbolic Hessian, with which IPOPT solves 2.5-8x faster than on the kernel form,
+  docs/map.md).
 
 The trajectory coefficients and the design variables are inputs of both, so one Function serves every
 task and every spring; tests/test_kernels.py holds the two forms equal to 1e-12.
@@ -162,17 +164,6 @@ def symbolic_period(problem: Problem, harmonics: int, n_samples: int, smooth: bo
     return _unrolled_period(lambda values: problem, 0, harmonics, n_samples, smooth, layout)[0]
 
 
-@functools.lru_cache(maxsize=64)
-def parametric_period(sea_reversal: str, harmonics: int, n_samples: int, smooth: bool,
-                      layout: Layout = FULL_LAYOUT) -> SymbolicPeriod:
-    """``symbolic_period`` with the problem's values the SX input ``problem`` (PROBLEM_FIELDS, as the
-    kernel form has it): one construction per reading serves every problem and every catalogue pair
-    (the NLPs, nlp.py)."""
-    sym, values = _unrolled_period(lambda values: symbolic_problem(values, sea_reversal), len(PROBLEM_FIELDS),
-                                   harmonics, n_samples, smooth, layout)
-    return dataclasses.replace(sym, problem=values)
-
-
 def _unrolled_period(problem_of, n_inputs: int, harmonics: int, n_samples: int, smooth: bool,
                      layout: Layout) -> tuple[SymbolicPeriod, ca.SX]:
     """(the unrolled period, its SX input of ``n_inputs`` problem values): the per-sample arithmetic of
@@ -225,6 +216,55 @@ def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -
     rows = instant(derivatives_at(parts["trajectory"], harmonics, phase[0], phase[1]), *parts.values())
     shared = ca.vertcat(*parts.values())
     return ca.Function("kernel", [phase, shared], [rows], ["phase", "shared"], ["series"])
+
+
+@functools.lru_cache(maxsize=64)
+def design_split(harmonics: int, smooth: bool, layout: Layout) -> tuple[ca.Function, ca.Function]:
+    """(common, per_design): ``instant_kernel`` split by what reads the design variables
+    (invariant.split_invariant with the variables as the varying input). ``common(rest)``, rest the
+    phase, trajectory, problem and widths of one sample, gives the values the design's arithmetic
+    reads (the trajectory's derivatives, the rigid link's torque, ...) and the rows the design leaves
+    alone; ``per_design(variables, common values)`` the SERIES_NAMES. The NLPs take the common values
+    of every sample as parameters (``design_period``)."""
+    kernel = instant_kernel(harmonics, smooth, layout)
+    phase, shared = kernel.sx_in()
+    start, stop = 2 + 2 * harmonics, 2 + 2 * harmonics + layout.size  # the variables within ``shared``
+    rest = ca.vertcat(phase, shared[:start], shared[stop:])
+    return split_invariant(ca.Function("instant", [shared[start:stop], rest], [kernel(phase, shared)],
+                                       ["variables", "rest"], ["series"]))
+
+
+@functools.lru_cache(maxsize=64)
+def design_period(sea_reversal: str, harmonics: int, n_samples: int, smooth: bool,
+                  layout: Layout) -> tuple[SymbolicPeriod, ca.SX]:
+    """(the unrolled period on the design's arithmetic alone, its input ``common``): SX expressions of
+    the variables, of the common values of the N samples (``common``, ``design_split``'s, one column a
+    sample: ``common_values`` computes them) and of the trajectory, widths and problem (the period's
+    sums and peaks read those). What the smooth NLPs differentiate (nlp.py): nlpsol's derivatives then
+    walk only what depends on the design (the walk's SPEA NLP builds in 0.15 s instead of 0.33 s);
+    the same values as ``symbolic_period`` to round-off (tests/test_taskset.py)."""
+    _, per_design = design_split(harmonics, smooth, layout)
+    trajectory, variables = ca.SX.sym("trajectory", 2 + 2 * harmonics), ca.SX.sym("variables", layout.size)
+    widths, values = ca.SX.sym("widths", 2 if smooth else 0), ca.SX.sym("problem", len(PROBLEM_FIELDS))
+    common = ca.SX.sym("common", per_design.nnz_in(1), n_samples)
+    series = named_rows(per_design.map(n_samples)(ca.repmat(variables, 1, n_samples), common), SERIES_NAMES)
+    ops = Smooth(widths[0], widths[1]) if smooth else EXACT
+    metrics = _period_metrics(symbolic_problem(values, sea_reversal), series, trajectory, variables, layout, ops)
+    return SymbolicPeriod(trajectory, variables, widths, series, metrics, ca.SX(0, 1), values), common
+
+
+@functools.lru_cache(maxsize=64)
+def common_values(harmonics: int, n_samples: int, smooth: bool, layout: Layout) -> ca.Function:
+    """(trajectory, widths, problem) -> ``design_period``'s ``common`` input: ``design_split``'s common
+    values at the N sample phases (one column a sample)."""
+    common, _ = design_split(harmonics, smooth, layout)
+    trajectory, widths, values = (ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("widths", 2 if smooth else 0),
+                                  ca.MX.sym("problem", len(PROBLEM_FIELDS)))
+    phi = phases(n_samples)
+    rest = ca.vertcat(ca.DM(np.vstack([np.cos(phi), np.sin(phi)])),
+                      ca.repmat(ca.vertcat(trajectory, values, widths), 1, n_samples))
+    return ca.Function("common_values", [trajectory, widths, values], [common.map(n_samples)(rest)],
+                       ["trajectory", "widths", "problem"], ["common"])
 
 
 #: Samples per call of the mapped kernel (``sample_blocks``): 4 and 8 ran alike, 1 some 10 % slower

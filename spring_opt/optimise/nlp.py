@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model.period import PROBLEM_FIELDS, parametric_period, problem_vector
+from ..model.period import PROBLEM_FIELDS, common_values, design_period, problem_vector
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
 from ..model.variables import Layout
@@ -114,6 +114,17 @@ class DesignNLP:
         self.scales = layout.scales
         self.n_var = self.n_model + (self.n_tasks if self.peak else 0)
         self.problem_values = problem_vector(problem)
+        self._common = [common_values(k, n, smooth, layout) for k, n in zip(harmonics, samples, strict=True)]
+
+    def parameters(self, trajectories: list, widths: list, weights, theta_range, scale: float,
+                   limit_values) -> np.ndarray:
+        """The solver's parameter vector p (``_solver``): one trajectory parameter vector and one pair
+        of widths per task, and the common values of each task's samples computed from them
+        (period.common_values: the arithmetic no design variable enters, outside the NLP's graph)."""
+        common = [np.asarray(fn(trajectory, width, self.problem_values)).ravel(order="F")
+                  for fn, trajectory, width in zip(self._common, trajectories, widths, strict=True)]
+        return np.concatenate([*trajectories, *widths, *common, weights, theta_range, [scale], limit_values,
+                               self.problem_values])
 
     def solve(self, trajectories: list, widths: list, weights, theta_range, scale: float, limit_values,
               lower: np.ndarray, upper: np.ndarray, start: np.ndarray,
@@ -128,7 +139,7 @@ class DesignNLP:
         else:
             x0 = np.concatenate([start / self.scales, np.full(n_peak, peak_start or 1.0)])
         x0 = np.clip(x0, lbx, ubx)
-        p = np.concatenate([*trajectories, *widths, weights, theta_range, [scale], limit_values, self.problem_values])
+        p = self.parameters(trajectories, widths, weights, theta_range, scale, limit_values)
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(self.n_g), ubg=np.full(self.n_g, np.inf))
         t0 = time.perf_counter()
         with solving():
@@ -147,8 +158,9 @@ def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple
             n_samples: tuple[int, ...], smooth: bool, gear: bool) -> tuple[ca.Function, int]:
     """(the IPOPT solver, its number of constraints) of DesignNLP: the decision variables x (scaled
     model variables, then an epigraph variable per task for a peak objective), the parameters p =
-    (trajectories, widths, weights, θ_lo, θ_hi, scale, limit values, PROBLEM_FIELDS values). A task set
-    is assembled from its tasks' own solvers (``_task_set_solver``)."""
+    (trajectories, widths, the tasks' common values, weights, θ_lo, θ_hi, scale, limit values,
+    PROBLEM_FIELDS values: ``DesignNLP.parameters``). A task set is assembled from its tasks' own
+    solvers (``_task_set_solver``)."""
     if len(harmonics) > 1:
         return _task_set_solver(sea_reversal, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
     return unrolled_solver(sea_reversal, topology, objective, limit_kinds, harmonics, n_samples, smooth, gear)
@@ -157,8 +169,9 @@ def _solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple
 def unrolled_solver(sea_reversal: str, topology: str, objective: str, limit_kinds: tuple[str, ...],
                     harmonics: tuple[int, ...], n_samples: tuple[int, ...], smooth: bool,
                     gear: bool) -> tuple[ca.Function, int]:
-    """``_solver`` as one SX graph of all tasks, differentiated by nlpsol: a single task's, and the
-    reference the assembled task-set solver is tested against (tests/test_taskset.py)."""
+    """``_solver`` as one SX graph of all tasks (period.design_period: the arithmetic that reads the
+    design variables), differentiated by nlpsol: a single task's, and the reference the assembled
+    task-set solver is tested against (tests/test_taskset.py)."""
     spec = OBJECTIVES[objective]
     n_tasks = len(harmonics)
     layout = TOPOLOGY_SPECS[topology].layout(gear)
@@ -172,13 +185,15 @@ def unrolled_solver(sea_reversal: str, topology: str, objective: str, limit_kind
     k_p, m_p = variables[layout.index("k_p")], variables[layout.index("m_p")]
     g = [m_p - theta_lo * k_p, theta_hi * k_p - m_p]
     f = 0
-    trajectories, widths = [], []
+    trajectories, widths, commons = [], [], []
     for i, (k, n) in enumerate(zip(harmonics, n_samples, strict=True)):
-        sym = parametric_period(sea_reversal, k, n, smooth, layout)
+        sym, sym_common = design_period(sea_reversal, k, n, smooth, layout)
         trajectory, width = ca.SX.sym(f"trajectory_{i}", sym.trajectory.numel()), ca.SX.sym(
             f"widths_{i}", sym.widths.numel())
+        common = ca.SX.sym(f"common_{i}", sym_common.numel())
         trajectories.append(trajectory)
         widths.append(width)
+        commons.append(common)
         # this task's objective and constraints on the model's own symbols, then substituted once
         if spec.peak:
             epigraph = x[n_model + i] * scale
@@ -196,12 +211,13 @@ def unrolled_solver(sea_reversal: str, topology: str, objective: str, limit_kind
             for row, factor in bounded_rows(kind, sym.series, sym.variables, layout):
                 task_g += [ca.vec(factor - row / limit_values[j]), ca.vec(factor + row / limit_values[j])]
         task_f, *task_g = ca.substitute([task_f, *task_g],
-                                        [ca.vertcat(sym.variables, sym.trajectory, sym.widths, sym.problem)],
-                                        [ca.vertcat(variables, trajectory, width, values)])
+                                        [ca.vertcat(sym.variables, sym.trajectory, sym.widths, ca.vec(sym_common),
+                                                    sym.problem)],
+                                        [ca.vertcat(variables, trajectory, width, common, values)])
         f += task_f
         g += task_g
     g = ca.vertcat(*g)
-    p = ca.vertcat(*trajectories, *widths, weights, theta_lo, theta_hi, scale, limit_values, values)
+    p = ca.vertcat(*trajectories, *widths, *commons, weights, theta_lo, theta_hi, scale, limit_values, values)
     return ca.nlpsol("design", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS), g.numel()
 
 
@@ -223,14 +239,16 @@ def _task_set_solver(sea_reversal: str, topology: str, objective: str, limit_kin
     x = ca.MX.sym("x", n_model + (n_tasks if spec.peak else 0))
     trajectories = [ca.MX.sym(f"trajectory_{i}", 2 + 2 * k) for i, k in enumerate(harmonics)]
     widths = [ca.MX.sym(f"widths_{i}", n_width) for i in range(n_tasks)]
+    commons = [ca.MX.sym(f"common_{i}", design_period(sea_reversal, k, n, smooth, layout)[1].numel())
+               for i, (k, n) in enumerate(zip(harmonics, n_samples, strict=True))]
     weights = ca.MX.sym("weights", n_tasks)
     rest = ca.MX.sym("rest", 3 + len(limit_kinds) + len(PROBLEM_FIELDS))  # θ_lo, θ_hi, scale, limits, problem
-    p = ca.vertcat(*trajectories, *widths, weights, rest)
+    p = ca.vertcat(*trajectories, *widths, *commons, weights, rest)
     # task i's own x is the rows ``picks[i]`` of the set's x, its p its own trajectory, widths and weight
     picks = [ca.DM(ca.Sparsity.triplet(n_model + spec.peak, x.numel(), list(range(n_model + spec.peak)),
                                        list(range(n_model)) + ([n_model + i] if spec.peak else [])), 1.0)
              for i in range(n_tasks)]
-    pieces = [(pick, pick @ x, ca.vertcat(trajectories[i], widths[i], weights[i], rest), part)
+    pieces = [(pick, pick @ x, ca.vertcat(trajectories[i], widths[i], commons[i], weights[i], rest), part)
               for i, (pick, part) in enumerate(zip(picks, parts, strict=True))]
     g_rows = [part.get_function("nlp_g").numel_out(0) - 2 for part in parts]  # each task's rows after the cone
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", 2 + sum(g_rows))
