@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..model import buffered
 from ..model.period import PROBLEM_FIELDS, common_values, design_period, problem_vector
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
@@ -121,7 +122,7 @@ class DesignNLP:
         """The solver's parameter vector p (``_solver``): one trajectory parameter vector and one pair
         of widths per task, and the common values of each task's samples computed from them
         (period.common_values: the arithmetic no design variable enters, outside the NLP's graph)."""
-        common = [np.asarray(fn(trajectory, width, self.problem_values)).ravel(order="F")
+        common = [buffered.call(fn, trajectory, width, self.problem_values)[0].ravel(order="F")
                   for fn, trajectory, width in zip(self._common, trajectories, widths, strict=True)]
         return np.concatenate([*trajectories, *widths, *common, weights, theta_range, [scale], limit_values,
                                self.problem_values])
@@ -244,7 +245,7 @@ def _task_set_solver(sea_reversal: str, topology: str, objective: str, limit_kin
     weights = ca.MX.sym("weights", n_tasks)
     rest = ca.MX.sym("rest", 3 + len(limit_kinds) + len(PROBLEM_FIELDS))  # θ_lo, θ_hi, scale, limits, problem
     p = ca.vertcat(*trajectories, *widths, *commons, weights, rest)
-    # task i's own x is the rows ``picks[i]`` of the set's x, its p its own trajectory, widths and weight
+    # task i's own x is the rows ``picks[i]`` of the set's x, its p its own trajectory, widths, common values, weight
     picks = [ca.DM(ca.Sparsity.triplet(n_model + spec.peak, x.numel(), list(range(n_model + spec.peak)),
                                        list(range(n_model)) + ([n_model + i] if spec.peak else [])), 1.0)
              for i in range(n_tasks)]
