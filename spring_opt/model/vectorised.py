@@ -5,9 +5,10 @@ at a time, a few nanoseconds an operation: about 1.3 ms a design at 1024 samples
 turns the same instructions, in the same order, into one NumPy operation each on all the samples of
 all the designs of a batch at once (the sample phases along one axis, the designs' invariants along
 the other), so that the per-operation overhead is paid once per batch: the same IEEE operations, so
-the same values to round-off (tests/test_vectorised.py), 2.3-3.6x faster on a batch of a polish
-(docs/map.md, "Cold builds, fourth round"). It needs no compiler; a compiled library, where the cache
-has one, is faster still (1.6-1.8x at 256 samples).
+the same values to round-off (tests/test_vectorised.py): 3-4x faster on a batch of a polish at 256
+samples, 7x for the SPEA on the 7-harmonic gait, where most of the arithmetic reads only what every
+design of the batch shares (docs/map.md, "Cold builds, fourth round" and "fifth round"). It needs no
+compiler; a compiled library, where the cache has one, is as fast at 256 samples or a little faster.
 """
 
 from __future__ import annotations
