@@ -242,7 +242,7 @@ def design_period(sea_reversal: str, harmonics: int, n_samples: int, smooth: boo
     sample: ``common_values`` computes them) and of the trajectory, widths and problem (the period's
     sums and peaks read those). What the smooth NLPs differentiate (nlp.py): nlpsol's derivatives then
     walk only what depends on the design (the walk's SPEA NLP builds in 0.15 s instead of 0.33 s);
-    the same values as ``symbolic_period`` to round-off (tests/test_taskset.py)."""
+    the same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     _, per_design = design_split(harmonics, smooth, layout)
     trajectory, variables = ca.SX.sym("trajectory", 2 + 2 * harmonics), ca.SX.sym("variables", layout.size)
     widths, values = ca.SX.sym("widths", 2 if smooth else 0), ca.SX.sym("problem", len(PROBLEM_FIELDS))
