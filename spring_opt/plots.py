@@ -18,9 +18,18 @@ from .model.period import FULL_LAYOUT, evaluate_many
 from .optimise.objectives import OBJECTIVES
 
 
+def laid_out(fig):
+    """``fig`` after one tight layout, without a layout engine left on it: ``tight_layout`` leaves a
+    placeholder engine behind, and with any engine matplotlib's savefig draws the whole figure once
+    more before it writes (0.2-0.3 s of the 41 × 41 map's two files, 2026-12-21); the same pixels."""
+    fig.tight_layout()
+    fig.set_layout_engine(None)
+    return fig
+
+
 def _written(fig, path, dpi: int = 110):
     """``fig`` laid out, written to ``path`` and closed; returns it (the end of every plot_* here)."""
-    fig.tight_layout()
+    laid_out(fig)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return fig
@@ -193,14 +202,20 @@ def _pea_sea_boundary(tmap, amplitude_index: int, ax, **style):
 
 
 def _hatch_cells(ax, tmap, mask: np.ndarray, hatch: str = "xxx"):
-    """Hatch the offset × frequency cells where ``mask`` (n_offset × n_freq) is True; True if any."""
+    """Hatch the offset × frequency cells where ``mask`` (n_offset × n_freq) is True; True if any. Each
+    run of such cells along a frequency column is one rectangle: the same hatching (its pattern is laid
+    on the canvas, not per cell), a tenth of the paths to draw (430 cells of the 41 × 41 map)."""
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Rectangle
 
     if not mask.any():
         return False
     x, y = _edges(tmap.offsets_deg), _edges(tmap.freqs_rad_s)
-    cells = [Rectangle((x[i], y[j]), x[i + 1] - x[i], y[j + 1] - y[j]) for i, j in np.argwhere(mask)]
+    cells = []
+    for i, column in enumerate(mask):
+        bounds = np.flatnonzero(np.diff(np.concatenate([[False], column, [False]]).astype(int)))
+        cells += [Rectangle((x[i], y[lo]), x[i + 1] - x[i], y[hi] - y[lo])
+                  for lo, hi in zip(bounds[::2], bounds[1::2], strict=True)]
     ax.add_collection(PatchCollection(cells, facecolor="none", edgecolor="0.35", linewidth=0.0, hatch=hatch))
     return True
 
@@ -383,7 +398,7 @@ def plot_topology_map(tmap, paths, references: dict | None = None, title: str | 
     task = ("the task θ_o + θ_a sin(ωt)" if tmap.task_shape is None else
             f"a {tmap.task_shape.harmonics}-harmonic trajectory at mean θ_o, half range θ_a, fundamental ω")
     fig.suptitle(title or f"{tmap.problem.name}: which actuator for {task}, minimising {tmap.metric}")
-    fig.tight_layout()
+    laid_out(fig)
     save_figure(fig, paths)
     plt.close(fig)
     return fig
@@ -568,7 +583,7 @@ def plot_off_design(result, paths, band_rel: float | None = None):
     fig.suptitle(f"{result.problem}: {result.design.topology.upper()} ({springs or 'no spring'}) designed for "
                  f"offset {math.degrees(result.task.mean_rad):g} deg, {result.task.freq_rad_s:g} rad/s — "
                  f"{result.metric} when the task drifts", fontsize=10)
-    fig.tight_layout()
+    laid_out(fig)
     save_figure(fig, paths)
     plt.close(fig)
     return fig

@@ -142,3 +142,57 @@ def test_axis_labels_come_from_the_one_metric_table():
     assert {m: axis_label(m) for m in expected} == expected  # exact: the labels plots.py wrote before
     assert axis_label("no_such_metric") == "no_such_metric"  # exact: an unknown name is shown as it is
     assert set(METRIC_NAMES) <= set(METRIC_LABELS)  # exact: no metric without its label
+
+
+def test_hatched_runs_draw_the_same_pixels_as_hatched_cells(tmp_path):
+    """_hatch_cells draws each run of masked cells along a frequency column as one rectangle: the
+    same PNG, pixel for pixel, as one rectangle a cell (the hatch pattern lies on the canvas), and the
+    rectangles cover exactly the masked cells."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    rng = np.random.default_rng(3)
+    mask = rng.random((9, 13)) < 0.45
+    tmap = SimpleNamespace(offsets_deg=np.linspace(0.0, 60.0, 9), freqs_rad_s=np.linspace(2.0, 12.0, 13))
+    x, y = plots._edges(tmap.offsets_deg), plots._edges(tmap.freqs_rad_s)
+    images = []
+    for merged in (True, False):
+        fig, ax = matplotlib.pyplot.subplots(figsize=(4, 3))
+        ax.set_xlim(x[0], x[-1])
+        ax.set_ylim(y[0], y[-1])
+        if merged:
+            assert plots._hatch_cells(ax, tmap, mask)
+            rectangles = ax.collections[0].get_paths()
+            area = sum(abs(np.prod(np.ptp(p.vertices, axis=0))) for p in rectangles)
+            cells = np.outer(np.diff(x), np.diff(y))
+            assert len(rectangles) < mask.sum()
+            assert area == pytest.approx(cells[mask].sum(), rel=1e-12)
+        else:
+            cells = [Rectangle((x[i], y[j]), x[i + 1] - x[i], y[j + 1] - y[j]) for i, j in np.argwhere(mask)]
+            ax.add_collection(PatchCollection(cells, facecolor="none", edgecolor="0.35", linewidth=0.0, hatch="xxx"))
+        plots.laid_out(fig)
+        fig.savefig(tmp_path / f"{merged}.png", dpi=80)
+        matplotlib.pyplot.close(fig)
+        images.append(matplotlib.image.imread(tmp_path / f"{merged}.png"))
+    np.testing.assert_array_equal(images[0], images[1])
+
+
+def test_a_laid_out_figure_is_drawn_once_when_saved(tmp_path, monkeypatch):
+    """laid_out leaves no layout engine on the figure, so savefig draws it once, not twice (a
+    tight_layout's placeholder engine makes matplotlib draw before it writes)."""
+    import matplotlib.figure
+
+    fig, ax = matplotlib.pyplot.subplots()
+    matplotlib.pyplot.colorbar(ax.pcolormesh(np.arange(12.0).reshape(3, 4)), ax=ax)
+    draws = []
+    original = matplotlib.figure.Figure.draw
+    monkeypatch.setattr(matplotlib.figure.Figure, "draw", lambda self, renderer: draws.append(1) or original(self, renderer))
+    fig.tight_layout()
+    fig.savefig(tmp_path / "twice.png")
+    assert len(draws) == 2  # the premise: what tight_layout alone leaves
+    draws.clear()
+    plots.laid_out(fig)
+    assert fig.get_layout_engine() is None
+    fig.savefig(tmp_path / "once.png")
+    assert len(draws) == 1
+    matplotlib.pyplot.close(fig)

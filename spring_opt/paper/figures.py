@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import TOPOLOGY_COLOURS, _edges, _nice_levels, plot_topology_map, plt
+from ..plots import TOPOLOGY_COLOURS, _edges, _nice_levels, laid_out, plot_topology_map, plt
 
 #: Legend font size of the wide multi-panel figures (Fig. 4: 1800 px wide at 100 dpi made 7 points unreadable).
 WIDE_LEGEND_FONTSIZE = 10
@@ -65,7 +65,7 @@ def _three_surfaces(data, title, path, tuned_offset_deg=None, marks_at=None):
         ax.set_title(label, fontsize=9)
     axes[0].legend(loc="upper left", fontsize=7, framealpha=0.6)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    laid_out(fig)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -170,7 +170,7 @@ def fig4_figure(by_reading: dict, threshold_deg: float):
         ax.set_ylim(0, top)
     fig.suptitle("Minimum electrical energy against offset (θ_a = 15°); points at 0/15/30/45° with the paper's "
                  "second-order fits; one row per reading of the link reversals (docs/model.md)", fontsize=12)
-    fig.tight_layout()
+    laid_out(fig)
     return fig
 
 
@@ -191,7 +191,7 @@ def threshold_frequency(by_reading: dict, path, threshold_deg: float, hi: float 
     ax.set_title(f"PEA/SEA threshold against frequency (0: PEA better everywhere, {hi:g}: SEA better up to {hi:g}°),\n"
                  "in each reading of the link reversals (docs/model.md)", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    laid_out(fig)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -221,7 +221,7 @@ def experiment_grid(data, quotes, path, pea_k_p: float, sea_other: tuple | None 
         ax.set_ylabel("electrical energy per period [J]")
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    laid_out(fig)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -247,7 +247,7 @@ def sensitivity_bars(labels, series: dict, path, threshold_deg: float, title: st
     ax.set_xlabel("PEA better than SEA above θ_o [deg] ('none': SEA better up to 90°)")
     ax.set_title(title, fontsize=9, loc="left")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.4, -0.09), ncol=2, frameon=False)
-    fig.tight_layout()
+    laid_out(fig)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
