@@ -218,3 +218,33 @@ def test_an_interrupt_inside_an_ipopt_solve_waits_for_it():
     assert finished
     with solving():  # and the next solve starts clean
         pass
+
+
+LEAVE = """
+import atexit, sys, threading, time
+from spring_opt.cli.main import _leave
+atexit.register(lambda: print("atexit ran", flush=True))
+print("x" * 1_000_000)  # a large result, still in the buffer of a file
+if sys.argv[2] == "thread":  # a thread still running: the ordinary exit, which waits for it
+    threading.Thread(target=lambda: (time.sleep(0.3), open(sys.argv[3], "w").write("done"))).start()
+code = sys.argv[1]
+_leave(None if code == "none" else int(code) if code.isdigit() else code)
+"""
+
+
+@pytest.mark.parametrize("code, status", [("none", 0), ("2", 2), ("143", 143), ("bye", 1)])
+@pytest.mark.parametrize("thread", ["alone", "thread"])
+def test_the_command_line_leaves_with_its_code_and_every_output(tmp_path, code, status, thread):
+    """cli.main._leave skips the interpreter's teardown but not what it must do: the exit status of
+    the SystemExit code, every byte written to a file, the atexit handlers, a SystemExit message on
+    stderr; and with another thread running, the ordinary exit that waits for it."""
+    import sys
+
+    out, marker = tmp_path / "out.txt", tmp_path / "thread.txt"
+    with open(out, "w") as stdout:
+        done = subprocess.run([sys.executable, "-c", LEAVE, code, thread, str(marker)], stdout=stdout,
+                              stderr=subprocess.PIPE, text=True, timeout=60)
+    assert done.returncode == status, done.stderr
+    assert out.read_text() == "x" * 1_000_000 + "\natexit ran\n"
+    assert done.stderr == ("bye\n" if code == "bye" else "")
+    assert marker.exists() == (thread == "thread") and (thread == "alone" or marker.read_text() == "done")

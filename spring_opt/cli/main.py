@@ -8,8 +8,10 @@ and a non-zero exit.
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
+import threading
 import warnings
 
 import click
@@ -143,7 +145,33 @@ def main():
     # figures go to files: matplotlib's file backend, chosen here and not by the library (a notebook
     # that imports spring_opt keeps its own); the variable costs nothing until matplotlib is imported
     os.environ.setdefault("MPLBACKEND", "Agg")
-    cli(prog_name="spring-opt")
+    try:
+        cli(prog_name="spring-opt")
+    except SystemExit as exc:
+        _leave(exc.code)
+    _leave(0)
+
+
+def _leave(code) -> None:
+    """Exit with ``code`` (as SystemExit takes it) without the interpreter's teardown, which frees every
+    CasADi graph the command built one node at a time: 0.15-0.2 s of a cold knee_tasks design's 3 s
+    (2026-12-21). What of the teardown matters is done first: the atexit handlers (a background
+    compile stopped and its folder removed, child processes joined, temporary folders removed) and
+    the standard streams flushed. Where another thread still runs, or a stream cannot be flushed (a
+    closed pipe), the ordinary exit, which handles those as it always has."""
+    status = 0 if code is None else code if isinstance(code, int) else 1
+    if threading.active_count() > 1:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    try:
+        if not isinstance(code, int | None):
+            print(code, file=sys.stderr)  # what SystemExit does with a message
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except (OSError, ValueError):
+        sys.exit(code)
+    os._exit(status)
 
 
 # --- evaluate and natural ------------------------------------------------------------------------------
