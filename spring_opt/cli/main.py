@@ -13,6 +13,7 @@ import os
 import sys
 import threading
 import warnings
+from typing import NoReturn
 
 import click
 
@@ -152,7 +153,7 @@ def main():
     _leave(0)
 
 
-def _leave(code) -> None:
+def _leave(code) -> NoReturn:
     """Exit with ``code`` (as SystemExit takes it) without the interpreter's teardown, which frees every
     CasADi graph the command built one node at a time: 0.15-0.2 s of a cold knee_tasks design's 3 s
     (2026-12-21). What of the teardown matters is done first: the atexit handlers (a background
