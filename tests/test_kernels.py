@@ -106,17 +106,18 @@ def test_design_period_equals_unrolled(topology, reading, smooth):
     widths = [0.05, 0.5] if smooth else []
     for gear, trajectory in ((False, TASKS["reversing"]), (True, TASKS["3 harmonics"])):
         layout, k, n = TOPOLOGY_SPECS[topology].layout(gear), trajectory.harmonics, 64
+        ours_sym, common_sym = design_period(reading, k, n, smooth, layout)
         built = []
-        for sym in (design_period(reading, k, n, smooth, layout)[0], symbolic_period(problem, k, n, smooth, layout)):
+        for sym in (ours_sym, symbolic_period(problem, k, n, smooth, layout)):
             energy = sym.metrics["energy_elec_J"]
             hessian, gradient = ca.hessian(energy, sym.variables)
             outputs = [ca.vertcat(*[sym.metrics[m] for m in METRIC_NAMES]), ca.vertcat(*[sym.series[r] for r in SERIES_NAMES]),
                        gradient, hessian]
             built.append((sym, outputs))
-        (ours_sym, ours), (reference_sym, reference) = built
+        (_, ours), (reference_sym, reference) = built
         common = common_values(k, n, smooth, layout)(trajectory.parameters(), widths, problem_vector(problem))
         ours_fn = ca.Function("ours", [ours_sym.variables, ours_sym.trajectory, ours_sym.widths,
-                                       ca.vec(design_period(reading, k, n, smooth, layout)[1]), ours_sym.problem], ours)
+                                       ca.vec(common_sym), ours_sym.problem], ours)
         reference_fn = ca.Function("reference", [reference_sym.variables, reference_sym.trajectory, reference_sym.widths],
                                    reference)
         for x in designs(layout, 4).T:

@@ -244,8 +244,7 @@ def design_period(sea_reversal: str, harmonics: int, n_samples: int, smooth: boo
     walk only what depends on the design (the walk's SPEA NLP builds in 0.15 s instead of 0.33 s);
     the same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     _, per_design = design_split(harmonics, smooth, layout)
-    trajectory, variables = ca.SX.sym("trajectory", 2 + 2 * harmonics), ca.SX.sym("variables", layout.size)
-    widths, values = ca.SX.sym("widths", 2 if smooth else 0), ca.SX.sym("problem", len(PROBLEM_FIELDS))
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout, ca.SX)
     common = ca.SX.sym("common", per_design.nnz_in(1), n_samples)
     series = named_rows(per_design.map(n_samples)(ca.repmat(variables, 1, n_samples), common), SERIES_NAMES)
     ops = Smooth(widths[0], widths[1]) if smooth else EXACT
@@ -258,8 +257,7 @@ def common_values(harmonics: int, n_samples: int, smooth: bool, layout: Layout) 
     """(trajectory, widths, problem) -> ``design_period``'s ``common`` input: ``design_split``'s common
     values at the N sample phases (one column a sample)."""
     common, _ = design_split(harmonics, smooth, layout)
-    trajectory, widths, values = (ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("widths", 2 if smooth else 0),
-                                  ca.MX.sym("problem", len(PROBLEM_FIELDS)))
+    trajectory, _, widths, values = _kernel_symbols(harmonics, smooth, layout)
     phi = phases(n_samples)
     rest = ca.vertcat(ca.DM(np.vstack([np.cos(phi), np.sin(phi)])),
                       ca.repmat(ca.vertcat(trajectory, values, widths), 1, n_samples))
@@ -382,10 +380,11 @@ def batched_period(harmonics: int, n_samples: int, layout: Layout, sea_reversal:
         return None
 
 
-def _kernel_symbols(harmonics: int, smooth: bool, layout: Layout):
-    """The kernel form's MX inputs: trajectory, variables, widths, problem (PROBLEM_FIELDS)."""
-    return (ca.MX.sym("trajectory", 2 + 2 * harmonics), ca.MX.sym("variables", layout.size),
-            ca.MX.sym("widths", 2 if smooth else 0), ca.MX.sym("problem", len(PROBLEM_FIELDS)))
+def _kernel_symbols(harmonics: int, smooth: bool, layout: Layout, kind=ca.MX):
+    """The model's inputs as symbols of ``kind`` (MX for the kernel form, SX for ``design_period``):
+    trajectory, variables, widths, problem (PROBLEM_FIELDS)."""
+    return (kind.sym("trajectory", 2 + 2 * harmonics), kind.sym("variables", layout.size),
+            kind.sym("widths", 2 if smooth else 0), kind.sym("problem", len(PROBLEM_FIELDS)))
 
 
 def _reduced(computed, trajectory, variables, widths, values, harmonics: int, smooth: bool, layout: Layout,
