@@ -540,13 +540,12 @@ def floors(args, results: dict) -> None:
               f"batched in NumPy (what runs without a library), {per_fast * 1e6:.0f} µs compiled; "
               f"one call of one point {plain_call * 1e6:.0f} µs from Python, {buffer_call * 1e6:.0f} µs buffered")
     gait = so.load_trajectory_file("gait_knee").trajectory
-    layout = TOPOLOGY_SPECS["spea"].layout()
     points = np.array([[3.0, 0.5, 0.02]]).T * np.linspace(0.9, 1.1, 14)  # a compass search's batch
     casadi_form = bind_problem(objective_expressions(problem, "spea", "energy_elec", gait.harmonics),
                                problem).map(14)
     numpy_form = _objective_batched(problem.sea_reversal, "spea", "energy_elec", gait.harmonics, (), False,
                                     exact_samples(gait.harmonics))
-    per = [timed(lambda fn=fn: fn(), 20)[1] / 14 for fn in (
+    per = [timed(fn, 20)[1] / 14 for fn in (
         lambda: casadi_form(gait.parameters(), points),
         lambda: numpy_form(gait.parameters(), points, problem_vector(problem)))]
     print(f"   SPEA on the gait ({gait.harmonics} harmonics, {exact_samples(gait.harmonics)} samples), batches of "
