@@ -42,6 +42,7 @@ import atexit
 import functools
 import hashlib
 import os
+import platform
 import shutil
 import signal
 import subprocess
@@ -54,10 +55,16 @@ from pathlib import Path
 
 import casadi as ca
 
+#: For this machine's processor, on x86-64 (where gcc and clang both take the flag): the vector steps
+#: in its widest vectors (AVX2 here). A 256-sample objective of ten designs ran 1.15-1.3× faster, of
+#: 29 designs 1.3-1.4× (2026-12-21, docs/map.md). The cache key holds the processor (``_processor``).
+NATIVE = ("-march=native",) if platform.machine().lower() in ("x86_64", "amd64") else ()
 #: Compiler flags. The kernel-form Functions (model/period.py) are 30-55 KB of C: -O3 compiles one in
 #: 0.4-0.8 s of CPU and runs it 1.5-2× faster than -O1 (its vector steps are vectorised); measured
 #: 2026-12-20, docs/map.md. (The unrolled form's 0.6-1.2 MB of C took 4 s at -O1 on a quiet core.)
-FLAGS = ("-O3", "-fPIC", "-shared")
+#: -ffp-contract=off: no fused multiply-adds, which NATIVE would allow, so that the compiled values
+#: stay bit for bit the interpreted ones.
+FLAGS = ("-O3", *NATIVE, "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def enabled() -> bool:
@@ -86,9 +93,22 @@ def model_source_files() -> list[Path]:
 
 
 @functools.lru_cache(maxsize=1)
+def _processor() -> str:
+    """What NATIVE compiles for: the processor's model and feature flags (Linux), else what the
+    platform says; a cache folder shared by machines of other processors then holds a library each."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            first = f.read(1 << 16).split("\n\n", 1)[0]
+        return "\n".join(line for line in first.splitlines() if line.startswith(("vendor_id", "model name", "flags")))
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}"
+
+
+@functools.lru_cache(maxsize=1)
 def _source_hash() -> str:
     package = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha256(ca.__version__.encode() + " ".join(FLAGS).encode())
+    digest = hashlib.sha256(ca.__version__.encode() + " ".join(FLAGS).encode()
+                            + (_processor().encode() if NATIVE else b""))
     for path in model_source_files():
         digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
