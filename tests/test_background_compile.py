@@ -276,7 +276,8 @@ def test_a_hanging_compiler_does_not_delay_a_map(tmp_path, monkeypatch):
 
 # --- A4: the compile shows itself in the progress and the estimate ---------------------------------------
 
-RIGID_MAP = ["map", "--offset", "0:40:10", "--freq", "2:10:2", "--topology", "rigid", "--workers", "1"]  # 25 cells
+# 45 cells: chains of 32 and 13
+RIGID_MAP = ["map", "--offset", "0:40:10", "--freq", "2:10:1", "--topology", "rigid", "--workers", "1"]
 
 
 def test_a_map_says_it_compiles_and_when_the_library_took_over(compile_cache, tmp_path, monkeypatch):
@@ -310,7 +311,7 @@ def test_a_map_says_it_compiles_and_when_the_library_took_over(compile_cache, tm
     assert any(line.strip().startswith("compiled 1 of 1 kernel in ") and "switch to them" in line
                for line in lines[1:]), result.stderr
     estimate = [line for line in lines if "estimate:" in line]
-    assert len(estimate) == 1 and "(from the first 16, interpreted)" in estimate[0], result.stderr
+    assert len(estimate) == 1 and "(from the first 32, interpreted)" in estimate[0], result.stderr
     quiet = run([*RIGID_MAP, "--out", str(tmp_path / "q"), "--quiet"])
     assert quiet.exit_code == 0 and quiet.stderr == ""
 

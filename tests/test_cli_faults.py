@@ -385,12 +385,13 @@ def test_map_over_the_cell_limit_needs_yes(tmp_path, monkeypatch):
 
 
 def test_map_prints_an_estimate_after_the_first_cells(tmp_path):
-    result = run([*RIGID_MAP, "--out", str(tmp_path / "m")])
+    longer = ["map", "--offset", "0:40:10", "--freq", "2:10:1", "--topology", "rigid", "--workers", "1"]  # 45 cells
+    result = run([*longer, "--out", str(tmp_path / "m")])
     assert result.exit_code == 0, result.stderr
-    # after the first chain (16 cells: a chain is one job) at the rate of its cells (maps.CellRate)
-    assert re.fullmatch(r"\s*estimate: 25 cells at \S+ cells/s \(from the first 16\): \S+ in all, \S+ left",
+    # after the first chain (32 cells: a chain is one job) at the rate of its cells (maps.CellRate)
+    assert re.fullmatch(r"\s*estimate: 45 cells at \S+ cells/s \(from the first 32\): \S+ in all, \S+ left",
                         result.stderr.strip()), result.stderr
-    quiet = run([*RIGID_MAP, "--out", str(tmp_path / "q"), "--quiet"])
+    quiet = run([*longer, "--out", str(tmp_path / "q"), "--quiet"])
     assert quiet.exit_code == 0 and quiet.stderr == ""
 
 

@@ -260,10 +260,25 @@ def test_existing_map_needs_resume_and_the_same_settings(small_map):
     assert done.complete and len(csv_rows(out / MAP_CSV)) == 10  # nothing to do, nothing written
 
 
+def test_resume_keeps_the_chains_the_map_was_made_with(small_map, tmp_path):
+    """A map made with chains of 4 cells (another version's default, say), cut to its first three
+    rows, resumed without a chain length: it goes on with chains of 4, to the same values to the last
+    digit as the uninterrupted map (a cell's warm start comes from its chain)."""
+    tmap, out = small_map
+    cut = tmp_path / "cut"
+    shutil.copytree(out, cut)
+    rows = (cut / MAP_CSV).read_text(encoding="utf-8").splitlines(keepends=True)
+    (cut / MAP_CSV).write_text("".join(rows[:4]), encoding="utf-8")
+    done = topology_map(**SMALL, out_dir=cut, workers=1, resume=True, plots=False)
+    assert json.loads((cut / MAP_JSON).read_text())["chain_cells"] == 4
+    for topo in tmap.topologies:
+        np.testing.assert_array_equal(done.values[topo], tmap.values[topo])
+
+
 # --- kill and resume -------------------------------------------------------------------------------------
 
 KILL_ARGS = ["--offset", "0:45:15", "--freq", "3:10.5:0.75", "--topology", "pea,sea,rigid"]  # 4 × 11 cells
-KILL_CELLS = 44  # three chains (16, 16, 12): two run at once, the kill comes before the third is done
+KILL_CELLS = 44  # two chains (32, 12), both at once: the kill comes once the short one is in
 
 
 def test_sigkill_then_resume_same_cells_same_values(tmp_path):

@@ -405,6 +405,17 @@ def map_settings(tmap: TopologyMap, bounds, chain_cells: int, specs: dict) -> di
     }
 
 
+def stored_chain_cells(out_dir) -> int | None:
+    """The chain length map.json in ``out_dir`` records, if it is a file that reads (else None:
+    opening the store then says what is wrong)."""
+    path = Path(out_dir) / MAP_JSON
+    try:
+        value = _read_json(path).get("chain_cells") if path.is_file() else None
+    except (OSError, SpringOptError, AttributeError):
+        return None
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 1 else None
+
+
 def _check_same(previous: dict, settings: dict, path: Path) -> None:
     for key in ("problem", "objective", "topologies", "bounds", "chain_cells", "limits", "task_shape", "tolerance"):
         if previous.get(key, {} if key == "limits" else None) != settings[key]:

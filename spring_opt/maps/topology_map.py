@@ -56,10 +56,14 @@ from ..model.topology import check_topology
 from ..model.trajectory import Trajectory
 from ..optimise.objectives import OBJECTIVES, Limits, check_objective
 from ..optimise.tolerance import Tolerance, check_tolerance
-from .map_store import MapStore, TopologyMap, design_columns, map_settings
+from .map_store import MapStore, TopologyMap, design_columns, map_settings, stored_chain_cells
 
-#: Cells per warm-start chain (module doc). A resumed run must use the value of the first run.
-CHAIN_CELLS = 16
+#: Cells per warm-start chain (module doc). A resumed run must use the value of the first run: without
+#: one given, it takes map.json's (``map_store.stored_chain_cells``). Each chain's first cell costs
+#: 3-4× a continued one (its PEA and SEA take the smooth NLP from the default starts): 32 instead of
+#: 16 took 2-4 % off the 41 × 41 map's cell CPU and about 0.3 s off its wall (2026-12-21), while a
+#: kill still loses at most 32 cells a worker and two workers still end within a chain of each other.
+CHAIN_CELLS = 32
 #: A map's topologies when none are named (without SPEA, which costs most; topology.DEFAULT_TOPOLOGIES is
 #: design()'s default).
 MAP_TOPOLOGIES = ("pea", "sea", "rigid")
@@ -429,7 +433,7 @@ def _check_run_options(chain_cells, workers, resume: bool, out_dir, scheduler, t
 def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_RAD,), topologies=MAP_TOPOLOGIES,
                  objective: str = "energy_elec", problem=None, bounds=None, out_dir=None,
                  workers: int | None = None, resume: bool = False, scheduler=None, progress=None,
-                 chain_cells: int = CHAIN_CELLS, plots: bool = True, specs: dict | None = None,
+                 chain_cells: int | None = None, plots: bool = True, specs: dict | None = None,
                  on_start=None, limits: Limits | None = None, task_shape: Trajectory | None = None,
                  tolerance: Tolerance | None = None) -> TopologyMap:
     """The optimal design of each topology on every cell of offsets × amplitudes × frequencies
@@ -448,8 +452,12 @@ def topology_map(offsets_rad, freqs_rad_s, *, amplitudes_rad=(DEFAULT_AMPLITUDE_
     ``tolerance``: the springs' manufacturing tolerance (optimise.tolerance): each cell stores the robust
     designs, their band's worst and mean (extra map.csv columns), and its best is by the band's worst
     (or mean); map.json records it, and a resume with another tolerance is refused.
+    ``chain_cells``: cells per warm-start chain (default CHAIN_CELLS; a resume without it takes
+    map.json's).
     Interrupting (KeyboardInterrupt) keeps every finished cell in map.csv and re-raises.
     """
+    if chain_cells is None:  # a resumed map keeps the chains it was made with
+        chain_cells = (resume and out_dir is not None and stored_chain_cells(out_dir)) or CHAIN_CELLS
     offsets = _axis(offsets_rad, "offsets", validate.OFFSET)
     freqs = _axis(freqs_rad_s, "frequencies", validate.FREQ, positive=True)
     amplitudes = _axis(amplitudes_rad, "amplitudes", validate.AMPLITUDE, nonnegative=True)
