@@ -78,6 +78,21 @@ def test_source_hash_changes_with_a_model_file(tmp_path, monkeypatch):
     assert before != after
 
 
+@pytest.mark.skipif(not compiled.NATIVE, reason="-march=native only on x86-64")
+def test_the_key_names_the_processor_a_native_library_is_for(monkeypatch):
+    """A library compiled with -march=native may not run on another processor: another model or
+    feature set gives another key, this machine's the same one again."""
+    compiled._source_hash.cache_clear()
+    here = compiled._key("objective")
+    assert "flags" in compiled._processor() or compiled._processor().strip()
+    monkeypatch.setattr(compiled, "_processor", lambda: "vendor_id : other\nflags : sse2")
+    compiled._source_hash.cache_clear()
+    elsewhere = compiled._key("objective")
+    monkeypatch.undo()
+    compiled._source_hash.cache_clear()
+    assert elsewhere != here and compiled._key("objective") == here
+
+
 # --- a cache that can never take the program down (issue 24, A) --------------------------------------
 
 
