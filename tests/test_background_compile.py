@@ -139,8 +139,8 @@ def library(tmp_path_factory):
     saved = os.environ.get("SPRING_OPT_CACHE")
     os.environ["SPRING_OPT_CACHE"] = str(folder)
     try:
-        sea = design.compiled_functions(PROBLEM, ("sea",), "energy_elec", 1)[:1]
-        assert compiled.ensure_compiled(sea) == 1
+        sea = design.compiled_functions(PROBLEM, ("sea",), "energy_elec", 1)[:2]  # its common and design parts
+        assert compiled.ensure_compiled(sea) == 2
     finally:
         if saved is None:
             os.environ.pop("SPRING_OPT_CACHE")

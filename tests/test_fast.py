@@ -11,7 +11,13 @@ import spring_opt as so
 from spring_opt.model import compiled
 from spring_opt.model.metrics import SERIES_NAMES, named_rows
 from spring_opt.model.period import exact_samples, period_expressions, period_functions, period_identity, problem_vector
-from spring_opt.optimise.case import objective_expressions, objective_identity
+from spring_opt.optimise.case import (
+    objective_expressions,
+    objective_function,
+    objective_identity,
+    objective_split,
+    objective_split_identities,
+)
 from spring_opt.optimise.design import design
 from spring_opt.optimise.polish import _kink_compliances, _reversal_kinks
 
@@ -39,6 +45,31 @@ def test_compiled_objective_equals_interpreted(tmp_path, monkeypatch):
     ours, theirs = (np.asarray(f.map(50)(task, points, problem_vector(PROBLEM))) for f in (fast, fn))
     # the same operations in the same order, compiled without -ffast-math: bit for bit
     np.testing.assert_array_equal(ours, theirs)
+
+
+def test_compiled_split_objective_equals_interpreted(tmp_path, monkeypatch):
+    """What the polish calls once precompile has run: the objective's common and design parts
+    compiled (case.objective_split), the common values once for a batch, against the same pair
+    interpreted, bit for bit."""
+    monkeypatch.setenv("SPRING_OPT_CACHE", str(tmp_path))
+    if not compiled.enabled():
+        pytest.skip("no C compiler")
+    common, design = objective_split(PROBLEM, "pea", "energy_elec", 1)
+    pairs = list(zip((common, design), objective_split_identities(PROBLEM, "pea", "energy_elec", 1, ()), strict=True))
+    objective_function.cache_clear()
+    try:
+        assert compiled.ensure_compiled(pairs) == 2
+        fast = objective_function(PROBLEM, "pea", "energy_elec", 1, (), 30)
+        assert compiled.runs_compiled(fast)
+        rng = np.random.default_rng(4)
+        k_p = rng.uniform(0, 30, 30)
+        points = np.vstack([k_p, k_p * rng.uniform(-1, 1, 30), np.zeros(30)])
+        task = sinusoid(20.0, 25.0, 9.0).parameters()
+        values = problem_vector(PROBLEM)
+        slow = design.map(30, [True, False, True, True], [False])(task, points, common(task, values), values)
+        np.testing.assert_array_equal(np.asarray(fast(task, points)), np.asarray(slow))
+    finally:
+        objective_function.cache_clear()
 
 
 def test_compiled_metrics_and_series_equal_interpreted(tmp_path, monkeypatch):

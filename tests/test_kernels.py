@@ -36,7 +36,13 @@ from spring_opt.model.period import (
 )
 from spring_opt.model.problem import Problem
 from spring_opt.model.topology import TOPOLOGY_SPECS
-from spring_opt.optimise.case import objective_expressions, objective_function, objective_identity
+from spring_opt.optimise.case import (
+    objective_expressions,
+    objective_function,
+    objective_identity,
+    objective_split,
+    objective_split_identities,
+)
 from spring_opt.optimise.nlp import limit_metric
 from spring_opt.optimise.objectives import OBJECTIVES
 
@@ -155,6 +161,44 @@ def test_kernel_objective_equals_unrolled(topology, reading, objective, limits):
         assert_close(ours(trajectory.parameters(), points), reference.map(points.shape[1])(trajectory.parameters(), points))
 
 
+@pytest.mark.parametrize("limits", [LIMIT_KINDS, ()], ids=["limits", "no limits"])
+@pytest.mark.parametrize("reading", ["quasi_static", "paper"])
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea", "rigid"])
+@pytest.mark.parametrize("objective", ["energy_elec", "peak_elec_power"])
+def test_split_objective_equals_kernel_and_unrolled(topology, reading, objective, limits):
+    """The objective split for a batch (objective_split: the common values once, then the design's own
+    arithmetic per design) against the whole kernel and the unrolled form: the same operations, so the
+    same values as the kernel to the last bit, and as the unrolled form to RTOL."""
+    problem = PROBLEM.replace(sea_reversal=reading)
+    for gear, trajectory in ((False, TASKS["reversing"]), (True, TASKS["3 harmonics"])):
+        layout, k = TOPOLOGY_SPECS[topology].layout(gear), trajectory.harmonics
+        points, values = designs(layout), problem_vector(problem)
+        common, design = objective_split(problem, topology, objective, k, limits, gear)
+        shared = common(trajectory.parameters(), values)
+        ours = np.asarray(design.map(points.shape[1], [True, False, True, True], [False])(
+            trajectory.parameters(), points, shared, values))
+        kernel = objective_expressions(problem, topology, objective, k, limits, gear).map(points.shape[1])
+        np.testing.assert_array_equal(ours, np.asarray(kernel(trajectory.parameters(), points, values)))
+        sym = symbolic_period(problem, k, exact_samples(k), False, layout)
+        rows = [sym.metrics[OBJECTIVES[objective].metric]] + [limit_metric(kind, sym, layout) for kind in limits]
+        reference = ca.Function("reference", [sym.trajectory, sym.variables], [ca.vertcat(*rows)])
+        assert_close(ours, reference.map(points.shape[1])(trajectory.parameters(), points))
+
+
+@pytest.mark.parametrize("topology", ["pea", "sea", "spea"])
+def test_split_objective_computes_the_common_values_once(topology):
+    """The design's part reads no trajectory derivative, rigid torque or sign: it has fewer operations a
+    sample than the whole kernel's per-sample part (PEA 59 against 106 at one harmonic)."""
+    from spring_opt.model.period import design_split, split_kernel
+
+    layout = TOPOLOGY_SPECS[topology].layout(False)
+    rows = rows_read(lambda sym: [sym.metrics["energy_elec_J"]], 1, False, layout, "quasi_static")
+    common, per_design = design_split(1, False, layout, rows)
+    _, per_sample = split_kernel(1, False, layout, rows)
+    assert per_design.n_instructions() < 0.7 * per_sample.n_instructions()
+    assert common.n_instructions() > 0 and per_design.nnz_in(1) > 10
+
+
 def test_problem_fields_are_every_value_the_model_reads():
     """Every numeric field of a Problem is an input of the kernel form except the supply voltage, which
     only limits read: changing it leaves the unrolled model's metrics as they are, bit for bit."""
@@ -185,11 +229,15 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
     assert objective_identity(PROBLEM, *args) != objective_identity(PROBLEM.replace(sea_reversal="paper"), *args)
     objective_function.cache_clear()
     try:
-        assert compiled.ensure_compiled([(objective_expressions(PROBLEM, *args), objective_identity(PROBLEM, *args))]) == 1
-        assert compiled.ensure_compiled([(objective_expressions(OTHER, *args), objective_identity(OTHER, *args))]) == 0
-        assert len(list(tmp_path.glob("*.so"))) == 1
-        assert compiled.lookup(objective_expressions(OTHER, *args), objective_identity(OTHER, *args)).is_a("External")
-        assert objective_function(OTHER, *args, 8).is_a("MXFunction")   # the kernel bound, not the unrolled SX
+        def pair(problem):  # what the objective compiles: its common and design parts
+            return list(zip(objective_split(problem, *args), objective_split_identities(problem, *args), strict=True))
+
+        assert compiled.ensure_compiled(pair(PROBLEM)) == 2
+        assert compiled.ensure_compiled(pair(OTHER)) == 0
+        assert len(list(tmp_path.glob("*.so"))) == 2
+        assert all(compiled.lookup(fn, identity).is_a("External") for fn, identity in pair(OTHER))
+        ours = objective_function(OTHER, *args, 8)
+        assert ours.is_a("MXFunction") and compiled.runs_compiled(ours)   # the pair bound, not the unrolled SX
         layout = TOPOLOGY_SPECS["sea"].layout()
         points = designs(layout, 8)
         for problem in (PROBLEM, OTHER):
@@ -203,7 +251,7 @@ def test_one_library_serves_every_problem(tmp_path, monkeypatch):
         pairs = [(fn, period_identity(PROBLEM, 1, 256, which))
                  for fn, which in zip(period_expressions(PROBLEM, 1, 256, False), ("metrics", "series"), strict=True)]
         period_functions.cache_clear()
-        assert compiled.ensure_compiled(pairs) == 2 and len(list(tmp_path.glob("*.so"))) == 3
+        assert compiled.ensure_compiled(pairs) == 2 and len(list(tmp_path.glob("*.so"))) == 4
         x = [4.0, 1.0, 0.02]
         for problem in (PROBLEM, OTHER):
             # 2 harmonics are not compiled: the kernel form interpreted
@@ -258,6 +306,8 @@ def test_generated_c_is_small(topology):
     ≤ 64 KB (32-47 KB measured; the unrolled form's was 570-1200 KB); the full metrics and series
     likewise (53 and 32 KB)."""
     assert len(compiled.generated_source(objective_expressions(PROBLEM, topology, "energy_elec", 1))) <= 64_000
+    assert all(len(compiled.generated_source(part)) <= 64_000  # what the objective compiles: 14-31 KB each
+               for part in objective_split(PROBLEM, topology, "energy_elec", 1))
     if topology == "spea":
         for fn in period_expressions(PROBLEM, 1, 256, False):
             assert len(compiled.generated_source(fn)) <= 64_000

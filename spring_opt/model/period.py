@@ -219,19 +219,59 @@ def instant_kernel(harmonics: int, smooth: bool, layout: Layout = FULL_LAYOUT) -
 
 
 @functools.lru_cache(maxsize=64)
-def design_split(harmonics: int, smooth: bool, layout: Layout) -> tuple[ca.Function, ca.Function]:
-    """(common, per_design): ``instant_kernel`` split by what reads the design variables
-    (invariant.split_invariant with the variables as the varying input). ``common(rest)``, rest the
-    phase, trajectory, problem and widths of one sample, gives the values the design's arithmetic
-    reads (the trajectory's derivatives, the rigid link's torque, ...) and the rows the design leaves
-    alone; ``per_design(variables, common values)`` the SERIES_NAMES. The NLPs take the common values
-    of every sample as parameters (``design_period``)."""
+def design_split(harmonics: int, smooth: bool, layout: Layout,
+                 rows: tuple[str, ...] = SERIES_NAMES) -> tuple[ca.Function, ca.Function]:
+    """(common, per_design): ``instant_kernel`` restricted to the SERIES_NAMES ``rows``, split by what
+    reads the design variables (invariant.split_invariant with the variables as the varying input).
+    ``common(rest)``, rest the phase, trajectory, problem and widths of one sample, gives the values
+    the design's arithmetic reads (the trajectory's derivatives, the rigid link's torque, ...) and the
+    rows the design leaves alone; ``per_design(variables, common values)`` the ``rows``. The NLPs take
+    the common values of every sample as parameters (``design_period``); a batch of exact designs
+    computes them once (``design_split_period``)."""
     kernel = instant_kernel(harmonics, smooth, layout)
     phase, shared = kernel.sx_in()
     start, stop = 2 + 2 * harmonics, 2 + 2 * harmonics + layout.size  # the variables within ``shared``
     rest = ca.vertcat(phase, shared[:start], shared[stop:])
-    return split_invariant(ca.Function("instant", [shared[start:stop], rest], [kernel(phase, shared)],
-                                       ["variables", "rest"], ["series"]))
+    kept = kernel(phase, shared)[[SERIES_NAMES.index(name) for name in rows], :]
+    return split_invariant(ca.Function("instant", [shared[start:stop], rest], [kept], ["variables", "rest"],
+                                       ["series"]))
+
+
+@functools.lru_cache(maxsize=64)
+def design_split_period(harmonics: int, n_samples: int, layout: Layout, sea_reversal: str,
+                        rows: tuple[str, ...]) -> tuple[ca.Function, SymbolicPeriod, ca.MX]:
+    """The exact kernel form for a batch of designs on one task, split by what reads the design
+    variables (``design_split``): (common, sym, common_symbol). ``common(trajectory, problem)`` gives
+    the common values of the N samples (one column a sample), which a batch computes once; ``sym`` is
+    ``kernel_period``'s period of ``rows`` as MX expressions of (trajectory, variables, problem) and of
+    ``common_symbol``, on the design's own arithmetic alone. Both map their per-sample part over the
+    samples in blocks, with what every sample shares hoisted out first (as ``sample_blocks``).
+    Together they give kernel_period's values to the last bit (tests/test_kernels.py)."""
+    common, per_design = design_split(harmonics, False, layout, rows)
+    block = math.gcd(n_samples, BLOCK_SAMPLES)
+    trajectory, variables, widths, values = _kernel_symbols(harmonics, False, layout)
+    phase, shared = ca.SX.sym("phase", 2), ca.SX.sym("shared", common.nnz_in(0) - 2)  # shared: trajectory, problem
+    prelude, per_sample = split_invariant(ca.Function("common", [phase, shared], [common(ca.vertcat(phase, shared))]))
+    phi = phases(n_samples)
+    columns = _in_blocks(per_sample, block).map("common", "serial", n_samples // block, [1], [])(
+        ca.DM(np.vstack([np.cos(phi), np.sin(phi)])), prelude(ca.vertcat(trajectory, values)))
+    common_fn = ca.Function("common", [trajectory, values], [columns], ["trajectory", "problem"], ["common"])
+    sample_common, own = ca.SX.sym("common", per_design.nnz_in(1)), ca.SX.sym("variables", layout.size)
+    prelude, per_sample = split_invariant(ca.Function("design", [sample_common, own], [per_design(own, sample_common)]))
+    common_symbol = ca.MX.sym("common", per_design.nnz_in(1), n_samples)
+    computed = _in_blocks(per_sample, block).map("period", "serial", n_samples // block, [1], [])(
+        common_symbol, prelude(variables))
+    sym = _reduced(computed, trajectory, variables, widths, values, harmonics, False, layout, sea_reversal, rows)
+    return common_fn, sym, common_symbol
+
+
+def _in_blocks(per_sample: ca.Function, block: int) -> ca.Function:
+    """``per_sample(varying, invariants)`` on ``block`` columns of ``varying`` at once, the invariants
+    shared: the unit the kernel form maps serially over the samples."""
+    varying = ca.SX.sym("varying", per_sample.nnz_in(0), block)
+    invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
+    rows = per_sample.map(block)(varying, ca.repmat(invariants, 1, block))
+    return ca.Function("block", [varying, invariants], [rows], ["varying", "invariants"], ["series"])
 
 
 @functools.lru_cache(maxsize=64)
@@ -562,18 +602,48 @@ def _metrics_batched(sea_reversal: str, harmonics: int, n_samples: int) -> Batch
 def exact_function(kernel_of, identity: str, batched_of, problem: Problem, batch: int = 1):
     """What a hot exact evaluation calls (buffered.call), inputs (trajectory, variables): the kernel-form
     Function ``kernel_of()`` (inputs trajectory, variables, problem) compiled where the cache holds its
-    library for ``identity``, mapped over ``batch`` designs, the problem's values bound in; else the
-    vectorised.BatchedPeriod ``batched_of()`` with them bound (the same values to round-off); else, for a
-    kernel NumPy cannot run, ``kernel_of()`` interpreted."""
+    library for ``identity``, mapped over ``batch`` designs, the problem's values bound in; else
+    ``interpreted_function``'s."""
     fn = library_function(kernel_of, identity)
     if fn is None:
-        batched = batched_of()
-        if batched is not None:
-            return functools.partial(batched, problem_values=problem_vector(problem))
-        fn = kernel_of()
+        return interpreted_function(kernel_of, batched_of, problem, batch)
+    return _batch_bound(fn, problem, batch)
+
+
+def interpreted_function(kernel_of, batched_of, problem: Problem, batch: int = 1):
+    """``exact_function`` without a library: the vectorised.BatchedPeriod ``batched_of()`` with the
+    problem's values bound (the same values to round-off); else, for a kernel NumPy cannot run,
+    ``kernel_of()`` interpreted."""
+    batched = batched_of()
+    if batched is not None:
+        return functools.partial(batched, problem_values=problem_vector(problem))
+    return _batch_bound(kernel_of(), problem, batch)
+
+
+def _batch_bound(fn: ca.Function, problem: Problem, batch: int) -> ca.Function:
+    """``fn`` (inputs trajectory, variables, problem) mapped over ``batch`` designs, the problem bound."""
     if batch > 1:  # the trajectory (input 0) and the problem (input 2) are shared by the batch's designs
         fn = fn.map(f"map{batch}", "serial", batch, [0, 2], [])
     return bind_problem(fn, problem)
+
+
+def split_function(parts_of, identities: tuple[str, str], problem: Problem, batch: int = 1) -> ca.Function | None:
+    """A batch's exact evaluation from the compiled pair ``parts_of()`` = (common, design) of
+    ``design_split_period`` (their library identities ``identities``), inputs (trajectory, variables):
+    the common values once, then ``design`` mapped over the ``batch`` designs, the problem's values
+    bound in. None where the cache lacks either library (both are then awaited, compiled.refresh)."""
+    common = library_function(lambda: parts_of()[0], identities[0])
+    design = library_function(lambda: parts_of()[1], identities[1])
+    if common is None or design is None:
+        return None
+    trajectory = ca.MX.sym("trajectory", common.size1_in(0))
+    variables = ca.MX.sym("variables", design.size1_in(1), batch)
+    values = ca.DM(problem_vector(problem))
+    if batch > 1:  # the trajectory, the common values and the problem are shared by the batch's designs
+        design = design.map(f"map{batch}", "serial", batch, [0, 2, 3], [])
+    return ca.Function(design.name(), [trajectory, variables], [design(trajectory, variables, common(trajectory, values),
+                                                                       values)], ["trajectory", "variables"],
+                       [design.name_out(0)])
 
 
 @functools.lru_cache(maxsize=64)

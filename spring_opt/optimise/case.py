@@ -20,10 +20,12 @@ from ..errors import SpringOptError, check_number
 from ..model import buffered
 from ..model.period import (
     batched_period,
-    exact_function,
+    design_split_period,
     exact_samples,
+    interpreted_function,
     kernel_period,
     rows_read,
+    split_function,
 )
 from ..model.problem import Problem
 from ..model.topology import TOPOLOGY_SPECS
@@ -199,6 +201,36 @@ def _objective_kernel(sea_reversal: str, topology: str, objective: str, harmonic
                        ["trajectory", "variables", "problem"], ["objective"])
 
 
+def objective_split(problem: Problem, topology: str, objective: str, harmonics: int, limit_kinds: tuple[str, ...] = (),
+                    gear: bool = False) -> tuple[ca.Function, ca.Function]:
+    """``objective_expressions`` split for a batch of designs (period.design_split_period): (common,
+    design), ``common(trajectory, problem)`` the values no design variable enters, at every sample,
+    and ``design(trajectory, variables, common, problem)`` the objective and limit rows of one design.
+    What the compile cache compiles for the objective: a batch of ten PEA designs ran 1.7× faster than
+    on the whole kernel compiled, of 29 SEA designs 1.4× (2026-12-21, docs/map.md)."""
+    return _objective_split(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
+                            exact_samples(harmonics))
+
+
+@functools.lru_cache(maxsize=64)
+def _objective_split(sea_reversal: str, topology: str, objective: str, harmonics: int, limit_kinds: tuple[str, ...],
+                     gear: bool, n_samples: int) -> tuple[ca.Function, ca.Function]:
+    layout = TOPOLOGY_SPECS[topology].layout(gear)
+    rows = _objective_rows(objective, limit_kinds, layout)
+    common, sym, common_symbol = design_split_period(harmonics, n_samples, layout, sea_reversal,
+                                                     rows_read(rows, harmonics, False, layout, sea_reversal))
+    design = ca.Function("objective", [sym.trajectory, sym.variables, common_symbol, sym.problem],
+                         [ca.vertcat(*rows(sym))], ["trajectory", "variables", "common", "problem"], ["objective"])
+    return common, design
+
+
+def objective_split_identities(problem, topology, objective, harmonics, limit_kinds, gear=False) -> tuple[str, str]:
+    """The compile cache's keys of ``objective_split``'s two Functions (``objective_identity``'s, each
+    part named)."""
+    identity = objective_identity(problem, topology, objective, harmonics, limit_kinds, gear)
+    return f"{identity} common", f"{identity} design"
+
+
 @functools.lru_cache(maxsize=64)
 def _objective_batched(sea_reversal: str, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...], gear: bool, n_samples: int) -> BatchedPeriod | None:
@@ -214,15 +246,21 @@ def _objective_batched(sea_reversal: str, topology: str, objective: str, harmoni
 def objective_function(problem: Problem, topology: str, objective: str, harmonics: int,
                        limit_kinds: tuple[str, ...] = (), batch: int = 1, gear: bool = False):
     """The objective and limit rows of ``problem``, inputs (trajectory, variables), mapped over
-    ``batch`` designs (columns of ``variables``): the kernel form with the problem's values bound in,
-    compiled where the cache holds its library (compiled.py); else, a callable of the same inputs
-    and output (for buffered.call) that runs the per-sample arithmetic of the whole batch at once by
-    NumPy (vectorised.BatchedPeriod). What the scan, the start selection and the polish call many times."""
-    return exact_function(lambda: objective_expressions(problem, topology, objective, harmonics, limit_kinds, gear),
-                          objective_identity(problem, topology, objective, harmonics, limit_kinds, gear),
-                          lambda: _objective_batched(problem.sea_reversal, topology, objective, harmonics,
-                                                     tuple(limit_kinds), gear, exact_samples(harmonics)),
-                          problem, batch)
+    ``batch`` designs (columns of ``variables``): ``objective_split``'s pair compiled where the cache
+    holds both libraries (compiled.py), the common values once for the batch, the problem's values
+    bound in; else, a callable of the same inputs and output (for buffered.call) that runs the
+    per-sample arithmetic of the whole batch at once by NumPy (vectorised.BatchedPeriod). What the
+    scan, the start selection and the polish call many times."""
+    compiled_pair = split_function(lambda: objective_split(problem, topology, objective, harmonics, limit_kinds, gear),
+                                   objective_split_identities(problem, topology, objective, harmonics, limit_kinds,
+                                                              gear), problem, batch)
+    if compiled_pair is not None:
+        return compiled_pair
+    return interpreted_function(lambda: objective_expressions(problem, topology, objective, harmonics, limit_kinds,
+                                                              gear),
+                                lambda: _objective_batched(problem.sea_reversal, topology, objective, harmonics,
+                                                           tuple(limit_kinds), gear, exact_samples(harmonics)),
+                                problem, batch)
 
 
 def objective_identity(problem, topology, objective, harmonics, limit_kinds, gear=False, n_samples=None) -> str:

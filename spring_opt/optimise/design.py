@@ -30,7 +30,7 @@ from ..model.thermal import DEFAULT_AMBIENT_C, check_ambient_C, hot_winding, the
 from ..model.topology import DEFAULT_TOPOLOGIES, TOPOLOGY_SPECS, Design, check_topologies
 from ..model.trajectory import Trajectory
 from ..tasks.taskset import members
-from .case import Bounds, Case, SearchLog, dedupe, objective_expressions, objective_function, objective_identity
+from .case import Bounds, Case, SearchLog, dedupe, objective_function, objective_split, objective_split_identities
 from .nlp import NLPSolution, design_nlp, smooth_samples
 from .objectives import OBJECTIVES, Limits, check_objective
 from .polish import POLISH_EFFORT, polish_exact
@@ -611,16 +611,18 @@ def compiled_identities(problem: Problem, topologies, objective: str, harmonics:
                         gear: bool = False) -> list[str]:
     """The compile identities of ``compiled_functions`` (cheap: nothing is built)."""
     samples = exact_samples(harmonics)
-    return [objective_identity(problem, t, objective, harmonics, limit_kinds, gear) for t in topologies
-            if t != "rigid"] + [period_identity(problem, harmonics, samples, which) for which in ("metrics", "series")]
+    return [identity for t in topologies if t != "rigid"
+            for identity in objective_split_identities(problem, t, objective, harmonics, limit_kinds, gear)] + [
+        period_identity(problem, harmonics, samples, which) for which in ("metrics", "series")]
 
 
 def compiled_functions(problem: Problem, topologies, objective: str, harmonics: int, limit_kinds=(),
                        gear: bool = False) -> list:
     """The (Function, identity) pairs the optimiser calls most for these topologies (compiled.py): the
-    objective of each topology with springs, and the exact metrics and series."""
-    functions = [objective_expressions(problem, t, objective, harmonics, limit_kinds, gear)
-                 for t in topologies if t != "rigid"]
+    objective of each topology with springs (its two parts, case.objective_split), and the exact
+    metrics and series."""
+    functions = [part for t in topologies if t != "rigid"
+                 for part in objective_split(problem, t, objective, harmonics, limit_kinds, gear)]
     functions += period_expressions(problem, harmonics, exact_samples(harmonics), False)  # metrics, series
     return list(zip(functions, compiled_identities(problem, topologies, objective, harmonics, limit_kinds, gear),
                     strict=True))
