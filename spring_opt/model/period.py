@@ -639,11 +639,11 @@ def split_function(parts_of, identities: tuple[str, str], problem: Problem, batc
     trajectory = ca.MX.sym("trajectory", common.size1_in(0))
     variables = ca.MX.sym("variables", design.size1_in(1), batch)
     values = ca.DM(problem_vector(problem))
+    name, output = design.name(), design.name_out(0)
     if batch > 1:  # the trajectory, the common values and the problem are shared by the batch's designs
         design = design.map(f"map{batch}", "serial", batch, [0, 2, 3], [])
-    return ca.Function(design.name(), [trajectory, variables], [design(trajectory, variables, common(trajectory, values),
-                                                                       values)], ["trajectory", "variables"],
-                       [design.name_out(0)])
+    rows = design(trajectory, variables, common(trajectory, values), values)
+    return ca.Function(name, [trajectory, variables], [rows], ["trajectory", "variables"], [output])
 
 
 @functools.lru_cache(maxsize=64)

@@ -206,7 +206,7 @@ def objective_split(problem: Problem, topology: str, objective: str, harmonics: 
     """``objective_expressions`` split for a batch of designs (period.design_split_period): (common,
     design), ``common(trajectory, problem)`` the values no design variable enters, at every sample,
     and ``design(trajectory, variables, common, problem)`` the objective and limit rows of one design.
-    What the compile cache compiles for the objective: a batch of ten PEA designs ran 1.7× faster than
+    What the compile cache compiles for the objective: a batch of ten PEA designs ran 1.6× faster than
     on the whole kernel compiled, of 29 SEA designs 1.4× (2026-12-21, docs/map.md)."""
     return _objective_split(problem.sea_reversal, topology, objective, harmonics, tuple(limit_kinds), gear,
                             exact_samples(harmonics))
