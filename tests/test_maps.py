@@ -277,8 +277,8 @@ def test_resume_keeps_the_chains_the_map_was_made_with(small_map, tmp_path):
 
 # --- kill and resume -------------------------------------------------------------------------------------
 
-KILL_ARGS = ["--offset", "0:45:15", "--freq", "3:10.5:0.75", "--topology", "pea,sea,rigid"]  # 4 × 11 cells
-KILL_CELLS = 44  # two chains (32, 12), both at once: the kill comes once the short one is in
+KILL_ARGS = ["--offset", "0:45:15", "--freq", "3:10.5:0.375", "--topology", "pea,sea,rigid"]  # 4 × 21 cells
+KILL_CELLS = 84  # three chains (32, 32, 20): two run at once, the kill comes before the third is done
 
 
 def test_sigkill_then_resume_same_cells_same_values(tmp_path):
@@ -324,7 +324,7 @@ def test_sigkill_then_resume_same_cells_same_values(tmp_path):
     # an uninterrupted run, in this process with one worker: the same values to the last digit (a
     # cell's warm start comes from its chain, whatever the workers, the order or the interruption)
     reference = tmp_path / "reference"
-    topology_map(np.radians(parse_range("0:45:15")), parse_range("3:10.5:0.75"), out_dir=reference, workers=1,
+    topology_map(np.radians(parse_range("0:45:15")), parse_range("3:10.5:0.375"), out_dir=reference, workers=1,
                  progress=False, plots=False)
     assert sorted(rows[1:]) == sorted(csv_rows(reference / MAP_CSV)[1:])
 
