@@ -252,9 +252,8 @@ def design_split_period(harmonics: int, n_samples: int, layout: Layout, sea_reve
     trajectory, variables, widths, values = _kernel_symbols(harmonics, False, layout)
     phase, shared = ca.SX.sym("phase", 2), ca.SX.sym("shared", common.nnz_in(0) - 2)  # shared: trajectory, problem
     prelude, per_sample = split_invariant(ca.Function("common", [phase, shared], [common(ca.vertcat(phase, shared))]))
-    phi = phases(n_samples)
     columns = _in_blocks(per_sample, block).map("common", "serial", n_samples // block, [1], [])(
-        ca.DM(np.vstack([np.cos(phi), np.sin(phi)])), prelude(ca.vertcat(trajectory, values)))
+        _phase_table(n_samples), prelude(ca.vertcat(trajectory, values)))
     common_fn = ca.Function("common", [trajectory, values], [columns], ["trajectory", "problem"], ["common"])
     sample_common, own = ca.SX.sym("common", per_design.nnz_in(1)), ca.SX.sym("variables", layout.size)
     prelude, per_sample = split_invariant(ca.Function("design", [sample_common, own], [per_design(own, sample_common)]))
@@ -263,6 +262,13 @@ def design_split_period(harmonics: int, n_samples: int, layout: Layout, sea_reve
         common_symbol, prelude(variables))
     sym = _reduced(computed, trajectory, variables, widths, values, harmonics, False, layout, sea_reversal, rows)
     return common_fn, sym, common_symbol
+
+
+def _phase_table(n_samples: int) -> ca.DM:
+    """(cos ω t, sin ω t) at the N sample phases, one column a sample (as ``trajectory.sample``
+    computes them): the kernel form's varying input."""
+    phi = phases(n_samples)
+    return ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
 
 
 def _in_blocks(per_sample: ca.Function, block: int) -> ca.Function:
@@ -298,9 +304,7 @@ def common_values(harmonics: int, n_samples: int, smooth: bool, layout: Layout) 
     values at the N sample phases (one column a sample)."""
     common, _ = design_split(harmonics, smooth, layout)
     trajectory, _, widths, values = _kernel_symbols(harmonics, smooth, layout)
-    phi = phases(n_samples)
-    rest = ca.vertcat(ca.DM(np.vstack([np.cos(phi), np.sin(phi)])),
-                      ca.repmat(ca.vertcat(trajectory, values, widths), 1, n_samples))
+    rest = ca.vertcat(_phase_table(n_samples), ca.repmat(ca.vertcat(trajectory, values, widths), 1, n_samples))
     return ca.Function("common_values", [trajectory, widths, values], [common.map(n_samples)(rest)],
                        ["trajectory", "widths", "problem"], ["common"])
 
@@ -331,10 +335,7 @@ def sample_blocks(harmonics: int, smooth: bool, layout: Layout, block: int,
     problem's derived values, the trajectory's ω², ...); ``block(phases, invariants)`` the per-sample
     rest on ``block`` phases (2 × block) at once, the ``rows`` only (the others' arithmetic dropped)."""
     prelude, per_sample = split_kernel(harmonics, smooth, layout, rows)
-    phase = ca.SX.sym("phases", 2, block)
-    invariants = ca.SX.sym("invariants", per_sample.nnz_in(1))
-    rows = per_sample.map(block)(phase, ca.repmat(invariants, 1, block))
-    return prelude, ca.Function("block", [phase, invariants], [rows], ["phases", "invariants"], ["series"])
+    return prelude, _in_blocks(per_sample, block)
 
 
 @functools.lru_cache(maxsize=64)
@@ -394,8 +395,7 @@ def kernel_period(harmonics: int, n_samples: int, smooth: bool, layout: Layout =
     rows in ``series`` are NaN, and ``metrics`` holds the metrics that read only ``rows`` (``metric_rows``).
     The same values as ``symbolic_period`` to round-off (tests/test_kernels.py)."""
     trajectory, variables, widths, values = _kernel_symbols(harmonics, smooth, layout)
-    phi = phases(n_samples)
-    table = ca.DM(np.vstack([np.cos(phi), np.sin(phi)]))
+    table = _phase_table(n_samples)
     prelude, block = sample_blocks(harmonics, smooth, layout, math.gcd(n_samples, BLOCK_SAMPLES), rows)
     period = block.map("period", "serial", n_samples // block.size2_in(0), [1], [])
     computed = period(table, prelude(ca.vertcat(trajectory, variables, values, widths)))
