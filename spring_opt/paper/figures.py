@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plots import TOPOLOGY_COLOURS, _edges, _nice_levels, laid_out, plot_topology_map, plt
+from ..plots import TOPOLOGY_COLOURS, _edges, _nice_levels, _written, laid_out, plot_topology_map, plt
 
 #: Legend font size of the wide multi-panel figures (Fig. 4: 1800 px wide at 100 dpi made 7 points unreadable).
 WIDE_LEGEND_FONTSIZE = 10
@@ -65,9 +65,7 @@ def _three_surfaces(data, title, path, tuned_offset_deg=None, marks_at=None):
         ax.set_title(label, fontsize=9)
     axes[0].legend(loc="upper left", fontsize=7, framealpha=0.6)
     fig.suptitle(title, fontsize=10)
-    laid_out(fig)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _written(fig, path, dpi=100)
     return path
 
 
@@ -191,9 +189,7 @@ def threshold_frequency(by_reading: dict, path, threshold_deg: float, hi: float 
     ax.set_title(f"PEA/SEA threshold against frequency (0: PEA better everywhere, {hi:g}: SEA better up to {hi:g}°),\n"
                  "in each reading of the link reversals (docs/model.md)", fontsize=9)
     ax.legend(fontsize=8)
-    laid_out(fig)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _written(fig, path, dpi=100)
     return path
 
 
@@ -221,9 +217,7 @@ def experiment_grid(data, quotes, path, pea_k_p: float, sea_other: tuple | None 
         ax.set_ylabel("electrical energy per period [J]")
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=6, ncol=2)
-    laid_out(fig)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _written(fig, path, dpi=100)
     return path
 
 
@@ -247,9 +241,7 @@ def sensitivity_bars(labels, series: dict, path, threshold_deg: float, title: st
     ax.set_xlabel("PEA better than SEA above θ_o [deg] ('none': SEA better up to 90°)")
     ax.set_title(title, fontsize=9, loc="left")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.4, -0.09), ncol=2, frameon=False)
-    laid_out(fig)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _written(fig, path, dpi=100)
     return path
 
 
